@@ -1,0 +1,1 @@
+"""Observables, phase classification, figures and reports from spvmpi run folders."""
