@@ -1,0 +1,219 @@
+"""Time stepping of the polar SPV model: one fused Numba loop over many steps.
+
+Equations (paper, Eqs. 2–3), units length √A0 and time 1/(μ K_A A0):
+
+    ∂t r_i = v_i = v0 n_i + μ F_i,          n_i = (cos θ_i, sin θ_i),
+    ∂t θ_i = −J sin(θ_i − φ_i) + η_i,       ⟨η_i(t) η_j(s)⟩ = 2 D_r δ_ij δ(t − s),
+
+with φ_i the direction of the same-step velocity v_i (as in the public reference code).
+
+Schemes, chosen by name (:data:`SCHEMES`):
+
+``euler``
+    The paper's Euler–Maruyama scheme: r += dt v, θ += −J dt sin(θ − φ) + √(2 D_r dt) ξ.
+``exact_align``
+    Positions as ``euler``; the alignment relaxation ∂t ψ = −J sin ψ (ψ = θ − φ, φ frozen
+    over the step) is integrated exactly, tan(ψ'/2) = tan(ψ/2) e^{−J dt}, then the noise is
+    added (Lie splitting). Stable for any J·dt; explicit Euler overshoots for J·dt > 2.
+``heun``
+    Stochastic Heun (predictor–corrector, trapezoidal) for the positions and the alignment
+    drift, with the same Gaussian increments in both stages: weak order 2 in the drift
+    for additive noise. Two force evaluations per step.
+
+Quantities recorded at step s describe the state x(s) and the velocities v(s) that carry it to
+x(s+1); a call covering steps s0 … s0+n−1 records every s in that range that is due.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .forces import energy, tissue_forces
+from .geometry import cell_shapes, circumcentres
+from .tessellation import (
+    STATUS_OK,
+    WRAP_EVERY,
+    move_and_repair,
+    wrap_into_box,
+)
+
+SCHEMES = {"euler": 0, "exact_align": 1, "heun": 2}
+SERIES = ("phi", "q", "energy", "speed")
+
+STATUS_NONFINITE = 10
+STATUS_TOO_FAST = 11
+STATUS_PREDICTOR_FAILED = 12
+#: largest displacement of a cell in one step, in units of √A0, before the run is refused
+MAX_STEP_DISPLACEMENT = 1.0
+
+
+@njit(cache=True)
+def _velocities(x, theta, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, prm):
+    """Geometry, forces and velocities v = v0 n + μ F at the current positions."""
+    v0, mu, J, Dr, KA, KP, A0, P0 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
+    circumcentres(x, L, tri, sh, d)
+    cell_shapes(tri, nbr, opp, d, area, perim, unit)
+    if KA != 0.0 or KP != 0.0:
+        tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, unit, KA, KP, A0, P0, F)
+    else:
+        F[:] = 0.0
+    for i in range(x.shape[0]):
+        v[i, 0] = v0 * np.cos(theta[i]) + mu * F[i, 0]
+        v[i, 1] = v0 * np.sin(theta[i]) + mu * F[i, 1]
+
+
+@njit(cache=True)
+def _sin_misalignment(theta_i, vx, vy):
+    """sin(θ − φ) with φ = arg v, without evaluating φ; 0 when v = 0."""
+    s = np.sqrt(vx * vx + vy * vy)
+    if s == 0.0:
+        return 0.0
+    return (np.sin(theta_i) * vx - np.cos(theta_i) * vy) / s
+
+
+@njit(cache=True)
+def _exact_relaxation(theta_i, vx, vy, decay):
+    """θ after exact relaxation of ∂t ψ = −J sin ψ over one step (decay = e^{−J dt})."""
+    if vx == 0.0 and vy == 0.0:
+        return theta_i
+    phi = np.arctan2(vy, vx)
+    psi = theta_i - phi
+    psi = psi - 2.0 * np.pi * np.floor((psi + np.pi) / (2.0 * np.pi))  # (−π, π]
+    if psi >= np.pi:
+        psi -= 2.0 * np.pi
+    new = 2.0 * np.arctan(np.tan(0.5 * psi) * decay)
+    return theta_i + (new - psi)
+
+
+@njit(cache=True)
+def _record_series(s_idx, series_out, rec, area, perim, v, prm):
+    n = area.shape[0]
+    if rec[0]:
+        sx = 0.0
+        sy = 0.0
+        for i in range(n):
+            sp = np.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+            if sp > 0.0:
+                sx += v[i, 0] / sp
+                sy += v[i, 1] / sp
+        series_out[s_idx, 0] = np.sqrt(sx * sx + sy * sy) / n
+    if rec[1]:
+        qs = 0.0
+        for i in range(n):
+            qs += perim[i] / np.sqrt(area[i])
+        series_out[s_idx, 1] = qs / n
+    if rec[2]:
+        series_out[s_idx, 2] = energy(area, perim, prm[4], prm[5], prm[6], prm[7])
+    if rec[3]:
+        ss = 0.0
+        for i in range(n):
+            ss += np.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+        series_out[s_idx, 3] = ss / n
+
+
+@njit(cache=True)
+def run_steps(
+    x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nsteps, rng,
+    series_every, rec, series_steps, series_out, frame_steps, frame_pos, frame_theta, counts,
+    d, area, perim, unit, F, v, xold, delta, stack, v2, theta2, noise, reuse_noise,
+):
+    """Integrate ``nsteps`` steps in place. Returns (status, steps_done, n_series, n_frames).
+
+    ``prm`` = (v0, μ, J, D_r, K_A, K_P, A0, P0); ``counts`` accumulates (flips, sub-steps).
+    On a non-OK status the step that failed has been completed except for its topology
+    (the caller rebuilds the triangulation and continues) or, for STATUS_NONFINITE and
+    STATUS_TOO_FAST, nothing of it was applied.
+    """
+    n = x.shape[0]
+    J = prm[2]
+    Dr = prm[3]
+    noise_amp = np.sqrt(2.0 * Dr * dt)
+    decay = np.exp(-J * dt)
+    ns = 0
+    nf = 0
+    # skip frames scheduled before this call
+    fptr = 0
+    while fptr < frame_steps.shape[0] and frame_steps[fptr] < step0:
+        fptr += 1
+    for k in range(nsteps):
+        s = step0 + k
+        if s % WRAP_EVERY == 0:
+            wrap_into_box(x, img, L, tri, sh)
+        _velocities(x, theta, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, prm)
+        ns_k = ns  # records of this step are dropped if the step is not applied
+        nf_k = nf
+        if series_every > 0 and s % series_every == 0:
+            series_steps[ns] = s
+            _record_series(ns, series_out, rec, area, perim, v, prm)
+            ns += 1
+        if fptr < frame_steps.shape[0] and frame_steps[fptr] == s:
+            for i in range(n):
+                frame_pos[nf, i, 0] = x[i, 0] + L * img[i, 0]
+                frame_pos[nf, i, 1] = x[i, 1] + L * img[i, 1]
+                frame_theta[nf, i] = theta[i]
+            nf += 1
+            fptr += 1
+        # Gaussian increments for this step, drawn in cell order
+        if Dr > 0.0 and not (k == 0 and reuse_noise):
+            for i in range(n):
+                noise[i] = noise_amp * rng.standard_normal()
+        maxd2 = 0.0
+        for i in range(n):
+            xold[i, 0] = x[i, 0]
+            xold[i, 1] = x[i, 1]
+            delta[i, 0] = dt * v[i, 0]
+            delta[i, 1] = dt * v[i, 1]
+            d2 = delta[i, 0] * delta[i, 0] + delta[i, 1] * delta[i, 1]
+            if d2 > maxd2:
+                maxd2 = d2
+        if not np.isfinite(maxd2):
+            return STATUS_NONFINITE, k, ns_k, nf_k
+        if maxd2 > MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT:
+            return STATUS_TOO_FAST, k, ns_k, nf_k
+        if scheme == 2:
+            # predictor: Euler in r and θ, same Gaussian increments as the corrector
+            for i in range(n):
+                th = theta[i]
+                if J != 0.0:
+                    th -= J * dt * _sin_misalignment(theta[i], v[i, 0], v[i, 1])
+                if Dr > 0.0:
+                    th += noise[i]
+                theta2[i] = th
+            status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
+            if status != STATUS_OK:
+                for i in range(n):
+                    x[i, 0] = xold[i, 0]
+                    x[i, 1] = xold[i, 1]
+                return STATUS_PREDICTOR_FAILED, k, ns_k, nf_k
+            _velocities(x, theta2, L, tri, sh, nbr, opp, d, area, perim, unit, F, v2, prm)
+            # corrector: trapezoidal drift; move from the predicted to the corrected positions
+            maxd2 = 0.0
+            for i in range(n):
+                for c in range(2):
+                    target = xold[i, c] + 0.5 * dt * (v[i, c] + v2[i, c])
+                    dd = target - xold[i, c]
+                    maxd2 = max(maxd2, dd * dd)
+                    delta[i, c] = target - x[i, c]
+                    xold[i, c] = x[i, c]
+                if J != 0.0:
+                    theta[i] -= 0.5 * J * dt * (
+                        _sin_misalignment(theta[i], v[i, 0], v[i, 1])
+                        + _sin_misalignment(theta2[i], v2[i, 0], v2[i, 1])
+                    )
+                if Dr > 0.0:
+                    theta[i] += noise[i]
+            if not np.isfinite(maxd2):
+                return STATUS_NONFINITE, k + 1, ns, nf
+        else:
+            for i in range(n):
+                if J != 0.0:
+                    if scheme == 1:
+                        theta[i] = _exact_relaxation(theta[i], v[i, 0], v[i, 1], decay)
+                    else:
+                        theta[i] -= J * dt * _sin_misalignment(theta[i], v[i, 0], v[i, 1])
+                if Dr > 0.0:
+                    theta[i] += noise[i]
+        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
+        if status != STATUS_OK:
+            return status, k + 1, ns, nf
+    return STATUS_OK, nsteps, ns, nf

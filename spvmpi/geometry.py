@@ -1,0 +1,100 @@
+"""Voronoi geometry of the cells from the periodic Delaunay triangulation.
+
+Each triangle t of the Delaunay triangulation is dual to one Voronoi vertex h_t, its
+circumcentre. For corner a (cell i) we store ``d[t, a] = h_t − r_i``, the vector from the cell
+centre to that vertex, which does not depend on the periodic image used. Going
+counter-clockwise around cell i, the vertex after h_t is the circumcentre of the triangle across
+the edge opposite corner a+1, and the vertex before is across the edge opposite corner a+2.
+
+Areas and perimeters follow from the shoelace formula over each cell's Voronoi polygon:
+A_i = ½ Σ_v d_v × d_{v+1},  P_i = Σ_v |d_{v+1} − d_v|  (lengths in √A0, areas in A0).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .tessellation import corner_vector
+
+
+@njit(cache=True)
+def circumcentres(x, L, tri, sh, d):
+    """Fill ``d[t, a] = h_t − r_{t,a}`` for every triangle (h_t the circumcentre).
+
+    With b = r1 − r0 and c = r2 − r0: h − r0 = (c_y|b|² − b_y|c|², b_x|c|² − c_x|b|²) / D,
+    D = 2 (b × c).
+    """
+    for t in range(tri.shape[0]):
+        bx, by = corner_vector(x, L, tri, sh, t, 1)
+        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        B = bx * bx + by * by
+        C = cx * cx + cy * cy
+        inv = 0.5 / (bx * cy - by * cx)
+        ux = (cy * B - by * C) * inv
+        uy = (bx * C - cx * B) * inv
+        d[t, 0, 0] = ux
+        d[t, 0, 1] = uy
+        d[t, 1, 0] = ux - bx
+        d[t, 1, 1] = uy - by
+        d[t, 2, 0] = ux - cx
+        d[t, 2, 1] = uy - cy
+
+
+@njit(cache=True)
+def cell_shapes(tri, nbr, opp, d, area, perim, edge_unit):
+    """Areas, perimeters and the unit vector of each Voronoi edge.
+
+    ``edge_unit[t, a]`` is the unit vector from vertex h_t to the next vertex (counter-
+    clockwise) of the cell at corner a; zero for a degenerate, zero-length edge.
+    """
+    area[:] = 0.0
+    perim[:] = 0.0
+    for t in range(tri.shape[0]):
+        for a in range(3):
+            i = tri[t, a]
+            a1 = (a + 1) % 3
+            tn = nbr[t, a1]
+            an = (opp[t, a1] + 1) % 3
+            h1x = d[t, a, 0]
+            h1y = d[t, a, 1]
+            h2x = d[tn, an, 0]
+            h2y = d[tn, an, 1]
+            area[i] += 0.5 * (h1x * h2y - h1y * h2x)
+            ex = h2x - h1x
+            ey = h2y - h1y
+            length = np.sqrt(ex * ex + ey * ey)
+            perim[i] += length
+            if length > 1e-14:
+                edge_unit[t, a, 0] = ex / length
+                edge_unit[t, a, 1] = ey / length
+            else:
+                edge_unit[t, a, 0] = 0.0
+                edge_unit[t, a, 1] = 0.0
+
+
+@njit(cache=True)
+def neighbor_counts(tri, n):
+    """Number of Voronoi sides of each cell (= Delaunay triangles around it); Σ = 6N."""
+    out = np.zeros(n, dtype=np.int64)
+    for t in range(tri.shape[0]):
+        for a in range(3):
+            out[tri[t, a]] += 1
+    return out
+
+
+def shapes(x: np.ndarray, L: float, topo) -> tuple[np.ndarray, np.ndarray]:
+    """Areas and perimeters of all cells (convenience wrapper)."""
+    T = topo.tri.shape[0]
+    n = x.shape[0]
+    d = np.empty((T, 3, 2))
+    circumcentres(x, L, topo.tri, topo.sh, d)
+    area = np.empty(n)
+    perim = np.empty(n)
+    unit = np.empty((T, 3, 2))
+    cell_shapes(topo.tri, topo.nbr, topo.opp, d, area, perim, unit)
+    return area, perim
+
+
+def regular_polygon_shape_index(n_sides: int) -> float:
+    """Shape index P/√A of a regular n-gon, 2√(n tan(π/n)) (hexagon 3.7224)."""
+    return float(2.0 * np.sqrt(n_sides * np.tan(np.pi / n_sides)))

@@ -1,0 +1,469 @@
+"""Periodic Delaunay topology of the cell centres (the dual of the Voronoi tessellation).
+
+The cells live in a square periodic box of side L (units √A0). The triangulation is stored as
+plain arrays, with T = 2N triangles:
+
+- ``tri[t, a]``   the cell at corner a of triangle t (corners counter-clockwise);
+- ``sh[t, a]``    the integer image shift of that corner: the corner sits at
+  ``x[tri[t, a]] + L * sh[t, a]``; shifts are normalised so that ``sh[t, 0] == 0``;
+- ``nbr[t, a]``   the triangle across the edge opposite corner a;
+- ``opp[t, a]``   the corner of ``nbr[t, a]`` that lies opposite the shared edge.
+
+The first triangulation comes from ``scipy.spatial.Delaunay`` on the points plus ghost images
+near the edges of the box, with a checked fallback to a full 3×3 tiling. During a run the
+Numba kernels keep it Delaunay step after step: every step they test the empty-circumcircle
+condition on every edge and repair with Lawson edge flips. A move that would invert a triangle
+is split into smaller topological sub-steps (the positions reached are exactly the same); a
+full rebuild is the counted last resort (see :mod:`spvmpi.dynamics`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+#: relative tolerance of the in-circle test: an edge is flipped only when the opposite point
+#: lies inside the circumcircle by more than this (relative to the squared edge scale), so
+#: co-circular configurations (a square lattice) do not flip back and forth.
+INCIRCLE_RTOL = 1e-10
+
+#: steps between re-wrappings of the positions into the box (fixed in absolute step count so
+#: that runs cut into pieces stay bit-identical).
+WRAP_EVERY = 1024
+
+STATUS_OK = 0
+STATUS_INVERTED = 1  # a triangle inverted and sub-stepping could not keep up
+STATUS_FLIP_FAILED = 2  # a flip would have produced an invalid triangulation
+
+
+@dataclass
+class Topology:
+    """Periodic triangulation arrays (see the module docstring)."""
+
+    tri: np.ndarray  # (T, 3) int64
+    sh: np.ndarray  # (T, 3, 2) int64
+    nbr: np.ndarray  # (T, 3) int64
+    opp: np.ndarray  # (T, 3) int64
+
+    def copy(self) -> "Topology":
+        return Topology(self.tri.copy(), self.sh.copy(), self.nbr.copy(), self.opp.copy())
+
+
+# --------------------------------------------------------------------------------------
+# Numba kernels
+# --------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def corner_vector(x, L, tri, sh, t, a):
+    """Vector from corner 0 to corner a of triangle t (in t's frame)."""
+    i0 = tri[t, 0]
+    ia = tri[t, a]
+    dx = x[ia, 0] - x[i0, 0] + L * (sh[t, a, 0] - sh[t, 0, 0])
+    dy = x[ia, 1] - x[i0, 1] + L * (sh[t, a, 1] - sh[t, 0, 1])
+    return dx, dy
+
+
+@njit(cache=True)
+def all_positive(x, L, tri, sh):
+    """True when every triangle is counter-clockwise (no inversion)."""
+    for t in range(tri.shape[0]):
+        bx, by = corner_vector(x, L, tri, sh, t, 1)
+        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        if bx * cy - by * cx <= 0.0:
+            return False
+    return True
+
+
+@njit(cache=True)
+def incircle(x, L, tri, sh, nbr, opp, t, a):
+    """In-circle margin of edge (t, a): > 0 when the far vertex of the neighbour lies
+    inside the circumcircle of t (the edge is not locally Delaunay).
+
+    Returns det / scale² with the standard 3×3 in-circle determinant evaluated relative to
+    the tested point, so the result is dimensionless.
+    """
+    tn = nbr[t, a]
+    b = opp[t, a]
+    a1 = (a + 1) % 3
+    b2 = (b + 2) % 3
+    # translation (in box units) from tn's frame to t's frame, via the shared corner
+    tx = sh[t, a1, 0] - sh[tn, b2, 0]
+    ty = sh[t, a1, 1] - sh[tn, b2, 1]
+    i0 = tri[t, 0]
+    q = tri[tn, b]
+    px = x[q, 0] - x[i0, 0] + L * (sh[tn, b, 0] + tx - sh[t, 0, 0])
+    py = x[q, 1] - x[i0, 1] + L * (sh[tn, b, 1] + ty - sh[t, 0, 1])
+    bx, by = corner_vector(x, L, tri, sh, t, 1)
+    cx, cy = corner_vector(x, L, tri, sh, t, 2)
+    ax_, ay_ = -px, -py
+    bx -= px
+    by -= py
+    cx -= px
+    cy -= py
+    a2 = ax_ * ax_ + ay_ * ay_
+    b2_ = bx * bx + by * by
+    c2 = cx * cx + cy * cy
+    det = a2 * (bx * cy - by * cx) + b2_ * (cx * ay_ - cy * ax_) + c2 * (ax_ * by - ay_ * bx)
+    scale = a2 + b2_ + c2
+    return det / (scale * scale)
+
+
+@njit(cache=True)
+def _flip(tri, sh, nbr, opp, t, a):
+    """Flip the edge opposite corner a of triangle t. Returns False if the flip is not
+    possible in this periodic configuration (a neighbour is t or its partner)."""
+    tn = nbr[t, a]
+    b = opp[t, a]
+    a1 = (a + 1) % 3
+    a2 = (a + 2) % 3
+    b1 = (b + 1) % 3
+    b2 = (b + 2) % 3
+    n_a1 = nbr[t, a1]
+    o_a1 = opp[t, a1]
+    n_a2 = nbr[t, a2]
+    o_a2 = opp[t, a2]
+    n_b1 = nbr[tn, b1]
+    o_b1 = opp[tn, b1]
+    n_b2 = nbr[tn, b2]
+    o_b2 = opp[tn, b2]
+    if tn == t or n_a1 == t or n_a1 == tn or n_a2 == t or n_a2 == tn:
+        return False
+    if n_b1 == t or n_b1 == tn or n_b2 == t or n_b2 == tn:
+        return False
+    P0 = tri[t, a]
+    P1 = tri[t, a1]
+    P2 = tri[t, a2]
+    Q = tri[tn, b]
+    # shifts in t's frame
+    tx = sh[t, a1, 0] - sh[tn, b2, 0]
+    ty = sh[t, a1, 1] - sh[tn, b2, 1]
+    s0x = sh[t, a, 0]
+    s0y = sh[t, a, 1]
+    s1x = sh[t, a1, 0]
+    s1y = sh[t, a1, 1]
+    s2x = sh[t, a2, 0]
+    s2y = sh[t, a2, 1]
+    sqx = sh[tn, b, 0] + tx
+    sqy = sh[tn, b, 1] + ty
+    # new t = (P0, P1, Q), new tn = (P0, Q, P2); corner 0 is P0 so shifts relative to s0
+    tri[t, 0] = P0
+    tri[t, 1] = P1
+    tri[t, 2] = Q
+    sh[t, 0, 0] = 0
+    sh[t, 0, 1] = 0
+    sh[t, 1, 0] = s1x - s0x
+    sh[t, 1, 1] = s1y - s0y
+    sh[t, 2, 0] = sqx - s0x
+    sh[t, 2, 1] = sqy - s0y
+    tri[tn, 0] = P0
+    tri[tn, 1] = Q
+    tri[tn, 2] = P2
+    sh[tn, 0, 0] = 0
+    sh[tn, 0, 1] = 0
+    sh[tn, 1, 0] = sqx - s0x
+    sh[tn, 1, 1] = sqy - s0y
+    sh[tn, 2, 0] = s2x - s0x
+    sh[tn, 2, 1] = s2y - s0y
+    # adjacency of the new pair
+    nbr[t, 0] = n_b1
+    opp[t, 0] = o_b1
+    nbr[t, 1] = tn
+    opp[t, 1] = 2
+    nbr[t, 2] = n_a2
+    opp[t, 2] = o_a2
+    nbr[tn, 0] = n_b2
+    opp[tn, 0] = o_b2
+    nbr[tn, 1] = n_a1
+    opp[tn, 1] = o_a1
+    nbr[tn, 2] = t
+    opp[tn, 2] = 1
+    # back references of the outer neighbours
+    nbr[n_b1, o_b1] = t
+    opp[n_b1, o_b1] = 0
+    nbr[n_a2, o_a2] = t
+    opp[n_a2, o_a2] = 2
+    nbr[n_b2, o_b2] = tn
+    opp[n_b2, o_b2] = 0
+    nbr[n_a1, o_a1] = tn
+    opp[n_a1, o_a1] = 1
+    return True
+
+
+@njit(cache=True)
+def lawson(x, L, tri, sh, nbr, opp, stack):
+    """Restore the Delaunay property by edge flips; the triangulation must be valid
+    (all triangles counter-clockwise). Returns the number of flips, or −1 if a flip
+    was impossible. ``stack`` is scratch space of length ≥ 4·T."""
+    T = tri.shape[0]
+    flips = 0
+    top = 0
+    # first sweep: every edge once, from its lower-index triangle
+    for t in range(T):
+        for a in range(3):
+            tn = nbr[t, a]
+            if tn < t:
+                continue
+            if incircle(x, L, tri, sh, nbr, opp, t, a) > INCIRCLE_RTOL:
+                if not _flip(tri, sh, nbr, opp, t, a):
+                    return -1
+                flips += 1
+                stack[top] = t
+                stack[top + 1] = tn
+                top += 2
+    # then re-test the triangles that flips created until none fails
+    while top > 0:
+        top -= 1
+        t = stack[top]
+        for a in range(3):
+            if incircle(x, L, tri, sh, nbr, opp, t, a) > INCIRCLE_RTOL:
+                tn = nbr[t, a]
+                if not _flip(tri, sh, nbr, opp, t, a):
+                    return -1
+                flips += 1
+                if top + 2 > stack.shape[0]:
+                    return -1
+                stack[top] = t
+                stack[top + 1] = tn
+                top += 2
+                break
+        if flips > 50 * T:
+            return -1
+    return flips
+
+
+@njit(cache=True)
+def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts):
+    """Move the cells to ``xold + delta`` and keep the triangulation Delaunay.
+
+    The topology must be Delaunay for ``xold`` (which equals ``x`` on entry). If the full
+    move would invert a triangle, the displacement is applied in halves, quarters, …
+    (topological sub-steps), flipping in between; the positions reached at the end are
+    exactly ``xold + delta``. ``counts[0]`` += flips, ``counts[1]`` += sub-steps.
+    Returns a STATUS_* code; on failure x holds the final positions and the caller
+    rebuilds the triangulation from scratch.
+    """
+    n = x.shape[0]
+    done = 0.0
+    frac = 1.0
+    while done < 1.0:
+        f = done + frac
+        if f >= 1.0:
+            f = 1.0
+            for i in range(n):
+                x[i, 0] = xold[i, 0] + delta[i, 0]
+                x[i, 1] = xold[i, 1] + delta[i, 1]
+        else:
+            for i in range(n):
+                x[i, 0] = xold[i, 0] + f * delta[i, 0]
+                x[i, 1] = xold[i, 1] + f * delta[i, 1]
+        if all_positive(x, L, tri, sh):
+            nf = lawson(x, L, tri, sh, nbr, opp, stack)
+            if nf < 0:
+                for i in range(n):
+                    x[i, 0] = xold[i, 0] + delta[i, 0]
+                    x[i, 1] = xold[i, 1] + delta[i, 1]
+                return STATUS_FLIP_FAILED
+            counts[0] += nf
+            done = f
+        else:
+            counts[1] += 1
+            frac *= 0.5
+            if frac < 1.0 / 4096.0:
+                for i in range(n):
+                    x[i, 0] = xold[i, 0] + delta[i, 0]
+                    x[i, 1] = xold[i, 1] + delta[i, 1]
+                return STATUS_INVERTED
+            # back to the last position the topology is valid for
+            for i in range(n):
+                x[i, 0] = xold[i, 0] + done * delta[i, 0]
+                x[i, 1] = xold[i, 1] + done * delta[i, 1]
+    return STATUS_OK
+
+
+@njit(cache=True)
+def wrap_into_box(x, img, L, tri, sh):
+    """Wrap positions into [0, L)² and carry the image counts into ``img`` (so that
+    ``x + L*img`` is unchanged) and the triangle shifts (so that the geometry is unchanged).
+    Shifts are re-normalised to ``sh[t, 0] == 0``."""
+    n = x.shape[0]
+    w = np.zeros((n, 2), dtype=np.int64)
+    any_moved = False
+    for i in range(n):
+        for k in range(2):
+            m = np.floor(x[i, k] / L)
+            if m != 0.0:
+                mi = np.int64(m)
+                w[i, k] = mi
+                x[i, k] -= mi * L
+                if x[i, k] >= L:  # rounding at the upper edge
+                    x[i, k] -= L
+                    w[i, k] += 1
+                elif x[i, k] < 0.0:
+                    x[i, k] += L
+                    w[i, k] -= 1
+                img[i, k] += w[i, k]
+                any_moved = True
+    if not any_moved:
+        return
+    for t in range(tri.shape[0]):
+        for a in range(3):
+            i = tri[t, a]
+            sh[t, a, 0] += w[i, 0]
+            sh[t, a, 1] += w[i, 1]
+        s0x = sh[t, 0, 0]
+        s0y = sh[t, 0, 1]
+        for a in range(3):
+            sh[t, a, 0] -= s0x
+            sh[t, a, 1] -= s0y
+
+
+@njit(cache=True)
+def count_non_delaunay(x, L, tri, sh, nbr, opp):
+    """Number of edges violating the empty-circumcircle test (beyond the tolerance) plus
+    the number of clockwise triangles. Zero for a valid Delaunay triangulation."""
+    bad = 0
+    for t in range(tri.shape[0]):
+        bx, by = corner_vector(x, L, tri, sh, t, 1)
+        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        if bx * cy - by * cx <= 0.0:
+            bad += 1
+        for a in range(3):
+            if incircle(x, L, tri, sh, nbr, opp, t, a) > INCIRCLE_RTOL:
+                bad += 1
+    return bad
+
+
+# --------------------------------------------------------------------------------------
+# Bootstrap with scipy (Python)
+# --------------------------------------------------------------------------------------
+
+
+def _adjacency(tri: np.ndarray, sh: np.ndarray):
+    """Neighbour and opposite-corner arrays from an edge hash. Returns None if an edge
+    is not shared by exactly two triangles with matching periodic images."""
+    T = tri.shape[0]
+    nbr = -np.ones((T, 3), dtype=np.int64)
+    opp = -np.ones((T, 3), dtype=np.int64)
+    table: dict = {}
+    for t in range(T):
+        for a in range(3):
+            u, v = (a + 1) % 3, (a + 2) % 3
+            d = tuple(sh[t, v] - sh[t, u])
+            key = (int(tri[t, u]), int(tri[t, v]), int(d[0]), int(d[1]))
+            if key in table:
+                return None
+            table[key] = (t, a)
+    for (u, v, dx, dy), (t, a) in table.items():
+        partner = table.get((v, u, -dx, -dy))
+        if partner is None:
+            return None
+        nbr[t, a], opp[t, a] = partner
+    return nbr, opp
+
+
+def _periodic_candidates(x: np.ndarray, L: float, margin: float, xtopo: np.ndarray):
+    """Triangles of the Delaunay triangulation of the points and their ghost images within
+    ``margin`` of the box, one representative per periodic class. Returns (tri, sh)."""
+    from scipy.spatial import Delaunay
+
+    pts, idx, shifts = [], [], []
+    for sx in (-1, 0, 1):
+        for sy in (-1, 0, 1):
+            p = xtopo + L * np.array([sx, sy], dtype=float)
+            keep = np.all((p >= -margin) & (p < L + margin), axis=1)
+            pts.append(p[keep])
+            idx.append(np.nonzero(keep)[0])
+            shifts.append(np.tile([sx, sy], (int(keep.sum()), 1)))
+    pts = np.concatenate(pts)
+    idx = np.concatenate(idx)
+    shifts = np.concatenate(shifts).astype(np.int64)
+    simp = Delaunay(pts).simplices
+    ci = idx[simp]  # (M, 3) cell indices
+    cs = shifts[simp]  # (M, 3, 2)
+    # representative: the corner with the smallest (cell, shift) sits in the primary box
+    keys = ci * 9 + (cs[..., 0] + 1) * 3 + (cs[..., 1] + 1)
+    first = np.argmin(keys, axis=1)
+    rows = np.arange(len(simp))
+    keep = np.all(cs[rows, first] == 0, axis=1)
+    ci, cs = ci[keep], cs[keep]
+    # orient counter-clockwise (with the actual positions' orientation of the topology points)
+    p = xtopo[ci] + L * cs
+    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (
+        p[:, 2, 0] - p[:, 0, 0]
+    )
+    cw = cross < 0
+    ci[cw] = ci[cw][:, ::-1]
+    cs[cw] = cs[cw][:, ::-1]
+    cs = cs - cs[:, :1, :]
+    return np.ascontiguousarray(ci, dtype=np.int64), np.ascontiguousarray(cs, dtype=np.int64)
+
+
+def _tie_breaking_offsets(n: int, scale: float) -> np.ndarray:
+    """Deterministic tiny per-cell offsets, the same for every periodic image of a cell.
+
+    Used only to choose the topology of degenerate (co-circular) configurations, such as
+    a square lattice; geometry and forces always use the exact positions.
+    """
+    rng = np.random.default_rng(20180101)
+    return scale * rng.uniform(-1.0, 1.0, size=(n, 2))
+
+
+def build(x: np.ndarray, L: float) -> Topology:
+    """Periodic Delaunay triangulation of the points ``x`` (wrapped into [0, L)²).
+
+    Ghost images within a margin of the box edges are added and the margin is grown up to a
+    full 3×3 tiling until the result is a valid periodic triangulation (2N triangles, every
+    edge shared by two, all counter-clockwise, every edge locally Delaunay). Degenerate
+    inputs are retried with a deterministic symbolic tie-break. Raises ValueError when no
+    valid periodic triangulation exists (too few cells for the box).
+    """
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    n = x.shape[0]
+    spacing = L / np.sqrt(n)
+    margins = []
+    m = 4.0 * spacing
+    while m < L:
+        margins.append(m)
+        m *= 2.0
+    margins.append(L)
+    for tie_break in (0.0, 1e-9 * spacing):
+        xtopo = x if tie_break == 0.0 else x + _tie_breaking_offsets(n, tie_break)
+        for margin in margins:
+            tri, sh = _periodic_candidates(x, L, margin, xtopo)
+            if tri.shape[0] != 2 * n:
+                continue
+            adj = _adjacency(tri, sh)
+            if adj is None:
+                continue
+            topo = Topology(tri, sh, *adj)
+            if count_non_delaunay(x, L, topo.tri, topo.sh, topo.nbr, topo.opp) == 0:
+                return topo
+    raise ValueError(
+        f"no valid periodic Delaunay triangulation of these {n} cells in a box of side {L:g}; "
+        "use more cells (N >= 16 at unit density) or check for coincident positions"
+    )
+
+
+def canonical_triangles(topo: Topology, x: np.ndarray, L: float) -> set:
+    """Set of triangles as translation- and rotation-invariant tuples, for comparing two
+    triangulations of the same points given in possibly different periodic images ``x``:
+    (c0, c1, dx1, dy1, c2, dx2, dy2), shifts relative to corner 0 and to the wrapped
+    positions, rotated so that the tuple is smallest."""
+    w = np.floor(np.asarray(x) / L).astype(np.int64)
+    shw = topo.sh + w[topo.tri]
+    out = set()
+    for t in range(topo.tri.shape[0]):
+        best = None
+        for r in range(3):
+            order = [(r + k) % 3 for k in range(3)]
+            s0 = shw[t, order[0]]
+            key = (int(topo.tri[t, order[0]]),)
+            for k in order[1:]:
+                d = shw[t, k] - s0
+                key += (int(topo.tri[t, k]), int(d[0]), int(d[1]))
+            if best is None or key < best:
+                best = key
+        out.add(best)
+    return out

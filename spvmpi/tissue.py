@@ -1,0 +1,320 @@
+"""The user-facing tissue: N cell centres and polarities in a square periodic box.
+
+A thin layer over the kernels of :mod:`spvmpi.tessellation`, :mod:`spvmpi.geometry`,
+:mod:`spvmpi.forces` and :mod:`spvmpi.dynamics`. Units: length √A0, time 1/(μ K_A A0).
+"""
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+import numpy as np
+
+from . import dynamics, tessellation
+from .forces import energy as _energy
+from .forces import tissue_forces
+from .geometry import cell_shapes, circumcentres
+from .geometry import neighbor_counts as _neighbor_counts
+from .params import ModelParams
+
+#: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
+#: density has cells touching their own images)
+MIN_CELLS = 4
+
+
+class SimulationError(RuntimeError):
+    """The integration cannot go on (non-finite state, or a step too large)."""
+
+
+def _as_positions(positions, name="positions") -> np.ndarray:
+    arr = np.array(positions, dtype=np.float64, copy=True)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (N, 2), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.argwhere(~np.isfinite(arr))[0, 0])
+        raise ValueError(f"{name} must be finite; cell {bad} is {arr[bad].tolist()}")
+    return arr
+
+
+class Tissue:
+    """Cell centres ``positions`` (N, 2) and polarity angles ``theta`` (N,) in a periodic
+    square box of side ``box_size``.
+
+    Positions inside [0, L) are kept bit for bit; positions outside are wrapped into it.
+    ``theta=None`` draws uniform angles from ``numpy.random.default_rng(seed)``.
+    """
+
+    def __init__(self, positions, box_size, theta=None, seed=None):
+        x = _as_positions(positions)
+        n = x.shape[0]
+        if isinstance(box_size, bool) or not isinstance(box_size, (int, float, np.floating, np.integer)):
+            raise ValueError(f"box_size must be a real number, got {box_size!r}")
+        L = float(box_size)
+        if not math.isfinite(L) or L <= 0:
+            raise ValueError(f"box_size must be finite and > 0, got {box_size!r}")
+        if n < MIN_CELLS:
+            raise ValueError(f"too few cells for a periodic tessellation: N = {n} < {MIN_CELLS}")
+        outside = (x < 0.0) | (x >= L)
+        if outside.any():
+            x[outside] = np.mod(x[outside], L)
+            x[x >= L] -= L  # mod can round up to L
+        if theta is None:
+            th = np.random.default_rng(seed).uniform(-np.pi, np.pi, n)
+        else:
+            th = np.array(theta, dtype=np.float64, copy=True)
+            if th.shape != (n,):
+                raise ValueError(f"theta must have shape ({n},), got {th.shape}")
+            if not np.all(np.isfinite(th)):
+                raise ValueError("theta must be finite")
+        self._check_coincident(x, L)
+        self._x = x
+        self._img = np.zeros((n, 2), dtype=np.int64)
+        self._theta = th
+        self._L = L
+        self._topo = tessellation.build(x, L)
+        self.step = 0
+        self.counters = {"flips": 0, "substeps": 0, "rebuilds": 0}
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def random(cls, n_cells: int, seed=None, box_size: float | None = None) -> "Tissue":
+        """Uniformly random centres (a Poisson point set) and polarities; L = √N by default
+        (mean cell area 1)."""
+        if isinstance(n_cells, bool) or not isinstance(n_cells, (int, np.integer)):
+            raise ValueError(f"n_cells must be an integer, got {n_cells!r}")
+        if n_cells < MIN_CELLS:
+            raise ValueError(f"too few cells for a periodic tessellation: N = {n_cells} < {MIN_CELLS}")
+        L = math.sqrt(n_cells) if box_size is None else box_size
+        rng = np.random.default_rng(seed)
+        x = rng.uniform(0.0, L, size=(int(n_cells), 2))
+        th = rng.uniform(-np.pi, np.pi, int(n_cells))
+        return cls(x, L, theta=th)
+
+    @staticmethod
+    def _check_coincident(x, L):
+        from scipy.spatial import cKDTree
+
+        tol = 1e-9 * L / math.sqrt(len(x))
+        pairs = cKDTree(x, boxsize=L).query_pairs(tol, output_type="ndarray")
+        if len(pairs):
+            i, j = (int(v) for v in pairs[0])
+            raise ValueError(f"coincident cell centres: cells {i} and {j} are closer than {tol:.3g}")
+
+    # ------------------------------------------------------------------ state
+    @property
+    def n_cells(self) -> int:
+        return self._x.shape[0]
+
+    @property
+    def box_size(self) -> float:
+        return self._L
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Cell centres wrapped into [0, L)², (N, 2)."""
+        x = np.mod(self._x, self._L)
+        x[x >= self._L] -= self._L
+        return x
+
+    @property
+    def unwrapped_positions(self) -> np.ndarray:
+        """Continuous trajectories of the centres (for displacements and MSDs), (N, 2)."""
+        return self._x + self._L * self._img
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Polarity angles, unwrapped (never reduced modulo 2π), (N,)."""
+        return self._theta.copy()
+
+    @property
+    def topology(self) -> tessellation.Topology:
+        return self._topo
+
+    def state(self) -> dict:
+        """Everything needed for a bit-identical continuation (see :meth:`from_state`)."""
+        t = self._topo
+        return {
+            "x": self._x.copy(), "img": self._img.copy(), "theta": self._theta.copy(),
+            "box_size": np.float64(self._L), "step": np.int64(self.step),
+            "tri": t.tri.copy(), "sh": t.sh.copy(), "nbr": t.nbr.copy(), "opp": t.opp.copy(),
+            "counters": np.array([self.counters[k] for k in ("flips", "substeps", "rebuilds")],
+                                 dtype=np.int64),
+        }
+
+    @classmethod
+    def from_state(cls, state: dict) -> "Tissue":
+        self = cls.__new__(cls)
+        self._x = np.array(state["x"], dtype=np.float64)
+        self._img = np.array(state["img"], dtype=np.int64)
+        self._theta = np.array(state["theta"], dtype=np.float64)
+        self._L = float(state["box_size"])
+        self._topo = tessellation.Topology(
+            *(np.ascontiguousarray(state[k], dtype=np.int64) for k in ("tri", "sh", "nbr", "opp"))
+        )
+        self.step = int(state["step"])
+        c = np.asarray(state["counters"], dtype=np.int64)
+        self.counters = {"flips": int(c[0]), "substeps": int(c[1]), "rebuilds": int(c[2])}
+        return self
+
+    # ------------------------------------------------------------------ geometry
+    def _geometry(self):
+        T = self._topo.tri.shape[0]
+        n = self.n_cells
+        d = np.empty((T, 3, 2))
+        circumcentres(self._x, self._L, self._topo.tri, self._topo.sh, d)
+        area = np.empty(n)
+        perim = np.empty(n)
+        unit = np.empty((T, 3, 2))
+        cell_shapes(self._topo.tri, self._topo.nbr, self._topo.opp, d, area, perim, unit)
+        return d, area, perim, unit
+
+    def areas(self) -> np.ndarray:
+        """Voronoi cell areas A_i (units A0); Σ A_i = L²."""
+        return self._geometry()[1]
+
+    def perimeters(self) -> np.ndarray:
+        """Voronoi cell perimeters P_i (units √A0)."""
+        return self._geometry()[2]
+
+    def neighbor_counts(self) -> np.ndarray:
+        """Number of neighbours (polygon sides) of each cell; Σ = 6N."""
+        return _neighbor_counts(self._topo.tri, self.n_cells)
+
+    def shape_index(self) -> float:
+        """Mean cell shape index q = ⟨P_i/√A_i⟩ (Methods)."""
+        _, a, p, _ = self._geometry()
+        return float(np.mean(p / np.sqrt(a)))
+
+    def energy(self, params: ModelParams) -> float:
+        """Tissue energy E = Σ K_A(A − A0)² + K_P(P − P0)² (Eq. 1), units K_A A0²."""
+        _, a, p, _ = self._geometry()
+        return float(_energy(a, p, params.KA, params.KP, params.A0, params.P0))
+
+    def forces(self, params: ModelParams) -> np.ndarray:
+        """F_i = −∇_i E (N, 2), units K_A A0^{3/2}, from the analytic vertex Jacobians."""
+        d, a, p, unit = self._geometry()
+        F = np.zeros((self.n_cells, 2))
+        t = self._topo
+        tissue_forces(self._x, self._L, t.tri, t.sh, t.nbr, t.opp, d, a, p, unit,
+                      params.KA, params.KP, params.A0, params.P0, F)
+        return F
+
+    def velocities(self, params: ModelParams) -> np.ndarray:
+        """v_i = v0 n_i + μ F_i (Eq. 2), (N, 2)."""
+        n = np.stack([np.cos(self._theta), np.sin(self._theta)], axis=1)
+        return params.v0 * n + params.mu * self.forces(params)
+
+    # ------------------------------------------------------------------ dynamics
+    def _rebuild(self):
+        t = self._topo
+        tessellation.wrap_into_box(self._x, self._img, self._L, t.tri, t.sh)
+        self._topo = tessellation.build(self._x, self._L)
+        self.counters["rebuilds"] += 1
+
+    def advance(self, params: ModelParams, steps: int, dt: float = 0.01, seed=None, rng=None,
+                scheme: str = "euler", series_every: int = 0,
+                series: Iterable[str] = dynamics.SERIES, frame_steps=None) -> dict:
+        """Integrate ``steps`` steps of length ``dt`` in place (see :mod:`spvmpi.dynamics`).
+
+        ``rng`` is a ``numpy.random.Generator`` used and advanced in place; without it one is
+        made from ``seed``. ``series_every=k`` records the named ``series`` at every step s
+        with s % k == 0; ``frame_steps`` lists absolute steps at which unwrapped positions and
+        θ are stored. Returns a dict of arrays (see docs/ARCHITECTURE.md).
+        """
+        if not isinstance(params, ModelParams):
+            raise ValueError("params must be a spvmpi.ModelParams")
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise ValueError(f"steps must be an integer >= 0, got {steps!r}")
+        if not isinstance(dt, (int, float, np.floating)) or not math.isfinite(dt) or dt <= 0:
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        if scheme not in dynamics.SCHEMES:
+            raise ValueError(f"scheme must be one of {sorted(dynamics.SCHEMES)}, got {scheme!r}")
+        if isinstance(series_every, bool) or not isinstance(series_every, (int, np.integer)) or series_every < 0:
+            raise ValueError(f"series_every must be an integer >= 0, got {series_every!r}")
+        series = tuple(series)
+        unknown = [s for s in series if s not in dynamics.SERIES]
+        if unknown:
+            raise ValueError(f"unknown series {unknown}; choose from {list(dynamics.SERIES)}")
+        if rng is None:
+            rng = np.random.default_rng(seed)
+        s0 = self.step
+        n = self.n_cells
+        # records due in [s0, s0 + steps)
+        if series_every > 0 and series:
+            first = -(-s0 // series_every) * series_every
+            n_series = max(0, -(-(s0 + steps - first) // series_every)) if first < s0 + steps else 0
+        else:
+            n_series = 0
+        if frame_steps is None:
+            fsteps = np.zeros(0, dtype=np.int64)
+        else:
+            fsteps = np.unique(np.asarray(frame_steps, dtype=np.int64))
+        fsteps = fsteps[(fsteps >= s0) & (fsteps < s0 + steps)]
+        rec_flags = np.array([name in series for name in dynamics.SERIES], dtype=np.bool_)
+        series_steps = np.zeros(n_series, dtype=np.int64)
+        series_out = np.full((n_series, len(dynamics.SERIES)), np.nan)
+        frame_pos = np.zeros((len(fsteps), n, 2))
+        frame_theta = np.zeros((len(fsteps), n))
+        prm = np.array([params.v0, params.mu, params.J, params.Dr, params.KA, params.KP,
+                        params.A0, params.P0], dtype=np.float64)
+        T = self._topo.tri.shape[0]
+        work = dict(
+            d=np.empty((T, 3, 2)), area=np.empty(n), perim=np.empty(n), unit=np.empty((T, 3, 2)),
+            F=np.zeros((n, 2)), v=np.zeros((n, 2)), xold=np.empty((n, 2)), delta=np.empty((n, 2)),
+            stack=np.empty(8 * T, dtype=np.int64), v2=np.zeros((n, 2)), theta2=np.zeros(n),
+            noise=np.zeros(n),
+        )
+        counts = np.zeros(2, dtype=np.int64)
+        done = ns = nf = 0
+        reuse_noise = False
+        code = dynamics.SCHEMES[scheme]
+        se = int(series_every) if n_series else 0
+        while done < steps:
+            t = self._topo
+            status, k, dns, dnf = dynamics.run_steps(
+                self._x, self._img, self._theta, self._L, t.tri, t.sh, t.nbr, t.opp, prm,
+                float(dt), code, self.step, steps - done, rng, se, rec_flags,
+                series_steps[ns:], series_out[ns:], fsteps, frame_pos[nf:], frame_theta[nf:],
+                counts, work["d"], work["area"], work["perim"], work["unit"], work["F"],
+                work["v"], work["xold"], work["delta"], work["stack"], work["v2"],
+                work["theta2"], work["noise"], reuse_noise,
+            )
+            done += k
+            self.step += k
+            ns += dns
+            nf += dnf
+            reuse_noise = False
+            if status == tessellation.STATUS_OK:
+                continue
+            if status in (tessellation.STATUS_INVERTED, tessellation.STATUS_FLIP_FAILED):
+                self._rebuild()
+            elif status == dynamics.STATUS_PREDICTOR_FAILED:
+                self._rebuild()
+                reuse_noise = True
+            elif status == dynamics.STATUS_NONFINITE:
+                self._finish_counters(counts)
+                raise SimulationError(
+                    f"non-finite velocity at step {self.step}: the integration diverged "
+                    f"(reduce dt = {dt:g}, or check the stiffness K_A = {params.KA:g}, K_P = {params.KP:g})")
+            elif status == dynamics.STATUS_TOO_FAST:
+                self._finish_counters(counts)
+                vmax = float(np.max(np.hypot(work['v'][:, 0], work['v'][:, 1])))
+                raise SimulationError(
+                    f"refused: at step {self.step} a cell would move {vmax * dt:.3g} √A0 in one step "
+                    f"(> {dynamics.MAX_STEP_DISPLACEMENT} √A0, one cell size); reduce dt = {dt:g}")
+            else:  # pragma: no cover
+                raise SimulationError(f"unknown status {status}")
+        self._finish_counters(counts)
+        out = {"series_step": series_steps[:ns]}
+        for j, name in enumerate(dynamics.SERIES):
+            if name in series and n_series:
+                out[name] = series_out[:ns, j].copy()
+        out["frame_step"] = fsteps[:nf]
+        out["frame_positions"] = frame_pos[:nf]
+        out["frame_theta"] = frame_theta[:nf]
+        return out
+
+    def _finish_counters(self, counts):
+        self.counters["flips"] += int(counts[0])
+        self.counters["substeps"] += int(counts[1])
+        counts[:] = 0
