@@ -43,11 +43,15 @@ SERIES = ("phi", "q", "energy", "speed")
 STATUS_NONFINITE = 10
 STATUS_TOO_FAST = 11
 STATUS_PREDICTOR_FAILED = 12
-#: largest displacement of a cell in one step, in units of √A0, before the run is refused
-MAX_STEP_DISPLACEMENT = 1.0
+#: default largest displacement of a cell in one step (units √A0): a step that would move
+#: some cell further has its positions integrated as 2^k shorter Euler sub-steps (counted
+#: as ``split_steps``); needing more than 1024 sub-steps refuses the run. Such stiff moments
+#: happen when two cell centres come very close (forces grow like 1/distance).
+SPLIT_DISPLACEMENT = 0.5
+MAX_SPLIT = 1024
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _velocities(x, theta, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, prm):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions."""
     v0, mu, J, Dr, KA, KP, A0, P0 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
@@ -62,7 +66,7 @@ def _velocities(x, theta, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, prm)
         v[i, 1] = v0 * np.sin(theta[i]) + mu * F[i, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sin_misalignment(theta_i, vx, vy):
     """sin(θ − φ) with φ = arg v, without evaluating φ; 0 when v = 0."""
     s = np.sqrt(vx * vx + vy * vy)
@@ -71,7 +75,7 @@ def _sin_misalignment(theta_i, vx, vy):
     return (np.sin(theta_i) * vx - np.cos(theta_i) * vy) / s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _exact_relaxation(theta_i, vx, vy, decay):
     """θ after exact relaxation of ∂t ψ = −J sin ψ over one step (decay = e^{−J dt})."""
     if vx == 0.0 and vy == 0.0:
@@ -85,7 +89,34 @@ def _exact_relaxation(theta_i, vx, vy, decay):
     return theta_i + (new - psi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _split_positions(x, xold, theta0, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, v2,
+                     delta, stack, counts, prm, dt, m):
+    """Move the positions through m Euler sub-steps of dt/m; the first uses the velocities
+    ``v`` already computed, the others re-evaluate them at fixed polarity ``theta0``."""
+    n = x.shape[0]
+    h = dt / m
+    for j in range(m):
+        if j > 0:
+            _velocities(x, theta0, L, tri, sh, nbr, opp, d, area, perim, unit, F, v2, prm)
+        for i in range(n):
+            xold[i, 0] = x[i, 0]
+            xold[i, 1] = x[i, 1]
+            if j == 0:
+                delta[i, 0] = h * v[i, 0]
+                delta[i, 1] = h * v[i, 1]
+            else:
+                delta[i, 0] = h * v2[i, 0]
+                delta[i, 1] = h * v2[i, 1]
+        if not np.isfinite(delta).all():
+            return STATUS_NONFINITE
+        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
+        if status != STATUS_OK:
+            return status
+    return STATUS_OK
+
+
+@njit(cache=True, error_model="numpy")
 def _record_series(s_idx, series_out, rec, area, perim, v, prm):
     n = area.shape[0]
     if rec[0]:
@@ -111,15 +142,16 @@ def _record_series(s_idx, series_out, rec, area, perim, v, prm):
         series_out[s_idx, 3] = ss / n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_steps(
     x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nsteps, rng,
     series_every, rec, series_steps, series_out, frame_steps, frame_pos, frame_theta, counts,
-    d, area, perim, unit, F, v, xold, delta, stack, v2, theta2, noise, reuse_noise,
+    d, area, perim, unit, F, v, xold, delta, stack, v2, theta2, noise, reuse_noise, split_disp,
 ):
     """Integrate ``nsteps`` steps in place. Returns (status, steps_done, n_series, n_frames).
 
-    ``prm`` = (v0, μ, J, D_r, K_A, K_P, A0, P0); ``counts`` accumulates (flips, sub-steps).
+    ``prm`` = (v0, μ, J, D_r, K_A, K_P, A0, P0); ``counts`` accumulates (flips, topological
+    sub-steps, split steps).
     On a non-OK status the step that failed has been completed except for its topology
     (the caller rebuilds the triangulation and continues) or, for STATUS_NONFINITE and
     STATUS_TOO_FAST, nothing of it was applied.
@@ -168,8 +200,35 @@ def run_steps(
                 maxd2 = d2
         if not np.isfinite(maxd2):
             return STATUS_NONFINITE, k, ns_k, nf_k
-        if maxd2 > MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT:
-            return STATUS_TOO_FAST, k, ns_k, nf_k
+        m = 1
+        if maxd2 > split_disp * split_disp:
+            # a stiff moment (e.g. two centres very close): integrate the positions of this
+            # step as m Euler sub-steps of dt/m with re-evaluated forces, θ held at its
+            # start-of-step value; refuse if even 1024 sub-steps are not enough
+            ratio = np.sqrt(maxd2) / split_disp
+            while m < ratio:
+                m *= 2
+            if m > MAX_SPLIT:
+                return STATUS_TOO_FAST, k, ns_k, nf_k
+        if m > 1:
+            counts[2] += 1
+            for i in range(n):
+                theta2[i] = theta[i]
+            status = _split_positions(x, xold, theta2, L, tri, sh, nbr, opp, d, area, perim,
+                                      unit, F, v, v2, delta, stack, counts, prm, dt, m)
+            if status == STATUS_NONFINITE:
+                return status, k, ns_k, nf_k
+            for i in range(n):
+                if J != 0.0:
+                    if scheme == 1:
+                        theta[i] = _exact_relaxation(theta[i], v[i, 0], v[i, 1], decay)
+                    else:
+                        theta[i] -= J * dt * _sin_misalignment(theta[i], v[i, 0], v[i, 1])
+                if Dr > 0.0:
+                    theta[i] += noise[i]
+            if status != STATUS_OK:  # topology lost mid-split: rebuild, skip the rest
+                return status, k + 1, ns, nf
+            continue
         if scheme == 2:
             # predictor: Euler in r and θ, same Gaussian increments as the corrector
             for i in range(n):

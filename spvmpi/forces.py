@@ -20,7 +20,7 @@ from numba import njit
 from .tessellation import corner_vector
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def energy(area, perim, KA, KP, A0, P0):
     """E = Σ K_A (A − A0)² + K_P (P − P0)²."""
     e = 0.0
@@ -31,7 +31,7 @@ def energy(area, perim, KA, KP, A0, P0):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, edge_unit, KA, KP, A0, P0, F):
     """Fill F (N, 2) with −∇E. Needs d, area, perim and edge_unit from
     :func:`spvmpi.geometry.circumcentres` and :func:`spvmpi.geometry.cell_shapes`."""

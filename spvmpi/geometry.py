@@ -17,7 +17,7 @@ from numba import njit
 from .tessellation import corner_vector
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def circumcentres(x, L, tri, sh, d):
     """Fill ``d[t, a] = h_t − r_{t,a}`` for every triangle (h_t the circumcentre).
 
@@ -40,7 +40,7 @@ def circumcentres(x, L, tri, sh, d):
         d[t, 2, 1] = uy - cy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cell_shapes(tri, nbr, opp, d, area, perim, edge_unit):
     """Areas, perimeters and the unit vector of each Voronoi edge.
 
@@ -72,7 +72,7 @@ def cell_shapes(tri, nbr, opp, d, area, perim, edge_unit):
                 edge_unit[t, a, 1] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def neighbor_counts(tri, n):
     """Number of Voronoi sides of each cell (= Delaunay triangles around it); Σ = 6N."""
     out = np.zeros(n, dtype=np.int64)

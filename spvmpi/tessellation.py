@@ -55,7 +55,7 @@ class Topology:
 # --------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def corner_vector(x, L, tri, sh, t, a):
     """Vector from corner 0 to corner a of triangle t (in t's frame)."""
     i0 = tri[t, 0]
@@ -65,52 +65,50 @@ def corner_vector(x, L, tri, sh, t, a):
     return dx, dy
 
 
-@njit(cache=True)
-def all_positive(x, L, tri, sh):
-    """True when every triangle is counter-clockwise (no inversion)."""
-    for t in range(tri.shape[0]):
-        bx, by = corner_vector(x, L, tri, sh, t, 1)
-        cx, cy = corner_vector(x, L, tri, sh, t, 2)
-        if bx * cy - by * cx <= 0.0:
-            return False
-    return True
-
-
-@njit(cache=True)
-def incircle(x, L, tri, sh, nbr, opp, t, a):
-    """In-circle margin of edge (t, a): > 0 when the far vertex of the neighbour lies
-    inside the circumcircle of t (the edge is not locally Delaunay).
-
-    Returns det / scale² with the standard 3×3 in-circle determinant evaluated relative to
-    the tested point, so the result is dimensionless.
-    """
+@njit(cache=True, error_model="numpy")
+def _far_vertex(x, L, tri, sh, nbr, opp, t, a):
+    """Position of the vertex across edge (t, a), relative to corner 0 of t (t's frame)."""
     tn = nbr[t, a]
     b = opp[t, a]
     a1 = (a + 1) % 3
     b2 = (b + 2) % 3
     # translation (in box units) from tn's frame to t's frame, via the shared corner
-    tx = sh[t, a1, 0] - sh[tn, b2, 0]
-    ty = sh[t, a1, 1] - sh[tn, b2, 1]
+    tx = sh[t, a1, 0] - sh[tn, b2, 0] + sh[tn, b, 0] - sh[t, 0, 0]
+    ty = sh[t, a1, 1] - sh[tn, b2, 1] + sh[tn, b, 1] - sh[t, 0, 1]
     i0 = tri[t, 0]
     q = tri[tn, b]
-    px = x[q, 0] - x[i0, 0] + L * (sh[tn, b, 0] + tx - sh[t, 0, 0])
-    py = x[q, 1] - x[i0, 1] + L * (sh[tn, b, 1] + ty - sh[t, 0, 1])
-    bx, by = corner_vector(x, L, tri, sh, t, 1)
-    cx, cy = corner_vector(x, L, tri, sh, t, 2)
-    ax_, ay_ = -px, -py
+    return x[q, 0] - x[i0, 0] + L * tx, x[q, 1] - x[i0, 1] + L * ty
+
+
+@njit(cache=True, error_model="numpy")
+def _incircle_margin(px, py, bx, by, cx, cy):
+    """In-circle determinant of the point p against the counter-clockwise triangle
+    (0, b, c), minus the tolerance: > 0 when p lies strictly inside the circumcircle."""
+    ax_ = -px
+    ay_ = -py
     bx -= px
     by -= py
     cx -= px
     cy -= py
     a2 = ax_ * ax_ + ay_ * ay_
-    b2_ = bx * bx + by * by
+    b2 = bx * bx + by * by
     c2 = cx * cx + cy * cy
-    det = a2 * (bx * cy - by * cx) + b2_ * (cx * ay_ - cy * ax_) + c2 * (ax_ * by - ay_ * bx)
-    scale = a2 + b2_ + c2
-    return det / (scale * scale)
+    det = a2 * (bx * cy - by * cx) + b2 * (cx * ay_ - cy * ax_) + c2 * (ax_ * by - ay_ * bx)
+    scale = a2 + b2 + c2
+    return det - INCIRCLE_RTOL * scale * scale
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def incircle(x, L, tri, sh, nbr, opp, t, a):
+    """In-circle margin of edge (t, a): > 0 when the far vertex of the neighbour lies inside
+    the circumcircle of t by more than the tolerance (the edge is not locally Delaunay)."""
+    px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
+    bx, by = corner_vector(x, L, tri, sh, t, 1)
+    cx, cy = corner_vector(x, L, tri, sh, t, 2)
+    return _incircle_margin(px, py, bx, by, cx, cy)
+
+
+@njit(cache=True, error_model="numpy")
 def _flip(tri, sh, nbr, opp, t, a):
     """Flip the edge opposite corner a of triangle t. Returns False if the flip is not
     possible in this periodic configuration (a neighbour is t or its partner)."""
@@ -191,49 +189,71 @@ def _flip(tri, sh, nbr, opp, t, a):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lawson(x, L, tri, sh, nbr, opp, stack):
-    """Restore the Delaunay property by edge flips; the triangulation must be valid
-    (all triangles counter-clockwise). Returns the number of flips, or −1 if a flip
-    was impossible. ``stack`` is scratch space of length ≥ 4·T."""
+    """Restore the Delaunay property by Lawson edge flips.
+
+    One sweep tests every triangle's orientation and every edge once (from its lower-index
+    triangle) and records the failing edges; nothing is changed if a triangle is inverted
+    (returns −2, the caller sub-steps). Otherwise the recorded edges are flipped and the
+    triangles the flips create are re-tested until every edge is locally Delaunay. Returns
+    the number of flips, or −1 if a flip was impossible. ``stack``: scratch, length ≥ 8·T.
+    """
     T = tri.shape[0]
-    flips = 0
-    top = 0
-    # first sweep: every edge once, from its lower-index triangle
+    nflag = 0
     for t in range(T):
+        bx, by = corner_vector(x, L, tri, sh, t, 1)
+        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        if bx * cy - by * cx <= 0.0:
+            return -2
         for a in range(3):
-            tn = nbr[t, a]
-            if tn < t:
+            if nbr[t, a] < t:
                 continue
-            if incircle(x, L, tri, sh, nbr, opp, t, a) > INCIRCLE_RTOL:
-                if not _flip(tri, sh, nbr, opp, t, a):
+            px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
+            if _incircle_margin(px, py, bx, by, cx, cy) > 0.0:
+                if nflag + 2 > stack.shape[0] // 2:
                     return -1
-                flips += 1
-                stack[top] = t
-                stack[top + 1] = tn
-                top += 2
-    # then re-test the triangles that flips created until none fails
-    while top > 0:
-        top -= 1
-        t = stack[top]
-        for a in range(3):
-            if incircle(x, L, tri, sh, nbr, opp, t, a) > INCIRCLE_RTOL:
-                tn = nbr[t, a]
-                if not _flip(tri, sh, nbr, opp, t, a):
-                    return -1
-                flips += 1
-                if top + 2 > stack.shape[0]:
-                    return -1
-                stack[top] = t
-                stack[top + 1] = tn
-                top += 2
-                break
-        if flips > 50 * T:
+                stack[nflag] = t
+                stack[nflag + 1] = a
+                nflag += 2
+    if nflag == 0:
+        return 0
+    flips = 0
+    base = stack.shape[0] // 2  # work stack of triangles to re-test lives above this
+    for j in range(0, nflag, 2):
+        t = stack[j]
+        a = stack[j + 1]
+        if incircle(x, L, tri, sh, nbr, opp, t, a) <= 0.0:
+            continue
+        tn = nbr[t, a]
+        if not _flip(tri, sh, nbr, opp, t, a):
             return -1
+        flips += 1
+        top = base
+        stack[top] = t
+        stack[top + 1] = tn
+        top += 2
+        while top > base:
+            top -= 1
+            u = stack[top]
+            for e in range(3):
+                if incircle(x, L, tri, sh, nbr, opp, u, e) > 0.0:
+                    un = nbr[u, e]
+                    if not _flip(tri, sh, nbr, opp, u, e):
+                        return -1
+                    flips += 1
+                    if top + 2 > stack.shape[0]:
+                        return -1
+                    stack[top] = u
+                    stack[top + 1] = un
+                    top += 2
+                    break
+            if flips > 50 * T:
+                return -1
     return flips
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts):
     """Move the cells to ``xold + delta`` and keep the triangulation Delaunay.
 
@@ -258,8 +278,8 @@ def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts):
             for i in range(n):
                 x[i, 0] = xold[i, 0] + f * delta[i, 0]
                 x[i, 1] = xold[i, 1] + f * delta[i, 1]
-        if all_positive(x, L, tri, sh):
-            nf = lawson(x, L, tri, sh, nbr, opp, stack)
+        nf = lawson(x, L, tri, sh, nbr, opp, stack)
+        if nf != -2:
             if nf < 0:
                 for i in range(n):
                     x[i, 0] = xold[i, 0] + delta[i, 0]
@@ -282,7 +302,7 @@ def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts):
     return STATUS_OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_into_box(x, img, L, tri, sh):
     """Wrap positions into [0, L)² and carry the image counts into ``img`` (so that
     ``x + L*img`` is unchanged) and the triangle shifts (so that the geometry is unchanged).
@@ -319,7 +339,7 @@ def wrap_into_box(x, img, L, tri, sh):
             sh[t, a, 1] -= s0y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def count_non_delaunay(x, L, tri, sh, nbr, opp):
     """Number of edges violating the empty-circumcircle test (beyond the tolerance) plus
     the number of clockwise triangles. Zero for a valid Delaunay triangulation."""
@@ -330,7 +350,7 @@ def count_non_delaunay(x, L, tri, sh, nbr, opp):
         if bx * cy - by * cx <= 0.0:
             bad += 1
         for a in range(3):
-            if incircle(x, L, tri, sh, nbr, opp, t, a) > INCIRCLE_RTOL:
+            if incircle(x, L, tri, sh, nbr, opp, t, a) > 0.0:
                 bad += 1
     return bad
 

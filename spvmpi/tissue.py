@@ -21,6 +21,11 @@ from .params import ModelParams
 #: density has cells touching their own images)
 MIN_CELLS = 4
 
+#: topology and integration counters kept by every tissue: Lawson edge flips, topological
+#: sub-steps (a move split so that no triangle inverts), full rebuilds from scipy, and
+#: split steps (a stiff step integrated as shorter Euler sub-steps, see spvmpi.dynamics)
+COUNTERS = ("flips", "substeps", "rebuilds", "split_steps")
+
 
 class SimulationError(RuntimeError):
     """The integration cannot go on (non-finite state, or a step too large)."""
@@ -73,7 +78,7 @@ class Tissue:
         self._L = L
         self._topo = tessellation.build(x, L)
         self.step = 0
-        self.counters = {"flips": 0, "substeps": 0, "rebuilds": 0}
+        self.counters = {"flips": 0, "substeps": 0, "rebuilds": 0, "split_steps": 0}
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -137,7 +142,7 @@ class Tissue:
             "x": self._x.copy(), "img": self._img.copy(), "theta": self._theta.copy(),
             "box_size": np.float64(self._L), "step": np.int64(self.step),
             "tri": t.tri.copy(), "sh": t.sh.copy(), "nbr": t.nbr.copy(), "opp": t.opp.copy(),
-            "counters": np.array([self.counters[k] for k in ("flips", "substeps", "rebuilds")],
+            "counters": np.array([self.counters[k] for k in COUNTERS],
                                  dtype=np.int64),
         }
 
@@ -153,7 +158,7 @@ class Tissue:
         )
         self.step = int(state["step"])
         c = np.asarray(state["counters"], dtype=np.int64)
-        self.counters = {"flips": int(c[0]), "substeps": int(c[1]), "rebuilds": int(c[2])}
+        self.counters = {k: int(v) for k, v in zip(COUNTERS, c)}
         return self
 
     # ------------------------------------------------------------------ geometry
@@ -213,13 +218,16 @@ class Tissue:
 
     def advance(self, params: ModelParams, steps: int, dt: float = 0.01, seed=None, rng=None,
                 scheme: str = "euler", series_every: int = 0,
-                series: Iterable[str] = dynamics.SERIES, frame_steps=None) -> dict:
+                series: Iterable[str] = dynamics.SERIES, frame_steps=None,
+                split_displacement: float = dynamics.SPLIT_DISPLACEMENT) -> dict:
         """Integrate ``steps`` steps of length ``dt`` in place (see :mod:`spvmpi.dynamics`).
 
         ``rng`` is a ``numpy.random.Generator`` used and advanced in place; without it one is
         made from ``seed``. ``series_every=k`` records the named ``series`` at every step s
         with s % k == 0; ``frame_steps`` lists absolute steps at which unwrapped positions and
-        θ are stored. Returns a dict of arrays (see docs/ARCHITECTURE.md).
+        θ are stored. A step that would move a cell by more than ``split_displacement``
+        (√A0) integrates its positions as shorter sub-steps (``counters["split_steps"]``).
+        Returns a dict of arrays (see docs/ARCHITECTURE.md).
         """
         if not isinstance(params, ModelParams):
             raise ValueError("params must be a spvmpi.ModelParams")
@@ -231,6 +239,8 @@ class Tissue:
             raise ValueError(f"scheme must be one of {sorted(dynamics.SCHEMES)}, got {scheme!r}")
         if isinstance(series_every, bool) or not isinstance(series_every, (int, np.integer)) or series_every < 0:
             raise ValueError(f"series_every must be an integer >= 0, got {series_every!r}")
+        if not isinstance(split_displacement, (int, float)) or not split_displacement > 0:
+            raise ValueError(f"split_displacement must be > 0, got {split_displacement!r}")
         series = tuple(series)
         unknown = [s for s in series if s not in dynamics.SERIES]
         if unknown:
@@ -264,7 +274,7 @@ class Tissue:
             stack=np.empty(8 * T, dtype=np.int64), v2=np.zeros((n, 2)), theta2=np.zeros(n),
             noise=np.zeros(n),
         )
-        counts = np.zeros(2, dtype=np.int64)
+        counts = np.zeros(3, dtype=np.int64)
         done = ns = nf = 0
         reuse_noise = False
         code = dynamics.SCHEMES[scheme]
@@ -277,7 +287,7 @@ class Tissue:
                 series_steps[ns:], series_out[ns:], fsteps, frame_pos[nf:], frame_theta[nf:],
                 counts, work["d"], work["area"], work["perim"], work["unit"], work["F"],
                 work["v"], work["xold"], work["delta"], work["stack"], work["v2"],
-                work["theta2"], work["noise"], reuse_noise,
+                work["theta2"], work["noise"], reuse_noise, float(split_displacement),
             )
             done += k
             self.step += k
@@ -300,8 +310,9 @@ class Tissue:
                 self._finish_counters(counts)
                 vmax = float(np.max(np.hypot(work['v'][:, 0], work['v'][:, 1])))
                 raise SimulationError(
-                    f"refused: at step {self.step} a cell would move {vmax * dt:.3g} √A0 in one step "
-                    f"(> {dynamics.MAX_STEP_DISPLACEMENT} √A0, one cell size); reduce dt = {dt:g}")
+                    f"refused: at step {self.step} a cell would move {vmax * dt:.3g} √A0 in one step, "
+                    f"more than {dynamics.MAX_SPLIT} sub-steps of {split_displacement} √A0 can follow; "
+                    f"reduce dt = {dt:g}")
             else:  # pragma: no cover
                 raise SimulationError(f"unknown status {status}")
         self._finish_counters(counts)
@@ -317,4 +328,5 @@ class Tissue:
     def _finish_counters(self, counts):
         self.counters["flips"] += int(counts[0])
         self.counters["substeps"] += int(counts[1])
+        self.counters["split_steps"] += int(counts[2])
         counts[:] = 0
