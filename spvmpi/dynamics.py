@@ -51,28 +51,58 @@ SPLIT_DISPLACEMENT = 0.5
 MAX_SPLIT = 1024
 
 
+def make_workspace(n: int, n_triangles: int):
+    """Scratch arrays of the step loop, as one tuple (see :func:`run_steps`)."""
+    T = n_triangles
+    return (
+        np.empty((T, 3, 2)),  # d: vertex − cell-centre vectors
+        np.empty(n),  # area
+        np.empty(n),  # perimeter
+        np.empty((T, 3, 2)),  # unit vectors of the Voronoi edges
+        np.zeros((n, 2)),  # F
+        np.zeros((n, 2)),  # v
+        np.zeros((n, 2)),  # v2 (second stage)
+        np.empty((n, 2)),  # xold
+        np.empty((n, 2)),  # delta
+        np.empty(8 * T, dtype=np.int64),  # Lawson stack
+        np.zeros(n),  # theta2 (second stage / start of step)
+        np.zeros(n),  # noise
+        np.empty(n),  # ca
+        np.empty(n),  # cp
+        np.empty((n, 2)),  # pol = (cos θ, sin θ)
+        np.empty((n, 2)),  # pol2
+    )
+
+
 @njit(cache=True, error_model="numpy")
-def _velocities(x, theta, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, prm):
-    """Geometry, forces and velocities v = v0 n + μ F at the current positions."""
-    v0, mu, J, Dr, KA, KP, A0, P0 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
+def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol):
+    """Geometry, forces and velocities v = v0 n + μ F at the current positions (Eq. 2);
+    ``pol`` receives n = (cos θ, sin θ)."""
+    d, area, perim, unit, F = w[0], w[1], w[2], w[3], w[4]
+    ca, cp = w[12], w[13]
+    v0, mu, KA, KP, A0, P0 = prm[0], prm[1], prm[4], prm[5], prm[6], prm[7]
     circumcentres(x, L, tri, sh, d)
     cell_shapes(tri, nbr, opp, d, area, perim, unit)
     if KA != 0.0 or KP != 0.0:
-        tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, unit, KA, KP, A0, P0, F)
+        tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, unit, KA, KP, A0, P0, F, ca, cp)
     else:
         F[:] = 0.0
     for i in range(x.shape[0]):
-        v[i, 0] = v0 * np.cos(theta[i]) + mu * F[i, 0]
-        v[i, 1] = v0 * np.sin(theta[i]) + mu * F[i, 1]
+        c = np.cos(theta[i])
+        s = np.sin(theta[i])
+        pol[i, 0] = c
+        pol[i, 1] = s
+        v[i, 0] = v0 * c + mu * F[i, 0]
+        v[i, 1] = v0 * s + mu * F[i, 1]
 
 
 @njit(cache=True, error_model="numpy")
-def _sin_misalignment(theta_i, vx, vy):
-    """sin(θ − φ) with φ = arg v, without evaluating φ; 0 when v = 0."""
+def _sin_misalignment(cos_t, sin_t, vx, vy):
+    """sin(θ − φ) from (cos θ, sin θ) and v, φ = arg v, without evaluating φ; 0 when v = 0."""
     s = np.sqrt(vx * vx + vy * vy)
     if s == 0.0:
         return 0.0
-    return (np.sin(theta_i) * vx - np.cos(theta_i) * vy) / s
+    return (sin_t * vx - cos_t * vy) / s
 
 
 @njit(cache=True, error_model="numpy")
@@ -82,32 +112,42 @@ def _exact_relaxation(theta_i, vx, vy, decay):
         return theta_i
     phi = np.arctan2(vy, vx)
     psi = theta_i - phi
-    psi = psi - 2.0 * np.pi * np.floor((psi + np.pi) / (2.0 * np.pi))  # (−π, π]
-    if psi >= np.pi:
-        psi -= 2.0 * np.pi
+    psi = psi - 2.0 * np.pi * np.floor((psi + np.pi) / (2.0 * np.pi))  # [−π, π)
     new = 2.0 * np.arctan(np.tan(0.5 * psi) * decay)
     return theta_i + (new - psi)
 
 
 @njit(cache=True, error_model="numpy")
-def _split_positions(x, xold, theta0, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, v2,
-                     delta, stack, counts, prm, dt, m):
+def _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme):
+    """θ update of one step from the start-of-step velocities (Eq. 3): explicit Euler
+    (``euler``) or exact relaxation at frozen φ (``exact_align``), then the noise."""
+    for i in range(theta.shape[0]):
+        if J != 0.0:
+            if scheme == 1:
+                theta[i] = _exact_relaxation(theta[i], v[i, 0], v[i, 1], decay)
+            else:
+                theta[i] -= J * dt * _sin_misalignment(pol[i, 0], pol[i, 1], v[i, 0], v[i, 1])
+        if Dr > 0.0:
+            theta[i] += noise[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _split_positions(x, theta0, L, tri, sh, nbr, opp, w, prm, counts, dt, m):
     """Move the positions through m Euler sub-steps of dt/m; the first uses the velocities
-    ``v`` already computed, the others re-evaluate them at fixed polarity ``theta0``."""
+    ``w.v`` already computed, the others re-evaluate them at the fixed polarity ``theta0``."""
+    v, v2, xold, delta, stack, pol2 = w[5], w[6], w[7], w[8], w[9], w[15]
     n = x.shape[0]
     h = dt / m
     for j in range(m):
+        vel = v
         if j > 0:
-            _velocities(x, theta0, L, tri, sh, nbr, opp, d, area, perim, unit, F, v2, prm)
+            _velocities(x, theta0, L, tri, sh, nbr, opp, w, prm, v2, pol2)
+            vel = v2
         for i in range(n):
             xold[i, 0] = x[i, 0]
             xold[i, 1] = x[i, 1]
-            if j == 0:
-                delta[i, 0] = h * v[i, 0]
-                delta[i, 1] = h * v[i, 1]
-            else:
-                delta[i, 0] = h * v2[i, 0]
-                delta[i, 1] = h * v2[i, 1]
+            delta[i, 0] = h * vel[i, 0]
+            delta[i, 1] = h * vel[i, 1]
         if not np.isfinite(delta).all():
             return STATUS_NONFINITE
         status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
@@ -143,19 +183,20 @@ def _record_series(s_idx, series_out, rec, area, perim, v, prm):
 
 
 @njit(cache=True, error_model="numpy")
-def run_steps(
-    x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nsteps, rng,
-    series_every, rec, series_steps, series_out, frame_steps, frame_pos, frame_theta, counts,
-    d, area, perim, unit, F, v, xold, delta, stack, v2, theta2, noise, reuse_noise, split_disp,
-):
+def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nsteps, rng,
+              series_every, rec, series_steps, series_out, frame_steps, frame_pos, frame_theta,
+              counts, w, reuse_noise, split_disp):
     """Integrate ``nsteps`` steps in place. Returns (status, steps_done, n_series, n_frames).
 
-    ``prm`` = (v0, μ, J, D_r, K_A, K_P, A0, P0); ``counts`` accumulates (flips, topological
-    sub-steps, split steps).
-    On a non-OK status the step that failed has been completed except for its topology
-    (the caller rebuilds the triangulation and continues) or, for STATUS_NONFINITE and
-    STATUS_TOO_FAST, nothing of it was applied.
+    ``prm`` = (v0, μ, J, D_r, K_A, K_P, A0, P0); ``w`` from :func:`make_workspace`;
+    ``counts`` accumulates (flips, topological sub-steps, split steps). On a topology
+    failure the step has been applied but the caller must rebuild the triangulation
+    before continuing; for STATUS_NONFINITE, STATUS_TOO_FAST and STATUS_PREDICTOR_FAILED
+    nothing of the step was applied (its records are dropped).
     """
+    area, perim = w[1], w[2]
+    v, v2, xold, delta, stack = w[5], w[6], w[7], w[8], w[9]
+    theta2, noise, pol, pol2 = w[10], w[11], w[14], w[15]
     n = x.shape[0]
     J = prm[2]
     Dr = prm[3]
@@ -163,15 +204,14 @@ def run_steps(
     decay = np.exp(-J * dt)
     ns = 0
     nf = 0
-    # skip frames scheduled before this call
-    fptr = 0
+    fptr = 0  # skip frames scheduled before this call
     while fptr < frame_steps.shape[0] and frame_steps[fptr] < step0:
         fptr += 1
     for k in range(nsteps):
         s = step0 + k
         if s % WRAP_EVERY == 0:
             wrap_into_box(x, img, L, tri, sh)
-        _velocities(x, theta, L, tri, sh, nbr, opp, d, area, perim, unit, F, v, prm)
+        _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol)
         ns_k = ns  # records of this step are dropped if the step is not applied
         nf_k = nf
         if series_every > 0 and s % series_every == 0:
@@ -185,7 +225,7 @@ def run_steps(
                 frame_theta[nf, i] = theta[i]
             nf += 1
             fptr += 1
-        # Gaussian increments for this step, drawn in cell order
+        # Gaussian increments of this step, drawn in cell order (none when D_r = 0)
         if Dr > 0.0 and not (k == 0 and reuse_noise):
             for i in range(n):
                 noise[i] = noise_amp * rng.standard_normal()
@@ -202,9 +242,8 @@ def run_steps(
             return STATUS_NONFINITE, k, ns_k, nf_k
         m = 1
         if maxd2 > split_disp * split_disp:
-            # a stiff moment (e.g. two centres very close): integrate the positions of this
-            # step as m Euler sub-steps of dt/m with re-evaluated forces, θ held at its
-            # start-of-step value; refuse if even 1024 sub-steps are not enough
+            # a stiff moment (two centres very close): integrate this step's positions as m
+            # Euler sub-steps of dt/m with re-evaluated forces, θ held at its start value
             ratio = np.sqrt(maxd2) / split_disp
             while m < ratio:
                 m *= 2
@@ -212,66 +251,40 @@ def run_steps(
                 return STATUS_TOO_FAST, k, ns_k, nf_k
         if m > 1:
             counts[2] += 1
-            for i in range(n):
-                theta2[i] = theta[i]
-            status = _split_positions(x, xold, theta2, L, tri, sh, nbr, opp, d, area, perim,
-                                      unit, F, v, v2, delta, stack, counts, prm, dt, m)
+            theta2[:] = theta
+            status = _split_positions(x, theta2, L, tri, sh, nbr, opp, w, prm, counts, dt, m)
             if status == STATUS_NONFINITE:
                 return status, k, ns_k, nf_k
-            for i in range(n):
-                if J != 0.0:
-                    if scheme == 1:
-                        theta[i] = _exact_relaxation(theta[i], v[i, 0], v[i, 1], decay)
-                    else:
-                        theta[i] -= J * dt * _sin_misalignment(theta[i], v[i, 0], v[i, 1])
-                if Dr > 0.0:
-                    theta[i] += noise[i]
+            _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme if scheme < 2 else 0)
             if status != STATUS_OK:  # topology lost mid-split: rebuild, skip the rest
                 return status, k + 1, ns, nf
             continue
         if scheme == 2:
-            # predictor: Euler in r and θ, same Gaussian increments as the corrector
-            for i in range(n):
-                th = theta[i]
-                if J != 0.0:
-                    th -= J * dt * _sin_misalignment(theta[i], v[i, 0], v[i, 1])
-                if Dr > 0.0:
-                    th += noise[i]
-                theta2[i] = th
+            # predictor: Euler in r and θ, with the same Gaussian increments as the corrector
+            theta2[:] = theta
+            _polarity_step(theta2, pol, v, noise, J, Dr, dt, decay, 0)
             status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
             if status != STATUS_OK:
-                for i in range(n):
-                    x[i, 0] = xold[i, 0]
-                    x[i, 1] = xold[i, 1]
+                x[:] = xold
                 return STATUS_PREDICTOR_FAILED, k, ns_k, nf_k
-            _velocities(x, theta2, L, tri, sh, nbr, opp, d, area, perim, unit, F, v2, prm)
+            _velocities(x, theta2, L, tri, sh, nbr, opp, w, prm, v2, pol2)
             # corrector: trapezoidal drift; move from the predicted to the corrected positions
-            maxd2 = 0.0
             for i in range(n):
                 for c in range(2):
                     target = xold[i, c] + 0.5 * dt * (v[i, c] + v2[i, c])
-                    dd = target - xold[i, c]
-                    maxd2 = max(maxd2, dd * dd)
                     delta[i, c] = target - x[i, c]
                     xold[i, c] = x[i, c]
                 if J != 0.0:
                     theta[i] -= 0.5 * J * dt * (
-                        _sin_misalignment(theta[i], v[i, 0], v[i, 1])
-                        + _sin_misalignment(theta2[i], v2[i, 0], v2[i, 1])
+                        _sin_misalignment(pol[i, 0], pol[i, 1], v[i, 0], v[i, 1])
+                        + _sin_misalignment(pol2[i, 0], pol2[i, 1], v2[i, 0], v2[i, 1])
                     )
                 if Dr > 0.0:
                     theta[i] += noise[i]
-            if not np.isfinite(maxd2):
+            if not np.isfinite(delta).all():
                 return STATUS_NONFINITE, k + 1, ns, nf
         else:
-            for i in range(n):
-                if J != 0.0:
-                    if scheme == 1:
-                        theta[i] = _exact_relaxation(theta[i], v[i, 0], v[i, 1], decay)
-                    else:
-                        theta[i] -= J * dt * _sin_misalignment(theta[i], v[i, 0], v[i, 1])
-                if Dr > 0.0:
-                    theta[i] += noise[i]
+            _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme)
         status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
         if status != STATUS_OK:
             return status, k + 1, ns, nf

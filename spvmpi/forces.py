@@ -17,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .tessellation import corner_vector
 
 
 @njit(cache=True, error_model="numpy")
@@ -32,44 +31,55 @@ def energy(area, perim, KA, KP, A0, P0):
 
 
 @njit(cache=True, error_model="numpy")
-def tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, edge_unit, KA, KP, A0, P0, F):
+def tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, edge_unit, KA, KP, A0, P0, F, ca, cp):
     """Fill F (N, 2) with −∇E. Needs d, area, perim and edge_unit from
-    :func:`spvmpi.geometry.circumcentres` and :func:`spvmpi.geometry.cell_shapes`."""
-    F[:] = 0.0
+    :func:`spvmpi.geometry.circumcentres` and :func:`spvmpi.geometry.cell_shapes`;
+    ``ca``, ``cp`` (N,) are scratch for ½∂E/∂A_i = K_A(A_i − A0) and ∂E/∂P_i = 2K_P(P_i − P0)."""
+    for i in range(x.shape[0]):
+        ca[i] = KA * (area[i] - A0)
+        cp[i] = 2.0 * KP * (perim[i] - P0)
+        F[i, 0] = 0.0
+        F[i, 1] = 0.0
     for t in range(tri.shape[0]):
+        # g = ∂E/∂h_t, summed over the three cells that share the vertex
         gx = 0.0
         gy = 0.0
         for a in range(3):
+            a1 = a + 1 if a < 2 else 0
+            a2 = a + 2 if a < 1 else a - 1
             i = tri[t, a]
-            a1 = (a + 1) % 3
-            a2 = (a + 2) % 3
-            tn = nbr[t, a1]
-            an = (opp[t, a1] + 1) % 3
-            tp = nbr[t, a2]
-            ap = (opp[t, a2] + 2) % 3
-            ca = KA * (area[i] - A0)  # ½ · 2K_A(A − A0)
-            cp = 2.0 * KP * (perim[i] - P0)
-            gx += ca * (d[tn, an, 1] - d[tp, ap, 1]) + cp * (edge_unit[tp, ap, 0] - edge_unit[t, a, 0])
-            gy += ca * (d[tp, ap, 0] - d[tn, an, 0]) + cp * (edge_unit[tp, ap, 1] - edge_unit[t, a, 1])
-        # Jacobian of h = r0 + u(b, c), b = r1 − r0, c = r2 − r0
-        bx, by = corner_vector(x, L, tri, sh, t, 1)
-        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+            tn = nbr[t, a1]  # next vertex of cell i (counter-clockwise)
+            o = opp[t, a1]
+            an = o + 1 if o < 2 else 0
+            tq = nbr[t, a2]  # previous vertex
+            o = opp[t, a2]
+            ap = o + 2 if o < 1 else o - 1
+            c_a = ca[i]
+            c_p = cp[i]
+            gx += c_a * (d[tn, an, 1] - d[tq, ap, 1]) + c_p * (edge_unit[tq, ap, 0] - edge_unit[t, a, 0])
+            gy += c_a * (d[tq, ap, 0] - d[tn, an, 0]) + c_p * (edge_unit[tq, ap, 1] - edge_unit[t, a, 1])
+        # Jacobian of h = r0 + u(b, c), with u = d[t, 0], b = r1 − r0 = u − d[t, 1], c = u − d[t, 2]
         ux = d[t, 0, 0]
         uy = d[t, 0, 1]
+        bx = ux - d[t, 1, 0]
+        by = uy - d[t, 1, 1]
+        cx = ux - d[t, 2, 0]
+        cy = uy - d[t, 2, 1]
         B = bx * bx + by * by
         C = cx * cx + cy * cy
-        inv = 1.0 / (bx * cy - by * cx)  # 2/D
+        inv = 1.0 / (bx * cy - by * cx)  # 2/D, D = 2 b × c
+        hinv = 0.5 * inv
         # ∂u/∂b
         m1xx = cy * (bx - ux) * inv
-        m1xy = (2.0 * by * cy - C + 2.0 * ux * cx) * 0.5 * inv
-        m1yx = (C - 2.0 * cx * bx - 2.0 * uy * cy) * 0.5 * inv
+        m1xy = (2.0 * by * cy - C + 2.0 * ux * cx) * hinv
+        m1yx = (C - 2.0 * cx * bx - 2.0 * uy * cy) * hinv
         m1yy = cx * (uy - by) * inv
         # ∂u/∂c
         m2xx = by * (ux - cx) * inv
-        m2xy = (B - 2.0 * by * cy - 2.0 * ux * bx) * 0.5 * inv
-        m2yx = (2.0 * bx * cx - B + 2.0 * uy * by) * 0.5 * inv
+        m2xy = (B - 2.0 * by * cy - 2.0 * ux * bx) * hinv
+        m2yx = (2.0 * bx * cx - B + 2.0 * uy * by) * hinv
         m2yy = bx * (cy - uy) * inv
-        # F_b −= M_bᵀ g
+        # F_b −= M_bᵀ g, with M_0 = I − M_1 − M_2
         f1x = m1xx * gx + m1yx * gy
         f1y = m1xy * gx + m1yy * gy
         f2x = m2xx * gx + m2yx * gy

@@ -52,9 +52,10 @@ def cell_shapes(tri, nbr, opp, d, area, perim, edge_unit):
     for t in range(tri.shape[0]):
         for a in range(3):
             i = tri[t, a]
-            a1 = (a + 1) % 3
+            a1 = a + 1 if a < 2 else 0
             tn = nbr[t, a1]
-            an = (opp[t, a1] + 1) % 3
+            o = opp[t, a1]
+            an = o + 1 if o < 2 else 0
             h1x = d[t, a, 0]
             h1y = d[t, a, 1]
             h2x = d[tn, an, 0]

@@ -201,7 +201,8 @@ class Tissue:
         F = np.zeros((self.n_cells, 2))
         t = self._topo
         tissue_forces(self._x, self._L, t.tri, t.sh, t.nbr, t.opp, d, a, p, unit,
-                      params.KA, params.KP, params.A0, params.P0, F)
+                      params.KA, params.KP, params.A0, params.P0, F,
+                      np.empty(self.n_cells), np.empty(self.n_cells))
         return F
 
     def velocities(self, params: ModelParams) -> np.ndarray:
@@ -267,13 +268,7 @@ class Tissue:
         frame_theta = np.zeros((len(fsteps), n))
         prm = np.array([params.v0, params.mu, params.J, params.Dr, params.KA, params.KP,
                         params.A0, params.P0], dtype=np.float64)
-        T = self._topo.tri.shape[0]
-        work = dict(
-            d=np.empty((T, 3, 2)), area=np.empty(n), perim=np.empty(n), unit=np.empty((T, 3, 2)),
-            F=np.zeros((n, 2)), v=np.zeros((n, 2)), xold=np.empty((n, 2)), delta=np.empty((n, 2)),
-            stack=np.empty(8 * T, dtype=np.int64), v2=np.zeros((n, 2)), theta2=np.zeros(n),
-            noise=np.zeros(n),
-        )
+        work = dynamics.make_workspace(n, self._topo.tri.shape[0])
         counts = np.zeros(3, dtype=np.int64)
         done = ns = nf = 0
         reuse_noise = False
@@ -285,9 +280,7 @@ class Tissue:
                 self._x, self._img, self._theta, self._L, t.tri, t.sh, t.nbr, t.opp, prm,
                 float(dt), code, self.step, steps - done, rng, se, rec_flags,
                 series_steps[ns:], series_out[ns:], fsteps, frame_pos[nf:], frame_theta[nf:],
-                counts, work["d"], work["area"], work["perim"], work["unit"], work["F"],
-                work["v"], work["xold"], work["delta"], work["stack"], work["v2"],
-                work["theta2"], work["noise"], reuse_noise, float(split_displacement),
+                counts, work, reuse_noise, float(split_displacement),
             )
             done += k
             self.step += k
@@ -308,7 +301,7 @@ class Tissue:
                     f"(reduce dt = {dt:g}, or check the stiffness K_A = {params.KA:g}, K_P = {params.KP:g})")
             elif status == dynamics.STATUS_TOO_FAST:
                 self._finish_counters(counts)
-                vmax = float(np.max(np.hypot(work['v'][:, 0], work['v'][:, 1])))
+                vmax = float(np.max(np.hypot(work[5][:, 0], work[5][:, 1])))
                 raise SimulationError(
                     f"refused: at step {self.step} a cell would move {vmax * dt:.3g} √A0 in one step, "
                     f"more than {dynamics.MAX_SPLIT} sub-steps of {split_displacement} √A0 can follow; "

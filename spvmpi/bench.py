@@ -1,0 +1,201 @@
+"""``spvmpi bench``: engine throughput and parallel efficiency, with the machine it ran on.
+
+Throughput is measured in cell-steps per second per core (one step of one cell), for the
+paper's parameters (J = 1, v0 = 1, D_r = 0.5, dt = 0.01) in the solid (p0 = 3.2) and the liquid
+(p0 = 3.8), after an equilibration that is not timed. JIT compilation is timed apart. Each
+figure is the median of several repeats; machines are shared and noisy, so compare ratios
+within one run.
+
+Parallel efficiency (``--parallel``) runs small jobs through :func:`spvmpi.runner.run_job`
+with 1 and 2 ranks (started with the ``mpiexec`` beside the running Python).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+#: throughput of the public reference code's CPU path on this kind of machine (NOTES.md)
+REFERENCE_CELLGPU_RATE = 7.0e5
+
+
+def machine_info() -> dict:
+    """CPU model, core count, Python and library versions."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
+    }
+
+
+def compile_time() -> float:
+    """Seconds to compile (or load from cache) the step kernels, on a tiny tissue."""
+    from . import ModelParams, Tissue
+
+    t0 = time.perf_counter()
+    t = Tissue.random(16, seed=0)
+    t.advance(ModelParams(p0=3.8, J=1.0), 2, rng=np.random.default_rng(0), series_every=1)
+    return time.perf_counter() - t0
+
+
+def throughput(n_cells: int, p0: float, steps: int, repeats: int = 3, equilibrate: int = 2000,
+               seed: int = 1, scheme: str = "euler") -> dict:
+    """Median cell-steps/s of ``repeats`` timed blocks of ``steps`` steps, plus topology
+    activity per step (flips, topological sub-steps, split steps, rebuilds)."""
+    from . import ModelParams, Tissue
+
+    params = ModelParams(p0=p0, J=1.0, v0=1.0, Dr=0.5)
+    tissue = Tissue.random(n_cells, seed=seed)
+    rng = np.random.default_rng(seed)
+    tissue.advance(params, equilibrate, rng=rng, scheme=scheme)
+    before = dict(tissue.counters)
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        tissue.advance(params, steps, rng=rng, scheme=scheme)
+        rates.append(n_cells * steps / (time.perf_counter() - t0))
+    total = repeats * steps
+    per_step = {k: (tissue.counters[k] - before[k]) / total for k in tissue.counters}
+    return {"n_cells": n_cells, "p0": p0, "scheme": scheme, "rate": statistics.median(rates),
+            "rates": rates, "per_step": per_step}
+
+
+def _mpiexec() -> str | None:
+    cand = Path(sys.executable).parent / "mpiexec"
+    return str(cand) if cand.exists() else None
+
+
+def parallel_efficiency(workdir: Path) -> dict:
+    """Wall time of equal-task and mixed-size jobs with 1 and 2 ranks, via the runner."""
+    mpiexec = _mpiexec()
+    if mpiexec is None:
+        return {"skipped": "no mpiexec beside this Python"}
+    jobs = {
+        "equal": {"n_cells": [100], "p0": [3.2, 3.4, 3.6, 3.8], "J": [0.5, 1.0], "steps": 6000},
+        "mixed": {"n_cells": [100, 256, 400, 900], "p0": [3.2, 3.8], "J": [1.0], "steps": 3000},
+    }
+    out = {}
+    for name, job in jobs.items():
+        spec = workdir / f"bench_{name}.toml"
+        spec.write_text(
+            "[model]\n"
+            f"p0 = {job['p0']}\nJ = {job['J']}\n"
+            "[system]\n"
+            f"n_cells = {job['n_cells']}\nreplicas = 1\n"
+            "[run]\n"
+            f"seed = 7\ndt = 0.01\nequilibration_steps = 0\nproduction_steps = {job['steps']}\n"
+            f"output = \"{workdir / ('run_' + name)}\"\n"
+            "observables = []\n"
+        )
+        res = {}
+        for ranks in (1, 2):
+            outdir = workdir / f"run_{name}"
+            if outdir.exists():
+                import shutil
+
+                shutil.rmtree(outdir)
+            cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.cli", "run", str(spec),
+                   "--quiet"]
+            t0 = time.perf_counter()
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            if proc.returncode != 0:
+                return {"error": f"{' '.join(cmd)} failed: {proc.stderr[-2000:]}"}
+            summary = json.loads((outdir / "summary.json").read_text())
+            task_walls = [row.get("wall_time_s", 0.0) for row in summary.get("tasks", [])]
+            res[ranks] = {"wall": wall, "task_wall_sum": sum(task_walls),
+                          "task_wall_max": max(task_walls) if task_walls else 0.0}
+        ideal2 = max(res[1]["task_wall_sum"] / 2, res[1]["task_wall_max"])
+        out[name] = {
+            "wall_1": res[1]["wall"], "wall_2": res[2]["wall"],
+            "efficiency": res[1]["wall"] / (2 * res[2]["wall"]),
+            "makespan_over_ideal": res[2]["wall"] / (ideal2 + (res[1]["wall"] - res[1]["task_wall_sum"])),
+        }
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="spvmpi bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 900, 4900])
+    ap.add_argument("--cell-steps", type=float, default=4e6,
+                    help="cell-steps per timed block (sets steps = this / N)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--scheme", default="euler")
+    ap.add_argument("--parallel", action="store_true", help="also measure parallel efficiency")
+    ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+    info = machine_info()
+    print(f"# spvmpi bench on {info['cpu']} ({info['cores']} cores), {info['platform']}")
+    print(f"# python {info['python']}, numpy {info['numpy']}, numba {info['numba']}, "
+          f"load average {info['load_average']}")
+    ct = compile_time()
+    print(f"# JIT compile/load of the kernels: {ct:.2f} s (not included below)")
+    print()
+    print("| phase | p0 | N | cell-steps/s per core | µs per cell-step | flips/step | "
+          "sub-steps/step | split steps/step | rebuilds/step | vs cellGPU CPU |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    results = []
+    for phase, p0 in (("solid", 3.2), ("liquid", 3.8)):
+        for n in args.sizes:
+            steps = max(200, int(args.cell_steps / n))
+            r = throughput(n, p0, steps, repeats=args.repeats, scheme=args.scheme,
+                           equilibrate=max(500, int(4e5 / n)))
+            r["phase"] = phase
+            results.append(r)
+            ps = r["per_step"]
+            print(f"| {phase} | {p0} | {n} | {r['rate']:.3g} | {1e6 / r['rate']:.3f} | "
+                  f"{ps['flips']:.2f} | {ps['substeps']:.4f} | {ps['split_steps']:.4f} | "
+                  f"{ps['rebuilds']:.5f} | {r['rate'] / REFERENCE_CELLGPU_RATE:.1f}× |", flush=True)
+    print()
+    for phase in ("solid", "liquid"):
+        rates = [r["rate"] for r in results if r["phase"] == phase]
+        if len(rates) > 1:
+            print(f"# {phase}: cost per cell, slowest/fastest over N = {max(rates) / min(rates):.2f}")
+    out = {"machine": info, "compile_s": ct, "throughput": results}
+    if args.parallel:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            par = parallel_efficiency(Path(tmp))
+        out["parallel"] = par
+        print()
+        if "equal" in par:
+            e, m = par["equal"], par["mixed"]
+            print(f"# parallel, 8 equal tasks: 1 rank {e['wall_1']:.1f} s, 2 ranks {e['wall_2']:.1f} s, "
+                  f"efficiency {100 * e['efficiency']:.0f} %")
+            print(f"# parallel, mixed sizes N = 100–900: 1 rank {m['wall_1']:.1f} s, 2 ranks "
+                  f"{m['wall_2']:.1f} s, efficiency {100 * m['efficiency']:.0f} %, makespan / ideal "
+                  f"{m['makespan_over_ideal']:.2f}")
+        else:
+            print(f"# parallel: {par}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
