@@ -276,23 +276,23 @@ class Config:
     relax_t: float = 2.0
     relax_dts: tuple = (0.4, 0.2, 0.1, 0.05, 0.025, 0.0125)
     # A2
-    teth_paths: int = 40000
-    teth_t: float = 10.0
+    teth_paths: int = 30000
+    teth_t: float = 4.0
     teth_a: float = 1.0
-    teth_dts: tuple = (0.2, 0.1, 0.05, 0.025)
-    teth_fine_factor: int = 32
+    teth_dts: tuple = (0.4, 0.2, 0.1, 0.05)
+    teth_fine_factor: int = 16
     # A3
-    free_cells: int = 400
-    free_replicas: int = 60
+    free_cells: int = 256
+    free_replicas: int = 16
     free_t: float = 4.0
     free_dts: tuple = (0.4, 0.2, 0.1, 0.05)
     # B
     spv_cells: int = 64
     spv_cases: tuple = (("liquid", 3.8, 1.0), ("flocking", 3.8, 8.0))
     spv_dts: tuple = (0.01, 0.02, 0.04, 0.08)
-    spv_replicas: int = 8
-    spv_t_eq: float = 100.0
-    spv_t_prod: float = 800.0
+    spv_replicas: int = 4
+    spv_t_eq: float = 50.0
+    spv_t_prod: float = 300.0
     series_dt: float = 0.08
     frame_dt: float = 0.32
     msd_lag: float = 1.28
@@ -303,9 +303,9 @@ class Config:
     def make(cls, quick=False, jobs=2):
         if not quick:
             return cls(jobs=jobs)
-        return cls(quick=True, jobs=jobs, teth_paths=10000, teth_fine_factor=16, free_replicas=15,
+        return cls(quick=True, jobs=jobs, teth_paths=8000, free_replicas=4,
                    spv_cases=(("liquid", 3.8, 1.0),), spv_dts=(0.02, 0.04, 0.08),
-                   spv_replicas=2, spv_t_eq=20.0, spv_t_prod=120.0, dself_lags=(3.2, 12.8))
+                   spv_replicas=2, spv_t_eq=20.0, spv_t_prod=60.0, dself_lags=(3.2, 12.8))
 
 
 # ======================================================================================
@@ -377,31 +377,44 @@ def study_tethered(cfg: Config) -> dict:
                       f"D_r = 0.5 (reduced model, {M} paths)")
 
 
-def study_free(cfg: Config) -> dict:
-    """A3: the real engine with K_A = K_P = 0 (free active particles), MSD at t = free_t."""
+def _free_run(args):
+    """One engine run of free active particles: (MSD over the cells at t, wall time)."""
     from . import ModelParams, Tissue
 
+    n_cells, scheme, dt, n, seed = args
     p = ModelParams(p0=3.8, J=1.0, v0=1.0, Dr=0.5, KA=0.0, KP=0.0)
+    t = Tissue.random(n_cells, seed=seed + 1000)
+    x0 = t.unwrapped_positions
+    t0 = time.perf_counter()
+    t.advance(p, n, dt=dt, seed=seed, scheme=scheme)
+    wall = time.perf_counter() - t0
+    d = t.unwrapped_positions - x0
+    return float(np.mean(np.sum(d * d, axis=1))), wall
+
+
+def study_free(cfg: Config, pool) -> dict:
+    """A3: the real engine with K_A = K_P = 0 (free active particles, J = 1 has no effect
+    since φ_i = θ_i), MSD at t = free_t from random positions, one seed per replica."""
     exact = float(free_abp_msd(cfg.free_t, 1.0, 0.5))
-    rows = []
+    keys, args = [], []
     for s in SCHEMES:
         for dt in cfg.free_dts:
             n = int(round(cfg.free_t / dt))
-            vals = []
-            wall = 0.0
             for r in range(cfg.free_replicas):
-                t = Tissue.random(cfg.free_cells, seed=cfg.seed + 1000 + r)
-                x0 = t.unwrapped_positions
-                t0 = time.perf_counter()
-                t.advance(p, n, dt=dt, seed=cfg.seed + r, scheme=s)
-                wall += time.perf_counter() - t0
-                d = t.unwrapped_positions - x0
-                vals.append(float(np.mean(np.sum(d * d, axis=1))))
-            vals = np.array(vals)
+                keys.append((s, dt))
+                args.append((cfg.free_cells, s, dt, n, cfg.seed + r))
+    outs = list(pool.map(_free_run, args))
+    rows = []
+    for s in SCHEMES:
+        for dt in cfg.free_dts:
+            got = [o for k, o in zip(keys, outs) if k == (s, dt)]
+            vals = np.array([g[0] for g in got])
+            n = int(round(cfg.free_t / dt))
             pred = scheme_free_msd(n, dt, 1.0, 0.5, s)
             rows.append(dict(scheme=s, dt=dt, value=float(vals.mean()),
                              sigma=float(vals.std(ddof=1) / math.sqrt(len(vals))),
-                             error=float(vals.mean() - exact), scheme_bias=pred - exact, wall=wall))
+                             error=float(vals.mean() - exact), scheme_bias=pred - exact,
+                             wall=float(sum(g[1] for g in got))))
     return dict(name="free", exact=exact, rows=rows,
                 label=f"free active particle MSD(t={cfg.free_t:g}) via the engine (K_A = K_P = 0, "
                       f"N = {cfg.free_cells}, {cfg.free_replicas} replicas)")
@@ -456,47 +469,46 @@ def _spv_run(args):
 OBSERVABLES = (("msd", "MSD(τ)"), ("phi", "φ"), ("q", "q"), ("dself", "D_self"))
 
 
-def study_spv(cfg: Config, progress=print) -> list:
-    """Part B: every case × replica × scheme × dt, on ``cfg.jobs`` processes."""
+def study_spv(cfg: Config, pool, progress=print) -> list:
+    """Part B: every case × replica × scheme × dt, on the worker ``pool``."""
     results = []
-    with ProcessPoolExecutor(max_workers=cfg.jobs) as pool:
-        for ci, (name, p0, J) in enumerate(cfg.spv_cases):
-            t0 = time.perf_counter()
-            seeds = [cfg.seed + 100 * ci + 10 * r for r in range(cfg.spv_replicas)]
-            states = list(pool.map(_spv_equilibrate, [(cfg.spv_cells, p0, J, cfg.spv_t_eq, s) for s in seeds]))
-            jobs = []
-            for r, st in enumerate(states):
-                for s in SCHEMES:
-                    for dt in cfg.spv_dts:
-                        jobs.append(((r, s, dt), (st, p0, J, s, dt, cfg.spv_t_prod, seeds[r] + 7,
-                                                  cfg.series_dt, cfg.frame_dt, cfg.msd_lag, cfg.dself_lags)))
-            outs = list(pool.map(_spv_run, [a for _, a in jobs]))
-            raw = {}
-            for (key, _), o in zip(jobs, outs):
-                raw.setdefault(key[1:], []).append(o)
-            case = dict(name=name, p0=p0, J=J, raw=raw, observables={})
-            for obs, label in OBSERVABLES:
-                vals = {s: np.array([np.mean([o[obs] for o in raw[(s, dt)]]) for dt in cfg.spv_dts])
-                        for s in SCHEMES}
-                sig = {s: np.array([np.std([o[obs] for o in raw[(s, dt)]], ddof=1)
-                                    / math.sqrt(len(raw[(s, dt)])) for dt in cfg.spv_dts])
-                       for s in SCHEMES}
-                x0, s0, coefs = richardson_joint(cfg.spv_dts, vals, sig)
-                per = {}
-                for s in SCHEMES:
-                    err = vals[s] - x0
-                    order, C, npts = fit_order(cfg.spv_dts, err, np.hypot(sig[s], s0))
-                    b, c = coefs[s]
-                    per[s] = dict(values=vals[s], sigmas=sig[s], errors=err, order=order, npts=npts,
-                                  dt_1pct=dt_for_relative_bias(b, c, x0, 0.01),
-                                  bias_model=(float(b), float(c)))
-                case["observables"][obs] = dict(label=label, ref=x0, ref_sigma=s0, schemes=per)
-            case["wall"] = {(s, dt): float(np.sum([o["wall"] for o in raw[(s, dt)]]))
-                            for s in SCHEMES for dt in cfg.spv_dts}
-            case["cell_steps"] = {(s, dt): float(np.sum([o["cell_steps"] for o in raw[(s, dt)]]))
-                                  for s in SCHEMES for dt in cfg.spv_dts}
-            progress(f"[accuracy] SPV case {name}: {time.perf_counter() - t0:.1f} s")
-            results.append(case)
+    for ci, (name, p0, J) in enumerate(cfg.spv_cases):
+        t0 = time.perf_counter()
+        seeds = [cfg.seed + 100 * ci + 10 * r for r in range(cfg.spv_replicas)]
+        states = list(pool.map(_spv_equilibrate, [(cfg.spv_cells, p0, J, cfg.spv_t_eq, s) for s in seeds]))
+        jobs = []
+        for r, st in enumerate(states):
+            for s in SCHEMES:
+                for dt in cfg.spv_dts:
+                    jobs.append(((r, s, dt), (st, p0, J, s, dt, cfg.spv_t_prod, seeds[r] + 7,
+                                              cfg.series_dt, cfg.frame_dt, cfg.msd_lag, cfg.dself_lags)))
+        outs = list(pool.map(_spv_run, [a for _, a in jobs]))
+        raw = {}
+        for (key, _), o in zip(jobs, outs):
+            raw.setdefault(key[1:], []).append(o)
+        case = dict(name=name, p0=p0, J=J, raw=raw, observables={})
+        for obs, label in OBSERVABLES:
+            vals = {s: np.array([np.mean([o[obs] for o in raw[(s, dt)]]) for dt in cfg.spv_dts])
+                    for s in SCHEMES}
+            sig = {s: np.array([np.std([o[obs] for o in raw[(s, dt)]], ddof=1)
+                                / math.sqrt(len(raw[(s, dt)])) for dt in cfg.spv_dts])
+                   for s in SCHEMES}
+            x0, s0, coefs = richardson_joint(cfg.spv_dts, vals, sig)
+            per = {}
+            for s in SCHEMES:
+                err = vals[s] - x0
+                order, C, npts = fit_order(cfg.spv_dts, err, np.hypot(sig[s], s0))
+                b, c = coefs[s]
+                per[s] = dict(values=vals[s], sigmas=sig[s], errors=err, order=order, npts=npts,
+                              dt_1pct=dt_for_relative_bias(b, c, x0, 0.01),
+                              bias_model=(float(b), float(c)))
+            case["observables"][obs] = dict(label=label, ref=x0, ref_sigma=s0, schemes=per)
+        case["wall"] = {(s, dt): float(np.sum([o["wall"] for o in raw[(s, dt)]]))
+                        for s in SCHEMES for dt in cfg.spv_dts}
+        case["cell_steps"] = {(s, dt): float(np.sum([o["cell_steps"] for o in raw[(s, dt)]]))
+                              for s in SCHEMES for dt in cfg.spv_dts}
+        progress(f"[accuracy] SPV case {name}: {time.perf_counter() - t0:.1f} s")
+        results.append(case)
     return results
 
 
@@ -782,6 +794,28 @@ def _j8_text(cfg, spv, j8):
     return lines
 
 
+class _SerialPool:
+    """In-process stand-in for a process pool (``--jobs 1``)."""
+
+    def map(self, fn, args):
+        return [fn(a) for a in args]
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _pool(jobs: int):
+    """Worker processes (spawned, so that no Numba or threading state is forked)."""
+    if jobs <= 1:
+        return _SerialPool()
+    import multiprocessing
+
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+
+
 def run(cfg: Config, progress=print) -> dict:
     import datetime
 
@@ -796,10 +830,11 @@ def run(cfg: Config, progress=print) -> dict:
     t1 = time.perf_counter()
     res["tethered"] = study_tethered(cfg)
     progress(f"[accuracy] tethered particle: {time.perf_counter() - t1:.1f} s")
-    t1 = time.perf_counter()
-    res["free"] = study_free(cfg)
-    progress(f"[accuracy] free particle (engine): {time.perf_counter() - t1:.1f} s")
-    res["spv"] = study_spv(cfg, progress)
+    with _pool(cfg.jobs) as pool:
+        t1 = time.perf_counter()
+        res["free"] = study_free(cfg, pool)
+        progress(f"[accuracy] free particle (engine): {time.perf_counter() - t1:.1f} s")
+        res["spv"] = study_spv(cfg, pool, progress)
     res["fastest"] = _fastest_text(cfg, res["spv"])
     res["j8"] = j8_alignment_error()
     res["j8_text"] = _j8_text(cfg, res["spv"], res["j8"])

@@ -1,0 +1,354 @@
+"""``spvmpi stability``: the engine on stiff, degenerate and extreme cases.
+
+Every case either runs with all its invariants holding or is refused with a clear message
+(a ``ValueError`` from the constructor or a :class:`spvmpi.tissue.SimulationError` from
+``Tissue.advance``). It must never produce non-finite values silently. Units: length √A0,
+time 1/(μ K_A A0) (at K_A = 1); at K_A = 100 the area relaxation is 100 times faster, so an
+explicit step needs dt ~100 times smaller.
+
+Invariants checked after every run that was not refused (tolerances are module constants):
+
+- finite positions, polarities and energy;
+- Σ_i A_i = L²  (|ΣA − L²| ≤ AREA_RTOL · L²);
+- Σ_i F_i = 0   (|ΣF| ≤ FORCE_RTOL · N · max(1, max_i |F_i|)), Newton's third law of −∇E;
+- a valid periodic Delaunay triangulation, ``count_non_delaunay(...) == 0``;
+- for v0 = 0 (so D_r cannot move anything) energy non-increasing at every step:
+  E_{k+1} − E_k ≤ ENERGY_RTOL · max(E_0, 1) (the exact gradient flow has dE/dt = −μ|∇E|² ≤ 0;
+  a stable explicit step keeps it);
+- where stated (lattices at rest), the largest displacement ≤ REST_TOL.
+
+Each row reports the engine counters (flips, topological sub-steps, rebuilds, split steps) and
+the wall time. Extra per-case diagnostics (e.g. the alignment ⟨cos(θ − φ)⟩) are listed as notes.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import ModelParams, Tissue
+from .tessellation import count_non_delaunay
+from .tissue import SimulationError
+
+AREA_RTOL = 1e-9
+FORCE_RTOL = 1e-9
+ENERGY_RTOL = 1e-10
+REST_TOL = 1e-9
+
+
+# ======================================================================================
+# initial configurations
+# ======================================================================================
+def hexagonal_lattice(nx: int = 26, ny: int = 30):
+    """Triangular lattice (hexagonal cells) of N = nx·ny cells in the square box L = √N.
+
+    A square periodic box holds an exactly regular triangular lattice only if the row
+    spacing b = L/ny equals (√3/2)·(L/nx), i.e. ny/nx = 2/√3, which is irrational: no exact
+    construction exists. The box is filled instead with the Bravais lattice spanned by
+    (L/nx, 0) and (L/(2nx), L/ny) (ny even so that the offset rows close periodically), a
+    slightly strained triangular lattice; 30/26 = 1.1538 against 2/√3 = 1.1547 (strain
+    0.07 %). Every cell of a Bravais lattice is a centre of inversion symmetry of the whole
+    configuration, so F_i = −∂E/∂r_i = 0 exactly (only roundoff, ~1e-15, remains), whatever
+    the small strain. Returns (positions, L)."""
+    if ny % 2:
+        raise ValueError("ny must be even for the offset rows to close periodically")
+    n = nx * ny
+    L = math.sqrt(n)
+    ax, b = L / nx, L / ny
+    j, i = np.divmod(np.arange(n), nx)
+    x = np.stack([(i + 0.5 * (j % 2) + 0.25) * ax, (j + 0.5) * b], axis=1)
+    return x, L
+
+
+def square_lattice(m: int = 20):
+    """m×m square lattice of unit spacing, L = m: every Delaunay quadrilateral is co-circular
+    (the most degenerate case; four cells meet at each Voronoi vertex)."""
+    j, i = np.divmod(np.arange(m * m), m)
+    return np.stack([i + 0.5, j + 0.5], axis=1).astype(float), float(m)
+
+
+# ======================================================================================
+# the cases
+# ======================================================================================
+@dataclass
+class Case:
+    """One stability case. ``build()`` returns (tissue, params) or raises ValueError (refused
+    up front). ``expect`` is "pass" or "refuse" (what the engine must do)."""
+
+    name: str
+    build: Callable
+    params_text: str
+    steps: int
+    dt: float = 0.01
+    scheme: str = "euler"
+    expect: str = "pass"
+    at_rest: bool = False
+    split_displacement: float | None = None
+    note: Callable | None = None  # (tissue, params) -> str
+    fast: bool = True  # part of the quick subset used by the unit tests
+
+
+def _p(**kw):
+    base = dict(p0=3.8, J=1.0, v0=1.0, Dr=0.5)
+    base.update(kw)
+    return ModelParams(**base)
+
+
+def _random(n=100, seed=1):
+    return Tissue.random(n, seed=seed)
+
+
+def _alignment_note(t: Tissue, p: ModelParams) -> str:
+    """⟨cos(θ_i − φ_i)⟩ with φ_i the direction of the current velocity: 1 when aligned."""
+    v = t.velocities(p)
+    phi = np.arctan2(v[:, 1], v[:, 0])
+    c = float(np.mean(np.cos(t.theta - phi)))
+    vn = v / np.linalg.norm(v, axis=1, keepdims=True)
+    order = float(np.linalg.norm(vn.mean(axis=0)))
+    return f"⟨cos(θ−φ)⟩ = {c:.3f}, order φ = {order:.3f}"
+
+
+def _near_collinear(n=100, seed=3, k=10, eps=1e-12):
+    """Random tissue with k centres on one straight row (y = L/2), jittered by eps."""
+    t = _random(n, seed)
+    x = t.positions
+    L = t.box_size
+    rng = np.random.default_rng(seed)
+    x[:k, 0] = (np.arange(k) + 0.5) * L / k
+    x[:k, 1] = 0.5 * L + eps * rng.uniform(-1, 1, k)
+    return Tissue(x, L, theta=t.theta)
+
+
+def _near_coincident(d, n=100, seed=4):
+    """Random tissue with cell 1 placed at distance d from cell 0."""
+    t = _random(n, seed)
+    x = t.positions
+    x[1] = x[0] + np.array([d, 0.0])
+    return Tissue(x, t.box_size, theta=t.theta)
+
+
+def _lattice_tissue(builder):
+    x, L = builder()
+    return Tissue(x, L, theta=np.zeros(len(x)))
+
+
+def cases() -> list[Case]:
+    """All stability cases, in table order."""
+    C = []
+    for s in ("euler", "exact_align", "heun"):
+        C.append(Case(f"J·dt = 10 ({s})", lambda: (_random(100, 2), _p(J=1000.0)),
+                      "J = 1000, dt = 0.01, p0 = 3.8, N = 100", 300, scheme=s, note=_alignment_note))
+    for dt in (0.01, 0.003, 0.001, 0.0003):
+        C.append(Case(f"K_A = 100, v0 = 0, dt = {dt:g}",
+                      lambda: (_random(100, 5), _p(KA=100.0, v0=0.0, Dr=0.0)),
+                      f"K_A = 100, K_P = 1, p0 = 3.8, v0 = 0, D_r = 0, N = 100, μK_A A0 dt = {100 * dt:g}",
+                      int(round(0.3 / dt)) if dt >= 0.001 else 1000, dt=dt,
+                      fast=dt >= 0.001))
+    C.append(Case("K_A = 100, v0 = 1", lambda: (_random(100, 5), _p(KA=100.0)),
+                  "K_A = 100, K_P = 1, p0 = 3.8, J = 1, v0 = 1, dt = 0.001, N = 100", 1000, dt=0.001))
+    C.append(Case("p0 = 1", lambda: (_random(100, 6), _p(p0=1.0)), "p0 = 1, J = 1, v0 = 1, N = 100", 1000))
+    C.append(Case("p0 = 5.5", lambda: (_random(100, 7), _p(p0=5.5)), "p0 = 5.5, J = 1, v0 = 1, N = 100", 1000))
+    C.append(Case("v0 = 0 (relaxation)", lambda: (_random(100, 8), _p(v0=0.0, Dr=0.0)),
+                  "v0 = 0, D_r = 0, p0 = 3.8, N = 100", 2000))
+    C.append(Case("v0 = 0, D_r = 0.5", lambda: (_random(100, 8), _p(v0=0.0, Dr=0.5)),
+                  "v0 = 0, D_r = 0.5, J = 1, p0 = 3.8, N = 100", 1000))
+    C.append(Case("v0 = 10", lambda: (_random(100, 9), _p(v0=10.0)), "v0 = 10, J = 1, p0 = 3.8, N = 100", 1000))
+    C.append(Case("D_r = 0", lambda: (_random(100, 10), _p(Dr=0.0)), "D_r = 0, J = 1, v0 = 1, N = 100", 1000))
+    C.append(Case("D_r = 100", lambda: (_random(100, 11), _p(Dr=100.0)), "D_r = 100, J = 1, v0 = 1, N = 100", 1000))
+    C.append(Case("N = 16", lambda: (_random(16, 12), _p()), "N = 16, p0 = 3.8, J = 1, v0 = 1", 2000))
+    C.append(Case("N = 10^4", lambda: (_random(10_000, 13), _p()), "N = 10000, p0 = 3.8, J = 1, v0 = 1", 50,
+                  fast=False))
+    C.append(Case("hexagonal lattice at rest", lambda: (_lattice_tissue(hexagonal_lattice), _p(p0=3.6, v0=0.0, Dr=0.0)),
+                  "26×30 Bravais (strain 0.07 %), N = 780, p0 = 3.6, v0 = 0, D_r = 0", 500, at_rest=True))
+    C.append(Case("square lattice, v0 = 0", lambda: (_lattice_tissue(square_lattice), _p(v0=0.0, Dr=0.0)),
+                  "20×20, N = 400, p0 = 3.8, v0 = 0, D_r = 0", 500))
+    C.append(Case("square lattice, v0 = 1", lambda: (_lattice_tissue(square_lattice), _p()),
+                  "20×20, N = 400, p0 = 3.8, J = 1, v0 = 1", 500))
+    C.append(Case("near-collinear row", lambda: (_near_collinear(), _p()),
+                  "10 centres on a line ±1e-12, N = 100, p0 = 3.8", 1000))
+    C.append(Case("near-coincident pair (1e-4)", lambda: (_near_coincident(1e-4), _p()),
+                  "two centres 1e-4 apart, N = 100", 500))
+    C.append(Case("near-coincident pair (1e-8)", lambda: (_near_coincident(1e-8), _p()),
+                  "two centres 1e-8 apart, N = 100", 500))
+    C.append(Case("coincident pair", lambda: (_near_coincident(0.0), _p()),
+                  "two identical centres, N = 100", 10, expect="refuse"))
+    C.append(Case("dt = 2 (moves 2 √A0)", lambda: (_random(100, 14), _p()),
+                  "dt = 2, v0 = 1, N = 100 (split_displacement 0.5)", 20, dt=2.0))
+    C.append(Case("dt = 100", lambda: (_random(100, 14), _p()),
+                  "dt = 100, v0 = 1, N = 100", 5, dt=100.0))
+    C.append(Case("dt = 1000 (> 1024 sub-steps)", lambda: (_random(100, 14), _p()),
+                  "dt = 1000, v0 = 1, N = 100", 5, dt=1000.0, expect="refuse"))
+    return C
+
+
+# ======================================================================================
+# running and checking
+# ======================================================================================
+def check_invariants(t: Tissue, p: ModelParams) -> dict:
+    """The invariants of a tissue state (see the module docstring): name → (ok, value)."""
+    st = t.state()
+    out = {}
+    out["finite"] = (bool(np.all(np.isfinite(st["x"])) and np.all(np.isfinite(st["theta"]))), None)
+    if not out["finite"][0]:
+        return out
+    A = t.areas()
+    L2 = t.box_size ** 2
+    err_a = abs(float(A.sum()) - L2) / L2
+    out["ΣA=L²"] = (err_a <= AREA_RTOL and bool(np.all(A > 0)), err_a)
+    F = t.forces(p)
+    fs = float(np.linalg.norm(F.sum(axis=0)))
+    scale = t.n_cells * max(1.0, float(np.abs(F).max()))
+    out["ΣF=0"] = (bool(np.isfinite(fs)) and fs <= FORCE_RTOL * scale, fs)
+    topo = t.topology
+    bad = int(count_non_delaunay(st["x"], t.box_size, topo.tri, topo.sh, topo.nbr, topo.opp))
+    out["Delaunay"] = (bad == 0, bad)
+    e = t.energy(p)
+    out["E finite"] = (bool(np.isfinite(e)), e)
+    return out
+
+
+@dataclass
+class Result:
+    case: Case
+    outcome: str  # "passed" | "refused" | "FAILED"
+    message: str
+    invariants: dict = field(default_factory=dict)
+    counters: dict = field(default_factory=dict)
+    wall: float = 0.0
+    notes: str = ""
+
+    @property
+    def as_expected(self) -> bool:
+        want = "passed" if self.case.expect == "pass" else "refused"
+        return self.outcome == want
+
+
+def run_case(case: Case, seed: int = 0) -> Result:
+    """Run one case; never raises for engine refusals (they become the outcome)."""
+    t0 = time.perf_counter()
+    try:
+        tissue, p = case.build()
+    except ValueError as exc:
+        return Result(case, "refused", f"constructor: {exc}", wall=time.perf_counter() - t0)
+    check_energy = p.v0 == 0.0
+    x_start = tissue.unwrapped_positions
+    e_start = tissue.energy(p)
+    kw = {}
+    if case.split_displacement is not None:
+        kw["split_displacement"] = case.split_displacement
+    try:
+        rec = tissue.advance(p, case.steps, dt=case.dt, seed=seed, scheme=case.scheme,
+                             series_every=1 if check_energy else 0, series=("energy",), **kw)
+    except (SimulationError, ValueError) as exc:
+        return Result(case, "refused", f"{type(exc).__name__}: {exc}", counters=dict(tissue.counters),
+                      wall=time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    inv = check_invariants(tissue, p)
+    if check_energy and inv["finite"][0]:
+        e = np.append(rec["energy"], tissue.energy(p))
+        rise = float(np.max(np.diff(e))) if len(e) > 1 else 0.0
+        tol = ENERGY_RTOL * max(e[0], 1.0)
+        inv["E non-increasing"] = (bool(np.all(np.isfinite(e))) and rise <= tol, rise)
+        inv["E drop"] = (True, f"{e_start:.4g} → {e[-1]:.4g}")
+    if case.at_rest and inv["finite"][0]:
+        dmax = float(np.max(np.linalg.norm(tissue.unwrapped_positions - x_start, axis=1)))
+        inv["at rest"] = (dmax <= REST_TOL, dmax)
+    ok = all(v[0] for v in inv.values())
+    failed = [k for k, v in inv.items() if not v[0]]
+    notes = case.note(tissue, p) if case.note and inv["finite"][0] else ""
+    return Result(case, "passed" if ok else "FAILED", "" if ok else "violated: " + ", ".join(failed),
+                  invariants=inv, counters=dict(tissue.counters), wall=wall, notes=notes)
+
+
+def _inv_text(inv: dict) -> str:
+    parts = []
+    for k, (ok, val) in inv.items():
+        if k in ("finite", "E finite"):
+            continue
+        mark = "✓" if ok else "✗"
+        if isinstance(val, float):
+            parts.append(f"{k} {mark} ({val:.1e})")
+        elif val is None or isinstance(val, (int, np.integer)):
+            parts.append(f"{k} {mark}")
+        else:
+            parts.append(f"{k} {mark} ({val})")
+    return "; ".join(parts)
+
+
+def table(results: list[Result]) -> list[str]:
+    L = ["| case | parameters | scheme, dt × steps | outcome | invariants | flips / substeps / rebuilds / split_steps | wall (s) | notes |",
+         "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in results:
+        c = r.case
+        cnt = r.counters
+        cs = (f"{cnt.get('flips', 0)} / {cnt.get('substeps', 0)} / {cnt.get('rebuilds', 0)} / "
+              f"{cnt.get('split_steps', 0)}") if cnt else "—"
+        if r.outcome == "refused":
+            out = f"refused: {r.message}".replace("|", "\\|")
+        elif r.outcome == "passed":
+            out = "passed"
+        else:
+            out = f"**FAILED** ({r.message})"
+        if not r.as_expected:
+            out += f" (expected: {c.expect})"
+        L.append(f"| {c.name} | {c.params_text} | {c.scheme}, {c.dt:g} × {c.steps} | {out} | "
+                 f"{_inv_text(r.invariants) or '—'} | {cs} | {r.wall:.2f} | {r.notes} |")
+    return L
+
+
+def write_report(results, path: Path, command: str, runtime: float):
+    from . import __version__
+
+    L = ["# Stability suite\n",
+         f"Produced by `{command}` (spvmpi {__version__}, total {runtime:.0f} s; the machine was "
+         "shared, so wall times are indicative). Module: `spvmpi/stability.py`. Units: length √A0, "
+         "time 1/(μ K_A A0) at K_A = 1.\n",
+         "Invariants checked after each run that was not refused: finite state; "
+         f"|ΣA − L²| ≤ {AREA_RTOL:g}·L²; |ΣF| ≤ {FORCE_RTOL:g}·N·max(1, max|F|); "
+         "`count_non_delaunay == 0`; for v0 = 0 energy non-increasing at every step, "
+         f"E_(k+1) − E_k ≤ {ENERGY_RTOL:g}·max(E_0, 1) (value shown: largest rise); for lattices at "
+         f"rest max displacement ≤ {REST_TOL:g}. A refused case is refused by the engine "
+         "(ValueError from the constructor, SimulationError from `Tissue.advance`) with the "
+         "message shown.\n"]
+    L.extend(table(results))
+    L.append("")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(L) + "\n")
+
+
+def main(argv=None) -> int:
+    """``spvmpi stability [--quick] [--out FILE]``: run the cases, print and write the table."""
+    ap = argparse.ArgumentParser(prog="spvmpi stability", description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="only the fast subset")
+    ap.add_argument("--out", default=None, help="Markdown file (default docs/STABILITY.md of the "
+                    "source tree; '-' to skip writing)")
+    ap.add_argument("--case", action="append", default=None, help="run only cases whose name contains this")
+    a = ap.parse_args(argv)
+    sel = [c for c in cases() if (c.fast or not a.quick)]
+    if a.case:
+        sel = [c for c in sel if any(k in c.name for k in a.case)]
+    t0 = time.perf_counter()
+    results = []
+    for c in sel:
+        r = run_case(c)
+        results.append(r)
+        print(f"[stability] {c.name}: {r.outcome} {r.message} ({r.wall:.2f} s)", file=sys.stderr, flush=True)
+    runtime = time.perf_counter() - t0
+    print("\n".join(table(results)))
+    if a.out != "-":
+        out = Path(a.out) if a.out else Path(__file__).resolve().parent.parent / "docs" / "STABILITY.md"
+        cmd = "spvmpi stability" + (" --quick" if a.quick else "")
+        write_report(results, out, cmd, runtime)
+        print(f"wrote {out}")
+    bad = [r for r in results if not r.as_expected]
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""Stability suite, fast subset: every case's invariants are asserted (spvmpi.stability).
+
+Each case must either run with all its invariants holding or be refused by the engine with a
+clear message, as the case expects. Also: explicit Euler on the alignment term misbehaves for
+J·dt > 2 and exact_align does not.
+"""
+import numpy as np
+import pytest
+
+from spvmpi import ModelParams, Tissue, stability
+from spvmpi.accuracy import relaxation_exact, relaxation_path
+
+FAST = [c for c in stability.cases() if c.fast]
+
+
+@pytest.mark.parametrize("case", FAST, ids=[c.name for c in FAST])
+def test_case_outcome_and_invariants(case):
+    r = stability.run_case(case)
+    assert r.as_expected, f"{case.name}: {r.outcome} {r.message}"
+    if r.outcome == "refused":
+        assert r.message  # a clear message, never a silent NaN
+        return
+    # every invariant holds, and the ones that must be there are there
+    for key in ("finite", "ΣA=L²", "ΣF=0", "Delaunay"):
+        assert key in r.invariants and r.invariants[key][0], (key, r.invariants.get(key))
+    p = case.build()[1]
+    if p.v0 == 0.0:
+        assert r.invariants["E non-increasing"][0]
+    if case.at_rest:
+        assert r.invariants["at rest"][1] <= stability.REST_TOL
+
+
+def test_invariant_checks_can_fail():
+    """The checker itself detects a broken state (a test that cannot fail is a defect)."""
+    t = Tissue.random(64, seed=1)
+    p = ModelParams(p0=3.8)
+    inv = stability.check_invariants(t, p)
+    assert all(v[0] for v in inv.values())
+    t._x[3] += np.array([0.7, 0.4])  # move a cell without repairing the triangulation
+    inv = stability.check_invariants(t, p)
+    assert not inv["Delaunay"][0]
+    t._x[5, 0] = np.nan
+    assert not stability.check_invariants(t, p)["finite"][0]
+
+
+def test_energy_check_detects_unstable_explicit_step():
+    """K_A = 100 with dt = 0.01 (μ K_A A0 dt = 1) is beyond the explicit stability limit: the
+    suite must report the energy rise rather than pass it."""
+    case = [c for c in stability.cases() if c.name == "K_A = 100, v0 = 0, dt = 0.01"][0]
+    r = stability.run_case(case)
+    assert r.outcome in ("FAILED", "refused")
+    if r.outcome == "FAILED":
+        assert not r.invariants["E non-increasing"][0]
+
+
+def test_hexagonal_lattice_forces_vanish():
+    x, L = stability.hexagonal_lattice()
+    t = Tissue(x, L, theta=np.zeros(len(x)))
+    F = t.forces(ModelParams(p0=3.6))
+    assert np.abs(F).max() < 1e-10
+    assert np.allclose(t.neighbor_counts(), 6)
+
+
+@pytest.mark.parametrize("jdt", [2.5, 10.0, 100.0])
+def test_explicit_euler_alignment_misbehaves_beyond_two(jdt):
+    """Reduced alignment model (φ frozen) with the engine's update formulas: for J·dt > 2 explicit
+    Euler does not decay monotonically and stays far from the exact relaxation; exact_align
+    decays monotonically and matches tan(ψ/2) = tan(ψ0/2) e^{−Jt}."""
+    psi0, n = 1.0, 20
+    eu = np.abs(np.angle(np.exp(1j * relaxation_path(psi0, 1.0, jdt, n, "euler"))))
+    ea = relaxation_path(psi0, 1.0, jdt, n, "exact_align")
+    exact = relaxation_exact(psi0, 1.0, jdt * np.arange(n + 1))
+    assert np.any(np.diff(eu) > 0.0)
+    assert eu[-1] > 0.1
+    assert np.all(np.diff(np.abs(ea)) <= 0.0)
+    assert np.allclose(ea, exact, rtol=1e-12, atol=1e-14)
+
+
+def test_engine_j1000_euler_misaligned_exact_align_aligned():
+    """The real engine at J = 1000, dt = 0.01: exact_align keeps θ_i on φ_i, Euler does not."""
+    out = {}
+    for scheme in ("euler", "exact_align"):
+        t = Tissue.random(64, seed=2)
+        p = ModelParams(p0=3.8, J=1000.0)
+        t.advance(p, 200, dt=0.01, seed=3, scheme=scheme)
+        v = t.velocities(p)
+        out[scheme] = float(np.mean(np.cos(t.theta - np.arctan2(v[:, 1], v[:, 0]))))
+    assert out["exact_align"] > 0.8
+    assert out["euler"] < 0.5
