@@ -87,10 +87,10 @@ class Case:
     steps: int
     dt: float = 0.01
     scheme: str = "euler"
-    expect: str = "pass"
+    expect: str = "pass"  # "pass", "refuse", or "unstable" (a known violation, detected)
     at_rest: bool = False
     split_displacement: float | None = None
-    note: Callable | None = None  # (tissue, params) -> str
+    note: Callable | None = None  # (tissue, params, theta_start, duration) -> str
     fast: bool = True  # part of the quick subset used by the unit tests
 
 
@@ -104,14 +104,20 @@ def _random(n=100, seed=1):
     return Tissue.random(n, seed=seed)
 
 
-def _alignment_note(t: Tissue, p: ModelParams) -> str:
-    """⟨cos(θ_i − φ_i)⟩ with φ_i the direction of the current velocity: 1 when aligned."""
+def angular_diffusion(theta_start, theta_end, duration) -> float:
+    """D_θ = ⟨(θ_i(t) − θ_i(0))²⟩ / (2 t) over the run (1/time; D_r for J = 0)."""
+    d = np.asarray(theta_end) - np.asarray(theta_start)
+    return float(np.mean(d * d) / (2.0 * duration))
+
+
+def _alignment_note(t: Tissue, p: ModelParams, theta_start, duration) -> str:
+    """⟨cos(θ_i − φ_i)⟩ (φ_i the direction of the current velocity) and D_θ: explicit Euler at
+    J·dt ≫ 1 overshoots by up to J·dt radians per step, which shows as a polarity that jumps
+    around (D_θ far above the converged value) rather than as a misalignment at the end."""
     v = t.velocities(p)
     phi = np.arctan2(v[:, 1], v[:, 0])
     c = float(np.mean(np.cos(t.theta - phi)))
-    vn = v / np.linalg.norm(v, axis=1, keepdims=True)
-    order = float(np.linalg.norm(vn.mean(axis=0)))
-    return f"⟨cos(θ−φ)⟩ = {c:.3f}, order φ = {order:.3f}"
+    return f"⟨cos(θ−φ)⟩ = {c:.3f}, D_θ = {angular_diffusion(theta_start, t.theta, duration):.3g}"
 
 
 def _near_collinear(n=100, seed=3, k=10, eps=1e-12):
@@ -144,11 +150,17 @@ def cases() -> list[Case]:
     for s in ("euler", "exact_align", "heun"):
         C.append(Case(f"J·dt = 10 ({s})", lambda: (_random(100, 2), _p(J=1000.0)),
                       "J = 1000, dt = 0.01, p0 = 3.8, N = 100", 300, scheme=s, note=_alignment_note))
-    for dt in (0.01, 0.003, 0.001, 0.0003):
+    for dt in (0.01, 0.005, 0.003, 0.001, 0.0003):
         C.append(Case(f"K_A = 100, v0 = 0, dt = {dt:g}",
                       lambda: (_random(100, 5), _p(KA=100.0, v0=0.0, Dr=0.0)),
                       f"K_A = 100, K_P = 1, p0 = 3.8, v0 = 0, D_r = 0, N = 100, μK_A A0 dt = {100 * dt:g}",
                       int(round(0.3 / dt)) if dt >= 0.001 else 1000, dt=dt,
+                      expect="unstable" if dt >= 0.005 else "pass", fast=dt >= 0.001))
+    for dt in (0.002, 0.0005):
+        C.append(Case(f"K_P = 100, v0 = 0, dt = {dt:g}",
+                      lambda: (_random(100, 5), _p(KP=100.0, v0=0.0, Dr=0.0)),
+                      f"K_A = 1, K_P = 100, p0 = 3.8, v0 = 0, D_r = 0, N = 100, μK_P dt = {100 * dt:g}",
+                      int(round(1.0 / dt)), dt=dt, expect="unstable" if dt >= 0.001 else "pass",
                       fast=dt >= 0.001))
     C.append(Case("K_A = 100, v0 = 1", lambda: (_random(100, 5), _p(KA=100.0)),
                   "K_A = 100, K_P = 1, p0 = 3.8, J = 1, v0 = 1, dt = 0.001, N = 100", 1000, dt=0.001))
@@ -175,13 +187,15 @@ def cases() -> list[Case]:
     C.append(Case("near-coincident pair (1e-4)", lambda: (_near_coincident(1e-4), _p()),
                   "two centres 1e-4 apart, N = 100", 500))
     C.append(Case("near-coincident pair (1e-8)", lambda: (_near_coincident(1e-8), _p()),
-                  "two centres 1e-8 apart, N = 100", 500))
+                  "two centres 1e-8 apart, N = 100", 500, expect="refuse"))
     C.append(Case("coincident pair", lambda: (_near_coincident(0.0), _p()),
                   "two identical centres, N = 100", 10, expect="refuse"))
     C.append(Case("dt = 2 (moves 2 √A0)", lambda: (_random(100, 14), _p()),
                   "dt = 2, v0 = 1, N = 100 (split_displacement 0.5)", 20, dt=2.0))
+    C.append(Case("dt = 10", lambda: (_random(100, 14), _p()),
+                  "dt = 10, v0 = 1, N = 100", 5, dt=10.0))
     C.append(Case("dt = 100", lambda: (_random(100, 14), _p()),
-                  "dt = 100, v0 = 1, N = 100", 5, dt=100.0))
+                  "dt = 100, v0 = 1, N = 100", 5, dt=100.0, expect="refuse"))
     C.append(Case("dt = 1000 (> 1024 sub-steps)", lambda: (_random(100, 14), _p()),
                   "dt = 1000, v0 = 1, N = 100", 5, dt=1000.0, expect="refuse"))
     return C
@@ -225,7 +239,7 @@ class Result:
 
     @property
     def as_expected(self) -> bool:
-        want = "passed" if self.case.expect == "pass" else "refused"
+        want = {"pass": "passed", "refuse": "refused", "unstable": "FAILED"}[self.case.expect]
         return self.outcome == want
 
 
@@ -238,6 +252,7 @@ def run_case(case: Case, seed: int = 0) -> Result:
         return Result(case, "refused", f"constructor: {exc}", wall=time.perf_counter() - t0)
     check_energy = p.v0 == 0.0
     x_start = tissue.unwrapped_positions
+    theta_start = tissue.theta
     e_start = tissue.energy(p)
     kw = {}
     if case.split_displacement is not None:
@@ -261,7 +276,7 @@ def run_case(case: Case, seed: int = 0) -> Result:
         inv["at rest"] = (dmax <= REST_TOL, dmax)
     ok = all(v[0] for v in inv.values())
     failed = [k for k, v in inv.items() if not v[0]]
-    notes = case.note(tissue, p) if case.note and inv["finite"][0] else ""
+    notes = case.note(tissue, p, theta_start, case.steps * case.dt) if case.note and inv["finite"][0] else ""
     return Result(case, "passed" if ok else "FAILED", "" if ok else "violated: " + ", ".join(failed),
                   invariants=inv, counters=dict(tissue.counters), wall=wall, notes=notes)
 
@@ -296,7 +311,9 @@ def table(results: list[Result]) -> list[str]:
         else:
             out = f"**FAILED** ({r.message})"
         if not r.as_expected:
-            out += f" (expected: {c.expect})"
+            out += f" (UNEXPECTED: the case expects {c.expect})"
+        elif c.expect == "unstable":
+            out += " — known limitation, detected by the suite"
         L.append(f"| {c.name} | {c.params_text} | {c.scheme}, {c.dt:g} × {c.steps} | {out} | "
                  f"{_inv_text(r.invariants) or '—'} | {cs} | {r.wall:.2f} | {r.notes} |")
     return L

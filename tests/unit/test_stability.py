@@ -20,6 +20,13 @@ def test_case_outcome_and_invariants(case):
     if r.outcome == "refused":
         assert r.message  # a clear message, never a silent NaN
         return
+    if case.expect == "unstable":
+        # a known limitation of explicit stepping: the suite must detect it, with the state
+        # still finite and the geometry still valid (no silent NaN)
+        assert not r.invariants["E non-increasing"][0]
+        for key in ("finite", "ΣA=L²", "ΣF=0", "Delaunay"):
+            assert r.invariants[key][0], key
+        return
     # every invariant holds, and the ones that must be there are there
     for key in ("finite", "ΣA=L²", "ΣF=0", "Delaunay"):
         assert key in r.invariants and r.invariants[key][0], (key, r.invariants.get(key))
@@ -48,9 +55,11 @@ def test_energy_check_detects_unstable_explicit_step():
     suite must report the energy rise rather than pass it."""
     case = [c for c in stability.cases() if c.name == "K_A = 100, v0 = 0, dt = 0.01"][0]
     r = stability.run_case(case)
-    assert r.outcome in ("FAILED", "refused")
-    if r.outcome == "FAILED":
-        assert not r.invariants["E non-increasing"][0]
+    assert r.outcome == "FAILED" and r.as_expected
+    assert not r.invariants["E non-increasing"][0]
+    # and the same relaxation at a stable dt passes
+    ok = [c for c in stability.cases() if c.name == "K_A = 100, v0 = 0, dt = 0.001"][0]
+    assert stability.run_case(ok).outcome == "passed"
 
 
 def test_hexagonal_lattice_forces_vanish():
@@ -76,14 +85,20 @@ def test_explicit_euler_alignment_misbehaves_beyond_two(jdt):
     assert np.allclose(ea, exact, rtol=1e-12, atol=1e-14)
 
 
-def test_engine_j1000_euler_misaligned_exact_align_aligned():
-    """The real engine at J = 1000, dt = 0.01: exact_align keeps θ_i on φ_i, Euler does not."""
-    out = {}
-    for scheme in ("euler", "exact_align"):
+def test_engine_j1000_euler_polarity_jumps_exact_align_does_not():
+    """The real engine at J = 1000, dt = 0.01 (J·dt = 10): Euler's overshoots make the polarity
+    jump by radians per step, so its angular diffusion D_θ is many times that of exact_align
+    (whose value converges as dt → 0, checked here against dt = 0.001)."""
+    def d_theta(scheme, dt, steps):
         t = Tissue.random(64, seed=2)
         p = ModelParams(p0=3.8, J=1000.0)
-        t.advance(p, 200, dt=0.01, seed=3, scheme=scheme)
-        v = t.velocities(p)
-        out[scheme] = float(np.mean(np.cos(t.theta - np.arctan2(v[:, 1], v[:, 0]))))
-    assert out["exact_align"] > 0.8
-    assert out["euler"] < 0.5
+        t.advance(p, steps, dt=dt, seed=3, scheme=scheme)
+        th0 = t.theta
+        t.advance(p, steps, dt=dt, seed=4, scheme=scheme)
+        return stability.angular_diffusion(th0, t.theta, steps * dt)
+
+    eu = d_theta("euler", 0.01, 100)
+    ea = d_theta("exact_align", 0.01, 100)
+    ref = d_theta("exact_align", 0.001, 1000)
+    assert eu > 4.0 * ea
+    assert eu > 4.0 * ref
