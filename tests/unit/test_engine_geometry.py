@@ -1,0 +1,99 @@
+"""Geometric invariants of the tessellation and the regular-polygon shape indices."""
+import math
+
+import numpy as np
+import pytest
+
+import engine_reference as ref
+import spvmpi
+from spvmpi import tessellation
+from spvmpi.geometry import regular_polygon_shape_index
+
+
+def check_invariants(t, label, p=None):
+    """Areas sum to L^2, forces sum to zero, side counts sum to 6N, the triangulation is
+    Delaunay and equals a fresh build from the (wrapped) positions, everything finite."""
+    p = p or spvmpi.ModelParams(p0=3.8)
+    L = t.box_size
+    n = t.n_cells
+    msg = f"{label} (counters {t.counters})"
+    x = t.positions
+    a = t.areas()
+    F = t.forces(p)
+    assert np.all(np.isfinite(x)) and np.all(np.isfinite(t.theta)), msg
+    assert np.all(np.isfinite(a)) and np.all(np.isfinite(t.perimeters())) and np.all(np.isfinite(F)), msg
+    assert np.all((x >= 0) & (x < L)), msg
+    assert abs(a.sum() - L * L) <= 1e-9 * L * L, f"{msg}: sum A = {a.sum()!r}, L^2 = {L * L!r}"
+    assert np.all(a > 0), msg
+    fs = np.abs(F.sum(axis=0)).max()
+    assert fs <= 1e-10 * max(1.0, np.abs(F).max()) * math.sqrt(n), f"{msg}: |sum F| = {fs:.3g}"
+    assert t.neighbor_counts().sum() == 6 * n, msg
+    topo = t.topology
+    xs = t.state()["x"]
+    bad = tessellation.count_non_delaunay(xs, L, topo.tri, topo.sh, topo.nbr, topo.opp)
+    assert bad == 0, f"{msg}: {bad} non-Delaunay edges or inverted triangles"
+    fresh = tessellation.build(x, L)
+    mine = tessellation.canonical_triangles(topo, xs, L)
+    theirs = tessellation.canonical_triangles(fresh, x, L)
+    assert len(mine) == 2 * n, msg
+    assert mine == theirs, f"{msg}: {len(mine ^ theirs)} triangles differ from a fresh build"
+
+
+@pytest.mark.parametrize("n,seed", [(16, 1), (100, 2), (900, 3)])
+def test_invariants_fresh(n, seed):
+    check_invariants(spvmpi.Tissue.random(n, seed=seed), f"fresh N={n}")
+
+
+@pytest.mark.parametrize("scheme", ["euler", "exact_align", "heun"])
+def test_invariants_after_liquid_run(scheme):
+    """1500 steps of a liquid (p0 = 3.8, J = 1), crossing the periodic re-wrap at step 1024.
+    Prepared by 200 gradient-flow steps of dt = 1e-3 from random points."""
+    t = spvmpi.Tissue.random(100, seed=7)
+    t.advance(spvmpi.ModelParams(p0=3.8, v0=0.0, Dr=0.0), 200, dt=1e-3)
+    p = spvmpi.ModelParams(p0=3.8, J=1.0)
+    t.advance(p, 1500, dt=0.01, seed=8, scheme=scheme)
+    assert t.counters["flips"] > 0, "a liquid must rearrange"
+    check_invariants(t, f"liquid N=100 after 1500 {scheme} steps", p)
+    # moved a lot: the unwrapped trajectory left the box for some cells
+    assert np.abs(t.unwrapped_positions - t.positions).max() > 0
+
+
+def test_regular_polygon_shape_index_values():
+    """2 sqrt(n tan(pi/n)): hexagon 3.7224, pentagon 3.8119, square 4 (NOTES.md)."""
+    assert regular_polygon_shape_index(4) == pytest.approx(4.0, abs=1e-12)
+    assert regular_polygon_shape_index(5) == pytest.approx(3.8119, abs=5e-5)
+    assert regular_polygon_shape_index(6) == pytest.approx(3.7224, abs=5e-5)
+    # the hexagon from the lattice formula at the equilateral spacing b = a sqrt(3)/2
+    _, _, q = ref.centred_rectangular_cell(1.0, math.sqrt(3) / 2)
+    assert q == pytest.approx(regular_polygon_shape_index(6), abs=1e-12)
+    assert q == pytest.approx(2 * math.sqrt(6 * math.tan(math.pi / 6)), abs=1e-12)
+
+
+@pytest.mark.parametrize("nx,ny", [(7, 8), (19, 22), (45, 52)])
+def test_hexagonal_lattice_shape_index(nx, ny):
+    """The engine's cells of the (slightly distorted) triangular lattice that fits the square
+    box exactly have the area, perimeter and shape index of the closed form; as ny/nx -> 2/sqrt3
+    the shape index tends to the regular hexagon's 3.7224."""
+    L = math.sqrt(nx * ny)
+    x, a, b = ref.centred_rectangular_lattice(nx, ny, L)
+    t = spvmpi.Tissue(x, L, theta=np.zeros(nx * ny))
+    A, P, q = ref.centred_rectangular_cell(a, b)
+    assert np.abs(t.areas() - A).max() <= 1e-12
+    assert np.abs(t.perimeters() - P).max() <= 1e-12
+    assert t.shape_index() == pytest.approx(q, abs=1e-12)
+    assert np.all(t.neighbor_counts() == 6)
+    distortion = abs(ny / nx * math.sqrt(3) / 2 - 1)
+    # q - q_hex is second order in the distortion (the regular hexagon minimises q)
+    assert 0 <= t.shape_index() - 3.72241943 <= 2 * distortion ** 2 + 1e-7
+
+
+@pytest.mark.parametrize("n_side,spacing", [(4, 1.0), (10, 1.0), (7, 1.7)])
+def test_square_lattice_shape_index(n_side, spacing):
+    """Co-circular input (four cells at every vertex): every cell is a square of side
+    ``spacing``, q = 4 exactly, whatever diagonals the triangulation chose."""
+    x, L = ref.square_lattice(n_side, spacing)
+    t = spvmpi.Tissue(x, L, theta=np.zeros(len(x)))
+    assert np.abs(t.areas() - spacing ** 2).max() <= 1e-12 * spacing ** 2
+    assert np.abs(t.perimeters() - 4 * spacing).max() <= 1e-12 * spacing
+    assert t.shape_index() == pytest.approx(4.0, abs=1e-12)
+    check_invariants(t, f"square lattice {n_side}x{n_side}")
