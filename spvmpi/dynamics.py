@@ -58,7 +58,7 @@ def make_workspace(n: int, n_triangles: int):
         np.empty((T, 3, 2)),  # d: vertex − cell-centre vectors
         np.empty(n),  # area
         np.empty(n),  # perimeter
-        np.empty((T, 3, 2)),  # unit vectors of the Voronoi edges
+        np.empty((T, 3, 2)),  # evec: Voronoi edge vectors
         np.zeros((n, 2)),  # F
         np.zeros((n, 2)),  # v
         np.zeros((n, 2)),  # v2 (second stage)
@@ -71,6 +71,7 @@ def make_workspace(n: int, n_triangles: int):
         np.empty(n),  # cp
         np.empty((n, 2)),  # pol = (cos θ, sin θ)
         np.empty((n, 2)),  # pol2
+        np.empty((T, 3, 2)),  # eunit: Voronoi edge unit vectors
     )
 
 
@@ -78,13 +79,13 @@ def make_workspace(n: int, n_triangles: int):
 def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions (Eq. 2);
     ``pol`` receives n = (cos θ, sin θ)."""
-    d, area, perim, unit, F = w[0], w[1], w[2], w[3], w[4]
-    ca, cp = w[12], w[13]
+    d, area, perim, evec, F = w[0], w[1], w[2], w[3], w[4]
+    ca, cp, eunit = w[12], w[13], w[16]
     v0, mu, KA, KP, A0, P0 = prm[0], prm[1], prm[4], prm[5], prm[6], prm[7]
     circumcentres(x, L, tri, sh, d)
-    cell_shapes(tri, nbr, opp, d, area, perim, unit)
+    cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
     if KA != 0.0 or KP != 0.0:
-        tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, unit, KA, KP, A0, P0, F, ca, cp)
+        tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp)
     else:
         F[:] = 0.0
     for i in range(x.shape[0]):

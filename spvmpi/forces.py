@@ -31,11 +31,15 @@ def energy(area, perim, KA, KP, A0, P0):
 
 
 @njit(cache=True, error_model="numpy")
-def tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, edge_unit, KA, KP, A0, P0, F, ca, cp):
-    """Fill F (N, 2) with −∇E. Needs d, area, perim and edge_unit from
-    :func:`spvmpi.geometry.circumcentres` and :func:`spvmpi.geometry.cell_shapes`;
-    ``ca``, ``cp`` (N,) are scratch for ½∂E/∂A_i = K_A(A_i − A0) and ∂E/∂P_i = 2K_P(P_i − P0)."""
-    for i in range(x.shape[0]):
+def tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
+    """Fill F (N, 2) with −∇E. Needs d from :func:`spvmpi.geometry.circumcentres` and area,
+    perim, evec, eunit from :func:`spvmpi.geometry.cell_shapes`; ``ca``, ``cp`` (N,) are
+    scratch for ½∂E/∂A_i = K_A(A_i − A0) and ∂E/∂P_i = 2K_P(P_i − P0).
+
+    For the cell at corner c of triangle t the next Voronoi vertex is h_t + evec[t, c+1]
+    and the previous one h_t + evec[t, c+2], so every term is local to the triangle.
+    """
+    for i in range(F.shape[0]):
         ca[i] = KA * (area[i] - A0)
         cp[i] = 2.0 * KP * (perim[i] - P0)
         F[i, 0] = 0.0
@@ -44,20 +48,15 @@ def tissue_forces(x, L, tri, sh, nbr, opp, d, area, perim, edge_unit, KA, KP, A0
         # g = ∂E/∂h_t, summed over the three cells that share the vertex
         gx = 0.0
         gy = 0.0
-        for a in range(3):
-            a1 = a + 1 if a < 2 else 0
-            a2 = a + 2 if a < 1 else a - 1
-            i = tri[t, a]
-            tn = nbr[t, a1]  # next vertex of cell i (counter-clockwise)
-            o = opp[t, a1]
-            an = o + 1 if o < 2 else 0
-            tq = nbr[t, a2]  # previous vertex
-            o = opp[t, a2]
-            ap = o + 2 if o < 1 else o - 1
+        for c in range(3):
+            c1 = c + 1 if c < 2 else 0
+            c2 = c + 2 if c < 1 else c - 1
+            i = tri[t, c]
             c_a = ca[i]
             c_p = cp[i]
-            gx += c_a * (d[tn, an, 1] - d[tq, ap, 1]) + c_p * (edge_unit[tq, ap, 0] - edge_unit[t, a, 0])
-            gy += c_a * (d[tq, ap, 0] - d[tn, an, 0]) + c_p * (edge_unit[tq, ap, 1] - edge_unit[t, a, 1])
+            # ∂A/∂h = ½ ẑ-rotation of (h_next − h_prev); ∂P/∂h = ê(prev→h) − ê(h→next)
+            gx += c_a * (evec[t, c1, 1] - evec[t, c2, 1]) - c_p * (eunit[t, c2, 0] + eunit[t, c1, 0])
+            gy += c_a * (evec[t, c2, 0] - evec[t, c1, 0]) - c_p * (eunit[t, c2, 1] + eunit[t, c1, 1])
         # Jacobian of h = r0 + u(b, c), with u = d[t, 0], b = r1 − r0 = u − d[t, 1], c = u − d[t, 2]
         ux = d[t, 0, 0]
         uy = d[t, 0, 1]

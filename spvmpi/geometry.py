@@ -41,36 +41,44 @@ def circumcentres(x, L, tri, sh, d):
 
 
 @njit(cache=True, error_model="numpy")
-def cell_shapes(tri, nbr, opp, d, area, perim, edge_unit):
-    """Areas, perimeters and the unit vector of each Voronoi edge.
+def cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit):
+    """Areas, perimeters and the Voronoi edges, visiting each Delaunay edge once.
 
-    ``edge_unit[t, a]`` is the unit vector from vertex h_t to the next vertex (counter-
-    clockwise) of the cell at corner a; zero for a degenerate, zero-length edge.
+    The Voronoi edge dual to the Delaunay edge opposite corner a of triangle t joins h_t to
+    h_{t'} (t' = nbr[t, a]); ``evec[t, a] = h_{t'} − h_t`` and ``eunit[t, a]`` is its unit
+    vector (zero for a degenerate, zero-length edge), and ``evec[t', b] = −evec[t, a]``. The
+    edge is counter-clockwise (h_t → h_t') for the cell at corner a+2 and clockwise for the
+    cell at corner a+1, which gives their shoelace contributions ½ d × evec.
     """
     area[:] = 0.0
     perim[:] = 0.0
     for t in range(tri.shape[0]):
         for a in range(3):
-            i = tri[t, a]
+            tn = nbr[t, a]
+            b = opp[t, a]
+            if tn < t or (tn == t and b < a):
+                continue
             a1 = a + 1 if a < 2 else 0
-            tn = nbr[t, a1]
-            o = opp[t, a1]
-            an = o + 1 if o < 2 else 0
-            h1x = d[t, a, 0]
-            h1y = d[t, a, 1]
-            h2x = d[tn, an, 0]
-            h2y = d[tn, an, 1]
-            area[i] += 0.5 * (h1x * h2y - h1y * h2x)
-            ex = h2x - h1x
-            ey = h2y - h1y
+            a2 = a + 2 if a < 1 else a - 1
+            b2 = b + 2 if b < 1 else b - 1
+            i = tri[t, a1]  # clockwise side
+            j = tri[t, a2]  # counter-clockwise side
+            ex = d[tn, b2, 0] - d[t, a1, 0]
+            ey = d[tn, b2, 1] - d[t, a1, 1]
             length = np.sqrt(ex * ex + ey * ey)
+            inv = 1.0 / length if length > 1e-14 else 0.0
+            evec[t, a, 0] = ex
+            evec[t, a, 1] = ey
+            evec[tn, b, 0] = -ex
+            evec[tn, b, 1] = -ey
+            eunit[t, a, 0] = ex * inv
+            eunit[t, a, 1] = ey * inv
+            eunit[tn, b, 0] = -ex * inv
+            eunit[tn, b, 1] = -ey * inv
             perim[i] += length
-            if length > 1e-14:
-                edge_unit[t, a, 0] = ex / length
-                edge_unit[t, a, 1] = ey / length
-            else:
-                edge_unit[t, a, 0] = 0.0
-                edge_unit[t, a, 1] = 0.0
+            perim[j] += length
+            area[j] += 0.5 * (d[t, a2, 0] * ey - d[t, a2, 1] * ex)
+            area[i] -= 0.5 * (d[t, a1, 0] * ey - d[t, a1, 1] * ex)
 
 
 @njit(cache=True, error_model="numpy")
@@ -91,8 +99,7 @@ def shapes(x: np.ndarray, L: float, topo) -> tuple[np.ndarray, np.ndarray]:
     circumcentres(x, L, topo.tri, topo.sh, d)
     area = np.empty(n)
     perim = np.empty(n)
-    unit = np.empty((T, 3, 2))
-    cell_shapes(topo.tri, topo.nbr, topo.opp, d, area, perim, unit)
+    cell_shapes(topo.tri, topo.nbr, topo.opp, d, area, perim, np.empty((T, 3, 2)), np.empty((T, 3, 2)))
     return area, perim
 
 

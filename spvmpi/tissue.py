@@ -169,9 +169,10 @@ class Tissue:
         circumcentres(self._x, self._L, self._topo.tri, self._topo.sh, d)
         area = np.empty(n)
         perim = np.empty(n)
-        unit = np.empty((T, 3, 2))
-        cell_shapes(self._topo.tri, self._topo.nbr, self._topo.opp, d, area, perim, unit)
-        return d, area, perim, unit
+        evec = np.empty((T, 3, 2))
+        eunit = np.empty((T, 3, 2))
+        cell_shapes(self._topo.tri, self._topo.nbr, self._topo.opp, d, area, perim, evec, eunit)
+        return d, area, perim, (evec, eunit)
 
     def areas(self) -> np.ndarray:
         """Voronoi cell areas A_i (units A0); Σ A_i = L²."""
@@ -197,12 +198,10 @@ class Tissue:
 
     def forces(self, params: ModelParams) -> np.ndarray:
         """F_i = −∇_i E (N, 2), units K_A A0^{3/2}, from the analytic vertex Jacobians."""
-        d, a, p, unit = self._geometry()
+        d, a, p, (evec, eunit) = self._geometry()
         F = np.zeros((self.n_cells, 2))
-        t = self._topo
-        tissue_forces(self._x, self._L, t.tri, t.sh, t.nbr, t.opp, d, a, p, unit,
-                      params.KA, params.KP, params.A0, params.P0, F,
-                      np.empty(self.n_cells), np.empty(self.n_cells))
+        tissue_forces(self._topo.tri, d, evec, eunit, a, p, params.KA, params.KP, params.A0,
+                      params.P0, F, np.empty(self.n_cells), np.empty(self.n_cells))
         return F
 
     def velocities(self, params: ModelParams) -> np.ndarray:
