@@ -5,6 +5,7 @@
 (The noise term is statistical: tests/physics/test_engine_noise.py.)
 """
 import copy
+import inspect
 
 import numpy as np
 import pytest
@@ -45,14 +46,23 @@ def test_propulsion_alone_is_exact(scheme, J):
 
 
 # -------------------------------------------------------------------------------- alignment kernels
+def _sin_mis(th, vx, vy):
+    """The engine's sin(theta - phi) kernel, whichever of its two signatures is present:
+    (theta, vx, vy) or (cos theta, sin theta, vx, vy)."""
+    n_args = len(inspect.signature(_sin_misalignment.py_func).parameters)
+    if n_args == 4:
+        return _sin_misalignment(np.cos(th), np.sin(th), vx, vy)
+    return _sin_misalignment(th, vx, vy)
+
+
 def test_sin_misalignment_kernel():
     rng = np.random.default_rng(0)
     for _ in range(2000):
         th = rng.uniform(-30, 30)
         vx, vy = rng.normal(size=2) * 10 ** rng.uniform(-8, 3)
         expected = np.sin(th - np.arctan2(vy, vx))
-        assert abs(_sin_misalignment(th, vx, vy) - expected) <= 1e-13
-    assert _sin_misalignment(1.0, 0.0, 0.0) == 0.0  # no velocity, no direction, no torque
+        assert abs(_sin_mis(th, vx, vy) - expected) <= 1e-13
+    assert _sin_mis(1.0, 0.0, 0.0) == 0.0  # no velocity, no direction, no torque
 
 
 def test_exact_relaxation_kernel():
