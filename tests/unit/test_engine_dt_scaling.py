@@ -25,14 +25,15 @@ def _wrap(a):
 @pytest.mark.parametrize("J", [0.0, 3.0])
 def test_propulsion_alone_is_exact(scheme, J):
     """K_A = K_P = 0, D_r = 0: every cell moves in a straight line, r(t) = r(0) + v0 t n,
-    whatever dt (each step adds exactly dt v0 n). With K_A = K_P = 0 there are no forces, so
+    whatever dt (each step adds exactly dt v0 n; dt = 0.002 runs 1500 steps, across the
+    periodic re-wrap at step 1024, checking the unwrapped trajectory). With K_A = K_P = 0 there are no forces, so
     phi = theta and the alignment term must do nothing even for J > 0 (sin(theta - phi) = 0 up
     to rounding): an isolated cell cannot be aligned."""
     v0, T = 0.7, 3.0
     t0 = spvmpi.Tissue.random(64, seed=1)
     n = np.stack([np.cos(t0.theta), np.sin(t0.theta)], axis=1)
     p = spvmpi.ModelParams(p0=3.8, J=J, v0=v0, Dr=0.0, KA=0.0, KP=0.0)
-    for dt in (0.02, 0.01, 0.005):
+    for dt in (0.02, 0.01, 0.002):
         t = spvmpi.Tissue.from_state(copy.deepcopy(t0.state()))
         t.advance(p, int(round(T / dt)), dt=dt, scheme=scheme)
         disp = t.unwrapped_positions - t0.unwrapped_positions
