@@ -21,6 +21,10 @@ from .params import ModelParams
 #: density has cells touching their own images)
 MIN_CELLS = 4
 
+#: steps between spatial re-sorts of the cells (fixed in absolute step count, so runs cut
+#: into pieces stay bit-identical); cells that diffuse spoil the memory locality
+RESORT_EVERY = 8192
+
 #: topology and integration counters kept by every tissue: Lawson edge flips, topological
 #: sub-steps (a move split so that no triangle inverts), full rebuilds from scipy, and
 #: split steps (a stiff step integrated as shorter Euler sub-steps, see spvmpi.dynamics)
@@ -76,9 +80,11 @@ class Tissue:
         self._img = np.zeros((n, 2), dtype=np.int64)
         self._theta = th
         self._L = L
+        self._perm = np.arange(n, dtype=np.int64)  # user index of each internal cell
         self._topo = tessellation.build(x, L)
         self.step = 0
-        self.counters = {"flips": 0, "substeps": 0, "rebuilds": 0, "split_steps": 0}
+        self.counters = {k: 0 for k in COUNTERS}
+        self._sort_cells()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -114,26 +120,57 @@ class Tissue:
     def box_size(self) -> float:
         return self._L
 
+    def _user(self, internal: np.ndarray) -> np.ndarray:
+        """Per-cell array in the user's cell order (the kernels keep cells sorted in space)."""
+        out = np.empty_like(internal)
+        out[self._perm] = internal
+        return out
+
+    def _sort_cells(self):
+        """Renumber the cells along a space-filling curve (and the triangles with them)."""
+        order = tessellation.morton_order(self._x, self._L)
+        self._x = np.ascontiguousarray(self._x[order])
+        self._img = np.ascontiguousarray(self._img[order])
+        self._theta = np.ascontiguousarray(self._theta[order])
+        self._perm = np.ascontiguousarray(self._perm[order])
+        self._topo = tessellation.reorder(self._topo, order)
+        self._sorted_at = self.step
+
     @property
     def positions(self) -> np.ndarray:
         """Cell centres wrapped into [0, L)², (N, 2)."""
         x = np.mod(self._x, self._L)
         x[x >= self._L] -= self._L
-        return x
+        return self._user(x)
 
     @property
     def unwrapped_positions(self) -> np.ndarray:
         """Continuous trajectories of the centres (for displacements and MSDs), (N, 2)."""
-        return self._x + self._L * self._img
+        return self._user(self._x + self._L * self._img)
 
     @property
     def theta(self) -> np.ndarray:
         """Polarity angles, unwrapped (never reduced modulo 2π), (N,)."""
-        return self._theta.copy()
+        return self._user(self._theta)
 
     @property
     def topology(self) -> tessellation.Topology:
-        return self._topo
+        """The periodic Delaunay triangulation with the user's cell indices; its shifts refer
+        to :attr:`topology_positions`."""
+        t = self._topo
+        return tessellation.Topology(self._perm[t.tri], t.sh.copy(), t.nbr.copy(), t.opp.copy())
+
+    @property
+    def topology_positions(self) -> np.ndarray:
+        """The positions (user order) that the shifts of :attr:`topology` refer to."""
+        return self._user(self._x)
+
+    def is_fresh_delaunay(self) -> bool:
+        """True when the maintained triangulation equals a fresh one of the current
+        positions (a check for tests; it rebuilds with scipy)."""
+        fresh = tessellation.build(self.positions, self._L)
+        return (tessellation.canonical_triangles(fresh, self.positions, self._L)
+                == tessellation.canonical_triangles(self.topology, self.topology_positions, self._L))
 
     def state(self) -> dict:
         """Everything needed for a bit-identical continuation (see :meth:`from_state`)."""
@@ -142,6 +179,7 @@ class Tissue:
             "x": self._x.copy(), "img": self._img.copy(), "theta": self._theta.copy(),
             "box_size": np.float64(self._L), "step": np.int64(self.step),
             "tri": t.tri.copy(), "sh": t.sh.copy(), "nbr": t.nbr.copy(), "opp": t.opp.copy(),
+            "perm": self._perm.copy(), "sorted_at": np.int64(self._sorted_at),
             "counters": np.array([self.counters[k] for k in COUNTERS],
                                  dtype=np.int64),
         }
@@ -157,6 +195,8 @@ class Tissue:
             *(np.ascontiguousarray(state[k], dtype=np.int64) for k in ("tri", "sh", "nbr", "opp"))
         )
         self.step = int(state["step"])
+        self._perm = np.array(state["perm"], dtype=np.int64)
+        self._sorted_at = int(state["sorted_at"])
         c = np.asarray(state["counters"], dtype=np.int64)
         self.counters = {k: int(v) for k, v in zip(COUNTERS, c)}
         return self
@@ -176,15 +216,15 @@ class Tissue:
 
     def areas(self) -> np.ndarray:
         """Voronoi cell areas A_i (units A0); Σ A_i = L²."""
-        return self._geometry()[1]
+        return self._user(self._geometry()[1])
 
     def perimeters(self) -> np.ndarray:
         """Voronoi cell perimeters P_i (units √A0)."""
-        return self._geometry()[2]
+        return self._user(self._geometry()[2])
 
     def neighbor_counts(self) -> np.ndarray:
         """Number of neighbours (polygon sides) of each cell; Σ = 6N."""
-        return _neighbor_counts(self._topo.tri, self.n_cells)
+        return self._user(_neighbor_counts(self._topo.tri, self.n_cells))
 
     def shape_index(self) -> float:
         """Mean cell shape index q = ⟨P_i/√A_i⟩ (Methods)."""
@@ -202,11 +242,12 @@ class Tissue:
         F = np.zeros((self.n_cells, 2))
         tissue_forces(self._topo.tri, d, evec, eunit, a, p, params.KA, params.KP, params.A0,
                       params.P0, F, np.empty(self.n_cells), np.empty(self.n_cells))
-        return F
+        return self._user(F)
 
     def velocities(self, params: ModelParams) -> np.ndarray:
         """v_i = v0 n_i + μ F_i (Eq. 2), (N, 2)."""
-        n = np.stack([np.cos(self._theta), np.sin(self._theta)], axis=1)
+        th = self.theta
+        n = np.stack([np.cos(th), np.sin(th)], axis=1)
         return params.v0 * n + params.mu * self.forces(params)
 
     # ------------------------------------------------------------------ dynamics
@@ -215,6 +256,7 @@ class Tissue:
         tessellation.wrap_into_box(self._x, self._img, self._L, t.tri, t.sh)
         self._topo = tessellation.build(self._x, self._L)
         self.counters["rebuilds"] += 1
+        self._sort_cells()
 
     def advance(self, params: ModelParams, steps: int, dt: float = 0.01, seed=None, rng=None,
                 scheme: str = "euler", series_every: int = 0,
@@ -274,13 +316,19 @@ class Tissue:
         code = dynamics.SCHEMES[scheme]
         se = int(series_every) if n_series else 0
         while done < steps:
+            if self.step % RESORT_EVERY == 0 and self._sorted_at != self.step:
+                self._sort_cells()
+            chunk = min(steps - done, RESORT_EVERY - self.step % RESORT_EVERY)
             t = self._topo
             status, k, dns, dnf = dynamics.run_steps(
                 self._x, self._img, self._theta, self._L, t.tri, t.sh, t.nbr, t.opp, prm,
-                float(dt), code, self.step, steps - done, rng, se, rec_flags,
+                float(dt), code, self.step, chunk, rng, se, rec_flags,
                 series_steps[ns:], series_out[ns:], fsteps, frame_pos[nf:], frame_theta[nf:],
                 counts, work, reuse_noise, float(split_displacement),
             )
+            if dnf:  # frames back into the user's cell order
+                frame_pos[nf:nf + dnf][:, self._perm] = frame_pos[nf:nf + dnf].copy()
+                frame_theta[nf:nf + dnf][:, self._perm] = frame_theta[nf:nf + dnf].copy()
             done += k
             self.step += k
             ns += dns
