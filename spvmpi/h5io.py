@@ -1,0 +1,277 @@
+"""Files of a run folder: task files, checkpoints, the run summary and ``job.json``.
+
+Run folder layout::
+
+    RUN_DIR/job.json                   canonical spec + its sha256 (which job this folder holds)
+    RUN_DIR/tasks/<task_id>.h5         one file per finished (done or failed) task
+    RUN_DIR/checkpoints/<task_id>.h5   state of an unfinished task (+ <task_id>.h5.prev)
+    RUN_DIR/status/<task_id>.json      one summary row per task, written by the rank that ran it
+    RUN_DIR/summary.json, summary.csv  all rows, merged by rank 0
+
+Every file is written under a temporary name in the same folder and then ``os.replace``d, so a
+reader (or a killed run) never sees half a file. Datasets are always created with an explicit
+dtype. The task-file layout is the contract in ``docs/ARCHITECTURE.md``: step counts are int64,
+the time of step s is ``s * dt`` with dt in units of 1/(μ K_A A0), lengths in units of √A0.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+
+__all__ = [
+    "atomic_write", "write_task", "read_task", "task_status", "save_checkpoint", "load_checkpoint",
+    "remove_checkpoint", "write_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
+    "write_job_json", "read_job_json", "task_path", "checkpoint_path",
+]
+
+
+def task_path(run_dir: str | Path, task_id: str) -> Path:
+    return Path(run_dir) / "tasks" / f"{task_id}.h5"
+
+
+def checkpoint_path(run_dir: str | Path, task_id: str) -> Path:
+    return Path(run_dir) / "checkpoints" / f"{task_id}.h5"
+
+
+@contextmanager
+def atomic_write(path: str | Path, keep_previous: bool = False) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; on success rename it onto ``path``.
+
+    With ``keep_previous`` an existing ``path`` is first renamed to ``path.prev``. On an
+    exception the temporary file is removed and ``path`` is left as it was.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        yield tmp
+        if keep_previous and path.exists():
+            os.replace(path, path.with_name(path.name + ".prev"))
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _h5py():
+    import h5py  # lazy: keeps `spvmpi run --dry-run` and job validation light
+
+    return h5py
+
+
+def _set_attr(attrs, key: str, value: Any) -> None:
+    h5py = _h5py()
+    if isinstance(value, str):
+        attrs.create(key, value, dtype=h5py.string_dtype())
+    elif isinstance(value, (list, tuple)) and (not value or isinstance(value[0], str)):
+        attrs.create(key, np.array(list(value), dtype=object), shape=(len(value),),
+                     dtype=h5py.string_dtype())
+    elif isinstance(value, (bool, np.bool_)):
+        attrs.create(key, bool(value), dtype=np.bool_)
+    elif isinstance(value, (int, np.integer)):
+        attrs.create(key, int(value), dtype=np.int64)
+    elif isinstance(value, (float, np.floating)):
+        attrs.create(key, float(value), dtype=np.float64)
+    else:
+        arr = np.asarray(value)
+        attrs.create(key, arr, dtype=arr.dtype)
+
+
+def _get_attr(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray) and value.dtype == object:
+        return [v.decode() if isinstance(v, bytes) else v for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+# --------------------------------------------------------------------------------------------
+# Task files
+# --------------------------------------------------------------------------------------------
+def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, np.ndarray] | None,
+               frames: Mapping[str, np.ndarray] | None) -> Path:
+    """Write one task file atomically.
+
+    ``series``: {"step": int64 (n_s,), name: float64 (n_s,), ...} or None (no /series group).
+    ``frames``: {"step": int64 (n_f,), "positions": float64 (n_f,N,2), "theta": float64 (n_f,N)}
+    (either field may be missing) or None (no /frames group).
+    """
+    h5py = _h5py()
+    path = Path(path)
+    with atomic_write(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            for k, v in attrs.items():
+                _set_attr(f.attrs, k, v)
+            for gname, data in (("series", series), ("frames", frames)):
+                if data is None:
+                    continue
+                g = f.create_group(gname)
+                for k, v in data.items():
+                    dtype = np.int64 if k == "step" else np.float64
+                    arr = np.ascontiguousarray(v, dtype=dtype)
+                    g.create_dataset(k, data=arr, dtype=dtype)
+    return path
+
+
+def read_task(path: str | Path) -> dict[str, Any]:
+    """{"attrs": {...}, "series": {...} | None, "frames": {...} | None} as numpy arrays."""
+    h5py = _h5py()
+    with h5py.File(path, "r") as f:
+        out: dict[str, Any] = {"attrs": {k: _get_attr(v) for k, v in f.attrs.items()}}
+        for g in ("series", "frames"):
+            out[g] = {k: f[g][k][()] for k in f[g]} if g in f else None
+    return out
+
+
+def task_status(path: str | Path) -> str | None:
+    """"done"/"failed" for a readable task file, None when absent or unreadable."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        h5py = _h5py()
+        with h5py.File(path, "r") as f:
+            return _get_attr(f.attrs.get("status"))
+    except OSError:
+        return None
+
+
+# --------------------------------------------------------------------------------------------
+# Checkpoints
+# --------------------------------------------------------------------------------------------
+def _write_arrays(group, data: Mapping[str, Any]) -> None:
+    h5py = _h5py()
+    for k, v in data.items():
+        if isinstance(v, str):
+            ds = group.create_dataset(k, data=v, dtype=h5py.string_dtype())
+            ds.attrs.create("pytype", "str", dtype=h5py.string_dtype())
+            continue
+        arr = np.asarray(v)
+        ds = group.create_dataset(k, data=arr, dtype=arr.dtype)
+        if not isinstance(v, np.ndarray):
+            kind = "bool" if isinstance(v, (bool, np.bool_)) else (
+                "int" if isinstance(v, (int, np.integer)) else "float")
+            ds.attrs.create("pytype", kind, dtype=h5py.string_dtype())
+
+
+def _read_arrays(group) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, ds in group.items():
+        v = ds[()]
+        kind = _get_attr(ds.attrs["pytype"]) if "pytype" in ds.attrs else None
+        if kind == "str":
+            v = v.decode() if isinstance(v, bytes) else str(v)
+        elif kind is not None:
+            v = {"bool": bool, "int": int, "float": float}[kind](v)
+        out[k] = v
+    return out
+
+
+def save_checkpoint(path: str | Path, state: Mapping[str, Any], acc: Mapping[str, Any],
+                    meta: Mapping[str, Any]) -> Path:
+    """Write a checkpoint atomically, keeping the previous one as ``<path>.prev``.
+
+    ``state``: ``tissue.state()``; ``acc``: accumulated series/frames arrays; ``meta``:
+    JSON-serialisable (step, rng state, wall time, spec hash, ...).
+    """
+    h5py = _h5py()
+    with atomic_write(path, keep_previous=True) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.attrs.create("meta", json.dumps(dict(meta), sort_keys=True), dtype=h5py.string_dtype())
+            _write_arrays(f.create_group("state"), state)
+            _write_arrays(f.create_group("acc"), acc)
+    return Path(path)
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any] | None:
+    """{"state", "acc", "meta"} from ``path``, or from ``path.prev`` when ``path`` is unreadable."""
+    h5py = _h5py()
+    path = Path(path)
+    for p in (path, path.with_name(path.name + ".prev")):
+        if not p.exists():
+            continue
+        try:
+            with h5py.File(p, "r") as f:
+                return {"meta": json.loads(_get_attr(f.attrs["meta"])),
+                        "state": _read_arrays(f["state"]), "acc": _read_arrays(f["acc"])}
+        except (OSError, KeyError, ValueError):
+            continue
+    return None
+
+
+def remove_checkpoint(path: str | Path) -> None:
+    path = Path(path)
+    for p in (path, path.with_name(path.name + ".prev")):
+        p.unlink(missing_ok=True)
+
+
+# --------------------------------------------------------------------------------------------
+# Summary rows, summary.json/csv, job.json
+# --------------------------------------------------------------------------------------------
+SUMMARY_FIELDS = ("task_id", "status", "n_cells", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu",
+                  "replica", "wall_time_s", "cell_steps_per_s", "mean_phi", "chi_phi", "mean_q",
+                  "rank", "reason")
+
+
+def _write_text(path: Path, text: str) -> None:
+    with atomic_write(path) as tmp:
+        tmp.write_text(text)
+
+
+def write_row(run_dir: str | Path, row: Mapping[str, Any]) -> None:
+    """The status row of one task (written by the rank that ran it)."""
+    _write_text(Path(run_dir) / "status" / f"{row['task_id']}.json", json.dumps(dict(row), sort_keys=True))
+
+
+def read_rows(run_dir: str | Path) -> dict[str, dict[str, Any]]:
+    rows = {}
+    for p in sorted((Path(run_dir) / "status").glob("*.json")):
+        try:
+            row = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+        rows[row["task_id"]] = row
+    return rows
+
+
+def write_summary(run_dir: str | Path, rows: list[Mapping[str, Any]], info: Mapping[str, Any]) -> None:
+    """summary.json ({"info": ..., "tasks": [rows]}) and summary.csv (one line per task)."""
+    run_dir = Path(run_dir)
+    _write_text(run_dir / "summary.json", json.dumps({"info": dict(info), "tasks": list(rows)},
+                                                     indent=1, sort_keys=True))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=SUMMARY_FIELDS, extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in SUMMARY_FIELDS})
+    _write_text(run_dir / "summary.csv", buf.getvalue())
+
+
+def read_summary(run_dir: str | Path) -> dict[str, Any] | None:
+    p = Path(run_dir) / "summary.json"
+    if not p.exists():
+        return None
+    return json.loads(p.read_text())
+
+
+def write_job_json(run_dir: str | Path, payload: Mapping[str, Any]) -> None:
+    _write_text(Path(run_dir) / "job.json", json.dumps(dict(payload), indent=1, sort_keys=True))
+
+
+def read_job_json(run_dir: str | Path) -> dict[str, Any] | None:
+    p = Path(run_dir) / "job.json"
+    if not p.exists():
+        return None
+    try:
+        return json.loads(p.read_text())
+    except ValueError:
+        return {"spec_hash": "<unreadable job.json>"}

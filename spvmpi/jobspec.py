@@ -1,0 +1,480 @@
+"""Job specifications: TOML file -> validated :class:`JobSpec` -> list of :class:`Task`.
+
+Everything here is pure: no MPI, no engine, no files written. Units are the engine's: length
+√A0, time 1/(μ K_A A0); step counts are integers (the time of step s is ``s * dt``).
+
+A job file is flat TOML; see ``docs/RUNNER.md`` for the full reference. Each model parameter is a
+scalar, a list, ``{start, stop, num}`` (inclusive linspace) or ``{start, stop, step}`` (a range
+whose stop is included when it falls on the grid, within 1e-9 of a step).
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+try:  # Python >= 3.11
+    import tomllib as _toml
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as _toml  # type: ignore[no-redef]
+
+__all__ = [
+    "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
+    "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes",
+]
+
+#: Engine speed used for cost estimates, cell-steps per second per core (documented default).
+DEFAULT_RATE = 4.0e6
+#: CPU rate of the public reference code cellGPU, for comparison (cell-steps/s per core).
+CELLGPU_RATE = 7.0e5
+#: Wall-clock target of one checkpointed segment when ``segment_steps`` is not given, seconds.
+SEGMENT_SECONDS = 60.0
+
+
+class JobSpecError(ValueError):
+    """A bad job file. ``str(err)`` is ``"<field>: <message>"``."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.message = message
+
+
+# --------------------------------------------------------------------------------------------
+# Model parameters and observables
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _ParamRule:
+    default: float | None
+    check: Callable[[float], bool]
+    allowed: str
+
+
+#: Model parameters in grid order, with defaults (paper values) and allowed ranges.
+MODEL_PARAMS: dict[str, _ParamRule] = {
+    "p0": _ParamRule(None, lambda x: x > 0, "> 0"),
+    "J": _ParamRule(None, lambda x: x >= 0, ">= 0"),
+    "v0": _ParamRule(1.0, lambda x: x >= 0, ">= 0"),
+    "Dr": _ParamRule(0.5, lambda x: x >= 0, ">= 0"),
+    "KA": _ParamRule(1.0, lambda x: x > 0, "> 0"),
+    "KP": _ParamRule(1.0, lambda x: x >= 0, ">= 0"),
+    "A0": _ParamRule(1.0, lambda x: x > 0, "> 0"),
+    "mu": _ParamRule(1.0, lambda x: x > 0, "> 0"),
+}
+
+SERIES_NAMES = ("phi", "q", "energy", "speed")
+
+
+@dataclass(frozen=True)
+class Observable:
+    """What raw data an observable needs: engine series names and/or frame fields."""
+
+    series: tuple[str, ...] = ()
+    frames: tuple[str, ...] = ()  # subset of ("positions", "theta")
+
+
+#: Registry of observables the analysis knows, each with the raw data it needs.
+OBSERVABLES: dict[str, Observable] = {
+    "phi": Observable(series=("phi",)),
+    "chi_phi": Observable(series=("phi",)),
+    "q": Observable(series=("q",)),
+    "energy": Observable(series=("energy",)),
+    "speed": Observable(series=("speed",)),
+    "msd": Observable(frames=("positions",)),
+    "d_self": Observable(frames=("positions",)),
+    "mss_nn": Observable(frames=("positions",)),
+    "overlap": Observable(frames=("positions",)),
+    "alpha2": Observable(frames=("positions",)),
+    "chi4": Observable(frames=("positions",)),
+    "displacement_map": Observable(frames=("positions",)),
+    "msd_theta": Observable(frames=("theta",)),
+}
+
+
+def default_schemes() -> tuple[str, ...]:
+    """Step-scheme names the engine accepts (``spvmpi.dynamics.SCHEMES``), else ``("euler",)``."""
+    try:
+        from spvmpi.dynamics import SCHEMES  # lazy: the engine may not be importable
+    except Exception:  # noqa: BLE001 - engine missing or broken: only the default is known
+        return ("euler",)
+    return tuple(SCHEMES)
+
+
+# --------------------------------------------------------------------------------------------
+# Data classes
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FrameSchedule:
+    """When frames are stored, in production steps (0 = first production state).
+
+    ``every``: linear spacing (0 = off). ``origin_every``/``max_lag``/``per_decade``: log-spaced
+    lags 0, 1, ..., max_lag (``per_decade`` per factor 10) after each origin 0, origin_every, ...
+    (origin_every = 0 means a single origin at 0; max_lag = 0 = off).
+    """
+
+    every: int = 0
+    origin_every: int = 0
+    max_lag: int = 0
+    per_decade: int = 10
+
+    @property
+    def enabled(self) -> bool:
+        return self.every > 0 or self.max_lag > 0
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """A validated job. Grid axes: ``n_cells`` then MODEL_PARAMS order, then replicas."""
+
+    name: str
+    grid: Mapping[str, tuple[float, ...]]  # model parameter -> values
+    n_cells: tuple[int, ...]
+    replicas: int
+    seed: int
+    dt: float
+    scheme: str
+    equilibration_steps: int
+    production_steps: int
+    series_every: int
+    frames: FrameSchedule
+    observables: tuple[str, ...]
+    output: str
+    segment_steps: int | None = None  # None: ~SEGMENT_SECONDS at DEFAULT_RATE
+
+    @property
+    def series(self) -> tuple[str, ...]:
+        """Engine series the observables need, in SERIES_NAMES order."""
+        need = {s for o in self.observables for s in OBSERVABLES[o].series}
+        return tuple(s for s in SERIES_NAMES if s in need)
+
+    @property
+    def frame_fields(self) -> tuple[str, ...]:
+        need = {f for o in self.observables for f in OBSERVABLES[o].frames}
+        return tuple(f for f in ("positions", "theta") if f in need)
+
+    @property
+    def total_steps(self) -> int:
+        return self.equilibration_steps + self.production_steps
+
+
+@dataclass(frozen=True)
+class Task:
+    """One simulation of the grid: parameters, grid indices, seed and cost."""
+
+    task_id: str
+    grid_index: tuple[int, ...]  # (i_N, i_p0, i_J, i_v0, i_Dr, i_KA, i_KP, i_A0, i_mu, replica)
+    n_cells: int
+    params: Mapping[str, float]  # p0, J, v0, Dr, KA, KP, A0, mu
+    replica: int
+    seed_entropy: int
+    dt: float
+    scheme: str
+    equilibration_steps: int
+    production_steps: int
+    series_every: int
+    series: tuple[str, ...]
+    frame_fields: tuple[str, ...]
+    frame_steps: tuple[int, ...] = field(repr=False)  # production steps
+    observables: tuple[str, ...] = ()
+    segment_steps: int = 0
+
+    @property
+    def spawn_key(self) -> tuple[int, ...]:
+        return self.grid_index
+
+    @property
+    def seed_sequence(self) -> np.random.SeedSequence:
+        """Root of this task's random streams; depends only on the root seed and grid indices."""
+        return np.random.SeedSequence(entropy=self.seed_entropy, spawn_key=self.spawn_key)
+
+    def seeds(self) -> tuple[int, np.random.SeedSequence]:
+        """(integer seed for the initial positions, SeedSequence for the dynamics rng)."""
+        init, dyn = self.seed_sequence.spawn(2)
+        return int(init.generate_state(1, np.uint64)[0]), dyn
+
+    @property
+    def total_steps(self) -> int:
+        return self.equilibration_steps + self.production_steps
+
+    @property
+    def cost(self) -> int:
+        """Cell-steps: N x total steps."""
+        return self.n_cells * self.total_steps
+
+
+# --------------------------------------------------------------------------------------------
+# Parsing and validation
+# --------------------------------------------------------------------------------------------
+_TOP_KEYS = {
+    "name", "n_cells", "replicas", "seed", "dt", "scheme", "equilibration_steps",
+    "production_steps", "segment_steps", "series_every", "frames", "observables", "output",
+    *MODEL_PARAMS,
+}
+_FRAME_KEYS = {"every", "origin_every", "max_lag", "per_decade"}
+
+
+def _unknown(key: str, allowed: set[str], where: str = "") -> JobSpecError:
+    close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return JobSpecError(f"{where}{key}", f"unknown key{hint} (allowed: {', '.join(sorted(allowed))})")
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _is_num(x: Any) -> bool:
+    return (isinstance(x, (int, float)) and not isinstance(x, bool)) and math.isfinite(x)
+
+
+def _int(raw: Mapping, key: str, default: int | None, lo: int, where: str = "") -> int:
+    name = f"{where}{key}"
+    if key not in raw:
+        if default is None:
+            raise JobSpecError(name, "required (an integer >= %d)" % lo)
+        return default
+    v = raw[key]
+    if not _is_int(v):
+        raise JobSpecError(name, f"must be an integer >= {lo}, got {v!r} ({type(v).__name__})")
+    if v < lo:
+        raise JobSpecError(name, f"must be an integer >= {lo}, got {v}")
+    return int(v)
+
+
+def _values(name: str, v: Any) -> tuple[float, ...]:
+    """Scalar, list, {start, stop, num} or {start, stop, step} -> tuple of floats."""
+    if _is_num(v):
+        return (float(v),)
+    if isinstance(v, list):
+        if not v:
+            raise JobSpecError(name, "empty list: the grid would be empty")
+        bad = [x for x in v if not _is_num(x)]
+        if bad:
+            raise JobSpecError(name, f"list entries must be finite numbers, got {bad[0]!r}")
+        return tuple(float(x) for x in v)
+    if isinstance(v, dict):
+        keys = set(v)
+        if keys == {"start", "stop", "num"}:
+            if not (_is_num(v["start"]) and _is_num(v["stop"])):
+                raise JobSpecError(name, "start and stop must be finite numbers")
+            if not _is_int(v["num"]) or v["num"] < 1:
+                raise JobSpecError(f"{name}.num", f"must be an integer >= 1, got {v['num']!r}")
+            return tuple(float(x) for x in np.linspace(v["start"], v["stop"], v["num"]))
+        if keys == {"start", "stop", "step"}:
+            if not all(_is_num(v[k]) for k in keys):
+                raise JobSpecError(name, "start, stop and step must be finite numbers")
+            start, stop, step = float(v["start"]), float(v["stop"]), float(v["step"])
+            if step <= 0 or stop < start:
+                raise JobSpecError(f"{name}.step", "need step > 0 and stop >= start")
+            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            return tuple(float(start + i * step) for i in range(n))
+        for k in keys - {"start", "stop", "num", "step"}:
+            raise _unknown(k, {"start", "stop", "num", "step"}, f"{name}.")
+        raise JobSpecError(name, "a range table needs {start, stop, num} or {start, stop, step}")
+    raise JobSpecError(
+        name, f"must be a number, a list of numbers, or a range table, got {type(v).__name__}")
+
+
+def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> JobSpec:
+    """Validate a job dict (as read from TOML) and return a :class:`JobSpec`.
+
+    Raises :class:`JobSpecError` naming the offending field and the allowed range.
+    """
+    if not isinstance(raw, Mapping):
+        raise JobSpecError("job", "the job file must be a TOML table")
+    for key in raw:
+        if key not in _TOP_KEYS:
+            raise _unknown(key, _TOP_KEYS)
+
+    grid: dict[str, tuple[float, ...]] = {}
+    for pname, rule in MODEL_PARAMS.items():
+        if pname not in raw:
+            if rule.default is None:
+                raise JobSpecError(pname, f"required (a number {rule.allowed}, a list or a range)")
+            grid[pname] = (rule.default,)
+            continue
+        vals = _values(pname, raw[pname])
+        bad = [x for x in vals if not rule.check(x)]
+        if bad:
+            raise JobSpecError(pname, f"must be {rule.allowed}, got {bad[0]:g}")
+        if len(set(vals)) != len(vals):
+            raise JobSpecError(pname, "values must be distinct")
+        grid[pname] = vals
+
+    if "n_cells" not in raw:
+        raise JobSpecError("n_cells", "required (a list of integers >= 16)")
+    nc = raw["n_cells"]
+    nc = [nc] if _is_int(nc) else nc
+    if not isinstance(nc, list) or not all(_is_int(x) for x in nc):
+        raise JobSpecError("n_cells", f"must be a list of integers >= 16, got {raw['n_cells']!r}")
+    if not nc:
+        raise JobSpecError("n_cells", "empty list: the grid would be empty")
+    if any(x < 16 for x in nc):
+        raise JobSpecError("n_cells", f"must be integers >= 16, got {min(nc)}")
+    if len(set(nc)) != len(nc):
+        raise JobSpecError("n_cells", "values must be distinct")
+
+    replicas = _int(raw, "replicas", 1, 1)
+    seed = _int(raw, "seed", None, 0)
+    dt = raw.get("dt", 0.01)
+    if not _is_num(dt) or dt <= 0:
+        raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
+    allowed_schemes = tuple(schemes) if schemes is not None else default_schemes()
+    scheme = raw.get("scheme", "euler")
+    if not isinstance(scheme, str) or scheme not in allowed_schemes:
+        raise JobSpecError("scheme", f"unknown scheme {scheme!r} (allowed: {', '.join(allowed_schemes)})")
+    eq = _int(raw, "equilibration_steps", 0, 0)
+    prod = _int(raw, "production_steps", None, 0)
+    if eq + prod == 0:
+        raise JobSpecError("production_steps", "the job integrates no steps (need eq + prod >= 1)")
+    seg = None
+    if "segment_steps" in raw:
+        seg = _int(raw, "segment_steps", None, 1)
+    series_every = _int(raw, "series_every", min(100, max(prod, 1)), 0)
+
+    fr = raw.get("frames", {})
+    if not isinstance(fr, dict):
+        raise JobSpecError("frames", f"must be a table {{every, origin_every, max_lag, per_decade}}, got {fr!r}")
+    for key in fr:
+        if key not in _FRAME_KEYS:
+            raise _unknown(key, _FRAME_KEYS, "frames.")
+    frames = FrameSchedule(
+        every=_int(fr, "every", 0, 0, "frames."),
+        origin_every=_int(fr, "origin_every", 0, 0, "frames."),
+        max_lag=_int(fr, "max_lag", 0, 0, "frames."),
+        per_decade=_int(fr, "per_decade", 10, 1, "frames."),
+    )
+
+    obs = raw.get("observables", ["phi", "chi_phi", "q"])
+    if not isinstance(obs, list) or not all(isinstance(o, str) for o in obs):
+        raise JobSpecError("observables", f"must be a list of names, got {obs!r}")
+    for o in obs:
+        if o not in OBSERVABLES:
+            close = difflib.get_close_matches(o, sorted(OBSERVABLES), n=1, cutoff=0.6)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise JobSpecError("observables", f"unknown observable {o!r}{hint} (allowed: {', '.join(OBSERVABLES)})")
+    obs_t = tuple(dict.fromkeys(obs))
+
+    name = raw.get("name", "job")
+    if not isinstance(name, str) or not name:
+        raise JobSpecError("name", f"must be a non-empty string, got {name!r}")
+    output = raw.get("output")
+    if not isinstance(output, str) or not output:
+        raise JobSpecError("output", f"required (a folder path string), got {output!r}")
+
+    spec = JobSpec(name=name, grid=grid, n_cells=tuple(nc), replicas=replicas, seed=seed, dt=float(dt),
+                   scheme=scheme, equilibration_steps=eq, production_steps=prod,
+                   series_every=series_every, frames=frames, observables=obs_t, output=output,
+                   segment_steps=seg)
+    if spec.series and series_every == 0:
+        raise JobSpecError("series_every", f"must be >= 1: observables need series {', '.join(spec.series)}")
+    if spec.series and series_every > max(prod, 1):
+        raise JobSpecError("series_every", f"must be <= production_steps ({prod}), got {series_every}")
+    if spec.frame_fields and not frames.enabled:
+        raise JobSpecError("frames", "observables need frames: set frames.every or frames.max_lag >= 1")
+    return spec
+
+
+def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec:
+    """Read and validate a TOML job file."""
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            raw = _toml.load(fh)
+    except FileNotFoundError:
+        raise JobSpecError("job", f"no such file: {p}") from None
+    except _toml.TOMLDecodeError as err:
+        raise JobSpecError("job", f"not valid TOML: {err}") from None
+    return parse(raw, schemes=schemes)
+
+
+# --------------------------------------------------------------------------------------------
+# Canonical form and hash
+# --------------------------------------------------------------------------------------------
+def canonical(spec: JobSpec) -> dict[str, Any]:
+    """Everything that determines the results, as plain JSON types (not output/segments/name)."""
+    d = dataclasses.asdict(spec)
+    for k in ("output", "segment_steps", "name"):
+        d.pop(k)
+    d["grid"] = {k: list(v) for k, v in spec.grid.items()}
+    d["n_cells"] = list(spec.n_cells)
+    d["observables"] = list(spec.observables)
+    return d
+
+
+def spec_hash(spec: JobSpec) -> str:
+    """sha256 of the canonical spec (hex)."""
+    blob = json.dumps(canonical(spec), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+# --------------------------------------------------------------------------------------------
+# Expansion
+# --------------------------------------------------------------------------------------------
+def frame_steps(sched: FrameSchedule, production_steps: int) -> tuple[int, ...]:
+    """Sorted distinct production steps (0..production_steps) at which frames are stored."""
+    if not sched.enabled:
+        return ()
+    steps: set[int] = set()
+    if sched.every > 0:
+        steps.update(range(0, production_steps + 1, sched.every))
+    if sched.max_lag > 0:
+        n = int(math.ceil(math.log10(sched.max_lag) * sched.per_decade)) + 1 if sched.max_lag > 1 else 1
+        lags = {0} | {int(round(x)) for x in np.logspace(0, math.log10(sched.max_lag), n)}
+        origins = range(0, production_steps + 1, sched.origin_every) if sched.origin_every else (0,)
+        for o in origins:
+            steps.update(o + lag for lag in lags if o + lag <= production_steps)
+    return tuple(sorted(steps))
+
+
+def default_segment_steps(n_cells: int, rate: float = DEFAULT_RATE) -> int:
+    """Steps of one checkpointed segment, about SEGMENT_SECONDS at ``rate`` cell-steps/s."""
+    return max(1000, int(SEGMENT_SECONDS * rate / n_cells))
+
+
+_AXIS_TAGS = ("p", "J", "v", "D", "KA", "KP", "A", "mu")
+
+
+def expand(spec: JobSpec) -> list["Task"]:
+    """All tasks of the job in grid order (N outermost, replica innermost).
+
+    ``task_id`` is built from the grid indices only: ``N{i_N}_p{i_p0}_J{i_J}`` plus one tag per
+    further swept axis and ``_r{replica}``, so it is stable for a given job.
+    """
+    fsteps = frame_steps(spec.frames, spec.production_steps) if spec.frame_fields else ()
+    axes = [range(len(spec.n_cells))] + [range(len(v)) for v in spec.grid.values()] + [range(spec.replicas)]
+    names = list(spec.grid)
+    tasks = []
+    for idx in itertools.product(*axes):
+        i_n, pidx, rep = idx[0], idx[1:-1], idx[-1]
+        parts = [f"N{i_n}"]
+        for k, (pname, tag) in enumerate(zip(names, _AXIS_TAGS)):
+            if pname in ("p0", "J") or len(spec.grid[pname]) > 1:
+                parts.append(f"{tag}{pidx[k]:03d}")
+        parts.append(f"r{rep:03d}")
+        n = spec.n_cells[i_n]
+        tasks.append(Task(
+            task_id="_".join(parts), grid_index=tuple(int(i) for i in idx), n_cells=n,
+            params={p: spec.grid[p][pidx[k]] for k, p in enumerate(names)}, replica=rep,
+            seed_entropy=spec.seed, dt=spec.dt, scheme=spec.scheme,
+            equilibration_steps=spec.equilibration_steps, production_steps=spec.production_steps,
+            series_every=spec.series_every if spec.series else 0, series=spec.series,
+            frame_fields=spec.frame_fields, frame_steps=fsteps, observables=spec.observables,
+            segment_steps=spec.segment_steps or default_segment_steps(n),
+        ))
+    return tasks
+
+
+def estimate(tasks: list[Task], rate: float = DEFAULT_RATE) -> dict[str, float]:
+    """Total cell-steps and core-hours at ``rate`` and at the cellGPU CPU rate."""
+    cs = float(sum(t.cost for t in tasks))
+    return {"tasks": len(tasks), "cell_steps": cs, "rate": rate,
+            "core_hours": cs / rate / 3600.0, "core_hours_cellgpu": cs / CELLGPU_RATE / 3600.0}
