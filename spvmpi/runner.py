@@ -40,21 +40,18 @@ _THREAD_VARS = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", 
 def cap_threads(threads: int | None = None) -> None:
     """One thread per rank unless the user set the variables (or passes ``threads``).
 
-    Effective for libraries imported afterwards; for Numba already imported it also calls
-    ``numba.set_num_threads`` when possible.
+    Only effective for libraries not yet imported. Numba re-reads ``NUMBA_NUM_THREADS`` at
+    every compilation and refuses a change once its threads run, so that variable is left
+    alone when Numba is already imported (the engine's kernels are serial anyway); the sbatch
+    templates export the caps before Python starts.
     """
     for var in _THREAD_VARS:
+        if var == "NUMBA_NUM_THREADS" and "numba" in sys.modules:
+            continue
         if threads is not None:
             os.environ[var] = str(threads)
         else:
             os.environ.setdefault(var, "1")
-    if "numba" in sys.modules:
-        try:
-            import numba
-
-            numba.set_num_threads(min(int(os.environ["NUMBA_NUM_THREADS"]), numba.config.NUMBA_NUM_THREADS))
-        except Exception:  # noqa: BLE001 - best effort
-            pass
 
 
 # --------------------------------------------------------------------------------------------

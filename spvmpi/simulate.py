@@ -6,7 +6,9 @@ may ask it to stop (signals, or rank 0 serving the work queue).
 
 Steps: the tissue's own counter ``tissue.step`` is absolute (equilibration starts at 0); the
 task file stores *production* steps (0 = first production state), as ``docs/ARCHITECTURE.md``
-says. Segment boundaries are absolute multiples of ``task.segment_steps``; a checkpoint is
+says. A record at step s describes the state at s (the engine records, in a call covering
+steps s0..s0+n-1, every s due in that range): series cover production steps 0..P-1 (those with
+absolute step % series_every == 0); frames may include P, the final state, taken here. Segment boundaries are absolute multiples of ``task.segment_steps``; a checkpoint is
 written at each one, and at the chunk where a stop is requested. Chunking does not change the
 result: the engine's ``advance`` is bit-identical however the steps are split.
 """
@@ -177,10 +179,10 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
 
         while True:
             step = int(tissue.step)
-            if step == eq and task.frame_fields and len(frames_abs) and frames_abs[0] == eq \
-                    and not len(acc["frame_step"]):
-                _record_frame0(tissue, acc, task)
             if step >= total:
+                # a call covering steps s0..s0+n-1 records those; the last state is taken here
+                if task.frame_fields and len(frames_abs) and frames_abs[-1] == total:
+                    _record_state_frame(tissue, acc, task, task.production_steps)
                 break
             end = min(((step // seg) + 1) * seg, total, eq if step < eq else total)
             if chunk_steps is not None:
@@ -190,7 +192,7 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
                 tissue.advance(params, n, dt=task.dt, rng=rng, scheme=task.scheme,
                                series_every=0, series=(), frame_steps=None)
             else:
-                fs = frames_abs[(frames_abs > step) & (frames_abs <= end)]
+                fs = frames_abs[(frames_abs >= step) & (frames_abs < end)]
                 rec = tissue.advance(params, n, dt=task.dt, rng=rng, scheme=task.scheme,
                                      series_every=task.series_every if task.series else 0,
                                      series=task.series, frame_steps=fs if len(fs) else None)
@@ -253,8 +255,9 @@ def _row(task: Task, attrs: dict[str, Any], series, rank: int) -> dict[str, Any]
     return row
 
 
-def _record_frame0(tissue, acc: dict[str, np.ndarray], task: Task) -> None:
-    _append(acc, "frame_step", np.array([0], np.int64))
+def _record_state_frame(tissue, acc: dict[str, np.ndarray], task: Task, prod_step: int) -> None:
+    """Store the current state as a frame (same arithmetic as the engine's recorder)."""
+    _append(acc, "frame_step", np.array([prod_step], np.int64))
     if "positions" in task.frame_fields:
         _append(acc, "frame_positions", np.asarray(tissue.unwrapped_positions, np.float64)[None])
     if "theta" in task.frame_fields:

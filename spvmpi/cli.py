@@ -1,0 +1,179 @@
+"""Command line: ``spvmpi run | status | analyze | theory | report | bench | accuracy | stability``.
+
+``run`` and ``status`` live here; the others are thin delegations to entry points elsewhere,
+imported only when called (one line each in :data:`DELEGATES`). Exit status: 0 success, 1 some
+task failed, 2 a bad job file or command line, 128+signal when a run was interrupted by a
+signal after checkpointing (rerun the same command to resume).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Sequence
+
+#: (subcommand, module, function, help): the function takes the remaining argv, returns an int.
+DELEGATES: tuple[tuple[str, str, str, str], ...] = (
+    ("analyze", "analysis.pipeline", "main", "analyse a run folder (analysis.pipeline)"),
+    ("theory", "theory", "cli_main", "theory results and checks (theory.cli_main)"),
+    ("report", "analysis.report", "main", "Markdown report of a run: theory vs simulation"),
+    ("bench", "spvmpi.bench", "main", "engine speed and parallel efficiency"),
+    ("accuracy", "spvmpi.accuracy", "main", "time-step accuracy checks"),
+    ("stability", "spvmpi.stability", "main", "stability of the step schemes"),
+)
+
+
+def _err(msg: str) -> None:
+    print(f"error: {msg}", file=sys.stderr)
+
+
+def _delegate(module: str, func: str, argv: list[str]) -> int:
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as err:
+        if err.name and (module == err.name or module.startswith(err.name + ".")):
+            _err(f"{module} is not available in this installation")
+            return 2
+        raise
+    fn = getattr(mod, func, None)
+    if fn is None:
+        _err(f"{module}.{func} is not available in this installation")
+        return 2
+    rc = fn(argv)
+    return int(rc or 0)
+
+
+def _parser() -> argparse.ArgumentParser:
+    from .jobspec import CELLGPU_RATE, DEFAULT_RATE
+
+    ap = argparse.ArgumentParser(prog="spvmpi", description="Polar SPV model: ensembles over MPI, "
+                                 "analysis and theory. Units: length √A0, time 1/(μ K_A A0).")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run or resume a job (mpirun -n K spvmpi run job.toml)")
+    r.add_argument("job", help="job file (TOML)")
+    r.add_argument("--dry-run", action="store_true", help="print task count and cost; write nothing")
+    r.add_argument("--rate", type=float, default=DEFAULT_RATE,
+                   help=f"engine speed for estimates, cell-steps/s per core (default {DEFAULT_RATE:g}; "
+                        f"cellGPU CPU: {CELLGPU_RATE:g})")
+    r.add_argument("--output", help="run folder (default: the job's `output`)")
+    r.add_argument("--retry-failed", action="store_true", help="run failed tasks again")
+    r.add_argument("--threads", type=int, default=None,
+                   help="threads per rank (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
+    r.add_argument("--no-mpi", action="store_true", help="run serially without importing mpi4py")
+    r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--report", action="store_true", help="afterwards run `analyze` and `report` (rank 0)")
+    s = sub.add_parser("status", help="progress of a run folder")
+    s.add_argument("run_dir")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    for name, module, func, help_ in DELEGATES:
+        d = sub.add_parser(name, help=help_, add_help=False)
+        d.add_argument("args", nargs=argparse.REMAINDER)
+    return ap
+
+
+def _dry_run(args) -> int:
+    from . import jobspec, runner
+
+    spec = jobspec.load(args.job)
+    run_dir = Path(args.output or spec.output)
+    runner.check_output(spec, run_dir)
+    tasks = jobspec.expand(spec)
+    est = jobspec.estimate(tasks, args.rate)
+    ranks = int(os.environ.get("SLURM_NTASKS", "1") or 1)
+    plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
+    print(f"job {spec.name}: {est['tasks']} tasks, {est['cell_steps']:.4g} cell-steps")
+    print(f"estimated cost: {est['core_hours']:.4g} core-hours at {args.rate:.3g} cell-steps/s per core")
+    print(f"                {est['core_hours_cellgpu']:.4g} core-hours at the cellGPU CPU rate "
+          f"{jobspec.CELLGPU_RATE:.3g} cell-steps/s per core")
+    print(f"estimated wall time on {ranks} rank(s): {plan['makespan'] / 3600:.4g} h "
+          f"(ideal {plan['ideal'] / 3600:.4g} h)")
+    print(f"output: {run_dir}  (observables: {', '.join(spec.observables) or 'none'})")
+    return 0
+
+
+def _run(args) -> int:
+    from . import runner
+
+    runner.cap_threads(args.threads)
+    if args.dry_run:
+        return _dry_run(args)
+    res = runner.run_job(args.job, output=args.output, use_mpi=not args.no_mpi,
+                         progress=not args.quiet, retry_failed=args.retry_failed)
+    rank0 = "counts" in res
+    if res["status"] == "interrupted":
+        if rank0:
+            print("interrupted; rerun the same command to resume", file=sys.stderr)
+        return 128 + int(res.get("signal") or 15)
+    if rank0 and args.report:
+        for name in ("analyze", "report"):
+            mod, fn = next((m, f) for n, m, f, _ in DELEGATES if n == name)
+            _delegate(mod, fn, [res["run_dir"]])
+    if res["status"] == "failed":
+        if rank0:
+            print(f"{res['counts']['failed']} task(s) failed; see {res['run_dir']}/summary.csv",
+                  file=sys.stderr)
+        return 1
+    return 0
+
+
+def _status(args) -> int:
+    from . import h5io
+    from .jobspec import JobSpecError
+
+    run_dir = Path(args.run_dir)
+    summ = h5io.read_summary(run_dir)
+    if summ is None:
+        raise JobSpecError("run_dir", f"{run_dir} has no summary.json (not a run folder, or not started)")
+    rows = {r["task_id"]: r for r in summ["tasks"]}
+    for tid, r in h5io.read_rows(run_dir).items():  # rows newer than the last summary
+        if tid in rows and r.get("status") in ("done", "failed"):
+            rows[tid] = r
+    rows_l = list(rows.values())
+    if args.json:
+        print(json.dumps({"info": summ["info"], "tasks": rows_l}, indent=1))
+        return 0
+    counts = {k: sum(1 for r in rows_l if r["status"] == k) for k in ("done", "failed", "interrupted", "pending")}
+    print(f"{summ['info'].get('name', '?')}: {len(rows_l)} tasks: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+    cols = ("task_id", "status", "n_cells", "p0", "J", "replica", "wall_time_s", "mean_phi", "chi_phi", "mean_q")
+    print("  ".join(f"{c:>12s}" for c in cols))
+    for r in rows_l:
+        cells = []
+        for c in cols:
+            v = r.get(c)
+            cells.append(f"{v:12.4g}" if isinstance(v, float) else f"{'' if v is None else v!s:>12s}")
+        print("  ".join(cells))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``spvmpi`` console script; returns the exit status."""
+    from .jobspec import JobSpecError
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    try:
+        if args.cmd == "run":
+            return _run(args)
+        if args.cmd == "status":
+            return _status(args)
+        _, module, func, _ = next(d for d in DELEGATES if d[0] == args.cmd)
+        return _delegate(module, func, list(args.args))
+    except JobSpecError as err:
+        if _rank() == 0:
+            _err(str(err))
+        return 2
+
+
+def _rank() -> int:
+    mpi = sys.modules.get("mpi4py.MPI")
+    try:
+        return mpi.COMM_WORLD.Get_rank() if mpi is not None else 0
+    except Exception:  # noqa: BLE001
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
