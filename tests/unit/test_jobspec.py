@@ -1,0 +1,181 @@
+"""Job specs: expansion, seeds, task ids, validation messages and exit status 2."""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spvmpi import cli, jobspec
+from spvmpi.jobspec import JobSpecError
+
+BASE = """
+n_cells = [16, 36]
+p0 = {start = 3.6, stop = 4.0, num = 3}
+J = [0.0, 2.0]
+replicas = 2
+seed = 7
+production_steps = 100
+series_every = 10
+"""
+
+
+def spec_of(text: str, output: str = "out") -> jobspec.JobSpec:
+    import tomllib
+
+    return jobspec.parse(tomllib.loads(f'output = "{output}"\n' + text))
+
+
+def test_expand_grid_order_params_and_cost():
+    tasks = jobspec.expand(spec_of(BASE))
+    assert len(tasks) == 2 * 3 * 2 * 2
+    t = tasks[0]
+    assert t.grid_index == (0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    assert t.task_id == "N0_p000_J000_r000"
+    assert tasks[1].task_id == "N0_p000_J000_r001"
+    assert tasks[-1].task_id == "N1_p002_J001_r001"
+    assert tasks[-1].params["p0"] == pytest.approx(4.0) and tasks[-1].params["J"] == 2.0
+    assert tasks[-1].params["Dr"] == 0.5 and tasks[-1].params["v0"] == 1.0
+    assert {t.cost for t in tasks} == {16 * 100, 36 * 100}
+    assert len({t.task_id for t in tasks}) == len(tasks)
+
+
+def test_ranges_and_scalars():
+    s = spec_of(BASE.replace("J = [0.0, 2.0]", "J = {start = 0.0, stop = 1.0, step = 0.25}"))
+    assert s.grid["J"] == (0.0, 0.25, 0.5, 0.75, 1.0)
+    s = spec_of(BASE.replace("replicas = 2", "replicas = 1\nDr = [0.1, 0.5]"))
+    ids = [t.task_id for t in jobspec.expand(s)]
+    assert "N0_p000_J000_D001_r000" in ids  # a swept extra axis gets its own tag
+
+
+def test_seeds_depend_only_on_grid_indices():
+    a = jobspec.expand(spec_of(BASE))
+    b = list(reversed(jobspec.expand(spec_of(BASE))))
+    sa = {t.task_id: t.seed_sequence.generate_state(4).tolist() for t in a}
+    sb = {t.task_id: t.seed_sequence.generate_state(4).tolist() for t in b}
+    assert sa == sb
+    assert len({tuple(v) for v in sa.values()}) == len(a)  # all distinct
+    t = a[5]
+    ref = np.random.SeedSequence(entropy=7, spawn_key=t.grid_index).generate_state(4)
+    assert np.array_equal(ref, t.seed_sequence.generate_state(4))
+    s1, d1 = t.seeds()
+    s2, d2 = t.seeds()
+    assert s1 == s2 and np.array_equal(d1.generate_state(2), d2.generate_state(2))
+
+
+def test_task_ids_stable_across_runs_and_output():
+    a = [t.task_id for t in jobspec.expand(spec_of(BASE, "x"))]
+    b = [t.task_id for t in jobspec.expand(spec_of(BASE, "y"))]
+    assert a == b
+    assert jobspec.spec_hash(spec_of(BASE, "x")) == jobspec.spec_hash(spec_of(BASE, "y"))
+    assert jobspec.spec_hash(spec_of(BASE)) != jobspec.spec_hash(spec_of(BASE.replace("seed = 7", "seed = 8")))
+
+
+def test_observables_select_raw_data():
+    s = spec_of(BASE + '\nobservables = ["phi"]\n')
+    assert s.series == ("phi",) and s.frame_fields == ()
+    assert jobspec.expand(s)[0].frame_steps == ()
+    s = spec_of(BASE + '\nobservables = ["msd_theta", "q"]\n[frames]\nevery = 20\n')
+    assert s.series == ("q",) and s.frame_fields == ("theta",)
+    assert jobspec.expand(s)[0].frame_steps == (0, 20, 40, 60, 80, 100)
+
+
+def test_log_frames_with_origins():
+    fs = jobspec.frame_steps(jobspec.FrameSchedule(origin_every=50, max_lag=100, per_decade=2), 120)
+    assert fs[:4] == (0, 1, 3, 10) and 100 in fs and 50 + 32 in fs and 101 in fs
+    assert all(isinstance(x, int) for x in fs) and list(fs) == sorted(set(fs)) and max(fs) <= 120
+
+
+def test_segment_default_targets_a_minute():
+    assert jobspec.default_segment_steps(100) == int(60 * 4e6 / 100)
+
+
+# ---------------------------------------------------------------- bad job files
+GOOD = BASE + '\nobservables = ["phi", "q"]\n'
+BAD = [
+    ("unknown key", GOOD + "replica = 3\n", "replica: unknown key; did you mean 'replicas'?"),
+    ("misspelt param", GOOD.replace("p0 =", "p_0 ="), "p_0: unknown key; did you mean 'p0'?"),
+    ("wrong type", GOOD.replace("replicas = 2", 'replicas = "two"'), "replicas: must be an integer >= 1"),
+    ("p0 <= 0", GOOD.replace("p0 = {start = 3.6, stop = 4.0, num = 3}", "p0 = [-1.0, 3.8]"), "p0: must be > 0"),
+    ("J < 0", GOOD.replace("J = [0.0, 2.0]", "J = -0.5"), "J: must be >= 0"),
+    ("Dr < 0", GOOD + "Dr = -1.0\n", "Dr: must be >= 0"),
+    ("dt <= 0", GOOD + "dt = 0.0\n", "dt: must be a number > 0"),
+    ("n_cells too small", GOOD.replace("n_cells = [16, 36]", "n_cells = [9]"), "n_cells: must be integers >= 16"),
+    ("replicas 0", GOOD.replace("replicas = 2", "replicas = 0"), "replicas: must be an integer >= 1"),
+    ("float steps", GOOD.replace("production_steps = 100", "production_steps = 1e3"),
+     "production_steps: must be an integer >= 0"),
+    ("negative steps", GOOD + "equilibration_steps = -5\n", "equilibration_steps: must be an integer >= 0"),
+    ("empty grid", GOOD.replace("J = [0.0, 2.0]", "J = []"), "J: empty list: the grid would be empty"),
+    ("unknown observable", GOOD.replace('["phi", "q"]', '["phi", "msdd"]'),
+     "observables: unknown observable 'msdd'; did you mean 'msd'?"),
+    ("unknown scheme", GOOD + 'scheme = "rk4"\n', "scheme: unknown scheme 'rk4'"),
+    ("frames missing", GOOD.replace('["phi", "q"]', '["msd"]'), "frames: observables need frames"),
+    ("bad range table", GOOD.replace("num = 3", "nmu = 3"), "p0.nmu: unknown key; did you mean 'num'?"),
+    ("missing p0", GOOD.replace("p0 = {start = 3.6, stop = 4.0, num = 3}", ""), "p0: required"),
+    ("not toml", "p0 = [3.8,\n", "job: not valid TOML"),
+    ("unknown frames key", GOOD + "[frames]\nevry = 10\n", "frames.evry: unknown key; did you mean 'every'?"),
+]
+
+
+def _tree(p: Path) -> dict[str, str]:
+    return {str(f.relative_to(p)): hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(p.rglob("*")) if f.is_file()}
+
+
+@pytest.mark.parametrize("label,text,message", BAD, ids=[b[0] for b in BAD])
+def test_bad_job_file_exit_2(tmp_path, capsys, label, text, message):
+    out = tmp_path / "out"
+    job = tmp_path / "job.toml"
+    job.write_text(f'output = "{out}"\n' + text)
+    before = _tree(tmp_path)
+    rc = cli.main(["run", str(job), "--no-mpi", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("error: ") and message in err, err
+    assert _tree(tmp_path) == before and not out.exists()  # nothing written
+
+
+def test_output_folder_with_other_job_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "job.json").write_text('{"spec_hash": "0123abcd"}')
+    job = tmp_path / "job.toml"
+    job.write_text(GOOD + f'\noutput = "{out}"\n')
+    before = _tree(tmp_path)
+    assert cli.main(["run", str(job), "--no-mpi"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: output: ") and "holds a different job" in err
+    assert _tree(tmp_path) == before
+    (out / "job.json").unlink()
+    (out / "stray.txt").write_text("x")
+    assert cli.main(["run", str(job), "--no-mpi"]) == 2
+    assert "not an spvmpi run folder" in capsys.readouterr().err
+
+
+def test_slurm_ntasks_mismatch(tmp_path, capsys, monkeypatch):
+    job = tmp_path / "job.toml"
+    job.write_text(GOOD + f'\noutput = "{tmp_path / "out"}"\n')
+    monkeypatch.setenv("SLURM_NTASKS", "4")
+    assert cli.main(["run", str(job), "--no-mpi"]) == 2
+    assert "error: SLURM_NTASKS: Slurm started 4 tasks but the MPI world has 1" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
+    job = tmp_path / "job.toml"
+    job.write_text(GOOD + f'\noutput = "{tmp_path / "out"}"\n')
+    assert cli.main(["run", "--dry-run", str(job), "--rate", "1e6"]) == 0
+    out = capsys.readouterr().out
+    assert "24 tasks" in out and "core-hours at 1e+06" in out and "cellGPU" in out
+    cs = 12 * (16 + 36) * 100
+    assert f"{cs / 1e6 / 3600:.4g} core-hours" in out
+    assert not (tmp_path / "out").exists()
+
+
+def test_demo_and_tiny_jobs_are_valid():
+    root = Path(__file__).resolve().parents[2] / "jobs"
+    for name in ("demo.toml", "test_tiny.toml"):
+        spec = jobspec.load(root / name)
+        assert jobspec.expand(spec)
