@@ -157,7 +157,7 @@ def _write_arrays(group, data: Mapping[str, Any]) -> None:
             continue
         arr = np.asarray(v)
         ds = group.create_dataset(k, data=arr, dtype=arr.dtype)
-        if not isinstance(v, np.ndarray):
+        if not isinstance(v, (np.ndarray, np.generic)):  # a Python scalar: restore its type
             kind = "bool" if isinstance(v, (bool, np.bool_)) else (
                 "int" if isinstance(v, (int, np.integer)) else "float")
             ds.attrs.create("pytype", kind, dtype=h5py.string_dtype())

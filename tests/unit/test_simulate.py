@@ -1,0 +1,117 @@
+"""run_task with the real engine on tiny tissues: storage per observable, halves, failures."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from spvmpi import h5io, jobspec, runner, simulate
+
+ALL_SERIES = {"phi", "q", "energy", "speed"}
+
+
+def tiny(observables, tmp_path, **kw):
+    raw = {"n_cells": [16], "p0": 3.8, "J": [1.0], "seed": 3, "equilibration_steps": 20,
+           "production_steps": 60, "segment_steps": 25, "series_every": 4,
+           "observables": observables, "frames": {"every": 20}, "output": str(tmp_path / "run")}
+    raw.update(kw)
+    return jobspec.parse(raw)
+
+
+@pytest.mark.parametrize("obs", sorted(jobspec.OBSERVABLES))
+def test_each_observable_stores_only_what_it_needs(tmp_path, obs):
+    need = jobspec.OBSERVABLES[obs]
+    others = [o for o in jobspec.OBSERVABLES if o != obs]
+    for asked in ([obs], [o for o in others if not (set(jobspec.OBSERVABLES[o].series) & set(need.series))
+                          and not (set(jobspec.OBSERVABLES[o].frames) & set(need.frames))]):
+        spec = tiny(asked, tmp_path / "_".join(asked)[:40])
+        res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+        assert res["status"] == "complete"
+        t = jobspec.expand(spec)[0]
+        data = h5io.read_task(h5io.task_path(res["run_dir"], t.task_id))
+        have_series = set(data["series"] or {}) - {"step"}
+        have_frames = set(data["frames"] or {}) - {"step"}
+        if asked == [obs]:
+            assert have_series == set(need.series) and have_frames == set(need.frames)
+        else:  # a job not asking for obs stores nothing for it
+            assert not (have_series & set(need.series)) and not (have_frames & set(need.frames))
+        if not have_frames:
+            assert data["frames"] is None  # no /frames group at all
+        if not have_series:
+            assert data["series"] is None
+
+
+def _run(task, run_dir, stop_after=None):
+    seen = {"cells": 0}
+
+    def between(cells):
+        seen["cells"] += cells
+        return stop_after is not None and seen["cells"] >= stop_after
+
+    return simulate.run_task(task, run_dir, spec_hash="h", between=between, chunk_steps=lambda: 7)
+
+
+def test_halves_equal_unbroken_run(tmp_path):
+    spec = tiny(["phi", "q", "energy", "speed", "msd", "msd_theta"], tmp_path,
+                frames={"every": 10, "max_lag": 40, "per_decade": 3})
+    task = jobspec.expand(spec)[0]
+    full = _run(task, tmp_path / "a")
+    assert full.status == "done"
+    half = _run(task, tmp_path / "b", stop_after=task.cost // 2)
+    assert half.status == "interrupted"
+    assert h5io.load_checkpoint(h5io.checkpoint_path(tmp_path / "b", task.task_id)) is not None
+    again = _run(task, tmp_path / "b")
+    assert again.status == "done" and 0 < again.cell_steps < task.cost
+    A = h5io.read_task(h5io.task_path(tmp_path / "a", task.task_id))
+    B = h5io.read_task(h5io.task_path(tmp_path / "b", task.task_id))
+    for g in ("series", "frames"):
+        assert set(A[g]) == set(B[g])
+        for k in A[g]:
+            assert np.array_equal(A[g][k], B[g][k]), (g, k)
+    assert A["frames"]["step"][0] == 0 and A["frames"]["step"][-1] == task.production_steps
+    assert A["series"]["step"][0] == 0 and A["series"]["step"].dtype == np.int64
+    assert not h5io.checkpoint_path(tmp_path / "b", task.task_id).exists()
+
+
+def test_failed_task_recorded_and_job_goes_on(tmp_path, monkeypatch):
+    spec = tiny(["phi"], tmp_path, J=[0.0, 1.0])
+    real = simulate._engine
+
+    def engine():
+        Tissue, MP = real()
+
+        class Bad(Tissue):
+            def advance(self, params, *a, **k):
+                if params.J > 0 and self.step >= 10:  # not in the warm-up
+                    raise FloatingPointError("non-finite state (test)")
+                return super().advance(params, *a, **k)
+        return Bad, MP
+
+    monkeypatch.setattr(simulate, "_engine", engine)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "failed" and res["counts"] == {"done": 1, "failed": 1, "pending": 0, "interrupted": 0}
+    t_bad = [t for t in jobspec.expand(spec) if t.params["J"] > 0][0]
+    d = h5io.read_task(h5io.task_path(res["run_dir"], t_bad.task_id))
+    assert d["attrs"]["status"] == "failed" and "non-finite state" in d["attrs"]["reason"]
+    summ = h5io.read_summary(res["run_dir"])
+    assert {r["status"] for r in summ["tasks"]} == {"done", "failed"}
+    # resume: nothing is recomputed
+    monkeypatch.setattr(simulate, "_engine", real)
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0
+
+
+def test_task_file_attrs(tmp_path):
+    spec = tiny(["phi", "q"], tmp_path)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    t = jobspec.expand(spec)[0]
+    a = h5io.read_task(h5io.task_path(res["run_dir"], t.task_id))["attrs"]
+    for k in ("task_id", "grid_index", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu", "n_cells",
+              "box_size", "dt", "scheme", "equilibration_steps", "production_steps", "replica",
+              "seed_entropy", "spawn_key", "spvmpi_version", "numpy_version", "numba_version",
+              "h5py_version", "wall_time_s", "cell_steps_per_s", "flips", "substeps", "rebuilds",
+              "status", "reason", "observables"):
+        assert k in a, k
+    assert list(a["spawn_key"]) == list(t.grid_index) and a["seed_entropy"] == 3
+    assert a["box_size"] == 4.0 and a["status"] == "done"
+    row = h5io.read_summary(res["run_dir"])["tasks"][0]
+    assert row["mean_phi"] is not None and row["mean_q"] is not None
