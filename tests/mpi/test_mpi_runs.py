@@ -1,0 +1,180 @@
+"""End-to-end runs through subprocesses: MPI vs serial identity, SIGKILL/SIGTERM and resume.
+
+Ranks start through the ``mpiexec`` next to the running Python (the mpich wheel installs it
+there); the tests are skipped when it is absent.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spvmpi import h5io
+
+pytestmark = pytest.mark.mpi
+
+ROOT = Path(__file__).resolve().parents[2]
+MPIEXEC = Path(sys.executable).parent / "mpiexec"
+need_mpiexec = pytest.mark.skipif(not MPIEXEC.exists(), reason=f"no mpiexec next to {sys.executable}")
+TIMING_ATTRS = {"wall_time_s", "cell_steps_per_s"}
+
+
+def _env() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("SLURM_", "PMI_", "OMPI_"))}
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def cmd(job: Path, ranks: int | None, *extra: str) -> list[str]:
+    run = [sys.executable, "-m", "spvmpi", "run", str(job), "--quiet", *extra]
+    if ranks is None:
+        return run + ["--no-mpi"]
+    return [str(MPIEXEC), "-n", str(ranks), *run]
+
+
+def run(job: Path, ranks: int | None, timeout: float = 120) -> subprocess.CompletedProcess:
+    p = subprocess.run(cmd(job, ranks), cwd=ROOT, env=_env(), capture_output=True, text=True,
+                       timeout=timeout)
+    # 1 = some task failed (the engine refused a step): still deterministic, compared below
+    assert p.returncode in (0, 1), p.stderr
+    return p
+
+
+def write_job(path: Path, out: Path, *, n_cells, production_steps, segment_steps, replicas=2,
+              p0=(3.4, 3.7), J=(0.0, 1.0)) -> Path:
+    path.write_text(f"""
+output = "{out}"
+n_cells = {list(n_cells)}
+p0 = {list(p0)}
+J = {list(J)}
+replicas = {replicas}
+seed = 99
+equilibration_steps = 50
+production_steps = {production_steps}
+segment_steps = {segment_steps}
+series_every = 8
+observables = ["phi", "chi_phi", "q", "energy", "speed", "msd", "msd_theta"]
+[frames]
+every = 100
+origin_every = 200
+max_lag = 100
+per_decade = 3
+""")
+    return path
+
+
+def task_files(run_dir: Path) -> dict[str, Path]:
+    return {p.stem: p for p in sorted((run_dir / "tasks").glob("*.h5"))}
+
+
+def assert_same_results(a: Path, b: Path) -> None:
+    fa, fb = task_files(a), task_files(b)
+    assert fa and set(fa) == set(fb)
+    statuses = []
+    for tid in fa:
+        A, B = h5io.read_task(fa[tid]), h5io.read_task(fb[tid])
+        assert A["attrs"]["status"] == B["attrs"]["status"], tid
+        assert A["attrs"]["reason"] == B["attrs"]["reason"], tid
+        statuses.append(A["attrs"]["status"])
+        for g in ("series", "frames"):
+            assert (A[g] is None) == (B[g] is None)
+            if A[g] is None:
+                continue
+            assert set(A[g]) == set(B[g])
+            for k in A[g]:
+                assert A[g][k].dtype == B[g][k].dtype
+                assert np.array_equal(A[g][k], B[g][k]), (tid, g, k)
+        keep = set(A["attrs"]) - TIMING_ATTRS
+        for k in keep:
+            assert np.array_equal(np.asarray(A["attrs"][k]), np.asarray(B["attrs"][k])), (tid, k)
+    assert statuses.count("done") >= len(statuses) / 2, statuses
+
+
+def sha(p: Path) -> str:
+    return hashlib.sha256(p.read_bytes()).hexdigest()
+
+
+@need_mpiexec
+def test_serial_n1_n2_bit_identical(tmp_path):
+    outs = {}
+    for label, ranks in (("serial", None), ("n1", 1), ("n2", 2)):
+        out = tmp_path / label
+        job = write_job(tmp_path / f"{label}.toml", out, n_cells=(16, 36), production_steps=400,
+                        segment_steps=128)
+        run(job, ranks)
+        outs[label] = out
+    assert len(task_files(outs["serial"])) == 16
+    assert_same_results(outs["serial"], outs["n1"])
+    assert_same_results(outs["serial"], outs["n2"])
+    ranks = {r["rank"] for r in h5io.read_summary(outs["n2"])["tasks"]}
+    assert ranks == {0, 1}  # both ranks simulated: no idle master
+    # a second run of the same command recomputes nothing and rewrites nothing
+    before = {k: (sha(p), p.stat().st_mtime_ns) for k, p in task_files(outs["n2"]).items()}
+    run(tmp_path / "n2.toml", 2)
+    assert {k: (sha(p), p.stat().st_mtime_ns) for k, p in task_files(outs["n2"]).items()} == before
+
+
+LONG = dict(n_cells=(64,), production_steps=12000, segment_steps=2000, replicas=2)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ref")
+    job = write_job(d / "ref.toml", d / "out", **LONG)
+    run(job, None)
+    return d / "out"
+
+
+def _start_and_wait_first_file(job: Path, out: Path, ranks: int) -> subprocess.Popen:
+    p = subprocess.Popen(cmd(job, ranks), cwd=ROOT, env=_env(), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    t0 = time.time()
+    while not task_files(out):
+        assert p.poll() is None, p.communicate()
+        assert time.time() - t0 < 60, "no task finished within 60 s"
+        time.sleep(0.02)
+    return p
+
+
+@need_mpiexec
+def test_sigkill_then_resume(tmp_path, reference):
+    out = tmp_path / "out"
+    job = write_job(tmp_path / "job.toml", out, **LONG)
+    p = _start_and_wait_first_file(job, out, 2)
+    time.sleep(0.3)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.communicate(timeout=30)
+    done_before = {k: sha(v) for k, v in task_files(out).items()}
+    assert 0 < len(done_before) < 8
+    assert any((out / "checkpoints").glob("*.h5*")), "nothing checkpointed before the kill"
+    run(job, 2)
+    after = task_files(out)
+    assert {k: sha(after[k]) for k in done_before} == done_before  # finished files untouched
+    assert_same_results(reference, out)
+    assert not list((out / "checkpoints").glob("*.h5*"))
+
+
+@need_mpiexec
+def test_sigterm_clean_exit_then_resume(tmp_path, reference):
+    out = tmp_path / "out"
+    job = write_job(tmp_path / "job.toml", out, **LONG)
+    p = _start_and_wait_first_file(job, out, 2)
+    p.send_signal(signal.SIGTERM)  # mpiexec forwards it to every rank
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 128 + signal.SIGTERM, err
+    assert "interrupted; rerun the same command to resume" in err
+    done_before = {k: sha(v) for k, v in task_files(out).items()}
+    assert len(done_before) < 8
+    summ = h5io.read_summary(out)["info"]
+    assert summ["interrupted"] >= 1
+    run(job, 2)
+    after = task_files(out)
+    assert {k: sha(after[k]) for k in done_before} == done_before
+    assert_same_results(reference, out)
