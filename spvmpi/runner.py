@@ -156,15 +156,22 @@ class _WindowQueue:
             self._op(self.CELLS, cell_steps, self.MPI.SUM)
 
     def counters(self) -> tuple[int, int]:
+        if self.win is None:  # closed: the values read at close()
+            return self._final
         return self._op(self.DONE, 0, self.MPI.NO_OP), self._op(self.CELLS, 0, self.MPI.NO_OP)
 
     def poke(self) -> None:
         """Let MPI progress the other ranks' requests on this rank's window."""
-        self.comm.Iprobe()
+        if self.win is not None:
+            self.comm.Iprobe()
 
     def close(self) -> None:
+        """Collective: free the window (after every rank's last access)."""
+        self.comm.Barrier()
+        self._final = self.counters()
         self.comm.Barrier()
         self.win.Free()
+        self.win = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -330,8 +337,12 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     Returns on every rank a dict: ``status`` ("complete" | "failed" | "interrupted"),
     ``signal``, ``run_dir``, ``n_tasks``, ``n_run`` (tasks finished now), ``wall_s`` (whole
     call), ``work_s`` (from the first task handed out to the last rank finishing), ``warmup_s``,
-    ``ranks``, ``cell_steps`` (integrated now), ``per_rank`` (list of dicts, on rank 0) and
-    ``counts`` (done/failed/pending/interrupted, on rank 0).
+    ``ranks``, ``cell_steps`` (integrated now), and on rank 0 ``per_rank`` (list of dicts: rank,
+    tasks with their wall times, busy_s), ``ideal_s`` (sum of task wall times / ranks: compare
+    with ``work_s``, the makespan) and ``counts`` (done/failed/pending/interrupted).
+
+    Benchmarks: pass ``comm=MPI.COMM_SELF`` (or ``use_mpi=False``) for one rank and a fresh
+    ``output`` folder per timing.
     """
     t_call = time.perf_counter()
     cap_threads(None)
@@ -360,9 +371,6 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     by_id = {t.task_id: t for t in tasks}
     queue_list = [by_id[i] for i in pending]
 
-    warm = _staged_warmup(comm, (spec.scheme,)) if queue_list else 0.0
-    cap_threads(None)
-    queue = _WindowQueue(comm, len(queue_list)) if comm is not None else _LocalQueue(len(queue_list))
     stop = _StopFlag()
     old_handlers = {}
     if install_signals:
@@ -376,6 +384,9 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
             except ValueError:  # not the main thread
                 break
 
+    warm = _staged_warmup(comm, (spec.scheme,)) if queue_list else 0.0
+    cap_threads(None)
+    queue = _WindowQueue(comm, len(queue_list)) if comm is not None else _LocalQueue(len(queue_list))
     prog = _Progress(len(tasks), len(queue_list), sum(t.cost for t in queue_list),
                      enabled=progress and rank == 0)
     rate = {"cells_per_s": jobspec.DEFAULT_RATE / 4}
@@ -468,6 +479,9 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     gathered = comm.gather(local, root=0) if comm is not None else [local]
     result: dict[str, Any] = {"run_dir": str(run_dir), "n_tasks": len(tasks), "ranks": size,
                               "warmup_s": warm, "work_s": work_s}
+    if rank == 0:
+        task_s = sum(t["wall_time_s"] for g in gathered for t in g["tasks"])
+        result["ideal_s"] = task_s / size  # perfect balance of the task times measured now
     if rank == 0:
         any_int = any(g["interrupted"] for g in gathered)
         counts = build_summary(spec, tasks, run_dir, final=True)

@@ -39,8 +39,11 @@ def cmd(job: Path, ranks: int | None, *extra: str) -> list[str]:
     return [str(MPIEXEC), "-n", str(ranks), *run]
 
 
-def run(job: Path, ranks: int | None, timeout: float = 120) -> subprocess.CompletedProcess:
-    p = subprocess.run(cmd(job, ranks), cwd=ROOT, env=_env(), capture_output=True, text=True,
+def run(job: Path, ranks: int | None, timeout: float = 120, *extra: str) -> subprocess.CompletedProcess:
+    argv = cmd(job, ranks, *extra)
+    if "--progress" in extra:  # progress lines on (the default outside tests)
+        argv = [a for a in argv if a not in ("--quiet", "--progress")]
+    p = subprocess.run(argv, cwd=ROOT, env=_env(), capture_output=True, text=True,
                        timeout=timeout)
     # 1 = some task failed (the engine refused a step): still deterministic, compared below
     assert p.returncode in (0, 1), p.stderr
@@ -108,7 +111,8 @@ def test_serial_n1_n2_bit_identical(tmp_path):
         out = tmp_path / label
         job = write_job(tmp_path / f"{label}.toml", out, n_cells=(16, 36), production_steps=400,
                         segment_steps=128)
-        run(job, ranks)
+        p = run(job, ranks, 120, "--progress")
+        assert "[16/16 tasks]" in p.stderr and "cell-steps/s" in p.stderr and "ETA" in p.stderr
         outs[label] = out
     assert len(task_files(outs["serial"])) == 16
     assert_same_results(outs["serial"], outs["n1"])
