@@ -358,7 +358,7 @@ class Tissue:
         self._finish_counters(counts)
         out = {"series_step": series_steps[:ns]}
         for j, name in enumerate(dynamics.SERIES):
-            if name in series and n_series:
+            if name in series:
                 out[name] = series_out[:ns, j].copy()
         out["frame_step"] = fsteps[:nf]
         out["frame_positions"] = frame_pos[:nf]
