@@ -29,7 +29,7 @@ def test_long_liquid_run_keeps_a_valid_tessellation():
             assert np.all(np.isfinite(rec[k])), f"{msg}: non-finite {k} series"
         q_series.append(rec["q"])
         x = t.positions
-        xs = t.state()["x"]
+        xs = t.topology_positions
         assert np.all(np.isfinite(xs)) and np.all(np.isfinite(t.theta)), msg
         assert np.all(np.isfinite(t.unwrapped_positions)), msg
         a = t.areas()

@@ -178,3 +178,24 @@ def test_force_term_converges_with_its_order(scheme, order):
     for k in range(2):
         ratio = d[k] / d[k + 1]
         assert abs(ratio / 2 ** order - 1) < 0.15, f"{scheme}: differences {d}, ratio {ratio:.3f}"
+
+
+def test_propulsion_keeps_user_cell_order_across_resorts():
+    """Free propulsion for 9000 steps (past the engine's periodic spatial re-sort of the cells
+    at step 8192 and its re-wraps): cell i of every user-facing array, and of every frame, is
+    still the user's cell i, r_i(t) = r_i(0) + v0 t n_i."""
+    v0, dt, steps = 0.9, 0.001, 9000
+    t = spvmpi.Tissue.random(64, seed=8)
+    x0, th0 = t.unwrapped_positions, t.theta
+    n = np.stack([np.cos(th0), np.sin(th0)], axis=1)
+    p = spvmpi.ModelParams(p0=3.8, J=0.0, v0=v0, Dr=0.0, KA=0.0, KP=0.0)
+    frames = [100, 8191, 8192, 8193, 8999]
+    r = t.advance(p, steps, dt=dt, frame_steps=frames)
+    for k, s in enumerate(frames):
+        err = np.abs(r["frame_positions"][k] - (x0 + v0 * s * dt * n)).max()
+        assert err <= 1e-10, f"frame at step {s}: off by {err:.3g}"
+        assert np.array_equal(r["frame_theta"][k], th0)
+    assert np.abs(t.unwrapped_positions - (x0 + v0 * steps * dt * n)).max() <= 1e-10
+    assert np.array_equal(t.theta, th0)
+    L = t.box_size
+    assert np.abs(t.positions - np.mod(x0 + v0 * steps * dt * n, L)).max() <= 1e-10

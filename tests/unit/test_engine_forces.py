@@ -28,9 +28,9 @@ def _params(**kw):
 
 
 def _check_fd(tissue, p, label):
-    # the positions the triangle image shifts refer to (the engine's working copy, which may
-    # sit slightly outside the box between re-wrappings)
-    x = tissue.state()["x"]
+    # the positions the triangle image shifts of ``topology`` refer to (they may sit slightly
+    # outside the box between the engine's re-wrappings)
+    x = tissue.topology_positions
     L = tissue.box_size
     topo = tissue.topology
     F = tissue.forces(p)

@@ -29,7 +29,7 @@ def check_invariants(t, label, p=None):
     assert fs <= 1e-10 * max(1.0, np.abs(F).max()) * math.sqrt(n), f"{msg}: |sum F| = {fs:.3g}"
     assert t.neighbor_counts().sum() == 6 * n, msg
     topo = t.topology
-    xs = t.state()["x"]
+    xs = t.topology_positions
     bad = tessellation.count_non_delaunay(xs, L, topo.tri, topo.sh, topo.nbr, topo.opp)
     assert bad == 0, f"{msg}: {bad} non-Delaunay edges or inverted triangles"
     fresh = tessellation.build(x, L)
@@ -37,6 +37,8 @@ def check_invariants(t, label, p=None):
     theirs = tessellation.canonical_triangles(fresh, x, L)
     assert len(mine) == 2 * n, msg
     assert mine == theirs, f"{msg}: {len(mine ^ theirs)} triangles differ from a fresh build"
+    if hasattr(t, "is_fresh_delaunay"):
+        assert t.is_fresh_delaunay(), msg
 
 
 @pytest.mark.parametrize("n,seed", [(16, 1), (100, 2), (900, 3)])

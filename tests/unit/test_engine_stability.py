@@ -23,7 +23,7 @@ def _valid(t, label):
     assert np.all(np.isfinite(a)) and np.all(np.isfinite(t.perimeters())), label
     assert np.all(np.isfinite(t.forces(P))), label
     assert abs(a.sum() - L * L) <= 1e-9 * L * L, label
-    bad = tessellation.count_non_delaunay(t.state()["x"], L, topo.tri, topo.sh, topo.nbr, topo.opp)
+    bad = tessellation.count_non_delaunay(t.topology_positions, L, topo.tri, topo.sh, topo.nbr, topo.opp)
     assert bad == 0, f"{label}: {bad} non-Delaunay edges (counters {t.counters})"
 
 
