@@ -54,3 +54,31 @@ def test_free_active_brownian_msd(scheme):
         msd, se = r2.mean(), r2.std(ddof=1) / np.sqrt(n)
         exact = 2 * v0 ** 2 / Dr ** 2 * (Dr * T - 1 + np.exp(-Dr * T))
         assert abs(msd - exact) <= 4 * se, f"t={T}: MSD {msd:.4f} +- {se:.4f}, exact {exact:.4f}"
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_alignment_with_noise_reaches_von_mises(scheme):
+    """Alignment and noise together, at a frozen velocity direction phi (v0 = 0, mobility
+    mu = 1e-10: v = mu F, phi = arg F fixed to ~1e-7; see tests/unit/test_engine_dt_scaling.py):
+    d psi = -J sin psi dt + sqrt(2 D_r) dW has the stationary density exp(kappa cos psi)/(2 pi I0),
+    kappa = J/D_r, so <cos psi> = I1(kappa)/I0(kappa) = 0.8635 for J = 2, D_r = 0.5.
+    N = 900 cells from random psi(0), sampled at t = 5, 7, ..., 23 (relaxation time 1/J = 0.5,
+    so the samples are independent); SE from the spread of the 9000 samples; tolerance 4 SE.
+    The Euler bias at dt = 0.01 (~J dt/4 relative) is below 1 SE."""
+    from scipy.special import i0, i1
+
+    J, Dr, dt = 2.0, 0.5, 0.01
+    t = spvmpi.Tissue.random(900, seed=41)
+    p = spvmpi.ModelParams(p0=3.8, J=J, v0=0.0, Dr=Dr, mu=1e-10)
+    v = t.velocities(p)
+    phi = np.arctan2(v[:, 1], v[:, 0])
+    frames = [int(round(s / dt)) for s in np.arange(5.0, 24.0, 2.0)]
+    r = t.advance(p, frames[-1] + 1, dt=dt, seed=77, scheme=scheme, frame_steps=frames)
+    c = np.cos(r["frame_theta"] - phi[None, :]).ravel()
+    m, se = c.mean(), c.std(ddof=1) / np.sqrt(c.size)
+    kappa = J / Dr
+    exact = i1(kappa) / i0(kappa)
+    assert abs(m - exact) <= 4 * se, f"{scheme}: <cos psi> = {m:.4f} +- {se:.4f}, von Mises {exact:.4f}"
+    # the sine is odd under psi -> -psi: zero mean
+    s = np.sin(r["frame_theta"] - phi[None, :]).ravel()
+    assert abs(s.mean()) <= 4 * s.std(ddof=1) / np.sqrt(s.size)
