@@ -154,15 +154,27 @@ def test_forces_vanish_on_triangular_lattice(nx, ny):
     assert np.all(t.neighbor_counts() == 6)
 
 
-def test_forces_vanish_on_square_lattice():
-    """The square lattice is also a Bravais lattice, but co-circular: four cells meet at every
-    Voronoi vertex and E is not differentiable there (a Voronoi edge can appear with either
-    orientation). Inversion through any cell centre maps the tissue onto itself, so
-    E(x + s e_i) = E(x - s e_i) for the *true* Voronoi energy: its central difference, the
-    natural (symmetric) force, is exactly 0. This is checked independently with scipy's Voronoi
-    below; the engine's force must agree (to 1e-12 of the perimeter-force scale 2 K_P |P - P0|),
-    rather than depend on how the triangulation broke the tie."""
-    x, L = ref.square_lattice(6)
+def _rectangular_lattice(nx, ny, L):
+    x = np.array([((i + 0.5) * L / nx, (j + 0.5) * L / ny) for j in range(ny) for i in range(nx)])
+    return x, L
+
+
+@pytest.mark.parametrize("lattice", ["square 6x6", "rectangular 8x10"])
+def test_forces_vanish_on_square_lattice(lattice):
+    """Square and rectangular lattices are Bravais lattices too, but co-circular: four cells
+    meet at every Voronoi vertex and E is not differentiable there (a Voronoi edge can appear
+    with either orientation, and the perimeter has a kink |edge|). Inversion through any cell
+    centre maps the tissue onto itself, so E(x + s e_i) = E(x - s e_i) for the *true* Voronoi
+    energy: its central difference, the natural (symmetric) force, is exactly 0. This is checked
+    independently with scipy's Voronoi below; the engine's force must agree (to 1e-12 of the
+    perimeter-force scale 2 K_P |P - P0|) rather than depend on how the triangulation broke the
+    tie, and relabelling the cells must not change the force on a cell."""
+    if lattice.startswith("square"):
+        x, L = ref.square_lattice(6)
+        P_cell = 4.0
+    else:
+        x, L = _rectangular_lattice(8, 10, 8.0)
+        P_cell = 2 * (1.0 + 0.8)
     p = _params()
 
     def e_true(xx):
@@ -177,13 +189,17 @@ def test_forces_vanish_on_square_lattice():
         assert abs(central) < 1e-8, f"reference: central difference {central} should vanish"
     t = spvmpi.Tissue(x, L, theta=np.zeros(len(x)))
     F = t.forces(p)
-    scale = 2 * p.KP * abs(4.0 - p.P0)
+    scale = 2 * p.KP * abs(P_cell - p.P0)
     assert np.all(np.isfinite(F))
     assert np.abs(F.sum(axis=0)).max() <= 1e-12 * scale * len(x)
+    perm = np.random.default_rng(0).permutation(len(x))
+    Fp = spvmpi.Tissue(x[perm], L, theta=np.zeros(len(x))).forces(p)
+    relabel = np.abs(Fp - F[perm]).max()
     worst = int(np.argmax(np.hypot(*F.T)))
     assert np.abs(F).max() <= 1e-12 * scale, (
-        f"square lattice 6x6, p0=3.8: engine force on cell {worst} is {F[worst].tolist()} "
-        f"(|F| up to {np.abs(F).max():.3g}, i.e. {np.abs(F).max() / scale:.3g} x 2K_P|P-P0|); "
+        f"{lattice} lattice, p0=3.8: engine force on cell {worst} is {F[worst].tolist()} "
+        f"(|F| up to {np.abs(F).max():.3g}, i.e. {np.abs(F).max() / scale:.3g} x 2K_P|P-P0|; "
+        f"relabelling the cells changes a cell's force by up to {relabel:.3g}); "
         "the symmetric force is 0")
 
 

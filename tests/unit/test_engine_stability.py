@@ -49,6 +49,21 @@ def test_square_lattice_solid_stays_put_without_activity():
     assert np.abs(t.positions - x).max() <= 1e-12
 
 
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_rows_of_collinear_points_build_and_step(scheme):
+    """Eight rows of eight exactly collinear centres (random x, y on a lattice of rows): every
+    row is a line of 8 collinear points (a classic Qhull failure mode)."""
+    rng = np.random.default_rng(3)
+    L = 8.0
+    x = np.array([(rng.uniform(0, L), j + 0.5) for j in range(8) for _ in range(8)])
+    t = spvmpi.Tissue(x, L, seed=1)
+    _valid(t, "collinear rows, fresh")
+    A, Pm, _, _ = ref.scipy_voronoi_cells(t.positions, L)
+    assert np.abs(A - t.areas()).max() <= 1e-10 and np.abs(Pm - t.perimeters()).max() <= 1e-10
+    t.advance(P, 500, dt=0.01, seed=2, scheme=scheme)
+    _valid(t, f"collinear rows after 500 {scheme} steps")
+
+
 @pytest.mark.parametrize("sep", [1e-1, 1e-2])
 def test_close_pair_steps(sep):
     """Two centres sep apart in a random tissue (N = 64, unit density): the Voronoi edge between

@@ -34,3 +34,16 @@ def test_areas_perimeters_neighbours_match_scipy(n, seed):
         for i, j in zip(tri[:, u].tolist(), tri[:, v].tolist()):
             mine.add((min(i, j), max(i, j)))
     assert mine == pairs, f"N={n}: {len(mine ^ pairs)} neighbour pairs differ"
+
+
+def test_energy_is_eq1_without_a_half():
+    """E = sum_i K_A (A_i - A0)^2 + K_P (P_i - P0)^2 with P0 = p0 sqrt(A0) (Eq. 1, no 1/2),
+    from the scipy areas and perimeters."""
+    n = 100
+    rng = np.random.default_rng(9)
+    x = rng.uniform(0.0, 10.0, (n, 2))
+    t = spvmpi.Tissue(x, 10.0, theta=np.zeros(n))
+    A, P, _, _ = ref.scipy_voronoi_cells(x, 10.0)
+    p = spvmpi.ModelParams(p0=3.7, KA=1.3, KP=0.7, A0=1.2)
+    expected = np.sum(p.KA * (A - p.A0) ** 2 + p.KP * (P - p.p0 * np.sqrt(p.A0)) ** 2)
+    assert t.energy(p) == pytest.approx(expected, rel=1e-12)
