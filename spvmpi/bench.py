@@ -71,67 +71,71 @@ def throughput(n_cells: int, p0: float, steps: int, repeats: int = 3, equilibrat
     rng = np.random.default_rng(seed)
     tissue.advance(params, equilibrate, rng=rng, scheme=scheme)
     before = dict(tissue.counters)
-    rates = []
+    rates, cpu_rates = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         tissue.advance(params, steps, rng=rng, scheme=scheme)
         rates.append(n_cells * steps / (time.perf_counter() - t0))
+        cpu_rates.append(n_cells * steps / (time.process_time() - c0))
     total = repeats * steps
     per_step = {k: (tissue.counters[k] - before[k]) / total for k in tissue.counters}
     return {"n_cells": n_cells, "p0": p0, "scheme": scheme, "rate": statistics.median(rates),
-            "rates": rates, "per_step": per_step}
+            "cpu_rate": statistics.median(cpu_rates), "rates": rates, "per_step": per_step}
 
 
-def _mpiexec() -> str | None:
+def _mpiexec() -> "str | None":
     cand = Path(sys.executable).parent / "mpiexec"
     return str(cand) if cand.exists() else None
 
 
+PARALLEL_JOBS = {
+    # 8 equal tasks: 2 ranks against 1
+    "equal": {"n_cells": [100], "p0": [3.2, 3.4, 3.6, 3.8], "J": [0.5, 1.0], "steps": 20000},
+    # mixed sizes: the makespan against the ideal (sum of task times / ranks)
+    "mixed": {"n_cells": [100, 256, 400, 900], "p0": [3.2, 3.8], "J": [1.0], "steps": 8000},
+}
+
+
+def _job_text(name: str, job: dict, output: Path) -> str:
+    return (
+        f'name = "bench_{name}"\n'
+        f"n_cells = {job['n_cells']}\np0 = {job['p0']}\nJ = {job['J']}\nreplicas = 1\n"
+        f"seed = 7\ndt = 0.01\nequilibration_steps = 0\nproduction_steps = {job['steps']}\n"
+        f'observables = ["phi"]\noutput = "{output}"\n'
+    )
+
+
+def _driver(spec: str, output: str) -> None:
+    """Run one job through the runner and print its timings as JSON (rank 0)."""
+    from .runner import run_job
+
+    res = run_job(spec, output=output, progress=False)
+    if res.get("per_rank") is not None:
+        print(json.dumps({k: res.get(k) for k in ("work_s", "ideal_s", "ranks", "status", "wall_s")}))
+
+
 def parallel_efficiency(workdir: Path) -> dict:
-    """Wall time of equal-task and mixed-size jobs with 1 and 2 ranks, via the runner."""
+    """Makespan of an equal-task and a mixed-size job with 1 and 2 ranks (``mpiexec``)."""
     mpiexec = _mpiexec()
     if mpiexec is None:
         return {"skipped": "no mpiexec beside this Python"}
-    jobs = {
-        "equal": {"n_cells": [100], "p0": [3.2, 3.4, 3.6, 3.8], "J": [0.5, 1.0], "steps": 6000},
-        "mixed": {"n_cells": [100, 256, 400, 900], "p0": [3.2, 3.8], "J": [1.0], "steps": 3000},
-    }
     out = {}
-    for name, job in jobs.items():
-        spec = workdir / f"bench_{name}.toml"
-        spec.write_text(
-            "[model]\n"
-            f"p0 = {job['p0']}\nJ = {job['J']}\n"
-            "[system]\n"
-            f"n_cells = {job['n_cells']}\nreplicas = 1\n"
-            "[run]\n"
-            f"seed = 7\ndt = 0.01\nequilibration_steps = 0\nproduction_steps = {job['steps']}\n"
-            f"output = \"{workdir / ('run_' + name)}\"\n"
-            "observables = []\n"
-        )
+    for name, job in PARALLEL_JOBS.items():
         res = {}
         for ranks in (1, 2):
-            outdir = workdir / f"run_{name}"
-            if outdir.exists():
-                import shutil
-
-                shutil.rmtree(outdir)
-            cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.cli", "run", str(spec),
-                   "--quiet"]
-            t0 = time.perf_counter()
+            run_dir = workdir / f"run_{name}_{ranks}"
+            spec = workdir / f"bench_{name}_{ranks}.toml"
+            spec.write_text(_job_text(name, job, run_dir))
+            cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.bench", "--driver",
+                   str(spec), str(run_dir)]
             proc = subprocess.run(cmd, capture_output=True, text=True)
-            wall = time.perf_counter() - t0
             if proc.returncode != 0:
                 return {"error": f"{' '.join(cmd)} failed: {proc.stderr[-2000:]}"}
-            summary = json.loads((outdir / "summary.json").read_text())
-            task_walls = [row.get("wall_time_s", 0.0) for row in summary.get("tasks", [])]
-            res[ranks] = {"wall": wall, "task_wall_sum": sum(task_walls),
-                          "task_wall_max": max(task_walls) if task_walls else 0.0}
-        ideal2 = max(res[1]["task_wall_sum"] / 2, res[1]["task_wall_max"])
+            res[ranks] = json.loads(proc.stdout.strip().splitlines()[-1])
         out[name] = {
-            "wall_1": res[1]["wall"], "wall_2": res[2]["wall"],
-            "efficiency": res[1]["wall"] / (2 * res[2]["wall"]),
-            "makespan_over_ideal": res[2]["wall"] / (ideal2 + (res[1]["wall"] - res[1]["task_wall_sum"])),
+            "work_1": res[1]["work_s"], "work_2": res[2]["work_s"],
+            "efficiency": res[1]["work_s"] / (2 * res[2]["work_s"]),
+            "makespan_over_ideal": res[2]["work_s"] / res[2]["ideal_s"],
         }
     return out
 
@@ -145,7 +149,11 @@ def main(argv=None) -> int:
     ap.add_argument("--scheme", default="euler")
     ap.add_argument("--parallel", action="store_true", help="also measure parallel efficiency")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    ap.add_argument("--driver", nargs=2, metavar=("SPEC", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.driver:
+        _driver(*args.driver)
+        return 0
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
     info = machine_info()
@@ -155,9 +163,9 @@ def main(argv=None) -> int:
     ct = compile_time()
     print(f"# JIT compile/load of the kernels: {ct:.2f} s (not included below)")
     print()
-    print("| phase | p0 | N | cell-steps/s per core | µs per cell-step | flips/step | "
-          "sub-steps/step | split steps/step | rebuilds/step | vs cellGPU CPU |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| phase | p0 | N | cell-steps/s per core (wall) | (CPU time) | µs per cell-step (wall) "
+          "| flips/step | sub-steps/step | split steps/step | rebuilds/step | vs cellGPU CPU |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     results = []
     for phase, p0 in (("solid", 3.2), ("liquid", 3.8)):
         for n in args.sizes:
@@ -167,14 +175,14 @@ def main(argv=None) -> int:
             r["phase"] = phase
             results.append(r)
             ps = r["per_step"]
-            print(f"| {phase} | {p0} | {n} | {r['rate']:.3g} | {1e6 / r['rate']:.3f} | "
+            print(f"| {phase} | {p0} | {n} | {r['rate']:.3g} | {r['cpu_rate']:.3g} | {1e6 / r['rate']:.3f} | "
                   f"{ps['flips']:.2f} | {ps['substeps']:.4f} | {ps['split_steps']:.4f} | "
                   f"{ps['rebuilds']:.5f} | {r['rate'] / REFERENCE_CELLGPU_RATE:.1f}× |", flush=True)
     print()
     for phase in ("solid", "liquid"):
         rates = [r["rate"] for r in results if r["phase"] == phase]
         if len(rates) > 1:
-            print(f"# {phase}: cost per cell, slowest/fastest over N = {max(rates) / min(rates):.2f}")
+            print(f"# {phase}: cost per cell-step, slowest/fastest over N = {max(rates) / min(rates):.2f}")
     out = {"machine": info, "compile_s": ct, "throughput": results}
     if args.parallel:
         import tempfile
@@ -185,11 +193,11 @@ def main(argv=None) -> int:
         print()
         if "equal" in par:
             e, m = par["equal"], par["mixed"]
-            print(f"# parallel, 8 equal tasks: 1 rank {e['wall_1']:.1f} s, 2 ranks {e['wall_2']:.1f} s, "
-                  f"efficiency {100 * e['efficiency']:.0f} %")
-            print(f"# parallel, mixed sizes N = 100–900: 1 rank {m['wall_1']:.1f} s, 2 ranks "
-                  f"{m['wall_2']:.1f} s, efficiency {100 * m['efficiency']:.0f} %, makespan / ideal "
-                  f"{m['makespan_over_ideal']:.2f}")
+            print(f"# parallel, 8 equal tasks: makespan 1 rank {e['work_1']:.1f} s, 2 ranks "
+                  f"{e['work_2']:.1f} s, efficiency {100 * e['efficiency']:.0f} %")
+            print(f"# parallel, mixed sizes N = 100–900: makespan 1 rank {m['work_1']:.1f} s, "
+                  f"2 ranks {m['work_2']:.1f} s, efficiency {100 * m['efficiency']:.0f} %, "
+                  f"makespan / ideal {m['makespan_over_ideal']:.2f}")
         else:
             print(f"# parallel: {par}")
     if args.json:
