@@ -76,3 +76,12 @@ def test_theta_is_never_wrapped():
     th = r["frame_theta"]
     assert np.abs(t.theta).max() > 2 * np.pi
     assert np.abs(np.diff(th, axis=0)).max() < 5.0  # steps of sqrt(2 Dr dt) = 1, never 2 pi jumps
+
+
+def test_zero_steps_changes_nothing():
+    t = _liquid()
+    before = t.state()
+    r = t.advance(P, 0, dt=0.01, seed=1, series_every=1, frame_steps=[t.step])
+    after = t.state()
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+    assert len(r["series_step"]) == 0 and len(r["frame_step"]) == 0
