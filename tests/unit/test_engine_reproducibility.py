@@ -160,3 +160,25 @@ def test_exact_align_zero_rate_limit():
                   rng=np.random.default_rng(3))
         runs.append(t)
     _same_state(runs[0], runs[1], "exact_align, Dr = 1e-300 vs 0")
+
+
+def test_returned_arrays_are_copies():
+    """Arrays handed to the caller (state, positions, theta, topology, geometry) are snapshots:
+    writing into them must not change the tissue."""
+    t = _liquid()
+    ref = copy.deepcopy(t.state())
+    st = t.state()
+    for k, v in st.items():
+        if isinstance(v, np.ndarray) and v.ndim > 0:
+            v[...] = 0
+    t.positions[:] = 0.0
+    t.unwrapped_positions[:] = 0.0
+    t.theta[:] = 0.0
+    t.topology_positions[:] = 0.0
+    topo = t.topology
+    topo.tri[:] = 0
+    topo.sh[:] = 0
+    t.areas()[:] = 0.0
+    now = t.state()
+    for k in ref:
+        assert np.array_equal(ref[k], now[k]), f"writing into a returned array changed state[{k!r}]"
