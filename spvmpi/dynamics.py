@@ -29,10 +29,12 @@ import numpy as np
 from numba import njit
 
 from .forces import energy, tissue_forces
-from .geometry import cell_shapes, circumcentres
+from .geometry import cell_shapes, circumcentres, circumcentres_checked, circumcentres_of
 from .tessellation import (
+    STATUS_FLIP_FAILED,
     STATUS_OK,
     WRAP_EVERY,
+    flip_flagged,
     move_and_repair,
     wrap_into_box,
 )
@@ -72,17 +74,21 @@ def make_workspace(n: int, n_triangles: int):
         np.empty((n, 2)),  # pol = (cos θ, sin θ)
         np.empty((n, 2)),  # pol2
         np.empty((T, 3, 2)),  # eunit: Voronoi edge unit vectors
+        np.zeros(T, dtype=np.bool_),  # dirty: triangles changed by flips
+        np.empty(T, dtype=np.int64),  # touched: their list
     )
 
 
 @njit(cache=True, error_model="numpy")
-def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol):
+def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol, d_valid):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions (Eq. 2);
-    ``pol`` receives n = (cos θ, sin θ)."""
+    ``pol`` receives n = (cos θ, sin θ). ``d_valid``: the circumcentres in the workspace
+    already belong to these positions."""
     d, area, perim, evec, F = w[0], w[1], w[2], w[3], w[4]
     ca, cp, eunit = w[12], w[13], w[16]
     v0, mu, KA, KP, A0, P0 = prm[0], prm[1], prm[4], prm[5], prm[6], prm[7]
-    circumcentres(x, L, tri, sh, d)
+    if not d_valid:
+        circumcentres(x, L, tri, sh, d)
     cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
     if KA != 0.0 or KP != 0.0:
         tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp)
@@ -137,12 +143,13 @@ def _split_positions(x, theta0, L, tri, sh, nbr, opp, w, prm, counts, dt, m):
     """Move the positions through m Euler sub-steps of dt/m; the first uses the velocities
     ``w.v`` already computed, the others re-evaluate them at the fixed polarity ``theta0``."""
     v, v2, xold, delta, stack, pol2 = w[5], w[6], w[7], w[8], w[9], w[15]
+    dirty, touched = w[17], w[18]
     n = x.shape[0]
     h = dt / m
     for j in range(m):
         vel = v
         if j > 0:
-            _velocities(x, theta0, L, tri, sh, nbr, opp, w, prm, v2, pol2)
+            _velocities(x, theta0, L, tri, sh, nbr, opp, w, prm, v2, pol2, False)
             vel = v2
         for i in range(n):
             xold[i, 0] = x[i, 0]
@@ -151,7 +158,7 @@ def _split_positions(x, theta0, L, tri, sh, nbr, opp, w, prm, counts, dt, m):
             delta[i, 1] = h * vel[i, 1]
         if not np.isfinite(delta).all():
             return STATUS_NONFINITE
-        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
+        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts)
         if status != STATUS_OK:
             return status
     return STATUS_OK
@@ -196,9 +203,10 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
     nothing of the step was applied (its records are dropped).
     """
     area, perim = w[1], w[2]
-    v, v2, xold, delta, stack = w[5], w[6], w[7], w[8], w[9]
-    theta2, noise, pol, pol2 = w[10], w[11], w[14], w[15]
+    d, v, v2, xold, delta, stack = w[0], w[5], w[6], w[7], w[8], w[9]
+    theta2, noise, pol, pol2, dirty, touched = w[10], w[11], w[14], w[15], w[17], w[18]
     n = x.shape[0]
+    d_valid = False
     J = prm[2]
     Dr = prm[3]
     noise_amp = np.sqrt(2.0 * Dr * dt)
@@ -212,7 +220,9 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
         s = step0 + k
         if s % WRAP_EVERY == 0:
             wrap_into_box(x, img, L, tri, sh)
-        _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol)
+            d_valid = False
+        _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol, d_valid)
+        d_valid = False
         ns_k = ns  # records of this step are dropped if the step is not applied
         nf_k = nf
         if series_every > 0 and s % series_every == 0:
@@ -264,11 +274,11 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
             # predictor: Euler in r and θ, with the same Gaussian increments as the corrector
             theta2[:] = theta
             _polarity_step(theta2, pol, v, noise, J, Dr, dt, decay, 0)
-            status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
+            status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts)
             if status != STATUS_OK:
                 x[:] = xold
                 return STATUS_PREDICTOR_FAILED, k, ns_k, nf_k
-            _velocities(x, theta2, L, tri, sh, nbr, opp, w, prm, v2, pol2)
+            _velocities(x, theta2, L, tri, sh, nbr, opp, w, prm, v2, pol2, False)
             # corrector: trapezoidal drift; move from the predicted to the corrected positions
             for i in range(n):
                 for c in range(2):
@@ -286,7 +296,23 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
                 return STATUS_NONFINITE, k + 1, ns, nf
         else:
             _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme)
-        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts)
+            # fast path: move, then one fused pass computes the next step's circumcentres and
+            # flags the edges to test; flips are repaired locally
+            for i in range(n):
+                x[i, 0] = xold[i, 0] + delta[i, 0]
+                x[i, 1] = xold[i, 1] + delta[i, 1]
+            nflag = circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack)
+            if nflag >= 0:
+                if nflag > 0:
+                    flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched)
+                    if flips < 0:
+                        return STATUS_FLIP_FAILED, k + 1, ns, nf
+                    counts[0] += flips
+                    circumcentres_of(x, L, tri, sh, d, touched, nt, dirty)
+                d_valid = True
+                continue
+            x[:] = xold  # an inverted triangle: back, and move in topological sub-steps
+        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts)
         if status != STATUS_OK:
             return status, k + 1, ns, nf
     return STATUS_OK, nsteps, ns, nf

@@ -190,18 +190,12 @@ def _flip(tri, sh, nbr, opp, t, a):
 
 
 @njit(cache=True, error_model="numpy")
-def lawson(x, L, tri, sh, nbr, opp, stack):
-    """Restore the Delaunay property by Lawson edge flips.
-
-    One sweep tests every triangle's orientation and every edge once (from its lower-index
-    triangle) and records the failing edges; nothing is changed if a triangle is inverted
-    (returns −2, the caller sub-steps). Otherwise the recorded edges are flipped and the
-    triangles the flips create are re-tested until every edge is locally Delaunay. Returns
-    the number of flips, or −1 if a flip was impossible. ``stack``: scratch, length ≥ 8·T.
-    """
-    T = tri.shape[0]
+def _sweep(x, L, tri, sh, nbr, opp, stack):
+    """Test every triangle's orientation and every edge once (from its lower-index triangle);
+    record the failing edges as (t, a) pairs at the start of ``stack``. Returns the number of
+    entries used (2 per edge), −2 if a triangle is inverted, −1 if the stack is too small."""
     nflag = 0
-    for t in range(T):
+    for t in range(tri.shape[0]):
         bx, by = corner_vector(x, L, tri, sh, t, 1)
         cx, cy = corner_vector(x, L, tri, sh, t, 2)
         if bx * cy - by * cx <= 0.0:
@@ -216,9 +210,28 @@ def lawson(x, L, tri, sh, nbr, opp, stack):
                 stack[nflag] = t
                 stack[nflag + 1] = a
                 nflag += 2
-    if nflag == 0:
-        return 0
+    return nflag
+
+
+@njit(cache=True, error_model="numpy")
+def _mark(t, dirty, touched, nt):
+    if not dirty[t]:
+        dirty[t] = True
+        touched[nt] = t
+        nt += 1
+    return nt
+
+
+@njit(cache=True, error_model="numpy")
+def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched):
+    """Flip the edges recorded by a sweep that are (still) not locally Delaunay by the exact
+    in-circle test, and re-test the triangles the flips create until every edge passes
+    (Lawson). The triangulation must be valid (all triangles counter-clockwise).
+    Returns (flips or −1 if a flip was impossible, number of triangles changed, listed in
+    ``touched`` and marked in ``dirty``)."""
+    T = tri.shape[0]
     flips = 0
+    nt = 0
     base = stack.shape[0] // 2  # work stack of triangles to re-test lives above this
     for j in range(0, nflag, 2):
         t = stack[j]
@@ -227,8 +240,10 @@ def lawson(x, L, tri, sh, nbr, opp, stack):
             continue
         tn = nbr[t, a]
         if not _flip(tri, sh, nbr, opp, t, a):
-            return -1
+            return -1, nt
         flips += 1
+        nt = _mark(t, dirty, touched, nt)
+        nt = _mark(tn, dirty, touched, nt)
         top = base
         stack[top] = t
         stack[top + 1] = tn
@@ -240,21 +255,38 @@ def lawson(x, L, tri, sh, nbr, opp, stack):
                 if incircle(x, L, tri, sh, nbr, opp, u, e) > 0.0:
                     un = nbr[u, e]
                     if not _flip(tri, sh, nbr, opp, u, e):
-                        return -1
+                        return -1, nt
                     flips += 1
+                    nt = _mark(u, dirty, touched, nt)
+                    nt = _mark(un, dirty, touched, nt)
                     if top + 2 > stack.shape[0]:
-                        return -1
+                        return -1, nt
                     stack[top] = u
                     stack[top + 1] = un
                     top += 2
                     break
             if flips > 50 * T:
-                return -1
+                return -1, nt
+    return flips, nt
+
+
+@njit(cache=True, error_model="numpy")
+def lawson(x, L, tri, sh, nbr, opp, stack, dirty, touched):
+    """Restore the Delaunay property by Lawson edge flips: one sweep (nothing is changed if
+    a triangle is inverted: returns −2, and the caller sub-steps), then the flips. Returns
+    the number of flips, or −1 if a flip was impossible. ``stack``: scratch, length ≥ 8·T;
+    ``dirty`` (T,) bool all False and ``touched`` (T,) int scratch."""
+    nflag = _sweep(x, L, tri, sh, nbr, opp, stack)
+    if nflag <= 0:
+        return nflag
+    flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched)
+    for j in range(nt):
+        dirty[touched[j]] = False
     return flips
 
 
 @njit(cache=True, error_model="numpy")
-def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts):
+def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts):
     """Move the cells to ``xold + delta`` and keep the triangulation Delaunay.
 
     The topology must be Delaunay for ``xold`` (which equals ``x`` on entry). If the full
@@ -278,7 +310,7 @@ def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, counts):
             for i in range(n):
                 x[i, 0] = xold[i, 0] + f * delta[i, 0]
                 x[i, 1] = xold[i, 1] + f * delta[i, 1]
-        nf = lawson(x, L, tri, sh, nbr, opp, stack)
+        nf = lawson(x, L, tri, sh, nbr, opp, stack, dirty, touched)
         if nf != -2:
             if nf < 0:
                 for i in range(n):
