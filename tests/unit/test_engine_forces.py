@@ -159,7 +159,7 @@ def _rectangular_lattice(nx, ny, L):
     return x, L
 
 
-@pytest.mark.parametrize("lattice", ["square 6x6", "rectangular 8x10"])
+@pytest.mark.parametrize("lattice", ["square 6x6", "rectangular 8x10", "one collinear row of 16"])
 def test_forces_vanish_on_square_lattice(lattice):
     """Square and rectangular lattices are Bravais lattices too, but co-circular: four cells
     meet at every Voronoi vertex and E is not differentiable there (a Voronoi edge can appear
@@ -172,9 +172,12 @@ def test_forces_vanish_on_square_lattice(lattice):
     if lattice.startswith("square"):
         x, L = ref.square_lattice(6)
         P_cell = 4.0
-    else:
+    elif lattice.startswith("rectangular"):
         x, L = _rectangular_lattice(8, 10, 8.0)
         P_cell = 2 * (1.0 + 0.8)
+    else:  # all 16 centres on one line: a rectangular lattice of 0.25 x 4 strips
+        x, L = _rectangular_lattice(16, 1, 4.0)
+        P_cell = 2 * (0.25 + 4.0)
     p = _params()
 
     def e_true(xx):
@@ -182,7 +185,7 @@ def test_forces_vanish_on_square_lattice(lattice):
         return np.sum(ref.cell_energies(A, P, p))
 
     s = 1e-4
-    for i, k in [(0, 0), (7, 1), (20, 0)]:
+    for i, k in [(0, 0), (7, 1), (min(20, len(x) - 1), 0)]:
         dx = np.zeros_like(x)
         dx[i, k] = s
         central = (e_true(x + dx) - e_true(x - dx)) / (2 * s)

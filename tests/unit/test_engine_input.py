@@ -146,3 +146,12 @@ def test_position_exactly_at_L_wraps_to_zero():
     x[0] = [L, 1.5]
     t = spvmpi.Tissue(x, L, theta=np.zeros(len(x)))
     assert t.positions[0, 0] == 0.0 and t.positions[0, 1] == 1.5
+
+
+@pytest.mark.parametrize("bad_rng", [np.random.RandomState(1), "abc", 7])
+def test_rng_must_be_a_numpy_generator(bad_rng):
+    """``rng`` is documented as a numpy.random.Generator; anything else must be refused with
+    a ValueError naming ``rng`` (not a Numba typing error from inside the step loop)."""
+    t = spvmpi.Tissue.random(16, seed=3)
+    with pytest.raises(ValueError, match="rng"):
+        t.advance(spvmpi.ModelParams(p0=3.8), 1, rng=bad_rng)

@@ -64,6 +64,21 @@ def test_rows_of_collinear_points_build_and_step(scheme):
     _valid(t, f"collinear rows after 500 {scheme} steps")
 
 
+@pytest.mark.parametrize("line", ["row", "diagonal"])
+def test_all_centres_on_one_line(line):
+    """All 16 centres exactly collinear (on a row, or on the box diagonal): with its periodic
+    images this is still a valid (rectangular-lattice) tessellation of strips of area 1."""
+    L = 4.0
+    k = np.arange(16) * 0.25
+    x = np.stack([k, np.full(16, 2.0)], axis=1) if line == "row" else np.stack([k, k], axis=1)
+    t = spvmpi.Tissue(x, L, seed=1)
+    _valid(t, f"one {line}, fresh")
+    A, Pm, _, _ = ref.scipy_voronoi_cells(t.positions, L)
+    assert np.abs(A - t.areas()).max() <= 1e-10 and np.abs(Pm - t.perimeters()).max() <= 1e-10
+    t.advance(P, 100, dt=0.01, seed=2)
+    _valid(t, f"one {line}, after 100 steps")
+
+
 @pytest.mark.parametrize("sep", [1e-1, 1e-2])
 def test_close_pair_steps(sep):
     """Two centres sep apart in a random tissue (N = 64, unit density): the Voronoi edge between
