@@ -182,3 +182,27 @@ def test_returned_arrays_are_copies():
     now = t.state()
     for k in ref:
         assert np.array_equal(ref[k], now[k]), f"writing into a returned array changed state[{k!r}]"
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("cut", [8192, 8193])
+def test_split_run_across_the_spatial_resort(scheme, cut):
+    """The engine renumbers its cells along a space-filling curve every 8192 steps. A run from
+    step 8000 to 8400, cut exactly at the re-sort step (or one after), equals the unbroken run.
+    The start state is a liquid whose step counter is set to 8000 in its state dict."""
+    base = _liquid()
+    st = copy.deepcopy(base.state())
+    st["step"] = np.int64(8000)
+    if "sorted_at" in st:
+        st["sorted_at"] = np.int64(8000)
+    kw = dict(dt=0.01, scheme=scheme, series_every=10, frame_steps=[8100, 8191, 8192, 8193, 8399])
+    whole = spvmpi.Tissue.from_state(copy.deepcopy(st))
+    rw = whole.advance(P, 400, rng=np.random.default_rng(4), **kw)
+    a = spvmpi.Tissue.from_state(copy.deepcopy(st))
+    g = np.random.default_rng(4)
+    r1 = a.advance(P, cut - 8000, rng=g, **kw)
+    b = spvmpi.Tissue.from_state(copy.deepcopy(a.state()))
+    r2 = b.advance(P, 8400 - cut, rng=g, **kw)
+    _same_state(b, whole, f"{scheme}, cut at {cut}")
+    for k in rw:
+        assert np.array_equal(np.concatenate([r1[k], r2[k]]), rw[k]), f"{scheme}: record {k!r}"
