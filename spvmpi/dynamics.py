@@ -91,7 +91,7 @@ def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol, d_valid):
         circumcentres(x, L, tri, sh, d)
     cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
     if KA != 0.0 or KP != 0.0:
-        tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp)
+        tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp)
     else:
         F[:] = 0.0
     for i in range(x.shape[0]):

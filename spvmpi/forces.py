@@ -31,7 +31,7 @@ def energy(area, perim, KA, KP, A0, P0):
 
 
 @njit(cache=True, error_model="numpy")
-def tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
+def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
     """Fill F (N, 2) with −∇E. Needs d from :func:`spvmpi.geometry.circumcentres` and area,
     perim, evec, eunit from :func:`spvmpi.geometry.cell_shapes`; ``ca``, ``cp`` (N,) are
     scratch for ½∂E/∂A_i = K_A(A_i − A0) and ∂E/∂P_i = 2K_P(P_i − P0).
@@ -44,6 +44,7 @@ def tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
         cp[i] = 2.0 * KP * (perim[i] - P0)
         F[i, 0] = 0.0
         F[i, 1] = 0.0
+    n_degenerate = 0
     for t in range(tri.shape[0]):
         # g = ∂E/∂h_t, summed over the three cells that share the vertex
         gx = 0.0
@@ -57,32 +58,12 @@ def tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
             # ∂A/∂h = ½ ẑ-rotation of (h_next − h_prev); ∂P/∂h = ê(prev→h) − ê(h→next)
             gx += c_a * (evec[t, c1, 1] - evec[t, c2, 1]) - c_p * (eunit[t, c2, 0] + eunit[t, c1, 0])
             gy += c_a * (evec[t, c2, 0] - evec[t, c1, 0]) - c_p * (eunit[t, c2, 1] + eunit[t, c1, 1])
-        # Jacobian of h = r0 + u(b, c), with u = d[t, 0], b = r1 − r0 = u − d[t, 1], c = u − d[t, 2]
+            if eunit[t, c, 0] == 0.0 and eunit[t, c, 1] == 0.0:
+                n_degenerate += 1
         ux = d[t, 0, 0]
         uy = d[t, 0, 1]
-        bx = ux - d[t, 1, 0]
-        by = uy - d[t, 1, 1]
-        cx = ux - d[t, 2, 0]
-        cy = uy - d[t, 2, 1]
-        B = bx * bx + by * by
-        C = cx * cx + cy * cy
-        inv = 1.0 / (bx * cy - by * cx)  # 2/D, D = 2 b × c
-        hinv = 0.5 * inv
-        # ∂u/∂b
-        m1xx = cy * (bx - ux) * inv
-        m1xy = (2.0 * by * cy - C + 2.0 * ux * cx) * hinv
-        m1yx = (C - 2.0 * cx * bx - 2.0 * uy * cy) * hinv
-        m1yy = cx * (uy - by) * inv
-        # ∂u/∂c
-        m2xx = by * (ux - cx) * inv
-        m2xy = (B - 2.0 * by * cy - 2.0 * ux * bx) * hinv
-        m2yx = (2.0 * bx * cx - B + 2.0 * uy * by) * hinv
-        m2yy = bx * (cy - uy) * inv
-        # F_b −= M_bᵀ g, with M_0 = I − M_1 − M_2
-        f1x = m1xx * gx + m1yx * gy
-        f1y = m1xy * gx + m1yy * gy
-        f2x = m2xx * gx + m2yx * gy
-        f2y = m2xy * gx + m2yy * gy
+        f1x, f1y, f2x, f2y = _jacobian_t_apply(ux, uy, ux - d[t, 1, 0], uy - d[t, 1, 1],
+                                               ux - d[t, 2, 0], uy - d[t, 2, 1], gx, gy)
         i0 = tri[t, 0]
         i1 = tri[t, 1]
         i2 = tri[t, 2]
@@ -92,3 +73,121 @@ def tissue_forces(tri, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
         F[i2, 1] -= f2y
         F[i0, 0] -= gx - f1x - f2x
         F[i0, 1] -= gy - f1y - f2y
+    if n_degenerate > 0:
+        _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F)
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_t_apply(ux, uy, bx, by, cx, cy, gx, gy):
+    """(∂h/∂r1)ᵀ g and (∂h/∂r2)ᵀ g for the circumcentre h = r0 + u of the triangle with
+    b = r1 − r0, c = r2 − r0 (u = h − r0); (∂h/∂r0)ᵀ g = g − both."""
+    B = bx * bx + by * by
+    C = cx * cx + cy * cy
+    inv = 1.0 / (bx * cy - by * cx)  # 2/D, D = 2 b × c
+    hinv = 0.5 * inv
+    # ∂u/∂b
+    m1xx = cy * (bx - ux) * inv
+    m1xy = (2.0 * by * cy - C + 2.0 * ux * cx) * hinv
+    m1yx = (C - 2.0 * cx * bx - 2.0 * uy * cy) * hinv
+    m1yy = cx * (uy - by) * inv
+    # ∂u/∂c
+    m2xx = by * (ux - cx) * inv
+    m2xy = (B - 2.0 * by * cy - 2.0 * ux * bx) * hinv
+    m2yx = (2.0 * bx * cx - B + 2.0 * uy * by) * hinv
+    m2yy = bx * (cy - uy) * inv
+    return (m1xx * gx + m1yx * gy, m1xy * gx + m1yy * gy,
+            m2xx * gx + m2yx * gy, m2xy * gx + m2yy * gy)
+
+
+@njit(cache=True, error_model="numpy")
+def _scatter(F, ia, ib, ic, ux, uy, bx, by, cx, cy, gx, gy, w):
+    """F += −w (∂h/∂r)ᵀ g for the triangle (ia, ib, ic) (see :func:`_jacobian_t_apply`)."""
+    f1x, f1y, f2x, f2y = _jacobian_t_apply(ux, uy, bx, by, cx, cy, gx, gy)
+    F[ib, 0] -= w * f1x
+    F[ib, 1] -= w * f1y
+    F[ic, 0] -= w * f2x
+    F[ic, 1] -= w * f2y
+    F[ia, 0] -= w * (gx - f1x - f2x)
+    F[ia, 1] -= w * (gy - f1y - f2y)
+
+
+@njit(cache=True, error_model="numpy")
+def _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F):
+    """Co-circular quadrilaterals (a zero-length Voronoi edge: four cells meet at one vertex,
+    as on a square lattice). E is not differentiable there: the two diagonals give two
+    one-sided gradients. Replace the contribution of the diagonal in use (A) by the mean of
+    both (A and the flipped B), the symmetric force that a central difference of E sees.
+
+    Each of the four cells i contributes G_i = K_A(A_i − A0) perp(h_next − h_prev) +
+    2K_P(P_i − P0)(u_in − u_out) at the shared vertex (perp(v) = (v_y, −v_x)); a cell that
+    owns two coincident vertices splits it into α (the copy its incoming edge reaches) and β.
+    """
+    for t in range(tri.shape[0]):
+        for a in range(3):
+            tn = nbr[t, a]
+            b = opp[t, a]
+            if tn < t or eunit[t, a, 0] != 0.0 or eunit[t, a, 1] != 0.0:
+                continue
+            if evec[t, a, 0] * evec[t, a, 0] + evec[t, a, 1] * evec[t, a, 1] > 1e-28:
+                continue
+            a1 = a + 1 if a < 2 else 0
+            a2 = a + 2 if a < 1 else a - 1
+            b1 = b + 1 if b < 2 else 0
+            b2 = b + 2 if b < 1 else b - 1
+            P0 = tri[t, a]
+            P1 = tri[t, a1]
+            P2 = tri[t, a2]
+            Q = tri[tn, b]
+            # outside neighbours of the shared vertex h for each cell: (h_prev − h, h_next − h,
+            # u_in, u_out)
+            # P0: corner a of t, one copy
+            g0x = ca[P0] * (evec[t, a1, 1] - evec[t, a2, 1]) + cp[P0] * (-eunit[t, a2, 0] - eunit[t, a1, 0])
+            g0y = ca[P0] * (evec[t, a2, 0] - evec[t, a1, 0]) + cp[P0] * (-eunit[t, a2, 1] - eunit[t, a1, 1])
+            # ... α/β split of P0 (for B, where it owns two copies): prev = evec[t,a2], next = evec[t,a1]
+            al0x = ca[P0] * (-evec[t, a2, 1]) - cp[P0] * eunit[t, a2, 0]
+            al0y = ca[P0] * (evec[t, a2, 0]) - cp[P0] * eunit[t, a2, 1]
+            be0x = g0x - al0x
+            be0y = g0y - al0y
+            # Q: corner b of tn, one copy: prev = evec[tn,b2], next = evec[tn,b1]
+            gqx = ca[Q] * (evec[tn, b1, 1] - evec[tn, b2, 1]) + cp[Q] * (-eunit[tn, b2, 0] - eunit[tn, b1, 0])
+            gqy = ca[Q] * (evec[tn, b2, 0] - evec[tn, b1, 0]) + cp[Q] * (-eunit[tn, b2, 1] - eunit[tn, b1, 1])
+            alqx = ca[Q] * (-evec[tn, b2, 1]) - cp[Q] * eunit[tn, b2, 0]
+            alqy = ca[Q] * (evec[tn, b2, 0]) - cp[Q] * eunit[tn, b2, 1]
+            beqx = gqx - alqx
+            beqy = gqy - alqy
+            # P1: two copies in A (in-edge at tn via evec[tn,b1], out-edge at t via evec[t,a2])
+            al1x = ca[P1] * (-evec[tn, b1, 1]) - cp[P1] * eunit[tn, b1, 0]
+            al1y = ca[P1] * (evec[tn, b1, 0]) - cp[P1] * eunit[tn, b1, 1]
+            be1x = ca[P1] * evec[t, a2, 1] - cp[P1] * eunit[t, a2, 0]
+            be1y = -ca[P1] * evec[t, a2, 0] - cp[P1] * eunit[t, a2, 1]
+            # P2: two copies in A (in-edge at t via evec[t,a1], out-edge at tn via evec[tn,b2])
+            al2x = ca[P2] * (-evec[t, a1, 1]) - cp[P2] * eunit[t, a1, 0]
+            al2y = ca[P2] * (evec[t, a1, 0]) - cp[P2] * eunit[t, a1, 1]
+            be2x = ca[P2] * evec[tn, b2, 1] - cp[P2] * eunit[tn, b2, 0]
+            be2y = -ca[P2] * evec[tn, b2, 0] - cp[P2] * eunit[tn, b2, 1]
+            # A: t = (P0, P1, P2) gets G_P0 + β_P1 + α_P2; tn = (Q, P2, P1) gets α_P1 + β_P2 + G_Q
+            gtx = g0x + be1x + al2x
+            gty = g0y + be1y + al2y
+            gnx = al1x + be2x + gqx
+            gny = al1y + be2y + gqy
+            # B: T3 = (P0, P1, Q) gets α_P0 + G_P1 + β_Q; T4 = (P0, Q, P2) gets β_P0 + α_Q + G_P2
+            g3x = al0x + al1x + be1x + beqx
+            g3y = al0y + al1y + be1y + beqy
+            g4x = be0x + alqx + al2x + be2x
+            g4y = be0y + alqy + al2y + be2y
+            # corner vectors relative to P0 (u = h − r_P0 = d[t, a])
+            ux = d[t, a, 0]
+            uy = d[t, a, 1]
+            r1x = ux - d[t, a1, 0]
+            r1y = uy - d[t, a1, 1]
+            r2x = ux - d[t, a2, 0]
+            r2y = uy - d[t, a2, 1]
+            rqx = ux - d[tn, b, 0]
+            rqy = uy - d[tn, b, 1]
+            # remove half of A, add half of B
+            _scatter(F, P0, P1, P2, ux, uy, r1x, r1y, r2x, r2y, gtx, gty, -0.5)
+            _scatter(F, Q, P2, P1, d[tn, b, 0], d[tn, b, 1], d[tn, b, 0] - d[tn, b1, 0],
+                     d[tn, b, 1] - d[tn, b1, 1], d[tn, b, 0] - d[tn, b2, 0],
+                     d[tn, b, 1] - d[tn, b2, 1], gnx, gny, -0.5)
+            _scatter(F, P0, P1, Q, ux, uy, r1x, r1y, rqx, rqy, g3x, g3y, 0.5)
+            _scatter(F, P0, Q, P2, ux, uy, rqx, rqy, r2x, r2y, g4x, g4y, 0.5)

@@ -187,15 +187,16 @@ class Tissue:
     @classmethod
     def from_state(cls, state: dict) -> "Tissue":
         self = cls.__new__(cls)
-        self._x = np.array(state["x"], dtype=np.float64)
-        self._img = np.array(state["img"], dtype=np.int64)
-        self._theta = np.array(state["theta"], dtype=np.float64)
+        self._x = np.array(state["x"], dtype=np.float64, order="C", copy=True)
+        self._img = np.array(state["img"], dtype=np.int64, order="C", copy=True)
+        self._theta = np.array(state["theta"], dtype=np.float64, copy=True)
         self._L = float(state["box_size"])
         self._topo = tessellation.Topology(
-            *(np.ascontiguousarray(state[k], dtype=np.int64) for k in ("tri", "sh", "nbr", "opp"))
+            *(np.array(state[k], dtype=np.int64, order="C", copy=True)
+              for k in ("tri", "sh", "nbr", "opp"))
         )
         self.step = int(state["step"])
-        self._perm = np.array(state["perm"], dtype=np.int64)
+        self._perm = np.array(state["perm"], dtype=np.int64, copy=True)
         self._sorted_at = int(state["sorted_at"])
         c = np.asarray(state["counters"], dtype=np.int64)
         self.counters = {k: int(v) for k, v in zip(COUNTERS, c)}
@@ -240,7 +241,7 @@ class Tissue:
         """F_i = −∇_i E (N, 2), units K_A A0^{3/2}, from the analytic vertex Jacobians."""
         d, a, p, (evec, eunit) = self._geometry()
         F = np.zeros((self.n_cells, 2))
-        tissue_forces(self._topo.tri, d, evec, eunit, a, p, params.KA, params.KP, params.A0,
+        tissue_forces(self._topo.tri, self._topo.nbr, self._topo.opp, d, evec, eunit, a, p, params.KA, params.KP, params.A0,
                       params.P0, F, np.empty(self.n_cells), np.empty(self.n_cells))
         return self._user(F)
 
@@ -289,6 +290,9 @@ class Tissue:
             raise ValueError(f"unknown series {unknown}; choose from {list(dynamics.SERIES)}")
         if rng is None:
             rng = np.random.default_rng(seed)
+        elif not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
+                             f"got {type(rng).__name__}")
         s0 = self.step
         n = self.n_cells
         # records due in [s0, s0 + steps)
