@@ -1,0 +1,156 @@
+"""Statistical errors: blocking of autocorrelated series, block jackknife, replicas, bootstrap.
+
+Time series from the engine (phi(t), q(t), ...) are autocorrelated, so the naive standard error
+std/sqrt(n) underestimates the uncertainty. We use
+
+* the blocking analysis of Flyvbjerg & Petersen (J. Chem. Phys. 91, 461 (1989)) for the error of
+  a mean, with a plateau rule (below);
+* a block jackknife for non-linear statistics such as a variance (chi_phi);
+* the spread across independent replicas (sem with ddof = 1) when several replicas exist, which is
+  the most trustworthy error and the one the pipeline reports for grouped results;
+* a bootstrap over replicas for derived quantities (transition locations).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife"]
+
+
+def blocking(x, min_blocks: int = 32) -> dict:
+    """Error of the mean of an autocorrelated series by successive pair blocking.
+
+    At blocking level k the series is averaged in blocks of 2**k samples; the estimate of the
+    standard error is s_k = std(block means, ddof=1)/sqrt(n_k), with its own relative error
+    1/sqrt(2(n_k - 1)). s_k grows with k until blocks are longer than the correlation time and
+    then stays flat. We take the first level whose estimate agrees, within the statistical error
+    of s_k, with every later level (with at least ``min_blocks`` blocks); if none does, the
+    largest s_k is returned and ``converged`` is False.
+
+    Returns dict: mean, sem, tau_int (integrated autocorrelation time in samples,
+    sem^2 n / (2 var) with the convention tau_int = 1/2 for white noise), level, converged,
+    n (number of samples).
+    """
+    x = np.asarray(x, dtype=np.float64).ravel()
+    n = x.size
+    if n == 0:
+        return dict(mean=np.nan, sem=np.nan, tau_int=np.nan, level=0, converged=False, n=0)
+    mean = float(x.mean())
+    if n < 2:
+        return dict(mean=mean, sem=np.nan, tau_int=np.nan, level=0, converged=False, n=n)
+    var0 = float(x.var(ddof=1))
+    sems, errs = [], []
+    y = x.copy()
+    while y.size >= max(min_blocks, 2):
+        m = y.size
+        s = float(np.sqrt(y.var(ddof=1) / m))
+        sems.append(s)
+        errs.append(s / np.sqrt(2.0 * (m - 1)))
+        m2 = m // 2
+        y = 0.5 * (y[: 2 * m2 : 2] + y[1 : 2 * m2 : 2])
+    if not sems:  # too short for blocking: naive error
+        s = float(np.sqrt(var0 / n))
+        return dict(mean=mean, sem=s, tau_int=0.5, level=0, converged=False, n=n)
+    sems = np.array(sems)
+    errs = np.array(errs)
+    level, converged = int(np.argmax(sems)), False
+    for k in range(len(sems)):
+        later = sems[k:]
+        if np.all(np.abs(later - sems[k]) <= 2.0 * np.maximum(errs[k:], errs[k])) and k < len(sems) - 1:
+            level, converged = k, True
+            break
+    sem = float(sems[level])
+    tau = 0.5 * sem**2 * n / var0 if var0 > 0 else 0.5
+    return dict(mean=mean, sem=sem, tau_int=float(tau), level=level, converged=converged, n=n)
+
+
+def jackknife(values_fn, n_groups: int):
+    """Delete-one jackknife: ``values_fn(k)`` returns the statistic without group k (k = -1: all).
+
+    Returns (estimate on all data, jackknife standard error).
+    """
+    full = np.asarray(values_fn(-1), dtype=np.float64)
+    if n_groups < 2:
+        return full, np.full_like(full, np.nan)
+    loo = np.array([values_fn(k) for k in range(n_groups)], dtype=np.float64)
+    err = np.sqrt((n_groups - 1) / n_groups * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
+    return full, err
+
+
+def block_jackknife(x, stat, n_blocks: int | None = None, tau_int: float | None = None):
+    """Block jackknife for a statistic ``stat(x) -> float`` of an autocorrelated series.
+
+    The series is cut into ``n_blocks`` contiguous blocks (default: blocks of about
+    20 tau_int samples, between 8 and 64 blocks; tau_int from :func:`blocking` if not given)
+    and the statistic is recomputed with each block left out.
+    Returns (stat(x), error, n_blocks).
+    """
+    x = np.asarray(x, dtype=np.float64).ravel()
+    n = x.size
+    if n_blocks is None:
+        if tau_int is None:
+            tau_int = blocking(x)["tau_int"]
+        tau_int = 0.5 if not np.isfinite(tau_int) else max(tau_int, 0.5)
+        n_blocks = int(np.clip(n // max(20.0 * tau_int, 1.0), 8, 64))
+    n_blocks = int(min(n_blocks, n))
+    if n_blocks < 2:
+        return float(stat(x)), np.nan, n_blocks
+    edges = np.linspace(0, n, n_blocks + 1).astype(int)
+    mask = np.ones(n, bool)
+
+    def loo(k):
+        if k < 0:
+            return stat(x)
+        mask[:] = True
+        mask[edges[k]: edges[k + 1]] = False
+        return stat(x[mask])
+
+    est, err = jackknife(loo, n_blocks)
+    return float(est), float(err), n_blocks
+
+
+def replica_mean(values, axis: int = 0):
+    """Mean and standard error (ddof = 1) across replicas along ``axis``, ignoring NaN.
+
+    Returns (mean, sem, n_finite); sem is NaN where fewer than two replicas are finite.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    n = np.sum(np.isfinite(v), axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.nanmean(v, axis=axis) if v.size else np.nan
+        if np.any(n >= 2):
+            sd = np.nanstd(v, axis=axis, ddof=1)
+        else:
+            sd = np.full(np.shape(mean), np.nan)
+        sem = np.where(n >= 2, sd / np.sqrt(np.maximum(n, 1)), np.nan)
+    return mean, sem, n
+
+
+def bootstrap_replicas(replicas_per_point, fn, n_boot: int = 500, seed: int = 0):
+    """Bootstrap a derived quantity over replicas, resampled independently at each grid point.
+
+    Parameters
+    ----------
+    replicas_per_point : sequence of 1-D arrays
+        ``replicas_per_point[k]`` holds the replica values at grid point k (lengths may differ).
+    fn : callable
+        ``fn(curve) -> float`` maps the curve of replica means (one value per point) to the
+        derived quantity (e.g. a crossing or a peak location); it may return NaN.
+
+    Returns (estimate from the full-data curve, bootstrap std, fraction of NaN resamples).
+    """
+    rng = np.random.default_rng(seed)
+    reps = [np.asarray(r, dtype=np.float64) for r in replicas_per_point]
+    curve = np.array([np.nanmean(r) if r.size else np.nan for r in reps])
+    est = float(fn(curve))
+    if all(r.size < 2 for r in reps):
+        return est, np.nan, 0.0
+    samples = np.empty(n_boot)
+    for b in range(n_boot):
+        c = np.array([np.nanmean(r[rng.integers(0, r.size, r.size)]) if r.size else np.nan
+                      for r in reps])
+        samples[b] = fn(c)
+    ok = np.isfinite(samples)
+    err = float(np.std(samples[ok], ddof=1)) if ok.sum() >= 2 else np.nan
+    return est, err, float(1.0 - ok.mean())
