@@ -13,6 +13,8 @@ std/sqrt(n) underestimates the uncertainty. We use
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 __all__ = ["blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife"]
@@ -117,7 +119,8 @@ def replica_mean(values, axis: int = 0):
     """
     v = np.asarray(values, dtype=np.float64)
     n = np.sum(np.isfinite(v), axis=axis)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         mean = np.nanmean(v, axis=axis) if v.size else np.nan
         if np.any(n >= 2):
             sd = np.nanstd(v, axis=axis, ddof=1)
