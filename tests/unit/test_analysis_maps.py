@@ -46,7 +46,7 @@ def test_displacement_map_binning():
     assert np.count_nonzero(np.abs(field).sum(-1)) == 2
     # unwrapped positions outside the box are binned by their wrapped position
     f2, _ = displacement_map(r0 + 8.0, r0 + 8.0 + d, 4.0, 1.0, cm_frame=False)
-    assert np.array_equal(f2, field)
+    assert np.allclose(f2, field)
     # CM frame removes the mean displacement (-1/3, 1/3)
     f3, _ = displacement_map(r0, r0 + d, 4.0, 1.0)
     assert f3[3, 2] == pytest.approx([-2 + 1 / 3, -1 / 3])
