@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .schedule import LagPairs, pair_frames_by_lag
-from .stats import jackknife
+from .stats import jackknife_means
 
 __all__ = [
     "LagCurve", "pair_values", "msd", "msd_theta", "alpha2", "alpha2_theta", "d0_free",
@@ -131,13 +131,9 @@ def alpha2(frames, steps, dt: float, dim: int, pairs: LagPairs | None = None,
     mom = pair_values(frames, pairs, moments, cm_frame=cm_frame)
     value, err = [], []
     for m in mom:
-        def stat(k, m=m):
-            mm = m if k < 0 else np.delete(m, k, axis=0)
-            s = mm.mean(axis=0)
-            return s[1] / (norm * s[0] ** 2) - 1.0
-        v, e = jackknife(stat, len(m) if len(m) > 1 else 0)
-        value.append(float(v))
-        err.append(float(e))
+        v, e = jackknife_means(m, lambda s: s[..., 1] / (norm * s[..., 0] ** 2) - 1.0)
+        value.append(v)
+        err.append(e)
     return LagCurve(pairs.lags.copy(), pairs.lags * float(dt), np.array(value), np.array(err),
                     pairs.n_pairs(), dict(observable="alpha2", dim=dim, cm_frame=cm_frame))
 
@@ -277,13 +273,10 @@ def chi4(q_per_pair: list, pairs: LagPairs, n_cells: int, dt: float) -> LagCurve
     val, err = [], []
     for q in q_per_pair:
         q = np.asarray(q, dtype=np.float64)
-
-        def stat(k, q=q):
-            qq = q if k < 0 else np.delete(q, k)
-            return n_cells * (np.mean(qq * qq) - np.mean(qq) ** 2)
-        v, e = jackknife(stat, q.size if q.size > 2 else 0)
-        val.append(float(v))
-        err.append(float(e))
+        v, e = jackknife_means(np.stack([q, q * q], axis=1),
+                               lambda m: n_cells * (m[..., 1] - m[..., 0] ** 2))
+        val.append(v)
+        err.append(e if q.size > 2 else np.nan)
     return LagCurve(pairs.lags.copy(), pairs.lags * float(dt), np.array(val), np.array(err),
                     pairs.n_pairs(), dict(observable="chi4", n_cells=n_cells))
 

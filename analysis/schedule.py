@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["frame_schedule", "log_lags", "LagPairs", "pair_frames_by_lag"]
+__all__ = ["frame_schedule", "log_lags", "LagPairs", "pair_frames_by_lag", "thin_pairs"]
 
 
 def log_lags(max_lag: int, per_decade: int) -> np.ndarray:
@@ -150,3 +150,21 @@ def pair_frames_by_lag(steps, lags=None, origins=None, max_lag=None, min_pairs: 
             out_a.append(origin_idx[ok].astype(np.int64))
             out_b.append(pos[ok].astype(np.int64))
     return LagPairs(np.array(out_l, dtype=np.int64), out_a, out_b)
+
+
+def thin_pairs(pairs: LagPairs, max_pairs: int | None) -> LagPairs:
+    """Keep at most ``max_pairs`` pairs per lag, evenly spaced over the available origins.
+
+    Bounds the cost of expensive two-time observables on dense schedules; the spread of origins
+    over the whole trajectory is preserved. ``None`` returns ``pairs`` unchanged.
+    """
+    if max_pairs is None:
+        return pairs
+    first, second = [], []
+    for _, a, b in pairs.items():
+        if len(a) > max_pairs:
+            keep = np.unique(np.linspace(0, len(a) - 1, int(max_pairs)).round().astype(np.int64))
+            a, b = a[keep], b[keep]
+        first.append(a)
+        second.append(b)
+    return LagPairs(pairs.lags.copy(), first, second)

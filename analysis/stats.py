@@ -17,7 +17,8 @@ import warnings
 
 import numpy as np
 
-__all__ = ["blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife"]
+__all__ = ["blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife",
+           "jackknife_means"]
 
 
 def blocking(x, min_blocks: int = 32) -> dict:
@@ -78,6 +79,23 @@ def jackknife(values_fn, n_groups: int):
     loo = np.array([values_fn(k) for k in range(n_groups)], dtype=np.float64)
     err = np.sqrt((n_groups - 1) / n_groups * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
     return full, err
+
+
+def jackknife_means(rows, fn):
+    """Delete-one jackknife of a smooth function of column means, vectorised.
+
+    ``rows`` (n, k): one row per independent-ish sample (e.g. a frame pair); ``fn(m)`` maps
+    column means of shape (..., k) to the statistic (shape (...)). The leave-one-out means are
+    (S - row)/(n - 1), so the cost is O(n k). Returns (fn(mean), error); error NaN if n < 2.
+    """
+    rows = np.asarray(rows, dtype=np.float64)
+    n = rows.shape[0]
+    full = fn(rows.mean(axis=0))
+    if n < 2:
+        return float(full), np.nan
+    loo = fn((rows.sum(axis=0)[None, :] - rows) / (n - 1))
+    err = np.sqrt((n - 1) / n * np.sum((loo - loo.mean()) ** 2))
+    return float(full), float(err)
 
 
 def block_jackknife(x, stat, n_blocks: int | None = None, tau_int: float | None = None):

@@ -60,12 +60,11 @@ def mss_nn(positions, steps, dt: float, box: float, pairs: LagPairs | None = Non
         return cache[i]
 
     def fn(d, a, b):
-        out = np.empty(len(a))
-        for p, i in enumerate(a):
-            nb, sep = origin_data(int(i))
-            s = sep + d[p][nb] - d[p][:, None, :]
-            out[p] = np.mean(np.sum(s * s, axis=-1))
-        return out
+        nb = np.stack([origin_data(int(i))[0] for i in a])            # (P, N, k)
+        sep = np.stack([origin_data(int(i))[1] for i in a])           # (P, N, k, 2)
+        dj = d[np.arange(len(a))[:, None, None], nb]                   # (P, N, k, 2)
+        s = sep + dj - d[:, :, None, :]
+        return np.mean(np.sum(s * s, axis=-1), axis=(1, 2))
 
     vals = pair_values(positions, pairs, fn)
     used = np.unique(np.concatenate(pairs.first)) if len(pairs) else np.arange(min(1, len(positions)))

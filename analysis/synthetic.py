@@ -15,7 +15,7 @@ import numpy as np
 
 __all__ = [
     "abp_frames", "abp_msd_discrete", "abp_msd", "brownian_frames", "caged_frames",
-    "random_phi_series", "write_task_file", "write_synthetic_run",
+    "brownian_angles", "random_phi_series", "switching_phi_series", "write_task_file", "write_synthetic_run",
 ]
 
 
@@ -117,6 +117,38 @@ def caged_frames(n_cells: int, frame_steps, dt: float, k: float, T: float, rng,
     return out
 
 
+def brownian_angles(n_cells: int, frame_steps, dt: float, Dr: float, rng):
+    """Free rotational diffusion sampled exactly at the frames: theta(n_f, N), variance of an
+    increment over a time tau = 2 Dr tau; uniform random start."""
+    frame_steps = np.asarray(frame_steps, dtype=np.int64)
+    dts = np.diff(np.concatenate([[0], frame_steps])) * dt
+    inc = rng.standard_normal((frame_steps.size, n_cells)) * np.sqrt(2 * Dr * dts)[:, None]
+    return rng.uniform(0, 2 * np.pi, n_cells)[None] + np.cumsum(inc, axis=0)
+
+
+def switching_phi_series(n_cells: int, n_samples: int, rng, ordered_fraction: float,
+                         dwell: float = 50.0, kappa: float = 20.0):
+    """phi series that switches between a disordered state (random orientations) and an ordered
+    one (von Mises, concentration kappa) as a two-state Markov chain with mean dwell ``dwell``
+    samples and stationary ordered fraction ``ordered_fraction``. Var(phi) is maximal at
+    fraction 1/2, so chi_phi(J) peaks where the fraction crosses 1/2 (a synthetic flocking
+    transition with autocorrelated phi)."""
+    f = float(np.clip(ordered_fraction, 0.0, 1.0))
+    dis = random_phi_series(n_cells, n_samples, rng)
+    ordd = random_phi_series(n_cells, n_samples, rng, kappa=kappa)
+    if f in (0.0, 1.0):
+        return ordd if f == 1.0 else dis
+    p_on, p_off = 1.0 / (dwell * (1 - f)) * f, 1.0 / dwell   # leave disordered / ordered
+    p_on = min(p_on, 1.0)
+    state = np.empty(n_samples, bool)
+    u = rng.random(n_samples)
+    s = rng.random() < f
+    for k in range(n_samples):
+        state[k] = s
+        s = (u[k] >= p_off) if s else (u[k] < p_on)
+    return np.where(state, ordd, dis)
+
+
 def random_phi_series(n_cells: int, n_samples: int, rng, order: float = 0.0, kappa: float = 0.0):
     """phi series of N independent orientations per sample (no time correlation).
 
@@ -176,9 +208,10 @@ def write_synthetic_run(run_dir, p0s=(3.6, 3.9), Js=(0.0, 2.0), n_cells=64, repl
     """Write a run folder of synthetic tasks whose phases are known by construction.
 
     For p0 < ``p0_melt`` the cells are caged (solid: OU in traps, q = 3.70); otherwise they
-    diffuse (liquid: Brownian, D = 0.2, q = 3.95). For J > ``J_flock`` the phi series is ordered
-    (von Mises angles, kappa = 20, phi ~ 0.97) and all cells share a drift of speed 0.3 along a
-    random direction (removed by the CM frame); otherwise phi is that of random orientations.
+    diffuse (liquid: Brownian, D = 0.2, q = 3.95). The phi series switches between random and
+    ordered orientations (:func:`switching_phi_series`) with ordered fraction
+    1/(1 + exp(-(J - J_flock)/0.3)), so chi_phi peaks at J = ``J_flock``; for J > J_flock all
+    cells also share a drift of speed 0.3 along a random direction (removed by the CM frame).
     Angles are Brownian with D_r = 0.5. Returns the list of written paths.
     """
     rng = np.random.default_rng(seed)
@@ -196,8 +229,8 @@ def write_synthetic_run(run_dir, p0s=(3.6, 3.9), Js=(0.0, 2.0), n_cells=64, repl
                 flock = J > J_flock
                 ang = rng.uniform(0, 2 * np.pi)
                 drift = (0.3 * np.cos(ang), 0.3 * np.sin(ang)) if flock else (0.0, 0.0)
-                phi = (random_phi_series(n_cells, n_series, rng, kappa=20.0) if flock
-                       else random_phi_series(n_cells, n_series, rng))
+                frac = 1.0 / (1.0 + np.exp(-(J - J_flock) / 0.3))
+                phi = switching_phi_series(n_cells, n_series, rng, frac)
                 series = dict(step=np.arange(1, n_series + 1, dtype=np.int64) * 10, phi=phi,
                               q=(3.70 if solid else 3.95) + 0.01 * rng.standard_normal(n_series),
                               energy=n_cells * (0.1 + 0.01 * rng.standard_normal(n_series)),
@@ -209,7 +242,7 @@ def write_synthetic_run(run_dir, p0s=(3.6, 3.9), Js=(0.0, 2.0), n_cells=64, repl
                                            drift=drift)
                     else:
                         pos = brownian_frames(n_cells, frame_steps, dt, 0.2, rng, drift=drift)
-                    _, th = abp_frames(n_cells, frame_steps, dt, 0.0, 0.5, rng)
+                    th = brownian_angles(n_cells, frame_steps, dt, 0.5, rng)
                     frames = dict(step=frame_steps, positions=pos, theta=th)
                 name = f"t{tid:05d}"
                 path = run_dir / "tasks" / f"{name}.h5"

@@ -61,3 +61,16 @@ def test_schedule_pairs_every_origin():
     for lag, a, b in p.items():
         assert np.all(s[b] - s[a] == lag)
         assert len(a) >= 10
+
+
+def test_thin_pairs():
+    from analysis.schedule import thin_pairs
+
+    steps = np.arange(0, 101)
+    p = pair_frames_by_lag(steps, lags=[1, 50])
+    t = thin_pairs(p, 5)
+    assert t.n_pairs().tolist() == [5, 5]
+    # evenly spread: first and last origins are kept
+    assert steps[t.first[0]].tolist() == [0, 25, 50, 74, 99]
+    assert np.all(steps[t.second[1]] - steps[t.first[1]] == 50)
+    assert thin_pairs(p, None) is p

@@ -1,0 +1,165 @@
+"""Open a run folder and stream its task files, one at a time, with plain h5py.
+
+Layout (docs/ARCHITECTURE.md): ``RUN_DIR/tasks/<task_id>.h5`` with root attributes (parameters,
+seeds, versions, timings, status), ``/series/step`` + ``/series/<name>`` and ``/frames/step``,
+``/frames/positions`` (n_f, N, 2, unwrapped, length sqrt(A0)), ``/frames/theta`` (n_f, N);
+optionally a run summary ``RUN_DIR/summary.json`` or ``RUN_DIR/summary.h5``.
+
+Streaming contract: :func:`iter_tasks` yields :class:`TaskHandle` objects that hold only the
+attributes. Arrays are read when asked for, and the file is opened and closed around each read,
+so no file handle or array outlives the caller's use of it. An analysis that processes one
+handle at a time holds at most one task's frames in memory. Measured peak (tracemalloc, Python
+allocations incl. numpy buffers) for ``analysis.pipeline.analyze_run`` over 100 synthetic tasks at
+N = 400: see docs/ANALYSIS.md ("Memory") and ``python -m analysis.memprobe``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["RunError", "RunFolder", "TaskHandle", "open_run", "iter_tasks", "read_attrs",
+           "read_summary"]
+
+
+class RunError(Exception):
+    """A run folder or task file that cannot be analysed (message says why)."""
+
+
+def _py(v):
+    """h5py attribute value -> plain Python (str, int, float, list)."""
+    if isinstance(v, bytes):
+        return v.decode("utf-8", "replace")
+    if isinstance(v, np.ndarray):
+        if v.dtype.kind in "SO":
+            return [_py(x) for x in v.tolist()]
+        if v.dtype.kind == "U":
+            return [str(x) for x in v.tolist()]
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def read_attrs(path) -> dict:
+    """Root attributes of one task file as plain Python values."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as h:
+            return {k: _py(v) for k, v in h.attrs.items()}
+    except OSError as e:
+        raise RunError(f"cannot read task file {path}: {e}") from e
+
+
+@dataclass
+class TaskHandle:
+    """One task file: its attributes, and lazy readers for its series and frames."""
+
+    path: Path
+    attrs: dict = field(default_factory=dict)
+
+    def _open(self):
+        import h5py
+
+        return h5py.File(self.path, "r")
+
+    @property
+    def task_id(self) -> str:
+        return str(self.attrs.get("task_id", self.path.stem))
+
+    @property
+    def ok(self) -> bool:
+        """True unless the task's status attribute says it failed."""
+        return str(self.attrs.get("status", "done")) == "done"
+
+    def contents(self) -> dict:
+        """Which data the file has: {'series': [names], 'frames': [names]} (no arrays read)."""
+        with self._open() as h:
+            return {g: sorted(h[g].keys()) if g in h else [] for g in ("series", "frames")}
+
+    def series(self, names=None) -> dict:
+        """Read /series (``step`` and the named series; all by default) as numpy arrays."""
+        with self._open() as h:
+            if "series" not in h:
+                return {}
+            g = h["series"]
+            keys = list(g.keys()) if names is None else ["step", *[n for n in names if n in g]]
+            return {k: g[k][()] for k in keys if k in g}
+
+    def frame_steps(self) -> np.ndarray | None:
+        """Integer steps of the stored frames, or None without a /frames group."""
+        with self._open() as h:
+            if "frames" not in h or "step" not in h["frames"]:
+                return None
+            return h["frames/step"][()].astype(np.int64)
+
+    def frames(self, which=("positions", "theta")) -> dict:
+        """Read /frames: ``step`` plus the requested arrays (absent ones omitted)."""
+        with self._open() as h:
+            if "frames" not in h:
+                return {}
+            g = h["frames"]
+            out = {"step": g["step"][()].astype(np.int64)} if "step" in g else {}
+            for k in which:
+                if k in g:
+                    out[k] = g[k][()]
+            return out
+
+
+@dataclass
+class RunFolder:
+    """A run folder: its path, the sorted task-file paths and the run summary (or None)."""
+
+    path: Path
+    task_paths: list
+    summary: dict | None
+
+    def __len__(self) -> int:
+        return len(self.task_paths)
+
+
+def read_summary(run_dir) -> dict | None:
+    """The run summary: ``summary.json`` (parsed) or ``summary.h5`` (root attributes), or None."""
+    run_dir = Path(run_dir)
+    j = run_dir / "summary.json"
+    if j.is_file():
+        try:
+            return json.loads(j.read_text())
+        except json.JSONDecodeError as e:
+            raise RunError(f"{j} is not valid JSON: {e}") from e
+    h5 = run_dir / "summary.h5"
+    if h5.is_file():
+        return read_attrs(h5)
+    return None
+
+
+def open_run(run_dir) -> RunFolder:
+    """Check and open a run folder; raises :class:`RunError` with a clear message if unusable."""
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        raise RunError(f"run folder {run_dir} does not exist")
+    if not run_dir.is_dir():
+        raise RunError(f"{run_dir} is not a folder")
+    tasks = run_dir / "tasks"
+    if not tasks.is_dir():
+        raise RunError(f"{run_dir} has no tasks/ folder (expected RUN_DIR/tasks/*.h5)")
+    paths = sorted(tasks.glob("*.h5"))
+    if not paths:
+        raise RunError(f"{tasks} contains no task files (*.h5)")
+    return RunFolder(run_dir, paths, read_summary(run_dir))
+
+
+def iter_tasks(run):
+    """Yield a :class:`TaskHandle` (attributes only) for each task file of a run, in file order.
+
+    ``run`` is a run folder path or a :class:`RunFolder`. Unreadable files raise
+    :class:`RunError` naming the file.
+    """
+    if not isinstance(run, RunFolder):
+        run = open_run(run)
+    for p in run.task_paths:
+        yield TaskHandle(Path(p), read_attrs(p))

@@ -1,0 +1,498 @@
+"""``spvmpi analyze RUN_DIR``: stream a run's task files, compute observables, classify phases,
+write figures, ``analysis.json``, ``curves.h5`` and ``analysis.md`` into ``RUN_DIR/analysis/``.
+
+Flow: for each task file (one at a time, :func:`analysis.load.iter_tasks`) the series give phi,
+chi_phi, q, energy and speed; the frames (when present) give MSD, D_self, MSD_theta, alpha_2,
+MSS_nn, tau_cage, Q, chi_4, tau_Q and the displacement correlation C(x_par, x_perp). Only small
+per-task results are kept (curves on the lag grid, scalars, summed correlation maps); the frames
+of a task are released before the next file is opened. Tasks are then grouped by (N, p0, J):
+replica means with the spread across replicas as error, a phase diagram per N
+(:func:`analysis.phases.phase_diagram`) and the figures of :mod:`analysis.figures`.
+
+Outputs (``out_dir``, default ``RUN_DIR/analysis``):
+
+* ``analysis.json``: configuration, per-point scalars with errors and labels, transition lines,
+  notes (skipped data, failed tasks, criterion disagreements), list of figures;
+* ``curves.h5``: every grouped curve, ``/<N>_<p0>_<J>/<name>/{t, value, sem, n_pairs}``;
+* ``analysis.md``: a Markdown summary; figures as PNG and PDF.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import figures as figs
+from .dynamics import (LagCurve, alpha2_theta, chi4, d0_free, d_self, msd, msd_theta,
+                       overlap_pairs, tau_q)
+from .load import RunError, iter_tasks, open_run
+from .phases import phase_diagram
+from .schedule import pair_frames_by_lag, thin_pairs
+from .stats import blocking, replica_mean
+from .structure import correlation_parallel_perp, mss_nn, tau_cage
+from .vicsek import vicsek_stats
+
+log = logging.getLogger(__name__)
+
+__all__ = ["AnalysisConfig", "analyze_task", "group_results", "analyze_run", "main"]
+
+CURVES = ("msd", "msd_theta", "alpha2", "mss_nn", "Q", "chi4")
+SCALARS = ("phi", "chi", "chi_noN", "q", "energy", "speed", "D_self", "tau_cage",
+           "tau_cage_star", "inv_tau_cage", "tau_Q")
+
+
+@dataclass
+class AnalysisConfig:
+    """Choices of the analysis (all times in units 1/(mu K_A A0), lengths sqrt(A0)).
+
+    delta: overlap site size / cutoff (SI: 0.66). overlap_method: 'lattice' (SI) or 'particle'.
+    tau_alpha: interval of the displacement maps (SI: 100; the nearest available lag is used).
+    t_star: lower limit of tau_Q. max_lag_fraction: two-time curves use lags up to this fraction
+    of the frame span. max_pairs: at most this many origins per lag (evenly spread).
+    max_maps: displacement maps per task. discard_fraction: leading fraction of each series
+    dropped. phi_factor: flocking threshold in units of sqrt(pi/(4N)). D0: normalisation of
+    D_self (None: v0^2/(2 Dr) from the task attributes). a: cell size for tau_free = a/v0.
+    J_msd: J at which MSD, Q, alpha_2 are compared across p0 (paper: 2); J_cage: J of the
+    MSS_nn figure (paper: 0).
+    """
+
+    delta: float = 0.66
+    overlap_method: str = "lattice"
+    tau_alpha: float = 100.0
+    t_star: float = 1.0
+    max_lag_fraction: float = 0.5
+    max_pairs: int | None = 256
+    max_maps: int = 16
+    discard_fraction: float = 0.0
+    phi_factor: float = 4.0
+    D0: float | None = None
+    a: float = 1.0
+    n_boot: int = 300
+    J_msd: float = 2.0
+    J_cage: float = 0.0
+    make_figures: bool = True
+
+
+def _lag_curve_summary(c: LagCurve) -> dict:
+    return dict(lag_steps=c.lag_steps, t=c.t, value=c.value, sem=c.sem, n_pairs=c.n_pairs)
+
+
+def analyze_task(handle, cfg: AnalysisConfig | None = None) -> dict:
+    """All observables of one task file (a :class:`analysis.load.TaskHandle`).
+
+    Returns a dict with keys ``meta`` (task id, N, p0, J, replica, dt, box, v0, Dr),
+    ``scalars`` (name -> (value, within-task error)), ``curves`` (name -> dict of arrays),
+    ``maps`` (summed C, count, example field) and ``notes``.
+    """
+    cfg = cfg or AnalysisConfig()
+    at = handle.attrs
+    N = int(at.get("n_cells"))
+    dt = float(at.get("dt"))
+    box = float(at.get("box_size", math.sqrt(N)))
+    v0, Dr = float(at.get("v0", 1.0)), float(at.get("Dr", 0.5))
+    D0 = cfg.D0 if cfg.D0 is not None else d0_free(v0, Dr)
+    meta = dict(task_id=handle.task_id, path=str(handle.path), N=N, p0=float(at["p0"]),
+                J=float(at["J"]), replica=int(at.get("replica", 0)), dt=dt, box=box, v0=v0,
+                Dr=Dr, D0=D0)
+    out = dict(meta=meta, scalars={}, curves={}, maps=None, notes=[], extra={})
+    sc = out["scalars"]
+
+    ser = handle.series()
+    if ser:
+        n = len(ser.get("step", []))
+        cut = int(cfg.discard_fraction * n)
+        if "phi" in ser and n - cut >= 2:
+            v = vicsek_stats(ser["phi"], N, discard=cut)
+            sc["phi"] = (v["phi"], v["phi_err"])
+            sc["chi"] = (v["chi"], v["chi_err"])
+            sc["chi_noN"] = (v["chi_noN"], v["chi_noN_err"])
+            out["extra"]["phi_tau_int_samples"] = v["tau_int"]
+        for name in ("q", "energy", "speed"):
+            if name in ser and n - cut >= 2:
+                b = blocking(ser[name][cut:])
+                sc[name] = (b["mean"], b["sem"])
+    else:
+        out["notes"].append(f"{handle.task_id}: no /series")
+
+    steps = handle.frame_steps()
+    if steps is None or steps.size < 2:
+        out["notes"].append(f"{handle.task_id}: no frames (MSD, MSS_nn, Q, maps skipped)")
+        return out
+    span = int(steps[-1] - steps[0])
+    max_lag = max(int(cfg.max_lag_fraction * span), int(np.min(np.diff(steps))))
+    pairs = thin_pairs(pair_frames_by_lag(steps, max_lag=max_lag), cfg.max_pairs)
+    if len(pairs) == 0:
+        out["notes"].append(f"{handle.task_id}: frames give no lag pairs")
+        return out
+    fr = handle.frames(("positions",))
+    if "positions" in fr:
+        pos = fr.pop("positions")
+        c = msd(pos, steps, dt, pairs=pairs)
+        out["curves"]["msd"] = _lag_curve_summary(c)
+        ds = d_self(c, D0)
+        sc["D_self"] = (ds["D_self"], ds["D_self_err"])
+        out["extra"]["D_self_window"] = ds["window"]
+        out["extra"]["D_self_ratio_last"] = ds["ratio_last"]
+        m = mss_nn(pos, steps, dt, box, pairs=pairs)
+        out["curves"]["mss_nn"] = _lag_curve_summary(m)
+        tc = tau_cage(m.t, m.value, tau_free=cfg.a / v0)
+        sc["tau_cage"] = (tc["tau_cage"], np.nan)
+        sc["tau_cage_star"] = (tc["tau_cage_star"], np.nan)
+        sc["inv_tau_cage"] = (tc["inv_tau_cage"], np.nan)
+        pq, qv = overlap_pairs(pos, steps, cfg.delta, box, pairs=pairs, method=cfg.overlap_method)
+        qc = LagCurve(pq.lags, pq.lags * dt, np.array([q.mean() for q in qv]),
+                      np.array([q.std(ddof=1) / np.sqrt(q.size) if q.size > 1 else np.nan
+                                for q in qv]), pq.n_pairs())
+        out["curves"]["Q"] = _lag_curve_summary(qc)
+        out["curves"]["chi4"] = _lag_curve_summary(chi4(qv, pq, N, dt))
+        tq = tau_q(qc.t, qc.value, cfg.t_star)
+        sc["tau_Q"] = (tq["tau_Q"], np.nan)
+        out["extra"]["tau_Q_truncated"] = tq["truncated"]
+        # displacement maps over the available lag nearest to tau_alpha
+        lag_all = pair_frames_by_lag(steps)
+        if len(lag_all):
+            k = int(np.argmin(np.abs(lag_all.lags * dt - cfg.tau_alpha)))
+            lag = int(lag_all.lags[k])
+            r = correlation_parallel_perp(pos, steps, lag, box, 1.0,
+                                          pairs=thin_pairs(lag_all, cfg.max_maps))
+            if r["n_maps"]:
+                out["maps"] = dict(C_sum=r["C"] * r["n_maps"], n=r["n_maps"], x=r["x"],
+                                   field=r["example_field"], h=r["h"], tau=lag * dt)
+        del pos
+    else:
+        out["notes"].append(f"{handle.task_id}: no /frames/positions")
+    fr = handle.frames(("theta",))
+    if "theta" in fr:
+        th = fr.pop("theta")
+        out["curves"]["msd_theta"] = _lag_curve_summary(msd_theta(th, steps, dt, pairs=pairs))
+        out["curves"]["alpha2"] = _lag_curve_summary(alpha2_theta(th, steps, dt, pairs=pairs))
+        del th
+    return out
+
+
+def _combine_curves(curves: list) -> dict:
+    """Replica mean of curves on their common lags; error = spread across replicas (>= 2) or the
+    within-trajectory sem (1 replica)."""
+    common = curves[0]["lag_steps"]
+    for c in curves[1:]:
+        common = np.intersect1d(common, c["lag_steps"])
+    vals, sems, npairs = [], [], 0
+    for c in curves:
+        idx = np.searchsorted(c["lag_steps"], common)
+        vals.append(c["value"][idx])
+        sems.append(c["sem"][idx])
+        npairs = npairs + c["n_pairs"][idx]
+    t = np.interp(common, curves[0]["lag_steps"], curves[0]["t"])  # common lags are a subset
+    if len(curves) >= 2:
+        m, s, _ = replica_mean(vals)
+    else:
+        m, s = vals[0], sems[0]
+    return dict(lag_steps=common, t=t, value=np.asarray(m), sem=np.asarray(s),
+                n_pairs=np.asarray(npairs), n_replicas=len(curves))
+
+
+def group_results(task_results: list) -> list:
+    """Group per-task results by (N, p0, J) into points (replica means, errors, replica lists)."""
+    groups: dict = {}
+    for r in task_results:
+        m = r["meta"]
+        groups.setdefault((m["N"], m["p0"], m["J"]), []).append(r)
+    points = []
+    for (N, p0, J), rs in sorted(groups.items()):
+        pt = dict(N=N, p0=p0, J=J, n_replicas=len(rs), task_ids=[r["meta"]["task_id"] for r in rs],
+                  replicas={}, curves={})
+        for k in SCALARS:
+            have = [r["scalars"][k] for r in rs if k in r["scalars"]]
+            if not have:
+                continue
+            vals = np.array([h[0] for h in have], dtype=np.float64)
+            pt["replicas"][k] = vals.tolist()
+            if len(have) >= 2:
+                mean, sem, _ = replica_mean(vals)
+                pt[k], pt[k + "_err"] = float(mean), float(sem)
+            else:
+                pt[k], pt[k + "_err"] = float(vals[0]), float(have[0][1])
+        for k in CURVES:
+            cs = [r["curves"][k] for r in rs if k in r["curves"]]
+            if cs:
+                pt["curves"][k] = _combine_curves(cs)
+        maps = [r["maps"] for r in rs if r.get("maps")]
+        if maps:
+            n = sum(mp["n"] for mp in maps)
+            pt["maps"] = dict(C=sum(mp["C_sum"] for mp in maps) / n, n=n, x=maps[0]["x"],
+                              field=maps[0]["field"], h=maps[0]["h"], tau=maps[0]["tau"])
+        windows = [r["extra"].get("D_self_window") for r in rs if "D_self_window" in r["extra"]]
+        if windows:
+            pt["D_self_window"] = windows[0]
+        if any(r["extra"].get("tau_Q_truncated") for r in rs):
+            pt["tau_Q_truncated"] = True
+        pt["Dr"] = rs[0]["meta"]["Dr"]
+        points.append(pt)
+    return points
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def _nearest(values, target):
+    values = np.asarray(sorted(set(values)))
+    return float(values[np.argmin(np.abs(values - target))]) if values.size else None
+
+
+def _fmt(v, e=None):
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "–"
+    s = f"{v:.4g}"
+    if e is not None and np.isfinite(e):
+        s += f" ± {e:.2g}"
+    return s
+
+
+def _figures(points, diagrams, out_dir: Path, cfg: AnalysisConfig, notes: list) -> list:
+    written = []
+
+    def note_skip(name, why):
+        notes.append(f"figure {name} skipped: {why}")
+        log.info("figure %s skipped: %s", name, why)
+
+    for N, dg in diagrams.items():
+        w = figs.plot_phase_diagram(dg, out_dir / f"phase_diagram_N{N}")
+        written += w or []
+        if not w:
+            note_skip(f"phase_diagram_N{N}", "no classified points")
+    Ns = sorted({p["N"] for p in points})
+    Nmain = max(Ns, key=lambda n: (sum(p["N"] == n for p in points), n))
+    main = [p for p in points if p["N"] == Nmain]
+
+    def curves_at(J, name, label_fmt="p0={p0:g}"):
+        Jn = _nearest([p["J"] for p in main if name in p["curves"]], J)
+        sel = sorted([p for p in main if p["J"] == Jn and name in p["curves"]], key=lambda p: p["p0"])
+        return Jn, [dict(label=label_fmt.format(**p), Dr=p["Dr"], **p["curves"][name]) for p in sel]
+
+    Jn, cs = curves_at(cfg.J_msd, "msd")
+    if cs:
+        D0 = cfg.D0 if cfg.D0 is not None else d0_free(1.0, main[0]["Dr"])
+        written += figs.plot_msd(cs, out_dir / f"msd_N{Nmain}", D0=D0,
+                                 title=f"N={Nmain}, J={Jn:g}")
+    else:
+        note_skip("msd", "no frames in this run")
+    # phi, chi vs J for several N (p0 values nearest to the paper's 3.1 and 3.7, or all if few)
+    p0s = sorted({p["p0"] for p in points})
+    p0_sel = p0s if len(p0s) <= 3 else sorted({_nearest(p0s, 3.1), _nearest(p0s, 3.7)})
+    series = []
+    for N in Ns:
+        for p0 in p0_sel:
+            sel = sorted([p for p in points if p["N"] == N and p["p0"] == p0 and "phi" in p],
+                         key=lambda p: p["J"])
+            if len(sel) >= 2:
+                series.append(dict(label=f"N={N}, p0={p0:g}", N=N,
+                                   J=np.array([p["J"] for p in sel]),
+                                   phi=np.array([p["phi"] for p in sel]),
+                                   phi_err=np.array([p.get("phi_err", np.nan) for p in sel]),
+                                   chi=np.array([p["chi"] for p in sel]),
+                                   chi_err=np.array([p.get("chi_err", np.nan) for p in sel])))
+    w = figs.plot_vicsek(series, out_dir / "vicsek")
+    written += w
+    if not w:
+        note_skip("vicsek", "phi series at fewer than 2 J values per (N, p0)")
+    Jc, cs = curves_at(cfg.J_cage, "mss_nn")
+    if cs:
+        sel = sorted([p for p in main if p["J"] == Jc and "inv_tau_cage" in p], key=lambda p: p["p0"])
+        written += figs.plot_cage(cs, [p["p0"] for p in sel], [p["inv_tau_cage"] for p in sel],
+                                  out_dir / f"cage_N{Nmain}", tau_free=cfg.a)
+    else:
+        note_skip("cage", "no frames in this run")
+    _, qc = curves_at(cfg.J_msd, "Q")
+    _, ac = curves_at(cfg.J_msd, "alpha2")
+    w = figs.plot_overlap_alpha2(qc, ac, out_dir / f"overlap_alpha2_N{Nmain}")
+    written += w
+    if not w:
+        note_skip("overlap_alpha2", "no frames in this run")
+    _, mt = curves_at(cfg.J_msd, "msd_theta")
+    _, c4 = curves_at(cfg.J_msd, "chi4")
+    written += figs.plot_msd_theta_chi4(mt, c4, out_dir / f"msd_theta_chi4_N{Nmain}")
+    with_maps = [p for p in main if "maps" in p]
+    if with_maps:
+        p0m = _nearest([p["p0"] for p in with_maps], float(np.median([p["p0"] for p in with_maps])))
+        done = set()
+        for Jt in (cfg.J_cage, cfg.J_msd):
+            Jm = _nearest([p["J"] for p in with_maps if p["p0"] == p0m], Jt)
+            if Jm in done:
+                continue
+            done.add(Jm)
+            p = next(p for p in with_maps if p["p0"] == p0m and p["J"] == Jm)
+            mp = p["maps"]
+            written += figs.plot_maps(mp["field"], mp["h"], mp["x"], mp["C"],
+                                      out_dir / f"maps_N{Nmain}_p0-{p0m:g}_J-{Jm:g}",
+                                      title=f"N={Nmain} p0={p0m:g} J={Jm:g}, tau={mp['tau']:g}")
+    else:
+        note_skip("maps", "no frames in this run")
+    return written
+
+
+def _write_curves(points, path: Path):
+    import h5py
+
+    with h5py.File(path, "w") as h:
+        for p in points:
+            g = h.create_group(f"N{p['N']}_p0{p['p0']:g}_J{p['J']:g}")
+            for k in ("N", "p0", "J", "n_replicas"):
+                g.attrs[k] = p[k]
+            for name, c in p["curves"].items():
+                gc = g.create_group(name)
+                for k in ("lag_steps", "t", "value", "sem", "n_pairs"):
+                    arr = np.asarray(c[k])
+                    gc.create_dataset(k, data=arr, dtype=arr.dtype)
+            if "maps" in p:
+                gm = g.create_group("C_par_perp")
+                gm.create_dataset("x", data=np.asarray(p["maps"]["x"], np.float64), dtype=np.float64)
+                gm.create_dataset("C", data=np.asarray(p["maps"]["C"], np.float64), dtype=np.float64)
+                gm.attrs["n_maps"] = p["maps"]["n"]
+                gm.attrs["tau"] = p["maps"]["tau"]
+
+
+def _markdown(res: dict) -> str:
+    L = [f"# Analysis of `{res['run_dir']}`", "",
+         f"{res['n_tasks']} task files, {res['n_failed']} failed/skipped; "
+         f"{len(res['points'])} (N, p0, J) points.", "",
+         "Conventions: chi = N<(phi-<phi>)^2> (SI; chi_noN without N also in analysis.json); "
+         "D_self = slope/(4 D0) on the last decade of lags, D0 = v0^2/(2 Dr); "
+         f"overlap method {res['config']['overlap_method']!r}, delta = {res['config']['delta']}; "
+         "errors: spread across replicas (>= 2), else within-trajectory estimates.", "",
+         "| N | p0 | J | rep | phi | chi | q | D_self | tau_cage | phase |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for p in res["points"]:
+        L.append(f"| {p['N']} | {p['p0']:g} | {p['J']:g} | {p['n_replicas']} | "
+                 f"{_fmt(p.get('phi'), p.get('phi_err'))} | {_fmt(p.get('chi'), p.get('chi_err'))} | "
+                 f"{_fmt(p.get('q'), p.get('q_err'))} | {_fmt(p.get('D_self'), p.get('D_self_err'))} | "
+                 f"{_fmt(p.get('tau_cage'))} | {p.get('phase') or '–'} |")
+    for N, dg in res["diagrams"].items():
+        L += ["", f"## Transition lines, N = {N}", "", "Solid-liquid (D_self = 1e-3 crossing in p0):", ""]
+        for r in dg["solid_liquid"]:
+            L.append(f"- J = {r['J']:g}: p0_c = {_fmt(r['p0_c'], r['err'])}")
+        L += ["", "Flocking (chi_phi peak in J):", ""]
+        for r in dg["flocking_line"]:
+            edge = " (at grid edge)" if r["at_edge"] else ""
+            L.append(f"- p0 = {r['p0']:g}: J_c = {_fmt(r['J_c'], r['err'])}{edge}")
+        if dg["disagreements"]:
+            L += ["", "Criterion disagreements:", ""] + [f"- {d}" for d in dg["disagreements"]]
+    if res["notes"]:
+        L += ["", "## Notes", ""] + [f"- {n}" for n in res["notes"]]
+    if res["figures"]:
+        L += ["", "## Figures", ""] + [f"- `{Path(f).name}`" for f in res["figures"]]
+    return "\n".join(L) + "\n"
+
+
+def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None) -> dict:
+    """Analyse a run folder end to end (see module docstring). Returns the result dict that is
+    also written to ``analysis.json`` (points without curves; curves in ``curves.h5``).
+
+    Raises :class:`analysis.load.RunError` for a missing folder or no task files.
+    """
+    cfg = config or AnalysisConfig()
+    run = open_run(run_dir)
+    out_dir = Path(out_dir) if out_dir is not None else run.path / "analysis"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    task_results, notes, n_failed = [], [], 0
+    for h in iter_tasks(run):
+        if not h.ok:
+            n_failed += 1
+            notes.append(f"{h.task_id}: status {h.attrs.get('status')!r} "
+                         f"({h.attrs.get('reason', '')}), skipped")
+            continue
+        try:
+            r = analyze_task(h, cfg)
+        except (KeyError, ValueError, OSError) as e:
+            n_failed += 1
+            notes.append(f"{h.task_id}: could not be analysed ({type(e).__name__}: {e})")
+            continue
+        notes += r.pop("notes")
+        task_results.append(r)
+    if not task_results:
+        raise RunError(f"no analysable task files in {run.path} ({n_failed} failed or unreadable)")
+    # collapse repeated per-task notes ("no frames") into one line each
+    notes = sorted(set(notes))
+    points = group_results(task_results)
+    del task_results
+    diagrams = {}
+    for N in sorted({p["N"] for p in points}):
+        dg = phase_diagram(points, n_cells=N, phi_factor=cfg.phi_factor, n_boot=cfg.n_boot)
+        diagrams[N] = dg
+        for p in points:
+            if p["N"] != N:
+                continue
+            iJ = int(np.searchsorted(dg["J"], p["J"]))
+            ip = int(np.searchsorted(dg["p0"], p["p0"]))
+            p["phase"] = dg["label"][iJ, ip] or None
+            p["solid"] = dg["solid"][iJ, ip]
+            p["flocking"] = dg["flocking"][iJ, ip]
+    written = _figures(points, diagrams, out_dir, cfg, notes) if cfg.make_figures else []
+    res = dict(run_dir=str(run.path), out_dir=str(out_dir), n_tasks=len(run), n_failed=n_failed,
+               config=asdict(cfg), summary=run.summary, notes=notes,
+               figures=[str(f) for f in written],
+               diagrams={str(N): dict(N=dg["N"], p0=dg["p0"], J=dg["J"], label=dg["label"],
+                                      solid=dg["solid"], flocking=dg["flocking"],
+                                      solid_liquid=dg["solid_liquid"],
+                                      flocking_line=dg["flocking_line"],
+                                      disagreements=dg["disagreements"],
+                                      phi_factor=dg["phi_factor"])
+                         for N, dg in diagrams.items()},
+               points=[{k: v for k, v in p.items() if k not in ("curves", "maps")} | dict(
+                   curves=sorted(p["curves"]), has_maps="maps" in p) for p in points])
+    _write_curves(points, out_dir / "curves.h5")
+    res = _jsonable(res)
+    (out_dir / "analysis.json").write_text(json.dumps(res, indent=1))
+    (out_dir / "analysis.md").write_text(_markdown(res | dict(diagrams=diagrams)))
+    return res
+
+
+def main(argv=None) -> int:
+    """``spvmpi analyze RUN_DIR [--out DIR] [--no-figures] [--delta D] [--overlap M]``."""
+    ap = argparse.ArgumentParser(prog="spvmpi analyze",
+                                 description="Observables, phases and figures of a run folder.")
+    ap.add_argument("run_dir", help="run folder with tasks/*.h5")
+    ap.add_argument("--out", default=None, help="output folder (default RUN_DIR/analysis)")
+    ap.add_argument("--no-figures", action="store_true", help="skip the figures")
+    ap.add_argument("--delta", type=float, default=AnalysisConfig.delta,
+                    help="overlap site size / cutoff (default 0.66)")
+    ap.add_argument("--overlap", choices=("lattice", "particle"), default="lattice")
+    ap.add_argument("--tau-alpha", type=float, default=AnalysisConfig.tau_alpha)
+    ap.add_argument("--D0", type=float, default=None, help="D_self normalisation (default v0^2/(2Dr))")
+    ap.add_argument("-v", "--verbose", action="store_true")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    cfg = AnalysisConfig(delta=args.delta, overlap_method=args.overlap, tau_alpha=args.tau_alpha,
+                         D0=args.D0, make_figures=not args.no_figures)
+    try:
+        res = analyze_run(args.run_dir, args.out, cfg)
+    except RunError as e:
+        print(f"spvmpi analyze: error: {e}", file=sys.stderr)
+        return 2
+    print(f"analysed {res['n_tasks']} task files ({res['n_failed']} skipped) -> "
+          f"{res['out_dir']}/analysis.md, analysis.json, curves.h5, {len(res['figures'])} figure files")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
