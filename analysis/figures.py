@@ -25,19 +25,20 @@ PHASE_COLOURS = {"stationary solid": "#4c72b0", "stationary liquid": "#dd8452",
                  "flocking solid": "#55a868", "flocking liquid": "#c44e52"}
 
 
-FORMATS = ["png", "pdf"]
+FORMATS = ("png", "pdf")
 
 
-def save(fig, path) -> list:
-    """Write ``fig`` to <stem>.png and <stem>.pdf (the module-level list ``FORMATS``), close it,
-    return the paths written.
+def save(fig, path, formats=None) -> list:
+    """Write ``fig`` to <stem>.png and <stem>.pdf (or ``formats``; default the module-level
+    ``FORMATS``), close it, return the paths written.
 
     A trailing .png/.pdf on ``path`` is dropped; other dots (e.g. 'p0-3.5') are kept."""
+    formats = FORMATS if formats is None else tuple(formats)
     path = Path(path)
     name = path.name[:-4] if path.name.lower().endswith((".png", ".pdf")) else path.name
     path.parent.mkdir(parents=True, exist_ok=True)
     out = []
-    for ext in ("." + f for f in FORMATS):
+    for ext in ("." + f for f in formats):
         p = path.parent / (name + ext)
         fig.savefig(p, dpi=120, bbox_inches="tight")
         out.append(p)

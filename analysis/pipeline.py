@@ -78,6 +78,7 @@ class AnalysisConfig:
     J_msd: float = 2.0
     J_cage: float = 0.0
     make_figures: bool = True
+    figure_formats: tuple = ("png", "pdf")
 
 
 def _lag_curve_summary(c: LagCurve) -> dict:
@@ -446,7 +447,14 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None) -> 
             p["phase"] = dg["label"][iJ, ip] or None
             p["solid"] = dg["solid"][iJ, ip]
             p["flocking"] = dg["flocking"][iJ, ip]
-    written = _figures(points, diagrams, out_dir, cfg, notes) if cfg.make_figures else []
+    written = []
+    if cfg.make_figures:
+        saved = figs.FORMATS
+        figs.FORMATS = tuple(cfg.figure_formats)
+        try:
+            written = _figures(points, diagrams, out_dir, cfg, notes)
+        finally:
+            figs.FORMATS = saved
     res = dict(run_dir=str(run.path), out_dir=str(out_dir), n_tasks=len(run), n_failed=n_failed,
                config=asdict(cfg), summary=run.summary, notes=notes,
                figures=[str(f) for f in written],
@@ -473,6 +481,7 @@ def main(argv=None) -> int:
     ap.add_argument("run_dir", help="run folder with tasks/*.h5")
     ap.add_argument("--out", default=None, help="output folder (default RUN_DIR/analysis)")
     ap.add_argument("--no-figures", action="store_true", help="skip the figures")
+    ap.add_argument("--formats", default="png,pdf", help="figure formats (default png,pdf)")
     ap.add_argument("--delta", type=float, default=AnalysisConfig.delta,
                     help="overlap site size / cutoff (default 0.66)")
     ap.add_argument("--overlap", choices=("lattice", "particle"), default="lattice")
@@ -483,7 +492,8 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     cfg = AnalysisConfig(delta=args.delta, overlap_method=args.overlap, tau_alpha=args.tau_alpha,
-                         D0=args.D0, make_figures=not args.no_figures)
+                         D0=args.D0, make_figures=not args.no_figures,
+                         figure_formats=tuple(f.strip() for f in args.formats.split(",") if f.strip()))
     try:
         res = analyze_run(args.run_dir, args.out, cfg)
     except RunError as e:
