@@ -21,7 +21,7 @@ from .schedule import LagPairs, pair_frames_by_lag
 from .stats import jackknife_means
 
 __all__ = [
-    "LagCurve", "pair_values", "msd", "msd_theta", "alpha2", "alpha2_theta", "d0_free",
+    "LagCurve", "pair_values", "pair_values_by_origin", "msd", "msd_theta", "alpha2", "alpha2_theta", "d0_free",
     "d_self", "overlap_pairs", "overlap", "chi4", "tau_q", "delta_from_msd",
 ]
 
@@ -74,6 +74,36 @@ def pair_values(frames, pairs: LagPairs, fn, cm_frame: bool = False, chunk: int 
             vals.append(np.asarray(fn(d, ia, ib)))
         out.append(np.concatenate(vals, axis=0))
     return out
+
+
+def pair_values_by_origin(frames, pairs: LagPairs, fn, cm_frame: bool = False,
+                          chunk: int = 256) -> list:
+    """Like :func:`pair_values`, but grouped by time origin: ``fn(i, d)`` gets the origin frame
+    index ``i`` and the displacements ``d = frames[js] - frames[i]`` (L, N, ...) to all partner
+    frames ``js`` of that origin (any lag), and returns L values. Useful when each origin needs
+    its own set-up (neighbour lists, lattice sites), which is then done once per origin.
+    Returns a list (one entry per lag) of per-pair values, in the order of ``pairs``.
+    """
+    frames = np.asarray(frames)
+    lengths = pairs.n_pairs()
+    if lengths.sum() == 0:
+        return [np.zeros(0) for _ in lengths]
+    F = np.concatenate(pairs.first)
+    S = np.concatenate(pairs.second)
+    out = np.empty(F.size)
+    order = np.argsort(F, kind="stable")
+    starts = np.flatnonzero(np.r_[True, F[order][1:] != F[order][:-1]])
+    ends = np.r_[starts[1:], F.size]
+    for s0, s1 in zip(starts, ends):
+        idx = order[s0:s1]
+        i = int(F[idx[0]])
+        for c in range(0, idx.size, chunk):
+            ii = idx[c: c + chunk]
+            d = frames[S[ii]] - frames[i]
+            if cm_frame:
+                d = d - d.mean(axis=1, keepdims=True)
+            out[ii] = fn(i, d)
+    return np.split(out, np.cumsum(lengths)[:-1])
 
 
 def _curve(pairs: LagPairs, per_pair: list, dt: float, meta=None) -> LagCurve:
@@ -236,19 +266,20 @@ def overlap_pairs(positions, steps, delta: float, box: float | None = None,
         if box is None:
             raise ValueError("box is required for the lattice overlap")
 
-        def fn(d, a, b):
-            r0 = np.mod(positions[a], box)
-            s0 = np.floor(r0 / delta).astype(np.int64)
-            s1 = np.floor((r0 + d) / delta).astype(np.int64)
-            same = np.all(s0 == s1, axis=-1)                       # (P, N)
-            m = int(np.ceil(box / delta)) + 1
-            P, N = same.shape
-            key = (np.arange(P)[:, None] * m + s0[..., 0]) * m + s0[..., 1]
-            occ = np.unique(key)
-            kept = np.unique(key[same])
-            n_occ = np.bincount(occ // (m * m), minlength=P)
-            n_kept = np.bincount(kept // (m * m), minlength=P)
-            return n_kept / n_occ
+        m = int(np.ceil(box / delta)) + 1
+
+        def fn(i, d):
+            r0 = np.mod(positions[i], box)
+            s0 = np.floor(r0 / delta).astype(np.int64)                 # (N, 2) sites at t0
+            _, site = np.unique(s0[:, 0] * m + s0[:, 1], return_inverse=True)
+            n_occ = int(site.max()) + 1
+            s1 = np.floor((r0[None] + d) / delta).astype(np.int64)    # (L, N, 2)
+            same = np.all(s1 == s0[None], axis=-1)                     # (L, N)
+            L = same.shape[0]
+            flat = (np.arange(L)[:, None] * n_occ + site[None, :])[same]
+            kept = np.bincount(flat, minlength=L * n_occ).reshape(L, n_occ) > 0
+            return kept.sum(axis=1) / n_occ
+        return pairs, pair_values_by_origin(positions, pairs, fn, cm_frame=cm_frame)
     else:
         raise ValueError(f"unknown overlap method {method!r} (use 'lattice' or 'particle')")
     return pairs, pair_values(positions, pairs, fn, cm_frame=cm_frame)

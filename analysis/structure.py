@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .dynamics import LagCurve, pair_values
+from .dynamics import LagCurve, pair_values_by_origin
 from .schedule import LagPairs, pair_frames_by_lag
 
 __all__ = [
@@ -49,26 +49,24 @@ def mss_nn(positions, steps, dt: float, box: float, pairs: LagPairs | None = Non
     positions = np.asarray(positions, dtype=np.float64)
     if pairs is None:
         pairs = pair_frames_by_lag(np.asarray(steps), max_lag=max_lag)
-    cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    mss0: dict[int, float] = {}                                        # MSS at each origin
 
     def origin_data(i):
-        if i not in cache:
-            nb = nth_neighbours(positions[i], box, orders)            # (N, k)
-            sep = positions[i][nb] - positions[i][:, None, :]          # (N, k, 2)
-            sep -= box * np.rint(sep / box)                            # minimum image
-            cache[i] = (nb, sep)
-        return cache[i]
+        nb = nth_neighbours(positions[i], box, orders)                # (N, k)
+        sep = positions[i][nb] - positions[i][:, None, :]              # (N, k, 2)
+        sep -= box * np.rint(sep / box)                                # minimum image
+        mss0[i] = float(np.mean(np.sum(sep * sep, axis=-1)))
+        return nb, sep
 
-    def fn(d, a, b):
-        nb = np.stack([origin_data(int(i))[0] for i in a])            # (P, N, k)
-        sep = np.stack([origin_data(int(i))[1] for i in a])           # (P, N, k, 2)
-        dj = d[np.arange(len(a))[:, None, None], nb]                   # (P, N, k, 2)
-        s = sep + dj - d[:, :, None, :]
+    def fn(i, d):
+        nb, sep = origin_data(i)
+        s = sep[None] + np.take(d, nb, axis=1) - d[:, :, None, :]      # (L, N, k, 2)
         return np.mean(np.sum(s * s, axis=-1), axis=(1, 2))
 
-    vals = pair_values(positions, pairs, fn)
+    vals = pair_values_by_origin(positions, pairs, fn)
     used = np.unique(np.concatenate(pairs.first)) if len(pairs) else np.arange(min(1, len(positions)))
-    v0 = np.array([np.mean(np.sum(origin_data(int(i))[1] ** 2, axis=-1)) for i in used])
+    v0 = np.array([mss0[int(i)] if int(i) in mss0 else (origin_data(int(i)), mss0[int(i)])[1]
+                   for i in used])
     lags = np.concatenate([[0], pairs.lags])
     value = np.concatenate([[v0.mean()], [v.mean() for v in vals]])
     sem = np.concatenate([[v0.std(ddof=1) / np.sqrt(v0.size) if v0.size > 1 else np.nan],
