@@ -216,7 +216,9 @@ def plot_maps(field, h, x, C, path, title: str = "") -> list:
     axs[0].quiver(X, Y, field[..., 0], field[..., 1], angles="xy", scale_units="xy", scale=None)
     axs[0].set_aspect("equal")
     axs[0].set_title(title or "displacement map")
-    im = axs[1].imshow(np.asarray(C).T, origin="lower", extent=[x[0], x[-1], x[0], x[-1]],
+    hx = 0.5 * (x[1] - x[0]) if len(x) > 1 else 0.5
+    im = axs[1].imshow(np.asarray(C).T, origin="lower",
+                       extent=[x[0] - hx, x[-1] + hx, x[0] - hx, x[-1] + hx],
                        cmap="RdBu_r", vmin=-1, vmax=1)
     fig.colorbar(im, ax=axs[1])
     axs[1].set_xlabel(r"$x_\parallel$")
