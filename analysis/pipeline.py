@@ -34,7 +34,7 @@ from .dynamics import (LagCurve, alpha2_theta, chi4, d0_free, d_self, msd, msd_t
                        overlap_pairs, tau_q)
 from .load import RunError, iter_tasks, open_run
 from .phases import phase_diagram
-from .schedule import pair_frames_by_lag, thin_pairs
+from .schedule import pair_frames_by_lag, select_log_lags, thin_pairs
 from .stats import blocking, replica_mean
 from .structure import correlation_parallel_perp, mss_nn, tau_cage
 from .vicsek import vicsek_stats
@@ -55,7 +55,8 @@ class AnalysisConfig:
     delta: overlap site size / cutoff (SI: 0.66). overlap_method: 'lattice' (SI) or 'particle'.
     tau_alpha: interval of the displacement maps (SI: 100; the nearest available lag is used).
     t_star: lower limit of tau_Q. max_lag_fraction: two-time curves use lags up to this fraction
-    of the frame span. max_pairs: at most this many origins per lag (evenly spread).
+    of the frame span, one per log bin of 1/lags_per_decade decades (the lag with most pairs).
+    max_pairs: at most this many origins per lag (evenly spread).
     max_maps: displacement maps per task. discard_fraction: leading fraction of each series
     dropped. phi_factor: flocking threshold in units of sqrt(pi/(4N)). D0: normalisation of
     D_self (None: v0^2/(2 Dr) from the task attributes). a: cell size for tau_free = a/v0.
@@ -69,6 +70,7 @@ class AnalysisConfig:
     t_star: float = 1.0
     max_lag_fraction: float = 0.5
     max_pairs: int | None = 256
+    lags_per_decade: int = 10
     max_maps: int = 16
     discard_fraction: float = 0.0
     phi_factor: float = 4.0
@@ -128,7 +130,8 @@ def analyze_task(handle, cfg: AnalysisConfig | None = None) -> dict:
         return out
     span = int(steps[-1] - steps[0])
     max_lag = max(int(cfg.max_lag_fraction * span), int(np.min(np.diff(steps))))
-    pairs = thin_pairs(pair_frames_by_lag(steps, max_lag=max_lag), cfg.max_pairs)
+    pairs = thin_pairs(select_log_lags(pair_frames_by_lag(steps, max_lag=max_lag),
+                                       cfg.lags_per_decade), cfg.max_pairs)
     if len(pairs) == 0:
         out["notes"].append(f"{handle.task_id}: frames give no lag pairs")
         return out

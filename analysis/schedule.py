@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["frame_schedule", "log_lags", "LagPairs", "pair_frames_by_lag", "thin_pairs"]
+__all__ = ["frame_schedule", "log_lags", "LagPairs", "pair_frames_by_lag", "thin_pairs",
+           "select_log_lags"]
 
 
 def log_lags(max_lag: int, per_decade: int) -> np.ndarray:
@@ -168,3 +169,23 @@ def thin_pairs(pairs: LagPairs, max_pairs: int | None) -> LagPairs:
         first.append(a)
         second.append(b)
     return LagPairs(pairs.lags.copy(), first, second)
+
+
+def select_log_lags(pairs: LagPairs, per_decade: int = 10) -> LagPairs:
+    """Keep one lag per logarithmic bin (width 1/per_decade decades): the one with most pairs.
+
+    Schedules made of origins plus log lags realise clusters of nearby lags around each multiple
+    of the origin spacing (origin_every + l for every log lag l), each with few pairs; on a log
+    time axis they add noise but no information. Ties go to the smaller lag.
+    """
+    if len(pairs) == 0:
+        return pairs
+    b = np.floor(np.log10(pairs.lags) * per_decade + 1e-9).astype(np.int64)
+    n = pairs.n_pairs()
+    keep = []
+    for bin_id in np.unique(b):
+        idx = np.flatnonzero(b == bin_id)
+        keep.append(idx[np.argmax(n[idx])])   # argmax takes the first (smallest lag) on ties
+    keep = np.array(sorted(keep))
+    return LagPairs(pairs.lags[keep], [pairs.first[k] for k in keep],
+                    [pairs.second[k] for k in keep])

@@ -74,3 +74,19 @@ def test_thin_pairs():
     assert steps[t.first[0]].tolist() == [0, 25, 50, 74, 99]
     assert np.all(steps[t.second[1]] - steps[t.first[1]] == 50)
     assert thin_pairs(p, None) is p
+
+
+def test_select_log_lags():
+    from analysis.schedule import select_log_lags
+
+    # origins every 100 with lags 1, 3, 10, 32, 100 -> realised lags cluster at 100 + {1,3,10,32}
+    s = frame_schedule(1000, 100, 100, 2)
+    p = pair_frames_by_lag(s)
+    q = select_log_lags(p, per_decade=2)
+    # bins of half a decade: [1,3.16) [3.16,10) [10,31.6) [31.6,100) [100,316) [316,1000) {1000}
+    assert q.lags.tolist() == [1, 10, 32, 100, 400, 1000]
+    n = dict(zip(p.lags.tolist(), p.n_pairs().tolist()))
+    # in [100, 316) lag 100 has the most pairs (every origin and every origin+l frame)
+    assert n[100] == max(v for k, v in n.items() if 100 <= k < 316)
+    # lag 3 (bin [1, 3.16)) has as many pairs as lag 1: the tie goes to the smaller lag
+    assert n[1] == n[3]
