@@ -204,8 +204,8 @@ def plot_msd_theta_chi4(mt_curves: list, chi4_curves: list, path) -> list:
 
 
 def plot_maps(field, h, x, C, path, title: str = "") -> list:
-    """Coarse-grained displacement map (arrows, CM frame) and C(x_par, x_perp) with its cuts
-    C(x_par, 0), C(0, x_perp) (Fig. 5)."""
+    """Coarse-grained displacement map (arrows, CM frame; the pipeline passes the time-averaged
+    map of the main text) and C(x_par, x_perp) with its cuts C(x_par, 0), C(0, x_perp) (Fig. 5)."""
     if field is None or C is None:
         return _skip("displacement maps")
     field = np.asarray(field)

@@ -36,7 +36,7 @@ from .load import RunError, iter_tasks, open_run
 from .phases import phase_diagram
 from .schedule import pair_frames_by_lag, select_log_lags, thin_pairs
 from .stats import blocking, replica_mean
-from .structure import correlation_parallel_perp, mss_nn, tau_cage
+from .structure import correlation_parallel_perp, mss_nn, tau_cage, time_averaged_map
 from .vicsek import vicsek_stats
 
 log = logging.getLogger(__name__)
@@ -167,8 +167,9 @@ def analyze_task(handle, cfg: AnalysisConfig | None = None) -> dict:
             r = correlation_parallel_perp(pos, steps, lag, box, 1.0,
                                           pairs=thin_pairs(lag_all, cfg.max_maps))
             if r["n_maps"]:
+                field, h, _ = time_averaged_map(pos, steps, lag, box, 1.0, pairs=lag_all)
                 out["maps"] = dict(C_sum=r["C"] * r["n_maps"], n=r["n_maps"], x=r["x"],
-                                   field=r["example_field"], h=r["h"], tau=lag * dt)
+                                   field=field, h=h, tau=lag * dt)
         del pos
     else:
         out["notes"].append(f"{handle.task_id}: no /frames/positions")

@@ -13,7 +13,8 @@ from .dynamics import LagCurve, pair_values_by_origin
 from .schedule import LagPairs, pair_frames_by_lag
 
 __all__ = [
-    "nth_neighbours", "mss_nn", "tau_cage", "displacement_map", "map_correlation",
+    "nth_neighbours", "mss_nn", "tau_cage", "displacement_map", "time_averaged_map",
+    "map_correlation",
     "rotate_correlation", "mean_direction", "correlation_parallel_perp",
 ]
 
@@ -118,6 +119,30 @@ def displacement_map(r0, r1, box: float, cell: float = 1.0, cm_frame: bool = Tru
         s = np.bincount(flat, weights=d[:, c], minlength=nb * nb)
         field[:, c] = np.divide(s, cnt, out=np.zeros_like(s), where=cnt > 0)
     return field.reshape(nb, nb, 2), h
+
+
+def time_averaged_map(positions, steps, lag: int, box: float, cell: float = 1.0,
+                      pairs: LagPairs | None = None):
+    """Time-averaged displacement map of the main text (Fig. 5a, b):
+
+    Delta r_i = < r'_i(t + tau_alpha) - r'_i(t) >_t,   tau_alpha = lag * dt,
+
+    averaged over every origin t with a frame at t + lag (CM frame), binned on the lattice of
+    :func:`displacement_map` by the cells' positions at the first such origin.
+    Returns (field (n_b, n_b, 2), site side, n_origins); (None, None, 0) without pairs.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    if pairs is None:
+        pairs = pair_frames_by_lag(np.asarray(steps), lags=[lag])
+    k = np.flatnonzero(pairs.lags == lag)
+    if k.size == 0:
+        return None, None, 0
+    a, b = pairs.first[k[0]], pairs.second[k[0]]
+    d = positions[b] - positions[a]                       # (P, N, 2)
+    d = d - d.mean(axis=1, keepdims=True)
+    r0 = positions[a[0]]
+    field, h = displacement_map(r0, r0 + d.mean(axis=0), box, cell, cm_frame=True)
+    return field, h, int(len(a))
 
 
 def map_correlation(field) -> np.ndarray:

@@ -84,3 +84,19 @@ def test_parallel_perp_of_stripes(angle):
     assert np.allclose(C[:, i0], 1.0)
     off = np.delete(C[i0, :], i0)
     assert np.max(np.abs(off)) < 5 / np.sqrt(32)
+
+
+def test_time_averaged_map():
+    # 4 x 4 cells, one per site, frames at steps 0, 10, 20. Over each lag-10 interval cell 0
+    # moves (+1, 0) then (+3, 0), all other cells stay: in the CM frame cell 0's mean
+    # displacement is 2 (1 - 1/16) along x, every other site gets -2/16.
+    from analysis.structure import time_averaged_map
+
+    g = np.stack(np.meshgrid(np.arange(4), np.arange(4), indexing="ij"), -1).reshape(-1, 2) + 0.5
+    pos = np.stack([g, g, g]).astype(float)
+    pos[1, 0, 0] += 1.0
+    pos[2, 0, 0] += 4.0
+    field, h, n = time_averaged_map(pos, np.array([0, 10, 20]), 10, box=4.0)
+    assert n == 2 and h == 1.0
+    assert field[0, 0] == pytest.approx([2 * 15 / 16, 0.0])
+    assert field[1, 1] == pytest.approx([-2 / 16, 0.0])
