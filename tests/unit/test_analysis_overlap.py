@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from analysis.dynamics import chi4, overlap, overlap_pairs
-from analysis.schedule import pair_frames_by_lag
 
 DT = 0.01
 
