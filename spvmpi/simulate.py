@@ -206,7 +206,8 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
             if stop and end < total:
                 wall = wall_before + time.perf_counter() - t_start
                 return Outcome(task.task_id, "interrupted", "stop requested", wall, done_now)
-    except Exception as err:  # noqa: BLE001 - any engine failure fails this task only
+    except (RuntimeError, ArithmeticError, ValueError) as err:  # the engine's failures (and
+        # NonFiniteState) fail this task only; anything else is a bug and stops the run
         wall = wall_before + time.perf_counter() - t_start
         attrs = task_attrs(task)
         attrs.update(library_versions())
@@ -267,8 +268,8 @@ def _record_state_frame(tissue, acc: dict[str, np.ndarray], task: Task, prod_ste
 def _collect(rec: dict[str, np.ndarray], acc: dict[str, np.ndarray], task: Task, eq: int) -> None:
     if task.series:
         _append(acc, "series_step", np.asarray(rec["series_step"], np.int64) - eq)
-        for s in task.series:
-            _append(acc, f"series_{s}", rec[s])
+        for s in task.series:  # absent when no sample fell in this call
+            _append(acc, f"series_{s}", rec.get(s, np.zeros(0, np.float64)))
     fstep = rec.get("frame_step")
     if task.frame_fields and fstep is not None and len(fstep):
         _append(acc, "frame_step", np.asarray(fstep, np.int64) - eq)

@@ -40,26 +40,28 @@ def test_each_observable_stores_only_what_it_needs(tmp_path, obs):
             assert data["series"] is None
 
 
-def _run(task, run_dir, stop_after=None):
+def _run(task, run_dir, stop_after=None, seed=0):
     seen = {"cells": 0}
+    sizes = np.random.default_rng(seed)  # chunks of 1..9 steps: some hold no series sample
 
     def between(cells):
         seen["cells"] += cells
         return stop_after is not None and seen["cells"] >= stop_after
 
-    return simulate.run_task(task, run_dir, spec_hash="h", between=between, chunk_steps=lambda: 7)
+    return simulate.run_task(task, run_dir, spec_hash="h", between=between,
+                             chunk_steps=lambda: int(sizes.integers(1, 10)))
 
 
 def test_halves_equal_unbroken_run(tmp_path):
-    spec = tiny(["phi", "q", "energy", "speed", "msd", "msd_theta"], tmp_path,
+    spec = tiny(["phi", "q", "energy", "speed", "msd", "msd_theta"], tmp_path, series_every=6,
                 frames={"every": 10, "max_lag": 40, "per_decade": 3})
     task = jobspec.expand(spec)[0]
-    full = _run(task, tmp_path / "a")
+    full = simulate.run_task(task, tmp_path / "a", spec_hash="h")  # one call per segment
     assert full.status == "done"
-    half = _run(task, tmp_path / "b", stop_after=task.cost // 2)
+    half = _run(task, tmp_path / "b", stop_after=task.cost // 2, seed=1)
     assert half.status == "interrupted"
     assert h5io.load_checkpoint(h5io.checkpoint_path(tmp_path / "b", task.task_id)) is not None
-    again = _run(task, tmp_path / "b")
+    again = _run(task, tmp_path / "b", seed=2)
     assert again.status == "done" and 0 < again.cell_steps < task.cost
     A = h5io.read_task(h5io.task_path(tmp_path / "a", task.task_id))
     B = h5io.read_task(h5io.task_path(tmp_path / "b", task.task_id))
@@ -68,7 +70,8 @@ def test_halves_equal_unbroken_run(tmp_path):
         for k in A[g]:
             assert np.array_equal(A[g][k], B[g][k]), (g, k)
     assert A["frames"]["step"][0] == 0 and A["frames"]["step"][-1] == task.production_steps
-    assert A["series"]["step"][0] == 0 and A["series"]["step"].dtype == np.int64
+    st = A["series"]["step"]  # production steps whose absolute step is a multiple of 6
+    assert st.dtype == np.int64 and st[0] == 4 and np.all((st + 20) % 6 == 0) and st[-1] < 60
     assert not h5io.checkpoint_path(tmp_path / "b", task.task_id).exists()
 
 
