@@ -26,6 +26,14 @@ need_mpiexec = pytest.mark.skipif(not MPIEXEC.exists(), reason=f"no mpiexec next
 TIMING_ATTRS = {"wall_time_s", "cell_steps_per_s"}
 
 
+@pytest.fixture(scope="module", autouse=True)
+def compiled_engine():
+    """Compile the engine once in this process: the ranks started below load Numba's cache."""
+    from spvmpi import simulate
+
+    simulate.warmup(("euler",))
+
+
 def _env() -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("SLURM_", "PMI_", "OMPI_"))}
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
