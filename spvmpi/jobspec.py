@@ -3,7 +3,8 @@
 Everything here is pure: no MPI, no engine, no files written. Units are the engine's: length
 √A0, time 1/(μ K_A A0); step counts are integers (the time of step s is ``s * dt``).
 
-A job file is flat TOML; see ``docs/RUNNER.md`` for the full reference. Each model parameter is a
+A job file is flat TOML (keys may also be grouped in optional ``[model]``, ``[system]`` and
+``[run]`` tables); see ``docs/RUNNER.md`` for the full reference. Each model parameter is a
 scalar, a list, ``{start, stop, num}`` (inclusive linspace) or ``{start, stop, step}`` (a range
 whose stop is included when it falls on the grid, within 1e-9 of a step).
 """
@@ -219,6 +220,31 @@ _TOP_KEYS = {
     *MODEL_PARAMS,
 }
 _FRAME_KEYS = {"every", "origin_every", "max_lag", "per_decade"}
+#: optional grouping tables: ``[model] p0 = ...`` is the same as a top-level ``p0 = ...``
+_SECTIONS = {
+    "model": set(MODEL_PARAMS),
+    "system": {"n_cells", "replicas"},
+    "run": {"name", "seed", "dt", "scheme", "equilibration_steps", "production_steps",
+            "segment_steps", "series_every", "observables", "output"},
+}
+
+
+def _flatten(raw: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge the optional [model]/[system]/[run] tables into the top level."""
+    flat = {k: v for k, v in raw.items() if k not in _SECTIONS}
+    for sec, allowed in _SECTIONS.items():
+        if sec not in raw:
+            continue
+        table = raw[sec]
+        if not isinstance(table, dict):
+            raise JobSpecError(sec, f"must be a table of {', '.join(sorted(allowed))}")
+        for k, v in table.items():
+            if k not in allowed:
+                raise _unknown(k, allowed, f"{sec}.")
+            if k in flat:
+                raise JobSpecError(f"{sec}.{k}", "given twice (also at the top level or in another table)")
+            flat[k] = v
+    return flat
 
 
 def _unknown(key: str, allowed: set[str], where: str = "") -> JobSpecError:
@@ -291,8 +317,9 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
     if not isinstance(raw, Mapping):
         raise JobSpecError("job", "the job file must be a TOML table")
     for key in raw:
-        if key not in _TOP_KEYS:
-            raise _unknown(key, _TOP_KEYS)
+        if key not in _TOP_KEYS and key not in _SECTIONS:
+            raise _unknown(key, _TOP_KEYS | set(_SECTIONS))
+    raw = _flatten(raw)
 
     grid: dict[str, tuple[float, ...]] = {}
     for pname, rule in MODEL_PARAMS.items():

@@ -50,6 +50,28 @@ def test_ranges_and_scalars():
     assert "N0_p000_J000_D001_r000" in ids  # a swept extra axis gets its own tag
 
 
+def test_grouped_tables_equal_flat():
+    import tomllib
+
+    grouped = tomllib.loads("""
+[model]
+p0 = {start = 3.6, stop = 4.0, num = 3}
+J = [0.0, 2.0]
+[system]
+n_cells = [16, 36]
+replicas = 2
+[run]
+seed = 7
+production_steps = 100
+series_every = 10
+output = "out"
+""")
+    assert jobspec.parse(grouped) == spec_of(BASE)
+    grouped["run"]["sead"] = 1
+    with pytest.raises(JobSpecError, match="run.sead: unknown key; did you mean 'seed'"):
+        jobspec.parse(grouped)
+
+
 def test_seeds_depend_only_on_grid_indices():
     a = jobspec.expand(spec_of(BASE))
     b = list(reversed(jobspec.expand(spec_of(BASE))))
