@@ -100,8 +100,12 @@ def _run(args) -> int:
     runner.cap_threads(args.threads)
     if args.dry_run:
         return _dry_run(args)
-    res = runner.run_job(args.job, output=args.output, use_mpi=not args.no_mpi,
-                         progress=not args.quiet, retry_failed=args.retry_failed)
+    try:
+        res = runner.run_job(args.job, output=args.output, use_mpi=not args.no_mpi,
+                             progress=not args.quiet, retry_failed=args.retry_failed)
+    except Exception:
+        _abort_other_ranks()
+        raise
     rank0 = "counts" in res
     if res["status"] == "interrupted":
         if rank0:
@@ -165,6 +169,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         if _rank() == 0:
             _err(str(err))
         return 2
+
+
+def _abort_other_ranks() -> None:
+    """A bug on one rank would leave the others waiting on it forever: abort the world."""
+    mpi = sys.modules.get("mpi4py.MPI")
+    try:
+        if mpi is None or not mpi.Is_initialized() or mpi.Is_finalized() or mpi.COMM_WORLD.Get_size() == 1:
+            return
+    except Exception:  # noqa: BLE001
+        return
+    import traceback
+
+    traceback.print_exc()
+    sys.stderr.flush()
+    mpi.COMM_WORLD.Abort(1)
 
 
 def _rank() -> int:

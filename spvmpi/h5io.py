@@ -27,7 +27,7 @@ import numpy as np
 
 __all__ = [
     "atomic_write", "write_task", "read_task", "task_status", "save_checkpoint", "load_checkpoint",
-    "remove_checkpoint", "write_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
+    "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
     "write_job_json", "read_job_json", "task_path", "checkpoint_path",
 ]
 
@@ -230,6 +230,10 @@ def _write_text(path: Path, text: str) -> None:
 def write_row(run_dir: str | Path, row: Mapping[str, Any]) -> None:
     """The status row of one task (written by the rank that ran it)."""
     _write_text(Path(run_dir) / "status" / f"{row['task_id']}.json", json.dumps(dict(row), sort_keys=True))
+
+
+def read_row(run_dir: str | Path, task_id: str) -> dict[str, Any]:
+    return json.loads((Path(run_dir) / "status" / f"{task_id}.json").read_text())
 
 
 def read_rows(run_dir: str | Path) -> dict[str, dict[str, Any]]:

@@ -219,9 +219,13 @@ def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = Fal
     return order_tasks(keep)
 
 
-def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bool) -> dict[str, int]:
-    """Merge the status rows into summary.json/csv; counts of done/failed/pending."""
-    rows = h5io.read_rows(run_dir)
+def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bool,
+                  rows: dict[str, dict[str, Any]] | None = None) -> dict[str, int]:
+    """Merge the status rows into summary.json/csv; counts of done/failed/pending.
+
+    ``final``: take each status from the task files (authoritative) rather than the rows.
+    """
+    rows = h5io.read_rows(run_dir) if rows is None else rows
     out, counts = [], {"done": 0, "failed": 0, "pending": 0, "interrupted": 0}
     for t in tasks:
         row = rows.get(t.task_id)
@@ -391,25 +395,40 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
                      enabled=progress and rank == 0)
     rate = {"cells_per_s": jobspec.DEFAULT_RATE / 4}
     last_summary = [time.perf_counter()]
-    shown: set[str] = set()
+
+    rows_cache: dict[str, dict[str, Any]] = {}
+    pending_set = set(pending)
+
+    def new_rows() -> list[dict[str, Any]]:
+        """Rows of tasks finished since the last call (only new status files are read)."""
+        fresh = []
+        for name in sorted(os.listdir(run_dir / "status")):
+            tid = name[:-5]
+            if not name.endswith(".json") or tid in rows_cache:
+                continue
+            try:
+                row = h5io.read_row(run_dir, tid)
+            except (OSError, ValueError):
+                continue
+            if row.get("status") in ("done", "failed"):
+                rows_cache[tid] = row
+                fresh.append(row)
+        return fresh
 
     def show_finished(force=False):
-        if rank != 0 or not progress:
+        if rank != 0:
             return
         done, cells = queue.counters()
-        if done != prog.last_done:
-            for tid, row in sorted(h5io.read_rows(run_dir).items()):
-                if tid in shown or tid not in pending:
-                    continue
-                if row.get("status") in ("done", "failed"):
-                    shown.add(tid)
+        if done != prog.last_done or force:
+            for row in new_rows():
+                if progress and row["task_id"] in pending_set:
                     extra = f" {row['reason']}" if row.get("reason") else ""
-                    print(f"  {row['status']:6s} {tid} (rank {row.get('rank', '?')}, "
+                    print(f"  {row['status']:6s} {row['task_id']} (rank {row.get('rank', '?')}, "
                           f"{row.get('wall_time_s', 0):.1f} s){extra}", file=sys.stderr, flush=True)
         prog.show(done, cells, force=force)
         if time.perf_counter() - last_summary[0] > 30.0:
             last_summary[0] = time.perf_counter()
-            build_summary(spec, tasks, run_dir, final=False)
+            build_summary(spec, tasks, run_dir, final=False, rows=rows_cache)
 
     def make_between(n_cells: int):
         state = {"t": time.perf_counter(), "acc": 0}

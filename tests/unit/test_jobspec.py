@@ -198,6 +198,6 @@ def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
 
 def test_demo_and_tiny_jobs_are_valid():
     root = Path(__file__).resolve().parents[2] / "jobs"
-    for name in ("demo.toml", "test_tiny.toml"):
+    for name in ("demo.toml", "test_tiny.toml", "paper_grid.toml"):
         spec = jobspec.load(root / name)
         assert jobspec.expand(spec)
