@@ -196,8 +196,9 @@ def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-def test_demo_and_tiny_jobs_are_valid():
+def test_shipped_jobs_are_valid():
     root = Path(__file__).resolve().parents[2] / "jobs"
-    for name in ("demo.toml", "test_tiny.toml", "paper_grid.toml"):
-        spec = jobspec.load(root / name)
-        assert jobspec.expand(spec)
+    files = sorted(root.rglob("*.toml"))
+    assert root / "demo.toml" in files and root / "test_tiny.toml" in files
+    for f in files:
+        assert jobspec.expand(jobspec.load(f)), f
