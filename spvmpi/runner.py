@@ -4,9 +4,11 @@ Scheduling. Every rank computes the same task list (``jobspec.expand`` is pure),
 whose file already says done (or failed), and sorts the rest by cost, largest first (cost = N x
 steps). A shared counter in an MPI one-sided window on rank 0 hands out the next index of that
 list: each rank ``Fetch_and_op``s it when it needs work, so every rank, rank 0 included,
-simulates — there is no idle master. MPI passive-target operations need the target to enter MPI
-now and then, so rank 0 advances in short chunks (``poll_seconds``) and calls ``Iprobe``
-between them; the other ranks advance in longer chunks. Chunking never changes results.
+simulates — there is no idle master. The window is locked once (``Lock_all``) for the run, so
+taking a task is one atomic and a flush; on one node MPICH does that in shared memory at once.
+Across nodes an MPI may need the target to enter MPI now and then, so rank 0 advances in short
+chunks (``poll_seconds``) and calls ``Iprobe`` between them; the other ranks advance in longer
+chunks. Chunking never changes results.
 
 Seeds come from the task's grid indices only (``Task.seed_sequence``), never from the rank.
 
@@ -128,15 +130,16 @@ class _WindowQueue:
         if self.rank == 0:
             np.frombuffer(self.win.tomemory(), dtype=np.int64)[:] = 0
         comm.Barrier()
+        # one passive-target epoch for the whole run: each operation is then a single atomic
+        # plus a flush (on one node MPICH does it in shared memory, without rank 0's help)
+        self.win.Lock_all()
         self._one = np.ones(1, np.int64)
         self._res = np.zeros(1, np.int64)
 
     def _op(self, slot: int, value: int, op) -> int:
-        MPI = self.MPI
         self._one[0] = value
-        self.win.Lock(0, MPI.LOCK_SHARED)
         self.win.Fetch_and_op(self._one, self._res, 0, slot, op)
-        self.win.Unlock(0)
+        self.win.Flush(0)
         return int(self._res[0])
 
     def take(self) -> int | None:
@@ -169,6 +172,7 @@ class _WindowQueue:
         """Collective: free the window (after every rank's last access)."""
         self.comm.Barrier()
         self._final = self.counters()
+        self.win.Unlock_all()
         self.comm.Barrier()
         self.win.Free()
         self.win = None
