@@ -118,3 +118,19 @@ def test_task_file_attrs(tmp_path):
     assert a["box_size"] == 4.0 and a["status"] == "done"
     row = h5io.read_summary(res["run_dir"])["tasks"][0]
     assert row["mean_phi"] is not None and row["mean_q"] is not None
+
+
+def test_status_command_and_resume_is_noop(tmp_path, capsys):
+    from spvmpi import cli
+
+    spec = tiny(["phi", "q"], tmp_path, J=[0.0, 0.5])
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "complete" and res["n_run"] == 2
+    assert cli.main(["status", res["run_dir"]]) == 0
+    out = capsys.readouterr().out
+    assert "2 tasks: 2 done, 0 failed, 0 interrupted, 0 pending" in out and "N0_p000_J001_r000" in out
+    files = sorted((tmp_path / "run" / "tasks").glob("*.h5"))
+    stamp = [(f.stat().st_mtime_ns, f.read_bytes()) for f in files]
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0 and [(f.stat().st_mtime_ns, f.read_bytes()) for f in files] == stamp
+    assert cli.main(["status", str(tmp_path / "nowhere")]) == 2
