@@ -141,15 +141,21 @@ def _status(args) -> int:
         return 0
     counts = {k: sum(1 for r in rows_l if r["status"] == k) for k in ("done", "failed", "interrupted", "pending")}
     print(f"{summ['info'].get('name', '?')}: {len(rows_l)} tasks: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
-    cols = ("task_id", "status", "n_cells", "p0", "J", "replica", "wall_time_s", "mean_phi", "chi_phi", "mean_q")
-    print("  ".join(f"{c:>12s}" for c in cols))
-    for r in rows_l:
-        cells = []
-        for c in cols:
-            v = r.get(c)
-            cells.append(f"{v:12.4g}" if isinstance(v, float) else f"{'' if v is None else v!s:>12s}")
-        print("  ".join(cells))
+    cols = ("task_id", "status", "n_cells", "p0", "J", "replica", "wall_time_s", "mean_phi", "chi_phi",
+            "mean_q", "reason")
+    table = [cols] + [tuple(_fmt(r.get(c)) for c in cols) for r in rows_l]
+    widths = [max(len(row[i]) for row in table) for i in range(len(cols))]
+    for row in table:
+        print("  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip())
     return 0
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -169,6 +175,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if _rank() == 0:
             _err(str(err))
         return 2
+    except BrokenPipeError:  # `spvmpi status RUN | head`
+        sys.stdout = open(os.devnull, "w")
+        return 0
 
 
 def _abort_other_ranks() -> None:
