@@ -47,6 +47,9 @@ def cap_threads(threads: int | None = None) -> None:
     alone when Numba is already imported (the engine's kernels are serial anyway); the sbatch
     templates export the caps before Python starts.
     """
+    # one writer per file and readers only see renamed, finished files: no HDF5 locks needed,
+    # and locks fail on some network file systems (effective before h5py is first imported)
+    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
     for var in _THREAD_VARS:
         if var == "NUMBA_NUM_THREADS" and "numba" in sys.modules:
             continue
