@@ -174,13 +174,14 @@ def test_sigkill_then_resume(tmp_path, reference):
 
 
 @need_mpiexec
-def test_sigterm_clean_exit_then_resume(tmp_path, reference):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGUSR1], ids=["TERM", "USR1"])
+def test_signal_clean_exit_then_resume(tmp_path, reference, sig):
     out = tmp_path / "out"
     job = write_job(tmp_path / "job.toml", out, **LONG)
     p = _start_and_wait_first_file(job, out, 2)
-    p.send_signal(signal.SIGTERM)  # mpiexec forwards it to every rank
+    p.send_signal(sig)  # mpiexec forwards it to every rank (as Slurm signals every task)
     _, err = p.communicate(timeout=60)
-    assert p.returncode == 128 + signal.SIGTERM, err
+    assert p.returncode == 128 + sig, err
     assert "interrupted; rerun the same command to resume" in err
     done_before = {k: sha(v) for k, v in task_files(out).items()}
     assert len(done_before) < 8
@@ -190,3 +191,28 @@ def test_sigterm_clean_exit_then_resume(tmp_path, reference):
     after = task_files(out)
     assert {k: sha(after[k]) for k in done_before} == done_before
     assert_same_results(reference, out)
+
+
+BUGGY = """
+import sys
+from mpi4py import MPI
+from spvmpi import cli, simulate
+real = simulate.run_task
+def run_task(task, *a, **k):
+    if MPI.COMM_WORLD.Get_rank() == 1:
+        raise KeyError("a bug on rank 1")
+    return real(task, *a, **k)
+simulate.run_task = run_task
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+@need_mpiexec
+def test_bug_on_one_rank_aborts_instead_of_hanging(tmp_path):
+    job = write_job(tmp_path / "job.toml", tmp_path / "out", n_cells=(16,), production_steps=100,
+                    segment_steps=50)
+    script = tmp_path / "buggy.py"
+    script.write_text(BUGGY)
+    p = subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, str(script), "run", str(job), "--quiet"],
+                       cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60)
+    assert p.returncode != 0 and "a bug on rank 1" in p.stderr
