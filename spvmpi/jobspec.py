@@ -351,6 +351,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
 
     replicas = _int(raw, "replicas", 1, 1)
     seed = _int(raw, "seed", None, 0)
+    if seed >= 2**63:
+        raise JobSpecError("seed", f"must be an integer in [0, 2^63), got {seed}")
     dt = raw.get("dt", 0.01)
     if not _is_num(dt) or dt <= 0:
         raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")

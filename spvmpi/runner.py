@@ -430,7 +430,8 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
             for row in new_rows():
                 if progress and row["task_id"] in pending_set:
                     extra = f" {row['reason']}" if row.get("reason") else ""
-                    print(f"  {row['status']:6s} {row['task_id']} (rank {row.get('rank', '?')}, "
+                    print(("\r\033[K" if prog.tty else "") +  # clear the progress line first
+                          f"  {row['status']:6s} {row['task_id']} (rank {row.get('rank', '?')}, "
                           f"{row.get('wall_time_s', 0):.1f} s){extra}", file=sys.stderr, flush=True)
         prog.show(done, cells, force=force)
         if time.perf_counter() - last_summary[0] > 30.0:

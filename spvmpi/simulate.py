@@ -241,10 +241,12 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
 def _timing(task: Task, wall: float, tissue, status: str, reason: str) -> dict[str, Any]:
     counters = dict(getattr(tissue, "counters", {}) or {}) if tissue is not None else {}
     steps = int(tissue.step) if tissue is not None else 0
-    return {"wall_time_s": float(wall),
-            "cell_steps_per_s": float(task.n_cells * steps / wall) if wall > 0 else 0.0,
-            "flips": int(counters.get("flips", 0)), "substeps": int(counters.get("substeps", 0)),
-            "rebuilds": int(counters.get("rebuilds", 0)), "status": status, "reason": reason}
+    out = {"wall_time_s": float(wall),
+           "cell_steps_per_s": float(task.n_cells * steps / wall) if wall > 0 else 0.0,
+           "status": status, "reason": reason}
+    for k in ("flips", "substeps", "rebuilds", *counters):  # every engine counter, cumulative
+        out[k] = int(counters.get(k, 0))
+    return out
 
 
 def _row(task: Task, attrs: dict[str, Any], series, rank: int) -> dict[str, Any]:

@@ -137,6 +137,7 @@ BAD = [
     ("bad range table", GOOD.replace("num = 3", "nmu = 3"), "p0.nmu: unknown key; did you mean 'num'?"),
     ("missing p0", GOOD.replace("p0 = {start = 3.6, stop = 4.0, num = 3}", ""), "p0: required"),
     ("not toml", "p0 = [3.8,\n", "job: not valid TOML"),
+    ("negative seed", GOOD.replace("seed = 7", "seed = -7"), "seed: must be an integer >= 0"),
     ("unknown frames key", GOOD + "[frames]\nevry = 10\n", "frames.evry: unknown key; did you mean 'every'?"),
 ]
 
