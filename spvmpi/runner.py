@@ -216,11 +216,15 @@ def prepare(spec: JobSpec, run_dir: Path) -> None:
 
 
 def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False) -> list[Task]:
-    """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first."""
+    """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first.
+
+    A checkpoint left beside a finished task (a kill between the two renames) is removed.
+    """
     keep = []
     for t in tasks:
         st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
         if st == "done" or (st == "failed" and not retry_failed):
+            h5io.remove_checkpoint(h5io.checkpoint_path(run_dir, t.task_id))
             continue
         keep.append(t)
     return order_tasks(keep)
@@ -239,6 +243,12 @@ def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bo
         st = row["status"] if row else None
         if final:
             st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
+            if st in ("done", "failed") and (row is None or row.get("status") != st):
+                # killed between the task file and its row: rebuild the row from the file
+                from .simulate import row_from_file
+
+                row = row_from_file(t, h5io.task_path(run_dir, t.task_id))
+                h5io.write_row(run_dir, row)
         if st not in ("done", "failed"):
             ck = h5io.checkpoint_path(run_dir, t.task_id)
             st = "interrupted" if ck.exists() or ck.with_name(ck.name + ".prev").exists() else "pending"

@@ -26,7 +26,7 @@ import numpy as np
 from . import h5io
 from .jobspec import Task
 
-__all__ = ["run_task", "Outcome", "warmup", "task_attrs", "headline", "library_versions"]
+__all__ = ["run_task", "Outcome", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
 
 
 class NonFiniteState(FloatingPointError):
@@ -249,11 +249,17 @@ def _timing(task: Task, wall: float, tissue, status: str, reason: str) -> dict[s
     return out
 
 
+def row_from_file(task: Task, path: str | Path) -> dict[str, Any]:
+    """The summary row of a finished task, rebuilt from its task file."""
+    data = h5io.read_task(path)
+    return _row(task, data["attrs"], data["series"], rank=-1)
+
+
 def _row(task: Task, attrs: dict[str, Any], series, rank: int) -> dict[str, Any]:
     row = {"task_id": task.task_id, "status": attrs["status"], "n_cells": task.n_cells,
            **{k: float(v) for k, v in task.params.items()}, "replica": task.replica,
            "wall_time_s": attrs["wall_time_s"], "cell_steps_per_s": attrs["cell_steps_per_s"],
-           "rank": rank, "reason": attrs["reason"], "cost": task.cost}
+           "rank": rank, "reason": attrs.get("reason", ""), "cost": task.cost}
     row.update(headline(series, task.n_cells))
     return row
 

@@ -134,3 +134,20 @@ def test_status_command_and_resume_is_noop(tmp_path, capsys):
     again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
     assert again["n_run"] == 0 and [(f.stat().st_mtime_ns, f.read_bytes()) for f in files] == stamp
     assert cli.main(["status", str(tmp_path / "nowhere")]) == 2
+
+
+def test_kill_between_task_file_and_row_is_repaired(tmp_path):
+    spec = tiny(["phi", "q"], tmp_path, J=[0.0, 0.5])
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    run_dir = tmp_path / "run"
+    t = jobspec.expand(spec)[1]
+    row = h5io.read_rows(run_dir)[t.task_id]
+    (run_dir / "status" / f"{t.task_id}.json").unlink()  # as if killed before the row
+    ck = h5io.checkpoint_path(run_dir, t.task_id)
+    ck.parent.mkdir(exist_ok=True)
+    ck.write_bytes(b"stale")  # ... and before the checkpoint was removed
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0 and again["counts"]["done"] == 2 and not ck.exists()
+    rebuilt = h5io.read_rows(run_dir)[t.task_id]
+    assert rebuilt["mean_phi"] == row["mean_phi"] and rebuilt["status"] == "done"
+    assert res["status"] == "complete"
