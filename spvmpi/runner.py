@@ -285,6 +285,8 @@ class _Progress:
         now = time.perf_counter()
         if not force and done == self.last_done and (not self.tty or now - self.last_t < 1.0):
             return
+        if force and not self.tty and done == self.last_done and not note:
+            return  # the last line already said it
         self.last_done, self.last_t = done, now
         el = now - self.t0
         rate = cells / el if el > 0 else 0.0
@@ -432,7 +434,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
                 fresh.append(row)
         return fresh
 
-    def show_finished(force=False):
+    def show_finished(force=False, line=True):
         if rank != 0:
             return
         done, cells = queue.counters()
@@ -443,7 +445,8 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
                     print(("\r\033[K" if prog.tty else "") +  # clear the progress line first
                           f"  {row['status']:6s} {row['task_id']} (rank {row.get('rank', '?')}, "
                           f"{row.get('wall_time_s', 0):.1f} s){extra}", file=sys.stderr, flush=True)
-        prog.show(done, cells, force=force)
+        if line:
+            prog.show(done, cells, force=force)
         if time.perf_counter() - last_summary[0] > 30.0:
             last_summary[0] = time.perf_counter()
             build_summary(spec, tasks, run_dir, final=False, rows=rows_cache)
@@ -522,9 +525,13 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     if rank == 0:
         any_int = any(g["interrupted"] for g in gathered)
         counts = build_summary(spec, tasks, run_dir, final=True)
-        show_finished(force=False)
-        prog.show(*queue_counters_final(gathered), force=True,
-                  note=" (interrupted; rerun the same command to resume)" if any_int else "")
+        show_finished(force=True, line=False)
+        if queue_list:
+            prog.show(*queue_counters_final(gathered), force=True,
+                      note=" (interrupted; rerun the same command to resume)" if any_int else "")
+        elif progress:
+            print(f"nothing to do: all {len(tasks)} tasks of {run_dir} are finished "
+                  f"({counts['done']} done, {counts['failed']} failed)", file=sys.stderr)
         sig = max((g["signal"] for g in gathered), default=0)
         status = "interrupted" if any_int or counts["pending"] or counts["interrupted"] else (
             "failed" if counts["failed"] else "complete")
