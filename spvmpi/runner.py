@@ -4,9 +4,11 @@ Scheduling. Every rank computes the same task list (``jobspec.expand`` is pure),
 whose file already says done (or failed), and sorts the rest by cost, largest first (cost = N x
 steps). A shared counter in an MPI one-sided window on rank 0 hands out the next index of that
 list: each rank ``Fetch_and_op``s it when it needs work, so every rank, rank 0 included,
-simulates — there is no idle master. MPI passive-target operations need the target to enter MPI
-now and then, so rank 0 advances in short chunks (``poll_seconds``) and calls ``Iprobe``
-between them; the other ranks advance in longer chunks. Chunking never changes results.
+simulates — there is no idle master. The window is locked once (``Lock_all``) for the run, so
+taking a task is one atomic and a flush; on one node MPICH does that in shared memory at once.
+Across nodes an MPI may need the target to enter MPI now and then, so rank 0 advances in short
+chunks (``poll_seconds``) and calls ``Iprobe`` between them; the other ranks advance in longer
+chunks. Chunking never changes results.
 
 Seeds come from the task's grid indices only (``Task.seed_sequence``), never from the rank.
 
@@ -45,6 +47,9 @@ def cap_threads(threads: int | None = None) -> None:
     alone when Numba is already imported (the engine's kernels are serial anyway); the sbatch
     templates export the caps before Python starts.
     """
+    # one writer per file and readers only see renamed, finished files: no HDF5 locks needed,
+    # and locks fail on some network file systems (effective before h5py is first imported)
+    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
     for var in _THREAD_VARS:
         if var == "NUMBA_NUM_THREADS" and "numba" in sys.modules:
             continue
@@ -128,15 +133,16 @@ class _WindowQueue:
         if self.rank == 0:
             np.frombuffer(self.win.tomemory(), dtype=np.int64)[:] = 0
         comm.Barrier()
+        # one passive-target epoch for the whole run: each operation is then a single atomic
+        # plus a flush (on one node MPICH does it in shared memory, without rank 0's help)
+        self.win.Lock_all()
         self._one = np.ones(1, np.int64)
         self._res = np.zeros(1, np.int64)
 
     def _op(self, slot: int, value: int, op) -> int:
-        MPI = self.MPI
         self._one[0] = value
-        self.win.Lock(0, MPI.LOCK_SHARED)
         self.win.Fetch_and_op(self._one, self._res, 0, slot, op)
-        self.win.Unlock(0)
+        self.win.Flush(0)
         return int(self._res[0])
 
     def take(self) -> int | None:
@@ -169,6 +175,7 @@ class _WindowQueue:
         """Collective: free the window (after every rank's last access)."""
         self.comm.Barrier()
         self._final = self.counters()
+        self.win.Unlock_all()
         self.comm.Barrier()
         self.win.Free()
         self.win = None
@@ -209,25 +216,39 @@ def prepare(spec: JobSpec, run_dir: Path) -> None:
 
 
 def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False) -> list[Task]:
-    """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first."""
+    """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first.
+
+    A checkpoint left beside a finished task (a kill between the two renames) is removed.
+    """
     keep = []
     for t in tasks:
         st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
         if st == "done" or (st == "failed" and not retry_failed):
+            h5io.remove_checkpoint(h5io.checkpoint_path(run_dir, t.task_id))
             continue
         keep.append(t)
     return order_tasks(keep)
 
 
-def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bool) -> dict[str, int]:
-    """Merge the status rows into summary.json/csv; counts of done/failed/pending."""
-    rows = h5io.read_rows(run_dir)
+def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bool,
+                  rows: dict[str, dict[str, Any]] | None = None) -> dict[str, int]:
+    """Merge the status rows into summary.json/csv; counts of done/failed/pending.
+
+    ``final``: take each status from the task files (authoritative) rather than the rows.
+    """
+    rows = h5io.read_rows(run_dir) if rows is None else rows
     out, counts = [], {"done": 0, "failed": 0, "pending": 0, "interrupted": 0}
     for t in tasks:
         row = rows.get(t.task_id)
         st = row["status"] if row else None
         if final:
             st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
+            if st in ("done", "failed") and (row is None or row.get("status") != st):
+                # killed between the task file and its row: rebuild the row from the file
+                from .simulate import row_from_file
+
+                row = row_from_file(t, h5io.task_path(run_dir, t.task_id))
+                h5io.write_row(run_dir, row)
         if st not in ("done", "failed"):
             ck = h5io.checkpoint_path(run_dir, t.task_id)
             st = "interrupted" if ck.exists() or ck.with_name(ck.name + ".prev").exists() else "pending"
@@ -264,6 +285,8 @@ class _Progress:
         now = time.perf_counter()
         if not force and done == self.last_done and (not self.tty or now - self.last_t < 1.0):
             return
+        if force and not self.tty and done == self.last_done and not note:
+            return  # the last line already said it
         self.last_done, self.last_t = done, now
         el = now - self.t0
         rate = cells / el if el > 0 else 0.0
@@ -391,25 +414,42 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
                      enabled=progress and rank == 0)
     rate = {"cells_per_s": jobspec.DEFAULT_RATE / 4}
     last_summary = [time.perf_counter()]
-    shown: set[str] = set()
 
-    def show_finished(force=False):
-        if rank != 0 or not progress:
+    rows_cache: dict[str, dict[str, Any]] = {}
+    pending_set = set(pending)
+
+    def new_rows() -> list[dict[str, Any]]:
+        """Rows of tasks finished since the last call (only new status files are read)."""
+        fresh = []
+        for name in sorted(os.listdir(run_dir / "status")):
+            tid = name[:-5]
+            if not name.endswith(".json") or tid in rows_cache:
+                continue
+            try:
+                row = h5io.read_row(run_dir, tid)
+            except (OSError, ValueError):
+                continue
+            if row.get("status") in ("done", "failed"):
+                rows_cache[tid] = row
+                fresh.append(row)
+        return fresh
+
+    def show_finished(force=False, line=True):
+        if rank != 0:
             return
         done, cells = queue.counters()
-        if done != prog.last_done:
-            for tid, row in sorted(h5io.read_rows(run_dir).items()):
-                if tid in shown or tid not in pending:
-                    continue
-                if row.get("status") in ("done", "failed"):
-                    shown.add(tid)
+        if done != prog.last_done or force:
+            for row in new_rows():
+                if progress and row["task_id"] in pending_set:
                     extra = f" {row['reason']}" if row.get("reason") else ""
-                    print(f"  {row['status']:6s} {tid} (rank {row.get('rank', '?')}, "
+                    print(("\r\033[K" if prog.tty else "") +  # clear the progress line first
+                          f"  {row['status']:6s} {row['task_id']} (rank {row.get('rank', '?')}, "
                           f"{row.get('wall_time_s', 0):.1f} s){extra}", file=sys.stderr, flush=True)
-        prog.show(done, cells, force=force)
+        if line:
+            prog.show(done, cells, force=force)
         if time.perf_counter() - last_summary[0] > 30.0:
             last_summary[0] = time.perf_counter()
-            build_summary(spec, tasks, run_dir, final=False)
+            build_summary(spec, tasks, run_dir, final=False, rows=rows_cache)
 
     def make_between(n_cells: int):
         state = {"t": time.perf_counter(), "acc": 0}
@@ -485,9 +525,13 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     if rank == 0:
         any_int = any(g["interrupted"] for g in gathered)
         counts = build_summary(spec, tasks, run_dir, final=True)
-        show_finished(force=False)
-        prog.show(*queue_counters_final(gathered), force=True,
-                  note=" (interrupted; rerun the same command to resume)" if any_int else "")
+        show_finished(force=True, line=False)
+        if queue_list:
+            prog.show(*queue_counters_final(gathered), force=True,
+                      note=" (interrupted; rerun the same command to resume)" if any_int else "")
+        elif progress:
+            print(f"nothing to do: all {len(tasks)} tasks of {run_dir} are finished "
+                  f"({counts['done']} done, {counts['failed']} failed)", file=sys.stderr)
         sig = max((g["signal"] for g in gathered), default=0)
         status = "interrupted" if any_int or counts["pending"] or counts["interrupted"] else (
             "failed" if counts["failed"] else "complete")

@@ -26,7 +26,7 @@ import numpy as np
 from . import h5io
 from .jobspec import Task
 
-__all__ = ["run_task", "Outcome", "warmup", "task_attrs", "headline", "library_versions"]
+__all__ = ["run_task", "Outcome", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
 
 
 class NonFiniteState(FloatingPointError):
@@ -206,7 +206,8 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
             if stop and end < total:
                 wall = wall_before + time.perf_counter() - t_start
                 return Outcome(task.task_id, "interrupted", "stop requested", wall, done_now)
-    except Exception as err:  # noqa: BLE001 - any engine failure fails this task only
+    except (RuntimeError, ArithmeticError, ValueError) as err:  # the engine's failures (and
+        # NonFiniteState) fail this task only; anything else is a bug and stops the run
         wall = wall_before + time.perf_counter() - t_start
         attrs = task_attrs(task)
         attrs.update(library_versions())
@@ -240,17 +241,25 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
 def _timing(task: Task, wall: float, tissue, status: str, reason: str) -> dict[str, Any]:
     counters = dict(getattr(tissue, "counters", {}) or {}) if tissue is not None else {}
     steps = int(tissue.step) if tissue is not None else 0
-    return {"wall_time_s": float(wall),
-            "cell_steps_per_s": float(task.n_cells * steps / wall) if wall > 0 else 0.0,
-            "flips": int(counters.get("flips", 0)), "substeps": int(counters.get("substeps", 0)),
-            "rebuilds": int(counters.get("rebuilds", 0)), "status": status, "reason": reason}
+    out = {"wall_time_s": float(wall),
+           "cell_steps_per_s": float(task.n_cells * steps / wall) if wall > 0 else 0.0,
+           "status": status, "reason": reason}
+    for k in ("flips", "substeps", "rebuilds", *counters):  # every engine counter, cumulative
+        out[k] = int(counters.get(k, 0))
+    return out
+
+
+def row_from_file(task: Task, path: str | Path) -> dict[str, Any]:
+    """The summary row of a finished task, rebuilt from its task file."""
+    data = h5io.read_task(path)
+    return _row(task, data["attrs"], data["series"], rank=-1)
 
 
 def _row(task: Task, attrs: dict[str, Any], series, rank: int) -> dict[str, Any]:
     row = {"task_id": task.task_id, "status": attrs["status"], "n_cells": task.n_cells,
            **{k: float(v) for k, v in task.params.items()}, "replica": task.replica,
            "wall_time_s": attrs["wall_time_s"], "cell_steps_per_s": attrs["cell_steps_per_s"],
-           "rank": rank, "reason": attrs["reason"], "cost": task.cost}
+           "rank": rank, "reason": attrs.get("reason", ""), "cost": task.cost}
     row.update(headline(series, task.n_cells))
     return row
 
@@ -267,8 +276,8 @@ def _record_state_frame(tissue, acc: dict[str, np.ndarray], task: Task, prod_ste
 def _collect(rec: dict[str, np.ndarray], acc: dict[str, np.ndarray], task: Task, eq: int) -> None:
     if task.series:
         _append(acc, "series_step", np.asarray(rec["series_step"], np.int64) - eq)
-        for s in task.series:
-            _append(acc, f"series_{s}", rec[s])
+        for s in task.series:  # absent when no sample fell in this call
+            _append(acc, f"series_{s}", rec.get(s, np.zeros(0, np.float64)))
     fstep = rec.get("frame_step")
     if task.frame_fields and fstep is not None and len(fstep):
         _append(acc, "frame_step", np.asarray(fstep, np.int64) - eq)

@@ -50,6 +50,28 @@ def test_ranges_and_scalars():
     assert "N0_p000_J000_D001_r000" in ids  # a swept extra axis gets its own tag
 
 
+def test_grouped_tables_equal_flat():
+    import tomllib
+
+    grouped = tomllib.loads("""
+[model]
+p0 = {start = 3.6, stop = 4.0, num = 3}
+J = [0.0, 2.0]
+[system]
+n_cells = [16, 36]
+replicas = 2
+[run]
+seed = 7
+production_steps = 100
+series_every = 10
+output = "out"
+""")
+    assert jobspec.parse(grouped) == spec_of(BASE)
+    grouped["run"]["sead"] = 1
+    with pytest.raises(JobSpecError, match="run.sead: unknown key; did you mean 'seed'"):
+        jobspec.parse(grouped)
+
+
 def test_seeds_depend_only_on_grid_indices():
     a = jobspec.expand(spec_of(BASE))
     b = list(reversed(jobspec.expand(spec_of(BASE))))
@@ -115,6 +137,7 @@ BAD = [
     ("bad range table", GOOD.replace("num = 3", "nmu = 3"), "p0.nmu: unknown key; did you mean 'num'?"),
     ("missing p0", GOOD.replace("p0 = {start = 3.6, stop = 4.0, num = 3}", ""), "p0: required"),
     ("not toml", "p0 = [3.8,\n", "job: not valid TOML"),
+    ("negative seed", GOOD.replace("seed = 7", "seed = -7"), "seed: must be an integer >= 0"),
     ("unknown frames key", GOOD + "[frames]\nevry = 10\n", "frames.evry: unknown key; did you mean 'every'?"),
 ]
 
@@ -174,8 +197,9 @@ def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-def test_demo_and_tiny_jobs_are_valid():
+def test_shipped_jobs_are_valid():
     root = Path(__file__).resolve().parents[2] / "jobs"
-    for name in ("demo.toml", "test_tiny.toml"):
-        spec = jobspec.load(root / name)
-        assert jobspec.expand(spec)
+    files = sorted(root.rglob("*.toml"))
+    assert root / "demo.toml" in files and root / "test_tiny.toml" in files
+    for f in files:
+        assert jobspec.expand(jobspec.load(f)), f

@@ -40,26 +40,28 @@ def test_each_observable_stores_only_what_it_needs(tmp_path, obs):
             assert data["series"] is None
 
 
-def _run(task, run_dir, stop_after=None):
+def _run(task, run_dir, stop_after=None, seed=0):
     seen = {"cells": 0}
+    sizes = np.random.default_rng(seed)  # chunks of 1..9 steps: some hold no series sample
 
     def between(cells):
         seen["cells"] += cells
         return stop_after is not None and seen["cells"] >= stop_after
 
-    return simulate.run_task(task, run_dir, spec_hash="h", between=between, chunk_steps=lambda: 7)
+    return simulate.run_task(task, run_dir, spec_hash="h", between=between,
+                             chunk_steps=lambda: int(sizes.integers(1, 10)))
 
 
 def test_halves_equal_unbroken_run(tmp_path):
-    spec = tiny(["phi", "q", "energy", "speed", "msd", "msd_theta"], tmp_path,
+    spec = tiny(["phi", "q", "energy", "speed", "msd", "msd_theta"], tmp_path, series_every=6,
                 frames={"every": 10, "max_lag": 40, "per_decade": 3})
     task = jobspec.expand(spec)[0]
-    full = _run(task, tmp_path / "a")
+    full = simulate.run_task(task, tmp_path / "a", spec_hash="h")  # one call per segment
     assert full.status == "done"
-    half = _run(task, tmp_path / "b", stop_after=task.cost // 2)
+    half = _run(task, tmp_path / "b", stop_after=task.cost // 2, seed=1)
     assert half.status == "interrupted"
     assert h5io.load_checkpoint(h5io.checkpoint_path(tmp_path / "b", task.task_id)) is not None
-    again = _run(task, tmp_path / "b")
+    again = _run(task, tmp_path / "b", seed=2)
     assert again.status == "done" and 0 < again.cell_steps < task.cost
     A = h5io.read_task(h5io.task_path(tmp_path / "a", task.task_id))
     B = h5io.read_task(h5io.task_path(tmp_path / "b", task.task_id))
@@ -68,7 +70,8 @@ def test_halves_equal_unbroken_run(tmp_path):
         for k in A[g]:
             assert np.array_equal(A[g][k], B[g][k]), (g, k)
     assert A["frames"]["step"][0] == 0 and A["frames"]["step"][-1] == task.production_steps
-    assert A["series"]["step"][0] == 0 and A["series"]["step"].dtype == np.int64
+    st = A["series"]["step"]  # production steps whose absolute step is a multiple of 6
+    assert st.dtype == np.int64 and st[0] == 4 and np.all((st + 20) % 6 == 0) and st[-1] < 60
     assert not h5io.checkpoint_path(tmp_path / "b", task.task_id).exists()
 
 
@@ -115,3 +118,36 @@ def test_task_file_attrs(tmp_path):
     assert a["box_size"] == 4.0 and a["status"] == "done"
     row = h5io.read_summary(res["run_dir"])["tasks"][0]
     assert row["mean_phi"] is not None and row["mean_q"] is not None
+
+
+def test_status_command_and_resume_is_noop(tmp_path, capsys):
+    from spvmpi import cli
+
+    spec = tiny(["phi", "q"], tmp_path, J=[0.0, 0.5])
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "complete" and res["n_run"] == 2
+    assert cli.main(["status", res["run_dir"]]) == 0
+    out = capsys.readouterr().out
+    assert "2 tasks: 2 done, 0 failed, 0 interrupted, 0 pending" in out and "N0_p000_J001_r000" in out
+    files = sorted((tmp_path / "run" / "tasks").glob("*.h5"))
+    stamp = [(f.stat().st_mtime_ns, f.read_bytes()) for f in files]
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0 and [(f.stat().st_mtime_ns, f.read_bytes()) for f in files] == stamp
+    assert cli.main(["status", str(tmp_path / "nowhere")]) == 2
+
+
+def test_kill_between_task_file_and_row_is_repaired(tmp_path):
+    spec = tiny(["phi", "q"], tmp_path, J=[0.0, 0.5])
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    run_dir = tmp_path / "run"
+    t = jobspec.expand(spec)[1]
+    row = h5io.read_rows(run_dir)[t.task_id]
+    (run_dir / "status" / f"{t.task_id}.json").unlink()  # as if killed before the row
+    ck = h5io.checkpoint_path(run_dir, t.task_id)
+    ck.parent.mkdir(exist_ok=True)
+    ck.write_bytes(b"stale")  # ... and before the checkpoint was removed
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0 and again["counts"]["done"] == 2 and not ck.exists()
+    rebuilt = h5io.read_rows(run_dir)[t.task_id]
+    assert rebuilt["mean_phi"] == row["mean_phi"] and rebuilt["status"] == "done"
+    assert res["status"] == "complete"
