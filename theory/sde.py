@@ -1,0 +1,199 @@
+"""Euler-Maruyama integrators of the reduced stochastic models, many independent particles.
+
+Models (units: length sqrt(A0), time 1/(mu K_A A0)); each step uses the explicit Euler scheme that
+theory.euler analyses exactly, with the rotational increment sqrt(2 Dr dt) xi:
+* tethered ABP (mu_k = 0: free ABP):  dr = (v0 n - mu_k dr) dt   (theory.abp, theory.tethered);
+* linearised flocking solid:  dy = (v0 theta - mu_k y) dt,
+  dtheta = [-J (theta - ydot/vbar)] dt + sqrt(2 Dr dt) xi, ydot of the same step (theory.flocking);
+* nonlinear tethered aligning particle in a cage translating at vbar along x: the cell velocity is
+  v = v0 n - mu_k dr, the displacement from the moving cage obeys d(dr) = (v - vbar e_x) dt and
+  dtheta = -J sin(theta - phi) dt + sqrt(2 Dr dt) xi with phi = arg(v) of the same step. Its
+  small-noise linearisation about theta = 0 is the linearised flocking model (dr_y = y).
+
+Every run returns per-particle statistics so that standard errors come from independent
+particles: time averages over the production window (each particle's average is one independent
+sample) and displacements from the production start at chosen lag steps (one time origin per
+particle). Seeds are explicit; numba draws from the numpy Generator passed in, so runs reproduce.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numba
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """Per-particle output of one integration.
+
+    lag_steps: (n_lag,) steps after the production start at which displacements were taken.
+    sq_disp: (n_lag, N) squared displacement from the production start (2D: |dr|^2; flocking: y^2).
+    sq_pos: (n_lag, N) squared distance from the tether point at those steps (transients).
+    mean_sq: dict name -> (N,) per-particle time average over the production steps.
+    dt: time step.
+    """
+
+    lag_steps: np.ndarray
+    sq_disp: np.ndarray
+    sq_pos: np.ndarray
+    mean_sq: dict
+    dt: float
+
+    @staticmethod
+    def mean_se(samples: np.ndarray) -> tuple[float, float]:
+        """Mean over particles and its standard error (particles independent)."""
+        samples = np.asarray(samples, dtype=float)
+        return float(samples.mean()), float(samples.std(ddof=1) / np.sqrt(samples.size))
+
+    def msd(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mean squared displacement at each lag and its standard error."""
+        m = self.sq_disp.mean(axis=1)
+        se = self.sq_disp.std(axis=1, ddof=1) / np.sqrt(self.sq_disp.shape[1])
+        return m, se
+
+    def msd_from_start_point(self) -> tuple[np.ndarray, np.ndarray]:
+        m = self.sq_pos.mean(axis=1)
+        se = self.sq_pos.std(axis=1, ddof=1) / np.sqrt(self.sq_pos.shape[1])
+        return m, se
+
+
+@numba.njit(cache=True)
+def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether, rng):
+    sq_disp = np.zeros((lags.size, n))
+    sq_pos = np.zeros((lags.size, n))
+    r2 = np.zeros(n)
+    v2 = np.zeros(n)
+    amp = np.sqrt(2.0 * Dr * dt)
+    for i in range(n):
+        th = 2.0 * np.pi * rng.random()
+        x = 0.0
+        y = 0.0
+        if not start_at_tether:
+            # start from the cage position the free orientation would sustain, then burn in
+            x = v0 * np.cos(th) / (mu_k + Dr)
+            y = v0 * np.sin(th) / (mu_k + Dr)
+        for s in range(n_burn):
+            vx = v0 * np.cos(th) - mu_k * x
+            vy = v0 * np.sin(th) - mu_k * y
+            x += dt * vx
+            y += dt * vy
+            th += amp * rng.standard_normal()
+        x0 = x
+        y0 = y
+        j = 0
+        for s in range(n_prod + 1):
+            while j < lags.size and lags[j] == s:
+                sq_disp[j, i] = (x - x0) ** 2 + (y - y0) ** 2
+                sq_pos[j, i] = x * x + y * y
+                j += 1
+            if s == n_prod:
+                break
+            vx = v0 * np.cos(th) - mu_k * x
+            vy = v0 * np.sin(th) - mu_k * y
+            r2[i] += x * x + y * y
+            v2[i] += vx * vx + vy * vy
+            x += dt * vx
+            y += dt * vy
+            th += amp * rng.standard_normal()
+        r2[i] /= n_prod
+        v2[i] /= n_prod
+    return sq_disp, sq_pos, r2, v2
+
+
+def tethered(n_particles: int, v0: float, Dr: float, mu_k: float, dt: float, n_burn: int,
+             n_prod: int, lag_steps, seed: int, start_at_tether: bool = False) -> Run:
+    """Tethered ABP (mu_k = 0: free ABP). start_at_tether=True and n_burn=0 gives the transient
+    from dr(0) = 0 with uniformly random theta(0). mean_sq has "r2" (|dr|^2) and "v2" (|v|^2)."""
+    lags = np.asarray(lag_steps, dtype=np.int64)
+    rng = np.random.default_rng(seed)
+    sq_disp, sq_pos, r2, v2 = _tethered_kernel(int(n_particles), float(v0), float(Dr),
+                                                float(mu_k), float(dt), int(n_burn), int(n_prod),
+                                                lags, bool(start_at_tether), rng)
+    return Run(lags, sq_disp, sq_pos, {"r2": r2, "v2": v2}, float(dt))
+
+
+@numba.njit(cache=True)
+def _flocking_linear_kernel(n, v0, Dr, mu_k, J, vbar, dt, n_burn, n_prod, lags, rng):
+    sq_disp = np.zeros((lags.size, n))
+    sq_pos = np.zeros((lags.size, n))
+    y2 = np.zeros(n)
+    th2 = np.zeros(n)
+    amp = np.sqrt(2.0 * Dr * dt)
+    for i in range(n):
+        y = 0.0
+        th = 0.0
+        for s in range(n_burn):
+            ydot = v0 * th - mu_k * y
+            thdot = -J * (th - ydot / vbar)
+            y += dt * ydot
+            th += dt * thdot + amp * rng.standard_normal()
+        y0 = y
+        j = 0
+        for s in range(n_prod + 1):
+            while j < lags.size and lags[j] == s:
+                sq_disp[j, i] = (y - y0) ** 2
+                sq_pos[j, i] = y * y
+                j += 1
+            if s == n_prod:
+                break
+            y2[i] += y * y
+            th2[i] += th * th
+            ydot = v0 * th - mu_k * y
+            thdot = -J * (th - ydot / vbar)
+            y += dt * ydot
+            th += dt * thdot + amp * rng.standard_normal()
+        y2[i] /= n_prod
+        th2[i] /= n_prod
+    return sq_disp, sq_pos, y2, th2
+
+
+def flocking_linear(n_particles: int, v0: float, Dr: float, mu_k: float, J: float, vbar: float,
+                    dt: float, n_burn: int, n_prod: int, lag_steps, seed: int) -> Run:
+    """Linearised transverse flocking-solid model; mean_sq has "y2" and "theta2"."""
+    lags = np.asarray(lag_steps, dtype=np.int64)
+    rng = np.random.default_rng(seed)
+    sq_disp, sq_pos, y2, th2 = _flocking_linear_kernel(
+        int(n_particles), float(v0), float(Dr), float(mu_k), float(J), float(vbar), float(dt),
+        int(n_burn), int(n_prod), lags, rng)
+    return Run(lags, sq_disp, sq_pos, {"y2": y2, "theta2": th2}, float(dt))
+
+
+@numba.njit(cache=True)
+def _aligning_kernel(n, v0, Dr, mu_k, J, vbar, dt, n_burn, n_prod, rng):
+    y2 = np.zeros(n)
+    th2 = np.zeros(n)
+    cos_th = np.zeros(n)
+    amp = np.sqrt(2.0 * Dr * dt)
+    for i in range(n):
+        x = (v0 - vbar) / mu_k
+        y = 0.0
+        th = 0.0
+        for s in range(n_burn + n_prod):
+            vx = v0 * np.cos(th) - mu_k * x
+            vy = v0 * np.sin(th) - mu_k * y
+            phi = np.arctan2(vy, vx)
+            x += dt * (vx - vbar)
+            y += dt * vy
+            dth = th - phi
+            th += -J * np.sin(dth) * dt + amp * rng.standard_normal()
+            if s >= n_burn:
+                # report theta relative to the flock direction, wrapped to (-pi, pi]
+                w = np.arctan2(np.sin(th), np.cos(th))
+                y2[i] += y * y
+                th2[i] += w * w
+                cos_th[i] += np.cos(th)
+        y2[i] /= n_prod
+        th2[i] /= n_prod
+        cos_th[i] /= n_prod
+    return y2, th2, cos_th
+
+
+def aligning_nonlinear(n_particles: int, v0: float, Dr: float, mu_k: float, J: float,
+                       vbar: float, dt: float, n_burn: int, n_prod: int, seed: int) -> dict:
+    """Nonlinear tethered aligning particle in a cage moving at vbar e_x. Returns per-particle
+    time averages "y2", "theta2" (theta wrapped to (-pi, pi]) and "cos" (<cos theta>)."""
+    rng = np.random.default_rng(seed)
+    y2, th2, c = _aligning_kernel(int(n_particles), float(v0), float(Dr), float(mu_k), float(J),
+                                  float(vbar), float(dt), int(n_burn), int(n_prod), rng)
+    return {"y2": y2, "theta2": th2, "cos": c}

@@ -1,0 +1,50 @@
+"""Effective temperatures of the reduced models (main text, "Flocking promotes solidification").
+
+The paper maps fluctuations onto a temperature by comparison with passive Brownian particles.
+The mapping needs a convention, kept explicit here as the symbol d (theory.symbols.d):
+* diffusion: a free passive particle has MSD(t) -> 2 d mu k_B T t, so k_B T = lim MSD/(2 d mu t);
+* a passive particle in a harmonic cage of stiffness k has k <dr^2> = d k_B T.
+d = 2 is equipartition in two dimensions; the paper's printed forms correspond to d = 1 (it quotes
+<dr^2>_th = k_B T/k for the tethered Brownian particle), which the verdicts demonstrate.
+Variances are the stationary <dr^2> (equal to the long-time MSD measured from the tether point),
+not the plateau of the MSD between two stationary times, which is twice as large.
+Units: energy K_A A0^2 (k_B T in units where mu K_A A0 is the inverse time).
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from theory import abp, flocking, tethered
+from theory import symbols as S
+from theory.calculus import long_time_limit
+
+
+def from_diffusion(msd: sp.Expr) -> sp.Expr:
+    """k_B T = lim_{t->oo} MSD(t) / (2 d mu t)."""
+    return sp.factor(long_time_limit(sp.diff(msd, S.t), S.t) / (2 * S.d * S.mu))
+
+
+def from_cage(variance: sp.Expr) -> sp.Expr:
+    """k_B T = k <dr^2> / d."""
+    return sp.factor(S.k * variance / S.d)
+
+
+def gas() -> sp.Expr:
+    """k_B T_eff^g of the free ABP: v0^2/(2 d mu Dr) ... from its diffusivity."""
+    return from_diffusion(abp.msd())
+
+
+def solid() -> sp.Expr:
+    """k_B T_eff^s of the J = 0 tethered ABP from its stationary variance."""
+    return from_cage(tethered.variance())
+
+
+def flock() -> sp.Expr:
+    """k_B T_eff^f of a flocking solid cell from its transverse stationary variance (the
+    longitudinal fluctuation is not driven at linear order, SI eq. (eq:x)), general vbar."""
+    return from_cage(flocking.y2_stationary())
+
+
+def flock_deep() -> sp.Expr:
+    """T_eff^f deep in the flock, vbar -> v0 (the paper's approximation)."""
+    return sp.factor(flock().subs(S.vbar, S.v0))
