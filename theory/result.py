@@ -230,10 +230,17 @@ class Result:
     def _lambdified(self) -> Callable:
         return sp.lambdify(self.arguments, self.expr, modules="numpy")
 
-    def numeric(self, **values):
+    @functools.cached_property
+    def _lambdified_complex(self) -> Callable:
+        import numpy as np
+        return sp.lambdify(self.arguments, self.expr,
+                           modules=[{"sqrt": np.emath.sqrt}, "numpy"])
+
+    def numeric(self, complex_values: bool = False, **values):
         """Evaluate with numpy (arrays broadcast). Keyword names are those of `argument_names`
         (v0, Dr, mu, k, J, vbar, t, d, kappa, p0, p0_star, dt, tau_cage, a, n); missing ones fall
-        back to `defaults`."""
+        back to `defaults`. complex_values=True evaluates square roots of negative numbers as
+        complex (e.g. underdamped roots) and returns the real part."""
         unknown = set(values) - set(self.argument_names)
         if unknown:
             raise TypeError(f"{self.name}: unknown arguments {sorted(unknown)}")
@@ -245,6 +252,9 @@ class Result:
                 args.append(self.defaults[sym])
             else:
                 raise TypeError(f"{self.name}: missing value for {name!r}")
+        if complex_values:
+            import numpy as np
+            return np.real(self._lambdified_complex(*args))
         return self._lambdified(*args)
 
     def latex(self) -> str:

@@ -30,6 +30,7 @@ class Run:
     lag_steps: (n_lag,) steps after the production start at which displacements were taken.
     sq_disp: (n_lag, N) squared displacement from the production start (2D: |dr|^2; flocking: y^2).
     sq_pos: (n_lag, N) squared distance from the tether point at those steps (transients).
+    cos_dtheta: (n_lag, N) cos(theta(lag) - theta(start)) (tethered/free ABP only, else None).
     mean_sq: dict name -> (N,) per-particle time average over the production steps.
     dt: time step.
     """
@@ -39,6 +40,7 @@ class Run:
     sq_pos: np.ndarray
     mean_sq: dict
     dt: float
+    cos_dtheta: np.ndarray | None = None
 
     @staticmethod
     def mean_se(samples: np.ndarray) -> tuple[float, float]:
@@ -53,15 +55,22 @@ class Run:
         return m, se
 
     def msd_from_start_point(self) -> tuple[np.ndarray, np.ndarray]:
-        m = self.sq_pos.mean(axis=1)
-        se = self.sq_pos.std(axis=1, ddof=1) / np.sqrt(self.sq_pos.shape[1])
-        return m, se
+        """Mean squared distance from the tether point at each lag and its standard error."""
+        return self._mean_se_rows(self.sq_pos)
+
+    def polarity_correlation(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._mean_se_rows(self.cos_dtheta)
+
+    @staticmethod
+    def _mean_se_rows(a):
+        return a.mean(axis=1), a.std(axis=1, ddof=1) / np.sqrt(a.shape[1])
 
 
 @numba.njit(cache=True)
 def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether, rng):
     sq_disp = np.zeros((lags.size, n))
     sq_pos = np.zeros((lags.size, n))
+    cos_dth = np.zeros((lags.size, n))
     r2 = np.zeros(n)
     v2 = np.zeros(n)
     amp = np.sqrt(2.0 * Dr * dt)
@@ -81,11 +90,13 @@ def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether,
             th += amp * rng.standard_normal()
         x0 = x
         y0 = y
+        th0 = th
         j = 0
         for s in range(n_prod + 1):
             while j < lags.size and lags[j] == s:
                 sq_disp[j, i] = (x - x0) ** 2 + (y - y0) ** 2
                 sq_pos[j, i] = x * x + y * y
+                cos_dth[j, i] = np.cos(th - th0)
                 j += 1
             if s == n_prod:
                 break
@@ -98,7 +109,7 @@ def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether,
             th += amp * rng.standard_normal()
         r2[i] /= n_prod
         v2[i] /= n_prod
-    return sq_disp, sq_pos, r2, v2
+    return sq_disp, sq_pos, cos_dth, r2, v2
 
 
 def tethered(n_particles: int, v0: float, Dr: float, mu_k: float, dt: float, n_burn: int,
@@ -107,10 +118,10 @@ def tethered(n_particles: int, v0: float, Dr: float, mu_k: float, dt: float, n_b
     from dr(0) = 0 with uniformly random theta(0). mean_sq has "r2" (|dr|^2) and "v2" (|v|^2)."""
     lags = np.asarray(lag_steps, dtype=np.int64)
     rng = np.random.default_rng(seed)
-    sq_disp, sq_pos, r2, v2 = _tethered_kernel(int(n_particles), float(v0), float(Dr),
+    sq_disp, sq_pos, cos_dth, r2, v2 = _tethered_kernel(int(n_particles), float(v0), float(Dr),
                                                 float(mu_k), float(dt), int(n_burn), int(n_prod),
                                                 lags, bool(start_at_tether), rng)
-    return Run(lags, sq_disp, sq_pos, {"r2": r2, "v2": v2}, float(dt))
+    return Run(lags, sq_disp, sq_pos, {"r2": r2, "v2": v2}, float(dt), cos_dth)
 
 
 @numba.njit(cache=True)
@@ -170,19 +181,22 @@ def _aligning_kernel(n, v0, Dr, mu_k, J, vbar, dt, n_burn, n_prod, rng):
         y = 0.0
         th = 0.0
         for s in range(n_burn + n_prod):
-            vx = v0 * np.cos(th) - mu_k * x
-            vy = v0 * np.sin(th) - mu_k * y
-            phi = np.arctan2(vy, vx)
+            c = np.cos(th)
+            sn = np.sin(th)
+            vx = v0 * c - mu_k * x
+            vy = v0 * sn - mu_k * y
+            speed = np.sqrt(vx * vx + vy * vy)
+            # sin(theta - phi) with phi = arg(v)
+            sin_d = (sn * vx - c * vy) / speed if speed > 0.0 else 0.0
             x += dt * (vx - vbar)
             y += dt * vy
-            dth = th - phi
-            th += -J * np.sin(dth) * dt + amp * rng.standard_normal()
+            th += -J * sin_d * dt + amp * rng.standard_normal()
             if s >= n_burn:
-                # report theta relative to the flock direction, wrapped to (-pi, pi]
-                w = np.arctan2(np.sin(th), np.cos(th))
+                # theta relative to the flock direction, wrapped to (-pi, pi]
+                w = th - 2.0 * np.pi * np.floor((th + np.pi) / (2.0 * np.pi))
                 y2[i] += y * y
                 th2[i] += w * w
-                cos_th[i] += np.cos(th)
+                cos_th[i] += c
         y2[i] /= n_prod
         th2[i] /= n_prod
         cos_th[i] /= n_prod
