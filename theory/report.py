@@ -146,7 +146,7 @@ def write_report(summary_rows, out_dir, **params) -> dict:
     # ---- table: theory vs simulation --------------------------------------------------------
     lines += ["## Theory against simulation", "",
               "z = (measured - theory)/(combined standard error); theory uses the fitted k.", "",
-              "| observable | p0 | J | measured | theory | z |", "| --- | --- | --- | --- | --- | --- |"]
+              "| observable | at | measured | theory | z |", "| --- | --- | --- | --- | --- |"]
     pcJ = results.get("transitions.pc_flocking")
     JcR = results.get("transitions.Jc")
     if k_best is not None:
@@ -154,7 +154,7 @@ def write_report(summary_rows, out_dir, **params) -> dict:
             pred = float(pcJ.numeric(J=r["J"], k=k_best, **_kw(pcJ, model)))
             z = compare.deviation(r["p0"], r["p0_err"], pred)
             tag = "" if r["J"] >= J_min else " (J < J_min: outside J >> Dr)"
-            lines.append(f"| p_c{tag} | {_fmt(r['p0'], r['p0_err'])} | {r['J']:g} | "
+            lines.append(f"| p_c{tag} | J = {r['J']:.3g} | "
                          f"{_fmt(r['p0'], r['p0_err'])} | {pred:.3g} | {z:+.1f} |")
             if abs(z) > 3 and r["J"] >= J_min:
                 disagreements.append(f"p_c at J={r['J']:g}: measured {r['p0']:.3g}, theory "
@@ -162,7 +162,7 @@ def write_report(summary_rows, out_dir, **params) -> dict:
         for r in jc:
             pred = float(JcR.numeric(p0=r["p0"], k=k_best, **_kw(JcR, model)))
             z = compare.deviation(r["J"], r["J_err"], pred)
-            lines.append(f"| J_c | {r['p0']:g} | {_fmt(r['J'], r['J_err'])} | "
+            lines.append(f"| J_c | p0 = {r['p0']:.3g} | "
                          f"{_fmt(r['J'], r['J_err'])} | {pred:.3g} | {z:+.1f} |")
             if abs(z) > 3 and r["J"] >= J_min:
                 disagreements.append(f"J_c at p0={r['p0']:g}: measured {r['J']:.3g}, theory "
@@ -179,10 +179,10 @@ def write_report(summary_rows, out_dir, **params) -> dict:
             pred, z = float(d_["predicted"]), float(d_["z"])
             label = "J_flock (1/tau*_cage + Dr)"
         else:
-            lines.append(f"| J_flock | {r['p0']:g} | {_fmt(r['J'], r['J_err'])} | "
+            lines.append(f"| J_flock | p0 = {r['p0']:.3g} | "
                          f"{_fmt(r['J'], r['J_err'])} | needs tau_cage | — |")
             continue
-        lines.append(f"| {label} | {r['p0']:g} | {_fmt(r['J'], r['J_err'])} | "
+        lines.append(f"| {label} | p0 = {r['p0']:.3g} | "
                      f"{_fmt(r['J'], r['J_err'])} | {_fmt(pred)} | "
                      f"{'—' if not math.isfinite(z) else f'{z:+.1f}'} |")
         if math.isfinite(z) and abs(z) > 3:
@@ -200,14 +200,20 @@ def write_report(summary_rows, out_dir, **params) -> dict:
         lines += ["## Validity of the flocking-solid theory at the fitted k", "",
                   "| J | <theta^2> (linear, vbar = v0) | reduction parameter 4J/(mu k) |",
                   "| --- | --- | --- |"]
+        bad = []
         for Jv in sorted({r["J"] for r in pc + jc if r["J"] >= J_min}):
             t2 = float(th2.numeric(J=Jv, k=k_best, **_kw(th2, model)))
             rp = float(red.numeric(J=Jv, k=k_best, vbar=p["v0"], **_kw(red, model)))
-            lines.append(f"| {Jv:g} | {t2:.3g} | {rp:.3g} |")
+            lines.append(f"| {Jv:.3g} | {t2:.3g} | {rp:.3g} |")
             if t2 > 0.3:
-                disagreements.append(
-                    f"At J={Jv:g} the linearisation behind T_eff^f is not controlled: "
-                    f"<theta^2> = {t2:.2f} is not << 1 with the fitted k.")
+                bad.append((Jv, t2))
+        if bad:
+            disagreements.append(
+                f"The linearisation behind T_eff^f, p_c(J) and J_c is not controlled at the "
+                f"fitted k for J = {bad[0][0]:.3g} ... {bad[-1][0]:.3g}: <theta^2> = "
+                f"Dr/J + Dr/(mu k) = {bad[-1][1]:.2f} ... {bad[0][1]:.2f} is not << 1 "
+                f"(it cannot drop below Dr/(mu k) = {p['Dr'] / (p['mu'] * k_best):.2f}); an "
+                "agreement of the lines with the data is then a fit, not a controlled prediction.")
         lines.append("")
 
     # ---- figures ----------------------------------------------------------------------------
