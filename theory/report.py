@@ -151,6 +151,8 @@ def write_report(summary_rows, out_dir, **params) -> dict:
     JcR = results.get("transitions.Jc")
     if k_best is not None:
         for r in pc:
+            if r["J"] <= 0:  # p_c(v0, J >> Dr) has no J = 0 limit; listed under p_c(J = 0)
+                continue
             pred = float(pcJ.numeric(J=r["J"], k=k_best, **_kw(pcJ, model)))
             z = compare.deviation(r["p0"], r["p0_err"], pred)
             tag = "" if r["J"] >= J_min else " (J < J_min: outside J >> Dr)"
