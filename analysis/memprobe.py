@@ -63,7 +63,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     r = measure(a.tasks, a.cells, tmp=a.tmp, figures=a.figures)
     mb = 1024.0 ** 2
-    print(f"tasks={r['n_tasks']} N={r['n_cells']} frames/task={r['n_frames']} "
+    print(f"tasks={r['n_tasks']} N={r['n_cells']} n_frames/task={r['n_frames']} "
           f"frames/task={r['frames_bytes_per_task'] / mb:.1f} MiB files={r['files_bytes'] / mb:.0f} MiB "
           f"traced peak={r['traced_peak_bytes'] / mb:.1f} MiB max RSS={r['max_rss_bytes'] / mb:.0f} MiB "
           f"analyze={r['analyze_s']:.0f} s figures={r['figures']}")
