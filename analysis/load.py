@@ -9,8 +9,9 @@ Streaming contract: :func:`iter_tasks` yields :class:`TaskHandle` objects that h
 attributes. Arrays are read when asked for, and the file is opened and closed around each read,
 so no file handle or array outlives the caller's use of it. An analysis that processes one
 handle at a time holds at most one task's frames in memory. Measured peak (tracemalloc, Python
-allocations incl. numpy buffers) for ``analysis.pipeline.analyze_run`` over 100 synthetic tasks at
-N = 400: see docs/ANALYSIS.md ("Memory") and ``python -m analysis.memprobe``.
+allocations including numpy buffers) of ``analysis.pipeline.analyze_run`` over 100 synthetic tasks
+at N = 400 with 437 frames each (4 MiB of frames per task), without figures: 10.4 MiB, against
+8.6 MiB for 12 tasks (docs/ANALYSIS.md, "Memory"; reproduce with ``python -m analysis.memprobe``).
 """
 
 from __future__ import annotations
