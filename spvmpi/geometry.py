@@ -14,63 +14,118 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .tessellation import corner_vector
+from .tessellation import _far_vertex, corner_vector
+
+
+@njit(cache=True, error_model="numpy")
+def _circumcentre(bx, by, cx, cy, d, t):
+    """Write ``d[t, a] = h_t − r_a`` from b = r1 − r0 and c = r2 − r0:
+    h − r0 = (c_y|b|² − b_y|c|², b_x|c|² − c_x|b|²) / D, D = 2 (b × c)."""
+    B = bx * bx + by * by
+    C = cx * cx + cy * cy
+    inv = 0.5 / (bx * cy - by * cx)
+    ux = (cy * B - by * C) * inv
+    uy = (bx * C - cx * B) * inv
+    d[t, 0, 0] = ux
+    d[t, 0, 1] = uy
+    d[t, 1, 0] = ux - bx
+    d[t, 1, 1] = uy - by
+    d[t, 2, 0] = ux - cx
+    d[t, 2, 1] = uy - cy
 
 
 @njit(cache=True, error_model="numpy")
 def circumcentres(x, L, tri, sh, d):
-    """Fill ``d[t, a] = h_t − r_{t,a}`` for every triangle (h_t the circumcentre).
-
-    With b = r1 − r0 and c = r2 − r0: h − r0 = (c_y|b|² − b_y|c|², b_x|c|² − c_x|b|²) / D,
-    D = 2 (b × c).
-    """
+    """Fill ``d[t, a] = h_t − r_{t,a}`` for every triangle (h_t its circumcentre)."""
     for t in range(tri.shape[0]):
         bx, by = corner_vector(x, L, tri, sh, t, 1)
         cx, cy = corner_vector(x, L, tri, sh, t, 2)
-        B = bx * bx + by * by
-        C = cx * cx + cy * cy
-        inv = 0.5 / (bx * cy - by * cx)
-        ux = (cy * B - by * C) * inv
-        uy = (bx * C - cx * B) * inv
-        d[t, 0, 0] = ux
-        d[t, 0, 1] = uy
-        d[t, 1, 0] = ux - bx
-        d[t, 1, 1] = uy - by
-        d[t, 2, 0] = ux - cx
-        d[t, 2, 1] = uy - cy
+        _circumcentre(bx, by, cx, cy, d, t)
 
 
 @njit(cache=True, error_model="numpy")
-def cell_shapes(tri, nbr, opp, d, area, perim, edge_unit):
-    """Areas, perimeters and the unit vector of each Voronoi edge.
+def circumcentres_of(x, L, tri, sh, d, touched, nt, dirty):
+    """Recompute ``d`` for the ``nt`` triangles listed in ``touched`` and clear their marks."""
+    for j in range(nt):
+        t = touched[j]
+        bx, by = corner_vector(x, L, tri, sh, t, 1)
+        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        _circumcentre(bx, by, cx, cy, d, t)
+        dirty[t] = False
 
-    ``edge_unit[t, a]`` is the unit vector from vertex h_t to the next vertex (counter-
-    clockwise) of the cell at corner a; zero for a degenerate, zero-length edge.
+
+#: relative margin of the circumcentre pre-filter of the Delaunay test: an edge is handed to
+#: the exact in-circle test when |p − h|² < R² (1 + this)
+PREFILTER_RTOL = 1e-6
+
+
+@njit(cache=True, error_model="numpy")
+def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
+    """Circumcentres of all triangles (as :func:`circumcentres`) fused with the Delaunay
+    sweep: returns −2 if a triangle is inverted, else the number of stack entries (2 per
+    edge) recording the edges whose far vertex may lie inside the circumcircle."""
+    nflag = 0
+    for t in range(tri.shape[0]):
+        bx, by = corner_vector(x, L, tri, sh, t, 1)
+        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        if bx * cy - by * cx <= 0.0:
+            return -2
+        _circumcentre(bx, by, cx, cy, d, t)
+        ux = d[t, 0, 0]
+        uy = d[t, 0, 1]
+        r2 = (ux * ux + uy * uy) * (1.0 + PREFILTER_RTOL)
+        for a in range(3):
+            if nbr[t, a] < t:
+                continue
+            px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
+            if (px - ux) * (px - ux) + (py - uy) * (py - uy) < r2:
+                if nflag + 2 > stack.shape[0] // 2:
+                    return -1
+                stack[nflag] = t
+                stack[nflag + 1] = a
+                nflag += 2
+    return nflag
+
+
+@njit(cache=True, error_model="numpy")
+def cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit):
+    """Areas, perimeters and the Voronoi edges, visiting each Delaunay edge once.
+
+    The Voronoi edge dual to the Delaunay edge opposite corner a of triangle t joins h_t to
+    h_{t'} (t' = nbr[t, a]); ``evec[t, a] = h_{t'} − h_t`` and ``eunit[t, a]`` is its unit
+    vector (zero for a degenerate, zero-length edge), and ``evec[t', b] = −evec[t, a]``. The
+    edge is counter-clockwise (h_t → h_t') for the cell at corner a+2 and clockwise for the
+    cell at corner a+1, which gives their shoelace contributions ½ d × evec.
     """
     area[:] = 0.0
     perim[:] = 0.0
     for t in range(tri.shape[0]):
         for a in range(3):
-            i = tri[t, a]
+            tn = nbr[t, a]
+            b = opp[t, a]
+            if tn < t or (tn == t and b < a):
+                continue
             a1 = a + 1 if a < 2 else 0
-            tn = nbr[t, a1]
-            o = opp[t, a1]
-            an = o + 1 if o < 2 else 0
-            h1x = d[t, a, 0]
-            h1y = d[t, a, 1]
-            h2x = d[tn, an, 0]
-            h2y = d[tn, an, 1]
-            area[i] += 0.5 * (h1x * h2y - h1y * h2x)
-            ex = h2x - h1x
-            ey = h2y - h1y
+            a2 = a + 2 if a < 1 else a - 1
+            b2 = b + 2 if b < 1 else b - 1
+            i = tri[t, a1]  # clockwise side
+            j = tri[t, a2]  # counter-clockwise side
+            ex = d[tn, b2, 0] - d[t, a1, 0]
+            ey = d[tn, b2, 1] - d[t, a1, 1]
             length = np.sqrt(ex * ex + ey * ey)
+            inv = 1.0 / length if length > 1e-14 else 0.0
+            evec[t, a, 0] = ex
+            evec[t, a, 1] = ey
+            evec[tn, b, 0] = -ex
+            evec[tn, b, 1] = -ey
+            eunit[t, a, 0] = ex * inv
+            eunit[t, a, 1] = ey * inv
+            eunit[tn, b, 0] = -ex * inv
+            eunit[tn, b, 1] = -ey * inv
             perim[i] += length
-            if length > 1e-14:
-                edge_unit[t, a, 0] = ex / length
-                edge_unit[t, a, 1] = ey / length
-            else:
-                edge_unit[t, a, 0] = 0.0
-                edge_unit[t, a, 1] = 0.0
+            perim[j] += length
+            area[j] += 0.5 * (d[t, a2, 0] * ey - d[t, a2, 1] * ex)
+            area[i] -= 0.5 * (d[t, a1, 0] * ey - d[t, a1, 1] * ex)
 
 
 @njit(cache=True, error_model="numpy")
@@ -91,8 +146,7 @@ def shapes(x: np.ndarray, L: float, topo) -> tuple[np.ndarray, np.ndarray]:
     circumcentres(x, L, topo.tri, topo.sh, d)
     area = np.empty(n)
     perim = np.empty(n)
-    unit = np.empty((T, 3, 2))
-    cell_shapes(topo.tri, topo.nbr, topo.opp, d, area, perim, unit)
+    cell_shapes(topo.tri, topo.nbr, topo.opp, d, area, perim, np.empty((T, 3, 2)), np.empty((T, 3, 2)))
     return area, perim
 
 

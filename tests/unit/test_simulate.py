@@ -1,0 +1,153 @@
+"""run_task with the real engine on tiny tissues: storage per observable, halves, failures."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from spvmpi import h5io, jobspec, runner, simulate
+
+ALL_SERIES = {"phi", "q", "energy", "speed"}
+
+
+def tiny(observables, tmp_path, **kw):
+    raw = {"n_cells": [16], "p0": 3.8, "J": [1.0], "seed": 3, "equilibration_steps": 20,
+           "production_steps": 60, "segment_steps": 25, "series_every": 4,
+           "observables": observables, "frames": {"every": 20}, "output": str(tmp_path / "run")}
+    raw.update(kw)
+    return jobspec.parse(raw)
+
+
+@pytest.mark.parametrize("obs", sorted(jobspec.OBSERVABLES))
+def test_each_observable_stores_only_what_it_needs(tmp_path, obs):
+    need = jobspec.OBSERVABLES[obs]
+    others = [o for o in jobspec.OBSERVABLES if o != obs]
+    for asked in ([obs], [o for o in others if not (set(jobspec.OBSERVABLES[o].series) & set(need.series))
+                          and not (set(jobspec.OBSERVABLES[o].frames) & set(need.frames))]):
+        spec = tiny(asked, tmp_path / "_".join(asked)[:40])
+        res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+        assert res["status"] == "complete"
+        t = jobspec.expand(spec)[0]
+        data = h5io.read_task(h5io.task_path(res["run_dir"], t.task_id))
+        have_series = set(data["series"] or {}) - {"step"}
+        have_frames = set(data["frames"] or {}) - {"step"}
+        if asked == [obs]:
+            assert have_series == set(need.series) and have_frames == set(need.frames)
+        else:  # a job not asking for obs stores nothing for it
+            assert not (have_series & set(need.series)) and not (have_frames & set(need.frames))
+        if not have_frames:
+            assert data["frames"] is None  # no /frames group at all
+        if not have_series:
+            assert data["series"] is None
+
+
+def _run(task, run_dir, stop_after=None, seed=0):
+    seen = {"cells": 0}
+    sizes = np.random.default_rng(seed)  # chunks of 1..9 steps: some hold no series sample
+
+    def between(cells):
+        seen["cells"] += cells
+        return stop_after is not None and seen["cells"] >= stop_after
+
+    return simulate.run_task(task, run_dir, spec_hash="h", between=between,
+                             chunk_steps=lambda: int(sizes.integers(1, 10)))
+
+
+def test_halves_equal_unbroken_run(tmp_path):
+    spec = tiny(["phi", "q", "energy", "speed", "msd", "msd_theta"], tmp_path, series_every=6,
+                frames={"every": 10, "max_lag": 40, "per_decade": 3})
+    task = jobspec.expand(spec)[0]
+    full = simulate.run_task(task, tmp_path / "a", spec_hash="h")  # one call per segment
+    assert full.status == "done"
+    half = _run(task, tmp_path / "b", stop_after=task.cost // 2, seed=1)
+    assert half.status == "interrupted"
+    assert h5io.load_checkpoint(h5io.checkpoint_path(tmp_path / "b", task.task_id)) is not None
+    again = _run(task, tmp_path / "b", seed=2)
+    assert again.status == "done" and 0 < again.cell_steps < task.cost
+    A = h5io.read_task(h5io.task_path(tmp_path / "a", task.task_id))
+    B = h5io.read_task(h5io.task_path(tmp_path / "b", task.task_id))
+    for g in ("series", "frames"):
+        assert set(A[g]) == set(B[g])
+        for k in A[g]:
+            assert np.array_equal(A[g][k], B[g][k]), (g, k)
+    assert A["frames"]["step"][0] == 0 and A["frames"]["step"][-1] == task.production_steps
+    st = A["series"]["step"]  # production steps whose absolute step is a multiple of 6
+    assert st.dtype == np.int64 and st[0] == 4 and np.all((st + 20) % 6 == 0) and st[-1] < 60
+    assert not h5io.checkpoint_path(tmp_path / "b", task.task_id).exists()
+
+
+def test_failed_task_recorded_and_job_goes_on(tmp_path, monkeypatch):
+    spec = tiny(["phi"], tmp_path, J=[0.0, 1.0])
+    real = simulate._engine
+
+    def engine():
+        Tissue, MP = real()
+
+        class Bad(Tissue):
+            def advance(self, params, *a, **k):
+                if params.J > 0 and self.step >= 10:  # not in the warm-up
+                    raise FloatingPointError("non-finite state (test)")
+                return super().advance(params, *a, **k)
+        return Bad, MP
+
+    monkeypatch.setattr(simulate, "_engine", engine)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "failed" and res["counts"] == {"done": 1, "failed": 1, "pending": 0, "interrupted": 0}
+    t_bad = [t for t in jobspec.expand(spec) if t.params["J"] > 0][0]
+    d = h5io.read_task(h5io.task_path(res["run_dir"], t_bad.task_id))
+    assert d["attrs"]["status"] == "failed" and "non-finite state" in d["attrs"]["reason"]
+    summ = h5io.read_summary(res["run_dir"])
+    assert {r["status"] for r in summ["tasks"]} == {"done", "failed"}
+    # resume: nothing is recomputed
+    monkeypatch.setattr(simulate, "_engine", real)
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0
+
+
+def test_task_file_attrs(tmp_path):
+    spec = tiny(["phi", "q"], tmp_path)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    t = jobspec.expand(spec)[0]
+    a = h5io.read_task(h5io.task_path(res["run_dir"], t.task_id))["attrs"]
+    for k in ("task_id", "grid_index", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu", "n_cells",
+              "box_size", "dt", "scheme", "equilibration_steps", "production_steps", "replica",
+              "seed_entropy", "spawn_key", "spvmpi_version", "numpy_version", "numba_version",
+              "h5py_version", "wall_time_s", "cell_steps_per_s", "flips", "substeps", "rebuilds",
+              "status", "reason", "observables"):
+        assert k in a, k
+    assert list(a["spawn_key"]) == list(t.grid_index) and a["seed_entropy"] == 3
+    assert a["box_size"] == 4.0 and a["status"] == "done"
+    row = h5io.read_summary(res["run_dir"])["tasks"][0]
+    assert row["mean_phi"] is not None and row["mean_q"] is not None
+
+
+def test_status_command_and_resume_is_noop(tmp_path, capsys):
+    from spvmpi import cli
+
+    spec = tiny(["phi", "q"], tmp_path, J=[0.0, 0.5])
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "complete" and res["n_run"] == 2
+    assert cli.main(["status", res["run_dir"]]) == 0
+    out = capsys.readouterr().out
+    assert "2 tasks: 2 done, 0 failed, 0 interrupted, 0 pending" in out and "N0_p000_J001_r000" in out
+    files = sorted((tmp_path / "run" / "tasks").glob("*.h5"))
+    stamp = [(f.stat().st_mtime_ns, f.read_bytes()) for f in files]
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0 and [(f.stat().st_mtime_ns, f.read_bytes()) for f in files] == stamp
+    assert cli.main(["status", str(tmp_path / "nowhere")]) == 2
+
+
+def test_kill_between_task_file_and_row_is_repaired(tmp_path):
+    spec = tiny(["phi", "q"], tmp_path, J=[0.0, 0.5])
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    run_dir = tmp_path / "run"
+    t = jobspec.expand(spec)[1]
+    row = h5io.read_rows(run_dir)[t.task_id]
+    (run_dir / "status" / f"{t.task_id}.json").unlink()  # as if killed before the row
+    ck = h5io.checkpoint_path(run_dir, t.task_id)
+    ck.parent.mkdir(exist_ok=True)
+    ck.write_bytes(b"stale")  # ... and before the checkpoint was removed
+    again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert again["n_run"] == 0 and again["counts"]["done"] == 2 and not ck.exists()
+    rebuilt = h5io.read_rows(run_dir)[t.task_id]
+    assert rebuilt["mean_phi"] == row["mean_phi"] and rebuilt["status"] == "done"
+    assert res["status"] == "complete"
