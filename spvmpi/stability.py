@@ -206,9 +206,9 @@ def cases() -> list[Case]:
 # ======================================================================================
 def check_invariants(t: Tissue, p: ModelParams) -> dict:
     """The invariants of a tissue state (see the module docstring): name → (ok, value)."""
-    st = t.state()
+    xt = t.topology_positions
     out = {}
-    out["finite"] = (bool(np.all(np.isfinite(st["x"])) and np.all(np.isfinite(st["theta"]))), None)
+    out["finite"] = (bool(np.all(np.isfinite(xt)) and np.all(np.isfinite(t.theta))), None)
     if not out["finite"][0]:
         return out
     A = t.areas()
@@ -220,7 +220,7 @@ def check_invariants(t: Tissue, p: ModelParams) -> dict:
     scale = t.n_cells * max(1.0, float(np.abs(F).max()))
     out["ΣF=0"] = (bool(np.isfinite(fs)) and fs <= FORCE_RTOL * scale, fs)
     topo = t.topology
-    bad = int(count_non_delaunay(st["x"], t.box_size, topo.tri, topo.sh, topo.nbr, topo.opp))
+    bad = int(count_non_delaunay(xt, t.box_size, topo.tri, topo.sh, topo.nbr, topo.opp))
     out["Delaunay"] = (bad == 0, bad)
     e = t.energy(p)
     out["E finite"] = (bool(np.isfinite(e)), e)
