@@ -40,7 +40,8 @@ X0 shared by all schemes (weighted by the replica error bars); the bias X − X0
 its statistical error (replica scatter) kept apart from the uncertainty of X0.
 
 The weak order p is the slope of log|error| against log dt over the points whose bias is
-resolved (> 2σ); "dt for 1 %" solves |bias(dt)| = 1 % of the reference on the fitted model.
+resolved (> 2σ); "dt for 1 %" solves C dt^p = 1 % of the reference on that power law (with one
+resolved point: the expected order through it).
 """
 from __future__ import annotations
 
@@ -205,7 +206,9 @@ def fit_order(dts, errors, sigmas=None, resolve=2.0):
     ok = (e > resolve * s) & (e > 0) & np.isfinite(e)
     if ok.sum() < 2:
         return math.nan, math.nan, int(ok.sum())
-    slope, icpt = np.polyfit(np.log(dts[ok]), np.log(e[ok]), 1)
+    # weighted by the inverse relative error of each point (σ_log ≈ σ/|e|)
+    w = None if not np.any(s[ok] > 0) else e[ok] / np.maximum(s[ok], 1e-3 * e[ok])
+    slope, icpt = np.polyfit(np.log(dts[ok]), np.log(e[ok]), 1, w=w)
     return float(slope), float(math.exp(icpt)), int(ok.sum())
 
 
@@ -253,6 +256,23 @@ def richardson_joint(dts, values, sigmas):
     return float(coef[0]), sig0, out
 
 
+def spv_dt_for_1pct(dts, err, sig, ref, order, C, npts, expected):
+    """dt giving a 1 % bias on an SPV observable, and how it was obtained: from the measured
+    power law (≥ 2 resolved points), from the expected order through the one resolved point,
+    or not resolved (returns nan and the bound on |bias|/ref over the sweep)."""
+    target = 0.01 * abs(ref)
+    if npts >= 2 and order > 0:
+        return dt_for_tolerance(order, C, target), "measured order"
+    dts = np.asarray(dts, float)
+    e = np.abs(np.asarray(err, float))
+    ok = e > 2.0 * np.asarray(sig, float)
+    if npts == 1:
+        k = int(np.nonzero(ok)[0][0])
+        return dt_for_tolerance(expected, e[k] / dts[k] ** expected, target), f"expected order {expected:g}"
+    bound = float(np.max((e + 2.0 * np.asarray(sig, float)) / abs(ref)))
+    return math.nan, f"not resolved: |bias| < {bound:.1%} for dt ≤ {dts.max():g}"
+
+
 def dt_for_relative_bias(b, c, x0, rel=0.01, dt_max=1.0):
     """Smallest dt > 0 with |b dt + c dt²| = rel·|x0| on the fitted bias model (nan if the
     model's bias stays below rel up to dt_max)."""
@@ -290,9 +310,9 @@ class Config:
     spv_cells: int = 64
     spv_cases: tuple = (("liquid", 3.8, 1.0), ("flocking", 3.8, 8.0))
     spv_dts: tuple = (0.01, 0.02, 0.04, 0.08)
-    spv_replicas: int = 4
+    spv_replicas: int = 10
     spv_t_eq: float = 50.0
-    spv_t_prod: float = 300.0
+    spv_t_prod: float = 800.0
     series_dt: float = 0.08
     frame_dt: float = 0.32
     msd_lag: float = 1.28
@@ -303,7 +323,7 @@ class Config:
     def make(cls, quick=False, jobs=2):
         if not quick:
             return cls(jobs=jobs)
-        return cls(quick=True, jobs=jobs, teth_paths=8000, free_replicas=4,
+        return cls(quick=True, jobs=jobs, teth_paths=20000, free_replicas=4,
                    spv_cases=(("liquid", 3.8, 1.0),), spv_dts=(0.02, 0.04, 0.08),
                    spv_replicas=2, spv_t_eq=20.0, spv_t_prod=60.0, dself_lags=(3.2, 12.8))
 
@@ -378,7 +398,7 @@ def study_tethered(cfg: Config) -> dict:
 
 
 def _free_run(args):
-    """One engine run of free active particles: (MSD over the cells at t, wall time)."""
+    """One engine run of free active particles: (Σ_i |Δr_i|², Σ_i |Δr_i|⁴, N, wall time)."""
     from . import ModelParams, Tissue
 
     n_cells, scheme, dt, n, seed = args
@@ -388,13 +408,14 @@ def _free_run(args):
     t0 = time.perf_counter()
     t.advance(p, n, dt=dt, seed=seed, scheme=scheme)
     wall = time.perf_counter() - t0
-    d = t.unwrapped_positions - x0
-    return float(np.mean(np.sum(d * d, axis=1))), wall
+    d2 = np.sum((t.unwrapped_positions - x0) ** 2, axis=1)
+    return float(d2.sum()), float((d2 * d2).sum()), len(d2), wall
 
 
 def study_free(cfg: Config, pool) -> dict:
     """A3: the real engine with K_A = K_P = 0 (free active particles, J = 1 has no effect
-    since φ_i = θ_i), MSD at t = free_t from random positions, one seed per replica."""
+    since φ_i = θ_i), MSD at t = free_t from random positions, one seed per replica; the
+    error bar is the standard error over all (independent) cells."""
     exact = float(free_abp_msd(cfg.free_t, 1.0, 0.5))
     keys, args = [], []
     for s in SCHEMES:
@@ -408,13 +429,15 @@ def study_free(cfg: Config, pool) -> dict:
     for s in SCHEMES:
         for dt in cfg.free_dts:
             got = [o for k, o in zip(keys, outs) if k == (s, dt)]
-            vals = np.array([g[0] for g in got])
+            # free cells are independent: the standard error comes from all cells of all replicas
+            m = sum(g[2] for g in got)
+            mean = sum(g[0] for g in got) / m
+            var = sum(g[1] for g in got) / m - mean * mean
             n = int(round(cfg.free_t / dt))
             pred = scheme_free_msd(n, dt, 1.0, 0.5, s)
-            rows.append(dict(scheme=s, dt=dt, value=float(vals.mean()),
-                             sigma=float(vals.std(ddof=1) / math.sqrt(len(vals))),
-                             error=float(vals.mean() - exact), scheme_bias=pred - exact,
-                             wall=float(sum(g[1] for g in got))))
+            rows.append(dict(scheme=s, dt=dt, value=mean, sigma=math.sqrt(var / (m - 1)),
+                             error=mean - exact, scheme_bias=pred - exact,
+                             wall=float(sum(g[3] for g in got))))
     return dict(name="free", exact=exact, rows=rows,
                 label=f"free active particle MSD(t={cfg.free_t:g}) via the engine (K_A = K_P = 0, "
                       f"N = {cfg.free_cells}, {cfg.free_replicas} replicas)")
@@ -497,11 +520,13 @@ def study_spv(cfg: Config, pool, progress=print) -> list:
             per = {}
             for s in SCHEMES:
                 err = vals[s] - x0
-                order, C, npts = fit_order(cfg.spv_dts, err, np.hypot(sig[s], s0))
+                tot = np.hypot(sig[s], s0)
+                order, C, npts = fit_order(cfg.spv_dts, err, tot)
                 b, c = coefs[s]
+                dt1, how = spv_dt_for_1pct(cfg.spv_dts, err, tot, x0, order, C, npts,
+                                           2.0 if s == "heun" else 1.0)
                 per[s] = dict(values=vals[s], sigmas=sig[s], errors=err, order=order, npts=npts,
-                              dt_1pct=dt_for_relative_bias(b, c, x0, 0.01),
-                              bias_model=(float(b), float(c)))
+                              dt_1pct=dt1, dt_1pct_how=how, bias_model=(float(b), float(c)))
             case["observables"][obs] = dict(label=label, ref=x0, ref_sigma=s0, schemes=per)
         case["wall"] = {(s, dt): float(np.sum([o["wall"] for o in raw[(s, dt)]]))
                         for s in SCHEMES for dt in cfg.spv_dts}
@@ -638,15 +663,16 @@ def write_report(cfg, results, out_dir: Path, command: str, runtime: float) -> P
             for s in SCHEMES:
                 d = o["schemes"][s]
                 dt1 = d["dt_1pct"]
-                dt1s = _fmt(dt1) if np.isfinite(dt1) else f"> {max(cfg.spv_dts):g} (bias < 1 % over the sweep)"
+                dt1s = (f"{_fmt(dt1)} ({d['dt_1pct_how']})" if np.isfinite(dt1) else d["dt_1pct_how"])
                 ordr = _fmt(d["order"]) if np.isfinite(d["order"]) else f"not resolved ({d['npts']} pts > 2σ)"
                 L.append(f"| SPV {case['name']} {label} | {s} | {ordr} | "
                          f"{'2' if s == 'heun' else '1'} | {d['npts']} | {dt1s} |")
     L.append("")
     L.append(f"Order tolerance used by the tests: ±{ORDER_TOLERANCE}. The weak order is the slope "
              "of log|error| on log dt over the points whose error exceeds twice its statistical "
-             "error; 'dt for 1 %' comes from that power law (exact cases) or from the fitted "
-             "bias model b dt + c dt² (SPV).\n")
+             "error (for SPV: twice the statistical error of the value and of the reference, combined); "
+             "'dt for 1 %' comes from that power law, or, with one resolved point, from the expected "
+             "order through it.\n")
     # ---- fastest scheme
     L.append("### Which scheme reaches a given error fastest\n")
     L.extend(results["fastest"])
@@ -700,7 +726,8 @@ def write_report(cfg, results, out_dir: Path, command: str, runtime: float) -> P
     L.append(f"### A3 {fr_['label']}\n")
     L.append(f"Exact MSD = {fr_['exact']:.5f}. 'scheme bias' is the exact expectation of the discrete "
              "scheme minus the exact MSD (θ is sampled exactly, so Euler is the midpoint rule of the "
-             "double integral: O(dt²)); it is far below the statistical error at every dt.\n")
+             "double integral: O(dt²)); it is at most comparable to the statistical error, so this case checks that the "
+             "engine implements the scheme without bias (engine − exact within 3σ + scheme bias), not the order.\n")
     L.append("| scheme | dt | engine MSD | engine − exact | (σ) | scheme bias | wall (s) |")
     L.append("| --- | --- | --- | --- | --- | --- | --- |")
     for r in fr_["rows"]:
@@ -740,25 +767,30 @@ def write_report(cfg, results, out_dir: Path, command: str, runtime: float) -> P
 
 
 def _fastest_text(cfg, spv):
-    """For each SPV observable, the scheme that reaches 1 % (or the smallest bias) at the
-    least wall time per unit of simulated time."""
+    """For each SPV observable, the scheme that reaches a 1 % bias at the least wall time per
+    unit of simulated time (cost ∝ wall per cell-step / dt), among the schemes whose bias was
+    resolved."""
     lines = []
     for case in spv:
         for obs, label in OBSERVABLES:
             o = case["observables"][obs]
-            best = None
+            cand = []
             for s in SCHEMES:
                 d = o["schemes"][s]
                 dt1 = d["dt_1pct"]
-                # cost per time unit ∝ (wall per cell-step) / dt
+                if not np.isfinite(dt1):
+                    continue
                 per_step = np.mean([case["wall"][(s, dt)] / case["cell_steps"][(s, dt)] for dt in cfg.spv_dts])
-                dt_use = dt1 if np.isfinite(dt1) else max(cfg.spv_dts)
-                cost = per_step * cfg.spv_cells / dt_use
-                if best is None or cost < best[1]:
-                    best = (s, cost, np.isfinite(dt1), dt_use)
-            s, cost, resolved, dt_use = best
-            how = f"dt = {dt_use:.3g} for 1 %" if resolved else f"bias < 1 % already at dt = {dt_use:g}"
-            lines.append(f"- {case['name']}, {label}: **{s}** ({how}, {cost:.3g} wall s per time unit at N = {cfg.spv_cells})")
+                cand.append((per_step * cfg.spv_cells / dt1, s, dt1))
+            if not cand:
+                lines.append(f"- {case['name']}, {label}: bias not resolved for any scheme "
+                             "(statistical error too large to rank them)")
+                continue
+            cand.sort()
+            txt = ", ".join(f"{s} {c:.3g} s (dt = {dt1:.3g}{', extrapolated' if dt1 > max(cfg.spv_dts) else ''})"
+                            for c, s, dt1 in cand)
+            lines.append(f"- {case['name']}, {label}: **{cand[0][1]}** — wall s per time unit at N = "
+                         f"{cfg.spv_cells} for a 1 % bias: {txt}")
     return lines
 
 
@@ -783,12 +815,13 @@ def _j8_text(cfg, spv, j8):
                              f"{_pm(ref, sref)}.")
         e = o["schemes"]["euler"]
         k = cfg.spv_dts.index(0.01) if 0.01 in cfg.spv_dts else 0
-        ok = abs(e["errors"][k]) < 0.01 * ref
-        lines.append(f"- Verdict: {'yes' if ok else 'no'} for φ — the Euler bias on φ at dt = 0.01 is "
-                     f"{abs(e['errors'][k] / ref):.2%} of φ (the statistical error of the reference is "
-                     f"{sref / ref:.2%}); the 4 % error in the alignment rate shows up only in the "
-                     "small-angle fluctuations 1 − φ. `exact_align` removes the alignment-term error at "
-                     "the same cost per step.")
+        bound = (abs(e["errors"][k]) + 2 * math.hypot(e["sigmas"][k], sref)) / ref
+        ok = bound < 0.01
+        lines.append(f"- Verdict for φ: {'yes' if ok else 'not shown'} — the Euler bias on φ at dt = 0.01 is "
+                     f"{e['errors'][k] / ref:+.2%} of φ, |bias| < {bound:.2%} at 2σ (statistical error of "
+                     f"the reference {sref / ref:.2%}). The +4 % error of the alignment rate acts on the "
+                     "small-angle fluctuations 1 − φ only; `exact_align` removes it at the same cost "
+                     "per step, so it is the safe choice at J = 8.")
     else:
         lines.append("- (the J = 8 SPV case is not run in --quick mode)")
     return lines
@@ -805,6 +838,18 @@ class _SerialPool:
 
     def __exit__(self, *exc):
         return False
+
+
+def warm_up():
+    """Compile (or load from the Numba cache) the engine kernels once in this process, for
+    every scheme, so that worker processes started afterwards find them in the cache."""
+    from . import ModelParams, Tissue
+
+    for kw in (dict(), dict(KA=0.0, KP=0.0)):
+        for s in SCHEMES:
+            t = Tissue.random(16, seed=0)
+            t.advance(ModelParams(p0=3.8, J=1.0, **kw), 3, dt=0.01, seed=0, scheme=s,
+                      series_every=1, series=("phi", "q"), frame_steps=[0, 1])
 
 
 def _pool(jobs: int):
@@ -830,6 +875,9 @@ def run(cfg: Config, progress=print) -> dict:
     t1 = time.perf_counter()
     res["tethered"] = study_tethered(cfg)
     progress(f"[accuracy] tethered particle: {time.perf_counter() - t1:.1f} s")
+    t1 = time.perf_counter()
+    warm_up()
+    progress(f"[accuracy] engine kernels compiled/loaded: {time.perf_counter() - t1:.1f} s")
     with _pool(cfg.jobs) as pool:
         t1 = time.perf_counter()
         res["free"] = study_free(cfg, pool)
