@@ -201,6 +201,54 @@ def cases() -> list[Case]:
     return C
 
 
+FINDINGS = [
+    "## Reading the table\n",
+    "- **J·dt = 10.** Alignment only changes θ, so every invariant holds for every scheme. The "
+    "misbehaviour of explicit Euler is in the polarity: each step it moves θ by up to J·dt = 10 rad "
+    "(the map ψ → ψ − J dt sin ψ overshoots for J·dt > 1 and is unstable for J·dt > 2), so θ jumps "
+    "around and its angular diffusion D_θ = ⟨Δθ²⟩/(2t) is many times that of `exact_align`, "
+    "which relaxes ψ exactly at frozen φ and whose D_θ converges with dt (checked in "
+    "tests/unit/test_stability.py). Heun's trapezoidal alignment has amplification 1 − h + h²/2 "
+    "(h = J dt times the alignment gain) and is no cure either. In a tissue the effective "
+    "gain is J(1 − ∂φ/∂θ) < J, because φ follows θ through v = v0 n + μF; a misalignment "
+    "at the end of a step is therefore not a reliable symptom, the jumps of θ are. Use "
+    "`exact_align` whenever J·dt is not small (see docs/ACCURACY.md).",
+    "- **Stiff areas, K_A = 100.** Explicit Euler on the gradient flow is stable only for "
+    "μ K_A A0 dt ≲ 0.4 (measured: energy monotone at 0.3, rising at 0.5 and 1, for p0 = 3.8; "
+    "at p0 = 3.2 the limit is ≈ 0.5–0.6). At the paper's dt = 0.01 (μ K_A A0 dt = 1) the run stays "
+    "finite, because the split steps bound every displacement, and the geometry stays valid, "
+    "but the energy rises step after step: silent garbage that only the energy check exposes. "
+    "**K_P = 100** is stiffer still and has no fixed limit: the perimeter Hessian grows like "
+    "K_P/ℓ_min with the shortest Voronoi edge ℓ_min, so a short edge anywhere makes the step "
+    "unstable (rising energy at μ K_P dt = 0.2, monotone at 0.05 here). The engine does not "
+    "refuse these runs today; this suite flags them (outcome FAILED, expected 'unstable'). A "
+    "guard inside the engine would need a bound on the largest eigenvalue of the Hessian "
+    "(≈ 2μ(K_A |∂A/∂r|² + K_P |∂P/∂r|²/ℓ_min)) at every step, which is not a small change; "
+    "the recommendation is dt ≤ 0.3/(μ K_A A0) and dt ≤ 0.05/(μ K_P), checked by an energy "
+    "trace at v0 = 0.",
+    "- **Hexagonal lattice.** A square periodic box cannot hold an exactly regular triangular "
+    "lattice (the row ratio would have to be 2/√3, irrational), and a rotated one cannot fit "
+    "either (a triangular lattice has no lattice vector perpendicular to another of the same "
+    "length). `hexagonal_lattice()` uses the Bravais lattice spanned by (L/26, 0) and "
+    "(L/52, L/30), N = 780, strain 0.07 %: every cell is a centre of inversion symmetry, so "
+    "every force vanishes exactly (|F| ~ 1e-15 from roundoff) and the lattice stays at rest.",
+    "- **Square lattice.** Every Delaunay quadrilateral is co-circular: the tolerance of the "
+    "in-circle test keeps the tie-broken triangulation from flipping back and forth, and the "
+    "forces at co-circular quads are symmetric. At p0 = 3.8 < 4 it is not a minimum: with "
+    "v0 = 0 it relaxes (energy monotone) towards a disordered solid.",
+    "- **Near-coincident centres.** The force between two centres a distance d apart grows like "
+    "1/d. At d = 1e-4 the first step is split into Euler sub-steps of ≤ 0.5 √A0 (split_steps) and "
+    "the pair separates; at d = 1e-8 the first step would need more than 1024 sub-steps and "
+    "`Tissue.advance` refuses with a SimulationError. Centres closer than 1e-9 L/√N are refused by "
+    "the constructor.",
+    "- **Huge dt.** dt = 2 and dt = 10 are integrated as split steps (each step cut into 2^k "
+    "Euler sub-steps of ≤ split_displacement = 0.5 √A0, forces re-evaluated, θ held); such runs "
+    "are stable but only first-order accurate in the split sub-steps. dt = 100 and 1000 would "
+    "need more than 1024 sub-steps and are refused with the message shown.",
+    "",
+]
+
+
 # ======================================================================================
 # running and checking
 # ======================================================================================
@@ -335,6 +383,7 @@ def write_report(results, path: Path, command: str, runtime: float):
          "message shown.\n"]
     L.extend(table(results))
     L.append("")
+    L.extend(FINDINGS)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(L) + "\n")
 

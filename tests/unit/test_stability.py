@@ -102,3 +102,12 @@ def test_engine_j1000_euler_polarity_jumps_exact_align_does_not():
     ref = d_theta("exact_align", 0.001, 1000)
     assert eu > 4.0 * ea
     assert eu > 4.0 * ref
+
+
+def test_command_writes_table(tmp_path):
+    out = tmp_path / "STABILITY.md"
+    rc = stability.main(["--quick", "--case", "N = 16", "--case", "coincident pair", "--out", str(out)])
+    assert rc == 0
+    text = out.read_text()
+    assert "| N = 16 |" in text and "refused: constructor: coincident" in text
+    assert "Produced by `spvmpi stability --quick`" in text
