@@ -319,14 +319,21 @@ class Tissue:
         reuse_noise = False
         code = dynamics.SCHEMES[scheme]
         se = int(series_every) if n_series else 0
+        retry_step = -1  # step whose Heun predictor failed once, before a rebuild
         while done < steps:
             if self.step % RESORT_EVERY == 0 and self._sorted_at != self.step:
                 self._sort_cells()
             chunk = min(steps - done, RESORT_EVERY - self.step % RESORT_EVERY)
+            step_code = code
+            if retry_step == self.step:
+                # the predictor failed again from a fresh triangulation (retrying would loop
+                # for ever): this one step takes the Euler update with the same Gaussian
+                # increments, as split steps do
+                step_code, chunk = 0, 1
             t = self._topo
             status, k, dns, dnf = dynamics.run_steps(
                 self._x, self._img, self._theta, self._L, t.tri, t.sh, t.nbr, t.opp, prm,
-                float(dt), code, self.step, chunk, rng, se, rec_flags,
+                float(dt), step_code, self.step, chunk, rng, se, rec_flags,
                 series_steps[ns:], series_out[ns:], fsteps, frame_pos[nf:], frame_theta[nf:],
                 counts, work, reuse_noise, float(split_displacement),
             )
@@ -345,6 +352,7 @@ class Tissue:
             elif status == dynamics.STATUS_PREDICTOR_FAILED:
                 self._rebuild()
                 reuse_noise = True
+                retry_step = self.step
             elif status == dynamics.STATUS_NONFINITE:
                 self._finish_counters(counts)
                 raise SimulationError(
