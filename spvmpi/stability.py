@@ -190,6 +190,10 @@ def cases() -> list[Case]:
                   "two centres 1e-8 apart, N = 100", 500, expect="refuse"))
     C.append(Case("coincident pair", lambda: (_near_coincident(0.0), _p()),
                   "two identical centres, N = 100", 10, expect="refuse"))
+    C.append(Case("free particles, heun, dt = 0.4",
+                  lambda: (Tissue.random(256, seed=2018 + 10 + 1000), _p(KA=0.0, KP=0.0)),
+                  "K_A = K_P = 0, N = 256, v0 = 1 (cells cross within a step; looped for ever "
+                  "before engine fix 1cd30bc)", 20, dt=0.4, scheme="heun"))
     C.append(Case("dt = 2 (moves 2 √A0)", lambda: (_random(100, 14), _p()),
                   "dt = 2, v0 = 1, N = 100 (split_displacement 0.5)", 20, dt=2.0))
     C.append(Case("dt = 10", lambda: (_random(100, 14), _p()),
@@ -318,7 +322,7 @@ def run_case(case: Case, seed: int = 0) -> Result:
         rise = float(np.max(np.diff(e))) if len(e) > 1 else 0.0
         tol = ENERGY_RTOL * max(e[0], 1.0)
         inv["E non-increasing"] = (bool(np.all(np.isfinite(e))) and rise <= tol, rise)
-        inv["E drop"] = (True, f"{e_start:.4g} → {e[-1]:.4g}")
+        inv["E: start → end"] = (True, f"{e_start:.4g} → {e[-1]:.4g}")
     if case.at_rest and inv["finite"][0]:
         dmax = float(np.max(np.linalg.norm(tissue.unwrapped_positions - x_start, axis=1)))
         inv["at rest"] = (dmax <= REST_TOL, dmax)
@@ -333,6 +337,9 @@ def _inv_text(inv: dict) -> str:
     parts = []
     for k, (ok, val) in inv.items():
         if k in ("finite", "E finite"):
+            continue
+        if k.startswith("E:"):
+            parts.append(f"{k} {val}")
             continue
         mark = "✓" if ok else "✗"
         if isinstance(val, float):
@@ -399,6 +406,11 @@ def main(argv=None) -> int:
     sel = [c for c in cases() if (c.fast or not a.quick)]
     if a.case:
         sel = [c for c in sel if any(k in c.name for k in a.case)]
+    from .accuracy import warm_up
+
+    t0 = time.perf_counter()
+    warm_up()  # compile once, so that the first case's wall time is not the JIT's
+    print(f"[stability] engine kernels compiled/loaded: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     t0 = time.perf_counter()
     results = []
     for c in sel:
