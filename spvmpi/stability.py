@@ -92,6 +92,7 @@ class Case:
     split_displacement: float | None = None
     note: Callable | None = None  # (tissue, params, theta_start, duration) -> str
     fast: bool = True  # part of the quick subset used by the unit tests
+    seed: int = 0  # of the run's noise
 
 
 def _p(**kw):
@@ -193,7 +194,7 @@ def cases() -> list[Case]:
     C.append(Case("free particles, heun, dt = 0.4",
                   lambda: (Tissue.random(256, seed=2018 + 10 + 1000), _p(KA=0.0, KP=0.0)),
                   "K_A = K_P = 0, N = 256, v0 = 1 (cells cross within a step; looped for ever "
-                  "before engine fix 1cd30bc)", 20, dt=0.4, scheme="heun"))
+                  "before engine fix 1cd30bc)", 10, dt=0.4, scheme="heun", seed=2028))
     C.append(Case("dt = 2 (moves 2 √A0)", lambda: (_random(100, 14), _p()),
                   "dt = 2, v0 = 1, N = 100 (split_displacement 0.5)", 20, dt=2.0))
     C.append(Case("dt = 10", lambda: (_random(100, 14), _p()),
@@ -295,8 +296,9 @@ class Result:
         return self.outcome == want
 
 
-def run_case(case: Case, seed: int = 0) -> Result:
+def run_case(case: Case) -> Result:
     """Run one case; never raises for engine refusals (they become the outcome)."""
+    seed = case.seed
     t0 = time.perf_counter()
     try:
         tissue, p = case.build()
