@@ -270,7 +270,7 @@ def spv_dt_for_1pct(dts, err, sig, ref, order, C, npts, expected):
         k = int(np.nonzero(ok)[0][0])
         return dt_for_tolerance(expected, e[k] / dts[k] ** expected, target), f"expected order {expected:g}"
     bound = float(np.max((e + 2.0 * np.asarray(sig, float)) / abs(ref)))
-    return math.nan, f"not resolved: |bias| < {bound:.1%} for dt ≤ {dts.max():g}"
+    return math.nan, f"not resolved: |bias| < {bound:.2g} × reference for dt ≤ {dts.max():g}"
 
 
 def dt_for_relative_bias(b, c, x0, rel=0.01, dt_max=1.0):
@@ -681,6 +681,9 @@ def write_report(cfg, results, out_dir: Path, command: str, runtime: float) -> P
     L.append("### Is the paper's dt = 0.01 good enough at J = 8 (J·dt = 0.08)?\n")
     L.extend(results["j8_text"])
     L.append("")
+    L.append("### What the SPV rows mean for a user\n")
+    L.extend(_spv_findings(cfg, results["spv"]))
+    L.append("")
     # ---- exact cases
     L.append("## A. Cases with exact answers\n")
     a = results["alignment"]
@@ -794,6 +797,45 @@ def _fastest_text(cfg, spv):
     return lines
 
 
+def _spv_findings(cfg, spv):
+    """Bias at the paper's dt = 0.01 for each observable and scheme, and whether the schemes
+    share it (a bias common to Euler and Heun cannot come from the order of the scheme)."""
+    lines = []
+    if 0.01 not in cfg.spv_dts:
+        return ["- (dt = 0.01 is not in this sweep)"]
+    k = cfg.spv_dts.index(0.01)
+    lines.append("| case | observable | euler bias at dt = 0.01 | exact_align | heun |")
+    lines.append("| --- | --- | --- | --- | --- |")
+    common = []
+    for case in spv:
+        for obs, label in OBSERVABLES:
+            o = case["observables"][obs]
+            b = {s: o["schemes"][s]["errors"][k] / o["ref"] for s in SCHEMES}
+            sg = {s: o["schemes"][s]["sigmas"][k] / abs(o["ref"]) for s in SCHEMES}
+            lines.append(f"| {case['name']} | {label} | " + " | ".join(
+                f"{b[s]:+.2%} ± {sg[s]:.2%}" for s in SCHEMES) + " |")
+            if abs(b["euler"]) > 3 * sg["euler"] and abs(b["heun"]) > 0.5 * abs(b["euler"]):
+                common.append(f"{case['name']} {label}")
+    lines.append("")
+    lines.append(
+        "(± = statistical error of the value only; the reference has its own, listed in section B.) "
+        "Where Heun's bias is as large as Euler's "
+        + (f"({', '.join(common)}) " if common else "(none in this run) ")
+        + "the error cannot come from the order of the time integrator for smooth forces: a "
+        "second-order scheme would have a much smaller one. The likely source, consistent with "
+        "the measured orders below 1 and with the stability suite (K_P = 100 has no fixed stable "
+        "dt), is that the SPV forces are not smooth: the perimeter force is a sum of unit vectors "
+        "along the Voronoi edges, whose derivative grows like 1/ℓ as an edge shrinks and which "
+        "turn over through a T1 rearrangement (ℓ → 0). In the liquid, edges pass through T1s at "
+        "almost every step, so every explicit step near one is locally stiff, whatever its order. "
+        "Consequences: in the liquid at p0 = 3.8, the paper's dt = 0.01 carries biases of several "
+        "per cent on the MSD, D_self and φ at N = 64 (q is fine); quantitative dynamics there needs "
+        "dt ≈ 1e-3 or an extrapolation in dt, and Heun does not buy much. The shape index q is "
+        "insensitive. The reference X0 assumes a smooth bias model (X0 + b dt + c dt²); with orders "
+        "below 1 it is itself uncertain by about the difference between the two smallest dts.")
+    return lines
+
+
 def _j8_text(cfg, spv, j8):
     lines = [
         f"- Alignment term alone (reduced model, exact answer): at J·dt = {j8['J'] * j8['dt']:g} Euler "
@@ -815,13 +857,22 @@ def _j8_text(cfg, spv, j8):
                              f"{_pm(ref, sref)}.")
         e = o["schemes"]["euler"]
         k = cfg.spv_dts.index(0.01) if 0.01 in cfg.spv_dts else 0
+        a = o["schemes"]["exact_align"]
+        h = o["schemes"]["heun"]
         bound = (abs(e["errors"][k]) + 2 * math.hypot(e["sigmas"][k], sref)) / ref
-        ok = bound < 0.01
-        lines.append(f"- Verdict for φ: {'yes' if ok else 'not shown'} — the Euler bias on φ at dt = 0.01 is "
-                     f"{e['errors'][k] / ref:+.2%} of φ, |bias| < {bound:.2%} at 2σ (statistical error of "
-                     f"the reference {sref / ref:.2%}). The +4 % error of the alignment rate acts on the "
-                     "small-angle fluctuations 1 − φ only; `exact_align` removes it at the same cost "
-                     "per step, so it is the safe choice at J = 8.")
+        diff = e["values"][k] - a["values"][k]
+        sdiff = math.hypot(e["sigmas"][k], a["sigmas"][k])
+        same = abs(diff) < 2 * sdiff
+        lines.append(
+            f"- Verdict for φ: {'yes, within 1 %' if bound < 0.01 else 'not to 1 %'} — the Euler bias on φ "
+            f"at dt = 0.01 is {e['errors'][k] / ref:+.2%} of φ (|bias| < {bound:.2%} at 2σ). "
+            + ("Euler and exact_align agree within error bars at dt = 0.01 "
+               f"(difference {diff:+.1e} ± {sdiff:.1e}): the +4 % error of the alignment rate is *not* the "
+               "dominant error at J·dt = 0.08; the rest comes from the position update, which Heun "
+               f"improves (bias {h['errors'][k] / ref:+.2%} of φ at dt = 0.01)." if same else
+               f"Euler and exact_align differ by {diff:+.1e} ± {sdiff:.1e} at dt = 0.01: the alignment-term "
+               "error is visible; exact_align removes it at the same cost per step.")
+            + " For 1 % on φ at J = 8 use dt ≤ the 'dt for 1 %' of the flocking rows above.")
     else:
         lines.append("- (the J = 8 SPV case is not run in --quick mode)")
     return lines
