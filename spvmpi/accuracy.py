@@ -580,6 +580,7 @@ def make_figure(cfg, exact_cases, spv, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     colors = {"euler": "C0", "exact_align": "C1", "heun": "C2"}
     ncol = max(len(exact_cases), len(OBSERVABLES))
@@ -598,9 +599,11 @@ def make_figure(cfg, exact_cases, spv, path):
                         color=colors[s])
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("dt")
         ax.set_ylabel("|error|")
-        ax.set_title(case["name"], fontsize=9)
+        ax.set_title(case["name"] + (" (euler ≡ exact_align at J = 0)" if case["name"] == "tethered" else ""),
+                     fontsize=9)
         ax.legend(fontsize=7)
     for j in range(len(exact_cases), ncol):
         axes[0, j].axis("off")
