@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .tessellation import _far_vertex, corner_vector
+from .tessellation import _far_vertex, corner_vector, push_edge
 
 
 @njit(cache=True, error_model="numpy")
@@ -79,11 +79,9 @@ def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
                 continue
             px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
             if (px - ux) * (px - ux) + (py - uy) * (py - uy) < r2:
-                if nflag + 2 > stack.shape[0] // 2:
+                nflag = push_edge(stack, nflag, t, a)
+                if nflag < 0:
                     return -1
-                stack[nflag] = t
-                stack[nflag + 1] = a
-                nflag += 2
     return nflag
 
 

@@ -190,6 +190,16 @@ def _flip(tri, sh, nbr, opp, t, a):
 
 
 @njit(cache=True, error_model="numpy")
+def push_edge(stack, nflag, t, a):
+    """Record edge (t, a) in the lower half of ``stack``; −1 when that half is full."""
+    if nflag + 2 > stack.shape[0] // 2:
+        return -1
+    stack[nflag] = t
+    stack[nflag + 1] = a
+    return nflag + 2
+
+
+@njit(cache=True, error_model="numpy")
 def _sweep(x, L, tri, sh, nbr, opp, stack):
     """Test every triangle's orientation and every edge once (from its lower-index triangle);
     record the failing edges as (t, a) pairs at the start of ``stack``. Returns the number of
@@ -205,11 +215,9 @@ def _sweep(x, L, tri, sh, nbr, opp, stack):
                 continue
             px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
             if _incircle_margin(px, py, bx, by, cx, cy) > 0.0:
-                if nflag + 2 > stack.shape[0] // 2:
+                nflag = push_edge(stack, nflag, t, a)
+                if nflag < 0:
                     return -1
-                stack[nflag] = t
-                stack[nflag + 1] = a
-                nflag += 2
     return nflag
 
 
