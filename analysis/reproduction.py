@@ -226,7 +226,13 @@ def write_report(phase_dir, finite_dir, out_dir, timing: dict | None = None) -> 
         "its χ² says the functional form does not describe the measured line within the "
         "replica errors.",
         "- **q on the line** uses q interpolated at the crossing; the paper's 3.813 is the J = 0, "
-        "v0 → 0 value.",
+        "v0 → 0 value. At v0 = 1 and small J the crossing sits at larger q, and only for J ≳ 1.5 "
+        "does q on the line come within 0.01 of 3.813.",
+        "- **Gas-like regime.** Above p0 ≈ 4.2 the measured q keeps following p0 (cells reach "
+        "their target perimeter with elongated shapes) instead of saturating at the Poisson–"
+        "Voronoi value 4.186; the paper's statement q ≃ 4.19 may refer to p0 just above 4.2, or "
+        "to a structure measure other than the mean shape index. The MSS_nn plateau and "
+        "τ_cage → τ_free do show the gas-like dynamics (cage figure).",
         "",
     ]
     lines += ["## Theory against this run", "",
