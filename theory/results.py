@@ -96,6 +96,13 @@ def all_results() -> tuple[Result, ...]:
                tethered.mean_square_speed(), TETHER_MODEL, ("stationary state",), (), defaults=D))
 
     # ---- effective temperatures ----
+    add(Result("temperature.passive_cage_variance",
+               "<|dr|^2> of a passive Brownian particle in a 2D harmonic cage",
+               temperature.passive_cage_variance(2),
+               "d(dr) = -mu k dr dt + sqrt(2 mu k_B T) dW (2D)", ("stationary state",),
+               (Printed("MT-solid: <[Delta r]^2>_th = k_B T/k", S.kT / k),), defaults=D,
+               note="The printed reference is the one-component value; in 2D equipartition gives "
+                    "2 k_B T/k. This is the origin of the convention d = 1 in the printed T_eff."))
     add(Result("temperature.gas", "k_B T_eff^g from the free-ABP diffusivity", temperature.gas(),
                ABP_MODEL, ("MSD -> 2 d mu k_B T t defines T (convention d)",),
                (Printed("MT-solid: k_B T_eff^g = v0^2/(mu Dr)", T_GAS, PAPER_CONVENTION),),
@@ -150,7 +157,8 @@ def all_results() -> tuple[Result, ...]:
                lin + ("overdamped reduction",),
                (Printed("SI-MSD printed <[y(t)]^2>", SI_Y2_T, DEEP_FLOCK),), variable=t, defaults=D))
     add(Result("flocking.msd_exact_stationary", "exact transverse stationary MSD (second order)",
-               flocking.msd_exact_stationary(), FLOCK_MODEL, lin, (), variable=t, defaults=D,
+               flocking.msd_exact_stationary(), FLOCK_MODEL, lin,
+               (Printed("SI-MSD printed <[y(t)]^2>", SI_Y2_T, DEEP_FLOCK),), variable=t, defaults=D,
                note="Two-exponential (or damped oscillating) relaxation with the roots of "
                     "s^2 + (mu k + J(1 - v0/vbar)) s + J mu k; reduces to the reduced-equation MSD "
                     "only when the reduction parameter is small."))

@@ -41,6 +41,7 @@ tau_cage = sp.Symbol("tau_cage", positive=True)
 tau_free = sp.Symbol("tau_free", positive=True)
 a_size = sp.Symbol("a", positive=True)
 n = sp.Symbol("n", positive=True, integer=True)
+kT = sp.Symbol("k_B T", positive=True)  # thermal energy of a passive reference particle
 lam_ou = sp.Symbol("lambda", positive=True)  # OU relaxation rate (theory.euler)
 D_ou = sp.Symbol("D", positive=True)  # OU diffusion constant (theory.euler)
 # Dummy integration variables.
@@ -56,5 +57,5 @@ PAPER_VALUES = {v0: 1.0, Dr: 0.5, mu: 1.0, p0s: 3.81, kappa: 1.0, d: 1.0}
 PY_NAMES = {
     t: "t", v0: "v0", Dr: "Dr", mu: "mu", k: "k", J: "J", vbar: "vbar", p0: "p0",
     p0s: "p0_star", kappa: "kappa", d: "d", h: "dt", tau_cage: "tau_cage",
-    tau_free: "tau_free", a_size: "a", n: "n", lam_ou: "lam", D_ou: "D",
+    tau_free: "tau_free", a_size: "a", n: "n", lam_ou: "lam", D_ou: "D", kT: "kT",
 }

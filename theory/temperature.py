@@ -19,6 +19,16 @@ from theory import symbols as S
 from theory.calculus import long_time_limit
 
 
+def passive_cage_variance(dim: int = 2) -> sp.Expr:
+    """Stationary <|dr|^2> of a passive Brownian particle in a harmonic cage in `dim` dimensions,
+    d(dr) = -mu k dr dt + sqrt(2 mu k_B T) dW per component (Einstein D = mu k_B T):
+    per component 2 mu k_B T int_0^oo e^{-2 mu k u} du = k_B T/k. This is the reference the paper
+    compares with ("<[Delta r]^2>_th = k_B T/k"), which is the one-component (dim = 1) value."""
+    from theory.calculus import integrate_exp
+    per = 2 * S.mu * S.kT * integrate_exp(sp.exp(-2 * S.mu * S.k * S.u), S.u, 0, sp.oo)
+    return sp.factor(dim * per)
+
+
 def from_diffusion(msd: sp.Expr) -> sp.Expr:
     """k_B T = lim_{t->oo} MSD(t) / (2 d mu t)."""
     return sp.factor(long_time_limit(sp.diff(msd, S.t), S.t) / (2 * S.d * S.mu))

@@ -185,3 +185,23 @@ def test_numeric_functions(registry):
         r.numeric(k=1.0, bogus=2.0)
     names = [r.name for r in results.all_results()]
     assert len(names) == len(set(names))
+
+
+def test_SI_and_main_text_denominators_differ_in_sign_at_first_order():
+    # vbar = v0 (1 - eps): J(1 - v0/vbar) ~ -J eps while J(1 - vbar/v0) = +J eps
+    eps = sp.Symbol("epsilon", positive=True)
+    sub = {vbar: v0 * (1 - eps)}
+    mt = sp.series((results.MT_DENOM - mu * k).subs(sub), eps, 0, 2).removeO()
+    si = sp.series((results.SI_DENOM - mu * k).subs(sub), eps, 0, 2).removeO()
+    assert sp.simplify(mt + J * eps) == 0 and sp.simplify(si - J * eps) == 0
+
+
+def test_exact_transverse_msd_is_not_the_printed_one(registry):
+    v = registry["flocking.msd_exact_stationary"].verdict
+    assert v.status == "differs in form"
+
+
+def test_passive_cage_reference(registry):
+    assert sp.simplify(temperature.passive_cage_variance(1) - S.kT / k) == 0
+    v = registry["temperature.passive_cage_variance"].verdict
+    assert v.status == "differs by factor" and v.factor == sp.Rational(1, 2)
