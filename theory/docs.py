@@ -7,7 +7,6 @@ Run from the repository root:  python -m theory.docs [--out docs/THEORY.md] [--f
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import sympy as sp
@@ -54,7 +53,8 @@ def _checks_table(checks) -> str:
     for c in checks:
         zd = "—" if c.z_discrete is None else f"{c.z_discrete:+.2f}"
         disc = "—" if c.discrete is None else f"{c.discrete:.5g}"
-        lines.append(f"| `{c.result}` | {c.label} | {c.dt:g} | {c.sim:.5g} ± {c.se:.2g} | "
+        label = c.label.replace("|", r"\|")
+        lines.append(f"| `{c.result}` | {label} | {c.dt:g} | {c.sim:.5g} ± {c.se:.2g} | "
                      f"{c.theory:.5g} | {disc} | {c.z_theory:+.2f} | {zd} | "
                      f"{'yes' if c.passed else '**no**'} |")
     n_pass = sum(c.passed for c in checks)

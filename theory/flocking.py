@@ -29,7 +29,6 @@ from theory.calculus import integrate_exp, long_time_limit, lyapunov, tidy
 
 GAMMA = S.mu * S.k
 G = S.J * (1 - S.v0 / S.vbar)  # the effective self-damping of theta
-_s = sp.Symbol("s")  # Laplace / eigenvalue variable
 _y = sp.Function("y")
 _eta = sp.Function("eta")
 # Abstract OU rate and noise amplitude of the reduced equation; the reduced results are derived

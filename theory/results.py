@@ -164,7 +164,9 @@ def all_results() -> tuple[Result, ...]:
                     "only when the reduction parameter is small."))
     add(Result("flocking.stability_margin", "-tr A: flock linearly stable iff > 0 (det A = J mu k)",
                flocking.stability_margin(), FLOCK_MODEL, ("linear stability, Routh-Hurwitz 2x2",),
-               (), defaults=D))
+               (), defaults=D,
+               note="In a rigidly translating tissue the internal forces cancel, so vbar = "
+                    "v0 <cos theta> <= v0 and J(1 - v0/vbar) <= 0 lowers the margin below mu k."))
     add(Result("flocking.critical_vbar", "vbar below which the linearised flock is unstable",
                flocking.critical_vbar(), FLOCK_MODEL, ("linear stability",), (), defaults=D))
     add(Result("flocking.reduction_parameter", "4 J mu k/damping^2 (reduced equation needs << 1)",

@@ -205,3 +205,21 @@ def test_passive_cage_reference(registry):
     assert sp.simplify(temperature.passive_cage_variance(1) - S.kT / k) == 0
     v = registry["temperature.passive_cage_variance"].verdict
     assert v.status == "differs by factor" and v.factor == sp.Rational(1, 2)
+
+
+def test_reduction_parameter_and_exact_msd_limits(registry):
+    red = registry["flocking.reduction_parameter"]
+    A = flocking.drift()
+    rng = np.random.default_rng(5)
+    msd = registry["flocking.msd_exact_stationary"]
+    y2 = registry["flocking.y2_stationary"]
+    for _ in range(50):
+        kk, JJ, vb = rng.uniform(0.2, 3), rng.uniform(0.1, 8), rng.uniform(0.8, 1.0)
+        if float(flocking.stability_margin().subs({mu: 1, k: kk, J: JJ, v0: 1, vbar: vb})) <= 0:
+            continue
+        eig = np.linalg.eigvals(np.array(A.subs({mu: 1, k: kk, J: JJ, v0: 1, vbar: vb}).evalf(),
+                                         dtype=float))
+        real_roots = bool(np.all(np.abs(eig.imag) < 1e-12))
+        assert real_roots == bool(red.numeric(k=kk, J=JJ, vbar=vb) < 1)
+        long = msd.numeric(complex_values=True, t=400.0, k=kk, J=JJ, vbar=vb)
+        assert long == pytest.approx(2 * y2.numeric(k=kk, J=JJ, vbar=vb), rel=1e-6)
