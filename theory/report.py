@@ -150,13 +150,18 @@ def write_report(summary_rows, out_dir, **params) -> dict:
     pcJ = results.get("transitions.pc_flocking")
     JcR = results.get("transitions.Jc")
     if k_best is not None:
+        pc0 = results.get("transitions.pc_isotropic")
         for r in pc:
-            pred = float(pcJ.numeric(J=r["J"], k=k_best, **_kw(pcJ, model)))
+            if r["J"] == 0:
+                pred = float(pc0.numeric(k=k_best, **_kw(pc0, model)))
+                tag = " (J = 0: p0* - T_eff^s)"
+            else:
+                pred = float(pcJ.numeric(J=r["J"], k=k_best, **_kw(pcJ, model)))
+                tag = "" if r["J"] >= J_min else " (J < J_min: outside J >> Dr)"
             z = compare.deviation(r["p0"], r["p0_err"], pred)
-            tag = "" if r["J"] >= J_min else " (J < J_min: outside J >> Dr)"
             lines.append(f"| p_c{tag} | J = {r['J']:.3g} | "
                          f"{_fmt(r['p0'], r['p0_err'])} | {pred:.3g} | {z:+.1f} |")
-            if abs(z) > 3 and r["J"] >= J_min:
+            if abs(z) > 3 and (r["J"] >= J_min or r["J"] == 0):
                 disagreements.append(f"p_c at J={r['J']:g}: measured {r['p0']:.3g}, theory "
                                      f"{pred:.3g} ({z:+.1f} sigma).")
         for r in jc:

@@ -65,6 +65,16 @@ def test_report_flags_disagreements(tmp_path):
     assert "one cage stiffness" in md
 
 
+def test_report_compares_J0_melting_point_with_isotropic_line(tmp_path):
+    rows = _rows(np.random.default_rng(2))
+    pc0 = float(results.get("transitions.pc_isotropic").numeric(k=K_TRUE))
+    rows.append({"kind": "p_c", "J": 0.0, "p0": pc0 + 0.7, "p0_err": 0.02})
+    out = report.write_report(rows, tmp_path)
+    assert any("p_c at J=0" in d for d in out["disagreements"])
+    md = open(out["paths"]["markdown"]).read()
+    assert "J = 0: p0* - T_eff^s" in md
+
+
 def test_report_rejects_unknown_kind(tmp_path):
     with pytest.raises(ValueError):
         report.write_report([{"kind": "nonsense"}], tmp_path)
@@ -85,3 +95,14 @@ def test_render_formats_and_cli(capsys):
     import theory
     assert theory.cli_main(["--format", "json"]) == 0
     assert json.loads(capsys.readouterr().out)[0]["name"] == names[0]
+
+
+def test_docs_tables_from_checks():
+    from theory import docs, validation
+    good = validation.Check("tethered.variance", "<|dr|^2>", 0.1, 0.679, 0.0003, 0.6667, 0.6789)
+    bad = validation.Check("tethered.variance", "<|dr|^2>", 0.01, 0.70, 0.0003, 0.6667, 0.6678)
+    assert good.passed and not bad.passed
+    assert good.bias == pytest.approx(0.6789 - 0.6667)
+    text = docs._checks_table([good, bad])
+    assert "1/2 checks pass" in text and "**no**" in text
+    assert r"<\|dr\|^2>" in text  # pipes escaped inside Markdown cells
