@@ -59,13 +59,14 @@ def test_flocking_stability_condition_matches_eigenvalues():
     margin = flocking.stability_margin()
     assert sp.simplify(flocking.determinant() - J * mu * k) == 0
     rng = np.random.default_rng(3)
+    args = (mu, k, J, v0, vbar)
+    A_f, m_f = sp.lambdify(args, A, "numpy"), sp.lambdify(args, margin, "numpy")
     n_stable = n_unstable = 0
     for _ in range(200):
-        vals = {mu: 1.0, k: rng.uniform(0.1, 3), J: rng.uniform(0.1, 8), v0: 1.0,
-                vbar: rng.uniform(0.3, 1.2)}
-        eig = np.linalg.eigvals(np.array(A.subs(vals).evalf(), dtype=float))
+        vals = (1.0, rng.uniform(0.1, 3), rng.uniform(0.1, 8), 1.0, rng.uniform(0.3, 1.2))
+        eig = np.linalg.eigvals(np.array(A_f(*vals), dtype=float))
         stable = bool(np.max(eig.real) < 0)
-        assert stable == bool(float(margin.subs(vals)) > 0)
+        assert stable == bool(m_f(*vals) > 0)
         n_stable += stable
         n_unstable += not stable
     assert n_stable > 10 and n_unstable > 10  # both regimes were sampled
@@ -213,12 +214,14 @@ def test_reduction_parameter_and_exact_msd_limits(registry):
     rng = np.random.default_rng(5)
     msd = registry["flocking.msd_exact_stationary"]
     y2 = registry["flocking.y2_stationary"]
+    args = (mu, k, J, v0, vbar)
+    A_f = sp.lambdify(args, A, "numpy")
+    m_f = sp.lambdify(args, flocking.stability_margin(), "numpy")
     for _ in range(50):
         kk, JJ, vb = rng.uniform(0.2, 3), rng.uniform(0.1, 8), rng.uniform(0.8, 1.0)
-        if float(flocking.stability_margin().subs({mu: 1, k: kk, J: JJ, v0: 1, vbar: vb})) <= 0:
+        if m_f(1.0, kk, JJ, 1.0, vb) <= 0:
             continue
-        eig = np.linalg.eigvals(np.array(A.subs({mu: 1, k: kk, J: JJ, v0: 1, vbar: vb}).evalf(),
-                                         dtype=float))
+        eig = np.linalg.eigvals(np.array(A_f(1.0, kk, JJ, 1.0, vb), dtype=float))
         real_roots = bool(np.all(np.abs(eig.imag) < 1e-12))
         assert real_roots == bool(red.numeric(k=kk, J=JJ, vbar=vb) < 1)
         long = msd.numeric(complex_values=True, t=400.0, k=kk, J=JJ, vbar=vb)
