@@ -141,16 +141,24 @@ def _long_time_ratio(derived, printed, variable):
 
 
 def compare(derived: sp.Expr, printed: sp.Expr | None, variable: sp.Symbol | None = None,
-            conditions: Mapping[str, Mapping[sp.Symbol, sp.Expr]] | None = None) -> Verdict:
+            conditions: Mapping[str, Mapping[sp.Symbol, sp.Expr]] | None = None,
+            offset: sp.Expr | None = None) -> Verdict:
     """Compare a printed expression with a derived one by sympy simplification.
 
     variable: the independent variable (usually time t); a ratio printed/derived that depends on
         it means the printed form has the wrong functional form, not just a wrong prefactor.
     conditions: named substitutions ({"vbar = v_0": {vbar: v0}}) under which the comparison is
         repeated (only reported when the general verdict is not "agrees").
+    offset: compare printed - offset with derived - offset (e.g. offset p0* for a line
+        p_c = p0* - shift, so that the factor refers to the shift); agreement is unaffected.
     """
     if printed is None:
         return Verdict("not comparable", detail="no printed form")
+    if offset is not None:
+        v = compare(sp.expand(derived - offset), sp.expand(printed - offset), variable, conditions)
+        return dataclasses.replace(v, detail=(v.detail + "; " if v.detail else "")
+                                   + f"factors refer to (expression - {sp.sstr(offset)})"
+                                   ) if v.status != "agrees" else v
     status, factor = _single(derived, printed, variable)
     if status == "agrees":
         return Verdict("agrees")
@@ -175,11 +183,13 @@ class Printed:
     expr: the printed expression transcribed into the package's symbols.
     conditions: named substitutions under which to re-check it when it differs
         (e.g. {"d = 1": {d: 1}}).
+    offset: optional expression subtracted from both before computing the factor (see compare).
     """
 
     ref: str
     expr: sp.Expr
     conditions: Mapping[str, Mapping[sp.Symbol, sp.Expr]] = dataclasses.field(default_factory=dict)
+    offset: sp.Expr | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,7 +220,8 @@ class Result:
     @functools.cached_property
     def verdicts(self) -> tuple[Verdict, ...]:
         """One verdict per printed form, computed by sympy."""
-        return tuple(compare(self.expr, p.expr, self.variable, p.conditions) for p in self.printed)
+        return tuple(compare(self.expr, p.expr, self.variable, p.conditions, p.offset)
+                     for p in self.printed)
 
     @property
     def verdict(self) -> Verdict:

@@ -179,11 +179,11 @@ def all_results() -> tuple[Result, ...]:
     add(Result("transitions.pc_isotropic", "p_c(v0, J = 0)", transitions.pc_isotropic(),
                TETHER_MODEL, conv,
                (Printed("MT-solid: p_c = p0* - v0^2/[mu(mu k + Dr)]", S.p0s - T_SOLID,
-                        PAPER_CONVENTION),), defaults=D))
+                        PAPER_CONVENTION, offset=S.p0s),), defaults=D))
     add(Result("transitions.pc_flocking", "p_c(v0, J >> Dr)", transitions.pc_flocking(),
                FLOCK_MODEL, conv + ("vbar = v0",),
                (Printed("MT-solid: p_c ~ p0* - v0^2 Dr/(mu^2 k J)", S.p0s - T_FLOCK,
-                        PAPER_CONVENTION),), defaults=D))
+                        PAPER_CONVENTION, offset=S.p0s),), defaults=D))
     add(Result("transitions.pc_flocking_general", "p_c(v0, J) with the full vbar dependence",
                transitions.pc_flocking_general(), FLOCK_MODEL, conv, (), defaults=D))
     add(Result("transitions.Jc", "J_c(v0, p0): flocking solid -> flocking liquid", transitions.Jc(),
