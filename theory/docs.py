@@ -71,6 +71,39 @@ def _checks_table(checks) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _transverse(checks) -> str:
+    """Simulated transverse MSD against the exact result, the reduced first-order equation and the
+    SI's printed form, at dt = 0.01 (z in units of the simulation's standard error)."""
+    from theory.results import SI_Y2_T
+    from theory import symbols as S
+    red = results.get("flocking.reduced_msd_stationary")
+    rows = [c for c in checks if c.result == "flocking.msd_exact_stationary" and c.dt == 0.01]
+    if not rows:
+        return ""
+    p0 = dict(rows[0].params)
+    rp = float(results.get("flocking.reduction_parameter").numeric(k=p0["k"], J=p0["J"], vbar=1.0))
+    lines = ["## Transverse MSD of the flocking solid: exact vs reduced vs printed", "",
+             f"Simulation at dt = 0.01, J = {p0['J']:g}, mu k = {p0['k']:g} (reduction parameter "
+             f"4 J mu k/damping^2 = {rp:.3g} at vbar = v0; > 1 means complex roots, i.e. "
+             "underdamped). z = (sim - value)/se.", "",
+             "| vbar | t | sim ± se | exact (z) | reduced eq. (z) | SI printed (z) |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for c in rows:
+        p = dict(c.params)
+        r_val = float(red.numeric(t=c.t, **p))
+        sub = {S.t: c.t, S.k: p["k"], S.J: p["J"], S.vbar: p["vbar"], S.mu: 1, S.v0: 1, S.Dr: 0.5}
+        si_val = float(SI_Y2_T.subs(sub))
+        z = lambda v: (c.sim - v) / c.se  # noqa: E731
+        lines.append(f"| {p['vbar']:g} | {c.t:g} | {c.sim:.4g} ± {c.se:.1g} | {c.theory:.4g} "
+                     f"({z(c.theory):+.1f}) | {r_val:.4g} ({z(r_val):+.1f}) | {si_val:.4g} "
+                     f"({z(si_val):+.1f}) |")
+    lines += ["", "The exact column is within 4 se of the exact Euler-scheme value (see the checks "
+              "above; its remaining deviation is the O(dt) bias); the "
+              "reduced equation and the printed form miss the overshoot of the underdamped "
+              "motion, and the printed form is in addition half the stationary MSD."]
+    return "\n".join(lines) + "\n"
+
+
 def _nonlinear(rows) -> str:
     lines = ["## Linearisation against the nonlinear tethered aligning particle", "",
              "`theory.sde.aligning_nonlinear`: dr from a cage moving at vbar = v0, "
@@ -131,7 +164,7 @@ def generate(fast: bool = False) -> str:
     nl = [validation.nonlinear_vs_linear(Dr=Dr) for Dr in (0.02, 0.1, 0.5)]
     t_num = time.time() - t0 - t_sym
     parts = [INTRO, _findings(), "## Derived results\n" + table.replace("\n## ", "\n### "),
-             _summary(), _checks_table(checks), _nonlinear(nl),
+             _summary(), _checks_table(checks), _transverse(checks), _nonlinear(nl),
              f"\n_Generation took {t_sym:.0f} s (sympy) + {t_num:.0f} s (simulations)"
              f"{' in fast mode' if fast else ''}._\n"]
     return "\n".join(parts)

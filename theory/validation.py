@@ -32,6 +32,8 @@ class Check:
     se: float
     theory: float
     discrete: float | None = None
+    t: float | None = None       # time or lag of the measurement, when it has one
+    params: tuple = ()           # extra model parameters as (name, value) pairs
 
     @property
     def bias(self) -> float | None:
@@ -139,7 +141,8 @@ def check_flocking_linear(n=20000, dt=0.01, seed=14, vbar=1.0, t_burn=15.0, t_pr
     disc = euler.flocking_msd_stationary(MUK, J_, V0, vbar, DR, dt, steps)
     r = _r("flocking.msd_exact_stationary")
     out += [Check(r.name, f"transverse MSD(t={tt:g}) (vbar={vbar:g})", dt, m[i], se[i],
-                  float(r.numeric(complex_values=True, t=tt, **p)), float(disc[i]))
+                  float(r.numeric(complex_values=True, t=tt, **p)), float(disc[i]), t=tt,
+                  params=tuple(sorted(p.items())))
             for i, tt in enumerate(lags)]
     return out
 
