@@ -40,7 +40,7 @@ def from_cage(variance: sp.Expr) -> sp.Expr:
 
 
 def gas() -> sp.Expr:
-    """k_B T_eff^g of the free ABP: v0^2/(2 d mu Dr) ... from its diffusivity."""
+    """k_B T_eff^g of the free ABP from its diffusivity: v0^2/(d mu Dr)."""
     return from_diffusion(abp.msd())
 
 
