@@ -209,6 +209,9 @@ def prepare(spec: JobSpec, run_dir: Path) -> None:
 
     for sub in ("tasks", "checkpoints", "status"):
         (run_dir / sub).mkdir(parents=True, exist_ok=True)
+        # temporary files of a killed run (one run per folder at a time: nobody writes them now)
+        for tmp in (run_dir / sub).glob(".*.tmp*"):
+            tmp.unlink(missing_ok=True)
     if h5io.read_job_json(run_dir) is None:
         h5io.write_job_json(run_dir, {"spec_hash": jobspec.spec_hash(spec), "name": spec.name,
                                       "spec": jobspec.canonical(spec), "spvmpi_version": __version__,

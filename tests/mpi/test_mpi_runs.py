@@ -165,12 +165,12 @@ def test_sigkill_then_resume(tmp_path, reference):
     p.communicate(timeout=30)
     done_before = {k: sha(v) for k, v in task_files(out).items()}
     assert 0 < len(done_before) < 8
-    assert any((out / "checkpoints").glob("*.h5*")), "nothing checkpointed before the kill"
+    assert any((out / "checkpoints").glob("[!.]*.h5*")), "nothing checkpointed before the kill"
     run(job, 2)
     after = task_files(out)
     assert {k: sha(after[k]) for k in done_before} == done_before  # finished files untouched
     assert_same_results(reference, out)
-    assert not list((out / "checkpoints").glob("*.h5*"))
+    assert not list((out / "checkpoints").iterdir())  # no checkpoint, no temporary file left
 
 
 @need_mpiexec
