@@ -105,25 +105,36 @@ def warmup(schemes: tuple[str, ...] = ("euler",)) -> float:
     return time.perf_counter() - t0
 
 
-_EMPTY_ACC = {"series_step": np.zeros(0, np.int64), "frame_step": np.zeros(0, np.int64)}
+class _Records:
+    """Series and frames recorded so far: kept as lists of chunks, joined only when needed
+    (checkpoints and the task file), so a long task never copies its records per chunk."""
 
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self._parts = {k: [np.asarray(v)] for k, v in arrays.items()}
 
-def _fresh_acc(task: Task) -> dict[str, np.ndarray]:
-    acc = dict(_EMPTY_ACC)
-    for s in task.series:
-        acc[f"series_{s}"] = np.zeros(0, np.float64)
-    if "positions" in task.frame_fields:
-        acc["frame_positions"] = np.zeros((0, task.n_cells, 2), np.float64)
-    if "theta" in task.frame_fields:
-        acc["frame_theta"] = np.zeros((0, task.n_cells), np.float64)
-    return acc
+    @classmethod
+    def fresh(cls, task: Task) -> "_Records":
+        arrays = {"series_step": np.zeros(0, np.int64), "frame_step": np.zeros(0, np.int64)}
+        for s in task.series:
+            arrays[f"series_{s}"] = np.zeros(0, np.float64)
+        if "positions" in task.frame_fields:
+            arrays["frame_positions"] = np.zeros((0, task.n_cells, 2), np.float64)
+        if "theta" in task.frame_fields:
+            arrays["frame_theta"] = np.zeros((0, task.n_cells), np.float64)
+        return cls(arrays)
 
+    def append(self, key: str, new) -> None:
+        new = np.asarray(new, dtype=self._parts[key][0].dtype)
+        if not np.all(np.isfinite(new)):
+            raise NonFiniteState(f"non-finite value recorded in {key}")
+        if len(new):
+            self._parts[key].append(new)
 
-def _append(acc: dict[str, np.ndarray], key: str, new: np.ndarray) -> None:
-    new = np.asarray(new, dtype=acc[key].dtype)
-    if not np.all(np.isfinite(new)):
-        raise NonFiniteState(f"non-finite value recorded in {key}")
-    acc[key] = np.concatenate([acc[key], new]) if len(acc[key]) else new.copy()
+    def arrays(self) -> dict[str, np.ndarray]:
+        for k, parts in self._parts.items():
+            if len(parts) > 1:
+                self._parts[k] = [np.concatenate(parts)]
+        return {k: parts[0] for k, parts in self._parts.items()}
 
 
 def _rng_from(state_json: str) -> np.random.Generator:
@@ -163,19 +174,19 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
                 and ck["meta"].get("spec_hash") == spec_hash:
             tissue = Tissue.from_state(ck["state"])
             rng = _rng_from(ck["meta"]["rng_state"])
-            acc = {k: np.asarray(v) for k, v in ck["acc"].items()}
+            acc = _Records(ck["acc"])
             wall_before = float(ck["meta"]["wall_time_s"])
         else:
             init_seed, dyn_seq = task.seeds()
             tissue = Tissue.random(task.n_cells, seed=init_seed)
             rng = np.random.default_rng(dyn_seq)
-            acc = _fresh_acc(task)
+            acc = _Records.fresh(task)
 
         def checkpoint() -> None:
             meta = {"task_id": task.task_id, "spec_hash": spec_hash, "step": int(tissue.step),
                     "rng_state": _rng_json(rng),
                     "wall_time_s": wall_before + time.perf_counter() - t_start}
-            h5io.save_checkpoint(ckpt_path, tissue.state(), acc, meta)
+            h5io.save_checkpoint(ckpt_path, tissue.state(), acc.arrays(), meta)
 
         while True:
             step = int(tissue.step)
@@ -219,6 +230,7 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
         return Outcome(task.task_id, "failed", attrs["reason"], wall, done_now, row)
 
     wall = wall_before + time.perf_counter() - t_start
+    acc = acc.arrays()
     series = None
     if task.series:
         series = {"step": acc["series_step"], **{s: acc[f"series_{s}"] for s in task.series}}
@@ -264,24 +276,24 @@ def _row(task: Task, attrs: dict[str, Any], series, rank: int) -> dict[str, Any]
     return row
 
 
-def _record_state_frame(tissue, acc: dict[str, np.ndarray], task: Task, prod_step: int) -> None:
+def _record_state_frame(tissue, acc: _Records, task: Task, prod_step: int) -> None:
     """Store the current state as a frame (same arithmetic as the engine's recorder)."""
-    _append(acc, "frame_step", np.array([prod_step], np.int64))
+    acc.append("frame_step", np.array([prod_step], np.int64))
     if "positions" in task.frame_fields:
-        _append(acc, "frame_positions", np.asarray(tissue.unwrapped_positions, np.float64)[None])
+        acc.append("frame_positions", np.asarray(tissue.unwrapped_positions, np.float64)[None])
     if "theta" in task.frame_fields:
-        _append(acc, "frame_theta", np.asarray(tissue.theta, np.float64)[None])
+        acc.append("frame_theta", np.asarray(tissue.theta, np.float64)[None])
 
 
-def _collect(rec: dict[str, np.ndarray], acc: dict[str, np.ndarray], task: Task, eq: int) -> None:
+def _collect(rec: dict[str, np.ndarray], acc: _Records, task: Task, eq: int) -> None:
     if task.series:
-        _append(acc, "series_step", np.asarray(rec["series_step"], np.int64) - eq)
+        acc.append("series_step", np.asarray(rec["series_step"], np.int64) - eq)
         for s in task.series:  # absent when no sample fell in this call
-            _append(acc, f"series_{s}", rec.get(s, np.zeros(0, np.float64)))
+            acc.append(f"series_{s}", rec.get(s, np.zeros(0, np.float64)))
     fstep = rec.get("frame_step")
     if task.frame_fields and fstep is not None and len(fstep):
-        _append(acc, "frame_step", np.asarray(fstep, np.int64) - eq)
+        acc.append("frame_step", np.asarray(fstep, np.int64) - eq)
         if "positions" in task.frame_fields:
-            _append(acc, "frame_positions", rec["frame_positions"])
+            acc.append("frame_positions", rec["frame_positions"])
         if "theta" in task.frame_fields:
-            _append(acc, "frame_theta", rec["frame_theta"])
+            acc.append("frame_theta", rec["frame_theta"])
