@@ -185,8 +185,8 @@ def test_signal_clean_exit_then_resume(tmp_path, reference, sig):
     assert "interrupted; rerun the same command to resume" in err
     done_before = {k: sha(v) for k, v in task_files(out).items()}
     assert len(done_before) < 8
-    summ = h5io.read_summary(out)["info"]
-    assert summ["interrupted"] >= 1
+    summ = h5io.read_summary(out)["info"]  # the signal may fall between two tasks of a rank
+    assert summ["interrupted"] + summ["pending"] >= 1 and summ["done"] + summ["failed"] == len(done_before)
     run(job, 2)
     after = task_files(out)
     assert {k: sha(after[k]) for k in done_before} == done_before
