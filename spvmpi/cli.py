@@ -91,6 +91,11 @@ def _dry_run(args) -> int:
     print(f"estimated wall time on {ranks} rank(s): {plan['makespan'] / 3600:.4g} h "
           f"(ideal {plan['ideal'] / 3600:.4g} h)")
     print(f"output: {run_dir}  (observables: {', '.join(spec.observables) or 'none'})")
+    if (run_dir / "job.json").exists():  # same job (check_output passed): what is left
+        left = runner.pending_tasks(tasks, run_dir, dry_run=True)
+        rest = jobspec.estimate(left, args.rate)
+        print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
+              f"{rest['core_hours']:.4g} core-hours")
     return 0
 
 

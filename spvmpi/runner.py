@@ -218,16 +218,19 @@ def prepare(spec: JobSpec, run_dir: Path) -> None:
                                       "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
 
 
-def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False) -> list[Task]:
+def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False,
+                  dry_run: bool = False) -> list[Task]:
     """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first.
 
-    A checkpoint left beside a finished task (a kill between the two renames) is removed.
+    A checkpoint left beside a finished task (a kill between the two renames) is removed
+    (unless ``dry_run``).
     """
     keep = []
     for t in tasks:
         st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
         if st == "done" or (st == "failed" and not retry_failed):
-            h5io.remove_checkpoint(h5io.checkpoint_path(run_dir, t.task_id))
+            if not dry_run:
+                h5io.remove_checkpoint(h5io.checkpoint_path(run_dir, t.task_id))
             continue
         keep.append(t)
     return order_tasks(keep)
