@@ -458,7 +458,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
             build_summary(spec, tasks, run_dir, final=False, rows=rows_cache)
 
     def make_between(n_cells: int):
-        state = {"t": time.perf_counter(), "acc": 0}
+        state = {"t": time.perf_counter()}
 
         def between(cell_steps: int) -> bool:
             now = time.perf_counter()
