@@ -209,22 +209,28 @@ def prepare(spec: JobSpec, run_dir: Path) -> None:
 
     for sub in ("tasks", "checkpoints", "status"):
         (run_dir / sub).mkdir(parents=True, exist_ok=True)
+        # temporary files of a killed run (one run per folder at a time: nobody writes them now)
+        for tmp in (run_dir / sub).glob(".*.tmp*"):
+            tmp.unlink(missing_ok=True)
     if h5io.read_job_json(run_dir) is None:
         h5io.write_job_json(run_dir, {"spec_hash": jobspec.spec_hash(spec), "name": spec.name,
                                       "spec": jobspec.canonical(spec), "spvmpi_version": __version__,
                                       "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
 
 
-def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False) -> list[Task]:
+def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False,
+                  dry_run: bool = False) -> list[Task]:
     """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first.
 
-    A checkpoint left beside a finished task (a kill between the two renames) is removed.
+    A checkpoint left beside a finished task (a kill between the two renames) is removed
+    (unless ``dry_run``).
     """
     keep = []
     for t in tasks:
         st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
         if st == "done" or (st == "failed" and not retry_failed):
-            h5io.remove_checkpoint(h5io.checkpoint_path(run_dir, t.task_id))
+            if not dry_run:
+                h5io.remove_checkpoint(h5io.checkpoint_path(run_dir, t.task_id))
             continue
         keep.append(t)
     return order_tasks(keep)
@@ -452,7 +458,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
             build_summary(spec, tasks, run_dir, final=False, rows=rows_cache)
 
     def make_between(n_cells: int):
-        state = {"t": time.perf_counter(), "acc": 0}
+        state = {"t": time.perf_counter()}
 
         def between(cell_steps: int) -> bool:
             now = time.perf_counter()

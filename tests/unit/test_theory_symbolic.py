@@ -59,13 +59,14 @@ def test_flocking_stability_condition_matches_eigenvalues():
     margin = flocking.stability_margin()
     assert sp.simplify(flocking.determinant() - J * mu * k) == 0
     rng = np.random.default_rng(3)
+    args = (mu, k, J, v0, vbar)
+    A_f, m_f = sp.lambdify(args, A, "numpy"), sp.lambdify(args, margin, "numpy")
     n_stable = n_unstable = 0
     for _ in range(200):
-        vals = {mu: 1.0, k: rng.uniform(0.1, 3), J: rng.uniform(0.1, 8), v0: 1.0,
-                vbar: rng.uniform(0.3, 1.2)}
-        eig = np.linalg.eigvals(np.array(A.subs(vals).evalf(), dtype=float))
+        vals = (1.0, rng.uniform(0.1, 3), rng.uniform(0.1, 8), 1.0, rng.uniform(0.3, 1.2))
+        eig = np.linalg.eigvals(np.array(A_f(*vals), dtype=float))
         stable = bool(np.max(eig.real) < 0)
-        assert stable == bool(float(margin.subs(vals)) > 0)
+        assert stable == bool(m_f(*vals) > 0)
         n_stable += stable
         n_unstable += not stable
     assert n_stable > 10 and n_unstable > 10  # both regimes were sampled
@@ -185,3 +186,43 @@ def test_numeric_functions(registry):
         r.numeric(k=1.0, bogus=2.0)
     names = [r.name for r in results.all_results()]
     assert len(names) == len(set(names))
+
+
+def test_SI_and_main_text_denominators_differ_in_sign_at_first_order():
+    # vbar = v0 (1 - eps): J(1 - v0/vbar) ~ -J eps while J(1 - vbar/v0) = +J eps
+    eps = sp.Symbol("epsilon", positive=True)
+    sub = {vbar: v0 * (1 - eps)}
+    mt = sp.series((results.MT_DENOM - mu * k).subs(sub), eps, 0, 2).removeO()
+    si = sp.series((results.SI_DENOM - mu * k).subs(sub), eps, 0, 2).removeO()
+    assert sp.simplify(mt + J * eps) == 0 and sp.simplify(si - J * eps) == 0
+
+
+def test_exact_transverse_msd_is_not_the_printed_one(registry):
+    v = registry["flocking.msd_exact_stationary"].verdict
+    assert v.status == "differs in form"
+
+
+def test_passive_cage_reference(registry):
+    assert sp.simplify(temperature.passive_cage_variance(1) - S.kT / k) == 0
+    v = registry["temperature.passive_cage_variance"].verdict
+    assert v.status == "differs by factor" and v.factor == sp.Rational(1, 2)
+
+
+def test_reduction_parameter_and_exact_msd_limits(registry):
+    red = registry["flocking.reduction_parameter"]
+    A = flocking.drift()
+    rng = np.random.default_rng(5)
+    msd = registry["flocking.msd_exact_stationary"]
+    y2 = registry["flocking.y2_stationary"]
+    args = (mu, k, J, v0, vbar)
+    A_f = sp.lambdify(args, A, "numpy")
+    m_f = sp.lambdify(args, flocking.stability_margin(), "numpy")
+    for _ in range(50):
+        kk, JJ, vb = rng.uniform(0.2, 3), rng.uniform(0.1, 8), rng.uniform(0.8, 1.0)
+        if m_f(1.0, kk, JJ, 1.0, vb) <= 0:
+            continue
+        eig = np.linalg.eigvals(np.array(A_f(1.0, kk, JJ, 1.0, vb), dtype=float))
+        real_roots = bool(np.all(np.abs(eig.imag) < 1e-12))
+        assert real_roots == bool(red.numeric(k=kk, J=JJ, vbar=vb) < 1)
+        long = msd.numeric(complex_values=True, t=400.0, k=kk, J=JJ, vbar=vb)
+        assert long == pytest.approx(2 * y2.numeric(k=kk, J=JJ, vbar=vb), rel=1e-6)
