@@ -639,7 +639,9 @@ def write_report(cfg, results, out_dir: Path, command: str, runtime: float) -> P
     L = []
     L.append("# Accuracy of the step schemes: error against dt and against run time\n")
     L.append(f"Produced by `{command}` (spvmpi {results['version']}, {results['date']}, "
-             f"{cfg.jobs} worker processes, total {runtime:.0f} s). Units: length √A0, time "
+             f"{cfg.jobs} worker processes, total {runtime:.0f} s, load average at start "
+             f"{results['load']:.1f} on {os.cpu_count()} cores: the machine is shared, so wall times "
+             "compare schemes within this run only). Units: length √A0, time "
              "1/(μ K_A A0). Module: `spvmpi/accuracy.py` (its docstring has every formula).\n")
     L.append(f"![error against dt and wall time](figures/{figname})\n")
     L.append("Top row: exact cases, |error| against dt (dotted: the scheme's own exact "
@@ -825,16 +827,18 @@ def _spv_findings(cfg, spv):
         "Where Heun's bias is as large as Euler's "
         + (f"({', '.join(common)}) " if common else "(none in this run) ")
         + "the error cannot come from the order of the time integrator for smooth forces: a "
-        "second-order scheme would have a much smaller one. The likely source, consistent with "
-        "the measured orders below 1 and with the stability suite (K_P = 100 has no fixed stable "
-        "dt), is that the SPV forces are not smooth: the perimeter force is a sum of unit vectors "
-        "along the Voronoi edges, whose derivative grows like 1/ℓ as an edge shrinks and which "
-        "turn over through a T1 rearrangement (ℓ → 0). In the liquid, edges pass through T1s at "
-        "almost every step, so every explicit step near one is locally stiff, whatever its order. "
-        "Consequences: in the liquid at p0 = 3.8, the paper's dt = 0.01 carries biases of several "
-        "per cent on the MSD, D_self and φ at N = 64 (q is fine); quantitative dynamics there needs "
-        "dt ≈ 1e-3 or an extrapolation in dt, and Heun does not buy much. The shape index q is "
-        "insensitive. The reference X0 assumes a smooth bias model (X0 + b dt + c dt²); with orders "
+        "second-order scheme would have a much smaller one. A plausible source (a hypothesis, not "
+        "tested here), consistent with the measured orders below 1 in the liquid and with the "
+        "stability suite (K_P = 100 has no fixed stable dt), is that the SPV forces are not smooth: "
+        "the perimeter force is a sum of unit vectors along the Voronoi edges, whose derivative "
+        "grows like 1/ℓ as an edge shrinks and which turn over through a T1 rearrangement (ℓ → 0). "
+        "In the liquid, edges pass through T1s at almost every step, so a step near one is locally "
+        "stiff whatever the order of the scheme. Consequences: in the liquid at p0 = 3.8, the "
+        "paper's dt = 0.01 carries biases of several per cent on the MSD, D_self and φ at N = 64 "
+        "(q is fine to 0.2 %); quantitative dynamics there needs dt ≈ 1e-3 or an extrapolation in "
+        "dt. Heun roughly halves the MSD and D_self biases in the liquid, not that of φ. In the "
+        "flocking case Heun is clearly better. The reference X0 assumes a smooth bias model "
+        "(X0 + b dt + c dt²); with orders "
         "below 1 it is itself uncertain by about the difference between the two smallest dts.")
     return lines
 
@@ -921,7 +925,8 @@ def run(cfg: Config, progress=print) -> dict:
     from . import __version__
 
     res = {"version": __version__,
-           "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+           "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+           "load": os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")}
     t0 = time.perf_counter()
     res["alignment"] = study_alignment(cfg)
     res["stiff_demo"] = stiff_alignment_demo()

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -180,7 +181,7 @@ def cases() -> list[Case]:
     C.append(Case("hexagonal lattice at rest", lambda: (_lattice_tissue(hexagonal_lattice), _p(p0=3.6, v0=0.0, Dr=0.0)),
                   "26×30 Bravais (strain 0.07 %), N = 780, p0 = 3.6, v0 = 0, D_r = 0", 500, at_rest=True))
     C.append(Case("square lattice, v0 = 0", lambda: (_lattice_tissue(square_lattice), _p(v0=0.0, Dr=0.0)),
-                  "20×20, N = 400, p0 = 3.8, v0 = 0, D_r = 0", 500))
+                  "20×20, N = 400, p0 = 3.8, v0 = 0, D_r = 0", 500, at_rest=True))
     C.append(Case("square lattice, v0 = 1", lambda: (_lattice_tissue(square_lattice), _p()),
                   "20×20, N = 400, p0 = 3.8, J = 1, v0 = 1", 500))
     C.append(Case("near-collinear row", lambda: (_near_collinear(), _p()),
@@ -239,8 +240,9 @@ FINDINGS = [
     "every force vanishes exactly (|F| ~ 1e-15 from roundoff) and the lattice stays at rest.",
     "- **Square lattice.** Every Delaunay quadrilateral is co-circular: the tolerance of the "
     "in-circle test keeps the tie-broken triangulation from flipping back and forth, and the "
-    "forces at co-circular quads are symmetric. At p0 = 3.8 < 4 it is not a minimum: with "
-    "v0 = 0 it relaxes (energy monotone) towards a disordered solid.",
+    "force at a co-circular quad is the mean over its two diagonals, so by symmetry every force "
+    "vanishes and with v0 = 0 the lattice stays at rest (an equilibrium, though at p0 = 3.8 < 4 "
+    "not the ground state); with v0 = 1 it moves and rearranges with every invariant intact.",
     "- **Near-coincident centres.** The force between two centres a distance d apart grows like "
     "1/d. At d = 1e-4 the first step is split into Euler sub-steps of ≤ 0.5 √A0 (split_steps) and "
     "the pair separates; at d = 1e-8 the first step would need more than 1024 sub-steps and "
@@ -380,8 +382,9 @@ def write_report(results, path: Path, command: str, runtime: float):
     from . import __version__
 
     L = ["# Stability suite\n",
-         f"Produced by `{command}` (spvmpi {__version__}, total {runtime:.0f} s; the machine was "
-         "shared, so wall times are indicative). Module: `spvmpi/stability.py`. Units: length √A0, "
+         f"Produced by `{command}` (spvmpi {__version__}, total {runtime:.0f} s, load average "
+         f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; the machine is shared, so wall times "
+         "are indicative). Module: `spvmpi/stability.py`. Units: length √A0, "
          "time 1/(μ K_A A0) at K_A = 1.\n",
          "Invariants checked after each run that was not refused: finite state; "
          f"|ΣA − L²| ≤ {AREA_RTOL:g}·L²; |ΣF| ≤ {FORCE_RTOL:g}·N·max(1, max|F|); "
