@@ -310,9 +310,9 @@ class Config:
     spv_cells: int = 64
     spv_cases: tuple = (("liquid", 3.8, 1.0), ("flocking", 3.8, 8.0))
     spv_dts: tuple = (0.01, 0.02, 0.04, 0.08)
-    spv_replicas: int = 8
+    spv_replicas: int = 12
     spv_t_eq: float = 50.0
-    spv_t_prod: float = 500.0
+    spv_t_prod: float = 800.0
     series_dt: float = 0.08
     frame_dt: float = 0.32
     msd_lag: float = 1.28
