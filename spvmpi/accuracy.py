@@ -812,6 +812,7 @@ def _spv_findings(cfg, spv):
     lines.append("| case | observable | euler bias at dt = 0.01 | exact_align | heun |")
     lines.append("| --- | --- | --- | --- | --- |")
     common = []
+    helps = []
     for case in spv:
         for obs, label in OBSERVABLES:
             o = case["observables"][obs]
@@ -821,6 +822,8 @@ def _spv_findings(cfg, spv):
                 f"{b[s]:+.2%} ± {sg[s]:.2%}" for s in SCHEMES) + " |")
             if abs(b["euler"]) > 3 * sg["euler"] and abs(b["heun"]) > 0.5 * abs(b["euler"]):
                 common.append(f"{case['name']} {label}")
+            if abs(b["euler"]) > 3 * sg["euler"] and abs(b["heun"]) + 2 * sg["heun"] < 0.5 * abs(b["euler"]):
+                helps.append(f"{case['name']} {label}")
     lines.append("")
     lines.append(
         "(± = statistical error of the value only; the reference has its own, listed in section B.) "
@@ -836,9 +839,9 @@ def _spv_findings(cfg, spv):
         "stiff whatever the order of the scheme. Consequences: in the liquid at p0 = 3.8, the "
         "paper's dt = 0.01 carries biases of several per cent on the MSD, D_self and φ at N = 64 "
         "(q is fine to 0.2 %); quantitative dynamics there needs dt ≈ 1e-3 or an extrapolation in "
-        "dt. Heun roughly halves the MSD and D_self biases in the liquid, not that of φ. In the "
-        "flocking case Heun is clearly better. The reference X0 assumes a smooth bias model "
-        "(X0 + b dt + c dt²); with orders "
+        "dt. Heun's bias at dt = 0.01 is less than half of Euler's for: "
+        + (", ".join(helps) if helps else "none")
+        + ". The reference X0 assumes a smooth bias model (X0 + b dt + c dt²); with orders "
         "below 1 it is itself uncertain by about the difference between the two smallest dts.")
     return lines
 
@@ -871,12 +874,12 @@ def _j8_text(cfg, spv, j8):
         sdiff = math.hypot(e["sigmas"][k], a["sigmas"][k])
         same = abs(diff) < 2 * sdiff
         lines.append(
-            f"- Verdict for φ: {'yes, within 1 %' if bound < 0.01 else 'not to 1 %'} — the Euler bias on φ "
+            f"- Verdict for φ: {'yes, within 1 %' if bound < 0.01 else 'not shown to 1 %'} — the Euler bias on φ "
             f"at dt = 0.01 is {e['errors'][k] / ref:+.2%} of φ (|bias| < {bound:.2%} at 2σ). "
             + ("Euler and exact_align agree within error bars at dt = 0.01 "
                f"(difference {diff:+.1e} ± {sdiff:.1e}): the +4 % error of the alignment rate is *not* the "
-               "dominant error at J·dt = 0.08; the rest comes from the position update, which Heun "
-               f"improves (bias {h['errors'][k] / ref:+.2%} of φ at dt = 0.01)." if same else
+               "dominant error at J·dt = 0.08; the rest comes from the position update (Heun's bias "
+               f"at dt = 0.01: {h['errors'][k] / ref:+.2%} of φ)." if same else
                f"Euler and exact_align differ by {diff:+.1e} ± {sdiff:.1e} at dt = 0.01: the alignment-term "
                "error is visible; exact_align removes it at the same cost per step.")
             + " For 1 % on φ at J = 8 use dt ≤ the 'dt for 1 %' of the flocking rows above.")
