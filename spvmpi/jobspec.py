@@ -22,6 +22,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from .params import stiffness_problem
+
 try:  # Python >= 3.11
     import tomllib as _toml
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
@@ -356,6 +358,14 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
     dt = raw.get("dt", 0.01)
     if not _is_num(dt) or dt <= 0:
         raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
+    for mu in grid["mu"]:
+        for KA in grid["KA"]:
+            for KP in grid["KP"]:
+                for A0 in grid["A0"]:
+                    problem = stiffness_problem(mu, KA, KP, A0, dt)
+                    if problem:
+                        raise JobSpecError("dt", f"{problem} (at KA = {KA:g}, KP = {KP:g}, "
+                                                 f"A0 = {A0:g}, mu = {mu:g})")
     allowed_schemes = tuple(schemes) if schemes is not None else default_schemes()
     scheme = raw.get("scheme", "euler")
     if not isinstance(scheme, str) or scheme not in allowed_schemes:

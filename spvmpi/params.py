@@ -10,6 +10,30 @@ import math
 from dataclasses import asdict, dataclass
 
 
+#: stability limits of explicit stepping on the tissue forces, measured with the stability
+#: suite (docs/STABILITY.md): beyond μ K_A A0 dt or μ K_P dt of these the energy rises step
+#: after step, so ``Tissue.advance`` and the job-spec validation refuse such a dt up front
+STIFFNESS_LIMITS = {"KA": 0.35, "KP": 0.1}
+
+
+def stiffness_numbers(mu: float, KA: float, KP: float, A0: float, dt: float) -> dict:
+    """μ K_A A0 dt and μ K_P dt, the products that :data:`STIFFNESS_LIMITS` bound."""
+    return {"KA": mu * KA * A0 * dt, "KP": mu * KP * dt}
+
+
+def stiffness_problem(mu: float, KA: float, KP: float, A0: float, dt: float) -> str | None:
+    """A message naming the products beyond the limits and the largest dt allowed, or None."""
+    stiff = stiffness_numbers(mu, KA, KP, A0, dt)
+    over = {k: v for k, v in stiff.items() if v > STIFFNESS_LIMITS[k]}
+    if not over:
+        return None
+    dt_max = min(STIFFNESS_LIMITS[k] * dt / v for k, v in stiff.items() if v > 0)
+    names = {"KA": "μ K_A A0 dt", "KP": "μ K_P dt"}
+    what = " and ".join(f"{names[k]} = {v:.3g} > {STIFFNESS_LIMITS[k]}" for k, v in over.items())
+    return (f"dt = {dt:g} is too large for the stiffness: {what} (explicit stepping is unstable "
+            f"there and the energy would rise step after step); use dt <= {dt_max:.3g}")
+
+
 @dataclass(frozen=True)
 class ModelParams:
     """Parameters of Eqs. (1)-(3) of the paper.

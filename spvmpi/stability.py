@@ -89,6 +89,7 @@ class Case:
     dt: float = 0.01
     scheme: str = "euler"
     expect: str = "pass"  # "pass", "refuse", or "unstable" (a known violation, detected)
+    check_stiffness: bool = True  # False runs past the engine's up-front stiffness guard
     at_rest: bool = False
     split_displacement: float | None = None
     note: Callable | None = None  # (tissue, params, theta_start, duration) -> str
@@ -157,12 +158,16 @@ def cases() -> list[Case]:
                       lambda: (_random(100, 5), _p(KA=100.0, v0=0.0, Dr=0.0)),
                       f"K_A = 100, K_P = 1, p0 = 3.8, v0 = 0, D_r = 0, N = 100, μK_A A0 dt = {100 * dt:g}",
                       int(round(0.3 / dt)) if dt >= 0.001 else 1000, dt=dt,
-                      expect="unstable" if dt >= 0.005 else "pass", fast=dt >= 0.001))
+                      expect="refuse" if dt >= 0.005 else "pass", fast=dt >= 0.001))
+    C.append(Case("K_A = 100, v0 = 0, dt = 0.01, guard off",
+                  lambda: (_random(100, 5), _p(KA=100.0, v0=0.0, Dr=0.0)),
+                  "as above with check_stiffness=False: what the guard prevents", 30, dt=0.01,
+                  expect="unstable", check_stiffness=False))
     for dt in (0.002, 0.0005):
         C.append(Case(f"K_P = 100, v0 = 0, dt = {dt:g}",
                       lambda: (_random(100, 5), _p(KP=100.0, v0=0.0, Dr=0.0)),
                       f"K_A = 1, K_P = 100, p0 = 3.8, v0 = 0, D_r = 0, N = 100, μK_P dt = {100 * dt:g}",
-                      int(round(1.0 / dt)), dt=dt, expect="unstable" if dt >= 0.001 else "pass",
+                      int(round(1.0 / dt)), dt=dt, expect="refuse" if dt >= 0.001 else "pass",
                       fast=dt >= 0.001))
     C.append(Case("K_A = 100, v0 = 1", lambda: (_random(100, 5), _p(KA=100.0)),
                   "K_A = 100, K_P = 1, p0 = 3.8, J = 1, v0 = 1, dt = 0.001, N = 100", 1000, dt=0.001))
@@ -197,13 +202,20 @@ def cases() -> list[Case]:
                   "K_A = K_P = 0, N = 256, v0 = 1 (cells cross within a step; looped for ever "
                   "before engine fix 1cd30bc)", 10, dt=0.4, scheme="heun", seed=2028))
     C.append(Case("dt = 2 (moves 2 √A0)", lambda: (_random(100, 14), _p()),
-                  "dt = 2, v0 = 1, N = 100 (split_displacement 0.5)", 20, dt=2.0))
-    C.append(Case("dt = 10", lambda: (_random(100, 14), _p()),
-                  "dt = 10, v0 = 1, N = 100", 5, dt=10.0))
-    C.append(Case("dt = 100", lambda: (_random(100, 14), _p()),
-                  "dt = 100, v0 = 1, N = 100", 5, dt=100.0, expect="refuse"))
-    C.append(Case("dt = 1000 (> 1024 sub-steps)", lambda: (_random(100, 14), _p()),
-                  "dt = 1000, v0 = 1, N = 100", 5, dt=1000.0, expect="refuse"))
+                  "dt = 2, v0 = 1, N = 100: refused up front by the stiffness guard", 20,
+                  dt=2.0, expect="refuse"))
+    C.append(Case("dt = 2, guard off (sub-steps)", lambda: (_random(100, 14), _p()),
+                  "dt = 2, v0 = 1, N = 100, check_stiffness=False (split_displacement 0.5)", 20,
+                  dt=2.0, check_stiffness=False))
+    C.append(Case("dt = 10, guard off (sub-steps)", lambda: (_random(100, 14), _p()),
+                  "dt = 10, v0 = 1, N = 100, check_stiffness=False", 5, dt=10.0,
+                  check_stiffness=False))
+    C.append(Case("dt = 100, guard off", lambda: (_random(100, 14), _p()),
+                  "dt = 100, v0 = 1, N = 100, check_stiffness=False", 5, dt=100.0,
+                  expect="refuse", check_stiffness=False))
+    C.append(Case("dt = 1000, guard off (> 1024 sub-steps)", lambda: (_random(100, 14), _p()),
+                  "dt = 1000, v0 = 1, N = 100, check_stiffness=False", 5, dt=1000.0,
+                  expect="refuse", check_stiffness=False))
     return C
 
 
@@ -221,17 +233,17 @@ FINDINGS = [
     "`exact_align` whenever J·dt is not small (see docs/ACCURACY.md).",
     "- **Stiff areas, K_A = 100.** Explicit Euler on the gradient flow is stable only for "
     "μ K_A A0 dt ≲ 0.4 (measured: energy monotone at 0.3, rising at 0.5 and 1, for p0 = 3.8; "
-    "at p0 = 3.2 the limit is ≈ 0.5–0.6). At the paper's dt = 0.01 (μ K_A A0 dt = 1) the run stays "
-    "finite, because the split steps bound every displacement, and the geometry stays valid, "
-    "but the energy rises step after step: silent garbage that only the energy check exposes. "
-    "**K_P = 100** is stiffer still and has no fixed limit: the perimeter Hessian grows like "
-    "K_P/ℓ_min with the shortest Voronoi edge ℓ_min, so a short edge anywhere makes the step "
-    "unstable (rising energy at μ K_P dt = 0.2, monotone at 0.05 here). The engine does not "
-    "refuse these runs today; this suite flags them (outcome FAILED, expected 'unstable'). A "
-    "guard inside the engine would need a bound on the largest eigenvalue of the Hessian "
-    "(≈ 2μ(K_A |∂A/∂r|² + K_P |∂P/∂r|²/ℓ_min)) at every step, which is not a small change; "
-    "the recommendation is dt ≤ 0.3/(μ K_A A0) and dt ≤ 0.05/(μ K_P), checked by an energy "
-    "trace at v0 = 0.",
+    "at p0 = 3.2 the limit is ≈ 0.5–0.6). Beyond it a run stays finite, because the split "
+    "steps bound every displacement, and the geometry stays valid, but the energy rises step "
+    "after step: silent garbage that only the energy check exposes (the row 'guard off' shows "
+    "it). **K_P = 100** is stiffer still: the perimeter Hessian grows like K_P/ℓ_min with the "
+    "shortest Voronoi edge ℓ_min (rising energy at μ K_P dt = 0.2, monotone at 0.05 here). "
+    "`Tissue.advance` therefore refuses up front any dt with μ K_A A0 dt > 0.35 or "
+    "μ K_P dt > 0.1 (`spvmpi.tissue.STIFFNESS_LIMITS`), naming the product and the largest "
+    "dt allowed; `check_stiffness=False` lifts the guard for experiments. The K_P bound is a "
+    "measured margin, not a proof: a very short Voronoi edge can still destabilise a step "
+    "below it, which the energy trace at v0 = 0 would show. The paper's parameters "
+    "(μ K dt = 0.01) are far inside both limits.",
     "- **Hexagonal lattice.** A square periodic box cannot hold an exactly regular triangular "
     "lattice (the row ratio would have to be 2/√3, irrational), and a rotated one cannot fit "
     "either (a triangular lattice has no lattice vector perpendicular to another of the same "
@@ -248,10 +260,12 @@ FINDINGS = [
     "the pair separates; at d = 1e-8 the first step would need more than 1024 sub-steps and "
     "`Tissue.advance` refuses with a SimulationError. Centres closer than 1e-9 L/√N are refused by "
     "the constructor.",
-    "- **Huge dt.** dt = 2 and dt = 10 are integrated as split steps (each step cut into 2^k "
-    "Euler sub-steps of ≤ split_displacement = 0.5 √A0, forces re-evaluated, θ held); such runs "
-    "are stable but only first-order accurate in the split sub-steps. dt = 100 and 1000 would "
-    "need more than 1024 sub-steps and are refused with the message shown.",
+    "- **Huge dt.** With the paper's stiffness, dt = 2 (μ K_P dt = 2) is refused up front by "
+    "the stiffness guard, with the largest dt allowed in the message. With the guard off, "
+    "dt = 2 and dt = 10 are integrated as split steps (each step cut into 2^k Euler sub-steps "
+    "of ≤ split_displacement = 0.5 √A0, forces re-evaluated, θ held): the engine sub-steps and "
+    "says so in `split_steps`; dt = 100 and 1000 would need more than 1024 sub-steps and are "
+    "refused with the message shown.",
     "",
 ]
 
@@ -310,7 +324,7 @@ def run_case(case: Case) -> Result:
     x_start = tissue.unwrapped_positions
     theta_start = tissue.theta
     e_start = tissue.energy(p)
-    kw = {}
+    kw = {} if case.check_stiffness else {"check_stiffness": False}
     if case.split_displacement is not None:
         kw["split_displacement"] = case.split_displacement
     try:

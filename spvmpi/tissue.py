@@ -15,7 +15,7 @@ from .forces import energy as _energy
 from .forces import tissue_forces
 from .geometry import cell_shapes, circumcentres
 from .geometry import neighbor_counts as _neighbor_counts
-from .params import ModelParams
+from .params import STIFFNESS_LIMITS, ModelParams, stiffness_problem  # noqa: F401
 
 #: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
 #: density has cells touching their own images)
@@ -262,13 +262,16 @@ class Tissue:
     def advance(self, params: ModelParams, steps: int, dt: float = 0.01, seed=None, rng=None,
                 scheme: str = "euler", series_every: int = 0,
                 series: Iterable[str] = dynamics.SERIES, frame_steps=None,
-                split_displacement: float = dynamics.SPLIT_DISPLACEMENT) -> dict:
+                split_displacement: float = dynamics.SPLIT_DISPLACEMENT,
+                check_stiffness: bool = True) -> dict:
         """Integrate ``steps`` steps of length ``dt`` in place (see :mod:`spvmpi.dynamics`).
 
         ``rng`` is a ``numpy.random.Generator`` used and advanced in place; without it one is
         made from ``seed``. ``series_every=k`` records the named ``series`` at every step s
         with s % k == 0; ``frame_steps`` lists absolute steps at which unwrapped positions and
-        θ are stored. A step that would move a cell by more than ``split_displacement``
+        θ are stored. A dt beyond the explicit stability limits of the tissue forces
+        (:data:`spvmpi.params.STIFFNESS_LIMITS`) is refused up front unless ``check_stiffness=False``.
+        A step that would move a cell by more than ``split_displacement``
         (√A0) integrates its positions as shorter sub-steps (``counters["split_steps"]``).
         Returns a dict of arrays (see docs/ARCHITECTURE.md).
         """
@@ -278,6 +281,10 @@ class Tissue:
             raise ValueError(f"steps must be an integer >= 0, got {steps!r}")
         if not isinstance(dt, (int, float, np.floating)) or not math.isfinite(dt) or dt <= 0:
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        if check_stiffness:
+            problem = stiffness_problem(params.mu, params.KA, params.KP, params.A0, dt)
+            if problem:
+                raise ValueError(problem)
         if scheme not in dynamics.SCHEMES:
             raise ValueError(f"scheme must be one of {sorted(dynamics.SCHEMES)}, got {scheme!r}")
         if isinstance(series_every, bool) or not isinstance(series_every, (int, np.integer)) or series_every < 0:

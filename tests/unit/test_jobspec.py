@@ -139,6 +139,8 @@ BAD = [
     ("not toml", "p0 = [3.8,\n", "job: not valid TOML"),
     ("negative seed", GOOD.replace("seed = 7", "seed = -7"), "seed: must be an integer >= 0"),
     ("unknown frames key", GOOD + "[frames]\nevry = 10\n", "frames.evry: unknown key; did you mean 'every'?"),
+    ("dt too large for the stiffness", GOOD + "KA = [1.0, 100.0]\n",
+     "dt: dt = 0.01 is too large for the stiffness: μ K_A A0 dt = 1 > 0.35"),
 ]
 
 

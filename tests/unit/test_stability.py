@@ -53,7 +53,7 @@ def test_invariant_checks_can_fail():
 def test_energy_check_detects_unstable_explicit_step():
     """K_A = 100 with dt = 0.01 (μ K_A A0 dt = 1) is beyond the explicit stability limit: the
     suite must report the energy rise rather than pass it."""
-    case = [c for c in stability.cases() if c.name == "K_A = 100, v0 = 0, dt = 0.01"][0]
+    case = [c for c in stability.cases() if c.name == "K_A = 100, v0 = 0, dt = 0.01, guard off"][0]
     r = stability.run_case(case)
     assert r.outcome == "FAILED" and r.as_expected
     assert not r.invariants["E non-increasing"][0]
