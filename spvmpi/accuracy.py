@@ -620,6 +620,7 @@ def make_figure(cfg, exact_cases, spv, path):
             ax.axhline(0.01, color="k", lw=0.7, ls="--")
             ax.set_xscale("log")
             ax.set_yscale("log")
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
             ax.set_xlabel(f"wall s per time unit (N={cfg.spv_cells})")
             ax.set_ylabel("|bias| / reference")
             ax.set_title(f"{case['name']} (p0={case['p0']:g}, J={case['J']:g}): {label}", fontsize=9)
