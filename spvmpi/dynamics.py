@@ -29,11 +29,12 @@ import numpy as np
 from numba import njit
 
 from .forces import energy, tissue_forces
-from .geometry import cell_shapes, circumcentres, circumcentres_checked, circumcentres_of
+from .geometry import cell_shapes, circumcentres, circumcentres_of
 from .tessellation import (
     STATUS_FLIP_FAILED,
     STATUS_OK,
     WRAP_EVERY,
+    circumcentres_checked,
     flip_flagged,
     move_and_repair,
     wrap_into_box,
@@ -158,7 +159,7 @@ def _split_positions(x, theta0, L, tri, sh, nbr, opp, w, prm, counts, dt, m):
             delta[i, 1] = h * vel[i, 1]
         if not np.isfinite(delta).all():
             return STATUS_NONFINITE
-        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts)
+        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, w[0], stack, dirty, touched, counts)
         if status != STATUS_OK:
             return status
     return STATUS_OK
@@ -274,7 +275,7 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
             # predictor: Euler in r and θ, with the same Gaussian increments as the corrector
             theta2[:] = theta
             _polarity_step(theta2, pol, v, noise, J, Dr, dt, decay, 0)
-            status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts)
+            status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, w[0], stack, dirty, touched, counts)
             if status != STATUS_OK:
                 x[:] = xold
                 return STATUS_PREDICTOR_FAILED, k, ns_k, nf_k
@@ -312,7 +313,7 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
                 d_valid = True
                 continue
             x[:] = xold  # an inverted triangle: back, and move in topological sub-steps
-        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts)
+        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, w[0], stack, dirty, touched, counts)
         if status != STATUS_OK:
             return status, k + 1, ns, nf
     return STATUS_OK, nsteps, ns, nf

@@ -14,24 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .tessellation import _far_vertex, corner_vector, push_edge
-
-
-@njit(cache=True, error_model="numpy")
-def _circumcentre(bx, by, cx, cy, d, t):
-    """Write ``d[t, a] = h_t − r_a`` from b = r1 − r0 and c = r2 − r0:
-    h − r0 = (c_y|b|² − b_y|c|², b_x|c|² − c_x|b|²) / D, D = 2 (b × c)."""
-    B = bx * bx + by * by
-    C = cx * cx + cy * cy
-    inv = 0.5 / (bx * cy - by * cx)
-    ux = (cy * B - by * C) * inv
-    uy = (bx * C - cx * B) * inv
-    d[t, 0, 0] = ux
-    d[t, 0, 1] = uy
-    d[t, 1, 0] = ux - bx
-    d[t, 1, 1] = uy - by
-    d[t, 2, 0] = ux - cx
-    d[t, 2, 1] = uy - cy
+from .tessellation import _circumcentre, corner_vector
 
 
 @njit(cache=True, error_model="numpy")
@@ -52,37 +35,6 @@ def circumcentres_of(x, L, tri, sh, d, touched, nt, dirty):
         cx, cy = corner_vector(x, L, tri, sh, t, 2)
         _circumcentre(bx, by, cx, cy, d, t)
         dirty[t] = False
-
-
-#: relative margin of the circumcentre pre-filter of the Delaunay test: an edge is handed to
-#: the exact in-circle test when |p − h|² < R² (1 + this)
-PREFILTER_RTOL = 1e-6
-
-
-@njit(cache=True, error_model="numpy")
-def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
-    """Circumcentres of all triangles (as :func:`circumcentres`) fused with the Delaunay
-    sweep: returns −2 if a triangle is inverted, else the number of stack entries (2 per
-    edge) recording the edges whose far vertex may lie inside the circumcircle."""
-    nflag = 0
-    for t in range(tri.shape[0]):
-        bx, by = corner_vector(x, L, tri, sh, t, 1)
-        cx, cy = corner_vector(x, L, tri, sh, t, 2)
-        if bx * cy - by * cx <= 0.0:
-            return -2
-        _circumcentre(bx, by, cx, cy, d, t)
-        ux = d[t, 0, 0]
-        uy = d[t, 0, 1]
-        r2 = (ux * ux + uy * uy) * (1.0 + PREFILTER_RTOL)
-        for a in range(3):
-            if nbr[t, a] < t:
-                continue
-            px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
-            if (px - ux) * (px - ux) + (py - uy) * (py - uy) < r2:
-                nflag = push_edge(stack, nflag, t, a)
-                if nflag < 0:
-                    return -1
-    return nflag
 
 
 @njit(cache=True, error_model="numpy")

@@ -200,21 +200,47 @@ def push_edge(stack, nflag, t, a):
 
 
 @njit(cache=True, error_model="numpy")
-def _sweep(x, L, tri, sh, nbr, opp, stack):
-    """Test every triangle's orientation and every edge once (from its lower-index triangle);
-    record the failing edges as (t, a) pairs at the start of ``stack``. Returns the number of
-    entries used (2 per edge), −2 if a triangle is inverted, −1 if the stack is too small."""
+def _circumcentre(bx, by, cx, cy, d, t):
+    """Write ``d[t, a] = h_t − r_a`` from b = r1 − r0 and c = r2 − r0:
+    h − r0 = (c_y|b|² − b_y|c|², b_x|c|² − c_x|b|²) / D, D = 2 (b × c)."""
+    B = bx * bx + by * by
+    C = cx * cx + cy * cy
+    inv = 0.5 / (bx * cy - by * cx)
+    ux = (cy * B - by * C) * inv
+    uy = (bx * C - cx * B) * inv
+    d[t, 0, 0] = ux
+    d[t, 0, 1] = uy
+    d[t, 1, 0] = ux - bx
+    d[t, 1, 1] = uy - by
+    d[t, 2, 0] = ux - cx
+    d[t, 2, 1] = uy - cy
+
+
+#: relative margin of the circumcentre pre-filter of the Delaunay test: an edge is handed to
+#: the exact in-circle test when |p − h|² < R² (1 + this)
+PREFILTER_RTOL = 1e-6
+
+
+@njit(cache=True, error_model="numpy")
+def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
+    """Circumcentres of all triangles (as :func:`circumcentres`) fused with the Delaunay
+    sweep: returns −2 if a triangle is inverted, else the number of stack entries (2 per
+    edge) recording the edges whose far vertex may lie inside the circumcircle."""
     nflag = 0
     for t in range(tri.shape[0]):
         bx, by = corner_vector(x, L, tri, sh, t, 1)
         cx, cy = corner_vector(x, L, tri, sh, t, 2)
         if bx * cy - by * cx <= 0.0:
             return -2
+        _circumcentre(bx, by, cx, cy, d, t)
+        ux = d[t, 0, 0]
+        uy = d[t, 0, 1]
+        r2 = (ux * ux + uy * uy) * (1.0 + PREFILTER_RTOL)
         for a in range(3):
             if nbr[t, a] < t:
                 continue
             px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
-            if _incircle_margin(px, py, bx, by, cx, cy) > 0.0:
+            if (px - ux) * (px - ux) + (py - uy) * (py - uy) < r2:
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:
                     return -1
@@ -279,12 +305,12 @@ def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched):
 
 
 @njit(cache=True, error_model="numpy")
-def lawson(x, L, tri, sh, nbr, opp, stack, dirty, touched):
+def lawson(x, L, tri, sh, nbr, opp, d, stack, dirty, touched):
     """Restore the Delaunay property by Lawson edge flips: one sweep (nothing is changed if
     a triangle is inverted: returns −2, and the caller sub-steps), then the flips. Returns
-    the number of flips, or −1 if a flip was impossible. ``stack``: scratch, length ≥ 8·T;
-    ``dirty`` (T,) bool all False and ``touched`` (T,) int scratch."""
-    nflag = _sweep(x, L, tri, sh, nbr, opp, stack)
+    the number of flips, or −1 if a flip was impossible. ``d`` (T, 3, 2), ``stack`` (≥ 8·T),
+    ``dirty`` (T,) bool all False and ``touched`` (T,) int are scratch."""
+    nflag = circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack)
     if nflag <= 0:
         return nflag
     flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched)
@@ -294,7 +320,7 @@ def lawson(x, L, tri, sh, nbr, opp, stack, dirty, touched):
 
 
 @njit(cache=True, error_model="numpy")
-def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched, counts):
+def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touched, counts):
     """Move the cells to ``xold + delta`` and keep the triangulation Delaunay.
 
     The topology must be Delaunay for ``xold`` (which equals ``x`` on entry). If the full
@@ -318,7 +344,7 @@ def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, stack, dirty, touched,
             for i in range(n):
                 x[i, 0] = xold[i, 0] + f * delta[i, 0]
                 x[i, 1] = xold[i, 1] + f * delta[i, 1]
-        nf = lawson(x, L, tri, sh, nbr, opp, stack, dirty, touched)
+        nf = lawson(x, L, tri, sh, nbr, opp, d, stack, dirty, touched)
         if nf != -2:
             if nf < 0:
                 for i in range(n):
