@@ -958,6 +958,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="small sweep (~1-2 min), used by the tests")
     ap.add_argument("--out", default=None, help="output directory (default: docs/ of the source tree)")
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="worker processes")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["--"]:  # `spvmpi <cmd> -- --opt`: the CLI passes the separator through
+        argv = argv[1:]
     a = ap.parse_args(argv)
     if a.jobs < 1:
         ap.error("--jobs must be >= 1")

@@ -421,6 +421,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="Markdown file (default docs/STABILITY.md of the "
                     "source tree; '-' to skip writing)")
     ap.add_argument("--case", action="append", default=None, help="run only cases whose name contains this")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["--"]:  # `spvmpi <cmd> -- --opt`: the CLI passes the separator through
+        argv = argv[1:]
     a = ap.parse_args(argv)
     sel = [c for c in cases() if (c.fast or not a.quick)]
     if a.case:
