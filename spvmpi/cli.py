@@ -168,6 +168,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .jobspec import JobSpecError
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    delegate = next((d for d in DELEGATES if argv and d[0] == argv[0]), None)
+    if delegate is not None:  # its own parser takes every option (argparse's REMAINDER
+        return _delegate(delegate[1], delegate[2], argv[1:])  # drops a leading --flag)
     args = _parser().parse_args(argv)
     try:
         if args.cmd == "run":
