@@ -34,8 +34,9 @@ __all__ = [
     "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes",
 ]
 
-#: Engine speed used for cost estimates, cell-steps per second per core (documented default).
-DEFAULT_RATE = 4.0e6
+#: Engine speed used for cost estimates, cell-steps per second per core: the median measured
+#: by `spvmpi bench` at N = 400 on the 2-core development machine (liquid 3.1e6, solid 3.4e6).
+DEFAULT_RATE = 3.2e6
 #: CPU rate of the public reference code cellGPU, for comparison (cell-steps/s per core).
 CELLGPU_RATE = 7.0e5
 #: Wall-clock target of one checkpointed segment when ``segment_steps`` is not given, seconds.

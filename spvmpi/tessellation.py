@@ -217,30 +217,43 @@ def _circumcentre(bx, by, cx, cy, d, t):
 
 
 #: relative margin of the circumcentre pre-filter of the Delaunay test: an edge is handed to
-#: the exact in-circle test when |p − h|² < R² (1 + this)
+#: the exact in-circle test when the signed area of (r_j, h_t, h_t') is below this × |h_t − r_j|²
 PREFILTER_RTOL = 1e-6
 
 
 @njit(cache=True, error_model="numpy")
 def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
-    """Circumcentres of all triangles (as :func:`circumcentres`) fused with the Delaunay
-    sweep: returns −2 if a triangle is inverted, else the number of stack entries (2 per
-    edge) recording the edges whose far vertex may lie inside the circumcircle."""
-    nflag = 0
-    for t in range(tri.shape[0]):
+    """Circumcentres of all triangles (as :func:`circumcentres`), then the Delaunay
+    pre-filter on each edge from those alone: returns −2 if a triangle is inverted, else the
+    number of stack entries (2 per edge) recording the edges that may not be Delaunay.
+
+    An edge is locally Delaunay exactly when its dual Voronoi edge, from h_t to h_t', is
+    not reversed: the triangle (r_j, h_t, h_t') of the cell j on its counter-clockwise side
+    has positive area. Edges whose signed area is below a small positive margin go to the
+    exact in-circle test.
+    """
+    T = tri.shape[0]
+    for t in range(T):
         bx, by = corner_vector(x, L, tri, sh, t, 1)
         cx, cy = corner_vector(x, L, tri, sh, t, 2)
         if bx * cy - by * cx <= 0.0:
             return -2
         _circumcentre(bx, by, cx, cy, d, t)
-        ux = d[t, 0, 0]
-        uy = d[t, 0, 1]
-        r2 = (ux * ux + uy * uy) * (1.0 + PREFILTER_RTOL)
+    nflag = 0
+    for t in range(T):
         for a in range(3):
-            if nbr[t, a] < t:
+            tn = nbr[t, a]
+            if tn < t:
                 continue
-            px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
-            if (px - ux) * (px - ux) + (py - uy) * (py - uy) < r2:
+            b = opp[t, a]
+            a1 = a + 1 if a < 2 else 0
+            a2 = a + 2 if a < 1 else a - 1
+            b2 = b + 2 if b < 1 else b - 1
+            ex = d[tn, b2, 0] - d[t, a1, 0]
+            ey = d[tn, b2, 1] - d[t, a1, 1]
+            jx = d[t, a2, 0]
+            jy = d[t, a2, 1]
+            if jx * ey - jy * ex < PREFILTER_RTOL * (jx * jx + jy * jy):
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:
                     return -1

@@ -111,7 +111,7 @@ def test_log_frames_with_origins():
 
 
 def test_segment_default_targets_a_minute():
-    assert jobspec.default_segment_steps(100) == int(60 * 4e6 / 100)
+    assert jobspec.default_segment_steps(100) == int(60 * jobspec.DEFAULT_RATE / 100)
 
 
 # ---------------------------------------------------------------- bad job files
