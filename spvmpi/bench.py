@@ -90,9 +90,9 @@ def _mpiexec() -> "str | None":
 
 PARALLEL_JOBS = {
     # 8 equal tasks: 2 ranks against 1
-    "equal": {"n_cells": [100], "p0": [3.2, 3.4, 3.6, 3.8], "J": [0.5, 1.0], "steps": 20000},
+    "equal": {"n_cells": [100], "p0": [3.2, 3.4, 3.6, 3.8], "J": [0.5, 1.0], "steps": 60000},
     # mixed sizes: the makespan against the ideal (sum of task times / ranks)
-    "mixed": {"n_cells": [100, 256, 400, 900], "p0": [3.2, 3.8], "J": [1.0], "steps": 8000},
+    "mixed": {"n_cells": [100, 256, 400, 900], "p0": [3.2, 3.8], "J": [1.0], "steps": 20000},
 }
 
 
