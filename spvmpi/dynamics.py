@@ -295,6 +295,8 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
                     theta[i] += noise[i]
             if not np.isfinite(delta).all():
                 return STATUS_NONFINITE, k + 1, ns, nf
+            status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, w[0], stack, dirty,
+                                     touched, counts)
         else:
             _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme)
             # fast path: move, then one fused pass computes the next step's circumcentres and
@@ -313,7 +315,12 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
                 d_valid = True
                 continue
             x[:] = xold  # an inverted triangle: back, and move in topological sub-steps
-        status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, w[0], stack, dirty, touched, counts)
+            frac0 = 1.0
+            if nflag == -2:  # the full move inverts: start with halves
+                counts[1] += 1
+                frac0 = 0.5
+            status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, w[0], stack, dirty,
+                                     touched, counts, frac0)
         if status != STATUS_OK:
             return status, k + 1, ns, nf
     return STATUS_OK, nsteps, ns, nf

@@ -333,19 +333,21 @@ def lawson(x, L, tri, sh, nbr, opp, d, stack, dirty, touched):
 
 
 @njit(cache=True, error_model="numpy")
-def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touched, counts):
+def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touched, counts,
+                    frac0=1.0):
     """Move the cells to ``xold + delta`` and keep the triangulation Delaunay.
 
     The topology must be Delaunay for ``xold`` (which equals ``x`` on entry). If the full
     move would invert a triangle, the displacement is applied in halves, quarters, …
     (topological sub-steps), flipping in between; the positions reached at the end are
     exactly ``xold + delta``. ``counts[0]`` += flips, ``counts[1]`` += sub-steps.
+    ``frac0 = 0.5`` starts with halves (the caller already saw the full move invert).
     Returns a STATUS_* code; on failure x holds the final positions and the caller
     rebuilds the triangulation from scratch.
     """
     n = x.shape[0]
     done = 0.0
-    frac = 1.0
+    frac = frac0
     while done < 1.0:
         f = done + frac
         if f >= 1.0:
