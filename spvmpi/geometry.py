@@ -88,18 +88,6 @@ def neighbor_counts(tri, n):
     return out
 
 
-def shapes(x: np.ndarray, L: float, topo) -> tuple[np.ndarray, np.ndarray]:
-    """Areas and perimeters of all cells (convenience wrapper)."""
-    T = topo.tri.shape[0]
-    n = x.shape[0]
-    d = np.empty((T, 3, 2))
-    circumcentres(x, L, topo.tri, topo.sh, d)
-    area = np.empty(n)
-    perim = np.empty(n)
-    cell_shapes(topo.tri, topo.nbr, topo.opp, d, area, perim, np.empty((T, 3, 2)), np.empty((T, 3, 2)))
-    return area, perim
-
-
 def regular_polygon_shape_index(n_sides: int) -> float:
     """Shape index P/√A of a regular n-gon, 2√(n tan(π/n)) (hexagon 3.7224)."""
     return float(2.0 * np.sqrt(n_sides * np.tan(np.pi / n_sides)))

@@ -239,7 +239,7 @@ FINDINGS = [
     "it). **K_P = 100** is stiffer still: the perimeter Hessian grows like K_P/ℓ_min with the "
     "shortest Voronoi edge ℓ_min (rising energy at μ K_P dt = 0.2, monotone at 0.05 here). "
     "`Tissue.advance` therefore refuses up front any dt with μ K_A A0 dt > 0.35 or "
-    "μ K_P dt > 0.1 (`spvmpi.tissue.STIFFNESS_LIMITS`), naming the product and the largest "
+    "μ K_P dt > 0.1 (`spvmpi.params.STIFFNESS_LIMITS`), naming the product and the largest "
     "dt allowed; `check_stiffness=False` lifts the guard for experiments. The K_P bound is a "
     "measured margin, not a proof: a very short Voronoi edge can still destabilise a step "
     "below it, which the energy trace at v0 = 0 would show. The paper's parameters "

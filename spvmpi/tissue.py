@@ -15,7 +15,7 @@ from .forces import energy as _energy
 from .forces import tissue_forces
 from .geometry import cell_shapes, circumcentres
 from .geometry import neighbor_counts as _neighbor_counts
-from .params import STIFFNESS_LIMITS, ModelParams, stiffness_problem  # noqa: F401
+from .params import ModelParams, stiffness_problem
 
 #: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
 #: density has cells touching their own images)
