@@ -29,12 +29,17 @@ import numpy as np
 from numba import njit
 
 from .forces import energy, tissue_forces
-from .geometry import cell_shapes, circumcentres, circumcentres_of
+from .geometry import (
+    cell_shapes,
+    cell_shapes_of,
+    circumcentres,
+    circumcentres_of,
+    circumcentres_shapes_checked,
+)
 from .tessellation import (
     STATUS_FLIP_FAILED,
     STATUS_OK,
     WRAP_EVERY,
-    circumcentres_checked,
     flip_flagged,
     move_and_repair,
     wrap_into_box,
@@ -77,20 +82,23 @@ def make_workspace(n: int, n_triangles: int):
         np.empty((T, 3, 2)),  # eunit: Voronoi edge unit vectors
         np.zeros(T, dtype=np.bool_),  # dirty: triangles changed by flips
         np.empty(T, dtype=np.int64),  # touched: their list
+        np.zeros(n, dtype=np.bool_),  # cell marks (cells whose shapes are updated)
+        np.empty((n, 3), dtype=np.int64),  # their list: cell, a triangle and corner of it
+        np.empty(T, dtype=np.int64),  # ring of half-edges around one cell
     )
 
 
 @njit(cache=True, error_model="numpy")
 def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol, d_valid):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions (Eq. 2);
-    ``pol`` receives n = (cos θ, sin θ). ``d_valid``: the circumcentres in the workspace
-    already belong to these positions."""
+    ``pol`` receives n = (cos θ, sin θ). ``d_valid``: the circumcentres and cell shapes in
+    the workspace already belong to these positions."""
     d, area, perim, evec, F = w[0], w[1], w[2], w[3], w[4]
     ca, cp, eunit = w[12], w[13], w[16]
     v0, mu, KA, KP, A0, P0 = prm[0], prm[1], prm[4], prm[5], prm[6], prm[7]
     if not d_valid:
         circumcentres(x, L, tri, sh, d)
-    cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
+        cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
     if KA != 0.0 or KP != 0.0:
         tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp)
     else:
@@ -300,18 +308,22 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
         else:
             _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme)
             # fast path: move, then one fused pass computes the next step's circumcentres and
-            # flags the edges to test; flips are repaired locally
+            # cell shapes and flags the edges to test; flips are repaired locally
             for i in range(n):
                 x[i, 0] = xold[i, 0] + delta[i, 0]
                 x[i, 1] = xold[i, 1] + delta[i, 1]
-            nflag = circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack)
+            nflag = circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim,
+                                                 w[3], w[16])
             if nflag >= 0:
                 if nflag > 0:
                     flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched)
                     if flips < 0:
                         return STATUS_FLIP_FAILED, k + 1, ns, nf
-                    counts[0] += flips
-                    circumcentres_of(x, L, tri, sh, d, touched, nt, dirty)
+                    if flips > 0:
+                        counts[0] += flips
+                        circumcentres_of(x, L, tri, sh, d, touched, nt, dirty)
+                        cell_shapes_of(tri, nbr, opp, d, area, perim, w[3], w[16], touched, nt,
+                                       w[19], w[20], w[21])
                 d_valid = True
                 continue
             x[:] = xold  # an inverted triangle: back, and move in topological sub-steps

@@ -14,7 +14,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .tessellation import _circumcentre, corner_vector
+from .tessellation import (
+    _circumcentre,
+    circumcentres_oriented,
+    corner_vector,
+    may_not_be_delaunay,
+    push_edge,
+)
 
 
 @njit(cache=True, error_model="numpy")
@@ -38,44 +44,123 @@ def circumcentres_of(x, L, tri, sh, d, touched, nt, dirty):
 
 
 @njit(cache=True, error_model="numpy")
-def cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit):
-    """Areas, perimeters and the Voronoi edges, visiting each Delaunay edge once.
+def half_edge(tri, nbr, opp, d, evec, eunit, t, a):
+    """The Voronoi edge dual to the Delaunay edge opposite corner a of triangle t, seen from
+    the cell j at corner a+2, for which it runs counter-clockwise from h_t to h_t'
+    (t' = nbr[t, a]). Stores ``evec[t, a] = h_t' − h_t`` and its unit vector ``eunit[t, a]``
+    (zero for a degenerate, zero-length edge); returns (j, |e|, ½ d_j × e), the edge's share
+    of j's perimeter and of its shoelace area."""
+    tn = nbr[t, a]
+    b = opp[t, a]
+    a1 = a + 1 if a < 2 else 0
+    a2 = a + 2 if a < 1 else a - 1
+    b2 = b + 2 if b < 1 else b - 1
+    ex = d[tn, b2, 0] - d[t, a1, 0]
+    ey = d[tn, b2, 1] - d[t, a1, 1]
+    length = np.sqrt(ex * ex + ey * ey)
+    inv = 1.0 / length if length > 1e-14 else 0.0
+    evec[t, a, 0] = ex
+    evec[t, a, 1] = ey
+    eunit[t, a, 0] = ex * inv
+    eunit[t, a, 1] = ey * inv
+    return tri[t, a2], length, 0.5 * (d[t, a2, 0] * ey - d[t, a2, 1] * ex)
 
-    The Voronoi edge dual to the Delaunay edge opposite corner a of triangle t joins h_t to
-    h_{t'} (t' = nbr[t, a]); ``evec[t, a] = h_{t'} − h_t`` and ``eunit[t, a]`` is its unit
-    vector (zero for a degenerate, zero-length edge), and ``evec[t', b] = −evec[t, a]``. The
-    edge is counter-clockwise (h_t → h_t') for the cell at corner a+2 and clockwise for the
-    cell at corner a+1, which gives their shoelace contributions ½ d × evec.
-    """
+
+@njit(cache=True, error_model="numpy")
+def cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit):
+    """Areas, perimeters and the Voronoi edges of all cells, from the half-edges in the order
+    (t, a) (see :func:`half_edge`; each cell j gets one half-edge per triangle around it)."""
     area[:] = 0.0
     perim[:] = 0.0
     for t in range(tri.shape[0]):
         for a in range(3):
-            tn = nbr[t, a]
-            b = opp[t, a]
-            if tn < t or (tn == t and b < a):
-                continue
-            a1 = a + 1 if a < 2 else 0
-            a2 = a + 2 if a < 1 else a - 1
-            b2 = b + 2 if b < 1 else b - 1
-            i = tri[t, a1]  # clockwise side
-            j = tri[t, a2]  # counter-clockwise side
-            ex = d[tn, b2, 0] - d[t, a1, 0]
-            ey = d[tn, b2, 1] - d[t, a1, 1]
-            length = np.sqrt(ex * ex + ey * ey)
-            inv = 1.0 / length if length > 1e-14 else 0.0
-            evec[t, a, 0] = ex
-            evec[t, a, 1] = ey
-            evec[tn, b, 0] = -ex
-            evec[tn, b, 1] = -ey
-            eunit[t, a, 0] = ex * inv
-            eunit[t, a, 1] = ey * inv
-            eunit[tn, b, 0] = -ex * inv
-            eunit[tn, b, 1] = -ey * inv
-            perim[i] += length
+            j, length, da = half_edge(tri, nbr, opp, d, evec, eunit, t, a)
             perim[j] += length
-            area[j] += 0.5 * (d[t, a2, 0] * ey - d[t, a2, 1] * ex)
-            area[i] -= 0.5 * (d[t, a1, 0] * ey - d[t, a1, 1] * ex)
+            area[j] += da
+
+
+@njit(cache=True, error_model="numpy")
+def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark, cells, ring):
+    """Update :func:`cell_shapes` after the circumcentres of the ``nt`` triangles in
+    ``touched`` changed (by flips): their half-edges and the twins, then the area and
+    perimeter of every cell at their corners, summed in the order of the full pass so that
+    the result is bit-identical to :func:`cell_shapes`. ``mark`` (N,) bool all False,
+    ``cells`` (N, 3) and ``ring`` (T,) int are scratch."""
+    nc = 0
+    for k in range(nt):
+        t = touched[k]
+        for a in range(3):
+            half_edge(tri, nbr, opp, d, evec, eunit, t, a)
+            half_edge(tri, nbr, opp, d, evec, eunit, nbr[t, a], opp[t, a])
+            i = tri[t, a]
+            if not mark[i]:
+                mark[i] = True
+                cells[nc, 0] = i
+                cells[nc, 1] = t
+                cells[nc, 2] = a
+                nc += 1
+    for k in range(nc):
+        j = cells[k, 0]
+        mark[j] = False
+        # walk counter-clockwise around j: the next triangle is across the edge opposite
+        # corner c+1, where j sits at corner opp + 1; record the half-edge keys 3t + (c+1)
+        t = cells[k, 1]
+        c = cells[k, 2]
+        m = 0
+        while True:
+            c1 = c + 1 if c < 2 else 0
+            key = 3 * t + c1
+            # insertion into the sorted ring
+            p = m
+            while p > 0 and ring[p - 1] > key:
+                ring[p] = ring[p - 1]
+                p -= 1
+            ring[p] = key
+            m += 1
+            tn = nbr[t, c1]
+            c = opp[t, c1] + 1
+            if c == 3:
+                c = 0
+            t = tn
+            if t == cells[k, 1] and c == cells[k, 2]:
+                break
+        pj = 0.0
+        aj = 0.0
+        for q in range(m):
+            t = ring[q] // 3
+            a = ring[q] - 3 * t
+            a2 = a + 2 if a < 1 else a - 1
+            ex = evec[t, a, 0]
+            ey = evec[t, a, 1]
+            pj += np.sqrt(ex * ex + ey * ey)
+            aj += 0.5 * (d[t, a2, 0] * ey - d[t, a2, 1] * ex)
+        perim[j] = pj
+        area[j] = aj
+
+
+@njit(cache=True, error_model="numpy")
+def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim, evec, eunit):
+    """One pass after a move: the circumcentres (as :func:`circumcentres`), the cell shapes
+    (as :func:`cell_shapes`) and the Delaunay pre-filter of
+    :func:`spvmpi.tessellation.circumcentres_checked`, with the same return value (−2 for an
+    inverted triangle, else the stack entries of the edges that may not be Delaunay)."""
+    if not circumcentres_oriented(x, L, tri, sh, d):
+        return -2
+    area[:] = 0.0
+    perim[:] = 0.0
+    nflag = 0
+    for t in range(tri.shape[0]):
+        for a in range(3):
+            j, length, da = half_edge(tri, nbr, opp, d, evec, eunit, t, a)
+            perim[j] += length
+            area[j] += da
+            a2 = a + 2 if a < 1 else a - 1
+            if may_not_be_delaunay(d[t, a2, 0], d[t, a2, 1], evec[t, a, 0], evec[t, a, 1]) \
+                    and nbr[t, a] >= t:
+                nflag = push_edge(stack, nflag, t, a)
+                if nflag < 0:
+                    return -1
+    return nflag
 
 
 @njit(cache=True, error_model="numpy")

@@ -222,25 +222,38 @@ PREFILTER_RTOL = 1e-6
 
 
 @njit(cache=True, error_model="numpy")
-def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
-    """Circumcentres of all triangles (as :func:`circumcentres`), then the Delaunay
-    pre-filter on each edge from those alone: returns −2 if a triangle is inverted, else the
-    number of stack entries (2 per edge) recording the edges that may not be Delaunay.
-
-    An edge is locally Delaunay exactly when its dual Voronoi edge, from h_t to h_t', is
-    not reversed: the triangle (r_j, h_t, h_t') of the cell j on its counter-clockwise side
-    has positive area. Edges whose signed area is below a small positive margin go to the
-    exact in-circle test.
-    """
-    T = tri.shape[0]
-    for t in range(T):
+def circumcentres_oriented(x, L, tri, sh, d):
+    """Fill ``d`` with the circumcentres of all triangles; False (and ``d`` incomplete) as soon
+    as a triangle is not counter-clockwise (inverted by the move)."""
+    for t in range(tri.shape[0]):
         bx, by = corner_vector(x, L, tri, sh, t, 1)
         cx, cy = corner_vector(x, L, tri, sh, t, 2)
         if bx * cy - by * cx <= 0.0:
-            return -2
+            return False
         _circumcentre(bx, by, cx, cy, d, t)
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def may_not_be_delaunay(jx, jy, ex, ey):
+    """Pre-filter of the Delaunay test of one edge from the circumcentres alone: j = h_t − r_j
+    for the cell j on the edge's counter-clockwise side, e = h_t' − h_t its dual Voronoi edge.
+    The edge is locally Delaunay exactly when the triangle (r_j, h_t, h_t') has positive
+    area; True when that signed area is below a small positive margin."""
+    return jx * ey - jy * ex < PREFILTER_RTOL * (jx * jx + jy * jy)
+
+
+@njit(cache=True, error_model="numpy")
+def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
+    """Circumcentres of all triangles (as :func:`circumcentres`), then the Delaunay
+    pre-filter (:func:`may_not_be_delaunay`) on each edge: returns −2 if a triangle is
+    inverted, else the number of stack entries (2 per edge) recording the edges that may not
+    be Delaunay; those go to the exact in-circle test.
+    """
+    if not circumcentres_oriented(x, L, tri, sh, d):
+        return -2
     nflag = 0
-    for t in range(T):
+    for t in range(tri.shape[0]):
         for a in range(3):
             tn = nbr[t, a]
             if tn < t:
@@ -251,9 +264,7 @@ def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
             b2 = b + 2 if b < 1 else b - 1
             ex = d[tn, b2, 0] - d[t, a1, 0]
             ey = d[tn, b2, 1] - d[t, a1, 1]
-            jx = d[t, a2, 0]
-            jy = d[t, a2, 1]
-            if jx * ey - jy * ex < PREFILTER_RTOL * (jx * jx + jy * jy):
+            if may_not_be_delaunay(d[t, a2, 0], d[t, a2, 1], ex, ey):
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:
                     return -1

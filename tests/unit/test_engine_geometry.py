@@ -99,3 +99,48 @@ def test_square_lattice_shape_index(n_side, spacing):
     assert np.abs(t.perimeters() - 4 * spacing).max() <= 1e-12 * spacing
     assert t.shape_index() == pytest.approx(4.0, abs=1e-12)
     check_invariants(t, f"square lattice {n_side}x{n_side}")
+
+
+@pytest.mark.parametrize("n,seed", [(16, 3), (100, 4), (400, 5)])
+def test_local_shape_update_is_bit_identical(n, seed):
+    """After a move that needs flips, the fast path updates the circumcentres and cell shapes
+    of the flipped triangles only (geometry.cell_shapes_of); the result must equal a full
+    recomputation bit for bit, so that restarts (which recompute everything) stay exact."""
+    from spvmpi import dynamics, geometry
+
+    t = spvmpi.Tissue.random(n, seed=seed)
+    x = t.topology_positions.copy()
+    topo = t.topology.copy()
+    L = t.box_size
+    rng = np.random.default_rng(seed)
+    w = dynamics.make_workspace(n, topo.tri.shape[0])
+    d, area, perim, evec, stack, eunit = w[0], w[1], w[2], w[3], w[9], w[16]
+    total_flips = 0
+    for _ in range(30):
+        move = 0.02 * rng.standard_normal(x.shape)
+        x += move
+        nflag = geometry.circumcentres_shapes_checked(x, L, topo.tri, topo.sh, topo.nbr, topo.opp,
+                                                      d, stack, area, perim, evec, eunit)
+        if nflag == -2:  # this move inverts a triangle (the engine would sub-step): undo
+            x -= move
+            continue
+        assert nflag >= 0
+        flips, nt = tessellation.flip_flagged(x, L, topo.tri, topo.sh, topo.nbr, topo.opp, stack,
+                                              nflag, w[17], w[18])
+        assert flips >= 0
+        total_flips += flips
+        if flips > 0:
+            geometry.circumcentres_of(x, L, topo.tri, topo.sh, d, w[18], nt, w[17])
+            geometry.cell_shapes_of(topo.tri, topo.nbr, topo.opp, d, area, perim, evec, eunit,
+                                    w[18], nt, w[19], w[20], w[21])
+        assert not w[17].any() and not w[19].any(), "scratch marks must be cleared"
+        d2 = np.empty_like(d)
+        a2, p2 = np.empty(n), np.empty(n)
+        e2, u2 = np.empty_like(evec), np.empty_like(eunit)
+        geometry.circumcentres(x, L, topo.tri, topo.sh, d2)
+        geometry.cell_shapes(topo.tri, topo.nbr, topo.opp, d2, a2, p2, e2, u2)
+        assert np.array_equal(d, d2)
+        assert np.array_equal(area, a2) and np.array_equal(perim, p2)
+        assert np.array_equal(evec, e2) and np.array_equal(eunit, u2)
+        assert tessellation.count_non_delaunay(x, L, topo.tri, topo.sh, topo.nbr, topo.opp) == 0
+    assert total_flips > 0, "the test must exercise the local update"
