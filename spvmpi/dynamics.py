@@ -88,6 +88,43 @@ def make_workspace(n: int, n_triangles: int):
     )
 
 
+# π/2 in three parts (33 significant bits in the first two, so k·part is exact for |k| < 2^20)
+_PIO2_1 = 1.5707963267341256
+_PIO2_2 = 6.077100506303966e-11
+_PIO2_3 = 2.0222662487959506e-21
+#: beyond this |θ| :func:`sincos` falls back to the library functions
+_SINCOS_RANGE = 1.0e5
+
+
+@njit(cache=True, error_model="numpy")
+def sincos(theta):
+    """(sin θ, cos θ) with one shared argument reduction, within 2 ulp of the library
+    functions (tests/unit/test_engine_one_step.py): θ = kπ/2 + r with |r| ≤ π/4
+    (Cody–Waite, three parts of π/2), then the Taylor series of sin r through r^17 and of
+    cos r through r^16 (truncation error < 5e−17) and the quadrant k mod 4. The step loop
+    needs n = (cos θ, sin θ) for every cell every step; the libm calls cost twice as much."""
+    if not abs(theta) <= _SINCOS_RANGE:
+        return np.sin(theta), np.cos(theta)
+    k = np.rint(theta * 0.6366197723675814)
+    r = ((theta - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    s = r + r * z * (-1.6666666666666666e-01 + z * (8.3333333333333332e-03 + z * (
+        -1.9841269841269841e-04 + z * (2.7557319223985893e-06 + z * (-2.5052108385441720e-08 + z * (
+            1.6059043836821613e-10 + z * (-7.6471637318198164e-13 + z * 2.8114572543455206e-15)))))))
+    c = 1.0 + z * (-0.5 + z * (4.1666666666666664e-02 + z * (-1.3888888888888889e-03 + z * (
+        2.4801587301587302e-05 + z * (-2.7557319223985888e-07 + z * (2.0876756987868100e-09 + z * (
+            -1.1470745597729725e-11 + z * 4.7794773323873853e-14)))))))
+    q = np.int64(k) & 3  # quadrant: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s)
+    odd = (q & 1) == 1
+    sin_t = c if odd else s
+    cos_t = s if odd else c
+    if q == 1 or q == 2:
+        cos_t = -cos_t
+    if q >= 2:
+        sin_t = -sin_t
+    return sin_t, cos_t
+
+
 @njit(cache=True, error_model="numpy")
 def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol, d_valid):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions (Eq. 2);
@@ -104,8 +141,7 @@ def _velocities(x, theta, L, tri, sh, nbr, opp, w, prm, v, pol, d_valid):
     else:
         F[:] = 0.0
     for i in range(x.shape[0]):
-        c = np.cos(theta[i])
-        s = np.sin(theta[i])
+        s, c = sincos(theta[i])
         pol[i, 0] = c
         pol[i, 1] = s
         v[i, 0] = v0 * c + mu * F[i, 0]

@@ -89,3 +89,20 @@ def test_noise_increments_are_sqrt_2_Dr_dt_normals(scheme):
     new2 = _copy(t)
     new2.advance(p, 1, dt=DT, scheme=scheme, rng=g2)
     assert g2.bit_generator.state == g.bit_generator.state, "the step must draw exactly N normals"
+
+
+def test_sincos_matches_the_library_within_two_ulp():
+    """dynamics.sincos (one argument reduction, Taylor polynomials) against numpy's sin and
+    cos: exact quadrant points, small and large angles, and the fallback beyond 1e5."""
+    from spvmpi.dynamics import sincos
+
+    rng = np.random.default_rng(11)
+    th = np.concatenate([np.arange(-40, 41) * np.pi / 4, rng.uniform(-7, 7, 20000),
+                         rng.uniform(-1e5, 1e5, 20000), [0.0, -0.0, 1e-300, 3e5, -7e8]])
+    out = np.array([sincos(v) for v in th])
+    for got, want in ((out[:, 0], np.sin(th)), (out[:, 1], np.cos(th))):
+        ulp = np.spacing(np.maximum(np.abs(want), np.finfo(float).tiny))
+        big = np.abs(want) > 1e-3  # near a zero the reduction's absolute error 1e-16 rules
+        assert np.all(np.abs(got - want)[big] <= 2 * ulp[big])
+        assert np.all(np.abs(got - want) <= 2.5e-16 * np.maximum(1.0, np.abs(th) / 1e5))
+    assert np.all(out[:, 0] ** 2 + out[:, 1] ** 2 == pytest.approx(1.0, abs=1e-15))
