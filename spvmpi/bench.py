@@ -25,6 +25,8 @@ import numpy as np
 
 #: throughput of the public reference code's CPU path on this kind of machine (NOTES.md)
 REFERENCE_CELLGPU_RATE = 7.0e5
+#: the two benchmark states, at J = 1, v0 = 1, D_r = 0.5, dt = 0.01
+PHASES = (("solid", 3.2), ("liquid", 3.8))
 
 
 def machine_info() -> dict:
@@ -60,27 +62,54 @@ def compile_time() -> float:
     return time.perf_counter() - t0
 
 
-def throughput(n_cells: int, p0: float, steps: int, repeats: int = 3, equilibrate: int = 2000,
-               seed: int = 1, scheme: str = "euler") -> dict:
-    """Median cell-steps/s of ``repeats`` timed blocks of ``steps`` steps, plus topology
-    activity per step (flips, topological sub-steps, split steps, rebuilds)."""
+def throughput(sizes, phases=PHASES, block_cell_steps: float = 2e6, repeats: int = 5,
+               seed: int = 1, scheme: str = "euler") -> list:
+    """Cell-steps/s for every (phase, N), measured in interleaved rounds.
+
+    All tissues are prepared (and equilibrated, untimed) first; each round then times one
+    block of ``block_cell_steps / N`` steps of every configuration in turn, so that the
+    drifting speed of a shared machine affects all of them alike. Returns one dict per
+    configuration: the median and best rate over the rounds (wall and CPU time), the rates of
+    every round, and the topology activity per step (flips, topological sub-steps, split
+    steps, rebuilds)."""
     from . import ModelParams, Tissue
 
-    params = ModelParams(p0=p0, J=1.0, v0=1.0, Dr=0.5)
-    tissue = Tissue.random(n_cells, seed=seed)
-    rng = np.random.default_rng(seed)
-    tissue.advance(params, equilibrate, rng=rng, scheme=scheme)
-    before = dict(tissue.counters)
-    rates, cpu_rates = [], []
+    runs = []
+    for phase, p0 in phases:
+        for n in sizes:
+            params = ModelParams(p0=p0, J=1.0, v0=1.0, Dr=0.5)
+            tissue = Tissue.random(n, seed=seed)
+            rng = np.random.default_rng(seed)
+            tissue.advance(params, max(500, int(4e5 / n)), rng=rng, scheme=scheme)
+            runs.append({"phase": phase, "p0": p0, "n_cells": n, "scheme": scheme,
+                         "steps": max(50, int(block_cell_steps / n)), "rates": [],
+                         "cpu_rates": [], "_state": (tissue, rng, params, dict(tissue.counters))})
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        tissue.advance(params, steps, rng=rng, scheme=scheme)
-        rates.append(n_cells * steps / (time.perf_counter() - t0))
-        cpu_rates.append(n_cells * steps / (time.process_time() - c0))
-    total = repeats * steps
-    per_step = {k: (tissue.counters[k] - before[k]) / total for k in tissue.counters}
-    return {"n_cells": n_cells, "p0": p0, "scheme": scheme, "rate": statistics.median(rates),
-            "cpu_rate": statistics.median(cpu_rates), "rates": rates, "per_step": per_step}
+        for r in runs:
+            tissue, rng, params, _ = r["_state"]
+            t0, c0 = time.perf_counter(), time.process_time()
+            tissue.advance(params, r["steps"], rng=rng, scheme=scheme)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            r["rates"].append(r["n_cells"] * r["steps"] / wall)
+            r["cpu_rates"].append(r["n_cells"] * r["steps"] / max(cpu, 1e-9))
+    for r in runs:
+        tissue, _, _, before = r.pop("_state")
+        total = repeats * r["steps"]
+        r["per_step"] = {k: (tissue.counters[k] - before[k]) / total for k in tissue.counters}
+        r["rate"] = statistics.median(r["rates"])
+        r["best_rate"] = max(r["rates"])
+        r["cpu_rate"] = statistics.median(r["cpu_rates"])
+    return runs
+
+
+def flatness(runs, phase: str) -> "float | None":
+    """Cost per cell-step, slowest over fastest N, within each round; the median over the
+    rounds (None with fewer than two sizes)."""
+    mine = [r for r in runs if r["phase"] == phase]
+    if len(mine) < 2:
+        return None
+    per_round = [max(rates) / min(rates) for rates in zip(*(r["rates"] for r in mine))]
+    return statistics.median(per_round)
 
 
 def _mpiexec() -> "str | None":
@@ -143,9 +172,9 @@ def parallel_efficiency(workdir: Path) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="spvmpi bench", description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 900, 4900])
-    ap.add_argument("--cell-steps", type=float, default=4e6,
+    ap.add_argument("--cell-steps", type=float, default=2e6,
                     help="cell-steps per timed block (sets steps = this / N)")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved rounds of timed blocks")
     ap.add_argument("--scheme", default="euler")
     ap.add_argument("--parallel", action="store_true", help="also measure parallel efficiency")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
@@ -163,27 +192,29 @@ def main(argv=None) -> int:
     ct = compile_time()
     print(f"# JIT compile/load of the kernels: {ct:.2f} s (not included below)")
     print()
-    print("| phase | p0 | N | cell-steps/s per core (wall) | (CPU time) | µs per cell-step (wall) "
-          "| flips/step | sub-steps/step | split steps/step | rebuilds/step | vs cellGPU CPU |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    results = []
-    for phase, p0 in (("solid", 3.2), ("liquid", 3.8)):
-        for n in args.sizes:
-            steps = max(200, int(args.cell_steps / n))
-            r = throughput(n, p0, steps, repeats=args.repeats, scheme=args.scheme,
-                           equilibrate=max(500, int(4e5 / n)))
-            r["phase"] = phase
-            results.append(r)
-            ps = r["per_step"]
-            print(f"| {phase} | {p0} | {n} | {r['rate']:.3g} | {r['cpu_rate']:.3g} | {1e6 / r['rate']:.3f} | "
-                  f"{ps['flips']:.2f} | {ps['substeps']:.4f} | {ps['split_steps']:.4f} | "
-                  f"{ps['rebuilds']:.5f} | {r['rate'] / REFERENCE_CELLGPU_RATE:.1f}× |", flush=True)
+    print(f"# {args.repeats} interleaved rounds, one block of {args.cell_steps:.3g} cell-steps per "
+          "configuration each; medians (best) over the rounds")
     print()
-    for phase in ("solid", "liquid"):
-        rates = [r["rate"] for r in results if r["phase"] == phase]
-        if len(rates) > 1:
-            print(f"# {phase}: cost per cell-step, slowest/fastest over N = {max(rates) / min(rates):.2f}")
-    out = {"machine": info, "compile_s": ct, "throughput": results}
+    runs = throughput(args.sizes, PHASES, args.cell_steps, args.repeats, scheme=args.scheme)
+    print("| phase | p0 | N | cell-steps/s per core (wall) | best round | (CPU time) "
+          "| µs per cell-step (wall) | flips/step | sub-steps/step | split steps/step "
+          "| rebuilds/step | vs cellGPU CPU |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in runs:
+        ps = r["per_step"]
+        print(f"| {r['phase']} | {r['p0']} | {r['n_cells']} | {r['rate']:.3g} | {r['best_rate']:.3g} "
+              f"| {r['cpu_rate']:.3g} | {1e6 / r['rate']:.3f} | {ps['flips']:.2f} | "
+              f"{ps['substeps']:.4f} | {ps['split_steps']:.4f} | {ps['rebuilds']:.5f} | "
+              f"{r['rate'] / REFERENCE_CELLGPU_RATE:.1f}× |", flush=True)
+    print()
+    flat = {}
+    for phase, _ in PHASES:
+        flat[phase] = flatness(runs, phase)
+        if flat[phase] is not None:
+            print(f"# {phase}: cost per cell-step, slowest/fastest N within a round "
+                  f"(median over rounds) = {flat[phase]:.2f}")
+    results = runs
+    out = {"machine": info, "compile_s": ct, "throughput": results, "flatness": flat}
     if args.parallel:
         import tempfile
 

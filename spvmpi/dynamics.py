@@ -38,9 +38,11 @@ from .geometry import (
 )
 from .tessellation import (
     STATUS_FLIP_FAILED,
+    STATUS_INVERTED,
     STATUS_OK,
     WRAP_EVERY,
     flip_flagged,
+    local_substeps,
     move_and_repair,
     wrap_into_box,
 )
@@ -85,6 +87,9 @@ def make_workspace(n: int, n_triangles: int):
         np.zeros(n, dtype=np.bool_),  # cell marks (cells whose shapes are updated)
         np.empty((n, 3), dtype=np.int64),  # their list: cell, a triangle and corner of it
         np.empty(T, dtype=np.int64),  # ring of half-edges around one cell
+        np.empty(T, dtype=np.int64),  # inverted triangles of a move
+        np.empty(T, dtype=np.int64),  # triangles around the lagging cells
+        np.empty(n, dtype=np.int64),  # the lagging cells
     )
 
 
@@ -348,27 +353,36 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
             for i in range(n):
                 x[i, 0] = xold[i, 0] + delta[i, 0]
                 x[i, 1] = xold[i, 1] + delta[i, 1]
-            nflag = circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim,
-                                                 w[3], w[16])
+            nflag, ninv = circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area,
+                                                       perim, w[3], w[16], w[22])
             if nflag >= 0:
-                if nflag > 0:
-                    flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched)
+                if ninv > 0:
+                    # the move inverted triangles: the cells around them catch up in
+                    # topological sub-steps, the rest of the tissue is done
+                    flips, nt = local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag,
+                                               w[22], ninv, dirty, touched, w[19], w[24], w[23],
+                                               counts)
                     if flips < 0:
+                        return STATUS_INVERTED if flips == -2 else STATUS_FLIP_FAILED, k + 1, ns, nf
+                elif nflag > 0:
+                    flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, 0)
+                    if flips < 0:
+                        for j in range(nt):
+                            dirty[touched[j]] = False
                         return STATUS_FLIP_FAILED, k + 1, ns, nf
-                    if flips > 0:
-                        counts[0] += flips
-                        circumcentres_of(x, L, tri, sh, d, touched, nt, dirty)
-                        cell_shapes_of(tri, nbr, opp, d, area, perim, w[3], w[16], touched, nt,
-                                       w[19], w[20], w[21])
+                else:
+                    flips = 0
+                    nt = 0
+                if nt > 0:
+                    counts[0] += flips
+                    circumcentres_of(x, L, tri, sh, d, touched, nt, dirty)
+                    cell_shapes_of(tri, nbr, opp, d, area, perim, w[3], w[16], touched, nt,
+                                   w[19], w[20], w[21])
                 d_valid = True
                 continue
-            x[:] = xold  # an inverted triangle: back, and move in topological sub-steps
-            frac0 = 1.0
-            if nflag == -2:  # the full move inverts: start with halves
-                counts[1] += 1
-                frac0 = 0.5
+            x[:] = xold  # the pre-filter's stack is full: back, and move with a full sweep
             status = move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, w[0], stack, dirty,
-                                     touched, counts, frac0)
+                                     touched, counts)
         if status != STATUS_OK:
             return status, k + 1, ns, nf
     return STATUS_OK, nsteps, ns, nf

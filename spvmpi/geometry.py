@@ -16,7 +16,7 @@ from numba import njit
 
 from .tessellation import (
     _circumcentre,
-    circumcentres_oriented,
+    circumcentres_inverted,
     corner_vector,
     may_not_be_delaunay,
     push_edge,
@@ -139,13 +139,16 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
 
 
 @njit(cache=True, error_model="numpy")
-def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim, evec, eunit):
+def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim, evec, eunit,
+                                 inv):
     """One pass after a move: the circumcentres (as :func:`circumcentres`), the cell shapes
     (as :func:`cell_shapes`) and the Delaunay pre-filter of
-    :func:`spvmpi.tessellation.circumcentres_checked`, with the same return value (−2 for an
-    inverted triangle, else the stack entries of the edges that may not be Delaunay)."""
-    if not circumcentres_oriented(x, L, tri, sh, d):
-        return -2
+    :func:`spvmpi.tessellation.circumcentres_checked`. Returns (stack entries of the edges
+    that may not be Delaunay or −1 if the stack is full, number of inverted triangles,
+    listed in ``inv``); where triangles are inverted, their circumcentres, the shapes of
+    the cells around them and the pre-filter of their edges are meaningless until repaired
+    (:func:`spvmpi.tessellation.local_substeps`)."""
+    ninv = circumcentres_inverted(x, L, tri, sh, d, inv, inv.shape[0])
     area[:] = 0.0
     perim[:] = 0.0
     nflag = 0
@@ -159,8 +162,8 @@ def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim,
                     and nbr[t, a] >= t:
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:
-                    return -1
-    return nflag
+                    return -1, ninv
+    return nflag, ninv
 
 
 @njit(cache=True, error_model="numpy")

@@ -222,16 +222,30 @@ PREFILTER_RTOL = 1e-6
 
 
 @njit(cache=True, error_model="numpy")
-def circumcentres_oriented(x, L, tri, sh, d):
-    """Fill ``d`` with the circumcentres of all triangles; False (and ``d`` incomplete) as soon
-    as a triangle is not counter-clockwise (inverted by the move)."""
+def oriented(x, L, tri, sh, t):
+    """True when triangle t is counter-clockwise (not inverted) at the positions x."""
+    bx, by = corner_vector(x, L, tri, sh, t, 1)
+    cx, cy = corner_vector(x, L, tri, sh, t, 2)
+    return bx * cy - by * cx > 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def circumcentres_inverted(x, L, tri, sh, d, inv, max_listed):
+    """Fill ``d`` with the circumcentres of all triangles and list the triangles that are not
+    counter-clockwise (inverted by a move) in ``inv``; returns their number, stopping (with
+    ``d`` incomplete) when it reaches ``max_listed``. The circumcentre of an inverted triangle
+    is meaningless (infinite for a flat one) until the triangle is flipped away."""
+    ninv = 0
     for t in range(tri.shape[0]):
         bx, by = corner_vector(x, L, tri, sh, t, 1)
         cx, cy = corner_vector(x, L, tri, sh, t, 2)
         if bx * cy - by * cx <= 0.0:
-            return False
+            inv[ninv] = t
+            ninv += 1
+            if ninv >= max_listed:
+                return ninv
         _circumcentre(bx, by, cx, cy, d, t)
-    return True
+    return ninv
 
 
 @njit(cache=True, error_model="numpy")
@@ -244,13 +258,13 @@ def may_not_be_delaunay(jx, jy, ex, ey):
 
 
 @njit(cache=True, error_model="numpy")
-def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack):
+def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
     """Circumcentres of all triangles (as :func:`circumcentres`), then the Delaunay
     pre-filter (:func:`may_not_be_delaunay`) on each edge: returns −2 if a triangle is
     inverted, else the number of stack entries (2 per edge) recording the edges that may not
-    be Delaunay; those go to the exact in-circle test.
+    be Delaunay; those go to the exact in-circle test. ``scratch``: an int array (≥ 1).
     """
-    if not circumcentres_oriented(x, L, tri, sh, d):
+    if circumcentres_inverted(x, L, tri, sh, d, scratch, 1) > 0:
         return -2
     nflag = 0
     for t in range(tri.shape[0]):
@@ -281,15 +295,14 @@ def _mark(t, dirty, touched, nt):
 
 
 @njit(cache=True, error_model="numpy")
-def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched):
+def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt):
     """Flip the edges recorded by a sweep that are (still) not locally Delaunay by the exact
     in-circle test, and re-test the triangles the flips create until every edge passes
     (Lawson). The triangulation must be valid (all triangles counter-clockwise).
     Returns (flips or −1 if a flip was impossible, number of triangles changed, listed in
-    ``touched`` and marked in ``dirty``)."""
+    ``touched`` after the ``nt`` already there and marked in ``dirty``)."""
     T = tri.shape[0]
     flips = 0
-    nt = 0
     base = stack.shape[0] // 2  # work stack of triangles to re-test lives above this
     for j in range(0, nflag, 2):
         t = stack[j]
@@ -334,10 +347,10 @@ def lawson(x, L, tri, sh, nbr, opp, d, stack, dirty, touched):
     a triangle is inverted: returns −2, and the caller sub-steps), then the flips. Returns
     the number of flips, or −1 if a flip was impossible. ``d`` (T, 3, 2), ``stack`` (≥ 8·T),
     ``dirty`` (T,) bool all False and ``touched`` (T,) int are scratch."""
-    nflag = circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack)
+    nflag = circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, touched)
     if nflag <= 0:
         return nflag
-    flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched)
+    flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, 0)
     for j in range(nt):
         dirty[touched[j]] = False
     return flips
@@ -392,6 +405,139 @@ def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touch
                 x[i, 0] = xold[i, 0] + done * delta[i, 0]
                 x[i, 1] = xold[i, 1] + done * delta[i, 1]
     return STATUS_OK
+
+
+@njit(cache=True, error_model="numpy")
+def _add_cell(i, cmark, clist, nc):
+    if not cmark[i]:
+        cmark[i] = True
+        clist[nc] = i
+        nc += 1
+    return nc
+
+
+@njit(cache=True, error_model="numpy")
+def _incident(tri, cmark, tlist):
+    """List in ``tlist`` the triangles with a corner marked in ``cmark``; returns their number."""
+    m = 0
+    for t in range(tri.shape[0]):
+        if cmark[tri[t, 0]] or cmark[tri[t, 1]] or cmark[tri[t, 2]]:
+            tlist[m] = t
+            m += 1
+    return m
+
+
+@njit(cache=True, error_model="numpy")
+def _set_lagging(x, xold, delta, clist, nc, f):
+    """Positions of the lagging cells at the fraction f of their move (exactly xold + delta
+    for f = 1)."""
+    for k in range(nc):
+        i = clist[k]
+        if f == 1.0:
+            x[i, 0] = xold[i, 0] + delta[i, 0]
+            x[i, 1] = xold[i, 1] + delta[i, 1]
+        else:
+            x[i, 0] = xold[i, 0] + f * delta[i, 0]
+            x[i, 1] = xold[i, 1] + f * delta[i, 1]
+
+
+@njit(cache=True, error_model="numpy")
+def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv, dirty, touched,
+                   cmark, clist, tlist, counts):
+    """Finish a move ``xold → x = xold + delta`` that inverted the ``ninv`` triangles listed
+    in ``inv``, by topological sub-steps of the cells near them only.
+
+    The topology is Delaunay for ``xold``; ``stack`` holds the ``nflag`` entries of the
+    pre-filter at ``x`` (valid away from the inverted triangles). The corners of the
+    inverted triangles lag behind at ``xold`` (with the corners of any triangle that is
+    then inverted, until none is); the triangulation of that configuration is repaired by
+    Lawson flips, and the lagging cells then move in halves, quarters, … (``counts[1]``
+    += one per halving, one to start), re-testing and flipping only the triangles around
+    them. The positions reached are exactly ``xold + delta``. Returns (flips, number of
+    triangles changed, listed in ``touched`` and marked in ``dirty``), with flips = −1 if a
+    flip was impossible and −2 if the sub-steps could not keep the triangles from inverting
+    (then the dirty marks are cleared and the caller rebuilds the triangulation).
+    """
+    nc = 0
+    for k in range(ninv):
+        for a in range(3):
+            nc = _add_cell(tri[inv[k], a], cmark, clist, nc)
+    _set_lagging(x, xold, delta, clist, nc, 0.0)
+    grown = True
+    m = 0
+    while grown:
+        grown = False
+        m = _incident(tri, cmark, tlist)
+        for k in range(m):
+            t = tlist[k]
+            if not oriented(x, L, tri, sh, t):
+                for a in range(3):
+                    i = tri[t, a]
+                    if not cmark[i]:
+                        nc = _add_cell(i, cmark, clist, nc)
+                        x[i, 0] = xold[i, 0]
+                        x[i, 1] = xold[i, 1]
+                        grown = True
+    counts[1] += 1
+    flips = 0
+    status = 0
+    nt = 0
+    done = 0.0
+    frac = 0.5
+    f = 0.0
+    while True:
+        # the triangles around the lagging cells changed: test their edges, flip (Lawson)
+        for k in range(m):
+            t = tlist[k]
+            nt = _mark(t, dirty, touched, nt)
+            for a in range(3):
+                nflag = push_edge(stack, nflag, t, a)
+                if nflag < 0:
+                    break
+            if nflag < 0:
+                break
+        if nflag < 0:
+            status = -1
+            break
+        fl, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt)
+        if fl < 0:
+            status = -1
+            break
+        flips += fl
+        if f >= 1.0:
+            break
+        # the next fraction of the lagging cells' move that inverts no triangle around them
+        done = f
+        nflag = 0
+        while True:
+            f = done + frac
+            if f >= 1.0:
+                f = 1.0
+            _set_lagging(x, xold, delta, clist, nc, f)
+            m = _incident(tri, cmark, tlist)
+            ok = True
+            for k in range(m):
+                if not oriented(x, L, tri, sh, tlist[k]):
+                    ok = False
+                    break
+            if ok:
+                break
+            counts[1] += 1
+            frac *= 0.5
+            if frac < 1.0 / 4096.0:
+                status = -2
+                break
+        if status < 0:
+            break
+    if status < 0:
+        flips = status
+        _set_lagging(x, xold, delta, clist, nc, 1.0)
+        for k in range(nt):
+            dirty[touched[k]] = False
+        nt = 0
+    for k in range(nc):
+        cmark[clist[k]] = False
+    return flips, nt
 
 
 @njit(cache=True, error_model="numpy")

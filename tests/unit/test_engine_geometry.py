@@ -119,14 +119,14 @@ def test_local_shape_update_is_bit_identical(n, seed):
     for _ in range(30):
         move = 0.02 * rng.standard_normal(x.shape)
         x += move
-        nflag = geometry.circumcentres_shapes_checked(x, L, topo.tri, topo.sh, topo.nbr, topo.opp,
-                                                      d, stack, area, perim, evec, eunit)
-        if nflag == -2:  # this move inverts a triangle (the engine would sub-step): undo
+        nflag, ninv = geometry.circumcentres_shapes_checked(
+            x, L, topo.tri, topo.sh, topo.nbr, topo.opp, d, stack, area, perim, evec, eunit, w[22])
+        if ninv > 0:  # this move inverts a triangle (the engine would sub-step): undo
             x -= move
             continue
         assert nflag >= 0
         flips, nt = tessellation.flip_flagged(x, L, topo.tri, topo.sh, topo.nbr, topo.opp, stack,
-                                              nflag, w[17], w[18])
+                                              nflag, w[17], w[18], 0)
         assert flips >= 0
         total_flips += flips
         if flips > 0:
@@ -144,3 +144,49 @@ def test_local_shape_update_is_bit_identical(n, seed):
         assert np.array_equal(evec, e2) and np.array_equal(eunit, u2)
         assert tessellation.count_non_delaunay(x, L, topo.tri, topo.sh, topo.nbr, topo.opp) == 0
     assert total_flips > 0, "the test must exercise the local update"
+
+
+@pytest.mark.parametrize("n,seed,jump", [(64, 1, 0.9), (400, 2, 1.3), (400, 3, 2.5)])
+def test_local_substeps_after_an_inverting_move(n, seed, jump):
+    """A few cells jump across their neighbours (inverting triangles) while all others move
+    a little: tessellation.local_substeps lets the cells near the inverted triangles catch up
+    in topological sub-steps. The cells end exactly at xold + delta, the triangulation equals
+    a fresh Delaunay build, and the locally updated geometry equals a full recomputation."""
+    from spvmpi import dynamics, geometry
+
+    t = spvmpi.Tissue.random(n, seed=seed)
+    topo = t.topology.copy()
+    L = t.box_size
+    xold = t.topology_positions.copy()
+    rng = np.random.default_rng(seed)
+    delta = 0.005 * rng.standard_normal(xold.shape)
+    jumpers = rng.choice(n, size=3, replace=False)
+    ang = rng.uniform(0, 2 * np.pi, 3)
+    delta[jumpers] = jump * np.c_[np.cos(ang), np.sin(ang)]
+    x = xold + delta
+    w = dynamics.make_workspace(n, topo.tri.shape[0])
+    d, area, perim, evec, stack, eunit = w[0], w[1], w[2], w[3], w[9], w[16]
+    args = (topo.tri, topo.sh, topo.nbr, topo.opp)
+    nflag, ninv = geometry.circumcentres_shapes_checked(x, L, *args, d, stack, area, perim, evec,
+                                                        eunit, w[22])
+    assert nflag >= 0 and ninv > 0, "the jumps must invert triangles"
+    counts = np.zeros(3, dtype=np.int64)
+    flips, nt = tessellation.local_substeps(x, xold, delta, L, *args, stack, nflag, w[22], ninv,
+                                            w[17], w[18], w[19], w[24], w[23], counts)
+    assert flips > 0 and counts[1] >= 1
+    assert np.array_equal(x, xold + delta)
+    assert not w[19].any(), "lagging-cell marks must be cleared"
+    geometry.circumcentres_of(x, L, topo.tri, topo.sh, d, w[18], nt, w[17])
+    geometry.cell_shapes_of(topo.tri, topo.nbr, topo.opp, d, area, perim, evec, eunit, w[18], nt,
+                            w[19], w[20], w[21])
+    assert not w[17].any()
+    assert tessellation.count_non_delaunay(x, L, *args) == 0
+    fresh = tessellation.build(np.mod(x, L), L)
+    assert tessellation.canonical_triangles(topo, x, L) == tessellation.canonical_triangles(
+        fresh, np.mod(x, L), L)
+    d2, a2, p2 = np.empty_like(d), np.empty(n), np.empty(n)
+    geometry.circumcentres(x, L, topo.tri, topo.sh, d2)
+    geometry.cell_shapes(topo.tri, topo.nbr, topo.opp, d2, a2, p2, np.empty_like(evec),
+                         np.empty_like(eunit))
+    assert np.array_equal(d, d2) and np.array_equal(area, a2) and np.array_equal(perim, p2)
+    assert abs(area.sum() - L * L) <= 1e-9 * L * L
