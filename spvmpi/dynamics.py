@@ -88,8 +88,9 @@ def make_workspace(n: int, n_triangles: int):
         np.empty((n, 3), dtype=np.int64),  # their list: cell, a triangle and corner of it
         np.empty(T, dtype=np.int64),  # ring of half-edges around one cell
         np.empty(T, dtype=np.int64),  # inverted triangles of a move
-        np.empty(T, dtype=np.int64),  # triangles around the lagging cells
+        np.empty(3 * T, dtype=np.int64),  # triangles around the lagging cells
         np.empty(n, dtype=np.int64),  # the lagging cells
+        np.empty(n, dtype=np.int64),  # a triangle at each cell
     )
 
 
@@ -361,7 +362,7 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
                     # topological sub-steps, the rest of the tissue is done
                     flips, nt = local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag,
                                                w[22], ninv, dirty, touched, w[19], w[24], w[23],
-                                               counts)
+                                               w[25], counts)
                     if flips < 0:
                         return STATUS_INVERTED if flips == -2 else STATUS_FLIP_FAILED, k + 1, ns, nf
                 elif nflag > 0:

@@ -417,14 +417,46 @@ def _add_cell(i, cmark, clist, nc):
 
 
 @njit(cache=True, error_model="numpy")
-def _incident(tri, cmark, tlist):
-    """List in ``tlist`` the triangles with a corner marked in ``cmark``; returns their number."""
+def _incident(tri, nbr, opp, vt, clist, nc, tlist):
+    """List in ``tlist`` the triangles around the ``nc`` cells of ``clist`` (a triangle with
+    several of them as corners is listed once for each), walking counter-clockwise around
+    each cell i from the triangle ``vt[i]``; returns their number, or −1 if ``tlist`` is
+    full."""
     m = 0
-    for t in range(tri.shape[0]):
-        if cmark[tri[t, 0]] or cmark[tri[t, 1]] or cmark[tri[t, 2]]:
+    for k in range(nc):
+        i = clist[k]
+        t0 = vt[i]
+        c0 = 0
+        while c0 < 3 and tri[t0, c0] != i:
+            c0 += 1
+        if c0 == 3:  # pragma: no cover (vt is kept valid through the flips)
+            return -1
+        t = t0
+        c = c0
+        while True:
+            if m >= tlist.shape[0]:
+                return -1
             tlist[m] = t
             m += 1
+            c1 = c + 1 if c < 2 else 0
+            tn = nbr[t, c1]
+            c = opp[t, c1] + 1
+            if c == 3:
+                c = 0
+            t = tn
+            if t == t0 and c == c0:
+                break
     return m
+
+
+@njit(cache=True, error_model="numpy")
+def _update_vertex_triangles(tri, touched, nt, vt):
+    """After flips: every cell at a corner of a changed triangle points to one of them."""
+    for k in range(nt):
+        t = touched[k]
+        vt[tri[t, 0]] = t
+        vt[tri[t, 1]] = t
+        vt[tri[t, 2]] = t
 
 
 @njit(cache=True, error_model="numpy")
@@ -443,7 +475,7 @@ def _set_lagging(x, xold, delta, clist, nc, f):
 
 @njit(cache=True, error_model="numpy")
 def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv, dirty, touched,
-                   cmark, clist, tlist, counts):
+                   cmark, clist, tlist, vt, counts):
     """Finish a move ``xold → x = xold + delta`` that inverted the ``ninv`` triangles listed
     in ``inv``, by topological sub-steps of the cells near them only.
 
@@ -457,7 +489,12 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
     triangles changed, listed in ``touched`` and marked in ``dirty``), with flips = −1 if a
     flip was impossible and −2 if the sub-steps could not keep the triangles from inverting
     (then the dirty marks are cleared and the caller rebuilds the triangulation).
+    Scratch: ``cmark`` (N,) bool all False, ``clist`` and ``vt`` (N,), ``tlist`` (≥ 3T,) int.
     """
+    for t in range(tri.shape[0]):  # a triangle at every cell, to walk around it
+        vt[tri[t, 0]] = t
+        vt[tri[t, 1]] = t
+        vt[tri[t, 2]] = t
     nc = 0
     for k in range(ninv):
         for a in range(3):
@@ -467,7 +504,9 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
     m = 0
     while grown:
         grown = False
-        m = _incident(tri, cmark, tlist)
+        m = _incident(tri, nbr, opp, vt, clist, nc, tlist)
+        if m < 0:
+            break
         for k in range(m):
             t = tlist[k]
             if not oriented(x, L, tri, sh, t):
@@ -480,12 +519,12 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
                         grown = True
     counts[1] += 1
     flips = 0
-    status = 0
+    status = -1 if m < 0 else 0
     nt = 0
     done = 0.0
     frac = 0.5
     f = 0.0
-    while True:
+    while status == 0:
         # the triangles around the lagging cells changed: test their edges, flip (Lawson)
         for k in range(m):
             t = tlist[k]
@@ -504,6 +543,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
             status = -1
             break
         flips += fl
+        _update_vertex_triangles(tri, touched, nt, vt)
         if f >= 1.0:
             break
         # the next fraction of the lagging cells' move that inverts no triangle around them
@@ -514,7 +554,10 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
             if f >= 1.0:
                 f = 1.0
             _set_lagging(x, xold, delta, clist, nc, f)
-            m = _incident(tri, cmark, tlist)
+            m = _incident(tri, nbr, opp, vt, clist, nc, tlist)
+            if m < 0:
+                status = -1
+                break
             ok = True
             for k in range(m):
                 if not oriented(x, L, tri, sh, tlist[k]):

@@ -172,7 +172,8 @@ def test_local_substeps_after_an_inverting_move(n, seed, jump):
     assert nflag >= 0 and ninv > 0, "the jumps must invert triangles"
     counts = np.zeros(3, dtype=np.int64)
     flips, nt = tessellation.local_substeps(x, xold, delta, L, *args, stack, nflag, w[22], ninv,
-                                            w[17], w[18], w[19], w[24], w[23], counts)
+                                            w[17], w[18], w[19], w[24], w[23], w[25],
+                                            counts)
     assert flips > 0 and counts[1] >= 1
     assert np.array_equal(x, xold + delta)
     assert not w[19].any(), "lagging-cell marks must be cleared"
