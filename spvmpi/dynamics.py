@@ -190,6 +190,32 @@ def _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme):
 
 
 @njit(cache=True, error_model="numpy")
+def _displacements(x, v, dt, xold, delta):
+    """xold = x, delta = dt v; returns the largest squared displacement (nan as soon as one
+    is nan, so that a diverged velocity cannot hide behind a finite maximum)."""
+    maxd2 = 0.0
+    for i in range(x.shape[0]):
+        xold[i, 0] = x[i, 0]
+        xold[i, 1] = x[i, 1]
+        delta[i, 0] = dt * v[i, 0]
+        delta[i, 1] = dt * v[i, 1]
+        d2 = delta[i, 0] * delta[i, 0] + delta[i, 1] * delta[i, 1]
+        if d2 > maxd2 or d2 != d2:
+            maxd2 = d2
+            if d2 != d2:
+                return d2
+    return maxd2
+
+
+@njit(cache=True, error_model="numpy")
+def _move(x, xold, delta):
+    """x = xold + delta."""
+    for i in range(x.shape[0]):
+        x[i, 0] = xold[i, 0] + delta[i, 0]
+        x[i, 1] = xold[i, 1] + delta[i, 1]
+
+
+@njit(cache=True, error_model="numpy")
 def _split_positions(x, theta0, L, tri, sh, nbr, opp, w, prm, counts, dt, m):
     """Move the positions through m Euler sub-steps of dt/m; the first uses the velocities
     ``w.v`` already computed, the others re-evaluate them at the fixed polarity ``theta0``."""
@@ -291,15 +317,7 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
         if Dr > 0.0 and not (k == 0 and reuse_noise):
             for i in range(n):
                 noise[i] = noise_amp * rng.standard_normal()
-        maxd2 = 0.0
-        for i in range(n):
-            xold[i, 0] = x[i, 0]
-            xold[i, 1] = x[i, 1]
-            delta[i, 0] = dt * v[i, 0]
-            delta[i, 1] = dt * v[i, 1]
-            d2 = delta[i, 0] * delta[i, 0] + delta[i, 1] * delta[i, 1]
-            if d2 > maxd2:
-                maxd2 = d2
+        maxd2 = _displacements(x, v, dt, xold, delta)
         if not np.isfinite(maxd2):
             return STATUS_NONFINITE, k, ns_k, nf_k
         m = 1
@@ -351,9 +369,7 @@ def run_steps(x, img, theta, L, tri, sh, nbr, opp, prm, dt, scheme, step0, nstep
             _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, scheme)
             # fast path: move, then one fused pass computes the next step's circumcentres and
             # cell shapes and flags the edges to test; flips are repaired locally
-            for i in range(n):
-                x[i, 0] = xold[i, 0] + delta[i, 0]
-                x[i, 1] = xold[i, 1] + delta[i, 1]
+            _move(x, xold, delta)
             nflag, ninv = circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area,
                                                        perim, w[3], w[16], w[22])
             if nflag >= 0:

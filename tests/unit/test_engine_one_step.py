@@ -106,3 +106,16 @@ def test_sincos_matches_the_library_within_two_ulp():
         assert np.all(np.abs(got - want)[big] <= 2 * ulp[big])
         assert np.all(np.abs(got - want) <= 2.5e-16 * np.maximum(1.0, np.abs(th) / 1e5))
     assert np.all(out[:, 0] ** 2 + out[:, 1] ** 2 == pytest.approx(1.0, abs=1e-15))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_diverged_velocity_is_detected_before_the_move(bad):
+    """The largest squared displacement of a step must not be finite when one velocity is
+    nan or infinite wherever it sits among finite ones (nan fails every comparison)."""
+    from spvmpi.dynamics import _displacements
+
+    for where in range(5):
+        x = np.zeros((5, 2))
+        v = np.ones((5, 2))
+        v[where, where % 2] = bad
+        assert not np.isfinite(_displacements(x, v, 0.01, np.empty_like(x), np.empty_like(x)))
