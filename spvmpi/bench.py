@@ -112,16 +112,34 @@ def flatness(runs, phase: str) -> "float | None":
     return statistics.median(per_round)
 
 
+def _cpu_stat() -> "tuple[int, int] | None":
+    """(total, steal) jiffies of the machine from /proc/stat (None where there is none)."""
+    try:
+        v = [int(f) for f in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return sum(v[:8]), v[7] if len(v) > 7 else 0
+
+
+def _steal_fraction(before, after) -> "float | None":
+    """Share of the machine's CPU time the hypervisor gave to others between two readings."""
+    if before is None or after is None or after[0] <= before[0]:
+        return None
+    return (after[1] - before[1]) / (after[0] - before[0])
+
+
 def _mpiexec() -> "str | None":
     cand = Path(sys.executable).parent / "mpiexec"
     return str(cand) if cand.exists() else None
 
 
 PARALLEL_JOBS = {
-    # 8 equal tasks: 2 ranks against 1
-    "equal": {"n_cells": [100], "p0": [3.2, 3.4, 3.6, 3.8], "J": [0.5, 1.0], "steps": 60000},
+    # 8 equal tasks: 2 ranks against 1 (five alternating rounds: the machine drifts)
+    "equal": {"n_cells": [100], "p0": [3.2, 3.4, 3.6, 3.8], "J": [0.5, 1.0], "steps": 60000,
+              "rounds": 7},
     # mixed sizes: the makespan against the ideal (sum of task times / ranks)
-    "mixed": {"n_cells": [100, 256, 400, 900], "p0": [3.2, 3.8], "J": [1.0], "steps": 20000},
+    "mixed": {"n_cells": [100, 256, 400, 900], "p0": [3.2, 3.8], "J": [1.0], "steps": 20000,
+              "rounds": 3},
 }
 
 
@@ -140,62 +158,103 @@ def _driver(spec: str, output: str) -> None:
 
     res = run_job(spec, output=output, progress=False)
     if res.get("per_rank") is not None:
-        print(json.dumps({k: res.get(k) for k in ("work_s", "ideal_s", "ranks", "status", "wall_s")}))
+        busy = [g["busy_s"] for g in res["per_rank"]]
+        print(json.dumps({**{k: res.get(k) for k in ("work_s", "ideal_s", "ranks", "status", "wall_s")},
+                          "busy_s": busy}))
+
+
+#: the fixed engine workload of the machine-capacity probe (N = 100 liquid)
+CAPACITY_STEPS = 40000
+
+
+def _capacity_worker(start_at: float) -> None:
+    """Wait for the wall-clock time ``start_at`` (so that concurrent workers overlap), run the
+    capacity workload and print its wall seconds."""
+    from . import ModelParams, Tissue
+
+    t = Tissue.random(100, seed=3)
+    p = ModelParams(p0=3.8, J=1.0)
+    rng = np.random.default_rng(3)
+    t.advance(p, 200, rng=rng)  # JIT load outside the timed block
+    while time.time() < start_at:
+        time.sleep(0.01)
+    t0 = time.perf_counter()
+    t.advance(p, CAPACITY_STEPS, rng=rng)
+    print(json.dumps({"wall_s": time.perf_counter() - t0}))
+
+
+def machine_capacity(rounds: int = 3) -> dict:
+    """How much faster two independent single-process engine runs finish together than one
+    after the other on this machine: 2 × t(alone) / t(two at once), ideally 2. On a VM whose
+    two vCPUs share a physical core or are overcommitted it is less, and it bounds the
+    wall-clock efficiency any two-rank job can show. Alone and paired runs alternate."""
+    def launch(k: int) -> list:
+        start_at = time.time() + 3.0
+        procs = [subprocess.Popen([sys.executable, "-m", "spvmpi.bench", "--capacity-worker",
+                                   repr(start_at)], stdout=subprocess.PIPE, text=True)
+                 for _ in range(k)]
+        return [json.loads(pr.communicate()[0].strip().splitlines()[-1])["wall_s"] for pr in procs]
+
+    alone, paired = [], []
+    for _ in range(rounds):
+        alone.append(launch(1)[0])
+        paired.append(max(launch(2)))
+    ratios = [2 * a / b for a, b in zip(alone, paired)]
+    return {"alone_s": alone, "paired_s": paired, "capacity": statistics.median(ratios)}
 
 
 def parallel_efficiency(workdir: Path) -> dict:
-    """Makespan of an equal-task and a mixed-size job with 1 and 2 ranks (``mpiexec``)."""
+    """Makespans of an equal-task and a mixed-size job with 1 and 2 ranks (``mpiexec``),
+    1-rank and 2-rank runs alternating over the job's ``rounds``, plus the machine's own two-process
+    capacity (:func:`machine_capacity`).
+
+    Reported per job: the wall-clock efficiency t1 / (2 t2) (median over the rounds); the
+    runner's busy fraction, Σ busy / (2 · makespan) of the 2-rank runs (idle and hand-out
+    time of the ranks); the efficiency against the machine's capacity, t1 / (2 t2) · 2 /
+    capacity; and, for the mixed job, the 2-rank makespan over the ideal (the sum of its task
+    times / 2).
+    """
     mpiexec = _mpiexec()
     if mpiexec is None:
         return {"skipped": "no mpiexec beside this Python"}
-    out = {}
+    out = {"machine": machine_capacity()}
+    cap = out["machine"]["capacity"]
     for name, job in PARALLEL_JOBS.items():
-        res = {}
-        for ranks in (1, 2):
-            run_dir = workdir / f"run_{name}_{ranks}"
-            spec = workdir / f"bench_{name}_{ranks}.toml"
-            spec.write_text(_job_text(name, job, run_dir))
-            cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.bench", "--driver",
-                   str(spec), str(run_dir)]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                return {"error": f"{' '.join(cmd)} failed: {proc.stderr[-2000:]}"}
-            res[ranks] = json.loads(proc.stdout.strip().splitlines()[-1])
+        res = {1: [], 2: []}
+        for r in range(job["rounds"]):
+            for ranks in (1, 2):
+                run_dir = workdir / f"run_{name}_{ranks}_{r}"
+                spec = workdir / f"bench_{name}_{ranks}_{r}.toml"
+                spec.write_text(_job_text(name, job, run_dir))
+                cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.bench", "--driver",
+                       str(spec), str(run_dir)]
+                before = _cpu_stat()
+                proc = subprocess.run(cmd, capture_output=True, text=True)
+                if proc.returncode != 0:
+                    return {"error": f"{' '.join(cmd)} failed: {proc.stderr[-2000:]}"}
+                res[ranks].append(json.loads(proc.stdout.strip().splitlines()[-1]))
+                res[ranks][-1]["steal"] = _steal_fraction(before, _cpu_stat())
+        eff = [a["work_s"] / (2 * b["work_s"]) for a, b in zip(res[1], res[2])]
+        busy = [sum(b["busy_s"]) / (2 * b["work_s"]) for b in res[2]]
         out[name] = {
-            "work_1": res[1]["work_s"], "work_2": res[2]["work_s"],
-            "efficiency": res[1]["work_s"] / (2 * res[2]["work_s"]),
-            "makespan_over_ideal": res[2]["work_s"] / res[2]["ideal_s"],
+            "work_1": [a["work_s"] for a in res[1]], "work_2": [b["work_s"] for b in res[2]],
+            "efficiency": statistics.median(eff), "efficiencies": eff,
+            "busy_fraction": statistics.median(busy),
+            "efficiency_vs_capacity": statistics.median(eff) * 2 / cap,
+            "makespan_over_ideal": statistics.median(b["work_s"] / b["ideal_s"] for b in res[2]),
+            "steal_1": [a["steal"] for a in res[1]], "steal_2": [b["steal"] for b in res[2]],
         }
     return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="spvmpi bench", description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 900, 4900])
-    ap.add_argument("--cell-steps", type=float, default=2e6,
-                    help="cell-steps per timed block (sets steps = this / N)")
-    ap.add_argument("--repeats", type=int, default=5, help="interleaved rounds of timed blocks")
-    ap.add_argument("--scheme", default="euler")
-    ap.add_argument("--parallel", action="store_true", help="also measure parallel efficiency")
-    ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
-    ap.add_argument("--driver", nargs=2, metavar=("SPEC", "OUT"), help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
-    if args.driver:
-        _driver(*args.driver)
-        return 0
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+def _percents(values) -> str:
+    return ", ".join("?" if v is None else f"{100 * v:.0f}" for v in values)
 
-    info = machine_info()
-    print(f"# spvmpi bench on {info['cpu']} ({info['cores']} cores), {info['platform']}")
-    print(f"# python {info['python']}, numpy {info['numpy']}, numba {info['numba']}, "
-          f"load average {info['load_average']}")
-    ct = compile_time()
-    print(f"# JIT compile/load of the kernels: {ct:.2f} s (not included below)")
-    print()
+
+def _print_throughput(args, runs) -> None:
     print(f"# {args.repeats} interleaved rounds, one block of {args.cell_steps:.3g} cell-steps per "
           "configuration each; medians (best) over the rounds")
     print()
-    runs = throughput(args.sizes, PHASES, args.cell_steps, args.repeats, scheme=args.scheme)
     print("| phase | p0 | N | cell-steps/s per core (wall) | best round | (CPU time) "
           "| µs per cell-step (wall) | flips/step | sub-steps/step | split steps/step "
           "| rebuilds/step | vs cellGPU CPU |")
@@ -207,14 +266,48 @@ def main(argv=None) -> int:
               f"{ps['substeps']:.4f} | {ps['split_steps']:.4f} | {ps['rebuilds']:.5f} | "
               f"{r['rate'] / REFERENCE_CELLGPU_RATE:.1f}× |", flush=True)
     print()
-    flat = {}
-    for phase, _ in PHASES:
-        flat[phase] = flatness(runs, phase)
-        if flat[phase] is not None:
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="spvmpi bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 900, 4900])
+    ap.add_argument("--cell-steps", type=float, default=2e6,
+                    help="cell-steps per timed block (sets steps = this / N)")
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved rounds of timed blocks")
+    ap.add_argument("--scheme", default="euler")
+    ap.add_argument("--parallel", action="store_true", help="also measure parallel efficiency")
+    ap.add_argument("--parallel-only", action="store_true",
+                    help="measure parallel efficiency only (no throughput table)")
+    ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    ap.add_argument("--driver", nargs=2, metavar=("SPEC", "OUT"), help=argparse.SUPPRESS)
+    ap.add_argument("--capacity-worker", type=float, metavar="START", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.driver:
+        _driver(*args.driver)
+        return 0
+    if args.capacity_worker is not None:
+        _capacity_worker(args.capacity_worker)
+        return 0
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+    info = machine_info()
+    print(f"# spvmpi bench on {info['cpu']} ({info['cores']} cores), {info['platform']}")
+    print(f"# python {info['python']}, numpy {info['numpy']}, numba {info['numba']}, "
+          f"load average {info['load_average']}")
+    ct = compile_time()
+    print(f"# JIT compile/load of the kernels: {ct:.2f} s (not included below)")
+    print()
+    if args.parallel_only:
+        args.sizes, args.parallel = [], True
+    runs = throughput(args.sizes, PHASES, args.cell_steps, args.repeats, scheme=args.scheme)
+    if runs:
+        _print_throughput(args, runs)
+    flat = {phase: flatness(runs, phase) for phase, _ in PHASES}
+    for phase, f in flat.items():
+        if f is not None:
             print(f"# {phase}: cost per cell-step, slowest/fastest N within a round "
-                  f"(median over rounds) = {flat[phase]:.2f}")
-    results = runs
-    out = {"machine": info, "compile_s": ct, "throughput": results, "flatness": flat}
+                  f"(median over rounds) = {f:.2f}")
+    out = {"machine": info, "compile_s": ct, "throughput": runs, "flatness": flat}
     if args.parallel:
         import tempfile
 
@@ -223,12 +316,22 @@ def main(argv=None) -> int:
         out["parallel"] = par
         print()
         if "equal" in par:
-            e, m = par["equal"], par["mixed"]
-            print(f"# parallel, 8 equal tasks: makespan 1 rank {e['work_1']:.1f} s, 2 ranks "
-                  f"{e['work_2']:.1f} s, efficiency {100 * e['efficiency']:.0f} %")
-            print(f"# parallel, mixed sizes N = 100–900: makespan 1 rank {m['work_1']:.1f} s, "
-                  f"2 ranks {m['work_2']:.1f} s, efficiency {100 * m['efficiency']:.0f} %, "
-                  f"makespan / ideal {m['makespan_over_ideal']:.2f}")
+            m = par["machine"]
+            print(f"# machine: two independent engine processes at once finish "
+                  f"{m['capacity']:.2f}× as much per second as one (ideal 2; alone "
+                  f"{', '.join(f'{v:.1f}' for v in m['alone_s'])} s, paired "
+                  f"{', '.join(f'{v:.1f}' for v in m['paired_s'])} s)")
+            for name, label in (("equal", "8 equal tasks"), ("mixed", "mixed sizes N = 100–900")):
+                e = par[name]
+                print(f"# parallel, {label}: makespan 1 rank "
+                      f"{', '.join(f'{v:.1f}' for v in e['work_1'])} s, 2 ranks "
+                      f"{', '.join(f'{v:.1f}' for v in e['work_2'])} s; wall-clock efficiency "
+                      f"{100 * e['efficiency']:.0f} % (rounds: "
+                      f"{', '.join(f'{100 * v:.0f}' for v in e['efficiencies'])} %), against the "
+                      f"machine's capacity {100 * e['efficiency_vs_capacity']:.0f} %, ranks busy "
+                      f"{100 * e['busy_fraction']:.0f} % of the makespan, makespan / ideal "
+                      f"{e['makespan_over_ideal']:.2f}; host steal "
+                      f"{_percents(e['steal_1'])} % (1 rank), {_percents(e['steal_2'])} % (2 ranks)")
         else:
             print(f"# parallel: {par}")
     if args.json:

@@ -1,0 +1,27 @@
+"""The benchmark's bookkeeping (the timings themselves are machine facts, not tests)."""
+import pytest
+
+from spvmpi import bench
+
+
+def test_flatness_is_the_within_round_ratio():
+    """Round by round slowest/fastest over N, then the median: a machine that drifts by 2x
+    between rounds but treats all sizes alike has flatness 1."""
+    runs = [{"phase": "solid", "rates": [1.0, 2.0, 4.0]},
+            {"phase": "solid", "rates": [0.5, 2.0, 4.0]},
+            {"phase": "liquid", "rates": [3.0, 3.0, 3.0]}]
+    assert bench.flatness(runs, "solid") == pytest.approx(1.0)  # ratios 2, 1, 1
+    assert bench.flatness(runs, "liquid") is None
+
+
+def test_throughput_counts_the_topology_work():
+    runs = bench.throughput([16], (("liquid", 3.8),), block_cell_steps=1600, repeats=2)
+    (r,) = runs
+    assert r["steps"] == 100 and len(r["rates"]) == 2 and r["rate"] > 0
+    assert set(r["per_step"]) == {"flips", "substeps", "rebuilds", "split_steps"}
+
+
+def test_steal_fraction_from_proc_stat_readings():
+    assert bench._steal_fraction((1000, 10), (2000, 60)) == pytest.approx(0.05)
+    assert bench._steal_fraction(None, (1, 1)) is None
+    assert bench._steal_fraction((5, 0), (5, 0)) is None
