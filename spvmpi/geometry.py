@@ -117,6 +117,11 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
                 p -= 1
             ring[p] = key
             m += 1
+            if m >= ring.shape[0]:  # pragma: no cover (a cell's ring never holds all triangles)
+                for q in range(k, nc):
+                    mark[cells[q, 0]] = False
+                cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
+                return
             tn = nbr[t, c1]
             c = opp[t, c1] + 1
             if c == 3:
