@@ -143,6 +143,10 @@ PARALLEL_JOBS = {
 }
 
 
+#: seconds after which one benchmark job is given up (its normal makespan is 5–20 s)
+PARALLEL_TIMEOUT = 600
+
+
 def _job_text(name: str, job: dict, output: Path) -> str:
     return (
         f'name = "bench_{name}"\n'
@@ -159,8 +163,9 @@ def _driver(spec: str, output: str) -> None:
     res = run_job(spec, output=output, progress=False)
     if res.get("per_rank") is not None:
         busy = [g["busy_s"] for g in res["per_rank"]]
+        cpu = sum(t["cpu_s"] for g in res["per_rank"] for t in g["tasks"])
         print(json.dumps({**{k: res.get(k) for k in ("work_s", "ideal_s", "ranks", "status", "wall_s")},
-                          "busy_s": busy}))
+                          "busy_s": busy, "task_cpu_s": cpu}))
 
 
 #: the fixed engine workload of the machine-capacity probe (N = 100 liquid)
@@ -208,11 +213,13 @@ def parallel_efficiency(workdir: Path) -> dict:
     1-rank and 2-rank runs alternating over the job's ``rounds``, plus the machine's own two-process
     capacity (:func:`machine_capacity`).
 
-    Reported per job: the wall-clock efficiency t1 / (2 t2) (median over the rounds); the
+    Reported per job (medians over the rounds): the wall-clock efficiency t1 / (2 t2); the
     runner's busy fraction, Σ busy / (2 · makespan) of the 2-rank runs (idle and hand-out
-    time of the ranks); the efficiency against the machine's capacity, t1 / (2 t2) · 2 /
-    capacity; and, for the mixed job, the 2-rank makespan over the ideal (the sum of its task
-    times / 2).
+    time of the ranks); the efficiency on the CPU the host delivered, (task CPU seconds at 1
+    rank / at 2 ranks) × busy fraction, which leaves out the time a hypervisor steals when
+    both vCPUs are busy (the steal share of each run is reported too); the efficiency against
+    the machine's capacity, t1 / (2 t2) · 2 / capacity; and the 2-rank makespan over the
+    ideal (the sum of its task times / 2).
     """
     mpiexec = _mpiexec()
     if mpiexec is None:
@@ -229,17 +236,25 @@ def parallel_efficiency(workdir: Path) -> dict:
                 cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.bench", "--driver",
                        str(spec), str(run_dir)]
                 before = _cpu_stat()
-                proc = subprocess.run(cmd, capture_output=True, text=True)
+                try:
+                    proc = subprocess.run(cmd, capture_output=True, text=True,
+                                          timeout=PARALLEL_TIMEOUT)
+                except subprocess.TimeoutExpired:
+                    return {"error": f"{' '.join(cmd)} took more than {PARALLEL_TIMEOUT} s"}
                 if proc.returncode != 0:
                     return {"error": f"{' '.join(cmd)} failed: {proc.stderr[-2000:]}"}
                 res[ranks].append(json.loads(proc.stdout.strip().splitlines()[-1]))
                 res[ranks][-1]["steal"] = _steal_fraction(before, _cpu_stat())
         eff = [a["work_s"] / (2 * b["work_s"]) for a, b in zip(res[1], res[2])]
         busy = [sum(b["busy_s"]) / (2 * b["work_s"]) for b in res[2]]
+        # the same job on the CPU the host delivered: task CPU seconds at 1 rank over those at
+        # 2 ranks (per-task overhead of running beside another rank), times the busy fraction
+        delivered = [a["task_cpu_s"] / b["task_cpu_s"] * f for a, b, f in zip(res[1], res[2], busy)]
         out[name] = {
             "work_1": [a["work_s"] for a in res[1]], "work_2": [b["work_s"] for b in res[2]],
             "efficiency": statistics.median(eff), "efficiencies": eff,
             "busy_fraction": statistics.median(busy),
+            "efficiency_delivered_cpu": statistics.median(delivered), "delivered": delivered,
             "efficiency_vs_capacity": statistics.median(eff) * 2 / cap,
             "makespan_over_ideal": statistics.median(b["work_s"] / b["ideal_s"] for b in res[2]),
             "steal_1": [a["steal"] for a in res[1]], "steal_2": [b["steal"] for b in res[2]],
@@ -327,7 +342,9 @@ def main(argv=None) -> int:
                       f"{', '.join(f'{v:.1f}' for v in e['work_1'])} s, 2 ranks "
                       f"{', '.join(f'{v:.1f}' for v in e['work_2'])} s; wall-clock efficiency "
                       f"{100 * e['efficiency']:.0f} % (rounds: "
-                      f"{', '.join(f'{100 * v:.0f}' for v in e['efficiencies'])} %), against the "
+                      f"{', '.join(f'{100 * v:.0f}' for v in e['efficiencies'])} %); on the CPU "
+                      f"the host delivered {100 * e['efficiency_delivered_cpu']:.0f} % (rounds: "
+                      f"{_percents(e['delivered'])} %); against the "
                       f"machine's capacity {100 * e['efficiency_vs_capacity']:.0f} %, ranks busy "
                       f"{100 * e['busy_fraction']:.0f} % of the makespan, makespan / ideal "
                       f"{e['makespan_over_ideal']:.2f}; host steal "

@@ -367,7 +367,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     ``signal``, ``run_dir``, ``n_tasks``, ``n_run`` (tasks finished now), ``wall_s`` (whole
     call), ``work_s`` (from the first task handed out to the last rank finishing), ``warmup_s``,
     ``ranks``, ``cell_steps`` (integrated now), and on rank 0 ``per_rank`` (list of dicts: rank,
-    tasks with their wall times, busy_s), ``ideal_s`` (sum of task wall times / ranks: compare
+    tasks with their wall and CPU times (``wall_time_s``, ``cpu_s`` of this invocation), busy_s), ``ideal_s`` (sum of task wall times / ranks: compare
     with ``work_s``, the makespan) and ``counts`` (done/failed/pending/interrupted).
 
     Benchmarks: pass ``comm=MPI.COMM_SELF`` (or ``use_mpi=False``) for one rank and a fresh
@@ -495,15 +495,17 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
         if i is None:
             break
         task = queue_list[i]
+        cpu0 = time.process_time()
         out = simulate.run_task(task, run_dir, spec_hash=h, between=make_between(task.n_cells),
                                 chunk_steps=chunk_for(task.n_cells), rank=rank)
+        cpu_s = time.process_time() - cpu0
         cells_total += out.cell_steps
         if out.status == "interrupted":
             interrupted = True
         else:
             queue.add(1, 0)
         mine.append({"task_id": out.task_id, "status": out.status, "wall_time_s": out.wall_time_s,
-                     "reason": out.reason, "cost": task.cost})
+                     "cpu_s": cpu_s, "reason": out.reason, "cost": task.cost})
         if rank == 0:
             show_finished()
     t_mine = time.perf_counter() - t_work

@@ -133,7 +133,8 @@ def test_serial_n1_n2_bit_identical(tmp_path):
     assert {k: (sha(p), p.stat().st_mtime_ns) for k, p in task_files(outs["n2"]).items()} == before
 
 
-LONG = dict(n_cells=(64,), production_steps=12000, segment_steps=2000, replicas=2)
+# tasks of ~0.5 s in segments of ~0.03 s, so that a kill finds checkpoints to resume from
+LONG = dict(n_cells=(64,), production_steps=32000, segment_steps=2000, replicas=2)
 
 
 @pytest.fixture(scope="module")
@@ -160,7 +161,10 @@ def test_sigkill_then_resume(tmp_path, reference):
     out = tmp_path / "out"
     job = write_job(tmp_path / "job.toml", out, **LONG)
     p = _start_and_wait_first_file(job, out, 2)
-    time.sleep(0.3)
+    t0 = time.time()  # kill as soon as a running task has checkpointed
+    while not any((out / "checkpoints").glob("[!.]*.h5")):
+        assert p.poll() is None and time.time() - t0 < 60, "no checkpoint appeared"
+        time.sleep(0.002)
     os.killpg(p.pid, signal.SIGKILL)
     p.communicate(timeout=30)
     done_before = {k: sha(v) for k, v in task_files(out).items()}
