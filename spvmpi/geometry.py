@@ -20,6 +20,7 @@ from .tessellation import (
     corner_vector,
     may_not_be_delaunay,
     push_edge,
+    voronoi_edge,
 )
 
 
@@ -50,13 +51,8 @@ def half_edge(tri, nbr, opp, d, evec, eunit, t, a):
     (t' = nbr[t, a]). Stores ``evec[t, a] = h_t' − h_t`` and its unit vector ``eunit[t, a]``
     (zero for a degenerate, zero-length edge); returns (j, |e|, ½ d_j × e), the edge's share
     of j's perimeter and of its shoelace area."""
-    tn = nbr[t, a]
-    b = opp[t, a]
-    a1 = a + 1 if a < 2 else 0
     a2 = a + 2 if a < 1 else a - 1
-    b2 = b + 2 if b < 1 else b - 1
-    ex = d[tn, b2, 0] - d[t, a1, 0]
-    ey = d[tn, b2, 1] - d[t, a1, 1]
+    ex, ey = voronoi_edge(nbr, opp, d, t, a)
     length = np.sqrt(ex * ex + ey * ey)
     inv = 1.0 / length if length > 1e-14 else 0.0
     evec[t, a, 0] = ex

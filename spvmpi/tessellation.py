@@ -258,6 +258,18 @@ def may_not_be_delaunay(jx, jy, ex, ey):
 
 
 @njit(cache=True, error_model="numpy")
+def voronoi_edge(nbr, opp, d, t, a):
+    """The Voronoi edge h_t' − h_t dual to the Delaunay edge opposite corner a of triangle t
+    (t' = nbr[t, a]), from the corner vectors ``d`` of the cell at corner a+1 (shared by both
+    triangles), so that it does not depend on periodic images."""
+    tn = nbr[t, a]
+    b = opp[t, a]
+    a1 = a + 1 if a < 2 else 0
+    b2 = b + 2 if b < 1 else b - 1
+    return d[tn, b2, 0] - d[t, a1, 0], d[tn, b2, 1] - d[t, a1, 1]
+
+
+@njit(cache=True, error_model="numpy")
 def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
     """Circumcentres of all triangles (as :func:`circumcentres`), then the Delaunay
     pre-filter (:func:`may_not_be_delaunay`) on each edge: returns −2 if a triangle is
@@ -272,12 +284,8 @@ def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
             tn = nbr[t, a]
             if tn < t:
                 continue
-            b = opp[t, a]
-            a1 = a + 1 if a < 2 else 0
             a2 = a + 2 if a < 1 else a - 1
-            b2 = b + 2 if b < 1 else b - 1
-            ex = d[tn, b2, 0] - d[t, a1, 0]
-            ey = d[tn, b2, 1] - d[t, a1, 1]
+            ex, ey = voronoi_edge(nbr, opp, d, t, a)
             if may_not_be_delaunay(d[t, a2, 0], d[t, a2, 1], ex, ey):
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:
@@ -286,12 +294,14 @@ def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
 
 
 @njit(cache=True, error_model="numpy")
-def _mark(t, dirty, touched, nt):
-    if not dirty[t]:
-        dirty[t] = True
-        touched[nt] = t
-        nt += 1
-    return nt
+def _mark(k, marked, listed, n):
+    """Mark item k and append it to ``listed`` (of length n) unless it is marked already;
+    returns the new length."""
+    if not marked[k]:
+        marked[k] = True
+        listed[n] = k
+        n += 1
+    return n
 
 
 @njit(cache=True, error_model="numpy")
@@ -408,15 +418,6 @@ def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touch
 
 
 @njit(cache=True, error_model="numpy")
-def _add_cell(i, cmark, clist, nc):
-    if not cmark[i]:
-        cmark[i] = True
-        clist[nc] = i
-        nc += 1
-    return nc
-
-
-@njit(cache=True, error_model="numpy")
 def _incident(tri, nbr, opp, vt, clist, nc, tlist):
     """List in ``tlist`` the triangles around the ``nc`` cells of ``clist`` (a triangle with
     several of them as corners is listed once for each), walking counter-clockwise around
@@ -498,7 +499,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
     nc = 0
     for k in range(ninv):
         for a in range(3):
-            nc = _add_cell(tri[inv[k], a], cmark, clist, nc)
+            nc = _mark(tri[inv[k], a], cmark, clist, nc)
     _set_lagging(x, xold, delta, clist, nc, 0.0)
     grown = True
     m = 0
@@ -513,7 +514,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
                 for a in range(3):
                     i = tri[t, a]
                     if not cmark[i]:
-                        nc = _add_cell(i, cmark, clist, nc)
+                        nc = _mark(i, cmark, clist, nc)
                         x[i, 0] = xold[i, 0]
                         x[i, 1] = xold[i, 1]
                         grown = True
