@@ -200,10 +200,10 @@ def _displacements(x, v, dt, xold, delta):
         delta[i, 0] = dt * v[i, 0]
         delta[i, 1] = dt * v[i, 1]
         d2 = delta[i, 0] * delta[i, 0] + delta[i, 1] * delta[i, 1]
-        if d2 > maxd2 or d2 != d2:
+        if d2 != d2:
+            return d2
+        if d2 > maxd2:
             maxd2 = d2
-            if d2 != d2:
-                return d2
     return maxd2
 
 

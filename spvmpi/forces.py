@@ -31,6 +31,20 @@ def energy(area, perim, KA, KP, A0, P0):
 
 
 @njit(cache=True, error_model="numpy")
+def _vertex_terms(c_a, c_p, evec, eunit, t, nxt, prv):
+    """One cell's term of ∂E/∂h_t, for the cell with ½∂E/∂A = c_a and ∂E/∂P = c_p whose
+    polygon runs h_t + evec[t, prv] → h_t → h_t + evec[t, nxt]:
+    G = c_a ẑ-rotation of (h_next − h_prev) (½∂A/∂h) + c_p (ê(prev→h) − ê(h→next)) (∂P/∂h);
+    also the part α of G that the incoming edge alone carries (used where two copies of the
+    vertex coincide, :func:`_symmetrise_degenerate`). Returns (G_x, G_y, α_x, α_y)."""
+    gx = c_a * (evec[t, nxt, 1] - evec[t, prv, 1]) + c_p * (-eunit[t, prv, 0] - eunit[t, nxt, 0])
+    gy = c_a * (evec[t, prv, 0] - evec[t, nxt, 0]) + c_p * (-eunit[t, prv, 1] - eunit[t, nxt, 1])
+    alx = c_a * (-evec[t, prv, 1]) - c_p * eunit[t, prv, 0]
+    aly = c_a * (evec[t, prv, 0]) - c_p * eunit[t, prv, 1]
+    return gx, gy, alx, aly
+
+
+@njit(cache=True, error_model="numpy")
 def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
     """Fill F (N, 2) with −∇E. Needs d from :func:`spvmpi.geometry.circumcentres` and area,
     perim, evec, eunit from :func:`spvmpi.geometry.cell_shapes`; ``ca``, ``cp`` (N,) are
@@ -53,11 +67,9 @@ def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F,
             c1 = c + 1 if c < 2 else 0
             c2 = c + 2 if c < 1 else c - 1
             i = tri[t, c]
-            c_a = ca[i]
-            c_p = cp[i]
-            # ∂A/∂h = ½ ẑ-rotation of (h_next − h_prev); ∂P/∂h = ê(prev→h) − ê(h→next)
-            gx += c_a * (evec[t, c1, 1] - evec[t, c2, 1]) - c_p * (eunit[t, c2, 0] + eunit[t, c1, 0])
-            gy += c_a * (evec[t, c2, 0] - evec[t, c1, 0]) - c_p * (eunit[t, c2, 1] + eunit[t, c1, 1])
+            g_x, g_y, _, _ = _vertex_terms(ca[i], cp[i], evec, eunit, t, c1, c2)
+            gx += g_x
+            gy += g_y
             if eunit[t, c, 0] == 0.0 and eunit[t, c, 1] == 0.0:
                 n_degenerate += 1
         ux = d[t, 0, 0]
@@ -141,18 +153,12 @@ def _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F):
             # outside neighbours of the shared vertex h for each cell: (h_prev − h, h_next − h,
             # u_in, u_out)
             # P0: corner a of t, one copy
-            g0x = ca[P0] * (evec[t, a1, 1] - evec[t, a2, 1]) + cp[P0] * (-eunit[t, a2, 0] - eunit[t, a1, 0])
-            g0y = ca[P0] * (evec[t, a2, 0] - evec[t, a1, 0]) + cp[P0] * (-eunit[t, a2, 1] - eunit[t, a1, 1])
-            # ... α/β split of P0 (for B, where it owns two copies): prev = evec[t,a2], next = evec[t,a1]
-            al0x = ca[P0] * (-evec[t, a2, 1]) - cp[P0] * eunit[t, a2, 0]
-            al0y = ca[P0] * (evec[t, a2, 0]) - cp[P0] * eunit[t, a2, 1]
+            # (and its α/β split, for B, where it owns two copies): prev = evec[t,a2], next = evec[t,a1]
+            g0x, g0y, al0x, al0y = _vertex_terms(ca[P0], cp[P0], evec, eunit, t, a1, a2)
             be0x = g0x - al0x
             be0y = g0y - al0y
             # Q: corner b of tn, one copy: prev = evec[tn,b2], next = evec[tn,b1]
-            gqx = ca[Q] * (evec[tn, b1, 1] - evec[tn, b2, 1]) + cp[Q] * (-eunit[tn, b2, 0] - eunit[tn, b1, 0])
-            gqy = ca[Q] * (evec[tn, b2, 0] - evec[tn, b1, 0]) + cp[Q] * (-eunit[tn, b2, 1] - eunit[tn, b1, 1])
-            alqx = ca[Q] * (-evec[tn, b2, 1]) - cp[Q] * eunit[tn, b2, 0]
-            alqy = ca[Q] * (evec[tn, b2, 0]) - cp[Q] * eunit[tn, b2, 1]
+            gqx, gqy, alqx, alqy = _vertex_terms(ca[Q], cp[Q], evec, eunit, tn, b1, b2)
             beqx = gqx - alqx
             beqy = gqy - alqy
             # P1: two copies in A (in-edge at tn via evec[tn,b1], out-edge at t via evec[t,a2])

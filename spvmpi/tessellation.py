@@ -367,21 +367,19 @@ def lawson(x, L, tri, sh, nbr, opp, d, stack, dirty, touched):
 
 
 @njit(cache=True, error_model="numpy")
-def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touched, counts,
-                    frac0=1.0):
+def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touched, counts):
     """Move the cells to ``xold + delta`` and keep the triangulation Delaunay.
 
     The topology must be Delaunay for ``xold`` (which equals ``x`` on entry). If the full
     move would invert a triangle, the displacement is applied in halves, quarters, …
     (topological sub-steps), flipping in between; the positions reached at the end are
     exactly ``xold + delta``. ``counts[0]`` += flips, ``counts[1]`` += sub-steps.
-    ``frac0 = 0.5`` starts with halves (the caller already saw the full move invert).
     Returns a STATUS_* code; on failure x holds the final positions and the caller
     rebuilds the triangulation from scratch.
     """
     n = x.shape[0]
     done = 0.0
-    frac = frac0
+    frac = 1.0
     while done < 1.0:
         f = done + frac
         if f >= 1.0:
@@ -627,9 +625,7 @@ def count_non_delaunay(x, L, tri, sh, nbr, opp):
     the number of clockwise triangles. Zero for a valid Delaunay triangulation."""
     bad = 0
     for t in range(tri.shape[0]):
-        bx, by = corner_vector(x, L, tri, sh, t, 1)
-        cx, cy = corner_vector(x, L, tri, sh, t, 2)
-        if bx * cy - by * cx <= 0.0:
+        if not oriented(x, L, tri, sh, t):
             bad += 1
         for a in range(3):
             if incircle(x, L, tri, sh, nbr, opp, t, a) > 0.0:
