@@ -3,12 +3,10 @@ N = 400, from random positions (the paper's protocol). The run is done in 5 segm
 steps; after each, the state must be finite and the kept triangulation must be Delaunay and equal
 to a fresh one built from the positions, the areas must sum to L^2 (1e-9 relative) and the forces
 to zero. The engine's repair counters are reported in every assertion message."""
-import math
-
 import numpy as np
 
 import spvmpi
-from spvmpi import tessellation
+from engine_invariants import check_invariants
 
 N = 400
 SEGMENTS = 5
@@ -18,7 +16,6 @@ SEGMENT_STEPS = 20_000
 def test_long_liquid_run_keeps_a_valid_tessellation():
     p = spvmpi.ModelParams(p0=3.8, J=1.0)
     t = spvmpi.Tissue.random(N, seed=2024)
-    L = t.box_size
     rng = np.random.default_rng(2025)
     q_series = []
     for seg in range(SEGMENTS):
@@ -28,24 +25,8 @@ def test_long_liquid_run_keeps_a_valid_tessellation():
         for k in ("q", "energy", "speed", "phi"):
             assert np.all(np.isfinite(rec[k])), f"{msg}: non-finite {k} series"
         q_series.append(rec["q"])
-        x = t.positions
-        xs = t.topology_positions
-        assert np.all(np.isfinite(xs)) and np.all(np.isfinite(t.theta)), msg
         assert np.all(np.isfinite(t.unwrapped_positions)), msg
-        a = t.areas()
-        F = t.forces(p)
-        assert np.all(np.isfinite(a)) and np.all(np.isfinite(t.perimeters())) and np.all(np.isfinite(F)), msg
-        assert abs(a.sum() - L * L) <= 1e-9 * L * L, f"{msg}: sum A - L^2 = {a.sum() - L * L:.3g}"
-        fs = np.abs(F.sum(axis=0)).max()
-        assert fs <= 1e-10 * max(1.0, np.abs(F).max()) * math.sqrt(N), f"{msg}: |sum F| = {fs:.3g}"
-        topo = t.topology
-        bad = tessellation.count_non_delaunay(xs, L, topo.tri, topo.sh, topo.nbr, topo.opp)
-        assert bad == 0, f"{msg}: {bad} non-Delaunay edges / inverted triangles"
-        fresh = tessellation.build(x, L)
-        mine = tessellation.canonical_triangles(topo, xs, L)
-        theirs = tessellation.canonical_triangles(fresh, x, L)
-        assert mine == theirs, f"{msg}: {len(mine ^ theirs)} triangles differ from a fresh build"
-        assert t.neighbor_counts().sum() == 6 * N, msg
+        check_invariants(t, msg, p)
     # it was a liquid: many neighbour exchanges, and a shape index above the solid's 3.813
     assert t.counters["flips"] > 10 * SEGMENTS * SEGMENT_STEPS / 100, f"counters {t.counters}"
     q_late = np.concatenate(q_series[1:]).mean()
