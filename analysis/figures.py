@@ -83,17 +83,33 @@ def plot_phase_diagram(diagram: dict | None, path) -> list:
     return save(fig, path)
 
 
+def _nonempty(curves: list) -> list:
+    """The curves that exist and have points."""
+    return [c for c in curves if c is not None and len(c["t"])]
+
+
+def _legend_if_labelled(ax) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=6)
+
+
+def _plot_curves(ax, curves: list, positive: bool = False) -> None:
+    """One coloured line per curve dict(label, t, value); ``positive`` keeps only the points
+    with t > 0 and value > 0 (for log axes)."""
+    for c, col in zip(curves, _colours(len(curves))):
+        t, v = np.asarray(c["t"]), np.asarray(c["value"])
+        ok = (t > 0) & (v > 0) if positive else np.ones(t.shape, dtype=bool)
+        ax.plot(t[ok], v[ok], "-", color=col, label=c["label"])
+
+
 def plot_msd(curves: list, path, D0: float | None = None, title: str = "") -> list:
     """MSD(t) curves (Fig. 3b). ``curves``: list of dict(label, t, value, sem). With ``D0`` the
     free-cell line 4 D0 t is drawn for reference."""
-    curves = [c for c in curves if c is not None and len(c["t"])]
+    curves = _nonempty(curves)
     if not curves:
         return _skip("MSD")
     fig, ax = plt.subplots(figsize=(5, 4))
-    for c, col in zip(curves, _colours(len(curves))):
-        t, v = np.asarray(c["t"]), np.asarray(c["value"])
-        ok = (t > 0) & (v > 0)
-        ax.plot(t[ok], v[ok], "-", color=col, label=c["label"])
+    _plot_curves(ax, curves, positive=True)
     if D0:
         t = np.geomspace(min(np.min(np.asarray(c["t"])[np.asarray(c["t"]) > 0]) for c in curves),
                          max(np.max(c["t"]) for c in curves), 20)
@@ -132,7 +148,7 @@ def plot_cage(mss_curves: list, p0: np.ndarray, inv_tau: np.ndarray, path,
               inv_tau_err=None, tau_free: float = 1.0) -> list:
     """MSS_nn(t) curves and 1/tau_cage against p0 (Fig. 4). ``mss_curves``: list of dict(label,
     t, value); ``p0``/``inv_tau`` arrays (NaN skipped)."""
-    mss_curves = [c for c in mss_curves if c is not None and len(c["t"])]
+    mss_curves = _nonempty(mss_curves)
     if not mss_curves:
         return _skip("MSS_nn")
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
@@ -158,38 +174,34 @@ def plot_cage(mss_curves: list, p0: np.ndarray, inv_tau: np.ndarray, path,
 
 def plot_overlap_alpha2(q_curves: list, a2_curves: list, path) -> list:
     """Overlap Q(t) and the angular non-Gaussian parameter alpha_2(t) (SI Fig.)."""
-    q_curves = [c for c in q_curves if c is not None and len(c["t"])]
-    a2_curves = [c for c in a2_curves if c is not None and len(c["t"])]
+    q_curves = _nonempty(q_curves)
+    a2_curves = _nonempty(a2_curves)
     if not q_curves and not a2_curves:
         return _skip("Q and alpha2")
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
-    for c, col in zip(q_curves, _colours(len(q_curves))):
-        a1.plot(c["t"], c["value"], "-", color=col, label=c["label"])
-    for c, col in zip(a2_curves, _colours(len(a2_curves))):
-        a2.plot(c["t"], c["value"], "-", color=col, label=c["label"])
+    _plot_curves(a1, q_curves)
+    _plot_curves(a2, a2_curves)
     for a, yl in ((a1, "$Q(t)$"), (a2, r"$\alpha_2(t)$ of $\Delta\theta$")):
         a.set_xscale("log")
         a.set_xlabel("$t$")
         a.set_ylabel(yl)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(fontsize=6)
+        _legend_if_labelled(a)
     return save(fig, path)
 
 
 def plot_msd_theta_chi4(mt_curves: list, chi4_curves: list, path) -> list:
     """MSD_theta(t) with the free line 2 D_r t, and chi_4(t) (Fig. 6)."""
-    mt_curves = [c for c in mt_curves if c is not None and len(c["t"])]
-    chi4_curves = [c for c in chi4_curves if c is not None and len(c["t"])]
+    mt_curves = _nonempty(mt_curves)
+    chi4_curves = _nonempty(chi4_curves)
     if not mt_curves and not chi4_curves:
         return _skip("MSD_theta and chi4")
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
-    for c, col in zip(mt_curves, _colours(len(mt_curves))):
-        t, v = np.asarray(c["t"]), np.asarray(c["value"])
-        a1.plot(t[(t > 0) & (v > 0)], v[(t > 0) & (v > 0)], "-", color=col, label=c["label"])
+    _plot_curves(a1, mt_curves, positive=True)
+    for c in mt_curves:
         if c.get("Dr"):
+            t = np.asarray(c["t"])
             a1.plot(t[t > 0], 2 * c["Dr"] * t[t > 0], "k:", lw=0.6)
-    for c, col in zip(chi4_curves, _colours(len(chi4_curves))):
-        a2.plot(c["t"], c["value"], "-", color=col, label=c["label"])
+    _plot_curves(a2, chi4_curves)
     a1.set_xscale("log")
     a1.set_yscale("log")
     a1.set_xlabel("$t$")
@@ -198,8 +210,7 @@ def plot_msd_theta_chi4(mt_curves: list, chi4_curves: list, path) -> list:
     a2.set_xlabel("$t$")
     a2.set_ylabel(r"$\chi_4(t)$")
     for a in (a1, a2):
-        if a.get_legend_handles_labels()[0]:
-            a.legend(fontsize=6)
+        _legend_if_labelled(a)
     return save(fig, path)
 
 
