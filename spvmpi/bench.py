@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli import at_least
+
 #: throughput of the public reference code's CPU path on this kind of machine (NOTES.md)
 REFERENCE_CELLGPU_RATE = 7.0e5
 #: the two benchmark states, at J = 1, v0 = 1, D_r = 0.5, dt = 0.01
@@ -262,6 +264,10 @@ def parallel_efficiency(workdir: Path) -> dict:
     return out
 
 
+#: the smallest tissue the benchmark accepts (a valid periodic tessellation at unit density)
+MIN_CELLS = 16
+
+
 def _percents(values) -> str:
     return ", ".join("?" if v is None else f"{100 * v:.0f}" for v in values)
 
@@ -285,10 +291,12 @@ def _print_throughput(args, runs) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="spvmpi bench", description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 900, 4900])
-    ap.add_argument("--cell-steps", type=float, default=2e6,
-                    help="cell-steps per timed block (sets steps = this / N)")
-    ap.add_argument("--repeats", type=int, default=5, help="interleaved rounds of timed blocks")
+    ap.add_argument("--sizes", type=at_least(int, MIN_CELLS), nargs="+", default=[100, 400, 900, 4900],
+                    help=f"numbers of cells (each >= {MIN_CELLS})")
+    ap.add_argument("--cell-steps", type=at_least(float, 1.0), default=2e6,
+                    help="cell-steps per timed block (sets steps = this / N; >= 1)")
+    ap.add_argument("--repeats", type=at_least(int, 1), default=5,
+                    help="interleaved rounds of timed blocks (>= 1)")
     ap.add_argument("--scheme", default="euler")
     ap.add_argument("--parallel", action="store_true", help="also measure parallel efficiency")
     ap.add_argument("--parallel-only", action="store_true",

@@ -46,6 +46,22 @@ def _delegate(module: str, func: str, argv: list[str]) -> int:
     return int(rc or 0)
 
 
+def at_least(kind, lowest, strict: bool = False):
+    """An argparse ``type``: a number of ``kind`` (int or float) that is >= ``lowest`` (> with
+    ``strict``); a bad value exits with status 2 and a message naming the option and range."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+        if not (value > lowest if strict else value >= lowest):
+            raise argparse.ArgumentTypeError(
+                f"{text} is out of range: must be {'>' if strict else '>='} {lowest:g}")
+        return value
+    return parse
+
+
 def _parser() -> argparse.ArgumentParser:
     from .jobspec import CELLGPU_RATE, DEFAULT_RATE
 
@@ -55,13 +71,13 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run or resume a job (mpirun -n K spvmpi run job.toml)")
     r.add_argument("job", help="job file (TOML)")
     r.add_argument("--dry-run", action="store_true", help="print task count and cost; write nothing")
-    r.add_argument("--rate", type=float, default=DEFAULT_RATE,
+    r.add_argument("--rate", type=at_least(float, 0.0, strict=True), default=DEFAULT_RATE,
                    help=f"engine speed for estimates, cell-steps/s per core (default {DEFAULT_RATE:g}; "
                         f"cellGPU CPU: {CELLGPU_RATE:g})")
     r.add_argument("--output", help="run folder (default: the job's `output`)")
     r.add_argument("--retry-failed", action="store_true", help="run failed tasks again")
-    r.add_argument("--threads", type=int, default=None,
-                   help="threads per rank (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
+    r.add_argument("--threads", type=at_least(int, 1), default=None,
+                   help="threads per rank, >= 1 (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
     r.add_argument("--no-mpi", action="store_true", help="run serially without importing mpi4py")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--report", action="store_true", help="afterwards run `analyze` and `report` (rank 0)")

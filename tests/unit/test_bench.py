@@ -25,3 +25,31 @@ def test_steal_fraction_from_proc_stat_readings():
     assert bench._steal_fraction((1000, 10), (2000, 60)) == pytest.approx(0.05)
     assert bench._steal_fraction(None, (1, 1)) is None
     assert bench._steal_fraction((5, 0), (5, 0)) is None
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--repeats", "0"], "argument --repeats: 0 is out of range: must be >= 1"),
+    (["--repeats", "x"], "argument --repeats: 'x' is not an integer"),
+    (["--sizes", "100", "4"], "argument --sizes: 4 is out of range: must be >= 16"),
+    (["--cell-steps", "-5"], "argument --cell-steps: -5 is out of range: must be >= 1"),
+])
+def test_bad_bench_arguments_exit_2_naming_the_option(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        bench.main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--rate", "0"], "argument --rate: 0 is out of range: must be > 0"),
+    (["--rate", "nan"], "argument --rate: nan is out of range: must be > 0"),
+    (["--threads", "0"], "argument --threads: 0 is out of range: must be >= 1"),
+])
+def test_bad_run_arguments_exit_2_naming_the_option(argv, message, capsys, tmp_path):
+    from spvmpi import cli
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", str(tmp_path / "job.toml"), "--dry-run", *argv])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir()), "nothing may be written"
