@@ -37,14 +37,32 @@ STATUS_INVERTED = 1  # a triangle inverted and sub-stepping could not keep up
 STATUS_FLIP_FAILED = 2  # a flip would have produced an invalid triangulation
 
 
+#: dtype of the cell and triangle indices (``tri``, ``nbr``, ``opp``). Unsigned, so that the
+#: compiled kernels index with them directly: Numba adds a negative-index wrap-around test to
+#: every gather through a signed index (13–15 % of the geometry and force passes).
+INDEX = np.uint32
+#: dtype of the image shifts ``sh`` (small integers)
+SHIFT = np.int32
+
+
 @dataclass
 class Topology:
-    """Periodic triangulation arrays (see the module docstring)."""
+    """Periodic triangulation arrays (see the module docstring); ``tri``, ``nbr`` and ``opp``
+    are stored as :data:`INDEX`, ``sh`` as :data:`SHIFT` (converted on construction)."""
 
-    tri: np.ndarray  # (T, 3) int64
-    sh: np.ndarray  # (T, 3, 2) int64
-    nbr: np.ndarray  # (T, 3) int64
-    opp: np.ndarray  # (T, 3) int64
+    tri: np.ndarray  # (T, 3) INDEX
+    sh: np.ndarray  # (T, 3, 2) SHIFT
+    nbr: np.ndarray  # (T, 3) INDEX
+    opp: np.ndarray  # (T, 3) INDEX
+
+    def __post_init__(self):
+        for name, dtype in (("tri", INDEX), ("sh", SHIFT), ("nbr", INDEX), ("opp", INDEX)):
+            a = np.asarray(getattr(self, name))
+            info = np.iinfo(dtype)
+            if a.size and (a.min() < info.min or a.max() > info.max):
+                raise ValueError(f"topology array {name!r} has entries outside the range of "
+                                 f"{np.dtype(dtype).name}")
+            setattr(self, name, np.ascontiguousarray(a, dtype=dtype))
 
     def copy(self) -> "Topology":
         return Topology(self.tri.copy(), self.sh.copy(), self.nbr.copy(), self.opp.copy())

@@ -192,7 +192,7 @@ class Tissue:
         self._theta = np.array(state["theta"], dtype=np.float64, copy=True)
         self._L = float(state["box_size"])
         self._topo = tessellation.Topology(
-            *(np.array(state[k], dtype=np.int64, order="C", copy=True)
+            *(np.array(state[k], order="C", copy=True)
               for k in ("tri", "sh", "nbr", "opp"))
         )
         self.step = int(state["step"])
