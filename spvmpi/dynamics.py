@@ -65,10 +65,10 @@ def make_workspace(n: int, n_triangles: int):
     """Scratch arrays of the step loop, as one tuple (see :func:`run_steps`)."""
     T = n_triangles
     return (
-        np.empty((T, 3, 2)),  # d: vertex − cell-centre vectors
+        np.empty(6 * T),  # d: vertex − cell-centre vectors (flat, tessellation.FLAT)
         np.empty(n),  # area
         np.empty(n),  # perimeter
-        np.empty((T, 3, 2)),  # evec: Voronoi edge vectors
+        np.empty(6 * T),  # evec: Voronoi edge vectors (flat)
         np.zeros((n, 2)),  # F
         np.zeros((n, 2)),  # v
         np.zeros((n, 2)),  # v2 (second stage)
@@ -81,7 +81,7 @@ def make_workspace(n: int, n_triangles: int):
         np.empty(n),  # cp
         np.empty((n, 2)),  # pol = (cos θ, sin θ)
         np.empty((n, 2)),  # pol2
-        np.empty((T, 3, 2)),  # eunit: Voronoi edge unit vectors
+        np.empty(6 * T),  # eunit: Voronoi edge unit vectors (flat)
         np.zeros(T, dtype=np.bool_),  # dirty: triangles changed by flips
         np.empty(T, dtype=np.int64),  # touched: their list
         np.zeros(n, dtype=np.bool_),  # cell marks (cells whose shapes are updated)

@@ -36,28 +36,33 @@ def _vertex_terms(c_a, c_p, evec, eunit, t, nxt, prv):
     polygon runs h_t + evec[t, prv] → h_t → h_t + evec[t, nxt]:
     G = c_a ẑ-rotation of (h_next − h_prev) (½∂A/∂h) + c_p (ê(prev→h) − ê(h→next)) (∂P/∂h);
     also the part α of G that the incoming edge alone carries (used where two copies of the
-    vertex coincide, :func:`_symmetrise_degenerate`). Returns (G_x, G_y, α_x, α_y)."""
-    gx = c_a * (evec[t, nxt, 1] - evec[t, prv, 1]) + c_p * (-eunit[t, prv, 0] - eunit[t, nxt, 0])
-    gy = c_a * (evec[t, prv, 0] - evec[t, nxt, 0]) + c_p * (-eunit[t, prv, 1] - eunit[t, nxt, 1])
-    alx = c_a * (-evec[t, prv, 1]) - c_p * eunit[t, prv, 0]
-    aly = c_a * (evec[t, prv, 0]) - c_p * eunit[t, prv, 1]
+    vertex coincide, :func:`_symmetrise_degenerate`). ``evec``, ``eunit`` flat
+    (:data:`spvmpi.tessellation.FLAT`). Returns (G_x, G_y, α_x, α_y)."""
+    n = 6 * t + 2 * nxt
+    p = 6 * t + 2 * prv
+    gx = c_a * (evec[n + 1] - evec[p + 1]) + c_p * (-eunit[p] - eunit[n])
+    gy = c_a * (evec[p] - evec[n]) + c_p * (-eunit[p + 1] - eunit[n + 1])
+    alx = c_a * (-evec[p + 1]) - c_p * eunit[p]
+    aly = c_a * (evec[p]) - c_p * eunit[p + 1]
     return gx, gy, alx, aly
 
 
 @njit(cache=True, error_model="numpy")
 def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
     """Fill F (N, 2) with −∇E. Needs d from :func:`spvmpi.geometry.circumcentres` and area,
-    perim, evec, eunit from :func:`spvmpi.geometry.cell_shapes`; ``ca``, ``cp`` (N,) are
-    scratch for ½∂E/∂A_i = K_A(A_i − A0) and ∂E/∂P_i = 2K_P(P_i − P0).
+    perim, evec, eunit from :func:`spvmpi.geometry.cell_shapes` (flat, (6T,)); ``ca``,
+    ``cp`` (N,) are scratch for ½∂E/∂A_i = K_A(A_i − A0) and ∂E/∂P_i = 2K_P(P_i − P0).
 
     For the cell at corner c of triangle t the next Voronoi vertex is h_t + evec[t, c+1]
     and the previous one h_t + evec[t, c+2], so every term is local to the triangle.
     """
+    F1 = F.reshape(-1)
+    tri1 = tri.reshape(-1)
     for i in range(F.shape[0]):
         ca[i] = KA * (area[i] - A0)
         cp[i] = 2.0 * KP * (perim[i] - P0)
-        F[i, 0] = 0.0
-        F[i, 1] = 0.0
+        F1[2 * i] = 0.0
+        F1[2 * i + 1] = 0.0
     n_degenerate = 0
     for t in range(tri.shape[0]):
         # g = ∂E/∂h_t, summed over the three cells that share the vertex
@@ -66,25 +71,26 @@ def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F,
         for c in range(3):
             c1 = c + 1 if c < 2 else 0
             c2 = c + 2 if c < 1 else c - 1
-            i = tri[t, c]
+            i = tri1[3 * t + c]
             g_x, g_y, _, _ = _vertex_terms(ca[i], cp[i], evec, eunit, t, c1, c2)
             gx += g_x
             gy += g_y
-            if eunit[t, c, 0] == 0.0 and eunit[t, c, 1] == 0.0:
+            if eunit[6 * t + 2 * c] == 0.0 and eunit[6 * t + 2 * c + 1] == 0.0:
                 n_degenerate += 1
-        ux = d[t, 0, 0]
-        uy = d[t, 0, 1]
-        f1x, f1y, f2x, f2y = _jacobian_t_apply(ux, uy, ux - d[t, 1, 0], uy - d[t, 1, 1],
-                                               ux - d[t, 2, 0], uy - d[t, 2, 1], gx, gy)
-        i0 = tri[t, 0]
-        i1 = tri[t, 1]
-        i2 = tri[t, 2]
-        F[i1, 0] -= f1x
-        F[i1, 1] -= f1y
-        F[i2, 0] -= f2x
-        F[i2, 1] -= f2y
-        F[i0, 0] -= gx - f1x - f2x
-        F[i0, 1] -= gy - f1y - f2y
+        k = 6 * t
+        ux = d[k]
+        uy = d[k + 1]
+        f1x, f1y, f2x, f2y = _jacobian_t_apply(ux, uy, ux - d[k + 2], uy - d[k + 3],
+                                               ux - d[k + 4], uy - d[k + 5], gx, gy)
+        i0 = 2 * tri1[3 * t]
+        i1 = 2 * tri1[3 * t + 1]
+        i2 = 2 * tri1[3 * t + 2]
+        F1[i1] -= f1x
+        F1[i1 + 1] -= f1y
+        F1[i2] -= f2x
+        F1[i2 + 1] -= f2y
+        F1[i0] -= gx - f1x - f2x
+        F1[i0 + 1] -= gy - f1y - f2y
     if n_degenerate > 0:
         _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F)
 
@@ -134,13 +140,17 @@ def _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F):
     2K_P(P_i − P0)(u_in − u_out) at the shared vertex (perp(v) = (v_y, −v_x)); a cell that
     owns two coincident vertices splits it into α (the copy its incoming edge reaches) and β.
     """
-    for t in range(tri.shape[0]):
+    T = tri.shape[0]
+    d3 = d.reshape((T, 3, 2))
+    e3 = evec.reshape((T, 3, 2))
+    u3 = eunit.reshape((T, 3, 2))
+    for t in range(T):
         for a in range(3):
             tn = nbr[t, a]
             b = opp[t, a]
-            if tn < t or eunit[t, a, 0] != 0.0 or eunit[t, a, 1] != 0.0:
+            if tn < t or u3[t, a, 0] != 0.0 or u3[t, a, 1] != 0.0:
                 continue
-            if evec[t, a, 0] * evec[t, a, 0] + evec[t, a, 1] * evec[t, a, 1] > 1e-28:
+            if e3[t, a, 0] * e3[t, a, 0] + e3[t, a, 1] * e3[t, a, 1] > 1e-28:
                 continue
             a1 = a + 1 if a < 2 else 0
             a2 = a + 2 if a < 1 else a - 1
@@ -162,15 +172,15 @@ def _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F):
             beqx = gqx - alqx
             beqy = gqy - alqy
             # P1: two copies in A (in-edge at tn via evec[tn,b1], out-edge at t via evec[t,a2])
-            al1x = ca[P1] * (-evec[tn, b1, 1]) - cp[P1] * eunit[tn, b1, 0]
-            al1y = ca[P1] * (evec[tn, b1, 0]) - cp[P1] * eunit[tn, b1, 1]
-            be1x = ca[P1] * evec[t, a2, 1] - cp[P1] * eunit[t, a2, 0]
-            be1y = -ca[P1] * evec[t, a2, 0] - cp[P1] * eunit[t, a2, 1]
+            al1x = ca[P1] * (-e3[tn, b1, 1]) - cp[P1] * u3[tn, b1, 0]
+            al1y = ca[P1] * (e3[tn, b1, 0]) - cp[P1] * u3[tn, b1, 1]
+            be1x = ca[P1] * e3[t, a2, 1] - cp[P1] * u3[t, a2, 0]
+            be1y = -ca[P1] * e3[t, a2, 0] - cp[P1] * u3[t, a2, 1]
             # P2: two copies in A (in-edge at t via evec[t,a1], out-edge at tn via evec[tn,b2])
-            al2x = ca[P2] * (-evec[t, a1, 1]) - cp[P2] * eunit[t, a1, 0]
-            al2y = ca[P2] * (evec[t, a1, 0]) - cp[P2] * eunit[t, a1, 1]
-            be2x = ca[P2] * evec[tn, b2, 1] - cp[P2] * eunit[tn, b2, 0]
-            be2y = -ca[P2] * evec[tn, b2, 0] - cp[P2] * eunit[tn, b2, 1]
+            al2x = ca[P2] * (-e3[t, a1, 1]) - cp[P2] * u3[t, a1, 0]
+            al2y = ca[P2] * (e3[t, a1, 0]) - cp[P2] * u3[t, a1, 1]
+            be2x = ca[P2] * e3[tn, b2, 1] - cp[P2] * u3[tn, b2, 0]
+            be2y = -ca[P2] * e3[tn, b2, 0] - cp[P2] * u3[tn, b2, 1]
             # A: t = (P0, P1, P2) gets G_P0 + β_P1 + α_P2; tn = (Q, P2, P1) gets α_P1 + β_P2 + G_Q
             gtx = g0x + be1x + al2x
             gty = g0y + be1y + al2y
@@ -181,19 +191,19 @@ def _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F):
             g3y = al0y + al1y + be1y + beqy
             g4x = be0x + alqx + al2x + be2x
             g4y = be0y + alqy + al2y + be2y
-            # corner vectors relative to P0 (u = h − r_P0 = d[t, a])
-            ux = d[t, a, 0]
-            uy = d[t, a, 1]
-            r1x = ux - d[t, a1, 0]
-            r1y = uy - d[t, a1, 1]
-            r2x = ux - d[t, a2, 0]
-            r2y = uy - d[t, a2, 1]
-            rqx = ux - d[tn, b, 0]
-            rqy = uy - d[tn, b, 1]
+            # corner vectors relative to P0 (u = h − r_P0 = d3[t, a])
+            ux = d3[t, a, 0]
+            uy = d3[t, a, 1]
+            r1x = ux - d3[t, a1, 0]
+            r1y = uy - d3[t, a1, 1]
+            r2x = ux - d3[t, a2, 0]
+            r2y = uy - d3[t, a2, 1]
+            rqx = ux - d3[tn, b, 0]
+            rqy = uy - d3[tn, b, 1]
             # remove half of A, add half of B
             _scatter(F, P0, P1, P2, ux, uy, r1x, r1y, r2x, r2y, gtx, gty, -0.5)
-            _scatter(F, Q, P2, P1, d[tn, b, 0], d[tn, b, 1], d[tn, b, 0] - d[tn, b1, 0],
-                     d[tn, b, 1] - d[tn, b1, 1], d[tn, b, 0] - d[tn, b2, 0],
-                     d[tn, b, 1] - d[tn, b2, 1], gnx, gny, -0.5)
+            _scatter(F, Q, P2, P1, d3[tn, b, 0], d3[tn, b, 1], d3[tn, b, 0] - d3[tn, b1, 0],
+                     d3[tn, b, 1] - d3[tn, b1, 1], d3[tn, b, 0] - d3[tn, b2, 0],
+                     d3[tn, b, 1] - d3[tn, b2, 1], gnx, gny, -0.5)
             _scatter(F, P0, P1, Q, ux, uy, r1x, r1y, rqx, rqy, g3x, g3y, 0.5)
             _scatter(F, P0, Q, P2, ux, uy, rqx, rqy, r2x, r2y, g4x, g4y, 0.5)

@@ -17,7 +17,7 @@ from numba import njit
 from .tessellation import (
     _circumcentre,
     circumcentres_inverted,
-    corner_vector,
+    corner_vectors,
     may_not_be_delaunay,
     push_edge,
     voronoi_edge,
@@ -26,53 +26,84 @@ from .tessellation import (
 
 @njit(cache=True, error_model="numpy")
 def circumcentres(x, L, tri, sh, d):
-    """Fill ``d[t, a] = h_t − r_{t,a}`` for every triangle (h_t its circumcentre)."""
+    """Fill ``d[t, a] = h_t − r_{t,a}`` (flat (6T,), :data:`spvmpi.tessellation.FLAT`) for
+    every triangle (h_t its circumcentre)."""
+    x1 = x.reshape(-1)
+    tri1 = tri.reshape(-1)
+    sh1 = sh.reshape(-1)
     for t in range(tri.shape[0]):
-        bx, by = corner_vector(x, L, tri, sh, t, 1)
-        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        bx, by, cx, cy = corner_vectors(x1, L, tri1, sh1, t)
         _circumcentre(bx, by, cx, cy, d, t)
 
 
 @njit(cache=True, error_model="numpy")
 def circumcentres_of(x, L, tri, sh, d, touched, nt, dirty):
     """Recompute ``d`` for the ``nt`` triangles listed in ``touched`` and clear their marks."""
+    x1 = x.reshape(-1)
+    tri1 = tri.reshape(-1)
+    sh1 = sh.reshape(-1)
     for j in range(nt):
         t = touched[j]
-        bx, by = corner_vector(x, L, tri, sh, t, 1)
-        cx, cy = corner_vector(x, L, tri, sh, t, 2)
+        bx, by, cx, cy = corner_vectors(x1, L, tri1, sh1, t)
         _circumcentre(bx, by, cx, cy, d, t)
         dirty[t] = False
 
 
 @njit(cache=True, error_model="numpy")
-def half_edge(tri, nbr, opp, d, evec, eunit, t, a):
+def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     """The Voronoi edge dual to the Delaunay edge opposite corner a of triangle t, seen from
     the cell j at corner a+2, for which it runs counter-clockwise from h_t to h_t'
     (t' = nbr[t, a]). Stores ``evec[t, a] = h_t' − h_t`` and its unit vector ``eunit[t, a]``
     (zero for a degenerate, zero-length edge); returns (j, |e|, ½ d_j × e), the edge's share
-    of j's perimeter and of its shoelace area."""
+    of j's perimeter and of its shoelace area. Flat arrays and views
+    (:data:`spvmpi.tessellation.FLAT`)."""
     a2 = a + 2 if a < 1 else a - 1
-    ex, ey = voronoi_edge(nbr, opp, d, t, a)
+    ex, ey = voronoi_edge(nbr1, opp1, d, t, a)
     length = np.sqrt(ex * ex + ey * ey)
     inv = 1.0 / length if length > 1e-14 else 0.0
-    evec[t, a, 0] = ex
-    evec[t, a, 1] = ey
-    eunit[t, a, 0] = ex * inv
-    eunit[t, a, 1] = ey * inv
-    return tri[t, a2], length, 0.5 * (d[t, a2, 0] * ey - d[t, a2, 1] * ex)
+    k = 6 * t + 2 * a
+    evec[k] = ex
+    evec[k + 1] = ey
+    eunit[k] = ex * inv
+    eunit[k + 1] = ey * inv
+    m = 6 * t + 2 * a2
+    return tri1[3 * t + a2], length, 0.5 * (d[m] * ey - d[m + 1] * ex)
+
+
+@njit(cache=True, error_model="numpy")
+def _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, check):
+    """Areas, perimeters and the Voronoi edges of all cells from the half-edges in the order
+    (t, a) (see :func:`half_edge`; each cell j gets one half-edge per triangle around it).
+    With ``check``, also the Delaunay pre-filter (:func:`may_not_be_delaunay`) of each edge
+    at its half-edge in the lower-numbered triangle, pushing the edges to test onto
+    ``stack``; returns the number of stack entries, −1 when the stack is full."""
+    tri1 = tri.reshape(-1)
+    nbr1 = nbr.reshape(-1)
+    opp1 = opp.reshape(-1)
+    area[:] = 0.0
+    perim[:] = 0.0
+    nflag = 0
+    for t in range(tri.shape[0]):
+        for a in range(3):
+            j, length, da = half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a)
+            perim[j] += length
+            area[j] += da
+            if check:
+                a2 = a + 2 if a < 1 else a - 1
+                k = 6 * t + 2 * a
+                m = 6 * t + 2 * a2
+                if may_not_be_delaunay(d[m], d[m + 1], evec[k], evec[k + 1]) \
+                        and nbr1[3 * t + a] >= t:
+                    nflag = push_edge(stack, nflag, t, a)
+                    if nflag < 0:
+                        return -1
+    return nflag
 
 
 @njit(cache=True, error_model="numpy")
 def cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit):
-    """Areas, perimeters and the Voronoi edges of all cells, from the half-edges in the order
-    (t, a) (see :func:`half_edge`; each cell j gets one half-edge per triangle around it)."""
-    area[:] = 0.0
-    perim[:] = 0.0
-    for t in range(tri.shape[0]):
-        for a in range(3):
-            j, length, da = half_edge(tri, nbr, opp, d, evec, eunit, t, a)
-            perim[j] += length
-            area[j] += da
+    """Areas, perimeters and the Voronoi edges of all cells (:func:`_shapes_pass`)."""
+    _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, np.empty(0, dtype=np.int64), False)
 
 
 @njit(cache=True, error_model="numpy")
@@ -82,12 +113,15 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
     perimeter of every cell at their corners, summed in the order of the full pass so that
     the result is bit-identical to :func:`cell_shapes`. ``mark`` (N,) bool all False,
     ``cells`` (N, 3) and ``ring`` (T,) int are scratch."""
+    tri1 = tri.reshape(-1)
+    nbr1 = nbr.reshape(-1)
+    opp1 = opp.reshape(-1)
     nc = 0
     for k in range(nt):
         t = touched[k]
         for a in range(3):
-            half_edge(tri, nbr, opp, d, evec, eunit, t, a)
-            half_edge(tri, nbr, opp, d, evec, eunit, nbr[t, a], opp[t, a])
+            half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a)
+            half_edge(tri1, nbr1, opp1, d, evec, eunit, nbr[t, a], opp[t, a])
             i = tri[t, a]
             if not mark[i]:
                 mark[i] = True
@@ -131,10 +165,10 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
             t = ring[q] // 3
             a = ring[q] - 3 * t
             a2 = a + 2 if a < 1 else a - 1
-            ex = evec[t, a, 0]
-            ey = evec[t, a, 1]
+            ex = evec[6 * t + 2 * a]
+            ey = evec[6 * t + 2 * a + 1]
             pj += np.sqrt(ex * ex + ey * ey)
-            aj += 0.5 * (d[t, a2, 0] * ey - d[t, a2, 1] * ex)
+            aj += 0.5 * (d[6 * t + 2 * a2] * ey - d[6 * t + 2 * a2 + 1] * ex)
         perim[j] = pj
         area[j] = aj
 
@@ -143,28 +177,14 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
 def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim, evec, eunit,
                                  inv):
     """One pass after a move: the circumcentres (as :func:`circumcentres`), the cell shapes
-    (as :func:`cell_shapes`) and the Delaunay pre-filter of
-    :func:`spvmpi.tessellation.circumcentres_checked`. Returns (stack entries of the edges
-    that may not be Delaunay or −1 if the stack is full, number of inverted triangles,
-    listed in ``inv``); where triangles are inverted, their circumcentres, the shapes of
-    the cells around them and the pre-filter of their edges are meaningless until repaired
+    and the Delaunay pre-filter of :func:`spvmpi.tessellation.circumcentres_checked`
+    (:func:`_shapes_pass`). Returns (stack entries of the edges that may not be Delaunay or
+    −1 if the stack is full, number of inverted triangles, listed in ``inv``); where
+    triangles are inverted, their circumcentres, the shapes of the cells around them and the
+    pre-filter of their edges are meaningless until repaired
     (:func:`spvmpi.tessellation.local_substeps`)."""
     ninv = circumcentres_inverted(x, L, tri, sh, d, inv, inv.shape[0])
-    area[:] = 0.0
-    perim[:] = 0.0
-    nflag = 0
-    for t in range(tri.shape[0]):
-        for a in range(3):
-            j, length, da = half_edge(tri, nbr, opp, d, evec, eunit, t, a)
-            perim[j] += length
-            area[j] += da
-            a2 = a + 2 if a < 1 else a - 1
-            if may_not_be_delaunay(d[t, a2, 0], d[t, a2, 1], evec[t, a, 0], evec[t, a, 1]) \
-                    and nbr[t, a] >= t:
-                nflag = push_edge(stack, nflag, t, a)
-                if nflag < 0:
-                    return -1, ninv
-    return nflag, ninv
+    return _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, True), ninv
 
 
 @njit(cache=True, error_model="numpy")

@@ -206,12 +206,12 @@ class Tissue:
     def _geometry(self):
         T = self._topo.tri.shape[0]
         n = self.n_cells
-        d = np.empty((T, 3, 2))
+        d = np.empty(6 * T)
         circumcentres(self._x, self._L, self._topo.tri, self._topo.sh, d)
         area = np.empty(n)
         perim = np.empty(n)
-        evec = np.empty((T, 3, 2))
-        eunit = np.empty((T, 3, 2))
+        evec = np.empty(6 * T)
+        eunit = np.empty(6 * T)
         cell_shapes(self._topo.tri, self._topo.nbr, self._topo.opp, d, area, perim, evec, eunit)
         return d, area, perim, (evec, eunit)
 
