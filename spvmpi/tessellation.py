@@ -96,18 +96,29 @@ def corner_vectors(x1, L, tri1, sh1, t):
 
 
 @njit(cache=True, error_model="numpy")
-def _far_vertex(x, L, tri, sh, nbr, opp, t, a):
-    """Position of the vertex across edge (t, a), relative to corner 0 of t (t's frame)."""
-    tn = nbr[t, a]
-    b = opp[t, a]
-    a1 = (a + 1) % 3
-    b2 = (b + 2) % 3
+def flat_views(x, tri, sh, nbr, opp):
+    """Flat views of the positions and the topology arrays (:data:`FLAT`), made once per
+    kernel: the per-element helpers take these."""
+    return x.reshape(-1), tri.reshape(-1), sh.reshape(-1), nbr.reshape(-1), opp.reshape(-1)
+
+
+@njit(cache=True, error_model="numpy")
+def _far_vertex(x1, L, tri1, sh1, nbr1, opp1, t, a):
+    """Position of the vertex across edge (t, a), relative to corner 0 of t (t's frame).
+    Flat views (:data:`FLAT`)."""
+    tn = nbr1[3 * t + a]
+    b = opp1[3 * t + a]
+    a1 = a + 1 if a < 2 else 0
+    b2 = b + 2 if b < 1 else b - 1
     # translation (in box units) from tn's frame to t's frame, via the shared corner
-    tx = sh[t, a1, 0] - sh[tn, b2, 0] + sh[tn, b, 0] - sh[t, 0, 0]
-    ty = sh[t, a1, 1] - sh[tn, b2, 1] + sh[tn, b, 1] - sh[t, 0, 1]
-    i0 = tri[t, 0]
-    q = tri[tn, b]
-    return x[q, 0] - x[i0, 0] + L * tx, x[q, 1] - x[i0, 1] + L * ty
+    sa = 6 * t + 2 * a1
+    sb = 6 * tn + 2 * b2
+    sq = 6 * tn + 2 * b
+    tx = sh1[sa] - sh1[sb] + sh1[sq]
+    ty = sh1[sa + 1] - sh1[sb + 1] + sh1[sq + 1]
+    i0 = 2 * tri1[3 * t]
+    q = 2 * tri1[3 * tn + b]
+    return x1[q] - x1[i0] + L * tx, x1[q + 1] - x1[i0 + 1] + L * ty
 
 
 @njit(cache=True, error_model="numpy")
@@ -129,11 +140,12 @@ def _incircle_margin(px, py, bx, by, cx, cy):
 
 
 @njit(cache=True, error_model="numpy")
-def incircle(x, L, tri, sh, nbr, opp, t, a):
+def incircle(x1, L, tri1, sh1, nbr1, opp1, t, a):
     """In-circle margin of edge (t, a): > 0 when the far vertex of the neighbour lies inside
-    the circumcircle of t by more than the tolerance (the edge is not locally Delaunay)."""
-    px, py = _far_vertex(x, L, tri, sh, nbr, opp, t, a)
-    bx, by, cx, cy = corner_vectors(x.reshape(-1), L, tri.reshape(-1), sh.reshape(-1), t)
+    the circumcircle of t by more than the tolerance (the edge is not locally Delaunay).
+    Flat views (:data:`FLAT`)."""
+    px, py = _far_vertex(x1, L, tri1, sh1, nbr1, opp1, t, a)
+    bx, by, cx, cy = corner_vectors(x1, L, tri1, sh1, t)
     return _incircle_margin(px, py, bx, by, cx, cy)
 
 
@@ -143,10 +155,10 @@ def _flip(tri, sh, nbr, opp, t, a):
     possible in this periodic configuration (a neighbour is t or its partner)."""
     tn = nbr[t, a]
     b = opp[t, a]
-    a1 = (a + 1) % 3
-    a2 = (a + 2) % 3
-    b1 = (b + 1) % 3
-    b2 = (b + 2) % 3
+    a1 = a + 1 if a < 2 else 0
+    a2 = a + 2 if a < 1 else a - 1
+    b1 = b + 1 if b < 2 else 0
+    b2 = b + 2 if b < 1 else b - 1
     n_a1 = nbr[t, a1]
     o_a1 = opp[t, a1]
     n_a2 = nbr[t, a2]
@@ -252,9 +264,10 @@ PREFILTER_RTOL = 1e-6
 
 
 @njit(cache=True, error_model="numpy")
-def oriented(x, L, tri, sh, t):
-    """True when triangle t is counter-clockwise (not inverted) at the positions x."""
-    bx, by, cx, cy = corner_vectors(x.reshape(-1), L, tri.reshape(-1), sh.reshape(-1), t)
+def oriented(x1, L, tri1, sh1, t):
+    """True when triangle t is counter-clockwise (not inverted) at the positions x (flat
+    views, :data:`FLAT`)."""
+    bx, by, cx, cy = corner_vectors(x1, L, tri1, sh1, t)
     return bx * cy - by * cx > 0.0
 
 
@@ -346,12 +359,13 @@ def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt):
     Returns (flips or −1 if a flip was impossible, number of triangles changed, listed in
     ``touched`` after the ``nt`` already there and marked in ``dirty``)."""
     T = tri.shape[0]
+    x1, tri1, sh1, nbr1, opp1 = flat_views(x, tri, sh, nbr, opp)
     flips = 0
     base = stack.shape[0] // 2  # work stack of triangles to re-test lives above this
     for j in range(0, nflag, 2):
         t = stack[j]
         a = stack[j + 1]
-        if incircle(x, L, tri, sh, nbr, opp, t, a) <= 0.0:
+        if incircle(x1, L, tri1, sh1, nbr1, opp1, t, a) <= 0.0:
             continue
         tn = nbr[t, a]
         if not _flip(tri, sh, nbr, opp, t, a):
@@ -367,7 +381,7 @@ def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt):
             top -= 1
             u = stack[top]
             for e in range(3):
-                if incircle(x, L, tri, sh, nbr, opp, u, e) > 0.0:
+                if incircle(x1, L, tri1, sh1, nbr1, opp1, u, e) > 0.0:
                     un = nbr[u, e]
                     if not _flip(tri, sh, nbr, opp, u, e):
                         return -1, nt
@@ -524,6 +538,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
     (then the dirty marks are cleared and the caller rebuilds the triangulation).
     Scratch: ``cmark`` (N,) bool all False, ``clist`` and ``vt`` (N,), ``tlist`` (≥ 3T,) int.
     """
+    x1, tri1, sh1, _, _ = flat_views(x, tri, sh, nbr, opp)
     for t in range(tri.shape[0]):  # a triangle at every cell, to walk around it
         vt[tri[t, 0]] = t
         vt[tri[t, 1]] = t
@@ -542,7 +557,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
             break
         for k in range(m):
             t = tlist[k]
-            if not oriented(x, L, tri, sh, t):
+            if not oriented(x1, L, tri1, sh1, t):
                 for a in range(3):
                     i = tri[t, a]
                     if not cmark[i]:
@@ -593,7 +608,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
                 break
             ok = True
             for k in range(m):
-                if not oriented(x, L, tri, sh, tlist[k]):
+                if not oriented(x1, L, tri1, sh1, tlist[k]):
                     ok = False
                     break
             if ok:
@@ -657,12 +672,13 @@ def wrap_into_box(x, img, L, tri, sh):
 def count_non_delaunay(x, L, tri, sh, nbr, opp):
     """Number of edges violating the empty-circumcircle test (beyond the tolerance) plus
     the number of clockwise triangles. Zero for a valid Delaunay triangulation."""
+    x1, tri1, sh1, nbr1, opp1 = flat_views(x, tri, sh, nbr, opp)
     bad = 0
     for t in range(tri.shape[0]):
-        if not oriented(x, L, tri, sh, t):
+        if not oriented(x1, L, tri1, sh1, t):
             bad += 1
         for a in range(3):
-            if incircle(x, L, tri, sh, nbr, opp, t, a) > 0.0:
+            if incircle(x1, L, tri1, sh1, nbr1, opp1, t, a) > 0.0:
                 bad += 1
     return bad
 
