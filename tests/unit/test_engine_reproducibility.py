@@ -106,6 +106,24 @@ def test_restoring_twice_from_one_state_gives_the_same_run():
     _same_state(a, b, "two restores of one state dict")
 
 
+def test_state_with_int64_topology_restores_the_same_run():
+    """The topology is stored as uint32 indices and int32 shifts (spvmpi.tessellation.INDEX,
+    SHIFT); a state dict holding int64 arrays, as checkpoints written before that change do,
+    restores to the same tissue and the same run bit for bit. Indices outside the range of
+    the storage type are refused."""
+    snap = _liquid().state()
+    assert snap["tri"].dtype == np.uint32 and snap["sh"].dtype == np.int32
+    old = {k: (v.astype(np.int64) if k in ("tri", "sh", "nbr", "opp") else v) for k, v in snap.items()}
+    a = spvmpi.Tissue.from_state(snap)
+    b = spvmpi.Tissue.from_state(old)
+    for t in (a, b):
+        t.advance(P, 300, dt=0.01, seed=1)
+    _same_state(a, b, "int64 topology in the state dict")
+    bad = dict(old, nbr=np.where(old["nbr"] == 0, -1, old["nbr"]))
+    with pytest.raises(ValueError, match="'nbr'.*uint32"):
+        spvmpi.Tissue.from_state(bad)
+
+
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_zero_noise_consumes_no_random_numbers(scheme):
     t = _liquid()
