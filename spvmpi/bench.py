@@ -15,6 +15,7 @@ import argparse
 import json
 import os
 import platform
+import math
 import statistics
 import subprocess
 import sys
@@ -104,14 +105,27 @@ def throughput(sizes, phases=PHASES, block_cell_steps: float = 2e6, repeats: int
     return runs
 
 
-def flatness(runs, phase: str) -> "float | None":
-    """Cost per cell-step, slowest over fastest N, within each round; the median over the
-    rounds (None with fewer than two sizes)."""
+def flatness(runs, phase: str) -> "tuple[float, float] | None":
+    """Flatness of the cost per cell-step over N: (robust, within-round), None with fewer
+    than two sizes.
+
+    Robust: each round's rates are divided by their geometric mean over the sizes (which
+    cancels the machine's drift between rounds), each size's median over the rounds is taken
+    (which discards a block that a burst of host load slowed), and the result is the
+    fastest over the slowest of those medians. Within-round: the fastest over the slowest
+    rate of each round, the median over the rounds; a single noisy block in a round sets
+    it, so it is biased upward on a noisy machine and bounds the robust figure from above."""
     mine = [r for r in runs if r["phase"] == phase]
     if len(mine) < 2:
         return None
-    per_round = [max(rates) / min(rates) for rates in zip(*(r["rates"] for r in mine))]
-    return statistics.median(per_round)
+    rounds = list(zip(*(r["rates"] for r in mine)))
+    normalised = []
+    for rates in rounds:
+        gm = math.exp(sum(math.log(x) for x in rates) / len(rates))
+        normalised.append([x / gm for x in rates])
+    med = [statistics.median(col) for col in zip(*normalised)]
+    within = statistics.median([max(rates) / min(rates) for rates in rounds])
+    return max(med) / min(med), within
 
 
 def _cpu_stat() -> "tuple[int, int] | None":
@@ -328,8 +342,8 @@ def main(argv=None) -> int:
     flat = {phase: flatness(runs, phase) for phase, _ in PHASES}
     for phase, f in flat.items():
         if f is not None:
-            print(f"# {phase}: cost per cell-step, slowest/fastest N within a round "
-                  f"(median over rounds) = {f:.2f}")
+            print(f"# {phase}: cost per cell-step, slowest/fastest N = {f[0]:.2f} (per-N medians "
+                  f"of the drift-normalised rounds); within single rounds {f[1]:.2f} (median)")
     out = {"machine": info, "compile_s": ct, "throughput": runs, "flatness": flat}
     if args.parallel:
         import tempfile

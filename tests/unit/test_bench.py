@@ -4,14 +4,30 @@ import pytest
 from spvmpi import bench
 
 
-def test_flatness_is_the_within_round_ratio():
-    """Round by round slowest/fastest over N, then the median: a machine that drifts by 2x
-    between rounds but treats all sizes alike has flatness 1."""
+def test_flatness_cancels_drift_between_rounds():
+    """A machine that drifts by 2x between rounds but treats all sizes alike has flatness 1;
+    a size that truly costs 1.5x more shows as 1.5 both ways."""
     runs = [{"phase": "solid", "rates": [1.0, 2.0, 4.0]},
-            {"phase": "solid", "rates": [0.5, 2.0, 4.0]},
+            {"phase": "solid", "rates": [1.0, 2.0, 4.0]},
             {"phase": "liquid", "rates": [3.0, 3.0, 3.0]}]
-    assert bench.flatness(runs, "solid") == pytest.approx(1.0)  # ratios 2, 1, 1
+    assert bench.flatness(runs, "solid") == pytest.approx((1.0, 1.0))
     assert bench.flatness(runs, "liquid") is None
+    runs = [{"phase": "solid", "rates": [1.5, 3.0, 6.0]}, {"phase": "solid", "rates": [1.0, 2.0, 4.0]}]
+    assert bench.flatness(runs, "solid") == pytest.approx((1.5, 1.5))
+
+
+def test_flatness_discards_a_block_slowed_by_host_load():
+    """Five rounds of two equally costly sizes. A burst of host load that halves one block
+    in one round leaves both figures at 1; bursts in three of the five rounds (twice on one
+    size, once on the other) push the within-round median to 2, while the robust figure
+    stays 1."""
+    fast = [{"phase": "solid", "rates": [1.0] * 5}, {"phase": "solid", "rates": [1.0, 1.0, 0.5, 1.0, 1.0]}]
+    assert bench.flatness(fast, "solid") == pytest.approx((1.0, 1.0))
+    noisy = [{"phase": "solid", "rates": [0.5, 1.0, 1.0, 1.0, 0.5]},
+             {"phase": "solid", "rates": [1.0, 1.0, 0.5, 1.0, 1.0]}]
+    robust, within = bench.flatness(noisy, "solid")
+    assert within == pytest.approx(2.0)
+    assert robust == pytest.approx(1.0)
 
 
 def test_throughput_counts_the_topology_work():
