@@ -48,7 +48,7 @@ SHIFT = np.int32
 #: per corner) are stored flat, entry (t, a, k) at ``6t + 2a + k``, and the hot kernels read
 #: ``x``, ``tri``, ``sh``, ``nbr``, ``opp`` through flat views (``a.reshape(-1)``, entry (t, a) at
 #: ``3t + a``). With constant strides Numba's address arithmetic needs no array shapes in
-#: registers: the geometry and force passes run 15–30 % faster than with (T, 3, 2) indexing.
+#: registers (docs/BENCH.md: no gain resolved beyond a few per cent on a whole step).
 FLAT = 6
 
 
@@ -103,19 +103,28 @@ def flat_views(x, tri, sh, nbr, opp):
 
 
 @njit(cache=True, error_model="numpy")
-def _far_vertex(x1, L, tri1, sh1, nbr1, opp1, t, a):
-    """Position of the vertex across edge (t, a), relative to corner 0 of t (t's frame).
+def shared_corner(nbr1, opp1, t, a):
+    """Flat offsets (6t + 2(a+1), 6t' + 2(b+2)) of the corner that triangle t and its
+    neighbour t' = nbr[t, a] (b = opp[t, a]) share: corner a+1 of t is corner b+2 of t'.
     Flat views (:data:`FLAT`)."""
     tn = nbr1[3 * t + a]
     b = opp1[3 * t + a]
     a1 = a + 1 if a < 2 else 0
     b2 = b + 2 if b < 1 else b - 1
+    return 6 * t + 2 * a1, 6 * tn + 2 * b2
+
+
+@njit(cache=True, error_model="numpy")
+def _far_vertex(x1, L, tri1, sh1, nbr1, opp1, t, a):
+    """Position of the vertex across edge (t, a), relative to corner 0 of t (t's frame).
+    Flat views (:data:`FLAT`)."""
+    kt, kn = shared_corner(nbr1, opp1, t, a)
+    tn = nbr1[3 * t + a]
+    b = opp1[3 * t + a]
     # translation (in box units) from tn's frame to t's frame, via the shared corner
-    sa = 6 * t + 2 * a1
-    sb = 6 * tn + 2 * b2
     sq = 6 * tn + 2 * b
-    tx = sh1[sa] - sh1[sb] + sh1[sq]
-    ty = sh1[sa + 1] - sh1[sb + 1] + sh1[sq + 1]
+    tx = sh1[kt] - sh1[kn] + sh1[sq]
+    ty = sh1[kt + 1] - sh1[kn + 1] + sh1[sq + 1]
     i0 = 2 * tri1[3 * t]
     q = 2 * tri1[3 * tn + b]
     return x1[q] - x1[i0] + L * tx, x1[q + 1] - x1[i0 + 1] + L * ty
@@ -306,13 +315,8 @@ def voronoi_edge(nbr1, opp1, d, t, a):
     """The Voronoi edge h_t' − h_t dual to the Delaunay edge opposite corner a of triangle t
     (t' = nbr[t, a]), from the corner vectors ``d`` of the cell at corner a+1 (shared by both
     triangles), so that it does not depend on periodic images. Flat views (:data:`FLAT`)."""
-    tn = nbr1[3 * t + a]
-    b = opp1[3 * t + a]
-    a1 = a + 1 if a < 2 else 0
-    b2 = b + 2 if b < 1 else b - 1
-    k = 6 * tn + 2 * b2
-    m = 6 * t + 2 * a1
-    return d[k] - d[m], d[k + 1] - d[m + 1]
+    kt, kn = shared_corner(nbr1, opp1, t, a)
+    return d[kn] - d[kt], d[kn + 1] - d[kt + 1]
 
 
 @njit(cache=True, error_model="numpy")
