@@ -98,23 +98,17 @@ def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F,
 @njit(cache=True, error_model="numpy")
 def _jacobian_t_apply(ux, uy, bx, by, cx, cy, gx, gy):
     """(∂h/∂r1)ᵀ g and (∂h/∂r2)ᵀ g for the circumcentre h = r0 + u of the triangle with
-    b = r1 − r0, c = r2 − r0 (u = h − r0); (∂h/∂r0)ᵀ g = g − both."""
-    B = bx * bx + by * by
-    C = cx * cx + cy * cy
-    inv = 1.0 / (bx * cy - by * cx)  # 2/D, D = 2 b × c
-    hinv = 0.5 * inv
-    # ∂u/∂b
-    m1xx = cy * (bx - ux) * inv
-    m1xy = (2.0 * by * cy - C + 2.0 * ux * cx) * hinv
-    m1yx = (C - 2.0 * cx * bx - 2.0 * uy * cy) * hinv
-    m1yy = cx * (uy - by) * inv
-    # ∂u/∂c
-    m2xx = by * (ux - cx) * inv
-    m2xy = (B - 2.0 * by * cy - 2.0 * ux * bx) * hinv
-    m2yx = (2.0 * bx * cx - B + 2.0 * uy * by) * hinv
-    m2yy = bx * (cy - uy) * inv
-    return (m1xx * gx + m1yx * gy, m1xy * gx + m1yy * gy,
-            m2xx * gx + m2yx * gy, m2xy * gx + m2yy * gy)
+    b = r1 − r0, c = r2 − r0 (u = h − r0); (∂h/∂r0)ᵀ g = g − both.
+
+    h is equidistant from the corners: moving r1 alone, |h − r0|² = |h − r1|² and
+    |h − r0|² = |h − r2|² give b·dh = −(h − r1)·dr1 and c·dh = 0, so
+    ∂h/∂r1 = −m1 (h − r1)ᵀ with m1 the first column of [b c]ᵀ⁻¹, m1 = (c_y, −c_x)/(b × c),
+    and likewise ∂h/∂r2 = −m2 (h − r2)ᵀ, m2 = (−b_y, b_x)/(b × c): each Jacobian has rank
+    one and (∂h/∂r_k)ᵀ g = −(m_k·g)(h − r_k)."""
+    inv = 1.0 / (bx * cy - by * cx)
+    s1 = (cy * gx - cx * gy) * inv
+    s2 = (bx * gy - by * gx) * inv
+    return (-s1 * (ux - bx), -s1 * (uy - by), -s2 * (ux - cx), -s2 * (uy - cy))
 
 
 @njit(cache=True, error_model="numpy")
