@@ -65,32 +65,52 @@ def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F,
         F1[2 * i + 1] = 0.0
     n_degenerate = 0
     for t in range(tri.shape[0]):
-        # g = ∂E/∂h_t, summed over the three cells that share the vertex
-        gx = 0.0
-        gy = 0.0
-        for c in range(3):
-            c1 = c + 1 if c < 2 else 0
-            c2 = c + 2 if c < 1 else c - 1
-            i = tri1[3 * t + c]
-            g_x, g_y, _, _ = _vertex_terms(ca[i], cp[i], evec, eunit, t, c1, c2)
-            gx += g_x
-            gy += g_y
-            if eunit[6 * t + 2 * c] == 0.0 and eunit[6 * t + 2 * c + 1] == 0.0:
-                n_degenerate += 1
+        # g = ∂E/∂h_t = Σ_c G_c over the three cells (see _vertex_terms), regrouped by edge:
+        # e_j = evec[t, j] enters the area terms of the cells at corners j−1 and j+1 and
+        # ê_j their perimeter terms, so g = Σ_j (c_a[j−1] − c_a[j+1]) (e_jy, −e_jx)
+        # − Σ_j (c_p[j−1] + c_p[j+1]) ê_j
         k = 6 * t
+        i0 = tri1[3 * t]
+        i1 = tri1[3 * t + 1]
+        i2 = tri1[3 * t + 2]
+        a0 = ca[i0]
+        a1 = ca[i1]
+        a2 = ca[i2]
+        p0 = cp[i0]
+        p1 = cp[i1]
+        p2 = cp[i2]
+        w0 = a2 - a1
+        w1 = a0 - a2
+        w2 = a1 - a0
+        q0 = p2 + p1
+        q1 = p0 + p2
+        q2 = p1 + p0
+        u0x = eunit[k]
+        u0y = eunit[k + 1]
+        u1x = eunit[k + 2]
+        u1y = eunit[k + 3]
+        u2x = eunit[k + 4]
+        u2y = eunit[k + 5]
+        gx = (w0 * evec[k + 1] + w1 * evec[k + 3] + w2 * evec[k + 5]) \
+            - (q0 * u0x + q1 * u1x + q2 * u2x)
+        gy = -(w0 * evec[k] + w1 * evec[k + 2] + w2 * evec[k + 4]) \
+            - (q0 * u0y + q1 * u1y + q2 * u2y)
+        if u0x == 0.0 and u0y == 0.0:
+            n_degenerate += 1
+        if u1x == 0.0 and u1y == 0.0:
+            n_degenerate += 1
+        if u2x == 0.0 and u2y == 0.0:
+            n_degenerate += 1
         ux = d[k]
         uy = d[k + 1]
         f1x, f1y, f2x, f2y = _jacobian_t_apply(ux, uy, ux - d[k + 2], uy - d[k + 3],
                                                ux - d[k + 4], uy - d[k + 5], gx, gy)
-        i0 = 2 * tri1[3 * t]
-        i1 = 2 * tri1[3 * t + 1]
-        i2 = 2 * tri1[3 * t + 2]
-        F1[i1] -= f1x
-        F1[i1 + 1] -= f1y
-        F1[i2] -= f2x
-        F1[i2 + 1] -= f2y
-        F1[i0] -= gx - f1x - f2x
-        F1[i0 + 1] -= gy - f1y - f2y
+        F1[2 * i1] -= f1x
+        F1[2 * i1 + 1] -= f1y
+        F1[2 * i2] -= f2x
+        F1[2 * i2 + 1] -= f2y
+        F1[2 * i0] -= gx - f1x - f2x
+        F1[2 * i0 + 1] -= gy - f1y - f2y
     if n_degenerate > 0:
         _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F)
 
