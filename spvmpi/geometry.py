@@ -54,8 +54,8 @@ def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     """The Voronoi edge dual to the Delaunay edge opposite corner a of triangle t, seen from
     the cell j at corner a+2, for which it runs counter-clockwise from h_t to h_t'
     (t' = nbr[t, a]). Stores ``evec[t, a] = h_t' − h_t`` and its unit vector ``eunit[t, a]``
-    (zero for a degenerate, zero-length edge); returns (j, |e|, ½ d_j × e), the edge's share
-    of j's perimeter and of its shoelace area. Flat arrays and views
+    (zero for a degenerate, zero-length edge); returns (j, |e|, d_j × e): the edge's share of
+    j's perimeter, and twice its share of j's shoelace area. Flat arrays and views
     (:data:`spvmpi.tessellation.FLAT`)."""
     a2 = a + 2 if a < 1 else a - 1
     ex, ey = voronoi_edge(nbr1, opp1, d, t, a)
@@ -67,7 +67,7 @@ def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     eunit[k] = ex * inv
     eunit[k + 1] = ey * inv
     m = 6 * t + 2 * a2
-    return tri1[3 * t + a2], length, 0.5 * (d[m] * ey - d[m + 1] * ex)
+    return tri1[3 * t + a2], length, d[m] * ey - d[m + 1] * ex
 
 
 @njit(cache=True, error_model="numpy")
@@ -85,15 +85,12 @@ def _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, check):
     nflag = 0
     for t in range(tri.shape[0]):
         for a in range(3):
-            j, length, da = half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a)
+            j, length, cross = half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a)
             perim[j] += length
-            area[j] += da
+            area[j] += 0.5 * cross
             if check:
-                a2 = a + 2 if a < 1 else a - 1
-                k = 6 * t + 2 * a
-                m = 6 * t + 2 * a2
-                if may_not_be_delaunay(d[m], d[m + 1], evec[k], evec[k + 1]) \
-                        and nbr1[3 * t + a] >= t:
+                m = 6 * t + 2 * (a + 2 if a < 1 else a - 1)
+                if may_not_be_delaunay(cross, d[m], d[m + 1]) and nbr1[3 * t + a] >= t:
                     nflag = push_edge(stack, nflag, t, a)
                     if nflag < 0:
                         return -1

@@ -302,12 +302,12 @@ def circumcentres_inverted(x, L, tri, sh, d, inv, max_listed):
 
 
 @njit(cache=True, error_model="numpy")
-def may_not_be_delaunay(jx, jy, ex, ey):
+def may_not_be_delaunay(cross, jx, jy):
     """Pre-filter of the Delaunay test of one edge from the circumcentres alone: j = h_t − r_j
-    for the cell j on the edge's counter-clockwise side, e = h_t' − h_t its dual Voronoi edge.
-    The edge is locally Delaunay exactly when the triangle (r_j, h_t, h_t') has positive
-    area; True when that signed area is below a small positive margin."""
-    return jx * ey - jy * ex < PREFILTER_RTOL * (jx * jx + jy * jy)
+    for the cell j on the edge's counter-clockwise side, e = h_t' − h_t its dual Voronoi edge,
+    ``cross`` = j × e. The edge is locally Delaunay exactly when the triangle (r_j, h_t, h_t')
+    has positive area; True when that signed area is below a small positive margin."""
+    return cross < PREFILTER_RTOL * (jx * jx + jy * jy)
 
 
 @njit(cache=True, error_model="numpy")
@@ -337,7 +337,9 @@ def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
                 continue
             a2 = a + 2 if a < 1 else a - 1
             ex, ey = voronoi_edge(nbr1, opp1, d, t, a)
-            if may_not_be_delaunay(d[6 * t + 2 * a2], d[6 * t + 2 * a2 + 1], ex, ey):
+            jx = d[6 * t + 2 * a2]
+            jy = d[6 * t + 2 * a2 + 1]
+            if may_not_be_delaunay(jx * ey - jy * ex, jx, jy):
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:
                     return -1
