@@ -9,7 +9,8 @@ By the chain rule F_j = −Σ_t (∂h_t/∂r_j)ᵀ ∂E/∂h_t, with
 ∂A_i/∂h_v = ½ ẑ × (h_{v−1} − h_{v+1}) … written out as ½ (y_{v+1} − y_{v−1}, x_{v−1} − x_{v+1}),
 ∂P_i/∂h_v = ê(v−1 → v) − ê(v → v+1)  (unit vectors of the two Voronoi edges at v),
 
-and the 2×2 Jacobians of the circumcentre with respect to its three corners. Units: energy
+and the 2×2 Jacobians of the circumcentre with respect to its three corners, each of rank one
+(:func:`_jacobian_t_apply`). Units: energy
 K_A A0², force K_A A0^{3/2}.
 """
 from __future__ import annotations
