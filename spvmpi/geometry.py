@@ -17,8 +17,10 @@ from numba import njit
 from .tessellation import (
     _circumcentre,
     circumcentres_inverted,
+    corner_cross,
     corner_vectors,
     may_not_be_delaunay,
+    next_around,
     push_edge,
     voronoi_edge,
 )
@@ -66,8 +68,7 @@ def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     evec[k + 1] = ey
     eunit[k] = ex * inv
     eunit[k + 1] = ey * inv
-    m = 6 * t + 2 * a2
-    return tri1[3 * t + a2], length, d[m] * ey - d[m + 1] * ex
+    return tri1[3 * t + a2], length, corner_cross(d, 6 * t + 2 * a2, ex, ey)
 
 
 @njit(cache=True, error_model="numpy")
@@ -129,8 +130,8 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
     for k in range(nc):
         j = cells[k, 0]
         mark[j] = False
-        # walk counter-clockwise around j: the next triangle is across the edge opposite
-        # corner c+1, where j sits at corner opp + 1; record the half-edge keys 3t + (c+1)
+        # walk counter-clockwise around j (next_around), recording the keys 3t + (c+1) of
+        # its half-edges
         t = cells[k, 1]
         c = cells[k, 2]
         m = 0
@@ -149,11 +150,7 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
                     mark[cells[q, 0]] = False
                 cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
                 return
-            tn = nbr[t, c1]
-            c = opp[t, c1] + 1
-            if c == 3:
-                c = 0
-            t = tn
+            t, c = next_around(nbr, opp, t, c)
             if t == cells[k, 1] and c == cells[k, 2]:
                 break
         pj = 0.0
@@ -165,7 +162,7 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
             ex = evec[6 * t + 2 * a]
             ey = evec[6 * t + 2 * a + 1]
             pj += np.sqrt(ex * ex + ey * ey)
-            aj += 0.5 * (d[6 * t + 2 * a2] * ey - d[6 * t + 2 * a2 + 1] * ex)
+            aj += 0.5 * corner_cross(d, 6 * t + 2 * a2, ex, ey)
         perim[j] = pj
         area[j] = aj
 

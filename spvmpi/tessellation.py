@@ -115,6 +115,16 @@ def shared_corner(nbr1, opp1, t, a):
 
 
 @njit(cache=True, error_model="numpy")
+def next_around(nbr, opp, t, c):
+    """The next triangle counter-clockwise around the cell at corner c of triangle t, and
+    that cell's corner in it: across the edge opposite corner c+1, where the cell sits at
+    corner opp + 1."""
+    c1 = c + 1 if c < 2 else 0
+    cn = opp[t, c1] + 1
+    return nbr[t, c1], (cn if cn < 3 else 0)
+
+
+@njit(cache=True, error_model="numpy")
 def _far_vertex(x1, L, tri1, sh1, nbr1, opp1, t, a):
     """Position of the vertex across edge (t, a), relative to corner 0 of t (t's frame).
     Flat views (:data:`FLAT`)."""
@@ -302,6 +312,14 @@ def circumcentres_inverted(x, L, tri, sh, d, inv, max_listed):
 
 
 @njit(cache=True, error_model="numpy")
+def corner_cross(d, m, ex, ey):
+    """j × e for the corner vector j = (d[m], d[m+1]) (flat, :data:`FLAT`) and a Voronoi edge
+    e: twice the edge's shoelace share of the cell's area, and the pre-filter's signed area.
+    One function for every use, so that full and local passes sum identical bits."""
+    return d[m] * ey - d[m + 1] * ex
+
+
+@njit(cache=True, error_model="numpy")
 def may_not_be_delaunay(cross, jx, jy):
     """Pre-filter of the Delaunay test of one edge from the circumcentres alone: j = h_t − r_j
     for the cell j on the edge's counter-clockwise side, e = h_t' − h_t its dual Voronoi edge,
@@ -337,9 +355,8 @@ def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
                 continue
             a2 = a + 2 if a < 1 else a - 1
             ex, ey = voronoi_edge(nbr1, opp1, d, t, a)
-            jx = d[6 * t + 2 * a2]
-            jy = d[6 * t + 2 * a2 + 1]
-            if may_not_be_delaunay(jx * ey - jy * ex, jx, jy):
+            m = 6 * t + 2 * a2
+            if may_not_be_delaunay(corner_cross(d, m, ex, ey), d[m], d[m + 1]):
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:
                     return -1
@@ -491,25 +508,25 @@ def _incident(tri, nbr, opp, vt, clist, nc, tlist):
                 return -1
             tlist[m] = t
             m += 1
-            c1 = c + 1 if c < 2 else 0
-            tn = nbr[t, c1]
-            c = opp[t, c1] + 1
-            if c == 3:
-                c = 0
-            t = tn
+            t, c = next_around(nbr, opp, t, c)
             if t == t0 and c == c0:
                 break
     return m
 
 
 @njit(cache=True, error_model="numpy")
+def _point_corners_to(tri, t, vt):
+    """The cells at the corners of triangle t point to it (``vt``: a triangle at each cell)."""
+    vt[tri[t, 0]] = t
+    vt[tri[t, 1]] = t
+    vt[tri[t, 2]] = t
+
+
+@njit(cache=True, error_model="numpy")
 def _update_vertex_triangles(tri, touched, nt, vt):
     """After flips: every cell at a corner of a changed triangle points to one of them."""
     for k in range(nt):
-        t = touched[k]
-        vt[tri[t, 0]] = t
-        vt[tri[t, 1]] = t
-        vt[tri[t, 2]] = t
+        _point_corners_to(tri, touched[k], vt)
 
 
 @njit(cache=True, error_model="numpy")
@@ -546,9 +563,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
     """
     x1, tri1, sh1, _, _ = flat_views(x, tri, sh, nbr, opp)
     for t in range(tri.shape[0]):  # a triangle at every cell, to walk around it
-        vt[tri[t, 0]] = t
-        vt[tri[t, 1]] = t
-        vt[tri[t, 2]] = t
+        _point_corners_to(tri, t, vt)
     nc = 0
     for k in range(ninv):
         for a in range(3):
