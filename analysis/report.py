@@ -20,7 +20,7 @@ def _finite(x) -> bool:
 
 def load_analysis(run_dir: Path, analysis_dir: Path | None = None) -> dict:
     """The run's analysis.json, computed now if it does not exist yet."""
-    path = (analysis_dir or run_dir / "analysis") / "analysis.json"
+    path = (analysis_dir or run_dir / "analysis") / "spvmpi.analysis.json"
     if not path.exists():
         from .pipeline import analyze_run
 
@@ -62,7 +62,7 @@ def theory_rows(analysis: dict) -> list[dict]:
 
 def write(run_dir, out_dir=None, analysis_dir=None) -> dict:
     """Write the theory-vs-simulation report of ``run_dir``; returns theory.report's result."""
-    from theory.report import write_report
+    from spvmpi.theory.report import write_report
 
     run_dir = Path(run_dir)
     if not (run_dir / "tasks").is_dir():

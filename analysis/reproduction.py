@@ -141,7 +141,7 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
 
 
 def _fit_k(phase: dict) -> dict:
-    from theory import compare
+    from spvmpi.theory import compare
 
     pcs = [r for r in theory_rows(phase) if r["kind"] == "p_c" and r["J"] >= 1.0]
     J = np.array([r["J"] for r in pcs])

@@ -7,20 +7,31 @@ time 1/(μ K_A A0).
 thread caps and the JIT cache folder before Numba starts.
 """
 from importlib.metadata import PackageNotFoundError, version as _version
+from pathlib import Path as _Path
+
+# The theory and analysis subpackages live in the top-level folders theory/ and analysis/ of the
+# source tree; an install maps them into this package (pyproject.toml, package-dir). When this
+# package is imported from a source checkout (for example `python -m pytest` in the repository
+# root, which puts the root first on sys.path), the root is added to the search path of this
+# package so that spvmpi.theory and spvmpi.analysis resolve to those folders there too.
+_tree = _Path(__file__).resolve().parent.parent
+if not (_Path(__file__).parent / "theory").is_dir() and (_tree / "pyproject.toml").is_file() \
+        and (_tree / "theory" / "__init__.py").is_file():
+    __path__.append(str(_tree))
 
 try:
     __version__ = _version("spvmpi")
 except PackageNotFoundError:  # running from a source tree
     __version__ = "0.1.0+src"
 
-from .params import ModelParams  # noqa: E402  (no Numba)
+from spvmpi.engine.params import ModelParams  # noqa: E402  (no Numba)
 
 __all__ = ["ModelParams", "Tissue", "SimulationError", "__version__"]
 
 
 def __getattr__(name):
     if name in ("Tissue", "SimulationError"):
-        from . import tissue
+        from spvmpi.engine import tissue
 
         return getattr(tissue, name)
     raise AttributeError(f"module 'spvmpi' has no attribute {name!r}")

@@ -1,6 +1,6 @@
 """``python -m spvmpi ...`` is the ``spvmpi`` console script."""
 import sys
 
-from .cli import main
+from spvmpi.cli import main
 
 sys.exit(main())

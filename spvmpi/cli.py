@@ -17,12 +17,12 @@ from typing import Sequence
 
 #: (subcommand, module, function, help): the function takes the remaining argv, returns an int.
 DELEGATES: tuple[tuple[str, str, str, str], ...] = (
-    ("analyze", "analysis.pipeline", "main", "analyse a run folder (analysis.pipeline)"),
+    ("analyze", "spvmpi.analysis.pipeline", "main", "analyse a run folder (analysis.pipeline)"),
     ("theory", "theory", "cli_main", "theory results and checks (theory.cli_main)"),
-    ("report", "analysis.report", "main", "Markdown report of a run: theory vs simulation"),
-    ("bench", "spvmpi.bench", "main", "engine speed and parallel efficiency"),
-    ("accuracy", "spvmpi.accuracy", "main", "time-step accuracy checks"),
-    ("stability", "spvmpi.stability", "main", "stability of the step schemes"),
+    ("report", "spvmpi.analysis.report", "main", "Markdown report of a run: theory vs simulation"),
+    ("bench", "spvmpi.studies.bench", "main", "engine speed and parallel efficiency"),
+    ("accuracy", "spvmpi.studies.accuracy", "main", "time-step accuracy checks"),
+    ("stability", "spvmpi.studies.stability", "main", "stability of the step schemes"),
 )
 
 
@@ -63,7 +63,7 @@ def at_least(kind, lowest, strict: bool = False):
 
 
 def _parser() -> argparse.ArgumentParser:
-    from .jobspec import CELLGPU_RATE, DEFAULT_RATE
+    from spvmpi.ensemble.jobspec import CELLGPU_RATE, DEFAULT_RATE
 
     ap = argparse.ArgumentParser(prog="spvmpi", description="Polar SPV model: ensembles over MPI, "
                                  "analysis and theory. Units: length √A0, time 1/(μ K_A A0).")
@@ -91,7 +91,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _dry_run(args) -> int:
-    from . import jobspec, runner
+    from spvmpi.ensemble import jobspec, runner
 
     spec = jobspec.load(args.job)
     run_dir = Path(args.output or spec.output)
@@ -116,7 +116,7 @@ def _dry_run(args) -> int:
 
 
 def _run(args) -> int:
-    from . import runner
+    from spvmpi.ensemble import runner
 
     runner.cap_threads(args.threads)
     if args.dry_run:
@@ -145,15 +145,15 @@ def _run(args) -> int:
 
 
 def _status(args) -> int:
-    from . import h5io
-    from .jobspec import JobSpecError
+    from spvmpi.ensemble import taskfile as taskfile
+    from spvmpi.ensemble.jobspec import JobSpecError
 
     run_dir = Path(args.run_dir)
-    summ = h5io.read_summary(run_dir)
+    summ = taskfile.read_summary(run_dir)
     if summ is None:
         raise JobSpecError("run_dir", f"{run_dir} has no summary.json (not a run folder, or not started)")
     rows = {r["task_id"]: r for r in summ["tasks"]}
-    for tid, r in h5io.read_rows(run_dir).items():  # rows newer than the last summary
+    for tid, r in taskfile.read_rows(run_dir).items():  # rows newer than the last summary
         if tid in rows and r.get("status") in ("done", "failed"):
             rows[tid] = r
     rows_l = list(rows.values())
@@ -181,7 +181,7 @@ def _fmt(v) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``spvmpi`` console script; returns the exit status."""
-    from .jobspec import JobSpecError
+    from spvmpi.ensemble.jobspec import JobSpecError
 
     argv = list(sys.argv[1:] if argv is None else argv)
     delegate = next((d for d in DELEGATES if argv and d[0] == argv[0]), None)

@@ -4,7 +4,7 @@ import math
 import numpy as np
 
 import spvmpi
-from spvmpi import tessellation
+from spvmpi.engine import tessellation
 
 
 def check_invariants(t, label, p=None):

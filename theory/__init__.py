@@ -9,7 +9,7 @@ docs (generates docs/THEORY.md).
 
 def cli_main(argv=None) -> int:
     """Entry point for `spvmpi theory [--format markdown|json|latex]` (delegated from spvmpi.cli)."""
-    from theory.render import main
+    from spvmpi.theory.render import main
     return main(argv)
 
 

@@ -17,8 +17,8 @@ import functools
 
 import sympy as sp
 
-from theory import symbols as S
-from theory.calculus import integrate_exp, tidy
+from spvmpi.theory import symbols as S
+from spvmpi.theory.calculus import integrate_exp, tidy
 
 _x = sp.Symbol("x", real=True)
 

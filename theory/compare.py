@@ -22,8 +22,8 @@ import numpy as np
 import sympy as sp
 from scipy import optimize, stats
 
-from theory import symbols as S
-from theory import tethered, transitions
+from spvmpi.theory import symbols as S
+from spvmpi.theory import tethered, transitions
 
 PAPER = dict(v0=1.0, Dr=0.5, mu=1.0, p0_star=3.81, kappa=1.0, d=1.0)
 
@@ -163,7 +163,7 @@ def mu_k_from_mean_square_speed(v2, v2_err, v0=1.0, Dr=0.5, mu=1.0, dt: float | 
         f, df, _ = _inverse("speed")
         k = f(v2, v0, Dr, mu)
         return float(mu * k), float(abs(mu * df(v2, v0, Dr, mu)) * v2_err)
-    from theory import euler
+    from spvmpi.theory import euler
     g = _lam(euler.tethered_mean_square_speed(), (S.k, S.v0, S.Dr, S.mu, S.h))
 
     def solve(target):

@@ -11,7 +11,7 @@ import time
 
 import sympy as sp
 
-from theory import render, results, validation
+from spvmpi.theory import render, results, validation
 
 INTRO = """# Theory of the polar SPV model: derived results, the paper's printed forms, checks
 
@@ -74,8 +74,8 @@ def _checks_table(checks) -> str:
 def _transverse(checks) -> str:
     """Simulated transverse MSD against the exact result, the reduced first-order equation and the
     SI's printed form, at dt = 0.01 (z in units of the simulation's standard error)."""
-    from theory.results import SI_Y2_T
-    from theory import symbols as S
+    from spvmpi.theory.results import SI_Y2_T
+    from spvmpi.theory import symbols as S
     red = results.get("flocking.reduced_msd_stationary")
     rows = [c for c in checks if c.result == "flocking.msd_exact_stationary" and c.dt == 0.01]
     if not rows:

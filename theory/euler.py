@@ -22,10 +22,10 @@ import functools
 import numpy as np
 import sympy as sp
 
-from theory import flocking
-from theory import symbols as S
-from theory.calculus import lyapunov
-from theory.tethered import GAMMA
+from spvmpi.theory import flocking
+from spvmpi.theory import symbols as S
+from spvmpi.theory.calculus import lyapunov
+from spvmpi.theory.tethered import GAMMA
 
 _lam = S.lam_ou
 _D = S.D_ou
@@ -133,7 +133,7 @@ def tethered_msd_stationary(mu_k: float, v0: float, Dr: float, dt: float, steps)
 
 
 def flocking_drift_numeric(mu_k: float, J: float, v0: float, vbar: float) -> np.ndarray:
-    """theory.flocking.drift() evaluated (mu = 1, k = mu_k)."""
+    """spvmpi.theory.flocking.drift() evaluated (mu = 1, k = mu_k)."""
     vals = {S.mu: 1.0, S.k: mu_k, S.J: J, S.v0: v0, S.vbar: vbar}
     return np.array(flocking.drift().subs(vals).evalf(), dtype=float)
 

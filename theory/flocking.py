@@ -23,8 +23,8 @@ import functools
 
 import sympy as sp
 
-from theory import symbols as S
-from theory.calculus import integrate_exp, long_time_limit, lyapunov, tidy
+from spvmpi.theory import symbols as S
+from spvmpi.theory.calculus import integrate_exp, long_time_limit, lyapunov, tidy
 
 
 GAMMA = S.mu * S.k

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from theory import symbols as S
+from spvmpi.theory import symbols as S
 
 _R = sp.Symbol("R", positive=True)
 

@@ -16,7 +16,7 @@ import sys
 
 import sympy as sp
 
-from theory import results
+from spvmpi.theory import results
 
 FORMATS = ("markdown", "json", "latex")
 

@@ -30,7 +30,7 @@ import os
 
 import numpy as np
 
-from theory import compare, results
+from spvmpi.theory import compare, results
 
 
 def _split(rows):

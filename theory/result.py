@@ -15,7 +15,7 @@ from typing import Callable, Mapping
 
 import sympy as sp
 
-from theory import symbols as S
+from spvmpi.theory import symbols as S
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,7 +129,7 @@ def _single(derived, printed, variable):
 
 def _long_time_ratio(derived, printed, variable):
     """printed/derived as t -> oo when both limits are decidable, else None."""
-    from theory.calculus import long_time_limit
+    from spvmpi.theory.calculus import long_time_limit
     try:
         lp = long_time_limit(printed, variable, fallback=False)
         ld = long_time_limit(derived, variable, fallback=False)

@@ -15,9 +15,9 @@ import functools
 
 import sympy as sp
 
-from theory import abp, euler, flocking, polygon, temperature, tethered, transitions
-from theory import symbols as S
-from theory.result import Printed, Result
+from spvmpi.theory import abp, euler, flocking, polygon, temperature, tethered, transitions
+from spvmpi.theory import symbols as S
+from spvmpi.theory.result import Printed, Result
 
 t, v0, Dr, mu, k, J, vbar = S.t, S.v0, S.Dr, S.mu, S.k, S.J, S.vbar
 g = mu * k

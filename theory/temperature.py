@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from theory import abp, flocking, tethered
-from theory import symbols as S
-from theory.calculus import long_time_limit
+from spvmpi.theory import abp, flocking, tethered
+from spvmpi.theory import symbols as S
+from spvmpi.theory.calculus import long_time_limit
 
 
 def passive_cage_variance(dim: int = 2) -> sp.Expr:
@@ -24,7 +24,7 @@ def passive_cage_variance(dim: int = 2) -> sp.Expr:
     d(dr) = -mu k dr dt + sqrt(2 mu k_B T) dW per component (Einstein D = mu k_B T):
     per component 2 mu k_B T int_0^oo e^{-2 mu k u} du = k_B T/k. This is the reference the paper
     compares with ("<[Delta r]^2>_th = k_B T/k"), which is the one-component (dim = 1) value."""
-    from theory.calculus import integrate_exp
+    from spvmpi.theory.calculus import integrate_exp
     per = 2 * S.mu * S.kT * integrate_exp(sp.exp(-2 * S.mu * S.k * S.u), S.u, 0, sp.oo)
     return sp.factor(dim * per)
 

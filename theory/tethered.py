@@ -22,9 +22,9 @@ import functools
 
 import sympy as sp
 
-from theory import abp
-from theory import symbols as S
-from theory.calculus import integrate_exp, long_time_limit, tidy
+from spvmpi.theory import abp
+from spvmpi.theory import symbols as S
+from spvmpi.theory.calculus import integrate_exp, long_time_limit, tidy
 
 GAMMA = S.mu * S.k  # cage relaxation rate mu k
 

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from theory import symbols as S
-from theory import temperature
+from spvmpi.theory import symbols as S
+from spvmpi.theory import temperature
 
 _p = sp.Symbol("p_c", positive=True)
 

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from theory import euler, results, sde
+from spvmpi.theory import euler, results, sde
 
 V0, DR, MUK, J_ = 1.0, 0.5, 1.0, 2.0
 TOL = 4.0

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spvmpi import h5io
+from spvmpi.ensemble import taskfile as taskfile
 
 pytestmark = pytest.mark.mpi
 
@@ -29,7 +29,7 @@ TIMING_ATTRS = {"wall_time_s", "cell_steps_per_s"}
 @pytest.fixture(scope="module", autouse=True)
 def compiled_engine():
     """Compile the engine once in this process: the ranks started below load Numba's cache."""
-    from spvmpi import simulate
+    from spvmpi.ensemble import simulate
 
     simulate.warmup(("euler",))
 
@@ -90,7 +90,7 @@ def assert_same_results(a: Path, b: Path) -> None:
     assert fa and set(fa) == set(fb)
     statuses = []
     for tid in fa:
-        A, B = h5io.read_task(fa[tid]), h5io.read_task(fb[tid])
+        A, B = taskfile.read_task(fa[tid]), taskfile.read_task(fb[tid])
         assert A["attrs"]["status"] == B["attrs"]["status"], tid
         assert A["attrs"]["reason"] == B["attrs"]["reason"], tid
         statuses.append(A["attrs"]["status"])
@@ -125,7 +125,7 @@ def test_serial_n1_n2_bit_identical(tmp_path):
     assert len(task_files(outs["serial"])) == 16
     assert_same_results(outs["serial"], outs["n1"])
     assert_same_results(outs["serial"], outs["n2"])
-    ranks = {r["rank"] for r in h5io.read_summary(outs["n2"])["tasks"]}
+    ranks = {r["rank"] for r in taskfile.read_summary(outs["n2"])["tasks"]}
     assert ranks == {0, 1}  # both ranks simulated: no idle master
     # a second run of the same command recomputes nothing and rewrites nothing
     before = {k: (sha(p), p.stat().st_mtime_ns) for k, p in task_files(outs["n2"]).items()}
@@ -189,7 +189,7 @@ def test_signal_clean_exit_then_resume(tmp_path, reference, sig):
     assert "interrupted; rerun the same command to resume" in err
     done_before = {k: sha(v) for k, v in task_files(out).items()}
     assert len(done_before) < 8
-    summ = h5io.read_summary(out)["info"]  # the signal may fall between two tasks of a rank
+    summ = taskfile.read_summary(out)["info"]  # the signal may fall between two tasks of a rank
     assert summ["interrupted"] + summ["pending"] >= 1 and summ["done"] + summ["failed"] == len(done_before)
     run(job, 2)
     after = task_files(out)
@@ -200,7 +200,8 @@ def test_signal_clean_exit_then_resume(tmp_path, reference, sig):
 BUGGY = """
 import sys
 from mpi4py import MPI
-from spvmpi import cli, simulate
+from spvmpi import cli
+from spvmpi.ensemble import simulate
 real = simulate.run_task
 def run_task(task, *a, **k):
     if MPI.COMM_WORLD.Get_rank() == 1:

@@ -1,4 +1,4 @@
-"""Accuracy study in --quick mode (spvmpi.accuracy): measured weak orders and exact solutions.
+"""Accuracy study in --quick mode (spvmpi.studies.accuracy): measured weak orders and exact solutions.
 
 Tolerances: a measured order must be within ORDER_TOLERANCE (0.25) of the expected one; a Monte
 Carlo estimate must match its exact value within 3 standard errors (plus the scheme's own,
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from spvmpi import accuracy as A
+from spvmpi.studies import accuracy as A
 
 
 @pytest.fixture(scope="module")

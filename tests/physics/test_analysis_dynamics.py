@@ -7,11 +7,11 @@ independent frame pairs; with fixed seeds the tests are deterministic.
 import numpy as np
 import pytest
 
-from analysis.dynamics import alpha2, alpha2_theta, d0_free, d_self, msd, msd_theta
-from analysis.schedule import frame_schedule, pair_frames_by_lag
-from analysis.stats import replica_mean
-from analysis.structure import mss_nn, tau_cage
-from analysis.synthetic import abp_frames, abp_msd, abp_msd_discrete, brownian_frames
+from spvmpi.analysis.dynamics import alpha2, alpha2_theta, d0_free, d_self, msd, msd_theta
+from spvmpi.analysis.schedule import frame_schedule, pair_frames_by_lag
+from spvmpi.analysis.stats import replica_mean
+from spvmpi.analysis.structure import mss_nn, tau_cage
+from spvmpi.analysis.synthetic import abp_frames, abp_msd, abp_msd_discrete, brownian_frames
 
 DT = 0.01
 

@@ -4,9 +4,9 @@ import tracemalloc
 
 import pytest
 
-from analysis.pipeline import AnalysisConfig, analyze_run
-from analysis.schedule import frame_schedule
-from analysis.synthetic import write_synthetic_run
+from spvmpi.analysis.pipeline import AnalysisConfig, analyze_run
+from spvmpi.analysis.schedule import frame_schedule
+from spvmpi.analysis.synthetic import write_synthetic_run
 
 
 def traced_peak(run_dir):

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from analysis.synthetic import random_phi_series
-from analysis.vicsek import chi_random, phi_random, vicsek_stats
+from spvmpi.analysis.synthetic import random_phi_series
+from spvmpi.analysis.vicsek import chi_random, phi_random, vicsek_stats
 
 
 def test_random_orientations():

@@ -8,7 +8,7 @@ Euler-exact comparison stays within 4 se). Fixed seeds; each test takes a few se
 import numpy as np
 import pytest
 
-from theory import validation as V
+from spvmpi.theory import validation as V
 
 N = 10000
 

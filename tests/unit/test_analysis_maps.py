@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis.structure import (correlation_parallel_perp, displacement_map, map_correlation,
+from spvmpi.analysis.structure import (correlation_parallel_perp, displacement_map, map_correlation,
                                 rotate_correlation)
 
 
@@ -90,7 +90,7 @@ def test_time_averaged_map():
     # 4 x 4 cells, one per site, frames at steps 0, 10, 20. Over each lag-10 interval cell 0
     # moves (+1, 0) then (+3, 0), all other cells stay: in the CM frame cell 0's mean
     # displacement is 2 (1 - 1/16) along x, every other site gets -2/16.
-    from analysis.structure import time_averaged_map
+    from spvmpi.analysis.structure import time_averaged_map
 
     g = np.stack(np.meshgrid(np.arange(4), np.arange(4), indexing="ij"), -1).reshape(-1, 2) + 0.5
     pos = np.stack([g, g, g]).astype(float)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis.dynamics import chi4, overlap, overlap_pairs
+from spvmpi.analysis.dynamics import chi4, overlap, overlap_pairs
 
 DT = 0.01
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis.phases import (classify_flocking, classify_solid, flocking_line, log_crossing,
+from spvmpi.analysis.phases import (classify_flocking, classify_solid, flocking_line, log_crossing,
                              parabolic_peak, phase_diagram, solid_liquid_line)
 
 

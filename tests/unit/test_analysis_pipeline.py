@@ -7,10 +7,10 @@ import h5py
 import numpy as np
 import pytest
 
-from analysis.load import RunError, iter_tasks, open_run
-from analysis.pipeline import AnalysisConfig, analyze_run, main
-from analysis.schedule import frame_schedule
-from analysis.synthetic import write_synthetic_run
+from spvmpi.analysis.load import RunError, iter_tasks, open_run
+from spvmpi.analysis.pipeline import AnalysisConfig, analyze_run, main
+from spvmpi.analysis.schedule import frame_schedule
+from spvmpi.analysis.synthetic import write_synthetic_run
 
 
 def small_run(tmp_path, **kw):
@@ -71,7 +71,7 @@ def test_analyze_run_end_to_end(tmp_path):
     assert main([str(tmp_path / "run"), "--formats", "png"]) == 0
     elapsed = time.process_time() - t0
     out = tmp_path / "run" / "analysis"
-    res = json.loads((out / "analysis.json").read_text())
+    res = json.loads((out / "spvmpi.analysis.json").read_text())
     assert res["n_tasks"] == 13 and res["n_failed"] == 1
     assert any("zz_failed" in n for n in res["notes"])
     pts = {(p["p0"], p["J"]): p for p in res["points"]}
@@ -93,7 +93,7 @@ def test_analyze_run_end_to_end(tmp_path):
         assert (out / f"{stem}.png").stat().st_size > 1000, stem
         assert not (out / f"{stem}.pdf").exists()
     assert list(out.glob("maps_*.png"))
-    md = (out / "analysis.md").read_text()
+    md = (out / "spvmpi.analysis.md").read_text()
     assert "flocking liquid" in md and "Transition lines" in md
     with h5py.File(out / "curves.h5") as h:
         g = h["N36_p04_J0"]
@@ -118,7 +118,7 @@ def test_series_only_run_degrades_gracefully(tmp_path):
 
 
 def test_figures_png_and_pdf(tmp_path):
-    from analysis import figures
+    from spvmpi.analysis import figures
 
     t = np.geomspace(0.01, 100, 30)
     w = figures.plot_msd([dict(label="x", t=t, value=t, sem=None)], tmp_path / "m_p0-3.5")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis.schedule import frame_schedule, log_lags, pair_frames_by_lag
+from spvmpi.analysis.schedule import frame_schedule, log_lags, pair_frames_by_lag
 
 
 def test_log_lags_hand():
@@ -64,7 +64,7 @@ def test_schedule_pairs_every_origin():
 
 
 def test_thin_pairs():
-    from analysis.schedule import thin_pairs
+    from spvmpi.analysis.schedule import thin_pairs
 
     steps = np.arange(0, 101)
     p = pair_frames_by_lag(steps, lags=[1, 50])
@@ -77,7 +77,7 @@ def test_thin_pairs():
 
 
 def test_select_log_lags():
-    from analysis.schedule import select_log_lags
+    from spvmpi.analysis.schedule import select_log_lags
 
     # origins every 100 with lags 1, 3, 10, 32, 100 -> realised lags cluster at 100 + {1,3,10,32}
     s = frame_schedule(1000, 100, 100, 2)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from analysis.stats import block_jackknife, blocking, bootstrap_replicas, replica_mean
+from spvmpi.analysis.stats import block_jackknife, blocking, bootstrap_replicas, replica_mean
 
 
 def ar1(n, a, rng):

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from analysis.dynamics import LagCurve, d0_free, d_self, delta_from_msd, tau_q
-from analysis.structure import tau_cage
+from spvmpi.analysis.dynamics import LagCurve, d0_free, d_self, delta_from_msd, tau_q
+from spvmpi.analysis.structure import tau_cage
 
 
 def curve(t, v):

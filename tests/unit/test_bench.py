@@ -1,7 +1,7 @@
 """The benchmark's bookkeeping (the timings themselves are machine facts, not tests)."""
 import pytest
 
-from spvmpi import bench
+from spvmpi.studies import bench
 
 
 def test_flatness_cancels_drift_between_rounds():

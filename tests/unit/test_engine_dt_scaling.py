@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import spvmpi
-from spvmpi.dynamics import _exact_relaxation, _sin_misalignment
+from spvmpi.engine.dynamics import _exact_relaxation, _sin_misalignment
 
 SCHEMES = ["euler", "exact_align", "heun"]
 

@@ -7,8 +7,8 @@ import pytest
 import engine_reference as ref
 import spvmpi
 from engine_invariants import check_invariants
-from spvmpi import tessellation
-from spvmpi.geometry import regular_polygon_shape_index
+from spvmpi.engine import tessellation
+from spvmpi.engine.geometry import regular_polygon_shape_index
 
 
 @pytest.mark.parametrize("n,seed", [(16, 1), (100, 2), (900, 3)])
@@ -76,7 +76,7 @@ def test_local_shape_update_is_bit_identical(n, seed):
     """After a move that needs flips, the fast path updates the circumcentres and cell shapes
     of the flipped triangles only (geometry.cell_shapes_of); the result must equal a full
     recomputation bit for bit, so that restarts (which recompute everything) stay exact."""
-    from spvmpi import dynamics, geometry
+    from spvmpi.engine import dynamics, geometry
 
     t = spvmpi.Tissue.random(n, seed=seed)
     x = t.topology_positions.copy()
@@ -122,7 +122,7 @@ def test_local_substeps_after_an_inverting_move(n, seed, jump):
     a little: tessellation.local_substeps lets the cells near the inverted triangles catch up
     in topological sub-steps. The cells end exactly at xold + delta, the triangulation equals
     a fresh Delaunay build, and the locally updated geometry equals a full recomputation."""
-    from spvmpi import dynamics, geometry
+    from spvmpi.engine import dynamics, geometry
 
     t = spvmpi.Tissue.random(n, seed=seed)
     topo = t.topology.copy()

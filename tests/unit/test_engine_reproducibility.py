@@ -107,7 +107,7 @@ def test_restoring_twice_from_one_state_gives_the_same_run():
 
 
 def test_state_with_int64_topology_restores_the_same_run():
-    """The topology is stored as uint32 indices and int32 shifts (spvmpi.tessellation.INDEX,
+    """The topology is stored as uint32 indices and int32 shifts (spvmpi.engine.tessellation.INDEX,
     SHIFT); a state dict holding int64 arrays, as checkpoints written before that change do,
     restores to the same tissue and the same run bit for bit. Indices outside the range of
     the storage type are refused."""
@@ -163,7 +163,7 @@ def test_exact_align_zero_rate_limit():
     bit-identical over many steps. What is required: the kernel changes theta by at most a few
     ulp at decay = 1, for every misalignment including psi near +-pi, and the Dr -> 0 limit is
     exact."""
-    from spvmpi.dynamics import _exact_relaxation
+    from spvmpi.engine.dynamics import _exact_relaxation
 
     rng = np.random.default_rng(0)
     for theta in np.concatenate([np.linspace(-20, 20, 4001), [np.pi, -np.pi, 0.0]]):

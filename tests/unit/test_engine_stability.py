@@ -7,8 +7,8 @@ import pytest
 
 import engine_reference as ref
 import spvmpi
-from spvmpi import tessellation
-from spvmpi.tissue import SimulationError
+from spvmpi.engine import tessellation
+from spvmpi.engine.tissue import SimulationError
 
 SCHEMES = ["euler", "exact_align", "heun"]
 P = spvmpi.ModelParams(p0=3.8, J=1.0)

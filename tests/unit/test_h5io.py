@@ -7,19 +7,19 @@ import h5py
 import numpy as np
 import pytest
 
-from spvmpi import h5io, runner
+from spvmpi.ensemble import taskfile as taskfile, runner
 
 
 def test_atomic_write_keeps_old_file_on_error(tmp_path):
     p = tmp_path / "a.txt"
     p.write_text("old")
     with pytest.raises(RuntimeError):
-        with h5io.atomic_write(p) as tmp:
+        with taskfile.atomic_write(p) as tmp:
             tmp.write_text("half")
             raise RuntimeError("killed")
     assert p.read_text() == "old"
     assert [f.name for f in tmp_path.iterdir()] == ["a.txt"]  # no temporary left behind
-    with h5io.atomic_write(p, keep_previous=True) as tmp:
+    with taskfile.atomic_write(p, keep_previous=True) as tmp:
         tmp.write_text("new")
     assert p.read_text() == "new" and (tmp_path / "a.txt.prev").read_text() == "old"
 
@@ -30,19 +30,19 @@ def test_task_file_layout(tmp_path):
     frames = {"step": np.array([0, 10, 20]), "positions": np.random.default_rng(0).random((n_f, n, 2))}
     attrs = {"task_id": "N0_p000_J000_r000", "grid_index": np.zeros(10, np.int64), "p0": 3.8,
              "n_cells": n, "status": "done", "reason": "", "observables": ["phi", "q", "msd"]}
-    path = h5io.write_task(tmp_path / "tasks" / "t.h5", attrs, series, frames)
+    path = taskfile.write_task(tmp_path / "tasks" / "t.h5", attrs, series, frames)
     with h5py.File(path, "r") as f:
         assert f["series/step"].dtype == np.int64 and f["series/phi"].dtype == np.float64
         assert f["frames/positions"].shape == (n_f, n, 2) and f["frames/step"].dtype == np.int64
         assert "theta" not in f["frames"]  # only the fields asked for
         assert f.attrs["status"] == "done" and f.attrs["n_cells"] == n
         assert list(f.attrs["observables"]) == ["phi", "q", "msd"]
-    back = h5io.read_task(path)
+    back = taskfile.read_task(path)
     assert back["attrs"]["task_id"] == "N0_p000_J000_r000"
     assert np.array_equal(back["frames"]["positions"], frames["positions"])
-    assert h5io.task_status(path) == "done"
-    assert h5io.task_status(tmp_path / "missing.h5") is None
-    h5io.write_task(tmp_path / "u.h5", {"status": "done"}, None, None)
+    assert taskfile.task_status(path) == "done"
+    assert taskfile.task_status(tmp_path / "missing.h5") is None
+    taskfile.write_task(tmp_path / "u.h5", {"status": "done"}, None, None)
     with h5py.File(tmp_path / "u.h5", "r") as f:
         assert "series" not in f and "frames" not in f
 
@@ -55,8 +55,8 @@ def test_checkpoint_round_trip_and_prev(tmp_path):
     acc = {"series_step": np.arange(4), "series_phi": rng.random(4)}
     meta = {"step": 40, "rng_state": json.dumps(rng.bit_generator.state), "task_id": "t"}
     p = tmp_path / "checkpoints" / "t.h5"
-    h5io.save_checkpoint(p, state, acc, meta)
-    ck = h5io.load_checkpoint(p)
+    taskfile.save_checkpoint(p, state, acc, meta)
+    ck = taskfile.load_checkpoint(p)
     for k, v in state.items():
         assert type(ck["state"][k]) is type(v) or isinstance(ck["state"][k], np.ndarray)
         assert np.array_equal(ck["state"][k], v)
@@ -67,23 +67,23 @@ def test_checkpoint_round_trip_and_prev(tmp_path):
     r2.bit_generator.state = st
     assert np.array_equal(r2.random(3), rng.random(3))
     # second save keeps the first as .prev; a corrupt main file falls back to .prev
-    h5io.save_checkpoint(p, dict(state, step=np.int64(80)), acc, dict(meta, step=80))
+    taskfile.save_checkpoint(p, dict(state, step=np.int64(80)), acc, dict(meta, step=80))
     assert p.with_name("t.h5.prev").exists()
     p.write_bytes(b"garbage")
-    assert h5io.load_checkpoint(p)["meta"]["step"] == 40
-    h5io.remove_checkpoint(p)
-    assert h5io.load_checkpoint(p) is None
+    assert taskfile.load_checkpoint(p)["meta"]["step"] == 40
+    taskfile.remove_checkpoint(p)
+    assert taskfile.load_checkpoint(p) is None
 
 
 def test_summary_files(tmp_path):
     rows = [{"task_id": "a", "status": "done", "mean_phi": 0.5, "p0": 3.8},
             {"task_id": "b", "status": "failed", "reason": "SimulationError: x"}]
-    h5io.write_summary(tmp_path, rows, {"name": "j"})
-    assert h5io.read_summary(tmp_path)["tasks"][1]["status"] == "failed"
+    taskfile.write_summary(tmp_path, rows, {"name": "j"})
+    assert taskfile.read_summary(tmp_path)["tasks"][1]["status"] == "failed"
     lines = (tmp_path / "summary.csv").read_text().splitlines()
     assert lines[0].startswith("task_id,status") and len(lines) == 3
-    h5io.write_row(tmp_path, rows[0])
-    assert h5io.read_rows(tmp_path)["a"]["mean_phi"] == 0.5
+    taskfile.write_row(tmp_path, rows[0])
+    assert taskfile.read_rows(tmp_path)["a"]["mean_phi"] == 0.5
 
 
 # ---------------------------------------------------------------- scheduling logic (fake costs)
@@ -104,7 +104,7 @@ def test_schedule_largest_first_bound():
 
 
 def test_order_tasks_largest_first_stable():
-    from spvmpi import jobspec
+    from spvmpi.ensemble import jobspec
 
     spec = jobspec.parse({"n_cells": [16, 64], "p0": [3.8, 3.9], "J": 0.0, "seed": 1,
                           "production_steps": 10, "output": "o"})

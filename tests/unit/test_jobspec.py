@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spvmpi import cli, jobspec
-from spvmpi.jobspec import JobSpecError
+from spvmpi import cli
+from spvmpi.ensemble import jobspec
+from spvmpi.ensemble.jobspec import JobSpecError
 
 BASE = """
 n_cells = [16, 36]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spvmpi import h5io, jobspec, runner, simulate
+from spvmpi.ensemble import taskfile as taskfile, jobspec, runner, simulate
 
 ALL_SERIES = {"phi", "q", "energy", "speed"}
 
@@ -27,7 +27,7 @@ def test_each_observable_stores_only_what_it_needs(tmp_path, obs):
         res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
         assert res["status"] == "complete"
         t = jobspec.expand(spec)[0]
-        data = h5io.read_task(h5io.task_path(res["run_dir"], t.task_id))
+        data = taskfile.read_task(taskfile.task_path(res["run_dir"], t.task_id))
         have_series = set(data["series"] or {}) - {"step"}
         have_frames = set(data["frames"] or {}) - {"step"}
         if asked == [obs]:
@@ -60,11 +60,11 @@ def test_halves_equal_unbroken_run(tmp_path):
     assert full.status == "done"
     half = _run(task, tmp_path / "b", stop_after=task.cost // 2, seed=1)
     assert half.status == "interrupted"
-    assert h5io.load_checkpoint(h5io.checkpoint_path(tmp_path / "b", task.task_id)) is not None
+    assert taskfile.load_checkpoint(taskfile.checkpoint_path(tmp_path / "b", task.task_id)) is not None
     again = _run(task, tmp_path / "b", seed=2)
     assert again.status == "done" and 0 < again.cell_steps < task.cost
-    A = h5io.read_task(h5io.task_path(tmp_path / "a", task.task_id))
-    B = h5io.read_task(h5io.task_path(tmp_path / "b", task.task_id))
+    A = taskfile.read_task(taskfile.task_path(tmp_path / "a", task.task_id))
+    B = taskfile.read_task(taskfile.task_path(tmp_path / "b", task.task_id))
     for g in ("series", "frames"):
         assert set(A[g]) == set(B[g])
         for k in A[g]:
@@ -72,7 +72,7 @@ def test_halves_equal_unbroken_run(tmp_path):
     assert A["frames"]["step"][0] == 0 and A["frames"]["step"][-1] == task.production_steps
     st = A["series"]["step"]  # production steps whose absolute step is a multiple of 6
     assert st.dtype == np.int64 and st[0] == 4 and np.all((st + 20) % 6 == 0) and st[-1] < 60
-    assert not h5io.checkpoint_path(tmp_path / "b", task.task_id).exists()
+    assert not taskfile.checkpoint_path(tmp_path / "b", task.task_id).exists()
 
 
 def test_failed_task_recorded_and_job_goes_on(tmp_path, monkeypatch):
@@ -93,9 +93,9 @@ def test_failed_task_recorded_and_job_goes_on(tmp_path, monkeypatch):
     res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
     assert res["status"] == "failed" and res["counts"] == {"done": 1, "failed": 1, "pending": 0, "interrupted": 0}
     t_bad = [t for t in jobspec.expand(spec) if t.params["J"] > 0][0]
-    d = h5io.read_task(h5io.task_path(res["run_dir"], t_bad.task_id))
+    d = taskfile.read_task(taskfile.task_path(res["run_dir"], t_bad.task_id))
     assert d["attrs"]["status"] == "failed" and "non-finite state" in d["attrs"]["reason"]
-    summ = h5io.read_summary(res["run_dir"])
+    summ = taskfile.read_summary(res["run_dir"])
     assert {r["status"] for r in summ["tasks"]} == {"done", "failed"}
     # resume: nothing is recomputed
     monkeypatch.setattr(simulate, "_engine", real)
@@ -107,7 +107,7 @@ def test_task_file_attrs(tmp_path):
     spec = tiny(["phi", "q"], tmp_path)
     res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
     t = jobspec.expand(spec)[0]
-    a = h5io.read_task(h5io.task_path(res["run_dir"], t.task_id))["attrs"]
+    a = taskfile.read_task(taskfile.task_path(res["run_dir"], t.task_id))["attrs"]
     for k in ("task_id", "grid_index", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu", "n_cells",
               "box_size", "dt", "scheme", "equilibration_steps", "production_steps", "replica",
               "seed_entropy", "spawn_key", "spvmpi_version", "numpy_version", "numba_version",
@@ -116,7 +116,7 @@ def test_task_file_attrs(tmp_path):
         assert k in a, k
     assert list(a["spawn_key"]) == list(t.grid_index) and a["seed_entropy"] == 3
     assert a["box_size"] == 4.0 and a["status"] == "done"
-    row = h5io.read_summary(res["run_dir"])["tasks"][0]
+    row = taskfile.read_summary(res["run_dir"])["tasks"][0]
     assert row["mean_phi"] is not None and row["mean_q"] is not None
 
 
@@ -141,13 +141,13 @@ def test_kill_between_task_file_and_row_is_repaired(tmp_path):
     res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
     run_dir = tmp_path / "run"
     t = jobspec.expand(spec)[1]
-    row = h5io.read_rows(run_dir)[t.task_id]
+    row = taskfile.read_rows(run_dir)[t.task_id]
     (run_dir / "status" / f"{t.task_id}.json").unlink()  # as if killed before the row
-    ck = h5io.checkpoint_path(run_dir, t.task_id)
+    ck = taskfile.checkpoint_path(run_dir, t.task_id)
     ck.parent.mkdir(exist_ok=True)
     ck.write_bytes(b"stale")  # ... and before the checkpoint was removed
     again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
     assert again["n_run"] == 0 and again["counts"]["done"] == 2 and not ck.exists()
-    rebuilt = h5io.read_rows(run_dir)[t.task_id]
+    rebuilt = taskfile.read_rows(run_dir)[t.task_id]
     assert rebuilt["mean_phi"] == row["mean_phi"] and rebuilt["status"] == "done"
     assert res["status"] == "complete"

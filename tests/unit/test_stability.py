@@ -1,4 +1,4 @@
-"""Stability suite, fast subset: every case's invariants are asserted (spvmpi.stability).
+"""Stability suite, fast subset: every case's invariants are asserted (spvmpi.studies.stability).
 
 Each case must either run with all its invariants holding or be refused by the engine with a
 clear message, as the case expects. Also: explicit Euler on the alignment term misbehaves for
@@ -7,8 +7,9 @@ J·dt > 2 and exact_align does not.
 import numpy as np
 import pytest
 
-from spvmpi import ModelParams, Tissue, stability
-from spvmpi.accuracy import relaxation_exact, relaxation_path
+from spvmpi import ModelParams, Tissue
+from spvmpi.studies import stability
+from spvmpi.studies.accuracy import relaxation_exact, relaxation_path
 
 FAST = [c for c in stability.cases() if c.fast]
 

@@ -1,8 +1,8 @@
-"""theory.compare on synthetic data generated from the theory with known noise."""
+"""spvmpi.theory.compare on synthetic data generated from the theory with known noise."""
 import numpy as np
 import pytest
 
-from theory import compare, results
+from spvmpi.theory import compare, results
 
 K_TRUE = 0.85
 
@@ -86,7 +86,7 @@ def test_mu_k_from_mean_square_speed_continuous_and_euler():
     val, err = compare.mu_k_from_mean_square_speed(v2, 0.001)
     assert val == pytest.approx(1.2, rel=1e-10) and err > 0
     # an Euler simulation at dt = 0.1 has a biased <v^2>; the dt-aware inversion removes it
-    from theory import sde
+    from spvmpi.theory import sde
     run = sde.tethered(4000, 1.0, 0.5, 1.2, 0.1, 300, 1000, [0], seed=5)
     m, se = run.mean_se(run.mean_sq["v2"])
     biased, b_err = compare.mu_k_from_mean_square_speed(m, se)

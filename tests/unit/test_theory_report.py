@@ -1,11 +1,11 @@
-"""theory.report and theory.render on synthetic rows generated from the theory."""
+"""spvmpi.theory.report and theory.render on synthetic rows generated from the theory."""
 import json
 import os
 
 import numpy as np
 import pytest
 
-from theory import render, report, results
+from spvmpi.theory import render, report, results
 
 K_TRUE = 0.85
 
@@ -92,13 +92,13 @@ def test_render_formats_and_cli(capsys):
     assert tex.count(r"\subsection*") == len(names)
     with pytest.raises(ValueError):
         render.render("html")
-    import theory
+    from spvmpi import theory
     assert theory.cli_main(["--format", "json"]) == 0
     assert json.loads(capsys.readouterr().out)[0]["name"] == names[0]
 
 
 def test_docs_tables_from_checks():
-    from theory import docs, validation
+    from spvmpi.theory import docs, validation
     good = validation.Check("tethered.variance", "<|dr|^2>", 0.1, 0.679, 0.0003, 0.6667, 0.6789)
     bad = validation.Check("tethered.variance", "<|dr|^2>", 0.01, 0.70, 0.0003, 0.6667, 0.6678)
     assert good.passed and not bad.passed

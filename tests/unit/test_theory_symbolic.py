@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from theory import abp, euler, flocking, polygon, results, temperature, tethered, transitions
-from theory import symbols as S
-from theory.result import compare
+from spvmpi.theory import abp, euler, flocking, polygon, results, temperature, tethered, transitions
+from spvmpi.theory import symbols as S
+from spvmpi.theory.result import compare
 
 t, v0, Dr, mu, k, J, vbar = S.t, S.v0, S.Dr, S.mu, S.k, S.J, S.vbar
 
@@ -37,7 +37,7 @@ def test_tethered_moment_equations_and_limits():
 def test_tethered_stationary_variance_independent_derivation():
     # Stationary variance straight from the Green's function on (-oo, t]:
     # <dr^2> = 2 v0^2 int_0^oo du1 int_0^oo dw e^{-g(2 u1 + w)} e^{-Dr w}  (u2 = u1 + w)
-    from theory.calculus import integrate_exp
+    from spvmpi.theory.calculus import integrate_exp
     g = mu * k
     inner = integrate_exp(sp.exp(-g * (2 * S.s1 + S.s2) - Dr * S.s2), S.s2, 0, sp.oo)
     var = 2 * v0**2 * integrate_exp(inner, S.s1, 0, sp.oo)

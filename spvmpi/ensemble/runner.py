@@ -31,8 +31,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from . import h5io, jobspec
-from .jobspec import JobSpec, JobSpecError, Task
+from spvmpi.ensemble import taskfile as taskfile, jobspec
+from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 
 __all__ = ["run_job", "cap_threads", "order_tasks", "plan_schedule", "prepare", "pending_tasks"]
 
@@ -192,7 +192,7 @@ def _resolve(spec_or_path: JobSpec | str | os.PathLike) -> JobSpec:
 
 def check_output(spec: JobSpec, run_dir: Path) -> None:
     """Refuse an output folder that holds another job (or unrelated files). Writes nothing."""
-    have = h5io.read_job_json(run_dir)
+    have = taskfile.read_job_json(run_dir)
     want = jobspec.spec_hash(spec)
     if have is not None:
         if have.get("spec_hash") != want:
@@ -205,15 +205,15 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
 
 def prepare(spec: JobSpec, run_dir: Path) -> None:
     """Create the run folder and job.json (after :func:`check_output`)."""
-    from . import __version__
+    from spvmpi import __version__
 
     for sub in ("tasks", "checkpoints", "status"):
         (run_dir / sub).mkdir(parents=True, exist_ok=True)
         # temporary files of a killed run (one run per folder at a time: nobody writes them now)
         for tmp in (run_dir / sub).glob(".*.tmp*"):
             tmp.unlink(missing_ok=True)
-    if h5io.read_job_json(run_dir) is None:
-        h5io.write_job_json(run_dir, {"spec_hash": jobspec.spec_hash(spec), "name": spec.name,
+    if taskfile.read_job_json(run_dir) is None:
+        taskfile.write_job_json(run_dir, {"spec_hash": jobspec.spec_hash(spec), "name": spec.name,
                                       "spec": jobspec.canonical(spec), "spvmpi_version": __version__,
                                       "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
 
@@ -227,10 +227,10 @@ def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = Fal
     """
     keep = []
     for t in tasks:
-        st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
+        st = taskfile.task_status(taskfile.task_path(run_dir, t.task_id))
         if st == "done" or (st == "failed" and not retry_failed):
             if not dry_run:
-                h5io.remove_checkpoint(h5io.checkpoint_path(run_dir, t.task_id))
+                taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, t.task_id))
             continue
         keep.append(t)
     return order_tasks(keep)
@@ -242,21 +242,21 @@ def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bo
 
     ``final``: take each status from the task files (authoritative) rather than the rows.
     """
-    rows = h5io.read_rows(run_dir) if rows is None else rows
+    rows = taskfile.read_rows(run_dir) if rows is None else rows
     out, counts = [], {"done": 0, "failed": 0, "pending": 0, "interrupted": 0}
     for t in tasks:
         row = rows.get(t.task_id)
         st = row["status"] if row else None
         if final:
-            st = h5io.task_status(h5io.task_path(run_dir, t.task_id))
+            st = taskfile.task_status(taskfile.task_path(run_dir, t.task_id))
             if st in ("done", "failed") and (row is None or row.get("status") != st):
                 # killed between the task file and its row: rebuild the row from the file
-                from .simulate import row_from_file
+                from spvmpi.ensemble.simulate import row_from_file
 
-                row = row_from_file(t, h5io.task_path(run_dir, t.task_id))
-                h5io.write_row(run_dir, row)
+                row = row_from_file(t, taskfile.task_path(run_dir, t.task_id))
+                taskfile.write_row(run_dir, row)
         if st not in ("done", "failed"):
-            ck = h5io.checkpoint_path(run_dir, t.task_id)
+            ck = taskfile.checkpoint_path(run_dir, t.task_id)
             st = "interrupted" if ck.exists() or ck.with_name(ck.name + ".prev").exists() else "pending"
             row = {"task_id": t.task_id, "status": st, "n_cells": t.n_cells, **t.params,
                    "replica": t.replica, "cost": t.cost}
@@ -264,7 +264,7 @@ def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bo
         out.append(dict(row, status=st))
     info = {"name": spec.name, "spec_hash": jobspec.spec_hash(spec), "n_tasks": len(tasks),
             "updated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **counts}
-    h5io.write_summary(run_dir, out, info)
+    taskfile.write_summary(run_dir, out, info)
     return counts
 
 
@@ -336,7 +336,7 @@ def _bcast(comm, fn: Callable[[], Any]) -> Any:
 
 
 def _staged_warmup(comm, schemes: tuple[str, ...]) -> float:
-    from . import simulate
+    from spvmpi.ensemble import simulate
 
     if comm is None or comm.Get_size() == 1:
         return simulate.warmup(schemes)
@@ -432,7 +432,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
             if not name.endswith(".json") or tid in rows_cache:
                 continue
             try:
-                row = h5io.read_row(run_dir, tid)
+                row = taskfile.read_row(run_dir, tid)
             except (OSError, ValueError):
                 continue
             if row.get("status") in ("done", "failed"):
@@ -479,7 +479,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
         seconds = poll_seconds if (rank == 0 and size > 1) else max(2.0, 10 * poll_seconds)
         return lambda: max(1, int(rate["cells_per_s"] * seconds / n_cells))
 
-    from . import simulate
+    from spvmpi.ensemble import simulate
 
     t_work = time.perf_counter()
     mine: list[dict[str, Any]] = []

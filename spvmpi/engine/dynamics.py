@@ -28,15 +28,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .forces import energy, tissue_forces
-from .geometry import (
+from spvmpi.engine.forces import energy, tissue_forces
+from spvmpi.engine.geometry import (
     cell_shapes,
     cell_shapes_of,
     circumcentres,
     circumcentres_of,
     circumcentres_shapes_checked,
 )
-from .tessellation import (
+from spvmpi.engine.tessellation import (
     STATUS_FLIP_FAILED,
     STATUS_INVERTED,
     STATUS_OK,

@@ -14,7 +14,7 @@ near the edges of the box, with a checked fallback to a full 3×3 tiling. During
 Numba kernels keep it Delaunay step after step: every step they test the empty-circumcircle
 condition on every edge and repair with Lawson edge flips. A move that would invert a triangle
 is split into smaller topological sub-steps (the positions reached are exactly the same); a
-full rebuild is the counted last resort (see :mod:`spvmpi.dynamics`).
+full rebuild is the counted last resort (see :mod:`spvmpi.engine.dynamics`).
 """
 from __future__ import annotations
 

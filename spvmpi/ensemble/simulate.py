@@ -23,8 +23,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import h5io
-from .jobspec import Task
+from spvmpi.ensemble import taskfile as taskfile
+from spvmpi.ensemble.jobspec import Task
 
 __all__ = ["run_task", "Outcome", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
 
@@ -46,8 +46,8 @@ class Outcome:
 
 
 def _engine():
-    from .params import ModelParams  # lazy: keeps the pure edges importable without Numba
-    from .tissue import Tissue
+    from spvmpi.engine.params import ModelParams  # lazy: keeps the pure edges importable without Numba
+    from spvmpi.engine.tissue import Tissue
 
     return Tissue, ModelParams
 
@@ -56,7 +56,7 @@ def library_versions() -> dict[str, str]:
     import h5py
     import numba
 
-    from . import __version__
+    from spvmpi import __version__
 
     return {"spvmpi_version": __version__, "numpy_version": np.__version__,
             "numba_version": numba.__version__, "h5py_version": h5py.__version__}
@@ -159,8 +159,8 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
     """
     t_start = time.perf_counter()
     run_dir = Path(run_dir)
-    ckpt_path = h5io.checkpoint_path(run_dir, task.task_id)
-    out_path = h5io.task_path(run_dir, task.task_id)
+    ckpt_path = taskfile.checkpoint_path(run_dir, task.task_id)
+    out_path = taskfile.task_path(run_dir, task.task_id)
     eq, total, seg = task.equilibration_steps, task.total_steps, max(1, task.segment_steps)
     frames_abs = np.asarray(task.frame_steps, dtype=np.int64) + eq
     wall_before = 0.0
@@ -169,7 +169,7 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
     try:
         Tissue, ModelParams = _engine()
         params = ModelParams(**task.params)
-        ck = h5io.load_checkpoint(ckpt_path)
+        ck = taskfile.load_checkpoint(ckpt_path)
         if ck is not None and ck["meta"].get("task_id") == task.task_id \
                 and ck["meta"].get("spec_hash") == spec_hash:
             tissue = Tissue.from_state(ck["state"])
@@ -186,7 +186,7 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
             meta = {"task_id": task.task_id, "spec_hash": spec_hash, "step": int(tissue.step),
                     "rng_state": _rng_json(rng),
                     "wall_time_s": wall_before + time.perf_counter() - t_start}
-            h5io.save_checkpoint(ckpt_path, tissue.state(), acc.arrays(), meta)
+            taskfile.save_checkpoint(ckpt_path, tissue.state(), acc.arrays(), meta)
 
         while True:
             step = int(tissue.step)
@@ -223,10 +223,10 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
         attrs = task_attrs(task)
         attrs.update(library_versions())
         attrs.update(_timing(task, wall, tissue, status="failed", reason=f"{type(err).__name__}: {err}"))
-        h5io.write_task(out_path, attrs, None, None)
-        h5io.remove_checkpoint(ckpt_path)
+        taskfile.write_task(out_path, attrs, None, None)
+        taskfile.remove_checkpoint(ckpt_path)
         row = _row(task, attrs, None, rank)
-        h5io.write_row(run_dir, row)
+        taskfile.write_row(run_dir, row)
         return Outcome(task.task_id, "failed", attrs["reason"], wall, done_now, row)
 
     wall = wall_before + time.perf_counter() - t_start
@@ -243,10 +243,10 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
     attrs["box_size"] = float(getattr(tissue, "box_size", attrs["box_size"]))
     attrs.update(library_versions())
     attrs.update(_timing(task, wall, tissue, status="done", reason=""))
-    h5io.write_task(out_path, attrs, series, frames)
-    h5io.remove_checkpoint(ckpt_path)
+    taskfile.write_task(out_path, attrs, series, frames)
+    taskfile.remove_checkpoint(ckpt_path)
     row = _row(task, attrs, series, rank)
-    h5io.write_row(run_dir, row)
+    taskfile.write_row(run_dir, row)
     return Outcome(task.task_id, "done", "", wall, done_now, row)
 
 
@@ -263,7 +263,7 @@ def _timing(task: Task, wall: float, tissue, status: str, reason: str) -> dict[s
 
 def row_from_file(task: Task, path: str | Path) -> dict[str, Any]:
     """The summary row of a finished task, rebuilt from its task file."""
-    data = h5io.read_task(path)
+    data = taskfile.read_task(path)
     return _row(task, data["attrs"], data["series"], rank=-1)
 
 

@@ -1,7 +1,7 @@
 """The user-facing tissue: N cell centres and polarities in a square periodic box.
 
-A thin layer over the kernels of :mod:`spvmpi.tessellation`, :mod:`spvmpi.geometry`,
-:mod:`spvmpi.forces` and :mod:`spvmpi.dynamics`. Units: length √A0, time 1/(μ K_A A0).
+A thin layer over the kernels of :mod:`spvmpi.engine.tessellation`, :mod:`spvmpi.engine.geometry`,
+:mod:`spvmpi.engine.forces` and :mod:`spvmpi.engine.dynamics`. Units: length √A0, time 1/(μ K_A A0).
 """
 from __future__ import annotations
 
@@ -10,12 +10,12 @@ from typing import Iterable
 
 import numpy as np
 
-from . import dynamics, tessellation
-from .forces import energy as _energy
-from .forces import tissue_forces
-from .geometry import cell_shapes, circumcentres
-from .geometry import neighbor_counts as _neighbor_counts
-from .params import ModelParams, stiffness_problem
+from spvmpi.engine import dynamics, tessellation
+from spvmpi.engine.forces import energy as _energy
+from spvmpi.engine.forces import tissue_forces
+from spvmpi.engine.geometry import cell_shapes, circumcentres
+from spvmpi.engine.geometry import neighbor_counts as _neighbor_counts
+from spvmpi.engine.params import ModelParams, stiffness_problem
 
 #: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
 #: density has cells touching their own images)
@@ -27,7 +27,7 @@ RESORT_EVERY = 8192
 
 #: topology and integration counters kept by every tissue: Lawson edge flips, topological
 #: sub-steps (a move split so that no triangle inverts), full rebuilds from scipy, and
-#: split steps (a stiff step integrated as shorter Euler sub-steps, see spvmpi.dynamics)
+#: split steps (a stiff step integrated as shorter Euler sub-steps, see spvmpi.engine.dynamics)
 COUNTERS = ("flips", "substeps", "rebuilds", "split_steps")
 
 
@@ -264,13 +264,13 @@ class Tissue:
                 series: Iterable[str] = dynamics.SERIES, frame_steps=None,
                 split_displacement: float = dynamics.SPLIT_DISPLACEMENT,
                 check_stiffness: bool = True) -> dict:
-        """Integrate ``steps`` steps of length ``dt`` in place (see :mod:`spvmpi.dynamics`).
+        """Integrate ``steps`` steps of length ``dt`` in place (see :mod:`spvmpi.engine.dynamics`).
 
         ``rng`` is a ``numpy.random.Generator`` used and advanced in place; without it one is
         made from ``seed``. ``series_every=k`` records the named ``series`` at every step s
         with s % k == 0; ``frame_steps`` lists absolute steps at which unwrapped positions and
         θ are stored. A dt beyond the explicit stability limits of the tissue forces
-        (:data:`spvmpi.params.STIFFNESS_LIMITS`) is refused up front unless ``check_stiffness=False``.
+        (:data:`spvmpi.engine.params.STIFFNESS_LIMITS`) is refused up front unless ``check_stiffness=False``.
         A step that would move a cell by more than ``split_displacement``
         (√A0) integrates its positions as shorter sub-steps (``counters["split_steps"]``).
         Returns a dict of arrays (see docs/ARCHITECTURE.md).

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .tessellation import (
+from spvmpi.engine.tessellation import (
     _circumcentre,
     circumcentres_inverted,
     corner_cross,
@@ -28,7 +28,7 @@ from .tessellation import (
 
 @njit(cache=True, error_model="numpy")
 def circumcentres(x, L, tri, sh, d):
-    """Fill ``d[t, a] = h_t − r_{t,a}`` (flat (6T,), :data:`spvmpi.tessellation.FLAT`) for
+    """Fill ``d[t, a] = h_t − r_{t,a}`` (flat (6T,), :data:`spvmpi.engine.tessellation.FLAT`) for
     every triangle (h_t its circumcentre)."""
     x1 = x.reshape(-1)
     tri1 = tri.reshape(-1)
@@ -58,7 +58,7 @@ def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     (t' = nbr[t, a]). Stores ``evec[t, a] = h_t' − h_t`` and its unit vector ``eunit[t, a]``
     (zero for a degenerate, zero-length edge); returns (j, |e|, d_j × e): the edge's share of
     j's perimeter, and twice its share of j's shoelace area. Flat arrays and views
-    (:data:`spvmpi.tessellation.FLAT`)."""
+    (:data:`spvmpi.engine.tessellation.FLAT`)."""
     a2 = a + 2 if a < 1 else a - 1
     ex, ey = voronoi_edge(nbr1, opp1, d, t, a)
     length = np.sqrt(ex * ex + ey * ey)
@@ -171,12 +171,12 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
 def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim, evec, eunit,
                                  inv):
     """One pass after a move: the circumcentres (as :func:`circumcentres`), the cell shapes
-    and the Delaunay pre-filter of :func:`spvmpi.tessellation.circumcentres_checked`
+    and the Delaunay pre-filter of :func:`spvmpi.engine.tessellation.circumcentres_checked`
     (:func:`_shapes_pass`). Returns (stack entries of the edges that may not be Delaunay or
     −1 if the stack is full, number of inverted triangles, listed in ``inv``); where
     triangles are inverted, their circumcentres, the shapes of the cells around them and the
     pre-filter of their edges are meaningless until repaired
-    (:func:`spvmpi.tessellation.local_substeps`)."""
+    (:func:`spvmpi.engine.tessellation.local_substeps`)."""
     ninv = circumcentres_inverted(x, L, tri, sh, d, inv, inv.shape[0])
     return _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, True), ninv
 

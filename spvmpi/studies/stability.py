@@ -1,7 +1,7 @@
 """``spvmpi stability``: the engine on stiff, degenerate and extreme cases.
 
 Every case either runs with all its invariants holding or is refused with a clear message
-(a ``ValueError`` from the constructor or a :class:`spvmpi.tissue.SimulationError` from
+(a ``ValueError`` from the constructor or a :class:`spvmpi.engine.tissue.SimulationError` from
 ``Tissue.advance``). It must never produce non-finite values silently. Units: length √A0,
 time 1/(μ K_A A0) (at K_A = 1); at K_A = 100 the area relaxation is 100 times faster, so an
 explicit step needs dt ~100 times smaller.
@@ -33,9 +33,9 @@ from typing import Callable
 
 import numpy as np
 
-from . import ModelParams, Tissue
-from .tessellation import count_non_delaunay
-from .tissue import SimulationError
+from spvmpi import ModelParams, Tissue
+from spvmpi.engine.tessellation import count_non_delaunay
+from spvmpi.engine.tissue import SimulationError
 
 AREA_RTOL = 1e-9
 FORCE_RTOL = 1e-9
@@ -239,7 +239,7 @@ FINDINGS = [
     "it). **K_P = 100** is stiffer still: the perimeter Hessian grows like K_P/ℓ_min with the "
     "shortest Voronoi edge ℓ_min (rising energy at μ K_P dt = 0.2, monotone at 0.05 here). "
     "`Tissue.advance` therefore refuses up front any dt with μ K_A A0 dt > 0.35 or "
-    "μ K_P dt > 0.1 (`spvmpi.params.STIFFNESS_LIMITS`), naming the product and the largest "
+    "μ K_P dt > 0.1 (`spvmpi.engine.params.STIFFNESS_LIMITS`), naming the product and the largest "
     "dt allowed; `check_stiffness=False` lifts the guard for experiments. The K_P bound is a "
     "measured margin, not a proof: a very short Voronoi edge can still destabilise a step "
     "below it, which the energy trace at v0 = 0 would show. The paper's parameters "
@@ -393,7 +393,7 @@ def table(results: list[Result]) -> list[str]:
 
 
 def write_report(results, path: Path, command: str, runtime: float):
-    from . import __version__
+    from spvmpi import __version__
 
     L = ["# Stability suite\n",
          f"Produced by `{command}` (spvmpi {__version__}, total {runtime:.0f} s, load average "
@@ -428,7 +428,7 @@ def main(argv=None) -> int:
     sel = [c for c in cases() if (c.fast or not a.quick)]
     if a.case:
         sel = [c for c in sel if any(k in c.name for k in a.case)]
-    from .accuracy import warm_up
+    from spvmpi.studies.accuracy import warm_up
 
     t0 = time.perf_counter()
     warm_up()  # compile once, so that the first case's wall time is not the JIT's

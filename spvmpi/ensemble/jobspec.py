@@ -22,7 +22,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .params import stiffness_problem
+from spvmpi.engine.params import stiffness_problem
 
 try:  # Python >= 3.11
     import tomllib as _toml
@@ -104,9 +104,9 @@ OBSERVABLES: dict[str, Observable] = {
 
 
 def default_schemes() -> tuple[str, ...]:
-    """Step-scheme names the engine accepts (``spvmpi.dynamics.SCHEMES``), else ``("euler",)``."""
+    """Step-scheme names the engine accepts (``spvmpi.engine.dynamics.SCHEMES``), else ``("euler",)``."""
     try:
-        from spvmpi.dynamics import SCHEMES  # lazy: the engine may not be importable
+        from spvmpi.engine.dynamics import SCHEMES  # lazy: the engine may not be importable
     except Exception:  # noqa: BLE001 - engine missing or broken: only the default is known
         return ("euler",)
     return tuple(SCHEMES)

@@ -38,7 +38,7 @@ def _vertex_terms(c_a, c_p, evec, eunit, t, nxt, prv):
     G = c_a ẑ-rotation of (h_next − h_prev) (½∂A/∂h) + c_p (ê(prev→h) − ê(h→next)) (∂P/∂h);
     also the part α of G that the incoming edge alone carries (used where two copies of the
     vertex coincide, :func:`_symmetrise_degenerate`). ``evec``, ``eunit`` flat
-    (:data:`spvmpi.tessellation.FLAT`). Returns (G_x, G_y, α_x, α_y)."""
+    (:data:`spvmpi.engine.tessellation.FLAT`). Returns (G_x, G_y, α_x, α_y)."""
     n = 6 * t + 2 * nxt
     p = 6 * t + 2 * prv
     gx = c_a * (evec[n + 1] - evec[p + 1]) + c_p * (-eunit[p] - eunit[n])
@@ -50,8 +50,8 @@ def _vertex_terms(c_a, c_p, evec, eunit, t, nxt, prv):
 
 @njit(cache=True, error_model="numpy")
 def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
-    """Fill F (N, 2) with −∇E. Needs d from :func:`spvmpi.geometry.circumcentres` and area,
-    perim, evec, eunit from :func:`spvmpi.geometry.cell_shapes` (flat, (6T,)); ``ca``,
+    """Fill F (N, 2) with −∇E. Needs d from :func:`spvmpi.engine.geometry.circumcentres` and area,
+    perim, evec, eunit from :func:`spvmpi.engine.geometry.cell_shapes` (flat, (6T,)); ``ca``,
     ``cp`` (N,) are scratch for ½∂E/∂A_i = K_A(A_i − A0) and ∂E/∂P_i = 2K_P(P_i − P0).
 
     For the cell at corner c of triangle t the next Voronoi vertex is h_t + evec[t, c+1]

@@ -6,10 +6,10 @@ Part A — cases with exact answers
     A1 *alignment relaxation* (deterministic, reduced model: one polarity with its velocity
        direction φ frozen, J > 0, D_r = 0): ∂t ψ = −J sin ψ, ψ = θ − φ, exact solution
        tan(ψ(t)/2) = tan(ψ0/2) e^{−J t}. The engine cannot freeze φ, so the reduced model is
-       integrated with the engine's own step formulas: :func:`spvmpi.dynamics._polarity_step`
-       (``euler``: ψ −= J dt sin ψ; ``exact_align``: :func:`spvmpi.dynamics._exact_relaxation`)
+       integrated with the engine's own step formulas: :func:`spvmpi.engine.dynamics._polarity_step`
+       (``euler``: ψ −= J dt sin ψ; ``exact_align``: :func:`spvmpi.engine.dynamics._exact_relaxation`)
        and, for ``heun``, the engine's predictor (that same Euler update) and trapezoidal
-       corrector written out with :func:`spvmpi.dynamics._sin_misalignment`.
+       corrector written out with :func:`spvmpi.engine.dynamics._sin_misalignment`.
     A2 *tethered active particle* (reduced model, the SI's caging model): ∂t δr = v0 n − μk δr,
        ∂t θ = η. Started at δr = 0, its exact second moment is
 
@@ -57,8 +57,8 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from . import dynamics
-from .dynamics import _exact_relaxation, _polarity_step, _sin_misalignment
+from spvmpi.engine import dynamics
+from spvmpi.engine.dynamics import _exact_relaxation, _polarity_step, _sin_misalignment
 
 SCHEMES = ("euler", "exact_align", "heun")
 #: expected weak orders of each scheme on each exact case (None: exact up to roundoff)
@@ -399,7 +399,7 @@ def study_tethered(cfg: Config) -> dict:
 
 def _free_run(args):
     """One engine run of free active particles: (Σ_i |Δr_i|², Σ_i |Δr_i|⁴, N, wall time)."""
-    from . import ModelParams, Tissue
+    from spvmpi import ModelParams, Tissue
 
     n_cells, scheme, dt, n, seed = args
     p = ModelParams(p0=3.8, J=1.0, v0=1.0, Dr=0.5, KA=0.0, KP=0.0)
@@ -448,7 +448,7 @@ def study_free(cfg: Config, pool) -> dict:
 # ======================================================================================
 def _spv_equilibrate(args):
     """Equilibrated state of one replica (Euler, dt = 0.01)."""
-    from . import ModelParams, Tissue
+    from spvmpi import ModelParams, Tissue
 
     n, p0, J, t_eq, seed = args
     p = ModelParams(p0=p0, J=J)
@@ -466,7 +466,7 @@ def _msd_cm(frames, lag):
 
 def _spv_run(args):
     """One production run: observables and wall time of (case, replica, scheme, dt)."""
-    from . import ModelParams, Tissue
+    from spvmpi import ModelParams, Tissue
 
     state, p0, J, scheme, dt, t_prod, seed, sdt, fdt, lag, lags = args
     p = ModelParams(p0=p0, J=J)
@@ -905,7 +905,7 @@ class _SerialPool:
 def warm_up():
     """Compile (or load from the Numba cache) the engine kernels once in this process, for
     every scheme, so that worker processes started afterwards find them in the cache."""
-    from . import ModelParams, Tissue
+    from spvmpi import ModelParams, Tissue
 
     for kw in (dict(), dict(KA=0.0, KP=0.0)):
         for s in SCHEMES:
@@ -926,7 +926,7 @@ def _pool(jobs: int):
 def run(cfg: Config, progress=print) -> dict:
     import datetime
 
-    from . import __version__
+    from spvmpi import __version__
 
     res = {"version": __version__,
            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),

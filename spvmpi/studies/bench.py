@@ -6,7 +6,7 @@ paper's parameters (J = 1, v0 = 1, D_r = 0.5, dt = 0.01) in the solid (p0 = 3.2)
 figure is the median of several repeats; machines are shared and noisy, so compare ratios
 within one run.
 
-Parallel efficiency (``--parallel``) runs small jobs through :func:`spvmpi.runner.run_job`
+Parallel efficiency (``--parallel``) runs small jobs through :func:`spvmpi.ensemble.runner.run_job`
 with 1 and 2 ranks (started with the ``mpiexec`` beside the running Python).
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import at_least
+from spvmpi.cli import at_least
 
 #: throughput of the public reference code's CPU path on this kind of machine (NOTES.md)
 REFERENCE_CELLGPU_RATE = 7.0e5
@@ -57,7 +57,7 @@ def machine_info() -> dict:
 
 def compile_time() -> float:
     """Seconds to compile (or load from cache) the step kernels, on a tiny tissue."""
-    from . import ModelParams, Tissue
+    from spvmpi import ModelParams, Tissue
 
     t0 = time.perf_counter()
     t = Tissue.random(16, seed=0)
@@ -75,7 +75,7 @@ def throughput(sizes, phases=PHASES, block_cell_steps: float = 2e6, repeats: int
     configuration: the median and best rate over the rounds (wall and CPU time), the rates of
     every round, and the topology activity per step (flips, topological sub-steps, split
     steps, rebuilds)."""
-    from . import ModelParams, Tissue
+    from spvmpi import ModelParams, Tissue
 
     runs = []
     for phase, p0 in phases:
@@ -174,7 +174,7 @@ def _job_text(name: str, job: dict, output: Path) -> str:
 
 def _driver(spec: str, output: str) -> None:
     """Run one job through the runner and print its timings as JSON (rank 0)."""
-    from .runner import run_job
+    from spvmpi.ensemble.runner import run_job
 
     res = run_job(spec, output=output, progress=False)
     if res.get("per_rank") is not None:
@@ -191,7 +191,7 @@ CAPACITY_STEPS = 40000
 def _capacity_worker(start_at: float) -> None:
     """Wait for the wall-clock time ``start_at`` (so that concurrent workers overlap), run the
     capacity workload and print its wall seconds."""
-    from . import ModelParams, Tissue
+    from spvmpi import ModelParams, Tissue
 
     t = Tissue.random(100, seed=3)
     p = ModelParams(p0=3.8, J=1.0)
@@ -211,7 +211,7 @@ def machine_capacity(rounds: int = 3) -> dict:
     wall-clock efficiency any two-rank job can show. Alone and paired runs alternate."""
     def launch(k: int) -> list:
         start_at = time.time() + 3.0
-        procs = [subprocess.Popen([sys.executable, "-m", "spvmpi.bench", "--capacity-worker",
+        procs = [subprocess.Popen([sys.executable, "-m", "spvmpi.studies.bench", "--capacity-worker",
                                    repr(start_at)], stdout=subprocess.PIPE, text=True)
                  for _ in range(k)]
         return [json.loads(pr.communicate()[0].strip().splitlines()[-1])["wall_s"] for pr in procs]
@@ -249,7 +249,7 @@ def parallel_efficiency(workdir: Path) -> dict:
                 run_dir = workdir / f"run_{name}_{ranks}_{r}"
                 spec = workdir / f"bench_{name}_{ranks}_{r}.toml"
                 spec.write_text(_job_text(name, job, run_dir))
-                cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.bench", "--driver",
+                cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "spvmpi.studies.bench", "--driver",
                        str(spec), str(run_dir)]
                 before = _cpu_stat()
                 try:
