@@ -47,8 +47,10 @@ from spvmpi.engine.tessellation import (
     wrap_into_box,
 )
 
-SCHEMES = {"euler": 0, "exact_align": 1, "heun": 2}
-SERIES = ("phi", "q", "energy", "speed")
+from spvmpi.engine import schemes as _schemes, series as _series  # noqa: E402
+
+SCHEMES = {name: s.code for name, s in _schemes.SCHEMES.items()}
+SERIES = _series.names()
 
 STATUS_NONFINITE = 10
 STATUS_TOO_FAST = 11

@@ -23,6 +23,9 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from spvmpi.engine.params import stiffness_problem
+from spvmpi.engine.schemes import names as scheme_names
+from spvmpi.engine.series import names as series_names
+from spvmpi.observables import OBSERVABLES, Observable  # noqa: F401  (re-exported)
 
 try:  # Python >= 3.11
     import tomllib as _toml
@@ -74,42 +77,12 @@ MODEL_PARAMS: dict[str, _ParamRule] = {
     "mu": _ParamRule(1.0, lambda x: x > 0, "> 0"),
 }
 
-SERIES_NAMES = ("phi", "q", "energy", "speed")
-
-
-@dataclass(frozen=True)
-class Observable:
-    """What raw data an observable needs: engine series names and/or frame fields."""
-
-    series: tuple[str, ...] = ()
-    frames: tuple[str, ...] = ()  # subset of ("positions", "theta")
-
-
-#: Registry of observables the analysis knows, each with the raw data it needs.
-OBSERVABLES: dict[str, Observable] = {
-    "phi": Observable(series=("phi",)),
-    "chi_phi": Observable(series=("phi",)),
-    "q": Observable(series=("q",)),
-    "energy": Observable(series=("energy",)),
-    "speed": Observable(series=("speed",)),
-    "msd": Observable(frames=("positions",)),
-    "d_self": Observable(frames=("positions",)),
-    "mss_nn": Observable(frames=("positions",)),
-    "overlap": Observable(frames=("positions",)),
-    "alpha2": Observable(frames=("theta",)),  # angular displacements (SI)
-    "chi4": Observable(frames=("positions",)),
-    "displacement_map": Observable(frames=("positions",)),
-    "msd_theta": Observable(frames=("theta",)),
-}
+SERIES_NAMES = series_names()
 
 
 def default_schemes() -> tuple[str, ...]:
-    """Step-scheme names the engine accepts (``spvmpi.engine.dynamics.SCHEMES``), else ``("euler",)``."""
-    try:
-        from spvmpi.engine.dynamics import SCHEMES  # lazy: the engine may not be importable
-    except Exception:  # noqa: BLE001 - engine missing or broken: only the default is known
-        return ("euler",)
-    return tuple(SCHEMES)
+    """Step-scheme names the engine accepts (:data:`spvmpi.engine.schemes.SCHEMES`)."""
+    return scheme_names()
 
 
 # --------------------------------------------------------------------------------------------
