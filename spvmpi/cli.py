@@ -18,7 +18,7 @@ from typing import Sequence
 #: (subcommand, module, function, help): the function takes the remaining argv, returns an int.
 DELEGATES: tuple[tuple[str, str, str, str], ...] = (
     ("analyze", "spvmpi.analysis.pipeline", "main", "analyse a run folder (analysis.pipeline)"),
-    ("theory", "theory", "cli_main", "theory results and checks (theory.cli_main)"),
+    ("theory", "spvmpi.theory", "cli_main", "theory results and checks (theory.cli_main)"),
     ("report", "spvmpi.analysis.report", "main", "Markdown report of a run: theory vs simulation"),
     ("bench", "spvmpi.studies.bench", "main", "engine speed and parallel efficiency"),
     ("accuracy", "spvmpi.studies.accuracy", "main", "time-step accuracy checks"),
