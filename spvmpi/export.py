@@ -1,0 +1,73 @@
+"""``spvmpi export RUN_DIR --format gsd [--out DIR]``: one trajectory file per task.
+
+Each finished task with frames (positions and θ) becomes ``DIR/<task_id>.gsd`` (default
+``RUN_DIR/gsd``), in the conventions of :mod:`spvmpi.trajectory`. Tasks without frames or
+that failed are listed and skipped. A bad run folder exits 2 with one line and writes nothing.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+__all__ = ["export_run", "main"]
+
+FORMATS = ("gsd",)
+
+
+def _task_files(run_dir: Path) -> list[Path]:
+    return sorted((run_dir / "tasks").glob("*.h5"))
+
+
+def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
+               fmt: str = "gsd") -> dict[str, list]:
+    """Write one file per task of ``run_dir``; returns {"written": [paths], "skipped":
+    [(task_id, why)]}."""
+    from spvmpi.ensemble.taskfile import task_status
+    from spvmpi.trajectory import task_to_gsd
+
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {list(FORMATS)}, got {fmt!r}")
+    run_dir = Path(run_dir)
+    out = Path(out_dir) if out_dir is not None else run_dir / fmt
+    written, skipped = [], []
+    for p in _task_files(run_dir):
+        status = task_status(p)
+        if status != "done":
+            skipped.append((p.stem, f"status {status!r}"))
+            continue
+        path = task_to_gsd(p, out / f"{p.stem}.gsd")
+        if path is None:
+            skipped.append((p.stem, "no frames with positions and theta"))
+        else:
+            written.append(path)
+    return {"written": written, "skipped": skipped}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="spvmpi export",
+                                 description="Export a run folder's task frames as trajectories.")
+    ap.add_argument("run_dir", help="run folder with tasks/*.h5")
+    ap.add_argument("--format", default="gsd", help=f"one of {', '.join(FORMATS)} (default gsd)")
+    ap.add_argument("--out", default=None, help="output folder (default RUN_DIR/<format>)")
+    args = ap.parse_args(argv)
+    run_dir = Path(args.run_dir)
+    if args.format not in FORMATS:
+        print(f"spvmpi export: error: --format must be one of {list(FORMATS)}, got {args.format!r}",
+              file=sys.stderr)
+        return 2
+    if not _task_files(run_dir):
+        print(f"spvmpi export: error: RUN_DIR {run_dir} has no task files (tasks/*.h5)",
+              file=sys.stderr)
+        return 2
+    res = export_run(run_dir, args.out, args.format)
+    for tid, why in res["skipped"]:
+        print(f"skipped {tid}: {why}", file=sys.stderr)
+    out = Path(args.out) if args.out else run_dir / args.format
+    print(f"exported {len(res['written'])} task(s) to {out} ({len(res['skipped'])} skipped)")
+    return 0 if res["written"] or not res["skipped"] else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,203 @@
+"""GSD trajectories in and out (the HOOMD-blue schema, read by OVITO, freud and gsd.hoomd).
+
+Written with the ``gsd`` library, never by hand. Conventions of each frame:
+
+* ``configuration.step``: the engine step (``Tissue.step``; for a task frame the equilibration
+  steps plus the production step stored in the task file, so log-spaced frames keep their true
+  step numbers); ``configuration.dimensions = 2``; ``configuration.box = [L, L, 0, 0, 0, 0]``
+  (HOOMD's 2D box: Lz = 0), L = ``box_size`` in units of √A0.
+* ``particles.position``: wrapped centres in HOOMD's centred box [-L/2, L/2)², z = 0 (float32,
+  as the schema stores them); ``particles.image``: the periodic images, so that
+  position + L/2 + image·L is the unwrapped trajectory.
+* ``particles.orientation``: the polarity n_i = (cos θ_i, sin θ_i) as the unit quaternion
+  (cos θ/2, 0, 0, sin θ/2), a rotation by θ about z.
+* ``log/particles/spvmpi/unwrapped_position`` (N, 2) and ``log/particles/spvmpi/theta`` (N,):
+  the same data in float64, unwrapped (θ never reduced modulo 2π), bit for bit as spvmpi holds it.
+* :func:`tissue_to_gsd` also stores ``log/spvmpi/state/<key>``: the full engine state
+  (:meth:`Tissue.state`), so that :func:`tissue_from_gsd` continues bit for bit.
+
+Units: length √A0, time 1/(μ K_A A0) (a step lasts ``dt``, in ``log/spvmpi/dt`` when known).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+__all__ = ["frame_arrays", "write_gsd", "task_to_gsd", "tissue_to_gsd", "tissue_from_gsd",
+           "read_frames"]
+
+POS64 = "particles/spvmpi/unwrapped_position"
+THETA64 = "particles/spvmpi/theta"
+STATE = "spvmpi/state/"
+#: shape of each state entry (gsd stores 1- and 2-dimensional arrays only)
+STATE_SHAPE = "spvmpi/state_shape/"
+
+
+def _gsd_hoomd():
+    import gsd.hoomd  # lazy: an optional tool-chain edge, not needed to run jobs
+
+    return gsd.hoomd
+
+
+def frame_arrays(unwrapped: np.ndarray, theta: np.ndarray, box_size: float) -> dict[str, np.ndarray]:
+    """HOOMD particle arrays of one configuration: float32 positions (N, 3) in [-L/2, L/2)²,
+    int32 images (N, 3) and orientation quaternions (N, 4) from unwrapped centres (N, 2) and
+    polarity angles θ (N,)."""
+    u = np.asarray(unwrapped, dtype=np.float64)
+    L = float(box_size)
+    img = np.floor(u / L)
+    pos = (u - img * L - 0.5 * L).astype(np.float32)
+    # float32 rounding can put a centre on the upper edge L/2: move it to the lower edge
+    edge = pos >= np.float32(0.5 * L)
+    pos[edge] -= np.float32(L)
+    img[edge] += 1
+    n = u.shape[0]
+    position = np.zeros((n, 3), dtype=np.float32)
+    position[:, :2] = pos
+    image = np.zeros((n, 3), dtype=np.int32)
+    image[:, :2] = img.astype(np.int32)
+    half = 0.5 * np.asarray(theta, dtype=np.float64)
+    orientation = np.zeros((n, 4), dtype=np.float32)
+    orientation[:, 0] = np.cos(half)
+    orientation[:, 3] = np.sin(half)
+    return {"position": position, "image": image, "orientation": orientation}
+
+
+def _frame(step: int, unwrapped, theta, box_size: float, log: Mapping[str, Any]):
+    hoomd = _gsd_hoomd()
+    f = hoomd.Frame()
+    f.configuration.step = int(step)
+    f.configuration.dimensions = 2
+    f.configuration.box = [float(box_size), float(box_size), 0.0, 0.0, 0.0, 0.0]
+    arr = frame_arrays(unwrapped, theta, box_size)
+    f.particles.N = arr["position"].shape[0]
+    f.particles.types = ["cell"]
+    f.particles.typeid = np.zeros(f.particles.N, dtype=np.uint32)
+    f.particles.position = arr["position"]
+    f.particles.image = arr["image"]
+    f.particles.orientation = arr["orientation"]
+    f.log = {POS64: np.ascontiguousarray(unwrapped, dtype=np.float64),
+             THETA64: np.ascontiguousarray(theta, dtype=np.float64)}
+    f.log.update({k: np.atleast_1d(np.asarray(v)) for k, v in log.items()})
+    return f
+
+
+def write_gsd(path: str | Path, steps: Iterable[int], positions: np.ndarray, theta: np.ndarray,
+              box_size: float, log: Mapping[str, Any] | None = None) -> Path:
+    """Write frames (``positions`` unwrapped (n_f, N, 2), ``theta`` (n_f, N)) at engine
+    ``steps`` to a new GSD file, atomically (a reader never sees half a file). ``log``: extra
+    per-frame log entries (the same in every frame)."""
+    from spvmpi.ensemble.taskfile import atomic_write
+
+    steps = np.asarray(list(steps), dtype=np.int64)
+    if positions.shape[0] != steps.size or theta.shape[0] != steps.size:
+        raise ValueError(f"{steps.size} steps but {positions.shape[0]} position and "
+                         f"{theta.shape[0]} theta frames")
+    path = Path(path)
+    with atomic_write(path) as tmp:
+        with _gsd_hoomd().open(str(tmp), "w") as traj:
+            for k, s in enumerate(steps):
+                traj.append(_frame(s, positions[k], theta[k], box_size, log or {}))
+    return path
+
+
+def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
+    """One GSD file with every frame of a task file (``RUN_DIR/tasks/<id>.h5``, layout in
+    docs/ARCHITECTURE.md). Returns None (writes nothing) when the task has no frames with both
+    positions and θ. Frame k is at engine step ``equilibration_steps + frames/step[k]``; the
+    production step, dt and the model parameters go in the log (``spvmpi/...``)."""
+    from spvmpi.ensemble.taskfile import read_task
+
+    task = read_task(task_path)
+    fr, at = task["frames"], task["attrs"]
+    if not fr or "positions" not in fr or "theta" not in fr or len(fr["step"]) == 0:
+        return None
+    eq = int(at.get("equilibration_steps", 0))
+    log = {f"spvmpi/{k}": np.float64(at[k]) for k in ("dt", "p0", "J", "v0", "Dr", "KA", "KP",
+                                                      "A0", "mu") if k in at}
+    log["spvmpi/equilibration_steps"] = np.int64(eq)
+    steps = np.asarray(fr["step"], dtype=np.int64)
+    box = float(at.get("box_size", math.sqrt(int(at["n_cells"]))))
+    path = write_gsd(out_path, steps + eq, fr["positions"], fr["theta"], box, log)
+    return path
+
+
+def tissue_to_gsd(tissue, path: str | Path) -> Path:
+    """One-frame GSD file of a :class:`~spvmpi.Tissue`, with its full engine state in the log
+    (``spvmpi/state/...``) so that :func:`tissue_from_gsd` continues it bit for bit."""
+    log = {}
+    for k, v in tissue.state().items():
+        v = np.asarray(v)
+        log[STATE + k] = v.reshape(v.shape[0], -1) if v.ndim > 2 else v
+        log[STATE_SHAPE + k] = np.array(v.shape, dtype=np.int64)
+    return write_gsd(path, [tissue.step], tissue.unwrapped_positions[None], tissue.theta[None],
+                     tissue.box_size, log)
+
+
+def _frame_at(path: str | Path, frame: int):
+    with _gsd_hoomd().open(str(path), "r") as traj:
+        n = len(traj)
+        if not -n <= frame < n:
+            raise ValueError(f"frame must be in [{-n}, {n}) for {path} ({n} frames), got {frame}")
+        return traj[frame]
+
+
+def _box_side(f, path) -> float:
+    Lx, Ly = float(f.configuration.box[0]), float(f.configuration.box[1])
+    tilt = np.asarray(f.configuration.box[3:], dtype=np.float64)
+    if Lx != Ly or np.any(tilt != 0) or not Lx > 0:
+        raise ValueError(f"box of {path} must be square and untilted (Lx = Ly > 0, tilts 0), "
+                         f"got {list(f.configuration.box)}")
+    return Lx
+
+
+def read_frames(path: str | Path) -> dict[str, np.ndarray]:
+    """All frames of a GSD file: ``step`` (n_f,), ``positions`` unwrapped (n_f, N, 2) float64 and
+    ``theta`` (n_f, N), from the float64 log when present, else from position, image and
+    orientation (float32 precision)."""
+    steps, pos, th = [], [], []
+    with _gsd_hoomd().open(str(path), "r") as traj:
+        for f in traj:
+            steps.append(int(f.configuration.step))
+            p, t = _unwrapped_theta(f, _box_side(f, path))
+            pos.append(p)
+            th.append(t)
+    return {"step": np.asarray(steps, np.int64), "positions": np.asarray(pos),
+            "theta": np.asarray(th)}
+
+
+def _unwrapped_theta(f, L: float) -> tuple[np.ndarray, np.ndarray]:
+    log = f.log or {}
+    if POS64 in log and THETA64 in log:
+        return np.asarray(log[POS64], np.float64), np.asarray(log[THETA64], np.float64)
+    p = f.particles
+    u = (np.asarray(p.position, np.float64)[:, :2] + 0.5 * L
+         + L * np.asarray(p.image, np.float64)[:, :2])
+    q = np.asarray(p.orientation, np.float64)
+    return u, 2.0 * np.arctan2(q[:, 3], q[:, 0])
+
+
+def tissue_from_gsd(path: str | Path, frame: int = -1):
+    """A :class:`~spvmpi.Tissue` from one frame of a GSD file (default the last).
+
+    A frame written by :func:`tissue_to_gsd` restores the full engine state (bit-identical
+    continuation, same ``step``). Any other frame (a task export, a HOOMD or hand-made file)
+    gives a fresh tissue of its centres, polarities and square box, with ``step`` set to the
+    frame's step; its unwrapped trajectory restarts from the wrapped centres.
+    """
+    from spvmpi.engine.tissue import Tissue
+
+    f = _frame_at(path, frame)
+    L = _box_side(f, path)
+    log = f.log or {}
+    if STATE + "x" in log:
+        state = {k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
+                 for k, v in log.items() if k.startswith(STATE)}
+        return Tissue.from_state(state)
+    u, th = _unwrapped_theta(f, L)
+    t = Tissue(u, L, theta=th)
+    t.step = int(f.configuration.step)
+    return t
