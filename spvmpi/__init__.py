@@ -26,7 +26,7 @@ except PackageNotFoundError:  # running from a source tree
 
 from spvmpi.engine.params import ModelParams  # noqa: E402  (no Numba)
 
-__all__ = ["ModelParams", "Tissue", "SimulationError", "__version__"]
+__all__ = ["ModelParams", "Tissue", "SimulationError", "results", "curves", "__version__"]
 
 
 def __getattr__(name):
@@ -34,4 +34,8 @@ def __getattr__(name):
         from spvmpi.engine import tissue
 
         return getattr(tissue, name)
+    if name in ("results", "curves"):  # pandas is imported only when a table is made
+        from spvmpi import tables
+
+        return getattr(tables, name)
     raise AttributeError(f"module 'spvmpi' has no attribute {name!r}")

@@ -1,0 +1,67 @@
+"""Tidy tables (spvmpi.results / spvmpi.curves) of a real tiny run."""
+import numpy as np
+import pytest
+
+pd = pytest.importorskip("pandas")
+
+import spvmpi  # noqa: E402
+from spvmpi.analysis.pipeline import AnalysisConfig, analyze_run  # noqa: E402
+from spvmpi.ensemble.taskfile import read_task  # noqa: E402
+from toolchain_run import make_tiny_run  # noqa: E402
+
+HEADLINE = ("phi", "chi", "q", "energy", "speed", "D_self")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    return make_tiny_run(tmp_path_factory.mktemp("tables"))
+
+
+def test_one_row_per_task_with_headline_observables_and_errors(run):
+    df = spvmpi.results(run)
+    tasks = sorted(p.stem for p in (run / "tasks").glob("*.h5"))
+    assert sorted(df["task_id"]) == tasks and len(df) == 4
+    for c in ("N", "p0", "J", "replica", "v0", "Dr", "dt"):
+        assert c in df.columns
+    for k in HEADLINE:
+        assert df[k].notna().all() and df[k + "_err"].notna().all() and (df[k + "_err"] > 0).all()
+    # the table's phi is the time mean of the task's own series
+    row = df.set_index("task_id").loc[tasks[0]]
+    phi = read_task(run / "tasks" / f"{tasks[0]}.h5")["series"]["phi"]
+    assert row["phi"] == pytest.approx(phi.mean(), rel=1e-12)
+    assert set(df["p0"]) == {3.7, 3.9} and set(df["N"]) == {16}
+
+
+def test_per_point_from_analysis_json_and_fallback_agree(run, tmp_path):
+    fallback = spvmpi.results(run, per="point")
+    analyze_run(run, config=AnalysisConfig(make_figures=False, n_boot=20))
+    pts = spvmpi.results([run], per="point")
+    assert len(pts) == 2 and (pts["n_replicas"] == 2).all() and "phase" in pts.columns
+    for k in HEADLINE:
+        np.testing.assert_allclose(pts[k], fallback[k], rtol=1e-12)
+        assert (pts[k + "_err"] > 0).all()
+    # several run folders stack, with the run_dir column telling them apart
+    both = spvmpi.results([run, run], per="point")
+    assert len(both) == 4 and both["run_dir"].nunique() == 1
+
+
+def test_curves_long_form(run):
+    c = spvmpi.curves(run, "msd", per="task")
+    assert set(c.columns) >= {"task_id", "N", "p0", "J", "replica", "lag_steps", "t", "value", "sem"}
+    assert c["task_id"].nunique() == 4
+    assert np.allclose(c["t"], c["lag_steps"] * 0.01)
+    assert (c["value"] > 0).all()
+    p = spvmpi.curves(run, "msd")
+    assert set(zip(p["p0"], p["J"])) == {(3.7, 1.0), (3.9, 1.0)}
+    with pytest.raises(ValueError, match="observable must be one of"):
+        spvmpi.curves(run, "nope")
+    with pytest.raises(ValueError, match="per must be"):
+        spvmpi.results(run, per="cell")
+
+
+def test_to_xarray_dims(run):
+    pytest.importorskip("xarray")
+    from spvmpi.tables import to_xarray
+
+    ds = to_xarray(spvmpi.curves(run, "msd", per="task"))
+    assert set(ds["value"].dims) == {"N", "p0", "J", "replica", "lag_steps"}
