@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from spvmpi import __version__
+
 #: (subcommand, module, function, help): the function takes the remaining argv, returns an int.
 DELEGATES: tuple[tuple[str, str, str, str], ...] = (
     ("analyze", "spvmpi.analysis.pipeline", "main", "analyse a run folder (analysis.pipeline)"),
@@ -23,6 +25,7 @@ DELEGATES: tuple[tuple[str, str, str, str], ...] = (
     ("bench", "spvmpi.studies.bench", "main", "engine speed and parallel efficiency"),
     ("accuracy", "spvmpi.studies.accuracy", "main", "time-step accuracy checks"),
     ("stability", "spvmpi.studies.stability", "main", "stability of the step schemes"),
+    ("export", "spvmpi.export", "main", "write each task's frames as a GSD trajectory"),
 )
 
 
@@ -67,6 +70,7 @@ def _parser() -> argparse.ArgumentParser:
 
     ap = argparse.ArgumentParser(prog="spvmpi", description="Polar SPV model: ensembles over MPI, "
                                  "analysis and theory. Units: length √A0, time 1/(μ K_A A0).")
+    ap.add_argument("--version", action="version", version=f"spvmpi {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run or resume a job (mpirun -n K spvmpi run job.toml)")
     r.add_argument("job", help="job file (TOML)")
