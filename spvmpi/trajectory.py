@@ -156,8 +156,8 @@ def _box_side(f, path) -> float:
 
 def read_frames(path: str | Path) -> dict[str, np.ndarray]:
     """All frames of a GSD file: ``step`` (n_f,), ``positions`` unwrapped (n_f, N, 2) float64 and
-    ``theta`` (n_f, N), from the float64 log when present, else from position, image and
-    orientation (float32 precision)."""
+    ``theta`` (n_f, N), from the float64 log when present and matching the particles, else from
+    position, image and orientation (float32 precision)."""
     steps, pos, th = [], [], []
     with _gsd_hoomd().open(str(path), "r") as traj:
         for f in traj:
@@ -169,10 +169,23 @@ def read_frames(path: str | Path) -> dict[str, np.ndarray]:
             "theta": np.asarray(th)}
 
 
+def _matches(f, unwrapped, theta, L: float) -> bool:
+    """True when the frame's particles are those of the float64 data (not edited since)."""
+    p = f.particles
+    if p.N != len(unwrapped):
+        return False
+    here = frame_arrays(unwrapped, theta, L)
+    return bool(np.array_equal(here["position"], p.position) and np.array_equal(here["image"], p.image))
+
+
 def _unwrapped_theta(f, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """Unwrapped centres and θ of a frame: the float64 log when it matches the particles,
+    else position + image and the orientation quaternion (float32 precision)."""
     log = f.log or {}
     if POS64 in log and THETA64 in log:
-        return np.asarray(log[POS64], np.float64), np.asarray(log[THETA64], np.float64)
+        u, th = np.asarray(log[POS64], np.float64), np.asarray(log[THETA64], np.float64)
+        if _matches(f, u, th, L):
+            return u, th
     p = f.particles
     u = (np.asarray(p.position, np.float64)[:, :2] + 0.5 * L
          + L * np.asarray(p.image, np.float64)[:, :2])
@@ -180,22 +193,34 @@ def _unwrapped_theta(f, L: float) -> tuple[np.ndarray, np.ndarray]:
     return u, 2.0 * np.arctan2(q[:, 3], q[:, 0])
 
 
+def _state_of(f) -> dict | None:
+    """The engine state stored in a frame's log, or None when absent or when the frame's
+    particles no longer match it (edited in another program: the particles win)."""
+    log = f.log or {}
+    if STATE + "x" not in log:
+        return None
+    state = {k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
+             for k, v in log.items() if k.startswith(STATE)}
+    u = state["x"] + float(state["box_size"]) * state["img"]
+    order = np.empty_like(state["perm"])
+    order[state["perm"]] = np.arange(order.size)  # internal index of each user cell
+    return state if _matches(f, u[order], state["theta"][order], float(state["box_size"])) else None
+
+
 def tissue_from_gsd(path: str | Path, frame: int = -1):
     """A :class:`~spvmpi.Tissue` from one frame of a GSD file (default the last).
 
     A frame written by :func:`tissue_to_gsd` restores the full engine state (bit-identical
-    continuation, same ``step``). Any other frame (a task export, a HOOMD or hand-made file)
-    gives a fresh tissue of its centres, polarities and square box, with ``step`` set to the
+    continuation, same ``step``), unless its particles were changed since. Any other frame (a
+    task export, a HOOMD or hand-made file, an edited frame) gives a fresh tissue of its centres, polarities and square box, with ``step`` set to the
     frame's step; its unwrapped trajectory restarts from the wrapped centres.
     """
     from spvmpi.engine.tissue import Tissue
 
     f = _frame_at(path, frame)
     L = _box_side(f, path)
-    log = f.log or {}
-    if STATE + "x" in log:
-        state = {k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
-                 for k, v in log.items() if k.startswith(STATE)}
+    state = _state_of(f)
+    if state is not None:
         return Tissue.from_state(state)
     u, th = _unwrapped_theta(f, L)
     t = Tissue(u, L, theta=th)

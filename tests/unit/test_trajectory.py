@@ -124,3 +124,22 @@ def test_export_bad_run_dir_exits_2(tmp_path, capsys):
     assert "RUN_DIR" in capsys.readouterr().err
     assert export_main([str(tmp_path), "--format", "xyz"]) == 2
     assert not any(tmp_path.iterdir())
+
+
+def test_edited_particles_win_over_the_stored_state(tmp_path):
+    """A frame whose particles were moved in another program (the float64 log and the engine
+    state are then stale) gives a tissue at the edited centres."""
+    a = Tissue.random(16, seed=2)
+    path = tissue_to_gsd(a, tmp_path / "a.gsd")
+    with gsd_hoomd.open(str(path), "r") as t:
+        f = t[0]
+    pos, img = f.particles.position.copy(), f.particles.image.copy()
+    pos[0, :2], img[0, :2] = [0.25, -0.5], 0
+    f.particles.position, f.particles.image = pos, img
+    with gsd_hoomd.open(str(tmp_path / "b.gsd"), "w") as t:
+        t.append(f)
+    b = tissue_from_gsd(tmp_path / "b.gsd")
+    L = a.box_size
+    assert np.allclose(b.positions[0], [0.25 + L / 2, -0.5 + L / 2], atol=1e-6)
+    assert np.allclose(b.positions[1:], a.positions[1:], atol=2e-6 * L)
+    assert np.array_equal(tissue_from_gsd(path).positions, a.positions)
