@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from spvmpi._argtypes import at_least
+
 #: (subcommand, module, function, help): the function takes the remaining argv, returns an int.
 DELEGATES: tuple[tuple[str, str, str, str], ...] = (
     ("analyze", "spvmpi.analysis.pipeline", "main", "analyse a run folder (analysis.pipeline)"),
@@ -44,22 +46,6 @@ def _delegate(module: str, func: str, argv: list[str]) -> int:
         return 2
     rc = fn(argv)
     return int(rc or 0)
-
-
-def at_least(kind, lowest, strict: bool = False):
-    """An argparse ``type``: a number of ``kind`` (int or float) that is >= ``lowest`` (> with
-    ``strict``); a bad value exits with status 2 and a message naming the option and range."""
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
-        if not (value > lowest if strict else value >= lowest):
-            raise argparse.ArgumentTypeError(
-                f"{text} is out of range: must be {'>' if strict else '>='} {lowest:g}")
-        return value
-    return parse
 
 
 def _parser() -> argparse.ArgumentParser:

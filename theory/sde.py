@@ -10,6 +10,11 @@ theory.euler analyses exactly, with the rotational increment sqrt(2 Dr dt) xi:
   dtheta = -J sin(theta - phi) dt + sqrt(2 Dr dt) xi with phi = arg(v) of the same step. Its
   small-noise linearisation about theta = 0 is the linearised flocking model (dr_y = y).
 
+:func:`tethered_common_paths` integrates the tethered ABP with Euler and with stochastic Heun
+(predictor-corrector) at several step sizes on shared Brownian paths theta(t) (common random
+numbers), for the weak-order study of spvmpi.studies.accuracy; both use the same velocity
+:func:`_tethered_velocity` as the Euler kernel above.
+
 Every run returns per-particle statistics so that standard errors come from independent
 particles: time averages over the production window (each particle's average is one independent
 sample) and displacements from the production start at chosen lag steps (one time origin per
@@ -67,6 +72,12 @@ class Run:
 
 
 @numba.njit(cache=True)
+def _tethered_velocity(x, y, th, v0, mu_k):
+    """Velocity v = v0 n(theta) - mu_k dr of the tethered ABP (sqrt(A0) per unit time)."""
+    return v0 * np.cos(th) - mu_k * x, v0 * np.sin(th) - mu_k * y
+
+
+@numba.njit(cache=True)
 def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether, rng):
     sq_disp = np.zeros((lags.size, n))
     sq_pos = np.zeros((lags.size, n))
@@ -83,8 +94,7 @@ def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether,
             x = v0 * np.cos(th) / (mu_k + Dr)
             y = v0 * np.sin(th) / (mu_k + Dr)
         for s in range(n_burn):
-            vx = v0 * np.cos(th) - mu_k * x
-            vy = v0 * np.sin(th) - mu_k * y
+            vx, vy = _tethered_velocity(x, y, th, v0, mu_k)
             x += dt * vx
             y += dt * vy
             th += amp * rng.standard_normal()
@@ -100,8 +110,7 @@ def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether,
                 j += 1
             if s == n_prod:
                 break
-            vx = v0 * np.cos(th) - mu_k * x
-            vy = v0 * np.sin(th) - mu_k * y
+            vx, vy = _tethered_velocity(x, y, th, v0, mu_k)
             r2[i] += x * x + y * y
             v2[i] += vx * vx + vy * vy
             x += dt * vx
@@ -122,6 +131,53 @@ def tethered(n_particles: int, v0: float, Dr: float, mu_k: float, dt: float, n_b
                                                 float(mu_k), float(dt), int(n_burn), int(n_prod),
                                                 lags, bool(start_at_tether), rng)
     return Run(lags, sq_disp, sq_pos, {"r2": r2, "v2": v2}, float(dt), cos_dth)
+
+
+@numba.njit(cache=True)
+def _tethered_on_path(th, stride, dt, v0, mu_k, heun):
+    """|dr|^2 at the end of theta path ``th`` (fine grid), stepped every ``stride`` fine points
+    with step ``dt`` from dr = 0: Euler dr += dt v(dr, theta_k), or Heun's predictor with the
+    same increment (theta* = theta_{k+stride}) and trapezoidal corrector."""
+    x = 0.0
+    y = 0.0
+    for k in range(0, th.size - 1, stride):
+        vx, vy = _tethered_velocity(x, y, th[k], v0, mu_k)
+        if heun:
+            wx, wy = _tethered_velocity(x + dt * vx, y + dt * vy, th[k + stride], v0, mu_k)
+            x += 0.5 * dt * (vx + wx)
+            y += 0.5 * dt * (vy + wy)
+        else:
+            x += dt * vx
+            y += dt * vy
+    return x * x + y * y
+
+
+@numba.njit(cache=True)
+def _common_paths_kernel(n_paths, t_end, dt_fine, strides, v0, mu_k, Dr, rng, out):
+    nf = int(round(t_end / dt_fine))
+    th = np.empty(nf + 1)
+    amp = np.sqrt(2.0 * Dr * dt_fine)
+    for p in range(n_paths):
+        th[0] = rng.uniform(-np.pi, np.pi)
+        for k in range(nf):
+            th[k + 1] = th[k] + amp * rng.standard_normal()
+        for lev in range(strides.shape[0]):
+            dt = strides[lev] * dt_fine
+            out[p, lev, 0] = _tethered_on_path(th, strides[lev], dt, v0, mu_k, False)
+            out[p, lev, 1] = _tethered_on_path(th, strides[lev], dt, v0, mu_k, True)
+
+
+def tethered_common_paths(n_paths: int, t_end: float, dt_fine: float, strides, v0: float,
+                          mu_k: float, Dr: float, rng) -> np.ndarray:
+    """Tethered ABP from dr(0) = 0 with uniformly random theta(0): |dr(t_end)|^2 of each path
+    for each step dt = stride * dt_fine and scheme (index 0 Euler, 1 stochastic Heun), every
+    level on the same Brownian path sampled on the fine grid (exact in law). ``rng`` is a numpy
+    Generator (drawn from in path order). Returns an array (n_paths, len(strides), 2)."""
+    strides = np.asarray(strides, dtype=np.int64)
+    out = np.empty((int(n_paths), strides.size, 2))
+    _common_paths_kernel(int(n_paths), float(t_end), float(dt_fine), strides, float(v0),
+                         float(mu_k), float(Dr), rng, out)
+    return out
 
 
 @numba.njit(cache=True)

@@ -24,10 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
-from spvmpi.cli import at_least
+from spvmpi._argtypes import at_least
+from spvmpi.ensemble.jobspec import CELLGPU_RATE
 
-#: throughput of the public reference code's CPU path on this kind of machine (NOTES.md)
-REFERENCE_CELLGPU_RATE = 7.0e5
+#: Throughput (cell-steps/s per core) of the CPU path of the public reference code cellGPU
+#: (D. M. Sussman, "cellGPU: massively parallel simulations of dynamic vertex models",
+#: Comput. Phys. Commun. 219, 400 (2017)). The value is not from that paper: it is a
+#: measurement of cellGPU's CPU path on a machine of the kind this package is developed on
+#: (about 7×10^5 at N = 100–4900, cost linear in N), made once for comparison. It is defined
+#: once, as ``spvmpi.ensemble.jobspec.CELLGPU_RATE``.
+REFERENCE_CELLGPU_RATE = CELLGPU_RATE
 #: the two benchmark states, at J = 1, v0 = 1, D_r = 0.5, dt = 0.01
 PHASES = (("solid", 3.2), ("liquid", 3.8))
 

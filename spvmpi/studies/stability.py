@@ -34,6 +34,8 @@ from typing import Callable
 import numpy as np
 
 from spvmpi import ModelParams, Tissue
+from spvmpi.engine import schemes as _schemes
+from spvmpi.engine.params import STIFFNESS_LIMITS, stiffness_numbers
 from spvmpi.engine.tessellation import count_non_delaunay
 from spvmpi.engine.tissue import SimulationError
 
@@ -92,7 +94,7 @@ class Case:
     check_stiffness: bool = True  # False runs past the engine's up-front stiffness guard
     at_rest: bool = False
     split_displacement: float | None = None
-    note: Callable | None = None  # (tissue, params, theta_start, duration) -> str
+    note: Callable | None = None  # (tissue, params, theta_start, duration) -> {name: value}
     fast: bool = True  # part of the quick subset used by the unit tests
     seed: int = 0  # of the run's noise
 
@@ -113,14 +115,22 @@ def angular_diffusion(theta_start, theta_end, duration) -> float:
     return float(np.mean(d * d) / (2.0 * duration))
 
 
-def _alignment_note(t: Tissue, p: ModelParams, theta_start, duration) -> str:
+def _alignment_note(t: Tissue, p: ModelParams, theta_start, duration) -> dict:
     """⟨cos(θ_i − φ_i)⟩ (φ_i the direction of the current velocity) and D_θ: explicit Euler at
     J·dt ≫ 1 overshoots by up to J·dt radians per step, which shows as a polarity that jumps
     around (D_θ far above the converged value) rather than as a misalignment at the end."""
     v = t.velocities(p)
     phi = np.arctan2(v[:, 1], v[:, 0])
-    c = float(np.mean(np.cos(t.theta - phi)))
-    return f"⟨cos(θ−φ)⟩ = {c:.3f}, D_θ = {angular_diffusion(theta_start, t.theta, duration):.3g}"
+    return {"⟨cos(θ−φ)⟩": float(np.mean(np.cos(t.theta - phi))),
+            "D_θ": angular_diffusion(theta_start, t.theta, duration)}
+
+
+#: how each note value is written in the table
+NOTE_FORMATS = {"⟨cos(θ−φ)⟩": ".3f", "D_θ": ".3g"}
+
+
+def _note_text(values: dict) -> str:
+    return ", ".join(f"{k} = {v:{NOTE_FORMATS.get(k, '.3g')}}" for k, v in values.items())
 
 
 def _near_collinear(n=100, seed=3, k=10, eps=1e-12):
@@ -150,7 +160,7 @@ def _lattice_tissue(builder):
 def cases() -> list[Case]:
     """All stability cases, in table order."""
     C = []
-    for s in ("euler", "exact_align", "heun"):
+    for s in _schemes.names():
         C.append(Case(f"J·dt = 10 ({s})", lambda: (_random(100, 2), _p(J=1000.0)),
                       "J = 1000, dt = 0.01, p0 = 3.8, N = 100", 300, scheme=s, note=_alignment_note))
     for dt in (0.01, 0.005, 0.003, 0.001, 0.0003):
@@ -219,55 +229,107 @@ def cases() -> list[Case]:
     return C
 
 
-FINDINGS = [
-    "## Reading the table\n",
-    "- **J·dt = 10.** Alignment only changes θ, so every invariant holds for every scheme. The "
-    "misbehaviour of explicit Euler is in the polarity: each step it moves θ by up to J·dt = 10 rad "
-    "(the map ψ → ψ − J dt sin ψ overshoots for J·dt > 1 and is unstable for J·dt > 2), so θ jumps "
-    "around and its angular diffusion D_θ = ⟨Δθ²⟩/(2t) is many times that of `exact_align`, "
-    "which relaxes ψ exactly at frozen φ and whose D_θ converges with dt (checked in "
-    "tests/unit/test_stability.py). Heun's trapezoidal alignment has amplification 1 − h + h²/2 "
-    "(h = J dt times the alignment gain) and is no cure either. In a tissue the effective "
-    "gain is J(1 − ∂φ/∂θ) < J, because φ follows θ through v = v0 n + μF; a misalignment "
-    "at the end of a step is therefore not a reliable symptom, the jumps of θ are. Use "
-    "`exact_align` whenever J·dt is not small (see docs/ACCURACY.md).",
-    "- **Stiff areas, K_A = 100.** Explicit Euler on the gradient flow is stable only for "
-    "μ K_A A0 dt ≲ 0.4 (measured: energy monotone at 0.3, rising at 0.5 and 1, for p0 = 3.8; "
-    "at p0 = 3.2 the limit is ≈ 0.5–0.6). Beyond it a run stays finite, because the split "
-    "steps bound every displacement, and the geometry stays valid, but the energy rises step "
-    "after step: silent garbage that only the energy check exposes (the row 'guard off' shows "
-    "it). **K_P = 100** is stiffer still: the perimeter Hessian grows like K_P/ℓ_min with the "
-    "shortest Voronoi edge ℓ_min (rising energy at μ K_P dt = 0.2, monotone at 0.05 here). "
-    "`Tissue.advance` therefore refuses up front any dt with μ K_A A0 dt > 0.35 or "
-    "μ K_P dt > 0.1 (`spvmpi.engine.params.STIFFNESS_LIMITS`), naming the product and the largest "
-    "dt allowed; `check_stiffness=False` lifts the guard for experiments. The K_P bound is a "
-    "measured margin, not a proof: a very short Voronoi edge can still destabilise a step "
-    "below it, which the energy trace at v0 = 0 would show. The paper's parameters "
-    "(μ K dt = 0.01) are far inside both limits.",
-    "- **Hexagonal lattice.** A square periodic box cannot hold an exactly regular triangular "
-    "lattice (the row ratio would have to be 2/√3, irrational), and a rotated one cannot fit "
-    "either (a triangular lattice has no lattice vector perpendicular to another of the same "
-    "length). `hexagonal_lattice()` uses the Bravais lattice spanned by (L/26, 0) and "
-    "(L/52, L/30), N = 780, strain 0.07 %: every cell is a centre of inversion symmetry, so "
-    "every force vanishes exactly (|F| ~ 1e-15 from roundoff) and the lattice stays at rest.",
-    "- **Square lattice.** Every Delaunay quadrilateral is co-circular: the tolerance of the "
-    "in-circle test keeps the tie-broken triangulation from flipping back and forth, and the "
-    "force at a co-circular quad is the mean over its two diagonals, so by symmetry every force "
-    "vanishes and with v0 = 0 the lattice stays at rest (an equilibrium, though at p0 = 3.8 < 4 "
-    "not the ground state); with v0 = 1 it moves and rearranges with every invariant intact.",
-    "- **Near-coincident centres.** The force between two centres a distance d apart grows like "
-    "1/d. At d = 1e-4 the first step is split into Euler sub-steps of ≤ 0.5 √A0 (split_steps) and "
-    "the pair separates; at d = 1e-8 the first step would need more than 1024 sub-steps and "
-    "`Tissue.advance` refuses with a SimulationError. Centres closer than 1e-9 L/√N are refused by "
-    "the constructor.",
-    "- **Huge dt.** With the paper's stiffness, dt = 2 (μ K_P dt = 2) is refused up front by "
-    "the stiffness guard, with the largest dt allowed in the message. With the guard off, "
-    "dt = 2 and dt = 10 are integrated as split steps (each step cut into 2^k Euler sub-steps "
-    "of ≤ split_displacement = 0.5 √A0, forces re-evaluated, θ held): the engine sub-steps and "
-    "says so in `split_steps`; dt = 100 and 1000 would need more than 1024 sub-steps and are "
-    "refused with the message shown.",
-    "",
-]
+# ======================================================================================
+# reading the table: the method in fixed words, every result computed from the run
+# ======================================================================================
+def _matching(results, *prefixes) -> list:
+    return [r for r in results if r.case.name.startswith(prefixes)]
+
+
+def _stiffness(r) -> str:
+    """μ K_A A0 dt and μ K_P dt of a case that was built."""
+    if r.params is None:
+        return ""
+    p = r.params
+    st = stiffness_numbers(p.mu, p.KA, p.KP, p.A0, r.case.dt)
+    return f"μ K_A A0 dt = {st['KA']:.3g}, μ K_P dt = {st['KP']:.3g}: "
+
+
+def _verdict(r) -> str:
+    """What happened to one case, in a few words with its measured values."""
+    if r.outcome == "refused":
+        return "refused" + (" by the constructor" if r.message.startswith("constructor") else
+                            f" ({r.message.split(':', 1)[0]})")
+    if r.outcome == "FAILED":
+        return "ran, " + r.message + (f" (largest energy rise {r.invariants['E non-increasing'][1]:.2g})"
+                                      if "E non-increasing" in r.message else "")
+    parts = ["every invariant held"]
+    if "E non-increasing" in r.invariants:
+        parts.append(f"energy non-increasing (largest step change {r.invariants['E non-increasing'][1]:.2g})")
+    if "at rest" in r.invariants:
+        parts.append(f"max displacement {r.invariants['at rest'][1]:.2g}")
+    if r.counters.get("split_steps"):
+        parts.append(f"{r.counters['split_steps']} split steps")
+    if r.note_values:
+        parts.append(r.notes)
+    return ", ".join(parts)
+
+
+def _this_run(results, *prefixes, stiffness=False) -> str:
+    rows = _matching(results, *prefixes)
+    if not rows:
+        return " (No such case in this run.)"
+    return " In this run: " + "; ".join(
+        f"{r.case.name}: {_stiffness(r) if stiffness else ''}{_verdict(r)}" for r in rows) + "."
+
+
+_READING = (
+    ("J·dt = 10", "**J·dt = 10.** Alignment only changes θ, so the geometric invariants cannot see "
+     "it. The misbehaviour of explicit Euler is in the polarity: each step it moves θ by up to "
+     "J·dt rad (the map ψ → ψ − J dt sin ψ overshoots for J·dt > 1 and is unstable for J·dt > 2), "
+     "so θ jumps around and its angular diffusion D_θ = ⟨Δθ²⟩/(2t) grows far beyond that of "
+     "`exact_align`, which relaxes ψ exactly at frozen φ (tests/unit/test_stability.py checks both "
+     "and that exact_align's D_θ converges with dt). Heun's trapezoidal alignment has amplification "
+     "1 − h + h²/2 (h = J dt times the alignment gain), which exceeds 1 for h > 2. In a tissue the "
+     "effective gain is J(1 − ∂φ/∂θ) < J, because φ follows θ through v = v0 n + μF; a "
+     "misalignment at the end of a step is therefore not a reliable symptom, the jumps of θ are. "
+     "Use `exact_align` whenever J·dt is not small (see docs/ACCURACY.md).", False),
+    ("K_A = 100, v0 = 0", "**Stiff areas, K_A = 100.** Explicit Euler on a gradient flow is stable "
+     "only while dt times the largest curvature of the energy is below 2; beyond it a run stays "
+     "finite, because the split steps bound every displacement, and the geometry stays valid, but "
+     "the energy rises step after step: silent garbage that only the energy check exposes (the row "
+     "'guard off' is run to show it).", True),
+    ("K_P = 100", "**Stiff perimeters, K_P = 100.** The perimeter Hessian grows like K_P/ℓ_min with "
+     "the shortest Voronoi edge ℓ_min, so no dt is safe for every configuration. "
+     "`Tissue.advance` therefore refuses up front any dt with μ K_A A0 dt > "
+     f"{STIFFNESS_LIMITS['KA']:g} or μ K_P dt > {STIFFNESS_LIMITS['KP']:g} "
+     "(`spvmpi.engine.params.STIFFNESS_LIMITS`), naming the product and the largest dt allowed; "
+     "`check_stiffness=False` lifts the guard for experiments. The bounds are margins set from "
+     "runs like these, not a proof: a very short Voronoi edge can still destabilise a step below "
+     "them, which the energy trace at v0 = 0 would show.", True),
+    ("hexagonal", "**Hexagonal lattice.** A square periodic box cannot hold an exactly regular "
+     "triangular lattice (the row ratio would have to be 2/√3, irrational), and a rotated one "
+     "cannot fit either (a triangular lattice has no lattice vector perpendicular to another of the "
+     "same length). `hexagonal_lattice()` uses the Bravais lattice spanned by (L/26, 0) and "
+     "(L/52, L/30), N = 780, strain 0.07 %: every cell is a centre of inversion symmetry, so every "
+     "force vanishes up to roundoff and the lattice must stay at rest.", False),
+    ("square lattice", "**Square lattice.** Every Delaunay quadrilateral is co-circular: the "
+     "tolerance of the in-circle test keeps the tie-broken triangulation from flipping back and "
+     "forth, and the force at a co-circular quad is the mean over its two diagonals, so by symmetry "
+     "every force vanishes and with v0 = 0 the lattice must stay at rest (an equilibrium, though at "
+     "p0 = 3.8 < 4 not the ground state); with v0 = 1 it moves and rearranges.", False),
+    (("near-coincident", "coincident pair"), "**Near-coincident centres.** The force between two centres a distance d "
+     "apart grows like 1/d. A step that would move a cell further than split_displacement = "
+     "0.5 √A0 is split into Euler sub-steps (counted in split_steps); one that would need more "
+     "than 1024 of them is refused by `Tissue.advance` with a SimulationError. Centres closer "
+     "than 1e-9 L/√N are refused by the constructor.", False),
+    ("dt = ", "**Huge dt.** With the paper's stiffness the guard refuses a large dt up front, with "
+     "the largest dt allowed in the message. With the guard off, a large dt is integrated as split "
+     "steps (each step cut into 2^k Euler sub-steps of ≤ split_displacement, forces re-evaluated, "
+     "θ held), and the engine says so in `split_steps`; a step that would need more than 1024 "
+     "sub-steps is refused with the message shown.", False),
+)
+
+
+def findings(results) -> list[str]:
+    """'Reading the table': for each group of cases, the method (fixed words) followed by what
+    happened to its cases in this run (computed)."""
+    L = ["## Reading the table
+"]
+    for prefix, text, stiff in _READING:
+        prefixes = prefix if isinstance(prefix, tuple) else (prefix,)
+        L.append(f"- {text}{_this_run(results, *prefixes, stiffness=stiff)}")
+    return L + [""]
 
 
 # ======================================================================================
@@ -304,7 +366,12 @@ class Result:
     invariants: dict = field(default_factory=dict)
     counters: dict = field(default_factory=dict)
     wall: float = 0.0
-    notes: str = ""
+    note_values: dict = field(default_factory=dict)
+    params: ModelParams | None = None
+
+    @property
+    def notes(self) -> str:
+        return _note_text(self.note_values)
 
     @property
     def as_expected(self) -> bool:
@@ -312,30 +379,18 @@ class Result:
         return self.outcome == want
 
 
-def run_case(case: Case) -> Result:
-    """Run one case; never raises for engine refusals (they become the outcome)."""
-    seed = case.seed
-    t0 = time.perf_counter()
-    try:
-        tissue, p = case.build()
-    except ValueError as exc:
-        return Result(case, "refused", f"constructor: {exc}", wall=time.perf_counter() - t0)
-    check_energy = p.v0 == 0.0
-    x_start = tissue.unwrapped_positions
-    theta_start = tissue.theta
-    e_start = tissue.energy(p)
+def _advance_kwargs(case: Case) -> dict:
     kw = {} if case.check_stiffness else {"check_stiffness": False}
     if case.split_displacement is not None:
         kw["split_displacement"] = case.split_displacement
-    try:
-        rec = tissue.advance(p, case.steps, dt=case.dt, seed=seed, scheme=case.scheme,
-                             series_every=1 if check_energy else 0, series=("energy",), **kw)
-    except (SimulationError, ValueError) as exc:
-        return Result(case, "refused", f"{type(exc).__name__}: {exc}", counters=dict(tissue.counters),
-                      wall=time.perf_counter() - t0)
-    wall = time.perf_counter() - t0
+    return kw
+
+
+def _run_checks(case, tissue, p, rec, start) -> dict:
+    """Invariants after the run, plus the energy trace (v0 = 0) and the rest check."""
+    x_start, e_start = start
     inv = check_invariants(tissue, p)
-    if check_energy and inv["finite"][0]:
+    if p.v0 == 0.0 and inv["finite"][0]:
         e = np.append(rec["energy"], tissue.energy(p))
         rise = float(np.max(np.diff(e))) if len(e) > 1 else 0.0
         tol = ENERGY_RTOL * max(e[0], 1.0)
@@ -344,11 +399,31 @@ def run_case(case: Case) -> Result:
     if case.at_rest and inv["finite"][0]:
         dmax = float(np.max(np.linalg.norm(tissue.unwrapped_positions - x_start, axis=1)))
         inv["at rest"] = (dmax <= REST_TOL, dmax)
-    ok = all(v[0] for v in inv.values())
+    return inv
+
+
+def run_case(case: Case) -> Result:
+    """Run one case; never raises for engine refusals (they become the outcome)."""
+    t0 = time.perf_counter()
+    try:
+        tissue, p = case.build()
+    except ValueError as exc:
+        return Result(case, "refused", f"constructor: {exc}", wall=time.perf_counter() - t0)
+    start = (tissue.unwrapped_positions, tissue.energy(p))
+    theta_start = tissue.theta
+    try:
+        rec = tissue.advance(p, case.steps, dt=case.dt, seed=case.seed, scheme=case.scheme,
+                             series_every=1 if p.v0 == 0.0 else 0, series=("energy",),
+                             **_advance_kwargs(case))
+    except (SimulationError, ValueError) as exc:
+        return Result(case, "refused", f"{type(exc).__name__}: {exc}", counters=dict(tissue.counters),
+                      wall=time.perf_counter() - t0, params=p)
+    wall = time.perf_counter() - t0
+    inv = _run_checks(case, tissue, p, rec, start)
     failed = [k for k, v in inv.items() if not v[0]]
-    notes = case.note(tissue, p, theta_start, case.steps * case.dt) if case.note and inv["finite"][0] else ""
-    return Result(case, "passed" if ok else "FAILED", "" if ok else "violated: " + ", ".join(failed),
-                  invariants=inv, counters=dict(tissue.counters), wall=wall, notes=notes)
+    notes = case.note(tissue, p, theta_start, case.steps * case.dt) if case.note and inv["finite"][0] else {}
+    return Result(case, "FAILED" if failed else "passed", "violated: " + ", ".join(failed) if failed else "",
+                  invariants=inv, counters=dict(tissue.counters), wall=wall, note_values=notes, params=p)
 
 
 def _inv_text(inv: dict) -> str:
@@ -398,7 +473,7 @@ def write_report(results, path: Path, command: str, runtime: float):
     L = ["# Stability suite\n",
          f"Produced by `{command}` (spvmpi {__version__}, total {runtime:.0f} s, load average "
          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; the machine is shared, so wall times "
-         "are indicative). Module: `spvmpi/stability.py`. Units: length √A0, "
+         "are indicative). Module: `spvmpi/studies/stability.py`. Units: length √A0, "
          "time 1/(μ K_A A0) at K_A = 1.\n",
          "Invariants checked after each run that was not refused: finite state; "
          f"|ΣA − L²| ≤ {AREA_RTOL:g}·L²; |ΣF| ≤ {FORCE_RTOL:g}·N·max(1, max|F|); "
@@ -409,7 +484,7 @@ def write_report(results, path: Path, command: str, runtime: float):
          "message shown.\n"]
     L.extend(table(results))
     L.append("")
-    L.extend(FINDINGS)
+    L.extend(findings(results))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(L) + "\n")
 
@@ -418,8 +493,8 @@ def main(argv=None) -> int:
     """``spvmpi stability [--quick] [--out FILE]``: run the cases, print and write the table."""
     ap = argparse.ArgumentParser(prog="spvmpi stability", description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="only the fast subset")
-    ap.add_argument("--out", default=None, help="Markdown file (default docs/STABILITY.md of the "
-                    "source tree; '-' to skip writing)")
+    ap.add_argument("--out", default="STABILITY.md", help="Markdown file (default STABILITY.md in "
+                    "the current directory; '-' to skip writing)")
     ap.add_argument("--case", action="append", default=None, help="run only cases whose name contains this")
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["--"]:  # `spvmpi <cmd> -- --opt`: the CLI passes the separator through
@@ -442,7 +517,7 @@ def main(argv=None) -> int:
     runtime = time.perf_counter() - t0
     print("\n".join(table(results)))
     if a.out != "-":
-        out = Path(a.out) if a.out else Path(__file__).resolve().parent.parent / "docs" / "STABILITY.md"
+        out = Path(a.out)
         cmd = "spvmpi stability" + (" --quick" if a.quick else "")
         write_report(results, out, cmd, runtime)
         print(f"wrote {out}")

@@ -1,0 +1,24 @@
+"""argparse ``type`` helpers shared by the command line and the studies (no other imports).
+
+Kept out of :mod:`spvmpi.cli` so that library modules (e.g. :mod:`spvmpi.studies.bench`) can
+validate their options without depending on the command line.
+"""
+from __future__ import annotations
+
+import argparse
+
+
+def at_least(kind, lowest, strict: bool = False):
+    """An argparse ``type``: a number of ``kind`` (int or float) that is >= ``lowest`` (> with
+    ``strict``); a bad value exits with status 2 and a message naming the option and range."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+        if not (value > lowest if strict else value >= lowest):
+            raise argparse.ArgumentTypeError(
+                f"{text} is out of range: must be {'>' if strict else '>='} {lowest:g}")
+        return value
+    return parse

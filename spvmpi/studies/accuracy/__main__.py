@@ -1,0 +1,5 @@
+import sys
+
+from spvmpi.studies.accuracy.command import main
+
+sys.exit(main())
