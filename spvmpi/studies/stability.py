@@ -324,8 +324,7 @@ _READING = (
 def findings(results) -> list[str]:
     """'Reading the table': for each group of cases, the method (fixed words) followed by what
     happened to its cases in this run (computed)."""
-    L = ["## Reading the table
-"]
+    L = ["## Reading the table\n"]
     for prefix, text, stiff in _READING:
         prefixes = prefix if isinstance(prefix, tuple) else (prefix,)
         L.append(f"- {text}{_this_run(results, *prefixes, stiffness=stiff)}")

@@ -69,3 +69,22 @@ def test_bad_run_arguments_exit_2_naming_the_option(argv, message, capsys, tmp_p
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir()), "nothing may be written"
+
+
+def test_bench_is_a_library_module():
+    """bench validates its options without the command line, and compares with the one
+    definition of the reference code's rate."""
+    import subprocess
+    import sys
+
+    code = ("import sys, spvmpi.studies.bench as b, spvmpi.ensemble.jobspec as j; "
+            "assert 'spvmpi.cli' not in sys.modules, 'bench imports the CLI'; "
+            "assert b.REFERENCE_CELLGPU_RATE is j.CELLGPU_RATE")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_bench_rejects_too_few_cells(capsys):
+    with pytest.raises(SystemExit) as exc:
+        bench.main(["--sizes", "4"])
+    assert exc.value.code == 2
+    assert "--sizes" in capsys.readouterr().err

@@ -4,6 +4,8 @@ Each case must either run with all its invariants holding or be refused by the e
 clear message, as the case expects. Also: explicit Euler on the alignment term misbehaves for
 J·dt > 2 and exact_align does not.
 """
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -112,3 +114,49 @@ def test_command_writes_table(tmp_path):
     text = out.read_text()
     assert "| N = 16 |" in text and "refused: constructor: coincident" in text
     assert "Produced by `spvmpi stability --quick`" in text
+
+
+def _package_files():
+    """Every file under the installed spvmpi package, except bytecode and Numba caches."""
+    import spvmpi
+
+    root = Path(spvmpi.__file__).resolve().parent
+    return {p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
+
+
+def test_command_writes_to_the_current_directory_not_the_package(tmp_path, monkeypatch):
+    """Without --out the report goes to the current directory, never inside the package."""
+    before = _package_files()
+    monkeypatch.chdir(tmp_path)
+    assert stability.main(["--quick", "--case", "coincident pair"]) == 0
+    assert (tmp_path / "STABILITY.md").is_file()
+    assert _package_files() == before
+
+
+def test_findings_are_computed_from_the_run():
+    """'Reading the table' states what happened to the cases of this run, and says so when a
+    group of cases was not run."""
+    case = [c for c in stability.cases() if c.name == "coincident pair"][0]
+    text = "\n".join(stability.findings([stability.run_case(case)]))
+    assert "coincident pair: refused by the constructor" in text
+    assert "(No such case in this run.)" in text
+    assert "monotone at 0.3" not in text
+
+
+def test_a_registered_scheme_is_picked_up_by_both_studies(monkeypatch):
+    """Adding a scheme is one registry entry: an alias with Euler's kernel code appears in the
+    stability cases and in the accuracy study's configuration and loops, and (same code) gives
+    exactly Euler's numbers."""
+    from spvmpi.engine import schemes
+    from spvmpi.studies import accuracy
+
+    toy = schemes.Scheme("toy_euler", schemes.SCHEMES["euler"].code, "alias of euler for a test")
+    monkeypatch.setitem(schemes.SCHEMES, toy.name, toy)
+    assert "J·dt = 10 (toy_euler)" in [c.name for c in stability.cases()]
+    cfg = accuracy.Config.make(quick=True)
+    assert cfg.schemes[-1] == "toy_euler"
+    cfg.relax_dts = (0.2, 0.1)
+    rows = accuracy.study_alignment(cfg)["rows"]
+    value = {(r["scheme"], r["dt"]): r["value"] for r in rows}
+    assert all(value[("toy_euler", dt)] == value[("euler", dt)] for dt in cfg.relax_dts)
+    assert accuracy.expected_order("alignment", "toy_euler") == 1.0

@@ -86,8 +86,11 @@ def spv_dt_for_1pct(dts, err, sig, ref, order, C, npts, expected):
     return math.nan, f"not resolved: |bias| < {bound:.2g} × reference for dt ≤ {dts.max():g}"
 
 
-def exact_case_orders(case: dict, schemes) -> dict:
-    """Measured weak order per scheme on one exact case: {scheme: (order, C, n_points)}."""
+def exact_case_orders(case: dict, schemes=None) -> dict:
+    """Measured weak order per scheme on one exact case: {scheme: (order, C, n_points)}, for
+    ``schemes`` (default: every scheme in the case's rows)."""
+    if schemes is None:
+        schemes = list(dict.fromkeys(r["scheme"] for r in case["rows"]))
     out = {}
     for s in schemes:
         rows = [r for r in case["rows"] if r["scheme"] == s]
