@@ -309,7 +309,7 @@ def _print_throughput(args, runs) -> None:
     print()
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="spvmpi bench", description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=at_least(int, MIN_CELLS), nargs="+", default=[100, 400, 900, 4900],
                     help=f"numbers of cells (each >= {MIN_CELLS})")
@@ -324,7 +324,37 @@ def main(argv=None) -> int:
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     ap.add_argument("--driver", nargs=2, metavar=("SPEC", "OUT"), help=argparse.SUPPRESS)
     ap.add_argument("--capacity-worker", type=float, metavar="START", help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _print_parallel(par: dict) -> None:
+    """The parallel-efficiency lines of the report."""
+    print()
+    if "equal" in par:
+        m = par["machine"]
+        print(f"# machine: two independent engine processes at once finish "
+              f"{m['capacity']:.2f}× as much per second as one (ideal 2; alone "
+              f"{', '.join(f'{v:.1f}' for v in m['alone_s'])} s, paired "
+              f"{', '.join(f'{v:.1f}' for v in m['paired_s'])} s)")
+        for name, label in (("equal", "8 equal tasks"), ("mixed", "mixed sizes N = 100–900")):
+            e = par[name]
+            print(f"# parallel, {label}: makespan 1 rank "
+                  f"{', '.join(f'{v:.1f}' for v in e['work_1'])} s, 2 ranks "
+                  f"{', '.join(f'{v:.1f}' for v in e['work_2'])} s; wall-clock efficiency "
+                  f"{100 * e['efficiency']:.0f} % (rounds: "
+                  f"{', '.join(f'{100 * v:.0f}' for v in e['efficiencies'])} %); on the CPU "
+                  f"the host delivered {100 * e['efficiency_delivered_cpu']:.0f} % (rounds: "
+                  f"{_percents(e['delivered'])} %); against the "
+                  f"machine's capacity {100 * e['efficiency_vs_capacity']:.0f} %, ranks busy "
+                  f"{100 * e['busy_fraction']:.0f} % of the makespan, makespan / ideal "
+                  f"{e['makespan_over_ideal']:.2f}; host steal "
+                  f"{_percents(e['steal_1'])} % (1 rank), {_percents(e['steal_2'])} % (2 ranks)")
+    else:
+        print(f"# parallel: {par}")
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
     if args.driver:
         _driver(*args.driver)
         return 0
@@ -357,28 +387,7 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             par = parallel_efficiency(Path(tmp))
         out["parallel"] = par
-        print()
-        if "equal" in par:
-            m = par["machine"]
-            print(f"# machine: two independent engine processes at once finish "
-                  f"{m['capacity']:.2f}× as much per second as one (ideal 2; alone "
-                  f"{', '.join(f'{v:.1f}' for v in m['alone_s'])} s, paired "
-                  f"{', '.join(f'{v:.1f}' for v in m['paired_s'])} s)")
-            for name, label in (("equal", "8 equal tasks"), ("mixed", "mixed sizes N = 100–900")):
-                e = par[name]
-                print(f"# parallel, {label}: makespan 1 rank "
-                      f"{', '.join(f'{v:.1f}' for v in e['work_1'])} s, 2 ranks "
-                      f"{', '.join(f'{v:.1f}' for v in e['work_2'])} s; wall-clock efficiency "
-                      f"{100 * e['efficiency']:.0f} % (rounds: "
-                      f"{', '.join(f'{100 * v:.0f}' for v in e['efficiencies'])} %); on the CPU "
-                      f"the host delivered {100 * e['efficiency_delivered_cpu']:.0f} % (rounds: "
-                      f"{_percents(e['delivered'])} %); against the "
-                      f"machine's capacity {100 * e['efficiency_vs_capacity']:.0f} %, ranks busy "
-                      f"{100 * e['busy_fraction']:.0f} % of the makespan, makespan / ideal "
-                      f"{e['makespan_over_ideal']:.2f}; host steal "
-                      f"{_percents(e['steal_1'])} % (1 rank), {_percents(e['steal_2'])} % (2 ranks)")
-        else:
-            print(f"# parallel: {par}")
+        _print_parallel(par)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2, default=float))
     return 0

@@ -157,12 +157,18 @@ def _lattice_tissue(builder):
     return Tissue(x, L, theta=np.zeros(len(x)))
 
 
-def cases() -> list[Case]:
-    """All stability cases, in table order."""
+def _alignment_cases() -> list[Case]:
+    """Stiff alignment, J·dt = 10, for every registered scheme."""
     C = []
     for s in _schemes.names():
         C.append(Case(f"J·dt = 10 ({s})", lambda: (_random(100, 2), _p(J=1000.0)),
                       "J = 1000, dt = 0.01, p0 = 3.8, N = 100", 300, scheme=s, note=_alignment_note))
+    return C
+
+
+def _stiffness_cases() -> list[Case]:
+    """Stiff areas and perimeters at v0 = 0, around the guard's limits."""
+    C = []
     for dt in (0.01, 0.005, 0.003, 0.001, 0.0003):
         C.append(Case(f"K_A = 100, v0 = 0, dt = {dt:g}",
                       lambda: (_random(100, 5), _p(KA=100.0, v0=0.0, Dr=0.0)),
@@ -179,6 +185,12 @@ def cases() -> list[Case]:
                       f"K_A = 1, K_P = 100, p0 = 3.8, v0 = 0, D_r = 0, N = 100, μK_P dt = {100 * dt:g}",
                       int(round(1.0 / dt)), dt=dt, expect="refuse" if dt >= 0.001 else "pass",
                       fast=dt >= 0.001))
+    return C
+
+
+def _parameter_cases() -> list[Case]:
+    """Extreme model parameters and sizes."""
+    C = []
     C.append(Case("K_A = 100, v0 = 1", lambda: (_random(100, 5), _p(KA=100.0)),
                   "K_A = 100, K_P = 1, p0 = 3.8, J = 1, v0 = 1, dt = 0.001, N = 100", 1000, dt=0.001))
     C.append(Case("p0 = 1", lambda: (_random(100, 6), _p(p0=1.0)), "p0 = 1, J = 1, v0 = 1, N = 100", 1000))
@@ -193,6 +205,12 @@ def cases() -> list[Case]:
     C.append(Case("N = 16", lambda: (_random(16, 12), _p()), "N = 16, p0 = 3.8, J = 1, v0 = 1", 2000))
     C.append(Case("N = 10^4", lambda: (_random(10_000, 13), _p()), "N = 10000, p0 = 3.8, J = 1, v0 = 1", 50,
                   fast=False))
+    return C
+
+
+def _geometry_cases() -> list[Case]:
+    """Degenerate geometries: lattices, collinear and (near-)coincident centres, crossing cells."""
+    C = []
     C.append(Case("hexagonal lattice at rest", lambda: (_lattice_tissue(hexagonal_lattice), _p(p0=3.6, v0=0.0, Dr=0.0)),
                   "26×30 Bravais (strain 0.07 %), N = 780, p0 = 3.6, v0 = 0, D_r = 0", 500, at_rest=True))
     C.append(Case("square lattice, v0 = 0", lambda: (_lattice_tissue(square_lattice), _p(v0=0.0, Dr=0.0)),
@@ -211,6 +229,12 @@ def cases() -> list[Case]:
                   lambda: (Tissue.random(256, seed=2018 + 10 + 1000), _p(KA=0.0, KP=0.0)),
                   "K_A = K_P = 0, N = 256, v0 = 1 (cells cross within a step; looped for ever "
                   "before engine fix 1cd30bc)", 10, dt=0.4, scheme="heun", seed=2028))
+    return C
+
+
+def _huge_dt_cases() -> list[Case]:
+    """Huge time steps, with and without the stiffness guard."""
+    C = []
     C.append(Case("dt = 2 (moves 2 √A0)", lambda: (_random(100, 14), _p()),
                   "dt = 2, v0 = 1, N = 100: refused up front by the stiffness guard", 20,
                   dt=2.0, expect="refuse"))
@@ -227,6 +251,12 @@ def cases() -> list[Case]:
                   "dt = 1000, v0 = 1, N = 100, check_stiffness=False", 5, dt=1000.0,
                   expect="refuse", check_stiffness=False))
     return C
+
+
+def cases() -> list[Case]:
+    """All stability cases, in table order."""
+    return (_alignment_cases() + _stiffness_cases() + _parameter_cases() + _geometry_cases()
+            + _huge_dt_cases())
 
 
 # ======================================================================================
