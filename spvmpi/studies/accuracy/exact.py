@@ -58,14 +58,16 @@ def relaxation_exact(psi0, J, t):
 
 
 def scheme_free_msd(n_steps, dt, v0=1.0, Dr=0.5, heun=False):
-    """Expectation of the free-particle MSD after n steps *of the scheme itself*:
-    v0² dt² Σ_jk w_j w_k e^{−D_r dt |j−k|}, w = 1 on the n left points (Euler) or the
-    trapezoid weights on the n+1 points (Heun), since θ is sampled exactly at the steps."""
-    if heun:
-        w = np.ones(n_steps + 1)
-        w[0] = w[-1] = 0.5
-    else:
-        w = np.ones(n_steps)
+    """Expectation of the free-particle MSD after n steps *of the scheme itself*. Euler: the
+    exact moment recursion of the Euler scheme, :func:`spvmpi.theory.euler.tethered_msd_from_tether`
+    at μk = 0. Heun (positions by the trapezoid rule, θ sampled exactly at the steps):
+    v0² dt² Σ_jk w_j w_k e^{−D_r dt |j−k|} with the trapezoid weights w on the n+1 points."""
+    if not heun:
+        from spvmpi.theory.euler import tethered_msd_from_tether
+
+        return float(tethered_msd_from_tether(0.0, v0, Dr, dt, [n_steps])[0])
+    w = np.ones(n_steps + 1)
+    w[0] = w[-1] = 0.5
     k = np.arange(len(w))
     rho = np.exp(-Dr * dt * np.abs(k[:, None] - k[None, :]))
     return float(v0 * v0 * dt * dt * (w @ rho @ w))
