@@ -3,7 +3,8 @@
 Layout (docs/ARCHITECTURE.md): ``RUN_DIR/tasks/<task_id>.h5`` with root attributes (parameters,
 seeds, versions, timings, status), ``/series/step`` + ``/series/<name>`` and ``/frames/step``,
 ``/frames/positions`` (n_f, N, 2, unwrapped, length sqrt(A0)), ``/frames/theta`` (n_f, N);
-optionally a run summary ``RUN_DIR/summary.json`` or ``RUN_DIR/summary.h5``.
+optionally a run summary ``RUN_DIR/summary.json``. The file formats are read by
+:mod:`spvmpi.ensemble.taskfile` (the one task-file module); this module adds only the streaming.
 
 Streaming contract: :func:`iter_tasks` yields :class:`TaskHandle` objects that hold only the
 attributes. Arrays are read when asked for, and the file is opened and closed around each read,
@@ -11,7 +12,7 @@ so no file handle or array outlives the caller's use of it. An analysis that pro
 handle at a time holds at most one task's frames in memory. Measured peak (tracemalloc, Python
 allocations including numpy buffers) of ``analysis.pipeline.analyze_run`` over 100 synthetic tasks
 at N = 400 with 437 frames each (4 MiB of frames per task), without figures: 10.4 MiB, against
-8.6 MiB for 12 tasks (docs/ANALYSIS.md, "Memory"; reproduce with ``python -m analysis.memprobe``).
+8.6 MiB for 12 tasks (docs/ANALYSIS.md, "Memory"; reproduce with ``python -m spvmpi.analysis.memprobe``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from spvmpi.ensemble import taskfile
+
 __all__ = ["RunError", "RunFolder", "TaskHandle", "open_run", "iter_tasks", "read_attrs",
            "read_summary"]
 
@@ -30,28 +33,13 @@ class RunError(Exception):
     """A run folder or task file that cannot be analysed (message says why)."""
 
 
-def _py(v):
-    """h5py attribute value -> plain Python (str, int, float, list)."""
-    if isinstance(v, bytes):
-        return v.decode("utf-8", "replace")
-    if isinstance(v, np.ndarray):
-        if v.dtype.kind in "SO":
-            return [_py(x) for x in v.tolist()]
-        if v.dtype.kind == "U":
-            return [str(x) for x in v.tolist()]
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
-
-
 def read_attrs(path) -> dict:
-    """Root attributes of one task file as plain Python values."""
+    """Root attributes of one task file as plain Python values (read by :mod:`spvmpi.ensemble.taskfile`)."""
     import h5py
 
     try:
         with h5py.File(path, "r") as h:
-            return {k: _py(v) for k, v in h.attrs.items()}
+            return {k: taskfile._get_attr(v) for k, v in h.attrs.items()}
     except OSError as e:
         raise RunError(f"cannot read task file {path}: {e}") from e
 
@@ -124,18 +112,11 @@ class RunFolder:
 
 
 def read_summary(run_dir) -> dict | None:
-    """The run summary: ``summary.json`` (parsed) or ``summary.h5`` (root attributes), or None."""
-    run_dir = Path(run_dir)
-    j = run_dir / "summary.json"
-    if j.is_file():
-        try:
-            return json.loads(j.read_text())
-        except json.JSONDecodeError as e:
-            raise RunError(f"{j} is not valid JSON: {e}") from e
-    h5 = run_dir / "summary.h5"
-    if h5.is_file():
-        return read_attrs(h5)
-    return None
+    """The run summary ``summary.json`` (:func:`spvmpi.ensemble.taskfile.read_summary`), or None."""
+    try:
+        return taskfile.read_summary(run_dir)
+    except json.JSONDecodeError as e:
+        raise RunError(f"{Path(run_dir) / 'summary.json'} is not valid JSON: {e}") from e
 
 
 def open_run(run_dir) -> RunFolder:

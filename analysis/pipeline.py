@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from . import figures as figs
-from .dynamics import (LagCurve, alpha2_theta, chi4, d0_free, d_self, msd, msd_theta,
+from .motion import (LagCurve, alpha2_theta, chi4, d0_free, d_self, msd, msd_theta,
                        overlap_pairs, tau_q)
 from .load import RunError, iter_tasks, open_run
 from .phases import phase_diagram

@@ -2,7 +2,7 @@
 
 Reads ``RUN_DIR/analysis/analysis.json`` (running :func:`analysis.pipeline.analyze_run` first
 when it is missing), turns the measured state points and transition lines into the rows that
-:func:`theory.report.write_report` takes, and writes ``RUN_DIR/report/theory_report.md`` with
+:func:`analysis.comparison.write_report` takes, and writes ``RUN_DIR/report/theory_report.md`` with
 its figures. Units: length √A0, time 1/(μ K_A A0).
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ def load_analysis(run_dir: Path, analysis_dir: Path | None = None) -> dict:
 
 
 def theory_rows(analysis: dict) -> list[dict]:
-    """Rows for :func:`theory.report.write_report` (kinds state, p_c, J_flock) from an
+    """Rows for :func:`analysis.comparison.write_report` (kinds state, p_c, J_flock) from an
     analysis.json: every (N, p0, J) point, the D_self = 10⁻³ crossings p_c(J) and the peaks
     of χ_φ in J, with the J = 0 cage lifetime τ_cage at that p0 when it was measured."""
     rows: list[dict] = []
@@ -61,8 +61,8 @@ def theory_rows(analysis: dict) -> list[dict]:
 
 
 def write(run_dir, out_dir=None, analysis_dir=None) -> dict:
-    """Write the theory-vs-simulation report of ``run_dir``; returns theory.report's result."""
-    from spvmpi.theory.report import write_report
+    """Write the theory-vs-simulation report of ``run_dir``; returns analysis.comparison's result."""
+    from .comparison import write_report
 
     run_dir = Path(run_dir)
     if not (run_dir / "tasks").is_dir():

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .dynamics import LagCurve, pair_values_by_origin
+from .motion import LagCurve, pair_values_by_origin
 from .schedule import LagPairs, pair_frames_by_lag
 
 __all__ = [

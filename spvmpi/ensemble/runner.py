@@ -457,7 +457,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
             last_summary[0] = time.perf_counter()
             build_summary(spec, tasks, run_dir, final=False, rows=rows_cache)
 
-    def make_between(n_cells: int):
+    def make_between():
         state = {"t": time.perf_counter()}
 
         def between(cell_steps: int) -> bool:
@@ -496,7 +496,7 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
             break
         task = queue_list[i]
         cpu0 = time.process_time()
-        out = simulate.run_task(task, run_dir, spec_hash=h, between=make_between(task.n_cells),
+        out = simulate.run_task(task, run_dir, spec_hash=h, between=make_between(),
                                 chunk_steps=chunk_for(task.n_cells), rank=rank)
         cpu_s = time.process_time() - cpu0
         cells_total += out.cell_steps

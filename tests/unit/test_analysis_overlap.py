@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from spvmpi.analysis.dynamics import chi4, overlap, overlap_pairs
+from spvmpi.analysis.motion import chi4, overlap, overlap_pairs
 
 DT = 0.01
 

@@ -29,7 +29,8 @@ def test_loader_streams_attrs_and_arrays(tmp_path):
     h = next(iter_tasks(tmp_path / "run"))
     assert h.path == paths[0] and h.ok
     assert h.attrs["n_cells"] == 36 and h.attrs["p0"] == 3.6
-    assert isinstance(h.attrs["grid_index"], list) and isinstance(h.attrs["observables"], list)
+    # attribute conversion is taskfile's: numeric arrays stay arrays, string arrays become lists
+    assert isinstance(h.attrs["grid_index"], np.ndarray) and isinstance(h.attrs["observables"], list)
     assert h.contents() == {"series": ["energy", "phi", "q", "speed", "step"],
                             "frames": ["positions", "step", "theta"]}
     st = h.frame_steps()

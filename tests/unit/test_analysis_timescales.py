@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from spvmpi.analysis.dynamics import LagCurve, d0_free, d_self, delta_from_msd, tau_q
+from spvmpi.analysis.motion import LagCurve, d0_free, d_self, delta_from_msd, tau_q
 from spvmpi.analysis.structure import tau_cage
 
 

@@ -1,11 +1,12 @@
-"""spvmpi.theory.report and theory.render on synthetic rows generated from the theory."""
+"""spvmpi.analysis.comparison (theory against simulation) and theory.render on synthetic rows generated from the theory."""
 import json
 import os
 
 import numpy as np
 import pytest
 
-from spvmpi.theory import render, report, results
+from spvmpi.analysis import comparison
+from spvmpi.theory import render, results
 
 K_TRUE = 0.85
 
@@ -38,7 +39,7 @@ def _rows(rng, k=K_TRUE, bad_flock=False):
 
 
 def test_report_on_consistent_synthetic_data(tmp_path):
-    out = report.write_report(_rows(np.random.default_rng(0)), tmp_path)
+    out = comparison.write_report(_rows(np.random.default_rng(0)), tmp_path)
     md = open(out["paths"]["markdown"]).read()
     assert os.path.getsize(out["paths"]["phase_diagram"]) > 1000
     assert os.path.exists(out["paths"]["Jc_collapse"])
@@ -57,7 +58,7 @@ def test_report_flags_disagreements(tmp_path):
     for r in rows:
         if "msd_plateau" in r:
             r["msd_plateau"] = float(results.get("tethered.msd_stationary_plateau").numeric(k=3.0))
-    out = report.write_report(rows, tmp_path)
+    out = comparison.write_report(rows, tmp_path)
     text = " ".join(out["disagreements"])
     assert "J_flock (1/tau*_cage + Dr)" in text
     assert "cage" in text and "one cage stiffness" in text
@@ -69,7 +70,7 @@ def test_report_compares_J0_melting_point_with_isotropic_line(tmp_path):
     rows = _rows(np.random.default_rng(2))
     pc0 = float(results.get("transitions.pc_isotropic").numeric(k=K_TRUE))
     rows.append({"kind": "p_c", "J": 0.0, "p0": pc0 + 0.7, "p0_err": 0.02})
-    out = report.write_report(rows, tmp_path)
+    out = comparison.write_report(rows, tmp_path)
     assert any("p_c at J=0" in d for d in out["disagreements"])
     md = open(out["paths"]["markdown"]).read()
     assert "J = 0: p0* - T_eff^s" in md
@@ -77,7 +78,7 @@ def test_report_compares_J0_melting_point_with_isotropic_line(tmp_path):
 
 def test_report_rejects_unknown_kind(tmp_path):
     with pytest.raises(ValueError):
-        report.write_report([{"kind": "nonsense"}], tmp_path)
+        comparison.write_report([{"kind": "nonsense"}], tmp_path)
 
 
 def test_render_formats_and_cli(capsys):

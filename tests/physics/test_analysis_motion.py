@@ -7,7 +7,7 @@ independent frame pairs; with fixed seeds the tests are deterministic.
 import numpy as np
 import pytest
 
-from spvmpi.analysis.dynamics import alpha2, alpha2_theta, d0_free, d_self, msd, msd_theta
+from spvmpi.analysis.motion import alpha2, alpha2_theta, d0_free, d_self, msd, msd_theta
 from spvmpi.analysis.schedule import frame_schedule, pair_frames_by_lag
 from spvmpi.analysis.stats import replica_mean
 from spvmpi.analysis.structure import mss_nn, tau_cage
