@@ -3,8 +3,8 @@
 Input: `summary_rows`, a list of plain dicts. Each has an optional "kind" (default "state"):
 
 * kind "state" — one simulated state point:
-  p0, J, N, phi, phi_err, chi, D_self, q   (required; chi is the phi susceptibility)
-  optional: D_self_err, q_err; for J = 0 solid points also msd_plateau, msd_plateau_err (the
+  p0, J, N, phi, phi_err, chi, d_self, q   (required; chi is the phi susceptibility)
+  optional: d_self_err, q_err; for J = 0 solid points also msd_plateau, msd_plateau_err (the
   plateau of the time-averaged MSD between stationary times) and/or v2, v2_err (mean-square cell
   speed), from which mu k of the cage is estimated.
 * kind "p_c" — a measured solid/liquid transition point from a p0 scan at fixed J:
@@ -121,7 +121,7 @@ def write_report(summary_rows, out_dir, **params) -> dict:
     # mu k of the J = 0 solid from cage fluctuations
     cage = []
     for r in st:
-        if r["J"] != 0 or r["D_self"] >= solid_thr:
+        if r["J"] != 0 or r["d_self"] >= solid_thr:
             continue
         if "msd_plateau" in r:
             val, err = compare.mu_k_from_msd_plateau(r["msd_plateau"], r.get("msd_plateau_err", 0.0),
@@ -225,7 +225,7 @@ def write_report(summary_rows, out_dir, **params) -> dict:
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     if st:
         p0s, Js = _arr(st, "p0"), _arr(st, "J")
-        solid = _arr(st, "D_self") < solid_thr
+        solid = _arr(st, "d_self") < solid_thr
         flock = _arr(st, "phi") > flock_thr
         for mask, mk, lab in ((solid & flock, "s", "flocking solid"),
                               (solid & ~flock, "o", "solid"),

@@ -207,7 +207,7 @@ def d_self(curve: LagCurve, D0: float, window=None, n_sub: int = 3, min_pairs: i
     Estimated as slope/(4 D0) of a straight-line fit MSD = 4 D t + c on a late-time window
     (the intercept absorbs the ballistic/caging offset, which makes the raw ratio MSD/(4tD0)
     converge only as 1/t). Default window: the last decade of lags with at least
-    ``min_pairs`` pairs, [t_max/10, t_max]. Uncertainty ``D_self_err``: the larger of the fit's
+    ``min_pairs`` pairs, [t_max/10, t_max]. Uncertainty ``d_self_err``: the larger of the fit's
     standard error and the spread (std, ddof=1) of the slopes fitted on ``n_sub`` log-equal
     sub-windows, which also flags a window that is not yet in the diffusive regime.
     Also returned: ``ratio_last`` = MSD/(4 t D0) at the last lag of the window, the window,
@@ -216,7 +216,7 @@ def d_self(curve: LagCurve, D0: float, window=None, n_sub: int = 3, min_pairs: i
     ok = np.isfinite(curve.value) & (curve.n_pairs >= min_pairs) & (curve.t > 0)
     t, y = curve.t[ok], curve.value[ok]
     if t.size < 2:
-        return dict(D_self=np.nan, D_self_err=np.nan, window=[np.nan, np.nan], ratio_last=np.nan,
+        return dict(d_self=np.nan, d_self_err=np.nan, window=[np.nan, np.nan], ratio_last=np.nan,
                     sub=[], n_points=int(t.size), D0=D0)
     if window is None:
         window = (t[-1] / 10.0, t[-1])
@@ -237,8 +237,8 @@ def d_self(curve: LagCurve, D0: float, window=None, n_sub: int = 3, min_pairs: i
     spread = float(np.std(sub, ddof=1)) if len(sub) >= 2 else np.nan
     fit_err = slope_err / (4.0 * D0)
     err = np.nanmax([fit_err, spread]) if np.isfinite([fit_err, spread]).any() else np.nan
-    return dict(D_self=slope / (4.0 * D0), D_self_err=float(err), D_self_fit_err=float(fit_err),
-                D_self_sub_spread=spread, window=[float(tw[0]), float(tw[-1])],
+    return dict(d_self=slope / (4.0 * D0), d_self_err=float(err), d_self_fit_err=float(fit_err),
+                d_self_sub_spread=spread, window=[float(tw[0]), float(tw[-1])],
                 ratio_last=float(yw[-1] / (4.0 * tw[-1] * D0)), sub=[float(s) for s in sub],
                 n_points=int(tw.size), D0=float(D0))
 

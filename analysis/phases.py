@@ -39,19 +39,19 @@ def classify_solid(D_self, q=None, D_threshold: float = D_SOLID, q_threshold: fl
 
     Returns dict: ``solid`` (bool array, NaN D_self -> decided by q if given, else False),
     ``by_D``, ``by_q`` (bool arrays or None), ``disagree`` (bool array, False where q missing),
-    ``decided_by`` ('D_self' or 'q' per point).
+    ``decided_by`` ('d_self' or 'q' per point).
     """
     D = np.asarray(D_self, dtype=np.float64)
     by_D = D < D_threshold
     if q is None:
         return dict(solid=by_D & np.isfinite(D), by_D=by_D, by_q=None,
-                    disagree=np.zeros(D.shape, bool), decided_by=np.full(D.shape, "D_self"))
+                    disagree=np.zeros(D.shape, bool), decided_by=np.full(D.shape, "d_self"))
     qq = np.asarray(q, dtype=np.float64)
     by_q = qq < q_threshold
     have_D, have_q = np.isfinite(D), np.isfinite(qq)
     solid = np.where(have_D, by_D, by_q & have_q)
     disagree = have_D & have_q & (by_D != by_q)
-    decided = np.where(have_D, "D_self", np.where(have_q, "q", "none"))
+    decided = np.where(have_D, "d_self", np.where(have_q, "q", "none"))
     return dict(solid=solid, by_D=by_D, by_q=by_q, disagree=disagree, decided_by=decided)
 
 
@@ -159,8 +159,8 @@ def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 
                   n_boot: int = 500, seed: int = 0) -> dict:
     """Assemble the phase diagram from grouped (N, p0, J) points of one system size.
 
-    Each point is a dict with keys N, p0, J and optionally D_self, q, phi, chi (replica means)
-    and replicas = {"D_self": [...], "chi": [...]} (per-replica values). ``n_cells`` selects the
+    Each point is a dict with keys N, p0, J and optionally d_self, q, phi, chi (replica means)
+    and replicas = {"d_self": [...], "chi": [...]} (per-replica values). ``n_cells`` selects the
     system size (default: the N with the most points, larger N on ties).
 
     Returns dict: N, p0 (sorted grid), J (sorted grid), ``label`` (n_J, n_p0) array of phase
@@ -206,7 +206,7 @@ def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 
     # solid-liquid line: D_self crossing in p0 at each J
     sl = []
     for J in Js:
-        D_r = [reps(grid.get((p0, J)), "D_self") for p0 in p0s]
+        D_r = [reps(grid.get((p0, J)), "d_self") for p0 in p0s]
         if sum(len(r) > 0 for r in D_r) >= 2:
             r = solid_liquid_line(p0s, D_r, n_boot=n_boot, seed=seed)
             r["J"] = float(J)
@@ -222,7 +222,7 @@ def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 
             p = grid.get((p0, J))
             if p is None:
                 continue
-            D, q, phi = val(p, "D_self"), val(p, "q"), val(p, "phi")
+            D, q, phi = val(p, "d_self"), val(p, "q"), val(p, "phi")
             s = classify_solid([D], [q]) if np.isfinite(q) else classify_solid([D])
             if np.isfinite(D) or np.isfinite(q):
                 solid[iJ, ip] = bool(s["solid"][0])

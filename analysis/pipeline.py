@@ -1,12 +1,14 @@
 """``spvmpi analyze RUN_DIR``: stream a run's task files, compute observables, classify phases,
 write figures, ``analysis.json``, ``curves.h5`` and ``analysis.md`` into ``RUN_DIR/analysis/``.
 
-Flow: for each task file (one at a time, :func:`analysis.load.iter_tasks`) the series give phi,
-chi_phi, q, energy and speed; the frames (when present) give MSD, D_self, MSD_theta, alpha_2,
-MSS_nn, tau_cage, Q, chi_4, tau_Q and the displacement correlation C(x_par, x_perp). Only small
-per-task results are kept (curves on the lag grid, scalars, summed correlation maps); the frames
-of a task are released before the next file is opened. Tasks are then grouped by (N, p0, J):
-replica means with the spread across replicas as error, a phase diagram per N
+Flow: for each task file (one at a time, :func:`analysis.load.iter_tasks`) every registered
+observable (:data:`spvmpi.observables.OBSERVABLES`) whose raw data the file holds is computed
+(:mod:`analysis.measure`): from the series phi, chi_phi, q, energy, speed, ⟨|v|²⟩; from the frames
+MSD, D_self, MSD_theta, alpha_2, MSS_nn, tau_cage, Q, chi_4, tau_Q and the displacement
+correlation C(x_par, x_perp). Only small per-task results are kept (curves on the lag grid,
+scalars, summed correlation maps); the frames of a task are released before the next file is
+opened. Tasks are then grouped by (N, D_r, p0, J) and each output summarised by its observable's
+rule (:func:`analysis.stats.combine_replicas`: value, error, n_eff), a phase diagram per N
 (:func:`analysis.phases.phase_diagram`) and the figures of :mod:`analysis.figures`.
 
 Outputs (``out_dir``, default ``RUN_DIR/analysis``):
@@ -29,23 +31,18 @@ from pathlib import Path
 
 import numpy as np
 
+from spvmpi.observables import FRAME_FIELDS, OBSERVABLES
+
 from . import figures as figs
-from .motion import (LagCurve, alpha2_theta, chi4, d0_free, d_self, msd, msd_theta,
-                       overlap_pairs, tau_q)
 from .load import RunError, iter_tasks, open_run
+from .measure import TaskData
+from .motion import LagCurve, d0_free
 from .phases import phase_diagram
-from .schedule import pair_frames_by_lag, select_log_lags, thin_pairs
-from .stats import blocking, replica_mean
-from .structure import correlation_parallel_perp, mss_nn, tau_cage, time_averaged_map
-from .vicsek import vicsek_stats
+from .stats import Estimate, combine_replicas, replica_mean
 
 log = logging.getLogger(__name__)
 
 __all__ = ["AnalysisConfig", "analyze_task", "group_results", "analyze_run", "main"]
-
-CURVES = ("msd", "msd_theta", "alpha2", "mss_nn", "Q", "chi4")
-SCALARS = ("phi", "chi", "chi_noN", "q", "energy", "speed", "D_self", "tau_cage",
-           "tau_cage_star", "inv_tau_cage", "tau_Q")
 
 
 @dataclass
@@ -87,98 +84,48 @@ def _lag_curve_summary(c: LagCurve) -> dict:
     return dict(lag_steps=c.lag_steps, t=c.t, value=c.value, sem=c.sem, n_pairs=c.n_pairs)
 
 
+def _store(out: dict, name: str, value) -> None:
+    """File one compute output under scalars, curves or maps by its type."""
+    if isinstance(value, Estimate):
+        out["scalars"][name] = value
+    elif isinstance(value, LagCurve):
+        out["curves"][name] = _lag_curve_summary(value)
+    elif name == "maps":
+        out["maps"] = value
+    else:
+        raise TypeError(f"observable output {name!r} has unsupported type {type(value).__name__}")
+
+
+def _missing_notes(task: TaskData) -> list:
+    tid = task.handle.task_id
+    if not task.series:
+        return [f"{tid}: no /series"]
+    if task.frame_steps is None or task.frame_steps.size < 2:
+        return [f"{tid}: no frames (MSD, MSS_nn, Q, maps skipped)"]
+    if task.pairs is None:
+        return [f"{tid}: frames give no lag pairs"]
+    return [f"{tid}: no /frames/{f}" for f in FRAME_FIELDS if f not in task.frame_names]
+
+
 def analyze_task(handle, cfg: AnalysisConfig | None = None) -> dict:
-    """All observables of one task file (a :class:`analysis.load.TaskHandle`).
+    """All registered observables (:data:`spvmpi.observables.OBSERVABLES`) whose raw data one
+    task file (a :class:`analysis.load.TaskHandle`) holds.
 
     Returns a dict with keys ``meta`` (task id, N, p0, J, replica, dt, box, v0, Dr),
-    ``scalars`` (name -> (value, within-task error)), ``curves`` (name -> dict of arrays),
-    ``maps`` (summed C, count, example field) and ``notes``.
+    ``scalars`` (name -> :class:`analysis.stats.Estimate`), ``curves`` (name -> dict of arrays),
+    ``maps`` (summed C, count, example field), ``summaries`` (output name -> the summary rule of
+    its observable), ``extra`` and ``notes``.
     """
-    cfg = cfg or AnalysisConfig()
-    at = handle.attrs
-    N = int(at.get("n_cells"))
-    dt = float(at.get("dt"))
-    box = float(at.get("box_size", math.sqrt(N)))
-    v0, Dr = float(at.get("v0", 1.0)), float(at.get("Dr", 0.5))
-    D0 = cfg.D0 if cfg.D0 is not None else d0_free(v0, Dr)
-    meta = dict(task_id=handle.task_id, path=str(handle.path), N=N, p0=float(at["p0"]),
-                J=float(at["J"]), replica=int(at.get("replica", 0)), dt=dt, box=box, v0=v0,
-                Dr=Dr, D0=D0)
-    out = dict(meta=meta, scalars={}, curves={}, maps=None, notes=[], extra={})
-    sc = out["scalars"]
-
-    ser = handle.series()
-    if ser:
-        n = len(ser.get("step", []))
-        cut = int(cfg.discard_fraction * n)
-        if "phi" in ser and n - cut >= 2:
-            v = vicsek_stats(ser["phi"], N, discard=cut)
-            sc["phi"] = (v["phi"], v["phi_err"])
-            sc["chi"] = (v["chi"], v["chi_err"])
-            sc["chi_noN"] = (v["chi_noN"], v["chi_noN_err"])
-            out["extra"]["phi_tau_int_samples"] = v["tau_int"]
-        for name in ("q", "energy", "speed"):
-            if name in ser and n - cut >= 2:
-                b = blocking(ser[name][cut:])
-                sc[name] = (b["mean"], b["sem"])
-    else:
-        out["notes"].append(f"{handle.task_id}: no /series")
-
-    steps = handle.frame_steps()
-    if steps is None or steps.size < 2:
-        out["notes"].append(f"{handle.task_id}: no frames (MSD, MSS_nn, Q, maps skipped)")
-        return out
-    span = int(steps[-1] - steps[0])
-    max_lag = max(int(cfg.max_lag_fraction * span), int(np.min(np.diff(steps))))
-    pairs = thin_pairs(select_log_lags(pair_frames_by_lag(steps, max_lag=max_lag),
-                                       cfg.lags_per_decade), cfg.max_pairs)
-    if len(pairs) == 0:
-        out["notes"].append(f"{handle.task_id}: frames give no lag pairs")
-        return out
-    fr = handle.frames(("positions",))
-    if "positions" in fr:
-        pos = fr.pop("positions")
-        c = msd(pos, steps, dt, pairs=pairs)
-        out["curves"]["msd"] = _lag_curve_summary(c)
-        ds = d_self(c, D0)
-        sc["D_self"] = (ds["D_self"], ds["D_self_err"])
-        out["extra"]["D_self_window"] = ds["window"]
-        out["extra"]["D_self_ratio_last"] = ds["ratio_last"]
-        m = mss_nn(pos, steps, dt, box, pairs=pairs)
-        out["curves"]["mss_nn"] = _lag_curve_summary(m)
-        tc = tau_cage(m.t, m.value, tau_free=cfg.a / v0)
-        sc["tau_cage"] = (tc["tau_cage"], np.nan)
-        sc["tau_cage_star"] = (tc["tau_cage_star"], np.nan)
-        sc["inv_tau_cage"] = (tc["inv_tau_cage"], np.nan)
-        pq, qv = overlap_pairs(pos, steps, cfg.delta, box, pairs=pairs, method=cfg.overlap_method)
-        qc = LagCurve(pq.lags, pq.lags * dt, np.array([q.mean() for q in qv]),
-                      np.array([q.std(ddof=1) / np.sqrt(q.size) if q.size > 1 else np.nan
-                                for q in qv]), pq.n_pairs())
-        out["curves"]["Q"] = _lag_curve_summary(qc)
-        out["curves"]["chi4"] = _lag_curve_summary(chi4(qv, pq, N, dt))
-        tq = tau_q(qc.t, qc.value, cfg.t_star)
-        sc["tau_Q"] = (tq["tau_Q"], np.nan)
-        out["extra"]["tau_Q_truncated"] = tq["truncated"]
-        # displacement maps over the available lag nearest to tau_alpha
-        lag_all = pair_frames_by_lag(steps)
-        if len(lag_all):
-            k = int(np.argmin(np.abs(lag_all.lags * dt - cfg.tau_alpha)))
-            lag = int(lag_all.lags[k])
-            r = correlation_parallel_perp(pos, steps, lag, box, 1.0,
-                                          pairs=thin_pairs(lag_all, cfg.max_maps))
-            if r["n_maps"]:
-                field, h, _ = time_averaged_map(pos, steps, lag, box, 1.0, pairs=lag_all)
-                out["maps"] = dict(C_sum=r["C"] * r["n_maps"], n=r["n_maps"], x=r["x"],
-                                   field=field, h=h, tau=lag * dt)
-        del pos
-    else:
-        out["notes"].append(f"{handle.task_id}: no /frames/positions")
-    fr = handle.frames(("theta",))
-    if "theta" in fr:
-        th = fr.pop("theta")
-        out["curves"]["msd_theta"] = _lag_curve_summary(msd_theta(th, steps, dt, pairs=pairs))
-        out["curves"]["alpha2"] = _lag_curve_summary(alpha2_theta(th, steps, dt, pairs=pairs))
-        del th
+    task = TaskData(handle, cfg or AnalysisConfig())
+    out = dict(meta=task.meta, scalars={}, curves={}, maps=None, summaries={},
+               notes=_missing_notes(task), extra=task.extra)
+    for obs in OBSERVABLES.values():
+        if not task.has(obs):
+            continue
+        for name, value in obs.compute_fn()(task).items():
+            _store(out, name, value)
+            out["summaries"][name] = obs.summary
+    task.release()
     return out
 
 
@@ -203,42 +150,50 @@ def _combine_curves(curves: list) -> dict:
                 n_pairs=np.asarray(npairs), n_replicas=len(curves))
 
 
+def _summarise_scalars(pt: dict, rs: list) -> None:
+    """Each scalar output across the replicas of a point, by its observable's summary rule:
+    value, ``_err``, ``_neff`` (effective independent samples), ``_method`` and the replicas."""
+    names = sorted({k for r in rs for k in r["scalars"]})
+    for k in names:
+        have = [r["scalars"][k] for r in rs if k in r["scalars"]]
+        rule = next(r["summaries"][k] for r in rs if k in r["scalars"])
+        e = combine_replicas(have) if rule == "replicas" else rule(have)
+        pt["replicas"][k] = [h.value for h in have]
+        pt["replica_errors"][k] = [h.err for h in have]
+        pt[k], pt[k + "_err"], pt[k + "_neff"], pt[k + "_method"] = e.value, e.err, e.n_eff, e.method
+
+
+def _summarise_maps(rs: list) -> dict | None:
+    maps = [r["maps"] for r in rs if r.get("maps")]
+    if not maps:
+        return None
+    n = sum(mp["n"] for mp in maps)
+    return dict(C=sum(mp["C_sum"] for mp in maps) / n, n=n, x=maps[0]["x"],
+                field=maps[0]["field"], h=maps[0]["h"], tau=maps[0]["tau"])
+
+
 def group_results(task_results: list) -> list:
-    """Group per-task results by (N, p0, J) into points (replica means, errors, replica lists)."""
+    """Group per-task results by (N, D_r, p0, J) into points (replica summaries, replica lists)."""
     groups: dict = {}
     for r in task_results:
         m = r["meta"]
-        groups.setdefault((m["N"], m["p0"], m["J"]), []).append(r)
+        groups.setdefault((m["N"], m["Dr"], m["p0"], m["J"]), []).append(r)
     points = []
-    for (N, p0, J), rs in sorted(groups.items()):
-        pt = dict(N=N, p0=p0, J=J, n_replicas=len(rs), task_ids=[r["meta"]["task_id"] for r in rs],
-                  replicas={}, curves={})
-        for k in SCALARS:
-            have = [r["scalars"][k] for r in rs if k in r["scalars"]]
-            if not have:
-                continue
-            vals = np.array([h[0] for h in have], dtype=np.float64)
-            pt["replicas"][k] = vals.tolist()
-            if len(have) >= 2:
-                mean, sem, _ = replica_mean(vals)
-                pt[k], pt[k + "_err"] = float(mean), float(sem)
-            else:
-                pt[k], pt[k + "_err"] = float(vals[0]), float(have[0][1])
-        for k in CURVES:
-            cs = [r["curves"][k] for r in rs if k in r["curves"]]
-            if cs:
-                pt["curves"][k] = _combine_curves(cs)
-        maps = [r["maps"] for r in rs if r.get("maps")]
+    for (N, Dr, p0, J), rs in sorted(groups.items()):
+        pt = dict(N=N, p0=p0, J=J, Dr=Dr, n_replicas=len(rs),
+                  task_ids=[r["meta"]["task_id"] for r in rs], replicas={}, replica_errors={},
+                  curves={})
+        _summarise_scalars(pt, rs)
+        for k in sorted({k for r in rs for k in r["curves"]}):
+            pt["curves"][k] = _combine_curves([r["curves"][k] for r in rs if k in r["curves"]])
+        maps = _summarise_maps(rs)
         if maps:
-            n = sum(mp["n"] for mp in maps)
-            pt["maps"] = dict(C=sum(mp["C_sum"] for mp in maps) / n, n=n, x=maps[0]["x"],
-                              field=maps[0]["field"], h=maps[0]["h"], tau=maps[0]["tau"])
-        windows = [r["extra"].get("D_self_window") for r in rs if "D_self_window" in r["extra"]]
+            pt["maps"] = maps
+        windows = [r["extra"]["d_self_window"] for r in rs if "d_self_window" in r["extra"]]
         if windows:
-            pt["D_self_window"] = windows[0]
+            pt["d_self_window"] = windows[0]
         if any(r["extra"].get("tau_Q_truncated") for r in rs):
             pt["tau_Q_truncated"] = True
-        pt["Dr"] = rs[0]["meta"]["Dr"]
         points.append(pt)
     return points
 
@@ -383,13 +338,14 @@ def _markdown(res: dict) -> str:
          "Conventions: chi = N<(phi-<phi>)^2> (SI; chi_noN without N also in analysis.json); "
          "D_self = slope/(4 D0) on the last decade of lags, D0 = v0^2/(2 Dr); "
          f"overlap method {res['config']['overlap_method']!r}, delta = {res['config']['delta']}; "
-         "errors: spread across replicas (>= 2), else within-trajectory estimates.", "",
+         "errors: analysis.stats.combine_replicas (within-replica errors for fewer than "
+         "5 replicas, replica scatter × Student t from 5 on).", "",
          "| N | p0 | J | rep | phi | chi | q | D_self | tau_cage | phase |",
          "|---|---|---|---|---|---|---|---|---|---|"]
     for p in res["points"]:
         L.append(f"| {p['N']} | {p['p0']:g} | {p['J']:g} | {p['n_replicas']} | "
                  f"{_fmt(p.get('phi'), p.get('phi_err'))} | {_fmt(p.get('chi'), p.get('chi_err'))} | "
-                 f"{_fmt(p.get('q'), p.get('q_err'))} | {_fmt(p.get('D_self'), p.get('D_self_err'))} | "
+                 f"{_fmt(p.get('q'), p.get('q_err'))} | {_fmt(p.get('d_self'), p.get('d_self_err'))} | "
                  f"{_fmt(p.get('tau_cage'))} | {p.get('phase') or '–'} |")
     for N, dg in res["diagrams"].items():
         L += ["", f"## Transition lines, N = {N}", "", "Solid-liquid (D_self = 1e-3 crossing in p0):", ""]

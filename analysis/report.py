@@ -37,7 +37,7 @@ def theory_rows(analysis: dict) -> list[dict]:
     for pt in analysis.get("points", []):
         row = {"kind": "state", "p0": pt["p0"], "J": pt["J"], "N": pt["N"]}
         for key, src in (("phi", "phi"), ("phi_err", "phi_err"), ("chi", "chi"),
-                         ("D_self", "D_self"), ("D_self_err", "D_self_err"), ("q", "q"),
+                         ("d_self", "d_self"), ("d_self_err", "d_self_err"), ("q", "q"),
                          ("q_err", "q_err")):
             value = pt.get(src)
             row[key] = value if _finite(value) else float("nan")

@@ -1,4 +1,15 @@
-"""Statistical errors: blocking of autocorrelated series, block jackknife, replicas, bootstrap.
+"""Statistical errors, in one place: time averages, replicas, derived quantities, fits.
+
+The rules (docs/ANALYSIS.md, "Uncertainties"):
+
+* **one replica** — the error of a time average comes from that replica's own series:
+  :func:`time_average` (blocking, below) gives the mean, its standard error and the effective
+  number of independent samples n_eff = n / (2 τ_int);
+* **several replicas** — :func:`combine_replicas` averages the replica values; with fewer than
+  :data:`MIN_SCATTER_REPLICAS` replicas the error is the within-replica errors propagated
+  (a scatter of 2–3 values is itself uncertain by a factor of several), with more it is the
+  replica scatter s/√n times the Student-t factor t_{n−1}(0.8413) that makes it a 68 % interval;
+  n_eff is summed over replicas and reported beside every value;
 
 Time series from the engine (phi(t), q(t), ...) are autocorrelated, so the naive standard error
 std/sqrt(n) underestimates the uncertainty. We use
@@ -13,11 +24,28 @@ std/sqrt(n) underestimates the uncertainty. We use
 
 from __future__ import annotations
 
+import math
 import warnings
+from typing import NamedTuple
 
 import numpy as np
+from scipy import stats as _st
 
-__all__ = ["blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife",
+#: From this many replicas on, the replica scatter (with its Student-t factor) is the error.
+MIN_SCATTER_REPLICAS = 5
+
+
+class Estimate(NamedTuple):
+    """A value with its standard error and the effective number of independent samples behind
+    it (n_eff; NaN when unknown). ``method`` says where the error comes from."""
+
+    value: float
+    err: float
+    n_eff: float = math.nan
+    method: str = ""
+
+__all__ = ["Estimate", "time_average", "combine_replicas", "student_t_factor",
+           "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife",
            "jackknife_means"]
 
 
@@ -175,3 +203,45 @@ def bootstrap_replicas(replicas_per_point, fn, n_boot: int = 500, seed: int = 0)
     ok = np.isfinite(samples)
     err = float(np.std(samples[ok], ddof=1)) if ok.sum() >= 2 else np.nan
     return est, err, float(1.0 - ok.mean())
+
+
+def time_average(x, discard: int = 0) -> Estimate:
+    """Time average of one replica's series with its blocking error (:func:`blocking`) and
+    n_eff = n / (2 τ_int) (τ_int in samples, 1/2 for white noise)."""
+    b = blocking(np.asarray(x, dtype=np.float64)[discard:])
+    tau = b["tau_int"]
+    n_eff = b["n"] / (2.0 * tau) if np.isfinite(tau) and tau > 0 else math.nan
+    return Estimate(float(b["mean"]), float(b["sem"]), float(n_eff),
+                    "blocking" + ("" if b["converged"] else " (not converged)"))
+
+
+def student_t_factor(n: int, level: float = 0.682689492) -> float:
+    """Factor turning the standard error of a mean of n values into a ``level`` (default 1σ)
+    confidence half-width: t_{n−1}((1+level)/2); 1.84 for n = 2, 1.03 for n = 20."""
+    return float(_st.t.ppf(0.5 * (1.0 + level), n - 1)) if n >= 2 else math.nan
+
+
+def combine_replicas(ests, min_scatter: int = MIN_SCATTER_REPLICAS) -> Estimate:
+    """One value for a state point from the per-replica Estimates (equal-length runs).
+
+    value: the mean of the finite replica values. err: with fewer than ``min_scatter``
+    replicas, the within-replica errors propagated, sqrt(Σ σ_i²)/n (falling back on the
+    t-scaled scatter if a within error is missing); from ``min_scatter`` on, the replica scatter
+    std/√n times :func:`student_t_factor`. n_eff: summed over replicas.
+    """
+    ests = [e if isinstance(e, Estimate) else Estimate(*e) for e in ests]
+    ok = [e for e in ests if np.isfinite(e.value)]
+    n = len(ok)
+    if n == 0:
+        return Estimate(math.nan, math.nan, math.nan, "no finite replica")
+    v = np.array([e.value for e in ok])
+    s = np.array([e.err for e in ok], dtype=np.float64)
+    ne = np.array([e.n_eff for e in ok], dtype=np.float64)
+    n_eff = float(ne.sum()) if np.all(np.isfinite(ne)) else math.nan
+    mean = float(v.mean())
+    scatter = float(v.std(ddof=1) / math.sqrt(n) * student_t_factor(n)) if n >= 2 else math.nan
+    if n >= min_scatter or (not np.all(np.isfinite(s)) and n >= 2):
+        return Estimate(mean, scatter, n_eff, f"scatter of {n} replicas × t")
+    within = float(math.sqrt(np.sum(s**2)) / n) if np.all(np.isfinite(s)) else math.nan
+    how = ok[0].method if n == 1 else f"within-replica ({n} replicas)"
+    return Estimate(mean, within, n_eff, how)

@@ -1,27 +1,57 @@
 """The observable registry: one entry per observable a job can ask for (no Numba here).
 
-Each entry says what the observable is, its units, and what raw data it needs: engine series
-(:mod:`spvmpi.engine.series`) and/or frame fields. The job spec validates ``observables``
-against it, the runner records only what the requested entries need ("leave out what a scene
-does not need"), and the analysis computes and summarises by the same names.
-Units: length √A0, time 1/(μ K_A A0).
+Adding an observable is ONE :class:`Observable` entry (or one :func:`register` call): its name,
+units, meaning, the raw data it needs — engine series (:mod:`spvmpi.engine.series`) and/or frame
+fields — how one task's value is computed and how the values of the replicas of a state point
+are summarised. Everything else reads this table:
+
+* the job spec validates ``observables`` against it and records only the raw data the requested
+  entries need (``Observable.series`` / ``Observable.frames``);
+* ``spvmpi analyze`` (:mod:`spvmpi.analysis.pipeline`) calls ``compute`` for every entry whose raw
+  data a task file holds, and summarises each output across replicas with ``summary``;
+* the analysis summary and the reports list the summarised outputs under these names.
+
+``compute`` is a callable, or a ``"module:function"`` string resolved on first use (so this
+module imports neither the analysis nor NumPy). It receives a
+:class:`spvmpi.analysis.measure.TaskData` and returns ``{output name: value}``, where a value is
+an :class:`spvmpi.analysis.stats.Estimate` (a scalar with error and effective sample count), a
+lag curve (:class:`spvmpi.analysis.motion.LagCurve`) or a displacement-map record. ``summary``
+is ``"replicas"`` (:func:`spvmpi.analysis.stats.combine_replicas` for scalars, the replica mean on
+common lags for curves, the sum for maps) or a callable taking the list of per-replica
+Estimates of one output and returning one Estimate.
+
+Units: length √A0, time 1/(μ K_A A0), energy K_A A0².
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
+from typing import Callable, Union
 
 FRAME_FIELDS = ("positions", "theta")
+
+_M = "spvmpi.analysis.measure:"
 
 
 @dataclass(frozen=True)
 class Observable:
-    """One observable: its name, units, meaning and the raw data it needs."""
+    """One observable: name, units, meaning, the raw data it needs, how it is computed and
+    summarised (see the module docstring)."""
 
     name: str
     units: str
     description: str
     series: tuple[str, ...] = ()  # engine series names
     frames: tuple[str, ...] = ()  # subset of FRAME_FIELDS
+    compute: Union[str, Callable, None] = None
+    summary: Union[str, Callable] = "replicas"
+
+    def compute_fn(self) -> Callable | None:
+        """The compute callable (a ``"module:function"`` string is imported here)."""
+        if self.compute is None or callable(self.compute):
+            return self.compute
+        module, _, fn = self.compute.partition(":")
+        return getattr(importlib.import_module(module), fn)
 
 
 def _entries(*obs: Observable) -> dict[str, Observable]:
@@ -30,25 +60,34 @@ def _entries(*obs: Observable) -> dict[str, Observable]:
 
 #: Registered observables, in report order.
 OBSERVABLES: dict[str, Observable] = _entries(
-    Observable("phi", "1", "time-averaged Vicsek order parameter ⟨φ⟩", series=("phi",)),
-    Observable("chi_phi", "1", "order-parameter susceptibility N(⟨φ²⟩ − ⟨φ⟩²)", series=("phi",)),
-    Observable("q", "1", "time-averaged mean shape index ⟨P/√A⟩", series=("q",)),
-    Observable("energy", "K_A A0²", "time-averaged tissue energy", series=("energy",)),
-    Observable("speed", "√A0 μ K_A A0", "time-averaged mean cell speed", series=("speed",)),
+    Observable("phi", "1", "time-averaged Vicsek order parameter ⟨φ⟩", series=("phi",),
+               compute=_M + "phi"),
+    Observable("chi_phi", "1", "order-parameter susceptibility N(⟨φ²⟩ − ⟨φ⟩²)", series=("phi",),
+               compute=_M + "chi_phi"),
+    Observable("q", "1", "time-averaged mean shape index ⟨P/√A⟩", series=("q",),
+               compute=_M + "q"),
+    Observable("energy", "K_A A0²", "time-averaged tissue energy", series=("energy",),
+               compute=_M + "energy"),
+    Observable("speed", "√A0 μ K_A A0", "time-averaged mean cell speed", series=("speed",),
+               compute=_M + "speed"),
+    Observable("mean_square_speed", "A0 (μ K_A A0)²", "time-averaged mean-square cell speed ⟨|v|²⟩",
+               series=("speed_sq",), compute=_M + "mean_square_speed"),
     Observable("msd", "A0", "mean-square displacement in the centre-of-mass frame, against lag",
-               frames=("positions",)),
+               frames=("positions",), compute=_M + "msd"),
     Observable("d_self", "1", "self-diffusivity D_s/D_0 from the long-lag MSD slope",
-               frames=("positions",)),
+               frames=("positions",), compute=_M + "d_self"),
     Observable("mss_nn", "A0", "mean-square separation of initial nearest neighbours",
-               frames=("positions",)),
-    Observable("overlap", "1", "self-overlap Q(t) and its relaxation time", frames=("positions",)),
+               frames=("positions",), compute=_M + "mss_nn"),
+    Observable("overlap", "1", "self-overlap Q(t) and its relaxation time", frames=("positions",),
+               compute=_M + "overlap"),
     Observable("alpha2", "1", "non-Gaussian parameter of the angular displacements",
-               frames=("theta",)),
-    Observable("chi4", "1", "dynamical susceptibility χ4(t) of the overlap", frames=("positions",)),
+               frames=("theta",), compute=_M + "alpha2"),
+    Observable("chi4", "1", "dynamical susceptibility χ4(t) of the overlap", frames=("positions",),
+               compute=_M + "chi4"),
     Observable("displacement_map", "√A0", "time-averaged displacement field maps",
-               frames=("positions",)),
+               frames=("positions",), compute=_M + "displacement_map"),
     Observable("msd_theta", "rad²", "mean-square angular displacement of the polarity",
-               frames=("theta",)),
+               frames=("theta",), compute=_M + "msd_theta"),
 )
 
 
@@ -61,4 +100,11 @@ def register(obs: Observable) -> None:
     unknown = [s for s in obs.series if s not in SERIES] + [f for f in obs.frames if f not in FRAME_FIELDS]
     if unknown:
         raise ValueError(f"observable {obs.name!r} needs unknown raw data {unknown}")
+    if obs.compute is None:
+        raise ValueError(f"observable {obs.name!r} has no compute function")
     OBSERVABLES[obs.name] = obs
+
+
+def unregister(name: str) -> None:
+    """Remove an observable added by :func:`register` (tests)."""
+    OBSERVABLES.pop(name, None)

@@ -42,14 +42,14 @@ def test_abp_msd_matches_exact_within_errors():
 def test_abp_multiple_origins_and_dself_tends_to_one():
     # Long ABP run with many origins: D_self = slope/(4 D0) on the late window -> (1 - 1/N)
     # (free cells: D_eff = D0 = v0^2/(2 Dr)). The late window [100, 1000] has a residual
-    # ballistic offset but the slope is exact; tolerance 4 sigma of D_self_err or 5 %.
+    # ballistic offset but the slope is exact; tolerance 4 sigma of d_self_err or 5 %.
     v0, Dr, N = 1.0, 0.5, 200
     steps = frame_schedule(200000, 10000, 100000, 4)
     pos, th = abp_frames(N, steps, DT, v0, Dr, np.random.default_rng(5))
     c = msd(pos, steps, DT, max_lag=100000)
     r = d_self(c, d0_free(v0, Dr))
     assert r["window"][1] == pytest.approx(1000.0)
-    assert abs(r["D_self"] - (1 - 1 / N)) < max(4 * r["D_self_err"], 0.05)
+    assert abs(r["d_self"] - (1 - 1 / N)) < max(4 * r["d_self_err"], 0.05)
     # MSD_theta = 2 Dr t: per-pair sems assume independent pairs, so restrict the origins to the
     # origin grid and the lags to <= its spacing (disjoint windows: independent Brownian
     # increments); every lag within 4 sem. With all frames as origins (overlapping windows) the
@@ -73,7 +73,7 @@ def test_dself_brownian_known_D():
     vals = []
     for _ in range(8):
         pos = brownian_frames(N, steps, DT, D, rng)
-        vals.append(d_self(msd(pos, steps, DT), 1.0)["D_self"])
+        vals.append(d_self(msd(pos, steps, DT), 1.0)["d_self"])
     m, s, _ = replica_mean(vals)
     assert abs(m - D * (1 - 1 / N)) < 4 * s
     assert s < 0.1 * D

@@ -58,8 +58,8 @@ def test_solid_and_liquid_are_told_apart(chain_run):
     res = json.loads((chain_run / "analysis" / "spvmpi.analysis.json").read_text())
     pts = {(p["p0"], p["J"]): p for p in res["points"]}
     solid, liquid = pts[(3.2, 0.0)], pts[(3.9, 0.0)]
-    assert liquid["D_self"] > 10 * max(solid["D_self"], 1e-4), (solid["D_self"], liquid["D_self"])
-    assert liquid["D_self"] > 1e-2
+    assert liquid["d_self"] > 10 * max(solid["d_self"], 1e-4), (solid["d_self"], liquid["d_self"])
+    assert liquid["d_self"] > 1e-2
     assert solid["q"] < 3.83 < liquid["q"]
 
 

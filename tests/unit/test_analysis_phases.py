@@ -12,7 +12,7 @@ def test_classify_solid_with_q_crosscheck():
     assert r["solid"].tolist() == [True, False, True, True]
     # third point: D says solid, q = 3.85 > 3.813 says liquid -> flagged
     assert r["disagree"].tolist() == [False, False, True, False]
-    assert r["decided_by"].tolist() == ["D_self", "D_self", "D_self", "q"]
+    assert r["decided_by"].tolist() == ["d_self", "d_self", "d_self", "q"]
     assert classify_solid([1e-4, 1.0])["solid"].tolist() == [True, False]
 
 
@@ -71,9 +71,9 @@ def test_phase_diagram_four_phases():
     pts = []
     for p0, D, q in ((3.6, 1e-5, 3.7), (4.0, 0.1, 3.95)):
         for J, phi, chi in ((0.0, 0.09, 0.2), (0.5, 0.1, 1.0), (1.0, 0.5, 6.0), (2.0, 0.95, 0.5)):
-            pts.append(dict(N=100, p0=p0, J=J, D_self=D, q=q, phi=phi, chi=chi,
-                            replicas=dict(D_self=[D, D], chi=[chi, chi])))
-    pts.append(dict(N=36, p0=3.6, J=0.0, D_self=1.0, q=4.0, phi=0.1, chi=1.0))  # other N ignored
+            pts.append(dict(N=100, p0=p0, J=J, d_self=D, q=q, phi=phi, chi=chi,
+                            replicas=dict(d_self=[D, D], chi=[chi, chi])))
+    pts.append(dict(N=36, p0=3.6, J=0.0, d_self=1.0, q=4.0, phi=0.1, chi=1.0))  # other N ignored
     dg = phase_diagram(pts, n_boot=20)
     assert dg["N"] == 100
     assert dg["J"].tolist() == [0.0, 0.5, 1.0, 2.0]

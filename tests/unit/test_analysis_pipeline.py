@@ -84,8 +84,8 @@ def test_analyze_run_end_to_end(tmp_path):
     assert pts[(4.0, 2.0)]["phase"] == "flocking liquid"
     # the liquid diffuses with D = 0.2 -> D_self = 0.2 (1 - 1/36)/D0, D0 = 1; replica error
     liq = pts[(4.0, 0.0)]
-    assert abs(liq["D_self"] - 0.2 * 35 / 36) < 4 * liq["D_self_err"] + 0.02
-    assert pts[(3.6, 0.0)]["D_self"] < 1e-3
+    assert abs(liq["d_self"] - 0.2 * 35 / 36) < 4 * liq["d_self_err"] + 0.02
+    assert pts[(3.6, 0.0)]["d_self"] < 1e-3
     dg = res["diagrams"]["36"]
     assert dg["solid_liquid"] and all(3.6 < r["p0_c"] < 4.0 for r in dg["solid_liquid"])
     assert len(dg["flocking_line"]) == 2
@@ -111,7 +111,7 @@ def test_series_only_run_degrades_gracefully(tmp_path):
     assert any("no frames" in n for n in res["notes"])
     assert any("figure msd skipped" in n for n in res["notes"])
     pts = res["points"]
-    assert all("D_self" not in p for p in pts) and all("phi" in p for p in pts)
+    assert all("d_self" not in p for p in pts) and all("phi" in p for p in pts)
     # without D_self the solid/liquid call falls back to q: p0 = 3.6 has q = 3.70 -> solid
     lab = {(p["p0"], p["J"]): p["phase"] for p in pts}
     assert lab[(3.6, 0.0)] == "stationary solid" and lab[(4.0, 2.0)] == "flocking liquid"

@@ -40,13 +40,13 @@ def test_d_self_exact_line_and_window():
     # D0 = v0^2/(2 Dr) = 1; the raw ratio MSD/(4 t D0) at t_max is biased low by c/(4 t_max).
     t = np.geomspace(0.1, 1000, 41)
     r = d_self(curve(t, 4 * 0.3 * t - 2.0), d0_free(1.0, 0.5))
-    assert r["D_self"] == pytest.approx(0.3, rel=1e-10)
+    assert r["d_self"] == pytest.approx(0.3, rel=1e-10)
     assert r["window"] == pytest.approx([100.0, 1000.0])
-    assert r["D_self_err"] == pytest.approx(0.0, abs=1e-10)
+    assert r["d_self_err"] == pytest.approx(0.0, abs=1e-10)
     assert r["ratio_last"] == pytest.approx(0.3 - 2.0 / 4000)
     # a curve still bending in the window (MSD ~ t^0.8) gets a large sub-window spread
     b = d_self(curve(t, t**0.8), 1.0)
-    assert b["D_self_sub_spread"] > 0.1 * abs(b["D_self"])
+    assert b["d_self_sub_spread"] > 0.1 * abs(b["d_self"])
 
 
 def test_delta_from_msd_crossover():

@@ -31,7 +31,7 @@ def _rows(rng, k=K_TRUE, bad_flock=False):
     for p0 in np.linspace(3.0, 4.0, 6):
         for J in (0.0, 1.0, 4.0):
             row = {"p0": p0, "J": J, "N": 400, "phi": 0.9 if J > 0.5 else 0.05, "phi_err": 0.01,
-                   "chi": 0.1, "D_self": 1e-4 if p0 < 3.7 else 0.05, "q": 3.75}
+                   "chi": 0.1, "d_self": 1e-4 if p0 < 3.7 else 0.05, "q": 3.75}
             if J == 0 and p0 < 3.7:
                 row.update(msd_plateau=plateau, msd_plateau_err=0.02 * plateau)
             rows.append(row)
