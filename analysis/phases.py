@@ -15,19 +15,25 @@ Criteria (paper, Model and Methods and Results; SI 'Finite-size effects'):
   parabola through the maximum and its two neighbours (grid may be non-uniform); at the edge of
   the grid the grid value is returned and flagged.
 
-Uncertainties of both lines: bootstrap over replicas (resampled independently at each grid
-point), :func:`analysis.stats.bootstrap_replicas`.
+* **solid-liquid line in J** J_c(p0): the down-crossing of D_self(J) through 1e-3 at fixed p0
+  (the flocking solid melting as J falls, theory J_c(p0) ∝ 1/(p0* − p0)).
+
+Uncertainties of the lines: the point errors (analysis.stats.combine_replicas) propagated by
+parametric resampling (:func:`resample_points`), plus the interpolation error between grid
+points (:func:`crossing_interpolation_error`, :func:`peak_interpolation_error`, at most h/√12
+for a bracket of width h), in quadrature; both parts are kept in the result.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .stats import bootstrap_replicas
 from .vicsek import phi_random
 
-__all__ = ["D_SOLID", "Q_STAR", "classify_solid", "classify_flocking", "log_crossing",
-           "parabolic_peak", "solid_liquid_line", "flocking_line", "phase_diagram", "PHASES"]
+__all__ = ["D_SOLID", "Q_STAR", "classify_solid", "classify_flocking", "classify_point",
+           "log_crossing", "crossing_interpolation_error", "parabolic_peak",
+           "peak_interpolation_error", "resample_points", "solid_liquid_line", "flocking_line",
+           "phase_diagram", "PHASES"]
 
 D_SOLID = 1e-3
 Q_STAR = 3.813
@@ -78,28 +84,62 @@ def classify_flocking(phi, n_cells, J=None, J_c=None, phi_factor: float = 4.0) -
                 phi_threshold=thr)
 
 
-def log_crossing(x, y, threshold: float = D_SOLID, floor: float = 1e-6) -> float:
-    """First x where y crosses ``threshold`` upwards, interpolating log10(y) linearly in x.
+def log_crossing(x, y, threshold: float = D_SOLID, floor: float = 1e-6, direction: str = "up") -> float:
+    """First x where y crosses ``threshold`` (``direction`` "up" or "down" in x), interpolating
+    log10(y) linearly in x.
 
     y below ``floor`` (including the small negative D_self that noise gives in a solid) is
     clipped to ``floor`` before the logarithm: with the default 1e-6 = threshold/1000 a solid
     point whose D_self is pure noise cannot drag the interpolated crossing arbitrarily far.
-    NaN points are skipped. Returns NaN when y never crosses upwards (all below or all above).
+    NaN points are skipped. Returns NaN when y never crosses (all below or all above).
     """
+    x, ly, k = _bracket(x, y, threshold, floor, direction)
+    if k is None:
+        return np.nan
+    lt = np.log10(threshold)
+    return float(x[k] + (lt - ly[k]) * (x[k + 1] - x[k]) / (ly[k + 1] - ly[k]))
+
+
+def _bracket(x, y, threshold, floor, direction):
+    """Sorted finite x, clipped log10 y and the index k of the first bracketing pair (or None)."""
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     ok = np.isfinite(x) & np.isfinite(y)
     x, y = x[ok], y[ok]
     if x.size < 2:
-        return np.nan
+        return x, y, None
     o = np.argsort(x)
     x, ly = x[o], np.log10(np.maximum(y[o], floor))
     lt = np.log10(threshold)
-    up = np.flatnonzero((ly[:-1] < lt) & (ly[1:] >= lt))
-    if up.size == 0:
+    if direction == "up":
+        hit = np.flatnonzero((ly[:-1] < lt) & (ly[1:] >= lt))
+    else:
+        hit = np.flatnonzero((ly[:-1] >= lt) & (ly[1:] < lt))
+    return x, ly, (int(hit[0]) if hit.size else None)
+
+
+def crossing_interpolation_error(x, y, threshold: float = D_SOLID, floor: float = 1e-6,
+                                 direction: str = "up") -> float:
+    """How far the log-linear crossing can be off because the curve between two grid points is
+    unknown: the largest shift of the crossing when the straight line through the bracketing
+    pair is replaced by the parabola through it and the next point on either side, capped at
+    h/√12 (the standard deviation of a crossing known only to lie in the bracket of width h),
+    which is also the value when no third point exists. NaN without a crossing."""
+    x, ly, k = _bracket(x, y, threshold, floor, direction)
+    if k is None:
         return np.nan
-    k = up[0]
-    return float(x[k] + (lt - ly[k]) * (x[k + 1] - x[k]) / (ly[k + 1] - ly[k]))
+    h = x[k + 1] - x[k]
+    cap = h / np.sqrt(12.0)
+    lt = np.log10(threshold)
+    lin = x[k] + (lt - ly[k]) * h / (ly[k + 1] - ly[k])
+    shifts = []
+    for idx in ((k - 1, k, k + 1), (k, k + 1, k + 2)):
+        if idx[0] < 0 or idx[-1] >= x.size:
+            continue
+        c = np.polyfit(x[list(idx)], ly[list(idx)] - lt, 2)
+        roots = [r.real for r in np.roots(c) if abs(r.imag) < 1e-12 and x[k] <= r.real <= x[k + 1]]
+        shifts.append(min(abs(r - lin) for r in roots) if roots else cap)
+    return float(min(max(shifts), cap)) if shifts else float(cap)
 
 
 def parabolic_peak(x, y) -> tuple[float, float, bool]:
@@ -129,44 +169,120 @@ def parabolic_peak(x, y) -> tuple[float, float, bool]:
     return xp, float(np.polyval([a, b, c], xp)), False
 
 
-def solid_liquid_line(p0s, D_replicas, threshold: float = D_SOLID, n_boot: int = 500,
-                      seed: int = 0) -> dict:
-    """p0_c at fixed J from D_self(p0): log-interpolated crossing of ``threshold``.
+def peak_interpolation_error(x, y) -> float:
+    """Interpolation error of :func:`parabolic_peak`: the distance between the vertex of the
+    parabola through the maximum and its neighbours in y and the vertex of the one in log y
+    (a Gaussian peak), capped at h/√12 with h the mean spacing of the three points."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    xp, _, edge = parabolic_peak(x, y)
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if edge or not np.isfinite(xp):
+        return np.nan
+    o = np.argsort(x)
+    x, y = x[o], y[o]
+    k = int(np.argmax(y))
+    cap = (x[k + 1] - x[k - 1]) / 2.0 / np.sqrt(12.0)
+    if np.any(y[k - 1: k + 2] <= 0):
+        return float(cap)
+    xl, _, _ = parabolic_peak(x[k - 1: k + 2], np.log(y[k - 1: k + 2]))
+    return float(min(abs(xl - xp), cap))
 
-    ``D_replicas[k]`` holds the replica D_self values at p0s[k]. Returns dict(p0_c, err,
-    nan_fraction) with err from the replica bootstrap.
-    """
-    p0s = np.asarray(p0s, dtype=np.float64)
-    est, err, fail = bootstrap_replicas(D_replicas, lambda c: log_crossing(p0s, c, threshold),
-                                        n_boot=n_boot, seed=seed)
-    return dict(p0_c=est, err=err, nan_fraction=fail)
+
+def resample_points(values, errors, fn, n_boot: int = 500, seed: int = 0) -> tuple[float, float, float]:
+    """Propagate point errors into a derived quantity by parametric resampling: each point is
+    drawn from N(value, error) independently (a point without a finite error is held fixed) and
+    ``fn(curve)`` recomputed. Returns (fn of the measured curve, std of the resamples, fraction
+    of resamples where fn gave NaN)."""
+    v = np.asarray(values, dtype=np.float64)
+    e = np.nan_to_num(np.asarray(errors, dtype=np.float64), nan=0.0)
+    est = float(fn(v))
+    if not np.any(e > 0):
+        return est, np.nan, 0.0
+    rng = np.random.default_rng(seed)
+    samples = np.array([fn(v + e * rng.standard_normal(v.size)) for _ in range(n_boot)])
+    ok = np.isfinite(samples)
+    err = float(np.std(samples[ok], ddof=1)) if ok.sum() >= 2 else np.nan
+    return est, err, float(1.0 - ok.mean())
 
 
-def flocking_line(Js, chi_replicas, n_boot: int = 500, seed: int = 0) -> dict:
-    """J_c at fixed p0 from the peak of chi_phi(J) (:func:`parabolic_peak`), bootstrap error.
+def _line(est, err_res, err_int, fail) -> dict:
+    total = float(np.hypot(np.nan_to_num(err_res), np.nan_to_num(err_int)))
+    return dict(err=total if np.isfinite(est) else np.nan, err_resample=err_res,
+                err_interpolation=err_int, nan_fraction=fail)
 
-    Returns dict(J_c, err, chi_peak, at_edge, nan_fraction).
+
+def solid_liquid_line(xs, D, D_err, threshold: float = D_SOLID, n_boot: int = 500,
+                      seed: int = 0, direction: str = "up") -> dict:
+    """The D_self = ``threshold`` crossing of D_self(x) (x = p0 at fixed J, direction "up";
+    or x = J at fixed p0, direction "down"): log-interpolated, with the point errors propagated
+    by :func:`resample_points` and the :func:`crossing_interpolation_error` added in
+    quadrature. Returns dict(x_c, err, err_resample, err_interpolation, nan_fraction)."""
+    xs = np.asarray(xs, dtype=np.float64)
+    est, er, fail = resample_points(D, D_err, lambda c: log_crossing(xs, c, threshold, direction=direction),
+                                    n_boot=n_boot, seed=seed)
+    ei = crossing_interpolation_error(xs, D, threshold, direction=direction)
+    return dict(x_c=est, **_line(est, er, ei, fail))
+
+
+def flocking_line(Js, chi, chi_err, n_boot: int = 500, seed: int = 0) -> dict:
+    """J_c at fixed p0 from the peak of chi_phi(J) (:func:`parabolic_peak`), with resampled
+    point errors and :func:`peak_interpolation_error` in quadrature.
+
+    Returns dict(J_c, err, err_resample, err_interpolation, chi_peak, at_edge, nan_fraction).
     """
     Js = np.asarray(Js, dtype=np.float64)
-    curve = np.array([np.nanmean(r) if len(r) else np.nan for r in chi_replicas])
-    xp, yp, edge = parabolic_peak(Js, curve)
-    est, err, fail = bootstrap_replicas(chi_replicas, lambda c: parabolic_peak(Js, c)[0],
-                                        n_boot=n_boot, seed=seed)
-    return dict(J_c=est, err=err, chi_peak=yp, at_edge=bool(edge), nan_fraction=fail)
+    xp, yp, edge = parabolic_peak(Js, chi)
+    est, er, fail = resample_points(chi, chi_err, lambda c: parabolic_peak(Js, c)[0],
+                                    n_boot=n_boot, seed=seed)
+    ei = peak_interpolation_error(Js, chi)
+    return dict(J_c=est, chi_peak=yp, at_edge=bool(edge), **_line(est, er, ei, fail))
+
+
+def classify_point(d_self, q, phi, n_cells: int, J=None, J_c=None, phi_factor: float = 4.0) -> dict:
+    """THE phase call of one state point (analyze, report and reproduction all use it).
+
+    solid: D_self < 10⁻³ (q < q* = 3.813 decides when D_self is missing; disagreements noted);
+    flocking: φ > phi_factor·√(π/4N), the finite-size random level of φ (default 4, about six
+    standard deviations √((1 − π/4)/N) above the random mean), and J > J_c(p0) where the χ_φ
+    peak of that p0 is located. Returns dict(solid, flocking (True/False/None), label, notes).
+    """
+    D = np.nan if d_self is None else float(d_self)
+    qq = np.nan if q is None else float(q)
+    ph = np.nan if phi is None else float(phi)
+    s = classify_solid([D], [qq]) if np.isfinite(qq) else classify_solid([D])
+    solid = bool(s["solid"][0]) if (np.isfinite(D) or np.isfinite(qq)) else None
+    notes = []
+    if s["disagree"][0]:
+        notes.append(f"D_self={D:.3g} says {'solid' if s['by_D'][0] else 'liquid'} but q={qq:.4g} "
+                     f"says {'solid' if s['by_q'][0] else 'liquid'}")
+    flock = None
+    if np.isfinite(ph):
+        Jc = np.nan if J_c is None else J_c
+        f = classify_flocking([ph], n_cells, None if J is None else [J], [Jc], phi_factor)
+        flock = bool(f["flocking"][0])
+        if f["disagree"][0]:
+            notes.append(f"phi={ph:.3g} ({'above' if f['by_phi'][0] else 'below'} "
+                         f"{f['phi_threshold'][0]:.3g}) but J {'>' if J > Jc else '<='} J_c={Jc:.3g}")
+    label = "" if solid is None or flock is None else (
+        ("flocking " if flock else "stationary ") + ("solid" if solid else "liquid"))
+    return dict(solid=solid, flocking=flock, label=label, notes=notes)
 
 
 def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 4.0,
                   n_boot: int = 500, seed: int = 0) -> dict:
     """Assemble the phase diagram from grouped (N, p0, J) points of one system size.
 
-    Each point is a dict with keys N, p0, J and optionally d_self, q, phi, chi (replica means)
-    and replicas = {"d_self": [...], "chi": [...]} (per-replica values). ``n_cells`` selects the
+    Each point is a dict with keys N, p0, J and optionally d_self, q, phi, chi (point values) with their
+    errors d_self_err, chi_err. ``n_cells`` selects the
     system size (default: the N with the most points, larger N on ties).
 
     Returns dict: N, p0 (sorted grid), J (sorted grid), ``label`` (n_J, n_p0) array of phase
     names ('' where the point is missing or undecidable), ``solid``, ``flocking`` (object arrays
-    of True/False/None), ``solid_liquid`` list of {J, p0_c, err}, ``flocking_line`` list of
-    {p0, J_c, err, at_edge}, ``disagreements`` (list of human-readable notes).
+    of True/False/None), ``solid_liquid`` list of {J, p0_c, err, err_resample,
+    err_interpolation}, ``solid_liquid_J`` list of {p0, J_c, err, ...}, ``flocking_line`` list of
+    {p0, J_c, err, at_edge, ...}, ``disagreements`` (list of human-readable notes).
     """
     if not points:
         raise ValueError("no points")
@@ -183,34 +299,31 @@ def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 
         v = p.get(k) if p is not None else None
         return np.nan if v is None else float(v)
 
-    def reps(p, k):
-        if p is None:
-            return np.zeros(0)
-        r = p.get("replicas", {}).get(k)
-        if r is None:
-            v = p.get(k)
-            r = [] if v is None else [v]
-        r = np.asarray(r, dtype=np.float64)
-        return r[np.isfinite(r)]
+    def curve(xs, key, at):
+        pts_ = [grid.get(at(x)) for x in xs]
+        return (np.array([val(p, key) for p in pts_]), np.array([val(p, key + "_err") for p in pts_]))
 
     # flocking line: chi peak in J at each p0
-    fl = []
-    Jc_of_p0 = {}
+    fl, Jc_of_p0 = [], {}
     for p0 in p0s:
-        chi_r = [reps(grid.get((p0, J)), "chi") for J in Js]
-        if sum(len(r) > 0 for r in chi_r) >= 3:
-            r = flocking_line(Js, chi_r, n_boot=n_boot, seed=seed)
-            r["p0"] = float(p0)
+        chi, chi_e = curve(Js, "chi", lambda J: (p0, J))
+        if np.isfinite(chi).sum() >= 3:
+            r = dict(p0=float(p0), **flocking_line(Js, chi, chi_e, n_boot=n_boot, seed=seed))
             fl.append(r)
             Jc_of_p0[p0] = r["J_c"] if not r["at_edge"] else np.nan
-    # solid-liquid line: D_self crossing in p0 at each J
-    sl = []
+    # solid-liquid line: D_self crossing in p0 at each J, and in J at each p0
+    sl, slJ = [], []
     for J in Js:
-        D_r = [reps(grid.get((p0, J)), "d_self") for p0 in p0s]
-        if sum(len(r) > 0 for r in D_r) >= 2:
-            r = solid_liquid_line(p0s, D_r, n_boot=n_boot, seed=seed)
-            r["J"] = float(J)
-            sl.append(r)
+        D, D_e = curve(p0s, "d_self", lambda p0: (p0, J))
+        if np.isfinite(D).sum() >= 2:
+            r = solid_liquid_line(p0s, D, D_e, n_boot=n_boot, seed=seed)
+            sl.append(dict(J=float(J), p0_c=r.pop("x_c"), **r))
+    for p0 in p0s:
+        D, D_e = curve(Js, "d_self", lambda J: (p0, J))
+        if np.isfinite(D).sum() >= 2:
+            r = solid_liquid_line(Js, D, D_e, n_boot=n_boot, seed=seed, direction="down")
+            if np.isfinite(r["x_c"]):
+                slJ.append(dict(p0=float(p0), J_c=r.pop("x_c"), **r))
 
     shape = (Js.size, p0s.size)
     label = np.full(shape, "", dtype=object)
@@ -222,24 +335,9 @@ def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 
             p = grid.get((p0, J))
             if p is None:
                 continue
-            D, q, phi = val(p, "d_self"), val(p, "q"), val(p, "phi")
-            s = classify_solid([D], [q]) if np.isfinite(q) else classify_solid([D])
-            if np.isfinite(D) or np.isfinite(q):
-                solid[iJ, ip] = bool(s["solid"][0])
-            if s["disagree"][0]:
-                notes.append(f"N={n_cells} p0={p0:g} J={J:g}: D_self={D:.3g} says "
-                             f"{'solid' if s['by_D'][0] else 'liquid'} but q={q:.4g} says "
-                             f"{'solid' if s['by_q'][0] else 'liquid'}")
-            if np.isfinite(phi):
-                f = classify_flocking([phi], n_cells, [J], [Jc_of_p0.get(p0, np.nan)], phi_factor)
-                flock[iJ, ip] = bool(f["flocking"][0])
-                if f["disagree"][0]:
-                    notes.append(f"N={n_cells} p0={p0:g} J={J:g}: phi={phi:.3g} "
-                                 f"({'above' if f['by_phi'][0] else 'below'} "
-                                 f"{f['phi_threshold'][0]:.3g}) but J "
-                                 f"{'>' if J > Jc_of_p0[p0] else '<='} J_c={Jc_of_p0[p0]:.3g}")
-            if solid[iJ, ip] is not None and flock[iJ, ip] is not None:
-                label[iJ, ip] = (("flocking " if flock[iJ, ip] else "stationary ")
-                                 + ("solid" if solid[iJ, ip] else "liquid"))
+            c = classify_point(val(p, "d_self"), val(p, "q"), val(p, "phi"), n_cells, J,
+                               Jc_of_p0.get(p0, np.nan), phi_factor)
+            solid[iJ, ip], flock[iJ, ip], label[iJ, ip] = c["solid"], c["flocking"], c["label"]
+            notes += [f"N={n_cells} p0={p0:g} J={J:g}: {n}" for n in c["notes"]]
     return dict(N=int(n_cells), p0=p0s, J=Js, label=label, solid=solid, flocking=flock,
-                solid_liquid=sl, flocking_line=fl, disagreements=notes, phi_factor=phi_factor)
+                solid_liquid=sl, solid_liquid_J=slJ, flocking_line=fl, disagreements=notes, phi_factor=phi_factor)

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from spvmpi.analysis.phases import (classify_flocking, classify_solid, flocking_line, log_crossing,
-                             parabolic_peak, phase_diagram, solid_liquid_line)
+from spvmpi.analysis.phases import (classify_flocking, classify_solid, crossing_interpolation_error,
+                                   flocking_line, log_crossing, parabolic_peak,
+                                   peak_interpolation_error, phase_diagram, solid_liquid_line)
 
 
 def test_classify_solid_with_q_crosscheck():
@@ -47,22 +48,39 @@ def test_parabolic_peak_exact_on_nonuniform_grid():
     assert edge and x == 0.0
 
 
-def test_lines_with_replica_bootstrap():
-    # 6 replicas per point with Gaussian noise (sd 0.2 on chi, relative 10 % on D): the
-    # bootstrap estimate must lie within 4 bootstrap errors of the true location.
+def test_lines_with_resampled_point_errors():
+    # 6 replicas per point with Gaussian noise (sd 0.2 on chi, relative 10 % on D), summarised
+    # as mean ± sem: the estimate must lie within 4 errors of the true location.
     rng = np.random.default_rng(7)
     J = np.linspace(0.0, 3.0, 13)
     chi_true = 3.0 * np.exp(-((J - 1.2) ** 2) / 0.5)
-    reps = [c + 0.2 * rng.standard_normal(6) for c in chi_true]
-    r = flocking_line(J, reps, n_boot=300)
+    reps = np.array([c + 0.2 * rng.standard_normal(6) for c in chi_true])
+    r = flocking_line(J, reps.mean(1), reps.std(1, ddof=1) / np.sqrt(6), n_boot=300)
     assert not r["at_edge"] and 0 < r["err"] < 0.3
     assert abs(r["J_c"] - 1.2) < 4 * r["err"]
     p0 = np.linspace(3.5, 4.0, 11)
     D_true = 1e-3 * 10 ** (6 * (p0 - 3.83))
-    D_reps = [d * (1 + 0.1 * rng.standard_normal(6)) for d in D_true]
-    s = solid_liquid_line(p0, D_reps, n_boot=300)
+    D_reps = np.array([d * (1 + 0.1 * rng.standard_normal(6)) for d in D_true])
+    s = solid_liquid_line(p0, D_reps.mean(1), D_reps.std(1, ddof=1) / np.sqrt(6), n_boot=300)
     assert 0 < s["err"] < 0.05
-    assert abs(s["p0_c"] - 3.83) < 4 * s["err"]
+    assert abs(s["x_c"] - 3.83) < 4 * s["err"]
+
+
+def test_interpolation_error_of_a_crossing_on_a_coarse_grid():
+    # exact points (no noise) of a curved log D on a grid 0.3 apart: resampling gives nothing,
+    # the interpolation error must cover the true crossing and stay below h/sqrt(12).
+    p0 = np.array([3.0, 3.3, 3.6, 3.9, 4.2])
+    logD = -3 + 4 * (p0 - 3.47) - 6 * (p0 - 3.47) ** 2  # crossing at 3.47 exactly
+    s = solid_liquid_line(p0, 10 ** logD, np.zeros(5), n_boot=10)
+    assert np.isnan(s["err_resample"]) and 0 < s["err"] <= 0.3 / np.sqrt(12) + 1e-12
+    assert abs(s["x_c"] - 3.47) <= s["err"] + 1e-9  # the log-D parabola is exact here
+    assert crossing_interpolation_error(p0[1:3], 10 ** logD[1:3]) == pytest.approx(0.3 / np.sqrt(12))
+    # a straight line in log D is interpolated exactly
+    assert crossing_interpolation_error(p0, 10 ** (-3 + 5 * (p0 - 3.47))) == pytest.approx(0, abs=1e-9)
+    # the peak of a Gaussian chi: the y- and log-y parabolas differ by less than h/sqrt(12)
+    J = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
+    e = peak_interpolation_error(J, np.exp(-(J - 0.8) ** 2))
+    assert 0 < e < 0.5 / np.sqrt(12)
 
 
 def test_phase_diagram_four_phases():
@@ -72,7 +90,7 @@ def test_phase_diagram_four_phases():
     for p0, D, q in ((3.6, 1e-5, 3.7), (4.0, 0.1, 3.95)):
         for J, phi, chi in ((0.0, 0.09, 0.2), (0.5, 0.1, 1.0), (1.0, 0.5, 6.0), (2.0, 0.95, 0.5)):
             pts.append(dict(N=100, p0=p0, J=J, d_self=D, q=q, phi=phi, chi=chi,
-                            replicas=dict(d_self=[D, D], chi=[chi, chi])))
+                            d_self_err=0.0, chi_err=0.0))
     pts.append(dict(N=36, p0=3.6, J=0.0, d_self=1.0, q=4.0, phi=0.1, chi=1.0))  # other N ignored
     dg = phase_diagram(pts, n_boot=20)
     assert dg["N"] == 100

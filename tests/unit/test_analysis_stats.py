@@ -58,3 +58,24 @@ def test_replica_mean_and_bootstrap():
     reps = [np.array([0.0, 0.1]), np.array([1.0, 1.1]), np.array([5.0, 5.2]), np.array([1.0, 0.9])]
     est, err, fail = bootstrap_replicas(reps, lambda c: float(np.argmax(c)), n_boot=50)
     assert est == 2.0 and err == 0.0 and fail == 0.0
+
+
+def test_time_average_and_replica_combination():
+    from spvmpi.analysis.stats import combine_replicas, student_t_factor, time_average
+
+    rng = np.random.default_rng(11)
+    # white noise: n_eff ~ n; AR(1) with a = 0.9: tau_int = (1 + a)/(2(1 - a)) = 9.5 samples
+    e = time_average(rng.standard_normal(4096))
+    assert 0.6 * 4096 < e.n_eff < 1.5 * 4096
+    x = np.zeros(2**15)
+    for i in range(1, x.size):
+        x[i] = 0.9 * x[i - 1] + rng.standard_normal()
+    e = time_average(x)
+    assert 0.6 < e.n_eff / (x.size / 19.0) < 1.5
+    # few replicas: the within-replica errors; many: the scatter times the Student-t factor
+    two = combine_replicas([(1.0, 0.1, 50.0), (1.4, 0.1, 50.0)])
+    assert two.err == pytest.approx(np.sqrt(0.02) / 2) and two.n_eff == 100.0
+    vals = rng.normal(0.0, 1.0, 20)
+    many = combine_replicas([(v, 0.01, 10.0) for v in vals])
+    assert many.err == pytest.approx(vals.std(ddof=1) / np.sqrt(20) * student_t_factor(20))
+    assert student_t_factor(2) == pytest.approx(1.8373, abs=1e-3)
