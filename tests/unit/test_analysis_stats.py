@@ -1,6 +1,7 @@
 """Error estimates: blocking analysis on an AR(1) series with a known error of the mean."""
 
 import numpy as np
+import pytest
 
 from spvmpi.analysis.stats import block_jackknife, blocking, bootstrap_replicas, replica_mean
 
