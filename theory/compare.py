@@ -3,8 +3,17 @@
 All functions take numpy arrays (or floats) of measured values with their standard errors and
 return plain dicts/dataclasses, so they work before the simulation engine exists and can be fed
 by the analysis module. Units: length sqrt(A0), time 1/(mu K_A A0). Defaults are the paper's
-parameters (v0 = 1, Dr = 0.5, mu = 1, p0* = 3.81) and conventions (d = 1, kappa = 1, with which the
-derived lines reproduce the printed ones; see theory.temperature).
+parameters (v0 = 1, Dr = 0.5, mu = 1) and conventions (d = 1, kappa = 1, with which the derived
+lines reproduce the printed ones; see theory.temperature).
+
+p0* (:data:`P0_STAR`) is chosen once here: 3.81, the J = 0, v0 = 0 rigidity point the paper takes
+from Bi et al. 2015 (Model and Methods: "When v0 = 0, the rigidity transition occurs for
+p0 = p0* = 3.81"). The paper's other number, q = 3.813, is the mean shape index measured on the
+D_self = 10⁻³ line (same paragraph), a different quantity: analysis.phases.Q_STAR.
+
+Fits (:class:`Fit`) report χ²/dof and the p-value; when χ²/dof > 1 the quoted error
+``k_err_scaled`` is the statistical error times √(χ²/dof) (the PDG scale-factor convention) and
+``scaled`` says so.
 
 * fit_k_from_pc / fit_k_from_Jc: the cage stiffness k from measured flocking-solid melting points,
   p_c(J) = p0* - v0^2 Dr/(d kappa mu^2 k J)  or  J_c(p0) = v0^2 Dr/(d kappa mu^2 k (p0* - p0));
@@ -25,7 +34,8 @@ from scipy import optimize, stats
 from spvmpi.theory import symbols as S
 from spvmpi.theory import tethered, transitions
 
-PAPER = dict(v0=1.0, Dr=0.5, mu=1.0, p0_star=3.81, kappa=1.0, d=1.0)
+P0_STAR = 3.81
+PAPER = dict(v0=1.0, Dr=0.5, mu=1.0, p0_star=P0_STAR, kappa=1.0, d=1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +57,20 @@ class Fit:
     @property
     def p_value(self) -> float:
         return float(stats.chi2.sf(self.chi2, self.dof)) if self.dof > 0 else float("nan")
+
+    @property
+    def scale(self) -> float:
+        """√(χ²/dof) when it exceeds 1, else 1: the factor applied to every quoted error."""
+        c = self.chi2_dof
+        return float(np.sqrt(c)) if np.isfinite(c) and c > 1 else 1.0
+
+    @property
+    def scaled(self) -> bool:
+        return self.scale > 1.0
+
+    @property
+    def k_err_scaled(self) -> float:
+        return self.k_err * self.scale
 
 
 def _lam(expr, args):
@@ -90,10 +114,16 @@ def fit_k_from_pc(J, pc, pc_err, fit_p0_star: bool = False, k_init: float = 1.0,
     return _fit(model, J, pc, pc_err, [k_init], ("k",))
 
 
-def fit_k_from_Jc(p0, Jc, Jc_err, k_init: float = 1.0, **params) -> Fit:
-    """Fit k to measured flocking-solid -> flocking-liquid points J_c(p0) (eq. Jc), p0 < p0*."""
+def fit_k_from_Jc(p0, Jc, Jc_err, k_init: float = 1.0, fit_p0_star: bool = False, **params) -> Fit:
+    """Fit k to measured flocking-solid -> flocking-liquid points J_c(p0) (eq. Jc), p0 < p0*.
+    fit_p0_star=True also fits p0* (extra["p0_star"]): the collapse J_c (p0* − p0) = const
+    with p0* free."""
     p = {**PAPER, **params}
     f = _Jc_fn()
+    if fit_p0_star:
+        def model_free(p0v, k, p0s):
+            return f(p0v, k, p["v0"], p["Dr"], p["mu"], p0s, p["kappa"], p["d"])
+        return _fit(model_free, p0, Jc, Jc_err, [k_init, p["p0_star"]], ("k", "p0_star"))
 
     def model(p0v, k):
         return f(p0v, k, p["v0"], p["Dr"], p["mu"], p["p0_star"], p["kappa"], p["d"])
@@ -193,16 +223,58 @@ def _J_flock_fn():
     return _lam(expr, args), _lam(sp.diff(expr, S.tau_cage), args)
 
 
+#: Relative uncertainty of the free-flight time τ_free = a/v0: the cage size a is √A0 = 1 up to
+#: the choice of cell diameter (a square of area A0 has side 1, a regular hexagon of area A0 has
+#: inscribed diameter 1.07 and vertex diameter 1.24), taken as ±10 %.
+TAU_FREE_REL_ERR = 0.1
+
+
 def J_flock_liquid_deviation(J_flock, J_flock_err, tau_cage, tau_cage_err, v0=1.0, Dr=0.5,
-                             a=1.0) -> dict:
-    """J_flock(p0) against 1/tau*_cage + Dr, tau*_cage = tau_cage - a/v0, with the tau_cage error
-    propagated. Arrays broadcast; z has the same shape."""
+                             a=1.0, a_rel_err: float = TAU_FREE_REL_ERR) -> dict:
+    """J_flock(p0) against 1/tau*_cage + Dr, tau*_cage = tau_cage - tau_free, tau_free = a/v0,
+    with the errors of tau_cage and of tau_free (relative ``a_rel_err``) propagated.
+
+    The prediction diverges as tau_cage -> tau_free; where tau*_cage is not at least twice its
+    own error (``near_divergence``) the prediction is undetermined and z is NaN, as it is where
+    tau*_cage <= 0 (``valid`` False). Arrays broadcast; z has the same shape."""
     f, df = _J_flock_fn()
     tau_cage = np.asarray(tau_cage, dtype=float)
-    pred = f(tau_cage, v0, Dr, a)
-    pred_err = np.abs(df(tau_cage, v0, Dr, a)) * np.asarray(tau_cage_err, dtype=float)
-    J_flock, J_flock_err = np.asarray(J_flock, float), np.asarray(J_flock_err, float)
-    z = (J_flock - pred) / np.hypot(J_flock_err, pred_err)
-    valid = tau_cage > a / v0  # tau*_cage must be positive
-    return {"predicted": pred, "predicted_err": pred_err, "z": np.where(valid, z, np.nan),
-            "valid": valid}
+    tau_free = a / v0
+    star = tau_cage - tau_free
+    star_err = np.hypot(np.asarray(tau_cage_err, dtype=float), a_rel_err * tau_free)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pred = f(tau_cage, v0, Dr, a)
+        pred_err = np.abs(df(tau_cage, v0, Dr, a)) * star_err  # d/dτ_free = −d/dτ_cage
+        J_flock, J_flock_err = np.asarray(J_flock, float), np.asarray(J_flock_err, float)
+        z = (J_flock - pred) / np.hypot(J_flock_err, pred_err)
+    valid = star > 0
+    near = star < 2 * star_err
+    return {"predicted": pred, "predicted_err": pred_err, "tau_star": star, "tau_star_err": star_err,
+            "z": np.where(valid & ~near, z, np.nan), "valid": valid, "near_divergence": near}
+
+
+def ratio_R(p0_star, p0_star_err, pc0, pc0_err, collapse, collapse_err) -> tuple[float, float]:
+    """R = [p0* − p_c(J=0)] / [J_c (p0* − p0)] with linear error propagation (inputs independent).
+    The theory gives R = μk/(D_r(μk + D_r)) (:func:`ratio_R_theory`), free of d and κ."""
+    num = p0_star - pc0
+    R = num / collapse
+    err = abs(R) * np.hypot(np.hypot(p0_star_err, pc0_err) / num, collapse_err / collapse)
+    return float(R), float(err)
+
+
+@functools.lru_cache(maxsize=None)
+def _R_fn():
+    """R(k) = [p0* − p_c(J=0)] / [J_c (p0* − p0)] from the derived lines, and dR/dk."""
+    expr = sp.simplify((S.p0s - transitions.pc_isotropic()) / (transitions.Jc() * (S.p0s - S.p0)))
+    args = (S.k, S.v0, S.Dr, S.mu, S.kappa, S.d)
+    return _lam(expr, args), _lam(sp.diff(expr, S.k), args), expr
+
+
+def ratio_R_theory(mu_k, mu_k_err, **params) -> tuple[float, float]:
+    """The theory's R at the measured μk (= μk/(D_r(μk + D_r)) with the paper's lines), and its
+    error from that of μk."""
+    p = {**PAPER, **params}
+    f, df, _ = _R_fn()
+    k, k_err = mu_k / p["mu"], mu_k_err / p["mu"]
+    args = (p["v0"], p["Dr"], p["mu"], p["kappa"], p["d"])
+    return float(f(k, *args)), float(abs(df(k, *args)) * k_err)

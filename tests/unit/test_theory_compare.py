@@ -100,8 +100,27 @@ def test_J_flock_deviations():
     assert d["predicted"] == 0.5 and d["z"] == pytest.approx(1.0)
     tau = np.array([3.0, 5.0, 0.5])
     pred = 1 / (tau - 1.0) + 0.5
-    out = compare.J_flock_liquid_deviation(pred + 0.1, 0.1, tau, 0.0)
+    out = compare.J_flock_liquid_deviation(pred + 0.1, 0.1, tau, 0.0, a_rel_err=0.0)
     assert np.allclose(out["predicted"][:2], pred[:2])
-    assert np.allclose(out["z"][:2], 1.0) and np.isnan(out["z"][2])
-    out = compare.J_flock_liquid_deviation(pred, 0.0, tau, 0.2)
+    assert np.allclose(out["z"][:2], 1.0) and np.isnan(out["z"][2]) and not out["valid"][2]
+    out = compare.J_flock_liquid_deviation(pred, 0.0, tau, 0.2, a_rel_err=0.0)
     assert np.allclose(out["predicted_err"][:2], 0.2 / (tau[:2] - 1.0) ** 2)
+    # tau_free's own error (10 % of a/v0 = 1) adds in quadrature to tau_cage's
+    out = compare.J_flock_liquid_deviation(pred, 0.0, tau, 0.2)
+    assert np.allclose(out["predicted_err"][:2], np.hypot(0.2, 0.1) / (tau[:2] - 1.0) ** 2)
+    # near the divergence (tau*_cage within 2 errors of 0) the prediction is undetermined
+    near = compare.J_flock_liquid_deviation(3.0, 0.1, 1.3, 0.2)
+    assert near["valid"] and near["near_divergence"] and np.isnan(near["z"])
+
+
+def test_fit_error_scaled_by_chi2_and_ratio_R():
+    rng = np.random.default_rng(4)
+    J = np.array([1.0, 2.0, 4.0, 8.0])
+    pc = np.array([float(compare._pc_flock_fn()(j, 0.8, 1, 0.5, 1, 3.81, 1, 1)) for j in J])
+    f = compare.fit_k_from_pc(J, pc + 0.05 * rng.standard_normal(4), np.full(4, 0.005))
+    assert f.chi2_dof > 1 and f.scaled and f.k_err_scaled == pytest.approx(f.k_err * np.sqrt(f.chi2_dof))
+    g = compare.fit_k_from_pc(J, pc, np.full(4, 0.005))
+    assert not g.scaled and g.k_err_scaled == g.k_err and g.k == pytest.approx(0.8, rel=1e-6)
+    # R from the lines at k = 0.8: p0* - p_c(0) = 1/(0.8 + 0.5), J_c (p0* - p0) = 0.5/0.8
+    R, R_err = compare.ratio_R(3.81, 0.0, 3.81 - 1 / 1.3, 0.0, 0.5 / 0.8, 0.01)
+    assert R == pytest.approx(compare.ratio_R_theory(0.8, 0.0)[0]) and R_err > 0
