@@ -340,17 +340,24 @@ def _markdown(res: dict) -> str:
          f"overlap method {res['config']['overlap_method']!r}, delta = {res['config']['delta']}; "
          "errors: analysis.stats.combine_replicas (within-replica errors for fewer than "
          "5 replicas, replica scatter × Student t from 5 on).", "",
-         "| N | p0 | J | rep | phi | chi | q | D_self | tau_cage | phase |",
-         "|---|---|---|---|---|---|---|---|---|---|"]
+         "n_eff: effective number of independent samples behind phi and q (summed over replicas).", "",
+         "| N | p0 | J | rep | phi | n_eff(phi) | chi | q | n_eff(q) | D_self | tau_cage | phase |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in res["points"]:
         L.append(f"| {p['N']} | {p['p0']:g} | {p['J']:g} | {p['n_replicas']} | "
-                 f"{_fmt(p.get('phi'), p.get('phi_err'))} | {_fmt(p.get('chi'), p.get('chi_err'))} | "
-                 f"{_fmt(p.get('q'), p.get('q_err'))} | {_fmt(p.get('d_self'), p.get('d_self_err'))} | "
+                 f"{_fmt(p.get('phi'), p.get('phi_err'))} | {_fmt(p.get('phi_neff'))} | "
+                 f"{_fmt(p.get('chi'), p.get('chi_err'))} | "
+                 f"{_fmt(p.get('q'), p.get('q_err'))} | {_fmt(p.get('q_neff'))} | "
+                 f"{_fmt(p.get('d_self'), p.get('d_self_err'))} | "
                  f"{_fmt(p.get('tau_cage'))} | {p.get('phase') or '–'} |")
     for N, dg in res["diagrams"].items():
         L += ["", f"## Transition lines, N = {N}", "", "Solid-liquid (D_self = 1e-3 crossing in p0):", ""]
         for r in dg["solid_liquid"]:
-            L.append(f"- J = {r['J']:g}: p0_c = {_fmt(r['p0_c'], r['err'])}")
+            L.append(f"- J = {r['J']:g}: p0_c = {_fmt(r['p0_c'], r['err'])}"
+                     f" (resampling {_fmt(r.get('err_resample'))}, interpolation {_fmt(r.get('err_interpolation'))})")
+        L += ["", "Solid-liquid (D_self = 1e-3 crossing in J):", ""]
+        for r in dg.get("solid_liquid_J", []):
+            L.append(f"- p0 = {r['p0']:g}: J_c = {_fmt(r['J_c'], r['err'])}")
         L += ["", "Flocking (chi_phi peak in J):", ""]
         for r in dg["flocking_line"]:
             edge = " (at grid edge)" if r["at_edge"] else ""
@@ -421,6 +428,7 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None) -> 
                diagrams={str(N): dict(N=dg["N"], p0=dg["p0"], J=dg["J"], label=dg["label"],
                                       solid=dg["solid"], flocking=dg["flocking"],
                                       solid_liquid=dg["solid_liquid"],
+                                      solid_liquid_J=dg["solid_liquid_J"],
                                       flocking_line=dg["flocking_line"],
                                       disagreements=dg["disagreements"],
                                       phi_factor=dg["phi_factor"])
