@@ -15,6 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from .motion import LagCurve, alpha2_theta, chi4 as chi4_curve, d0_free, d_self as d_self_fit
+from .motion import d_self_origin_jackknife
 from .motion import msd as msd_curve, msd_theta as msd_theta_curve, overlap_pairs, tau_q
 from .schedule import pair_frames_by_lag, select_log_lags, thin_pairs
 from .stats import Estimate, time_average
@@ -131,16 +132,16 @@ def mean_square_speed(t: TaskData) -> dict:
 
 
 def phi(t: TaskData) -> dict:
-    """⟨φ⟩ with its blocking error; n_eff = n/(2 τ_int)."""
-    v = t.vicsek
-    t.extra["phi_tau_int_samples"] = v["tau_int"]
-    return {"phi": _est(v["phi"], v["phi_err"], v["n_samples"] / (2 * v["tau_int"]), "blocking")}
+    """⟨φ⟩ with its error from the autocorrelation time (:func:`analysis.stats.time_average`)."""
+    e = time_average(t.series["phi"])
+    t.extra["phi_tau_int_samples"] = e.n_eff and len(t.series["phi"]) / (2 * e.n_eff)
+    return {"phi": e}
 
 
 def chi_phi(t: TaskData) -> dict:
     """χ_φ = N var(φ) (key ``chi``) and var(φ) (``chi_noN``), block-jackknife errors."""
     v = t.vicsek
-    n_eff = v["n_samples"] / (2 * v["tau_int"])
+    n_eff = time_average(t.series["phi"]).n_eff
     return {"chi": _est(v["chi"], v["chi_err"], n_eff, "block jackknife"),
             "chi_noN": _est(v["chi_noN"], v["chi_noN_err"], n_eff, "block jackknife")}
 
@@ -156,11 +157,15 @@ def msd(t: TaskData) -> dict:
 
 
 def d_self(t: TaskData) -> dict:
-    """D_self = slope/(4 D0) of the MSD on its last decade of lags (analysis.motion.d_self)."""
+    """D_self = slope/(4 D0) of the MSD on its last decade of lags (analysis.motion.d_self); error
+    the larger of the fit/sub-window error and the jackknife over blocks of time origins
+    (:func:`analysis.motion.d_self_origin_jackknife`)."""
     ds = d_self_fit(t.msd, t.D0)
     t.extra["d_self_window"] = ds["window"]
     t.extra["d_self_ratio_last"] = ds["ratio_last"]
-    return {"d_self": _est(ds["d_self"], ds["d_self_err"], math.nan, "sub-window scatter")}
+    jk = d_self_origin_jackknife(t.msd, t.D0)
+    err = float(np.nanmax([ds["d_self_err"], jk])) if np.isfinite([ds["d_self_err"], jk]).any() else math.nan
+    return {"d_self": _est(ds["d_self"], err, math.nan, "origin-block jackknife")}
 
 
 def mss_nn(t: TaskData) -> dict:

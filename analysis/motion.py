@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .schedule import LagPairs, pair_frames_by_lag
-from .stats import jackknife_means
+from .stats import jackknife_means, student_t_factor
 
 __all__ = [
     "LagCurve", "pair_values", "pair_values_by_origin", "msd", "msd_theta", "alpha2", "alpha2_theta", "d0_free",
-    "d_self", "overlap_pairs", "overlap", "chi4", "tau_q", "delta_from_msd",
+    "d_self", "d_self_origin_jackknife", "overlap_pairs", "overlap", "chi4", "tau_q", "delta_from_msd",
 ]
 
 
@@ -125,7 +125,9 @@ def msd(positions, steps, dt: float, pairs: LagPairs | None = None, cm_frame: bo
     pairs = _pairs(steps, pairs, max_lag)
     vals = pair_values(positions, pairs, lambda d, a, b: np.mean(np.sum(d * d, axis=-1), axis=1),
                        cm_frame=cm_frame)
-    return _curve(pairs, vals, dt, dict(observable="msd", cm_frame=cm_frame))
+    origins = [np.asarray(steps)[a] for a in pairs.first]
+    return _curve(pairs, vals, dt, dict(observable="msd", cm_frame=cm_frame, per_pair=vals,
+                                        origin_steps=origins))
 
 
 def msd_theta(theta, steps, dt: float, pairs: LagPairs | None = None, max_lag=None) -> LagCurve:
@@ -241,6 +243,42 @@ def d_self(curve: LagCurve, D0: float, window=None, n_sub: int = 3, min_pairs: i
                 d_self_sub_spread=spread, window=[float(tw[0]), float(tw[-1])],
                 ratio_last=float(yw[-1] / (4.0 * tw[-1] * D0)), sub=[float(s) for s in sub],
                 n_points=int(tw.size), D0=float(D0))
+
+
+def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = None) -> float:
+    """Error of :func:`d_self` from the time origins: the origins are cut into ``n_blocks``
+    contiguous blocks (default: as many as blocks at least as long as the longest lag fit in
+    the span of origins plus that lag, at least 2 and at most 8, so that windows of different
+    blocks barely overlap) and D_self recomputed with each block's pairs left out (delete-one
+    jackknife), times the Student-t factor of n_blocks − 1 degrees of freedom. Unlike the scatter of sub-window slopes, this sees the slow fluctuations that
+    make the MSDs of all lags from one stretch of the run move together. Needs the per-pair
+    values :func:`msd` keeps in ``curve.meta``; NaN with fewer than 2 blocks of origins."""
+    per_pair, origins = curve.meta.get("per_pair"), curve.meta.get("origin_steps")
+    if per_pair is None or not len(origins):
+        return np.nan
+    all_o = np.unique(np.concatenate(origins))
+    if n_blocks is None:
+        span = float(all_o[-1] - all_o[0] + curve.lag_steps[-1])
+        n_blocks = int(np.clip(span // max(curve.lag_steps[-1], 1), 2, 8))
+    edges = np.quantile(all_o, np.linspace(0, 1, min(n_blocks, all_o.size) + 1))
+    blocks = [np.searchsorted(edges[1:-1], o, side="right") for o in origins]
+    nb = len(edges) - 1
+    if nb < 2:
+        return np.nan
+
+    def without(b):
+        v = np.array([vals[blk != b].mean() if np.any(blk != b) else np.nan
+                      for vals, blk in zip(per_pair, blocks)])
+        c = LagCurve(curve.lag_steps, curve.t, v, curve.sem, curve.n_pairs)
+        return d_self(c, D0, window=window)["d_self"]
+
+    window = d_self(curve, D0)["window"]
+    loo = np.array([without(b) for b in range(nb)])
+    loo = loo[np.isfinite(loo)]
+    if loo.size < 2:
+        return np.nan
+    err = np.sqrt((loo.size - 1) / loo.size * np.sum((loo - loo.mean()) ** 2))
+    return float(err * student_t_factor(loo.size))
 
 
 def overlap_pairs(positions, steps, delta: float, box: float | None = None,

@@ -1,9 +1,14 @@
 """The paper's claims, point by point, against a reduced reproduction.
 
-``python -m analysis.reproduction --phase RUN --finite-size RUN --out DIR`` reads the analysed
-runs of ``jobs/reduced/phase.toml`` and ``jobs/reduced/finite_size.toml`` (analysing them first
-if needed), checks each claim of Giavazzi et al. 2018 with its uncertainty, and writes
-``DIR/REPORT.md`` with the figures copied beside it. Units: length √A0, time 1/(μ K_A A0).
+``python -m spvmpi.analysis.reproduction --phase RUN --finite-size RUN --out DIR`` reads the
+analysed runs of ``jobs/reduced/phase.toml`` and ``jobs/reduced/finite_size.toml`` (analysing
+them first if needed) and writes their reduced data to ``DIR/reduced/`` (plain JSON: per point
+values, errors, n_eff, replica counts and labels; per line crossings with both error parts; the
+run cost), copies the figures, and renders the reports from the reduced data alone.
+``python -m spvmpi.analysis.reproduction --render DIR`` re-renders ``DIR/REPORT.md``,
+``DIR/claims.json`` and ``DIR/theory/theory_report.md`` from ``DIR/reduced/`` (what the
+regeneration test does), so a committed report can always be checked against its data.
+Units: length √A0, time 1/(μ K_A A0).
 
 Claims (paper section in brackets):
 1. flocking sets in in the solid at J_c ≈ D_r [SI, finite-size effects];
@@ -11,7 +16,8 @@ Claims (paper section in brackets):
 3. alignment promotes solidification: p_c rises with J [Flocking promotes solidification];
 4. q ≈ 3.813 on the solid–liquid line [Methods];
 5. above p0 ≈ 4.2 the tissue is gas-like, q → 4.186 [Flocking requires slow rearrangements];
-6. the cage stiffness fitted to p_c(J ≫ D_r) is k = 0.85 ± 0.03 [Eq. 4].
+6. the cage stiffness fitted to the melting lines is k = 0.85 ± 0.03 [Eq. 4]; the k quoted is
+   the one of :func:`analysis.comparison.fit_k`, the same number the theory report shows.
 """
 from __future__ import annotations
 
@@ -24,9 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .report import load_analysis, theory_rows
+from spvmpi.theory import compare
 
-Q_STAR = 3.813
+from .phases import Q_STAR
+from .report import load_analysis, theory_rows
+from .vicsek import phi_random
+
 Q_RANDOM = 4.186
 K_PAPER = (0.85, 0.03)
 
@@ -46,6 +55,11 @@ def _points(analysis, N=None):
 
 def _diagram(analysis, N):
     return analysis["diagrams"][str(N)]
+
+
+def _solid_at_J0(analysis, N) -> set:
+    """The p0 whose J = 0 point the one classification (analysis.phases.classify_point) calls solid."""
+    return {p["p0"] for p in _points(analysis, N) if p["J"] == 0 and p.get("solid")}
 
 
 def _q_on_line(analysis, N):
@@ -81,15 +95,12 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
     Js = sorted({p["J"] for p in pts})
 
     # 1. flocking onset in the solid
-    solid_p0 = [p0 for p0 in p0s if p0 <= 3.25]
     meas = []
-    for line in dia["flocking_line"]:
-        if line["p0"] in solid_p0 and not line.get("at_edge"):
-            meas.append((f"N={N}, p0={line['p0']:g}", line["J_c"], line["err"]))
-    if finite:
-        for key, d in sorted(finite["diagrams"].items(), key=lambda kv: int(kv[0])):
+    for src in [phase] + ([finite] if finite else []):
+        for key, d in sorted(src["diagrams"].items(), key=lambda kv: int(kv[0])):
+            solid_p0 = _solid_at_J0(src, d["N"])
             for line in d["flocking_line"]:
-                if line["p0"] < 3.5 and not line.get("at_edge"):
+                if line["p0"] in solid_p0 and not line.get("at_edge"):
                     meas.append((f"N={d['N']}, p0={line['p0']:g}", line["J_c"], line["err"]))
     for where, Jc, err in meas:
         z = _z(Jc, err, Dr)
@@ -140,116 +151,129 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
     return rows
 
 
-def _fit_k(phase: dict) -> dict:
-    from spvmpi.theory import compare
+_POINT_DROP = ("task_ids", "curves", "has_maps", "replica_errors")
+_DIAGRAM_KEEP = ("N", "p0", "J", "label", "solid_liquid", "solid_liquid_J", "flocking_line",
+                 "disagreements", "phi_factor")
 
-    pcs = [r for r in theory_rows(phase) if r["kind"] == "p_c" and r["J"] >= 1.0]
-    J = np.array([r["J"] for r in pcs])
-    pc = np.array([r["p0"] for r in pcs])
-    err = np.array([max(r["p0_err"], 1e-3) for r in pcs])
-    fit = compare.fit_k_from_pc(J, pc, err)
-    fit_free = compare.fit_k_from_pc(J, pc, err, fit_p0_star=True)
-    return {"J": J.tolist(), "pc": pc.tolist(), "fixed": fit, "free": fit_free}
+
+def reduce_analysis(analysis: dict) -> dict:
+    """The reduced data of one analysed run: per point values, errors, n_eff, replica values and
+    counts and labels; per diagram the transition lines with their errors (plain JSON)."""
+    pts = [{k: v for k, v in p.items() if k not in _POINT_DROP} for p in analysis["points"]]
+    dia = {key: {k: d[k] for k in _DIAGRAM_KEEP if k in d} for key, d in analysis["diagrams"].items()}
+    return {"points": pts, "diagrams": dia}
+
+
+def _k_claim(theory: dict) -> dict | None:
+    """Claim 6 from THE k (analysis.comparison.fit_k, as the theory report quotes it)."""
+    fits = theory["fits"]
+    if "k" not in fits:
+        return None
+    k, k_err = fits["k"]
+    z = _z(k, k_err, *K_PAPER)
+    parts = [f"{n.replace('k_from_', 'from ')}: χ²/dof = {f.chi2_dof:.3g}"
+             + (f", error × {f.scale:.2g}" if f.scaled else "")
+             for n, f in fits.items() if n.startswith("k_from")]
+    return {"claim": "cage stiffness k fitted to the melting lines (p0* = "
+                     f"{compare.P0_STAR} fixed)", "paper": f"{K_PAPER[0]} ± {K_PAPER[1]}",
+            "where": "; ".join(parts), "measured": f"{k:.3f} ± {k_err:.2g}", "z": z,
+            "verdict": _verdict(z)}
+
+
+def _cost_lines(timing: dict | None) -> list:
+    if not timing:
+        return []
+    lines = ["## Cost", "", "| run | tasks | wall time | cell-steps | cell-steps/s (all ranks) |",
+             "|---|---|---|---|---|"]
+    for name, t in timing.items():
+        if not name.startswith("_"):
+            lines.append(f"| {name} | {t['tasks']} | {t['wall_s'] / 60:.1f} min | {t['cell_steps']:.3g} | "
+                         f"{t['cell_steps'] / t['wall_s']:.3g} |")
+    if "_commands" in timing:
+        lines += ["", f"Commands: `{timing['_commands']}`"]
+    return lines + [""]
+
+
+def _caveats(phase: dict, finite: dict | None, rows: list, theory: dict) -> list:
+    """Why a verdict may fail, worded from this run's numbers (nothing typed by hand)."""
+    Ns = sorted({p["N"] for a in (phase, finite) if a for p in a["points"]})
+    reps = sorted({p["n_replicas"] for p in phase["points"]})
+    n_bad = sum(1 for r in rows if r["verdict"].startswith("disagrees"))
+    lines = [f"{n_bad} of {len(rows)} checks disagree beyond 3σ. Errors: each replica's own "
+             "time-series error (blocking), combined by analysis.stats.combine_replicas "
+             f"({', '.join(map(str, reps))} replicas per point here); transition lines add the "
+             "interpolation error between grid points.", "",
+             f"- **Finite size.** N = {', '.join(map(str, Ns))} against the paper's 400–4900; "
+             "φ of a random state is √(π/4N) = "
+             + ", ".join(f"{float(phi_random(n)):.3f} (N = {n})" for n in Ns) + "."]
+    if "k" in theory["fits"]:
+        k = theory["fits"]["k"][0]
+        lines.append(f"- **The theory line.** p_c(J) = p0* − v0²D_r/(μ²kJ) is derived for J ≫ D_r in "
+                     f"a linearised tethered-cell model; at the fitted k, ⟨θ²⟩ ≥ D_r/(μk) = "
+                     f"{0.5 / k:.2f}, so the linearisation is not controlled and k absorbs model error.")
+    lines.append("- **q on the line** is q interpolated at the measured crossing; the paper's 3.813 "
+                 "is the J = 0 value at v0 → 0.")
+    return lines + [""]
+
+
+def render(out_dir) -> Path:
+    """REPORT.md, claims.json and theory/theory_report.md of ``out_dir`` from ``out_dir/reduced``."""
+    out_dir = Path(out_dir)
+    red = out_dir / "reduced"
+    phase = json.loads((red / "phase.json").read_text())
+    fpath = red / "finite_size.json"
+    finite = json.loads(fpath.read_text()) if fpath.exists() else None
+    tpath = red / "timing.json"
+    timing = json.loads(tpath.read_text()) if tpath.exists() else None
+    from .comparison import write_report as write_theory
+
+    theory = write_theory(theory_rows(phase), out_dir / "theory")
+    rows = claims(phase, finite)
+    k_row = _k_claim(theory)
+    if k_row:
+        rows.append(k_row)
+    lines = ["# Reduced reproduction of Giavazzi et al. 2018", "",
+             "Rendered by `python -m spvmpi.analysis.reproduction --render docs/reproduction` from the "
+             "reduced data in `reduced/` (made from the runs of `jobs/reduced/phase.toml` and "
+             "`jobs/reduced/finite_size.toml`). z is (measured − paper)/(combined uncertainty); "
+             "verdicts use |z| ≤ 3.", ""]
+    lines += _cost_lines(timing)
+    lines += ["## Claims", "", "| claim | paper | where | measured | z | verdict |", "|---|---|---|---|---|---|"]
+    lines += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | "
+              f"{r['verdict']} |" for r in rows]
+    lines += ["", "## Where simulation and paper disagree, and why that might be", ""]
+    lines += _caveats(phase, finite, rows, theory)
+    lines += ["## Theory against this run", "",
+              "The full table is in [theory/theory_report.md](theory/theory_report.md). "
+              f"Disagreements it lists: {len(theory['disagreements'])}.", ""]
+    lines += [f"- {d}" for d in theory["disagreements"]]
+    lines += ["", "## Figures", ""]
+    for png in sorted((out_dir / "figures").glob("*.png")):
+        lines += [f"![{png.stem}](figures/{png.name})", ""]
+    out = out_dir / "REPORT.md"
+    out.write_text("\n".join(lines) + "\n")
+    (out_dir / "claims.json").write_text(json.dumps({"claims": rows}, indent=1, default=float) + "\n")
+    return out
 
 
 def write_report(phase_dir, finite_dir, out_dir, timing: dict | None = None) -> Path:
-    """Write ``out_dir/REPORT.md`` (and copy the figures it shows) for the two reduced runs."""
+    """Reduce the two analysed runs into ``out_dir/reduced``, copy their figures, then
+    :func:`render`."""
     phase_dir, out_dir = Path(phase_dir), Path(out_dir)
-    phase = load_analysis(phase_dir)
-    finite = load_analysis(Path(finite_dir)) if finite_dir else None
-    rows = claims(phase, finite)
-    kfit = _fit_k(phase)
+    red = out_dir / "reduced"
+    red.mkdir(parents=True, exist_ok=True)
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    from .report import write as write_theory
-
-    theory = write_theory(phase_dir, out_dir / "theory")
-    copied = []
-    for src_dir, tag in ((phase_dir / "analysis", "phase"),
-                         (Path(finite_dir) / "analysis" if finite_dir else None, "finite_size")):
-        if src_dir is None:
+    for name, d in (("phase", phase_dir), ("finite_size", finite_dir)):
+        if d is None:
             continue
-        for png in sorted(src_dir.glob("*.png")):
-            dst = fig_dir / f"{tag}_{png.name}"
-            shutil.copyfile(png, dst)
-            copied.append(dst)
-
-    k_fixed, k_free = kfit["fixed"], kfit["free"]
-    zk = _z(k_fixed.k, k_fixed.k_err, *K_PAPER)
-    lines = [
-        "# Reduced reproduction of Giavazzi et al. 2018", "",
-        "Made by `python -m analysis.reproduction` from the runs of `jobs/reduced/phase.toml` "
-        "and `jobs/reduced/finite_size.toml`; the exact commands and timings are below. "
-        "z is (measured − paper)/(combined uncertainty); verdicts use |z| ≤ 3.", "",
-    ]
+        data = reduce_analysis(load_analysis(Path(d)))
+        (red / f"{name}.json").write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        for png in sorted((Path(d) / "analysis").glob("*.png")):
+            shutil.copyfile(png, fig_dir / f"{name}_{png.name}")
     if timing:
-        lines += ["## Cost", "", "| run | tasks | wall time | cell-steps | cell-steps/s (all ranks) |",
-                  "|---|---|---|---|---|"]
-        for name, t in timing.items():
-            if name.startswith("_"):
-                continue
-            lines.append(f"| {name} | {t['tasks']} | {t['wall_s'] / 60:.1f} min | {t['cell_steps']:.3g} | "
-                         f"{t['cell_steps'] / t['wall_s']:.3g} |")
-        if "_commands" in timing:
-            lines += ["", f"Commands: `{timing['_commands']}`"]
-        lines.append("")
-    lines += ["## Claims", "", "| claim | paper | where | measured | z | verdict |",
-              "|---|---|---|---|---|---|"]
-    for r in rows:
-        z = r["z"]
-        lines.append(f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | "
-                     f"{z:+.1f} | {r['verdict']} |")
-    lines.append(f"| cage stiffness from p_c(J ≥ 1), p0* = 3.813 fixed | {K_PAPER[0]} ± {K_PAPER[1]} | "
-                 f"N=100, J = {', '.join(f'{j:g}' for j in kfit['J'])} | {k_fixed.k:.3f} ± {k_fixed.k_err:.2g} "
-                 f"(χ²/dof = {k_fixed.chi2 / max(k_fixed.dof, 1):.3g}) | {zk:+.1f} | {_verdict(zk)} |")
-    if k_free is not None and getattr(k_free, "extra", None):
-        lines.append(f"| same, p0* fitted | {K_PAPER[0]} ± {K_PAPER[1]} | | k = {k_free.k:.3f} ± "
-                     f"{k_free.k_err:.2g}, {', '.join(f'{a} = {b}' for a, b in k_free.extra.items())} "
-                     f"(χ²/dof = {k_free.chi2 / max(k_free.dof, 1):.3g}) | | |")
-    n_bad = sum(1 for r in rows if r["verdict"].startswith("disagrees"))
-    lines += ["", "## Where simulation and paper disagree, and why that might be", ""]
-    lines += [
-        f"{n_bad} of {len(rows)} point checks disagree beyond 3σ. The errors quoted are the spread "
-        "of 2–3 replicas of one short run each, so they understate the run-to-run scatter; read "
-        "the z values as indicative.",
-        "",
-        "- **Finite size.** N = 100 and 256 against the paper's 400–4900. The flocking transition "
-        "is a crossover at this size: φ at small J stays at the random-orientation level "
-        "√(π/4N) ≈ 0.09 (N = 100) and the χ_φ peak moves with N (see the finite-size rows). "
-        "The solid's J_c falls below D_r at N = 100 and approaches it with N.",
-        "- **Run length.** 2^16 production steps (t = 655) against the paper's 2^17–2^22. "
-        "D_self < 10⁻³ needs MSD(t) < 4·10⁻³·t·D0 ≈ 2.6 at the longest lag; near the line the "
-        "MSD has not reached its diffusive regime, which biases the crossing p_c.",
-        "- **The theory line.** p_c(J) = p0* − v0²D_r/(μ²kJ) is derived for J ≫ D_r in a "
-        "linearised tethered-cell model; the theory module shows the linearisation is not "
-        "controlled here (⟨θ²⟩ ≳ D_r/(μk) ≈ 0.7). The fitted k therefore absorbs model error, and "
-        "its χ² says the functional form does not describe the measured line within the "
-        "replica errors.",
-        "- **q on the line** uses q interpolated at the crossing; the paper's 3.813 is the J = 0, "
-        "v0 → 0 value. At v0 = 1 and small J the crossing sits at larger q, and only for J ≳ 1.5 "
-        "does q on the line come within 0.01 of 3.813.",
-        "- **Gas-like regime.** Above p0 ≈ 4.2 the measured q keeps following p0 (cells reach "
-        "their target perimeter with elongated shapes) instead of saturating at the Poisson–"
-        "Voronoi value 4.186; the paper's statement q ≃ 4.19 may refer to p0 just above 4.2, or "
-        "to a structure measure other than the mean shape index. The MSS_nn plateau and "
-        "τ_cage → τ_free do show the gas-like dynamics (cage figure).",
-        "",
-    ]
-    lines += ["## Theory against this run", "",
-              f"The full table is in [theory/theory_report.md](theory/theory_report.md). "
-              f"Disagreements it lists: {len(theory.get('disagreements', []))}.", ""]
-    for d in theory.get("disagreements", []):
-        lines.append(f"- {d}")
-    lines += ["", "## Figures", ""]
-    for png in copied:
-        lines.append(f"![{png.stem}](figures/{png.name})")
-        lines.append("")
-    out = out_dir / "REPORT.md"
-    out.write_text("\n".join(lines) + "\n")
-    (out_dir / "claims.json").write_text(json.dumps(
-        {"claims": rows, "k_fit": {"k": k_fixed.k, "k_err": k_fixed.k_err, "chi2": k_fixed.chi2,
-                                   "dof": k_fixed.dof}}, indent=1, default=float))
-    return out
+        (red / "timing.json").write_text(json.dumps(timing, indent=1, sort_keys=True) + "\n")
+    return render(out_dir)
 
 
 def _timing(run_dir: Path) -> dict:
@@ -260,14 +284,22 @@ def _timing(run_dir: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m analysis.reproduction", description=__doc__.splitlines()[0])
-    ap.add_argument("--phase", required=True, help="run folder of jobs/reduced/phase.toml")
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.analysis.reproduction",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--phase", default=None, help="run folder of jobs/reduced/phase.toml")
     ap.add_argument("--finite-size", default=None, help="run folder of jobs/reduced/finite_size.toml")
+    ap.add_argument("--render", default=None, metavar="DIR",
+                    help="only re-render DIR's reports from DIR/reduced")
     ap.add_argument("--out", default="docs/reproduction")
     ap.add_argument("--wall", nargs="*", default=[], metavar="NAME=SECONDS",
                     help="measured wall times of the runs, for the cost table")
     ap.add_argument("--commands", default=None, help="the commands that made the runs")
     args = ap.parse_args(argv)
+    if args.render:
+        print(f"reproduction report -> {render(args.render)}")
+        return 0
+    if not args.phase:
+        ap.error("--phase RUN (or --render DIR) is required")
     timing = {}
     walls = dict(w.split("=", 1) for w in args.wall)
     for name, d in (("phase", args.phase), ("finite_size", args.finite_size)):

@@ -44,7 +44,7 @@ class Estimate(NamedTuple):
     n_eff: float = math.nan
     method: str = ""
 
-__all__ = ["Estimate", "time_average", "combine_replicas", "student_t_factor",
+__all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
            "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife",
            "jackknife_means"]
 
@@ -205,14 +205,43 @@ def bootstrap_replicas(replicas_per_point, fn, n_boot: int = 500, seed: int = 0)
     return est, err, float(1.0 - ok.mean())
 
 
+def autocorr_time(x, c: float = 5.0) -> float:
+    """Integrated autocorrelation time τ_int = 1/2 + Σ_{t=1}^{W} ρ(t) of a series, in samples,
+    with Sokal's automatic window (the smallest W with W >= c τ_int(W); A. Sokal, "Monte Carlo
+    methods in statistical mechanics", Cargèse lectures 1996, sec. 3). ρ from the FFT of the
+    mean-subtracted series. Returns 1/2 for white noise, NaN for fewer than 4 samples."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    n = x.size
+    if n < 4:
+        return math.nan
+    y = x - x.mean()
+    f = np.fft.rfft(y, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[:n]
+    if acf[0] <= 0:
+        return 0.5
+    tau = 0.5 + np.cumsum(acf[1:] / acf[0])
+    W = np.arange(1, n)
+    ok = np.flatnonzero(W >= c * tau)
+    return float(max(tau[ok[0]] if ok.size else tau[-1], 0.5))
+
+
 def time_average(x, discard: int = 0) -> Estimate:
-    """Time average of one replica's series with its blocking error (:func:`blocking`) and
-    n_eff = n / (2 τ_int) (τ_int in samples, 1/2 for white noise)."""
-    b = blocking(np.asarray(x, dtype=np.float64)[discard:])
-    tau = b["tau_int"]
-    n_eff = b["n"] / (2.0 * tau) if np.isfinite(tau) and tau > 0 else math.nan
-    return Estimate(float(b["mean"]), float(b["sem"]), float(n_eff),
-                    "blocking" + ("" if b["converged"] else " (not converged)"))
+    """Time average of one replica's series with its error and n_eff = n / (2 τ_int).
+
+    τ_int is the larger of the windowed autocorrelation estimate (:func:`autocorr_time`) and the
+    blocking one (:func:`blocking`, which needs blocks much longer than τ_int and so runs short
+    on series of a few dozen correlation times); sem² = 2 τ_int var / n × n_eff/(n_eff − 1), the
+    last factor undoing the bias of a variance taken about the series' own mean."""
+    x = np.asarray(x, dtype=np.float64)[discard:]
+    b = blocking(x)
+    n = b["n"]
+    if n < 4:
+        return Estimate(float(b["mean"]), float(b["sem"]), math.nan, "too short")
+    tau = max(autocorr_time(x), b["tau_int"] if np.isfinite(b["tau_int"]) else 0.5)
+    n_eff = n / (2.0 * tau)
+    var = float(x.var(ddof=0))
+    sem = math.sqrt(var / n_eff * (n_eff / (n_eff - 1.0))) if n_eff > 1 else math.nan
+    return Estimate(float(b["mean"]), sem, float(n_eff), "autocorrelation time")
 
 
 def student_t_factor(n: int, level: float = 0.682689492) -> float:
