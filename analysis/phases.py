@@ -270,6 +270,55 @@ def classify_point(d_self, q, phi, n_cells: int, J=None, J_c=None, phi_factor: f
     return dict(solid=solid, flocking=flock, label=label, notes=notes)
 
 
+def _val(p, k):
+    v = p.get(k) if p is not None else None
+    return np.nan if v is None else float(v)
+
+
+def _lines(grid, p0s, Js, n_boot, seed):
+    """Flocking line (χ_φ peak in J at each p0) and the D_self crossings in p0 at each J and
+    in J at each p0."""
+    def curve(keys, key):
+        pts_ = [grid.get(k) for k in keys]
+        return np.array([_val(p, key) for p in pts_]), np.array([_val(p, key + "_err") for p in pts_])
+
+    fl, sl, slJ = [], [], []
+    for p0 in p0s:
+        chi, chi_e = curve([(p0, J) for J in Js], "chi")
+        if np.isfinite(chi).sum() >= 3:
+            fl.append(dict(p0=float(p0), **flocking_line(Js, chi, chi_e, n_boot=n_boot, seed=seed)))
+        D, D_e = curve([(p0, J) for J in Js], "d_self")
+        if np.isfinite(D).sum() >= 2:
+            r = solid_liquid_line(Js, D, D_e, n_boot=n_boot, seed=seed, direction="down")
+            if np.isfinite(r["x_c"]):
+                slJ.append(dict(p0=float(p0), J_c=r.pop("x_c"), **r))
+    for J in Js:
+        D, D_e = curve([(p0, J) for p0 in p0s], "d_self")
+        if np.isfinite(D).sum() >= 2:
+            r = solid_liquid_line(p0s, D, D_e, n_boot=n_boot, seed=seed)
+            sl.append(dict(J=float(J), p0_c=r.pop("x_c"), **r))
+    return fl, sl, slJ
+
+
+def _labels(grid, p0s, Js, n_cells, Jc_of_p0, phi_factor):
+    """Label, solid and flocking arrays (n_J, n_p0) from :func:`classify_point`, and its notes."""
+    shape = (Js.size, p0s.size)
+    label = np.full(shape, "", dtype=object)
+    solid = np.full(shape, None, dtype=object)
+    flock = np.full(shape, None, dtype=object)
+    notes = []
+    for iJ, J in enumerate(Js):
+        for ip, p0 in enumerate(p0s):
+            p = grid.get((p0, J))
+            if p is None:
+                continue
+            c = classify_point(_val(p, "d_self"), _val(p, "q"), _val(p, "phi"), n_cells, J,
+                               Jc_of_p0.get(float(p0), np.nan), phi_factor)
+            solid[iJ, ip], flock[iJ, ip], label[iJ, ip] = c["solid"], c["flocking"], c["label"]
+            notes += [f"N={n_cells} p0={p0:g} J={J:g}: {n}" for n in c["notes"]]
+    return label, solid, flock, notes
+
+
 def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 4.0,
                   n_boot: int = 500, seed: int = 0) -> dict:
     """Assemble the phase diagram from grouped (N, p0, J) points of one system size.
@@ -294,50 +343,8 @@ def phase_diagram(points: list, n_cells: int | None = None, phi_factor: float = 
     p0s = np.unique([p["p0"] for p in pts])
     Js = np.unique([p["J"] for p in pts])
     grid = {(p["p0"], p["J"]): p for p in pts}
-
-    def val(p, k):
-        v = p.get(k) if p is not None else None
-        return np.nan if v is None else float(v)
-
-    def curve(xs, key, at):
-        pts_ = [grid.get(at(x)) for x in xs]
-        return (np.array([val(p, key) for p in pts_]), np.array([val(p, key + "_err") for p in pts_]))
-
-    # flocking line: chi peak in J at each p0
-    fl, Jc_of_p0 = [], {}
-    for p0 in p0s:
-        chi, chi_e = curve(Js, "chi", lambda J: (p0, J))
-        if np.isfinite(chi).sum() >= 3:
-            r = dict(p0=float(p0), **flocking_line(Js, chi, chi_e, n_boot=n_boot, seed=seed))
-            fl.append(r)
-            Jc_of_p0[p0] = r["J_c"] if not r["at_edge"] else np.nan
-    # solid-liquid line: D_self crossing in p0 at each J, and in J at each p0
-    sl, slJ = [], []
-    for J in Js:
-        D, D_e = curve(p0s, "d_self", lambda p0: (p0, J))
-        if np.isfinite(D).sum() >= 2:
-            r = solid_liquid_line(p0s, D, D_e, n_boot=n_boot, seed=seed)
-            sl.append(dict(J=float(J), p0_c=r.pop("x_c"), **r))
-    for p0 in p0s:
-        D, D_e = curve(Js, "d_self", lambda J: (p0, J))
-        if np.isfinite(D).sum() >= 2:
-            r = solid_liquid_line(Js, D, D_e, n_boot=n_boot, seed=seed, direction="down")
-            if np.isfinite(r["x_c"]):
-                slJ.append(dict(p0=float(p0), J_c=r.pop("x_c"), **r))
-
-    shape = (Js.size, p0s.size)
-    label = np.full(shape, "", dtype=object)
-    solid = np.full(shape, None, dtype=object)
-    flock = np.full(shape, None, dtype=object)
-    notes = []
-    for iJ, J in enumerate(Js):
-        for ip, p0 in enumerate(p0s):
-            p = grid.get((p0, J))
-            if p is None:
-                continue
-            c = classify_point(val(p, "d_self"), val(p, "q"), val(p, "phi"), n_cells, J,
-                               Jc_of_p0.get(p0, np.nan), phi_factor)
-            solid[iJ, ip], flock[iJ, ip], label[iJ, ip] = c["solid"], c["flocking"], c["label"]
-            notes += [f"N={n_cells} p0={p0:g} J={J:g}: {n}" for n in c["notes"]]
+    fl, sl, slJ = _lines(grid, p0s, Js, n_boot, seed)
+    Jc_of_p0 = {r["p0"]: (r["J_c"] if not r["at_edge"] else np.nan) for r in fl}
+    label, solid, flock, notes = _labels(grid, p0s, Js, n_cells, Jc_of_p0, phi_factor)
     return dict(N=int(n_cells), p0=p0s, J=Js, label=label, solid=solid, flocking=flock,
                 solid_liquid=sl, solid_liquid_J=slJ, flocking_line=fl, disagreements=notes, phi_factor=phi_factor)
