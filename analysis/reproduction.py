@@ -200,7 +200,7 @@ def _caveats(phase: dict, finite: dict | None, rows: list, theory: dict) -> list
     reps = sorted({p["n_replicas"] for p in phase["points"]})
     n_bad = sum(1 for r in rows if r["verdict"].startswith("disagrees"))
     lines = [f"{n_bad} of {len(rows)} checks disagree beyond 3σ. Errors: each replica's own "
-             "time-series error (blocking), combined by analysis.stats.combine_replicas "
+             "time-series error (integrated autocorrelation time), combined by analysis.stats.combine_replicas "
              f"({', '.join(map(str, reps))} replicas per point here); transition lines add the "
              "interpolation error between grid points.", "",
              f"- **Finite size.** N = {', '.join(map(str, Ns))} against the paper's 400–4900; "
@@ -210,7 +210,7 @@ def _caveats(phase: dict, finite: dict | None, rows: list, theory: dict) -> list
         k = theory["fits"]["k"][0]
         lines.append(f"- **The theory line.** p_c(J) = p0* − v0²D_r/(μ²kJ) is derived for J ≫ D_r in "
                      f"a linearised tethered-cell model; at the fitted k, ⟨θ²⟩ ≥ D_r/(μk) = "
-                     f"{0.5 / k:.2f}, so the linearisation is not controlled and k absorbs model error.")
+                     f"{compare.PAPER['Dr'] / (compare.PAPER['mu'] * k):.2f}, so the linearisation is not controlled and k absorbs model error.")
     lines.append("- **q on the line** is q interpolated at the measured crossing; the paper's 3.813 "
                  "is the J = 0 value at v0 → 0.")
     return lines + [""]
