@@ -3,13 +3,13 @@
 The rules (docs/ANALYSIS.md, "Uncertainties"):
 
 * **one replica** — the error of a time average comes from that replica's own series:
-  :func:`time_average` (blocking, below) gives the mean, its standard error and the effective
+  :func:`time_average` (windowed autocorrelation time or blocking, the larger) gives the mean, its standard error and the effective
   number of independent samples n_eff = n / (2 τ_int);
 * **several replicas** — :func:`combine_replicas` averages the replica values; with fewer than
   :data:`MIN_SCATTER_REPLICAS` replicas the error is the within-replica errors propagated
   (a scatter of 2–3 values is itself uncertain by a factor of several), with more it is the
   replica scatter s/√n times the Student-t factor t_{n−1}(0.8413) that makes it a 68 % interval;
-  n_eff is summed over replicas and reported beside every value;
+  n_eff is summed over replicas and reported beside every value.
 
 Time series from the engine (phi(t), q(t), ...) are autocorrelated, so the naive standard error
 std/sqrt(n) underestimates the uncertainty. We use
@@ -17,9 +17,9 @@ std/sqrt(n) underestimates the uncertainty. We use
 * the blocking analysis of Flyvbjerg & Petersen (J. Chem. Phys. 91, 461 (1989)) for the error of
   a mean, with a plateau rule (below);
 * a block jackknife for non-linear statistics such as a variance (chi_phi);
-* the spread across independent replicas (sem with ddof = 1) when several replicas exist, which is
-  the most trustworthy error and the one the pipeline reports for grouped results;
-* a bootstrap over replicas for derived quantities (transition locations).
+* the spread across independent replicas (``replica_mean``, sem with ddof = 1) for curves;
+* derived quantities (transition locations) propagate point errors by resampling
+  (:func:`analysis.phases.resample_points`).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ class Estimate(NamedTuple):
     method: str = ""
 
 __all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
-           "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife",
+           "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "jackknife",
            "jackknife_means"]
 
 
@@ -174,35 +174,6 @@ def replica_mean(values, axis: int = 0):
             sd = np.full(np.shape(mean), np.nan)
         sem = np.where(n >= 2, sd / np.sqrt(np.maximum(n, 1)), np.nan)
     return mean, sem, n
-
-
-def bootstrap_replicas(replicas_per_point, fn, n_boot: int = 500, seed: int = 0):
-    """Bootstrap a derived quantity over replicas, resampled independently at each grid point.
-
-    Parameters
-    ----------
-    replicas_per_point : sequence of 1-D arrays
-        ``replicas_per_point[k]`` holds the replica values at grid point k (lengths may differ).
-    fn : callable
-        ``fn(curve) -> float`` maps the curve of replica means (one value per point) to the
-        derived quantity (e.g. a crossing or a peak location); it may return NaN.
-
-    Returns (estimate from the full-data curve, bootstrap std, fraction of NaN resamples).
-    """
-    rng = np.random.default_rng(seed)
-    reps = [np.asarray(r, dtype=np.float64) for r in replicas_per_point]
-    curve = np.array([np.nanmean(r) if r.size else np.nan for r in reps])
-    est = float(fn(curve))
-    if all(r.size < 2 for r in reps):
-        return est, np.nan, 0.0
-    samples = np.empty(n_boot)
-    for b in range(n_boot):
-        c = np.array([np.nanmean(r[rng.integers(0, r.size, r.size)]) if r.size else np.nan
-                      for r in reps])
-        samples[b] = fn(c)
-    ok = np.isfinite(samples)
-    err = float(np.std(samples[ok], ddof=1)) if ok.sum() >= 2 else np.nan
-    return est, err, float(1.0 - ok.mean())
 
 
 def autocorr_time(x, c: float = 5.0) -> float:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from spvmpi.analysis.stats import block_jackknife, blocking, bootstrap_replicas, replica_mean
+from spvmpi.analysis.stats import block_jackknife, blocking, replica_mean
 
 
 def ar1(n, a, rng):
@@ -50,15 +50,11 @@ def test_block_jackknife_variance_of_white_noise():
     assert abs(v - 4) < 4 * e
 
 
-def test_replica_mean_and_bootstrap():
+def test_replica_mean():
     m, s, n = replica_mean([[1.0, 2.0], [3.0, np.nan]])
     assert m.tolist() == [2.0, 2.0]
     assert np.isclose(s[0], np.std([1, 3], ddof=1) / np.sqrt(2)) and np.isnan(s[1])
     assert n.tolist() == [2, 1]
-    # bootstrap of the argmax of a curve with a clear peak at index 2 is exact: error 0
-    reps = [np.array([0.0, 0.1]), np.array([1.0, 1.1]), np.array([5.0, 5.2]), np.array([1.0, 0.9])]
-    est, err, fail = bootstrap_replicas(reps, lambda c: float(np.argmax(c)), n_boot=50)
-    assert est == 2.0 and err == 0.0 and fail == 0.0
 
 
 def test_time_average_and_replica_combination():
