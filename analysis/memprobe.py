@@ -1,6 +1,6 @@
 """Measure the peak memory of :func:`analysis.pipeline.analyze_run` on synthetic run folders.
 
-``python -m analysis.memprobe [--tasks 100] [--cells 400] [--tmp DIR]`` writes a synthetic run
+``python -m spvmpi.analysis.memprobe [--tasks 100] [--cells 400] [--tmp DIR]`` writes a synthetic run
 (:func:`analysis.synthetic.write_synthetic_run`, one replica per (p0, J) point, frames on
 ``frame_schedule(total_steps, origin_every, max_lag, per_decade)``) into a temporary folder,
 runs the analysis under ``tracemalloc`` (which sees Python objects and numpy buffers) and
@@ -55,7 +55,7 @@ def measure(n_tasks: int = 100, n_cells: int = 400, total_steps: int = 100000,
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m analysis.memprobe")
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.analysis.memprobe")
     ap.add_argument("--tasks", type=int, default=100)
     ap.add_argument("--cells", type=int, default=400)
     ap.add_argument("--tmp", default=None)
