@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from spvmpi.observables import FRAME_FIELDS, OBSERVABLES
+from spvmpi.observables import FRAME_FIELDS, OBSERVABLES, curve_names, scalar_names
 
 from . import figures as figs
 from .load import RunError, iter_tasks, open_run
@@ -42,7 +42,13 @@ from .stats import Estimate, combine_replicas, replica_mean
 
 log = logging.getLogger(__name__)
 
-__all__ = ["AnalysisConfig", "analyze_task", "group_results", "analyze_run", "main"]
+__all__ = ["AnalysisConfig", "analyze_task", "group_results", "analyze_run", "main", "SCALARS",
+           "CURVES"]
+
+#: Scalar and curve outputs of the built-in observables (spvmpi.observables.scalar_names() and
+#: curve_names() also see observables registered later).
+SCALARS = scalar_names()
+CURVES = curve_names()
 
 
 @dataclass
@@ -84,16 +90,17 @@ def _lag_curve_summary(c: LagCurve) -> dict:
     return dict(lag_steps=c.lag_steps, t=c.t, value=c.value, sem=c.sem, n_pairs=c.n_pairs)
 
 
-def _store(out: dict, name: str, value) -> None:
-    """File one compute output under scalars, curves or maps by its type."""
-    if isinstance(value, Estimate):
+def _store(out: dict, obs, name: str, value) -> None:
+    """File one compute output under scalars, curves or maps, as its observable declares."""
+    if isinstance(value, Estimate) and name in obs.scalars:
         out["scalars"][name] = value
-    elif isinstance(value, LagCurve):
+    elif isinstance(value, LagCurve) and name in obs.curves:
         out["curves"][name] = _lag_curve_summary(value)
     elif name == "maps":
         out["maps"] = value
     else:
-        raise TypeError(f"observable output {name!r} has unsupported type {type(value).__name__}")
+        raise TypeError(f"observable {obs.name!r} returned undeclared output {name!r} "
+                        f"({type(value).__name__})")
 
 
 def _missing_notes(task: TaskData) -> list:
@@ -123,7 +130,7 @@ def analyze_task(handle, cfg: AnalysisConfig | None = None) -> dict:
         if not task.has(obs):
             continue
         for name, value in obs.compute_fn()(task).items():
-            _store(out, name, value)
+            _store(out, obs, name, value)
             out["summaries"][name] = obs.summary
     task.release()
     return out

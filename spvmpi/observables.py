@@ -14,8 +14,10 @@ are summarised. Everything else reads this table:
 ``compute`` is a callable, or a ``"module:function"`` string resolved on first use (so this
 module imports neither the analysis nor NumPy). It receives a
 :class:`spvmpi.analysis.measure.TaskData` and returns ``{output name: value}``, where a value is
-an :class:`spvmpi.analysis.stats.Estimate` (a scalar with error and effective sample count), a
-lag curve (:class:`spvmpi.analysis.motion.LagCurve`) or a displacement-map record. ``summary``
+an :class:`spvmpi.analysis.stats.Estimate` (a scalar with error and effective sample count;
+names declared in ``outputs``, default the observable's own name), a lag curve
+(:class:`spvmpi.analysis.motion.LagCurve`, names declared in ``curves``) or the displacement-map
+record ``maps``; an undeclared output is an error. ``summary``
 is ``"replicas"`` (:func:`spvmpi.analysis.stats.combine_replicas` for scalars, the replica mean on
 common lags for curves, the sum for maps) or a callable taking the list of per-replica
 Estimates of one output and returning one Estimate.
@@ -26,7 +28,7 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from typing import Callable, Union
+from typing import Callable, Optional, Union
 
 FRAME_FIELDS = ("positions", "theta")
 
@@ -45,6 +47,14 @@ class Observable:
     frames: tuple[str, ...] = ()  # subset of FRAME_FIELDS
     compute: Union[str, Callable, None] = None
     summary: Union[str, Callable] = "replicas"
+    outputs: Optional[tuple[str, ...]] = None  # scalar outputs; None: just (name,)
+    curves: tuple[str, ...] = ()  # lag-curve outputs
+
+    @property
+    def scalars(self) -> tuple[str, ...]:
+        """Names of the scalar outputs compute returns (each summarised as ``<name>``,
+        ``<name>_err``, ``<name>_neff`` per state point)."""
+        return (self.name,) if self.outputs is None else self.outputs
 
     def compute_fn(self) -> Callable | None:
         """The compute callable (a ``"module:function"`` string is imported here)."""
@@ -63,7 +73,7 @@ OBSERVABLES: dict[str, Observable] = _entries(
     Observable("phi", "1", "time-averaged Vicsek order parameter ⟨φ⟩", series=("phi",),
                compute=_M + "phi"),
     Observable("chi_phi", "1", "order-parameter susceptibility N(⟨φ²⟩ − ⟨φ⟩²)", series=("phi",),
-               compute=_M + "chi_phi"),
+               compute=_M + "chi_phi", outputs=("chi", "chi_noN")),
     Observable("q", "1", "time-averaged mean shape index ⟨P/√A⟩", series=("q",),
                compute=_M + "q"),
     Observable("energy", "K_A A0²", "time-averaged tissue energy", series=("energy",),
@@ -73,21 +83,22 @@ OBSERVABLES: dict[str, Observable] = _entries(
     Observable("mean_square_speed", "A0 (μ K_A A0)²", "time-averaged mean-square cell speed ⟨|v|²⟩",
                series=("speed_sq",), compute=_M + "mean_square_speed"),
     Observable("msd", "A0", "mean-square displacement in the centre-of-mass frame, against lag",
-               frames=("positions",), compute=_M + "msd"),
+               frames=("positions",), compute=_M + "msd", outputs=("msd_plateau",), curves=("msd",)),
     Observable("d_self", "1", "self-diffusivity D_s/D_0 from the long-lag MSD slope",
                frames=("positions",), compute=_M + "d_self"),
     Observable("mss_nn", "A0", "mean-square separation of initial nearest neighbours",
-               frames=("positions",), compute=_M + "mss_nn"),
+               frames=("positions",), compute=_M + "mss_nn",
+               outputs=("tau_cage", "tau_cage_star", "inv_tau_cage"), curves=("mss_nn",)),
     Observable("overlap", "1", "self-overlap Q(t) and its relaxation time", frames=("positions",),
-               compute=_M + "overlap"),
+               compute=_M + "overlap", outputs=("tau_Q",), curves=("Q",)),
     Observable("alpha2", "1", "non-Gaussian parameter of the angular displacements",
-               frames=("theta",), compute=_M + "alpha2"),
+               frames=("theta",), compute=_M + "alpha2", outputs=(), curves=("alpha2",)),
     Observable("chi4", "1", "dynamical susceptibility χ4(t) of the overlap", frames=("positions",),
-               compute=_M + "chi4"),
+               compute=_M + "chi4", outputs=(), curves=("chi4",)),
     Observable("displacement_map", "√A0", "time-averaged displacement field maps",
-               frames=("positions",), compute=_M + "displacement_map"),
+               frames=("positions",), compute=_M + "displacement_map", outputs=()),
     Observable("msd_theta", "rad²", "mean-square angular displacement of the polarity",
-               frames=("theta",), compute=_M + "msd_theta"),
+               frames=("theta",), compute=_M + "msd_theta", outputs=(), curves=("msd_theta",)),
 )
 
 
@@ -103,6 +114,16 @@ def register(obs: Observable) -> None:
     if obs.compute is None:
         raise ValueError(f"observable {obs.name!r} has no compute function")
     OBSERVABLES[obs.name] = obs
+
+
+def scalar_names() -> tuple[str, ...]:
+    """Every scalar output of the registered observables, in registry order."""
+    return tuple(k for o in OBSERVABLES.values() for k in o.scalars)
+
+
+def curve_names() -> tuple[str, ...]:
+    """Every lag-curve output of the registered observables, in registry order."""
+    return tuple(k for o in OBSERVABLES.values() for k in o.curves)
 
 
 def unregister(name: str) -> None:

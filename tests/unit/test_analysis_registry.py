@@ -49,6 +49,8 @@ def test_every_entry_needs_known_raw_data_and_computes():
         assert set(o.series) <= set(SERIES), o.name
         assert set(o.frames) <= set(observables.FRAME_FIELDS), o.name
         assert callable(o.compute_fn()), o.name
+    assert len(set(observables.scalar_names())) == len(observables.scalar_names())
+    assert {"phi", "chi", "q", "d_self", "tau_cage", "msd_plateau"} <= set(observables.scalar_names())
 
 
 def test_register_rejects_unknown_data_and_duplicates():
@@ -79,3 +81,21 @@ def test_toy_observable_is_validated_computed_and_summarised(tmp_path, toy):
     assert pt["energy_per_cell"] == pytest.approx(np.mean(per_task), rel=1e-12)
     assert pt["energy_per_cell_err"] > 0 and pt["energy_per_cell_neff"] > 3
     assert pt["replicas"]["energy_per_cell"] == pytest.approx(per_task, rel=1e-12)
+    assert "energy_per_cell" in observables.scalar_names()
+
+
+def test_undeclared_output_is_an_error(tmp_path, toy):
+    from spvmpi.analysis.load import iter_tasks
+    from spvmpi.analysis.pipeline import analyze_task
+
+    observables.register(observables.Observable(
+        "sloppy", "1", "returns a name it does not declare", series=("energy",),
+        compute=lambda t: {"something_else": time_average(t.series["energy"])}))
+    try:
+        write_synthetic_run(tmp_path / "run", p0s=(3.8,), Js=(1.0,), n_cells=16, replicas=1,
+                            n_series=100, with_frames=False)
+        (h,) = list(iter_tasks(tmp_path / "run"))
+        with pytest.raises(TypeError, match="undeclared output 'something_else'"):
+            analyze_task(h, AnalysisConfig(make_figures=False))
+    finally:
+        observables.unregister("sloppy")
