@@ -44,8 +44,6 @@ def toy():
 
 def test_every_entry_needs_known_raw_data_and_computes():
     for o in observables.OBSERVABLES.values():
-        if o.name == "mean_square_speed" and "speed_sq" not in SERIES:
-            continue  # the engine series speed_sq arrives with the engine branch (issue 14)
         assert set(o.series) <= set(SERIES), o.name
         assert set(o.frames) <= set(observables.FRAME_FIELDS), o.name
         assert callable(o.compute_fn()), o.name
