@@ -1,4 +1,15 @@
-"""Statistical errors: blocking of autocorrelated series, block jackknife, replicas, bootstrap.
+"""Statistical errors, in one place: time averages, replicas, derived quantities, fits.
+
+The rules (docs/ANALYSIS.md, "Uncertainties"):
+
+* **one replica** — the error of a time average comes from that replica's own series:
+  :func:`time_average` (windowed autocorrelation time or blocking, the larger) gives the mean, its standard error and the effective
+  number of independent samples n_eff = n / (2 τ_int);
+* **several replicas** — :func:`combine_replicas` averages the replica values; with fewer than
+  :data:`MIN_SCATTER_REPLICAS` replicas the error is the within-replica errors propagated
+  (a scatter of 2–3 values is itself uncertain by a factor of several), with more it is the
+  replica scatter s/√n times the Student-t factor t_{n−1}(0.8413) that makes it a 68 % interval;
+  n_eff is summed over replicas and reported beside every value.
 
 Time series from the engine (phi(t), q(t), ...) are autocorrelated, so the naive standard error
 std/sqrt(n) underestimates the uncertainty. We use
@@ -6,18 +17,35 @@ std/sqrt(n) underestimates the uncertainty. We use
 * the blocking analysis of Flyvbjerg & Petersen (J. Chem. Phys. 91, 461 (1989)) for the error of
   a mean, with a plateau rule (below);
 * a block jackknife for non-linear statistics such as a variance (chi_phi);
-* the spread across independent replicas (sem with ddof = 1) when several replicas exist, which is
-  the most trustworthy error and the one the pipeline reports for grouped results;
-* a bootstrap over replicas for derived quantities (transition locations).
+* the spread across independent replicas (``replica_mean``, sem with ddof = 1) for curves;
+* derived quantities (transition locations) propagate point errors by resampling
+  (:func:`analysis.phases.resample_points`).
 """
 
 from __future__ import annotations
 
+import math
 import warnings
+from typing import NamedTuple
 
 import numpy as np
+from scipy import stats as _st
 
-__all__ = ["blocking", "block_jackknife", "replica_mean", "bootstrap_replicas", "jackknife",
+#: From this many replicas on, the replica scatter (with its Student-t factor) is the error.
+MIN_SCATTER_REPLICAS = 5
+
+
+class Estimate(NamedTuple):
+    """A value with its standard error and the effective number of independent samples behind
+    it (n_eff; NaN when unknown). ``method`` says where the error comes from."""
+
+    value: float
+    err: float
+    n_eff: float = math.nan
+    method: str = ""
+
+__all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
+           "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "jackknife",
            "jackknife_means"]
 
 
@@ -148,30 +176,72 @@ def replica_mean(values, axis: int = 0):
     return mean, sem, n
 
 
-def bootstrap_replicas(replicas_per_point, fn, n_boot: int = 500, seed: int = 0):
-    """Bootstrap a derived quantity over replicas, resampled independently at each grid point.
+def autocorr_time(x, c: float = 5.0) -> float:
+    """Integrated autocorrelation time τ_int = 1/2 + Σ_{t=1}^{W} ρ(t) of a series, in samples,
+    with Sokal's automatic window (the smallest W with W >= c τ_int(W); A. Sokal, "Monte Carlo
+    methods in statistical mechanics", Cargèse lectures 1996, sec. 3). ρ from the FFT of the
+    mean-subtracted series. Returns 1/2 for white noise, NaN for fewer than 4 samples."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    n = x.size
+    if n < 4:
+        return math.nan
+    y = x - x.mean()
+    f = np.fft.rfft(y, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[:n]
+    if acf[0] <= 0:
+        return 0.5
+    tau = 0.5 + np.cumsum(acf[1:] / acf[0])
+    W = np.arange(1, n)
+    ok = np.flatnonzero(W >= c * tau)
+    return float(max(tau[ok[0]] if ok.size else tau[-1], 0.5))
 
-    Parameters
-    ----------
-    replicas_per_point : sequence of 1-D arrays
-        ``replicas_per_point[k]`` holds the replica values at grid point k (lengths may differ).
-    fn : callable
-        ``fn(curve) -> float`` maps the curve of replica means (one value per point) to the
-        derived quantity (e.g. a crossing or a peak location); it may return NaN.
 
-    Returns (estimate from the full-data curve, bootstrap std, fraction of NaN resamples).
+def time_average(x, discard: int = 0) -> Estimate:
+    """Time average of one replica's series with its error and n_eff = n / (2 τ_int).
+
+    τ_int is the larger of the windowed autocorrelation estimate (:func:`autocorr_time`) and the
+    blocking one (:func:`blocking`, which needs blocks much longer than τ_int and so runs short
+    on series of a few dozen correlation times); sem² = 2 τ_int var / n × n_eff/(n_eff − 1), the
+    last factor undoing the bias of a variance taken about the series' own mean."""
+    x = np.asarray(x, dtype=np.float64)[discard:]
+    b = blocking(x)
+    n = b["n"]
+    if n < 4:
+        return Estimate(float(b["mean"]), float(b["sem"]), math.nan, "too short")
+    tau = max(autocorr_time(x), b["tau_int"] if np.isfinite(b["tau_int"]) else 0.5)
+    n_eff = n / (2.0 * tau)
+    var = float(x.var(ddof=0))
+    sem = math.sqrt(var / n_eff * (n_eff / (n_eff - 1.0))) if n_eff > 1 else math.nan
+    return Estimate(float(b["mean"]), sem, float(n_eff), "autocorrelation time")
+
+
+def student_t_factor(n: int, level: float = 0.682689492) -> float:
+    """Factor turning the standard error of a mean of n values into a ``level`` (default 1σ)
+    confidence half-width: t_{n−1}((1+level)/2); 1.84 for n = 2, 1.03 for n = 20."""
+    return float(_st.t.ppf(0.5 * (1.0 + level), n - 1)) if n >= 2 else math.nan
+
+
+def combine_replicas(ests, min_scatter: int = MIN_SCATTER_REPLICAS) -> Estimate:
+    """One value for a state point from the per-replica Estimates (equal-length runs).
+
+    value: the mean of the finite replica values. err: with fewer than ``min_scatter``
+    replicas, the within-replica errors propagated, sqrt(Σ σ_i²)/n (falling back on the
+    t-scaled scatter if a within error is missing); from ``min_scatter`` on, the replica scatter
+    std/√n times :func:`student_t_factor`. n_eff: summed over replicas.
     """
-    rng = np.random.default_rng(seed)
-    reps = [np.asarray(r, dtype=np.float64) for r in replicas_per_point]
-    curve = np.array([np.nanmean(r) if r.size else np.nan for r in reps])
-    est = float(fn(curve))
-    if all(r.size < 2 for r in reps):
-        return est, np.nan, 0.0
-    samples = np.empty(n_boot)
-    for b in range(n_boot):
-        c = np.array([np.nanmean(r[rng.integers(0, r.size, r.size)]) if r.size else np.nan
-                      for r in reps])
-        samples[b] = fn(c)
-    ok = np.isfinite(samples)
-    err = float(np.std(samples[ok], ddof=1)) if ok.sum() >= 2 else np.nan
-    return est, err, float(1.0 - ok.mean())
+    ests = [e if isinstance(e, Estimate) else Estimate(*e) for e in ests]
+    ok = [e for e in ests if np.isfinite(e.value)]
+    n = len(ok)
+    if n == 0:
+        return Estimate(math.nan, math.nan, math.nan, "no finite replica")
+    v = np.array([e.value for e in ok])
+    s = np.array([e.err for e in ok], dtype=np.float64)
+    ne = np.array([e.n_eff for e in ok], dtype=np.float64)
+    n_eff = float(ne.sum()) if np.all(np.isfinite(ne)) else math.nan
+    mean = float(v.mean())
+    scatter = float(v.std(ddof=1) / math.sqrt(n) * student_t_factor(n)) if n >= 2 else math.nan
+    if n >= min_scatter or (not np.all(np.isfinite(s)) and n >= 2):
+        return Estimate(mean, scatter, n_eff, f"scatter of {n} replicas × t")
+    within = float(math.sqrt(np.sum(s**2)) / n) if np.all(np.isfinite(s)) else math.nan
+    how = ok[0].method if n == 1 else f"within-replica ({n} replicas)"
+    return Estimate(mean, within, n_eff, how)
