@@ -444,8 +444,8 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None) -> 
                    curves=sorted(p["curves"]), has_maps="maps" in p) for p in points])
     _write_curves(points, out_dir / "curves.h5")
     res = _jsonable(res)
-    (out_dir / "spvmpi.analysis.json").write_text(json.dumps(res, indent=1))
-    (out_dir / "spvmpi.analysis.md").write_text(_markdown(res | dict(diagrams=diagrams)))
+    (out_dir / "analysis.json").write_text(json.dumps(res, indent=1))
+    (out_dir / "analysis.md").write_text(_markdown(res | dict(diagrams=diagrams)))
     return res
 
 

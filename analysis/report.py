@@ -1,6 +1,6 @@
 """``spvmpi report RUN_DIR``: theory against simulation for one analysed run.
 
-Reads ``RUN_DIR/analysis/spvmpi.analysis.json`` (running :func:`analysis.pipeline.analyze_run` first
+Reads ``RUN_DIR/analysis/analysis.json`` (running :func:`analysis.pipeline.analyze_run` first
 when it is missing), turns the measured state points and transition lines into the rows that
 :func:`analysis.comparison.write_report` takes, and writes ``RUN_DIR/report/theory_report.md`` with
 its figures. Units: length √A0, time 1/(μ K_A A0).
@@ -20,7 +20,7 @@ def _finite(x) -> bool:
 
 def load_analysis(run_dir: Path, analysis_dir: Path | None = None) -> dict:
     """The run's analysis.json, computed now if it does not exist yet."""
-    path = (analysis_dir or run_dir / "analysis") / "spvmpi.analysis.json"
+    path = (analysis_dir or run_dir / "analysis") / "analysis.json"
     if not path.exists():
         from .pipeline import analyze_run
 

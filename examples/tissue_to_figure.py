@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import spvmpi
-from spvmpi.analysis.dynamics import msd
+from spvmpi.analysis.motion import msd
 from spvmpi.analysis.figures import draw_msd
 from spvmpi.analysis.schedule import frame_schedule
 from spvmpi.trajectory import tissue_to_gsd

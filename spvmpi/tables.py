@@ -21,9 +21,8 @@ __all__ = ["results", "curves", "to_xarray", "PARAMETERS"]
 
 #: parameter columns of every row (task attributes; see docs/ARCHITECTURE.md)
 PARAMETERS = ("N", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu", "dt")
-#: names of the analysis output written by `spvmpi analyze` (the second one is what the
-#: pipeline of this version writes)
-_ANALYSIS_JSON = ("analysis.json", "spvmpi.analysis.json")
+#: name of the analysis output written by `spvmpi analyze`
+_ANALYSIS_JSON = "analysis.json"
 _CURVE_COLUMNS = ("lag_steps", "t", "value", "sem", "n_pairs")
 
 
@@ -54,17 +53,15 @@ def _task_row(run_dir: Path, attrs: dict, res: dict) -> dict:
     row = {"run_dir": str(run_dir), "task_id": m["task_id"], "N": m["N"], "p0": m["p0"],
            "J": m["J"], "replica": m["replica"]}
     row.update({k: attrs[k] for k in PARAMETERS[3:] if k in attrs})
-    for name, (value, err) in res["scalars"].items():
-        row[name], row[name + "_err"] = float(value), float(err)
+    for name, est in res["scalars"].items():
+        row[name], row[name + "_err"] = float(est.value), float(est.err)
+        row[name + "_neff"] = float(est.n_eff)
     return row
 
 
 def _read_analysis(run_dir: Path) -> dict | None:
-    for name in _ANALYSIS_JSON:
-        p = run_dir / "analysis" / name
-        if p.is_file():
-            return json.loads(p.read_text())
-    return None
+    p = run_dir / "analysis" / _ANALYSIS_JSON
+    return json.loads(p.read_text()) if p.is_file() else None
 
 
 def _point_rows(run_dir: Path) -> list[dict]:

@@ -55,7 +55,7 @@ def test_task_files_and_figures(chain_run):
 def test_solid_and_liquid_are_told_apart(chain_run):
     """At J = 0 the p0 = 3.9 liquid diffuses (D_self well above 1e-3) and the p0 = 3.2 solid
     does not; q is below 3.813 in the solid and above it in the liquid."""
-    res = json.loads((chain_run / "analysis" / "spvmpi.analysis.json").read_text())
+    res = json.loads((chain_run / "analysis" / "analysis.json").read_text())
     pts = {(p["p0"], p["J"]): p for p in res["points"]}
     solid, liquid = pts[(3.2, 0.0)], pts[(3.9, 0.0)]
     assert liquid["d_self"] > 10 * max(solid["d_self"], 1e-4), (solid["d_self"], liquid["d_self"])
@@ -65,7 +65,7 @@ def test_solid_and_liquid_are_told_apart(chain_run):
 
 def test_alignment_raises_polar_order(chain_run):
     """J = 2 > D_r orders the solid far above the random-orientation level √(π/4N) ≈ 0.11."""
-    res = json.loads((chain_run / "analysis" / "spvmpi.analysis.json").read_text())
+    res = json.loads((chain_run / "analysis" / "analysis.json").read_text())
     pts = {(p["p0"], p["J"]): p for p in res["points"]}
     assert pts[(3.2, 2.0)]["phi"] > 0.8
     assert pts[(3.2, 0.0)]["phi"] < 0.5

@@ -72,7 +72,7 @@ def test_analyze_run_end_to_end(tmp_path):
     assert main([str(tmp_path / "run"), "--formats", "png"]) == 0
     elapsed = time.process_time() - t0
     out = tmp_path / "run" / "analysis"
-    res = json.loads((out / "spvmpi.analysis.json").read_text())
+    res = json.loads((out / "analysis.json").read_text())
     assert res["n_tasks"] == 13 and res["n_failed"] == 1
     assert any("zz_failed" in n for n in res["notes"])
     pts = {(p["p0"], p["J"]): p for p in res["points"]}
@@ -94,7 +94,7 @@ def test_analyze_run_end_to_end(tmp_path):
         assert (out / f"{stem}.png").stat().st_size > 1000, stem
         assert not (out / f"{stem}.pdf").exists()
     assert list(out.glob("maps_*.png"))
-    md = (out / "spvmpi.analysis.md").read_text()
+    md = (out / "analysis.md").read_text()
     assert "flocking liquid" in md and "Transition lines" in md
     with h5py.File(out / "curves.h5") as h:
         g = h["N36_p04_J0"]

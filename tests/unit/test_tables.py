@@ -9,7 +9,7 @@ from spvmpi.analysis.pipeline import AnalysisConfig, analyze_run  # noqa: E402
 from spvmpi.ensemble.taskfile import read_task  # noqa: E402
 from toolchain_run import make_tiny_run  # noqa: E402
 
-HEADLINE = ("phi", "chi", "q", "energy", "speed", "D_self")
+HEADLINE = ("phi", "chi", "q", "energy", "speed", "d_self")
 
 
 @pytest.fixture(scope="module")

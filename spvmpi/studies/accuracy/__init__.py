@@ -40,7 +40,7 @@ Part A — cases with exact answers
 
 Part B — SPV observables (real engine, N = 64, paper parameters): a liquid (p0 = 3.8, J = 1)
 and a flocking case (p0 = 3.8, J = 8). For every scheme and dt: the MSD at a fixed lag
-(centre-of-mass frame, :func:`spvmpi.analysis.dynamics.msd`), the Vicsek order parameter φ, the shape index q and
+(centre-of-mass frame, :func:`spvmpi.analysis.motion.msd`), the Vicsek order parameter φ, the shape index q and
 D_self = [MSD(τ2) − MSD(τ1)] / (4 D0 (τ2 − τ1)), D0 = v0²/(2 D_r). Every replica starts all
 (scheme, dt) runs from the same equilibrated state with the same seed (common random numbers).
 The reference X0 (dt → 0) is a joint generalised Richardson fit X = X0 + b_s dt + c_s dt² with one

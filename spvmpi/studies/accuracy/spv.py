@@ -14,7 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from spvmpi.analysis.dynamics import msd
+from spvmpi.analysis.motion import msd
 from spvmpi.analysis.schedule import pair_frames_by_lag
 from spvmpi.studies.accuracy import exact
 from spvmpi.studies.accuracy.config import OBSERVABLES, Config, expected_order, scheme_names, uses_heun_positions
