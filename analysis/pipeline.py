@@ -22,6 +22,7 @@ Outputs (``out_dir``, default ``RUN_DIR/analysis``):
 from __future__ import annotations
 
 import argparse
+import time
 import json
 import logging
 import math
@@ -31,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spvmpi._argtypes import at_least
 from spvmpi.observables import FRAME_FIELDS, OBSERVABLES, curve_names, scalar_names
 
 from . import figures as figs
@@ -378,9 +380,78 @@ def _markdown(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None) -> dict:
+def _analyse_one(path, cfg: AnalysisConfig) -> dict:
+    """One task file: its analysis, or ``{"error": reason}`` (failed or unreadable task)."""
+    from .load import TaskHandle, read_attrs
+
+    try:
+        h = TaskHandle(Path(path), read_attrs(path))
+    except RunError as e:
+        return {"error": f"{Path(path).stem}: unreadable, skipped ({e})"}
+    if not h.ok:
+        return {"error": f"{h.task_id}: status {h.attrs.get('status')!r} "
+                         f"({h.attrs.get('reason', '')}), skipped"}
+    try:
+        return analyze_task(h, cfg)
+    except (KeyError, ValueError, OSError) as e:
+        return {"error": f"{h.task_id}: could not be analysed ({type(e).__name__}: {e})"}
+
+
+def _analysed_tasks(run, cfg: AnalysisConfig, jobs: int, progress):
+    """Each task file's analysis in file order, on ``jobs`` worker processes (1: in this one);
+    ``progress(done, total)`` after each file."""
+    paths, total = list(run.task_paths), len(run.task_paths)
+    if jobs <= 1 or total <= 1:
+        results = (_analyse_one(p, cfg) for p in paths)
+        pool = None
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=min(jobs, total))
+        results = pool.map(_analyse_one, paths, [cfg] * total)
+    try:
+        for i, r in enumerate(results, 1):
+            if progress is not None:
+                progress(i, total)
+            yield r
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+
+
+class _Progress:
+    """``analysed k/n task files, elapsed, ETA`` on one rewritten stderr line (a TTY) or a line
+    about every 10 % (a log file)."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.t0 = time.monotonic()
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self.last = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        step = max(1, total // 10)
+        if not self.tty and done != total and done // step == self.last:
+            return
+        self.last = done // step
+        el = time.monotonic() - self.t0
+        eta = el / done * (total - done)
+        end = "\r" if self.tty and done != total else "\n"
+        print(f"analysed {done}/{total} task files, elapsed {_clock(el)}, ETA {_clock(eta)}",
+              end=end, file=self.stream, flush=True)
+
+
+def _clock(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
+def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, jobs: int = 1,
+                progress=None) -> dict:
     """Analyse a run folder end to end (see module docstring). Returns the result dict that is
     also written to ``analysis.json`` (points without curves; curves in ``curves.h5``).
+    ``jobs`` worker processes analyse the task files (results do not depend on it);
+    ``progress(done, total)`` is called after each file.
 
     Raises :class:`analysis.load.RunError` for a missing folder or no task files.
     """
@@ -389,17 +460,10 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None) -> 
     out_dir = Path(out_dir) if out_dir is not None else run.path / "analysis"
     out_dir.mkdir(parents=True, exist_ok=True)
     task_results, notes, n_failed = [], [], 0
-    for h in iter_tasks(run):
-        if not h.ok:
+    for r in _analysed_tasks(run, cfg, jobs, progress):
+        if "error" in r:
             n_failed += 1
-            notes.append(f"{h.task_id}: status {h.attrs.get('status')!r} "
-                         f"({h.attrs.get('reason', '')}), skipped")
-            continue
-        try:
-            r = analyze_task(h, cfg)
-        except (KeyError, ValueError, OSError) as e:
-            n_failed += 1
-            notes.append(f"{h.task_id}: could not be analysed ({type(e).__name__}: {e})")
+            notes.append(r["error"])
             continue
         notes += r.pop("notes")
         task_results.append(r)
@@ -457,26 +521,59 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="output folder (default RUN_DIR/analysis)")
     ap.add_argument("--no-figures", action="store_true", help="skip the figures")
     ap.add_argument("--formats", default="png,pdf", help="figure formats (default png,pdf)")
-    ap.add_argument("--delta", type=float, default=AnalysisConfig.delta,
+    ap.add_argument("--delta", type=at_least(float, 0, strict=True), default=AnalysisConfig.delta,
                     help="overlap site size / cutoff (default 0.66)")
     ap.add_argument("--overlap", choices=("lattice", "particle"), default="lattice")
-    ap.add_argument("--tau-alpha", type=float, default=AnalysisConfig.tau_alpha)
-    ap.add_argument("--D0", type=float, default=None, help="D_self normalisation (default v0^2/(2Dr))")
+    ap.add_argument("--tau-alpha", type=at_least(float, 0, strict=True), default=AnalysisConfig.tau_alpha)
+    ap.add_argument("--D0", type=at_least(float, 0, strict=True), default=None,
+                    help="D_self normalisation (default v0^2/(2Dr))")
+    ap.add_argument("--jobs", type=at_least(int, 1), default=1, metavar="K",
+                    help="analyse task files on K processes (default 1; results do not depend on K)")
+    ap.add_argument("--quiet", action="store_true", help="no progress line")
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
+    problem = _bad_options(args)
+    if problem:
+        ap.error(problem)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     cfg = AnalysisConfig(delta=args.delta, overlap_method=args.overlap, tau_alpha=args.tau_alpha,
                          D0=args.D0, make_figures=not args.no_figures,
                          figure_formats=tuple(f.strip() for f in args.formats.split(",") if f.strip()))
     try:
-        res = analyze_run(args.run_dir, args.out, cfg)
+        res = analyze_run(args.run_dir, args.out, cfg, jobs=args.jobs,
+                          progress=None if args.quiet else _Progress())
     except RunError as e:
         print(f"spvmpi analyze: error: {e}", file=sys.stderr)
         return 2
-    print(f"analysed {res['n_tasks']} task files ({res['n_failed']} skipped) -> "
+    except OSError as e:  # an output folder that cannot be made or written
+        print(f"spvmpi analyze: error: cannot write the analysis: {e.strerror or e}"
+              f"{f' ({e.filename})' if e.filename else ''}", file=sys.stderr)
+        return 2
+    for w in res.get("warnings", []):
+        print(f"spvmpi analyze: warning: {w}", file=sys.stderr)
+    print(f"analysed {res['n_tasks'] - res['n_failed']} of {res['n_tasks']} task files "
+          f"({res['n_failed']} skipped), {len(res['points'])} state points -> "
           f"{res['out_dir']}/analysis.md, analysis.json, curves.h5, {len(res['figures'])} figure files")
     return 0
+
+
+def _bad_options(args) -> str | None:
+    """A figure format matplotlib cannot write, as a message for ``ap.error``."""
+    formats = [f.strip() for f in args.formats.split(",") if f.strip()]
+    known = _figure_formats()
+    bad = [f for f in formats if f not in known]
+    if bad or not formats:
+        return f"--formats: unknown figure format {bad[0] if bad else args.formats!r} " \
+               f"(allowed: {', '.join(sorted(known))})"
+    return None
+
+
+def _figure_formats() -> set:
+    """File formats matplotlib can write (no backend is selected by asking)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return set(FigureCanvasBase.get_supported_filetypes())
 
 
 if __name__ == "__main__":  # pragma: no cover

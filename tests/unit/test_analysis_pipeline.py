@@ -127,3 +127,36 @@ def test_figures_png_and_pdf(tmp_path):
     assert all(p.stat().st_size > 1000 for p in w)
     assert figures.plot_msd([], tmp_path / "none") == []
     assert figures.plot_maps(None, 1.0, None, None, tmp_path / "none") == []
+
+
+@pytest.mark.parametrize("option, value", [("--delta", "-1"), ("--tau-alpha", "nan"),
+                                           ("--D0", "inf"), ("--formats", "xyz"), ("--jobs", "0")])
+def test_main_refuses_bad_option_values(tmp_path, capsys, option, value):
+    small_run(tmp_path, p0s=(3.6,), Js=(0.0,), replicas=1)
+    with pytest.raises(SystemExit) as exc:
+        main([str(tmp_path / "run"), f"{option}={value}", "--no-figures"])
+    assert exc.value.code == 2
+    assert option in capsys.readouterr().err
+    assert not (tmp_path / "run" / "analysis").exists()
+
+
+def test_main_unwritable_output_is_one_line_exit_2(tmp_path, capsys):
+    small_run(tmp_path, p0s=(3.6,), Js=(0.0,), replicas=1)
+    assert main([str(tmp_path / "run"), "--out", "/dev/null/x", "--no-figures", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot write" in err[0]
+
+
+def test_parallel_analysis_equals_serial(tmp_path, capsys):
+    """--jobs K analyses the files on K processes; the result does not depend on K."""
+    small_run(tmp_path, replicas=2)
+    run = tmp_path / "run"
+    assert main([str(run), "--out", str(tmp_path / "a1"), "--no-figures", "--quiet"]) == 0
+    assert main([str(run), "--out", str(tmp_path / "a2"), "--no-figures", "--jobs", "2"]) == 0
+    out = capsys.readouterr()
+    assert "analysed 12/12 task files" in out.err and "ETA" in out.err
+    assert "12 of 12 task files" in out.out
+    r1 = json.loads((tmp_path / "a1" / "analysis.json").read_text())
+    r2 = json.loads((tmp_path / "a2" / "analysis.json").read_text())
+    r1.pop("out_dir"), r2.pop("out_dir")
+    assert r1 == r2
