@@ -22,7 +22,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from spvmpi.engine.params import stiffness_problem
+from spvmpi.engine.params import ModelParams, stiffness_problem
 from spvmpi.engine.schemes import names as scheme_names
 from spvmpi.engine.series import names as series_names
 from spvmpi.observables import OBSERVABLES, Observable  # noqa: F401  (re-exported)
@@ -37,8 +37,9 @@ __all__ = [
     "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes",
 ]
 
-#: Engine speed used for cost estimates, cell-steps per second per core: the median measured
-#: by `spvmpi bench` at N = 400 on the 2-core development machine (liquid 3.1e6, solid 3.4e6).
+#: Engine speed used for cost estimates and default segment lengths, cell-steps per second per
+#: core: a deliberately low figure, below the `spvmpi bench` medians at N = 400 on the 2-core
+#: development machine (docs/BENCH.md), so that estimates err on the long side.
 DEFAULT_RATE = 3.2e6
 #: CPU rate of the public reference code cellGPU, for comparison (cell-steps/s per core).
 CELLGPU_RATE = 7.0e5
@@ -58,24 +59,34 @@ class JobSpecError(ValueError):
 # --------------------------------------------------------------------------------------------
 # Model parameters and observables
 # --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _ParamRule:
-    default: float | None
-    check: Callable[[float], bool]
-    allowed: str
+#: Model parameters a job must give (no default): the two axes of the paper's phase diagram.
+REQUIRED_PARAMS = ("p0", "J")
 
 
-#: Model parameters in grid order, with defaults (paper values) and allowed ranges.
-MODEL_PARAMS: dict[str, _ParamRule] = {
-    "p0": _ParamRule(None, lambda x: x > 0, "> 0"),
-    "J": _ParamRule(None, lambda x: x >= 0, ">= 0"),
-    "v0": _ParamRule(1.0, lambda x: x >= 0, ">= 0"),
-    "Dr": _ParamRule(0.5, lambda x: x >= 0, ">= 0"),
-    "KA": _ParamRule(1.0, lambda x: x > 0, "> 0"),
-    "KP": _ParamRule(1.0, lambda x: x >= 0, ">= 0"),
-    "A0": _ParamRule(1.0, lambda x: x > 0, "> 0"),
-    "mu": _ParamRule(1.0, lambda x: x > 0, "> 0"),
-}
+def _model_params() -> dict[str, float | None]:
+    """Model parameters in grid order with their defaults, read from :class:`ModelParams` (the
+    one declaration of their defaults and allowed ranges); None for :data:`REQUIRED_PARAMS`."""
+    return {f.name: (None if f.name in REQUIRED_PARAMS else float(f.default))
+            for f in dataclasses.fields(ModelParams)}
+
+
+#: Model parameters in grid order -> default (paper values; None: required).
+MODEL_PARAMS: dict[str, float | None] = _model_params()
+
+
+def param_problem(name: str, value: float) -> str | None:
+    """Why ``value`` is not allowed for model parameter ``name`` (ModelParams' own rule), or None."""
+    try:
+        ModelParams(**{"p0": 1.0, name: value})
+    except ValueError as err:
+        return str(err).removeprefix(f"ModelParams.{name} ")
+    return None
+
+
+#: Smallest N a job accepts. The engine tessellates from ``tissue.MIN_CELLS`` = 4 cells on, but
+#: below 16 cells (a box of 4 × 4 cell diameters) a cell's neighbour shell wraps onto its own
+#: periodic images, so the observables of the paper's model are not meaningful there.
+JOB_MIN_CELLS = 16
 
 SERIES_NAMES = series_names()
 
@@ -298,30 +309,32 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
     raw = _flatten(raw)
 
     grid: dict[str, tuple[float, ...]] = {}
-    for pname, rule in MODEL_PARAMS.items():
+    for pname, default in MODEL_PARAMS.items():
         if pname not in raw:
-            if rule.default is None:
-                raise JobSpecError(pname, f"required (a number {rule.allowed}, a list or a range)")
-            grid[pname] = (rule.default,)
+            if default is None:
+                raise JobSpecError(pname, f"required (a number {param_problem(pname, -1.0).split(',')[0].removeprefix('must be ')}, "
+                                          "a list or a range)")
+            grid[pname] = (default,)
             continue
         vals = _values(pname, raw[pname])
-        bad = [x for x in vals if not rule.check(x)]
-        if bad:
-            raise JobSpecError(pname, f"must be {rule.allowed}, got {bad[0]:g}")
+        for x in vals:
+            problem = param_problem(pname, x)
+            if problem:
+                raise JobSpecError(pname, problem)
         if len(set(vals)) != len(vals):
             raise JobSpecError(pname, "values must be distinct")
         grid[pname] = vals
 
     if "n_cells" not in raw:
-        raise JobSpecError("n_cells", "required (a list of integers >= 16)")
+        raise JobSpecError("n_cells", f"required (a list of integers >= {JOB_MIN_CELLS})")
     nc = raw["n_cells"]
     nc = [nc] if _is_int(nc) else nc
     if not isinstance(nc, list) or not all(_is_int(x) for x in nc):
-        raise JobSpecError("n_cells", f"must be a list of integers >= 16, got {raw['n_cells']!r}")
+        raise JobSpecError("n_cells", f"must be a list of integers >= {JOB_MIN_CELLS}, got {raw['n_cells']!r}")
     if not nc:
         raise JobSpecError("n_cells", "empty list: the grid would be empty")
-    if any(x < 16 for x in nc):
-        raise JobSpecError("n_cells", f"must be integers >= 16, got {min(nc)}")
+    if any(x < JOB_MIN_CELLS for x in nc):
+        raise JobSpecError("n_cells", f"must be integers >= {JOB_MIN_CELLS}, got {min(nc)}")
     if len(set(nc)) != len(nc):
         raise JobSpecError("n_cells", "values must be distinct")
 

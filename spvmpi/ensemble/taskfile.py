@@ -21,12 +21,13 @@ import json
 import os
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
 __all__ = [
-    "atomic_write", "write_task", "read_task", "task_status", "save_checkpoint", "load_checkpoint",
+    "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
+    "attr_value", "GROUPS", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
     "write_job_json", "read_job_json", "task_path", "checkpoint_path",
 ]
@@ -84,14 +85,19 @@ def _set_attr(attrs, key: str, value: Any) -> None:
         attrs.create(key, arr, dtype=arr.dtype)
 
 
-def _get_attr(value: Any) -> Any:
+def attr_value(value: Any) -> Any:
+    """An h5py attribute value as plain Python: str for strings, a list for string arrays,
+    a Python scalar for numpy scalars; numeric arrays stay numpy arrays."""
     if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.ndarray) and value.dtype == object:
-        return [v.decode() if isinstance(v, bytes) else v for v in value.tolist()]
+        return value.decode("utf-8", "replace")
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OSU":
+        return [attr_value(v) if isinstance(v, bytes) else str(v) for v in value.tolist()]
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+_get_attr = attr_value
 
 
 # --------------------------------------------------------------------------------------------
@@ -122,14 +128,41 @@ def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, 
     return path
 
 
+#: the data groups of a task file
+GROUPS = ("series", "frames")
+
+
+def task_files(run_dir: str | Path) -> list[Path]:
+    """The task files of a run folder, sorted by name (temporary and rejected files excluded)."""
+    return sorted(p for p in (Path(run_dir) / "tasks").glob("*.h5") if not p.name.startswith("."))
+
+
+def read_attrs(path: str | Path) -> dict[str, Any]:
+    """Root attributes of a task file as plain Python values (:func:`attr_value`)."""
+    with _h5py().File(path, "r") as f:
+        return {k: attr_value(v) for k, v in f.attrs.items()}
+
+
+def contents(path: str | Path) -> dict[str, list[str]]:
+    """Names of the datasets of each group, without reading arrays: {"series": [...], "frames": [...]}."""
+    with _h5py().File(path, "r") as f:
+        return {g: sorted(f[g].keys()) if g in f else [] for g in GROUPS}
+
+
+def read_group(path: str | Path, group: str, names: Sequence[str] | None = None) -> dict[str, np.ndarray] | None:
+    """Datasets of ``group`` ("series" or "frames"): ``step`` plus ``names`` (all by default;
+    absent names are left out). None when the file has no such group."""
+    with _h5py().File(path, "r") as f:
+        if group not in f:
+            return None
+        g = f[group]
+        keys = list(g.keys()) if names is None else ["step", *names]
+        return {k: g[k][()] for k in dict.fromkeys(keys) if k in g}
+
+
 def read_task(path: str | Path) -> dict[str, Any]:
     """{"attrs": {...}, "series": {...} | None, "frames": {...} | None} as numpy arrays."""
-    h5py = _h5py()
-    with h5py.File(path, "r") as f:
-        out: dict[str, Any] = {"attrs": {k: _get_attr(v) for k, v in f.attrs.items()}}
-        for g in ("series", "frames"):
-            out[g] = {k: f[g][k][()] for k in f[g]} if g in f else None
-    return out
+    return {"attrs": read_attrs(path), **{g: read_group(path, g) for g in GROUPS}}
 
 
 def task_status(path: str | Path) -> str | None:

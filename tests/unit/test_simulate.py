@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spvmpi.ensemble import taskfile as taskfile, jobspec, runner, simulate
+from spvmpi.ensemble import taskfile, jobspec, runner, simulate
 
 ALL_SERIES = {"phi", "q", "energy", "speed"}
 

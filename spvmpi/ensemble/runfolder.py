@@ -1,0 +1,68 @@
+"""The run folder on rank 0: is it ours, create it, which tasks are left.
+
+Nothing here runs a task; :mod:`spvmpi.ensemble.taskfile` reads and writes the files.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Sequence
+
+from spvmpi.ensemble import jobspec, taskfile
+from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
+from spvmpi.ensemble.schedule import order_tasks
+
+__all__ = ["check_output", "prepare", "pending_tasks", "SUBFOLDERS"]
+
+SUBFOLDERS = ("tasks", "checkpoints", "status")
+
+
+def check_output(spec: JobSpec, run_dir: Path) -> None:
+    """Refuse an output folder that holds another job (or unrelated files). Writes nothing."""
+    have = taskfile.read_job_json(run_dir)
+    want = jobspec.spec_hash(spec)
+    if have is not None:
+        if have.get("spec_hash") != want:
+            raise JobSpecError("output", f"{run_dir} holds a different job (spec hash "
+                               f"{str(have.get('spec_hash'))[:12]} != {want[:12]}); "
+                               "choose another output folder")
+    elif run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())):
+        raise JobSpecError("output", f"{run_dir} exists and is not an spvmpi run folder (no job.json)")
+
+
+def _clean_temporaries(run_dir: Path) -> None:
+    """Remove temporary files of a killed run (the folder lock says nobody writes them now)."""
+    for sub in ("", *SUBFOLDERS):
+        for tmp in (run_dir / sub).glob(".*.tmp*"):
+            tmp.unlink(missing_ok=True)
+
+
+def prepare(spec: JobSpec, run_dir: Path) -> None:
+    """Create the run folder and job.json (after :func:`check_output`)."""
+    from spvmpi import __version__
+
+    for sub in SUBFOLDERS:
+        (run_dir / sub).mkdir(parents=True, exist_ok=True)
+    _clean_temporaries(run_dir)
+    if taskfile.read_job_json(run_dir) is None:
+        taskfile.write_job_json(run_dir, {"spec_hash": jobspec.spec_hash(spec), "name": spec.name,
+                                          "spec": jobspec.canonical(spec), "spvmpi_version": __version__,
+                                          "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+
+
+def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False,
+                  dry_run: bool = False) -> list[Task]:
+    """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first.
+
+    A checkpoint left beside a finished task (a kill between the two renames) is removed
+    (unless ``dry_run``).
+    """
+    keep = []
+    for t in tasks:
+        st = taskfile.task_status(taskfile.task_path(run_dir, t.task_id))
+        if st == "done" or (st == "failed" and not retry_failed):
+            if not dry_run:
+                taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, t.task_id))
+            continue
+        keep.append(t)
+    return order_tasks(keep)
