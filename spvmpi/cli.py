@@ -108,7 +108,7 @@ def _dry_run(args) -> int:
           f"(ideal {plan['ideal'] / 3600:.4g} h)")
     print(f"output: {run_dir}  (observables: {', '.join(spec.observables) or 'none'})")
     if (run_dir / "job.json").exists():  # same job (check_output passed): what is left
-        left = runner.pending_tasks(tasks, run_dir, dry_run=True)
+        left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
         rest = jobspec.estimate(left, args.rate)
         print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
               f"{rest['core_hours']:.4g} core-hours")

@@ -120,21 +120,26 @@ class FrameSchedule:
 
 @dataclass(frozen=True)
 class JobSpec:
-    """A validated job. Grid axes: ``n_cells`` then MODEL_PARAMS order, then replicas."""
+    """A validated job. Grid axes: ``n_cells`` then MODEL_PARAMS order, then replicas.
 
-    name: str
+    Fields with a default are left out of :func:`canonical` while at that default, so a new
+    field added here with a default (the value every older job implicitly had) leaves the
+    spec hash of every existing run folder unchanged (``docs/RUNNER.md``, "Adding a job field").
+    """
+
     grid: Mapping[str, tuple[float, ...]]  # model parameter -> values
     n_cells: tuple[int, ...]
-    replicas: int
     seed: int
-    dt: float
-    scheme: str
-    equilibration_steps: int
     production_steps: int
     series_every: int
-    frames: FrameSchedule
-    observables: tuple[str, ...]
     output: str
+    name: str = "job"
+    replicas: int = 1
+    dt: float = 0.01
+    scheme: str = "euler"
+    equilibration_steps: int = 0
+    frames: FrameSchedule = FrameSchedule()
+    observables: tuple[str, ...] = ("phi", "chi_phi", "q")
     segment_steps: int | None = None  # None: ~SEGMENT_SECONDS at DEFAULT_RATE
 
     @property
@@ -173,6 +178,12 @@ class Task:
     frame_steps: tuple[int, ...] = field(repr=False)  # production steps
     observables: tuple[str, ...] = ()
     segment_steps: int = 0
+
+    @property
+    def key(self) -> dict[str, Any]:
+        """The task's own parameter values: what it is, whatever job or grid it came from."""
+        return {"n_cells": self.n_cells, **{k: float(v) for k, v in self.params.items()},
+                "replica": self.replica}
 
     @property
     def spawn_key(self) -> tuple[int, ...]:
@@ -425,15 +436,35 @@ def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec
 # --------------------------------------------------------------------------------------------
 # Canonical form and hash
 # --------------------------------------------------------------------------------------------
+#: JobSpec fields that do not change any result: left out of the canonical form
+NOT_RESULTS = ("output", "segment_steps", "name")
+
+
+def _plain(value: Any) -> Any:
+    """A field value as JSON types; a dataclass value without its fields at their defaults."""
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not _at_default(f, getattr(value, f.name))}
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _at_default(f: dataclasses.Field, value: Any) -> bool:
+    if f.default is not dataclasses.MISSING:
+        return value == f.default
+    if f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+        return value == f.default_factory()  # type: ignore[misc]
+    return False
+
+
 def canonical(spec: JobSpec) -> dict[str, Any]:
-    """Everything that determines the results, as plain JSON types (not output/segments/name)."""
-    d = dataclasses.asdict(spec)
-    for k in ("output", "segment_steps", "name"):
-        d.pop(k)
-    d["grid"] = {k: list(v) for k, v in spec.grid.items()}
-    d["n_cells"] = list(spec.n_cells)
-    d["observables"] = list(spec.observables)
-    return d
+    """Everything that determines the results, as plain JSON types: not output, segment length
+    or name, and no field (nor frames key) at its declared default."""
+    return {f.name: _plain(getattr(spec, f.name)) for f in dataclasses.fields(spec)
+            if f.name not in NOT_RESULTS and not _at_default(f, getattr(spec, f.name))}
 
 
 def spec_hash(spec: JobSpec) -> str:

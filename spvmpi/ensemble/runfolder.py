@@ -4,15 +4,17 @@ Nothing here runs a task; :mod:`spvmpi.ensemble.taskfile` reads and writes the f
 """
 from __future__ import annotations
 
+import os
+import sys
 import time
 from pathlib import Path
 from typing import Sequence
 
-from spvmpi.ensemble import jobspec, taskfile
+from spvmpi.ensemble import integrity, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "prepare", "pending_tasks", "SUBFOLDERS"]
+__all__ = ["check_output", "prepare", "pending_tasks", "finished_file_problem", "reject", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -50,19 +52,48 @@ def prepare(spec: JobSpec, run_dir: Path) -> None:
                                           "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
 
 
-def pending_tasks(tasks: Sequence[Task], run_dir: Path, retry_failed: bool = False,
-                  dry_run: bool = False) -> list[Task]:
-    """Tasks without a finished task file (failed ones too with ``retry_failed``), largest first.
+def finished_file_problem(path: Path, task: Task, spec_hash: str) -> str | None:
+    """Why the task file at ``path`` cannot count as this task's result (None: it can)."""
+    try:
+        data = taskfile.read_task(path)
+    except Exception as err:  # noqa: BLE001 - any damage makes the file unusable
+        return f"unreadable ({type(err).__name__}: {err})"
+    attrs = data["attrs"]
+    return (integrity.identity_problem(attrs, task, spec_hash)
+            or integrity.checksum_problem(attrs.get("checksums"), {g: data[g] for g in taskfile.GROUPS})
+            or integrity.task_data_problem(attrs, data["series"], data["frames"], task))
 
-    A checkpoint left beside a finished task (a kill between the two renames) is removed
-    (unless ``dry_run``).
+
+def reject(path: Path, reason: str) -> Path:
+    """Move a task file that failed its checks aside (``<name>.rejected``), with a warning."""
+    dest = path.with_name(path.name + ".rejected")
+    os.replace(path, dest)
+    print(f"warning: {path} rejected ({reason}); moved to {dest.name}, the task runs again",
+          file=sys.stderr, flush=True)
+    return dest
+
+
+def pending_tasks(tasks: Sequence[Task], run_dir: Path, spec_hash: str, retry_failed: bool = False,
+                  dry_run: bool = False) -> list[Task]:
+    """Tasks without a finished task file that passes its checks (failed ones too with
+    ``retry_failed``), largest first.
+
+    A task file that fails its checks (:func:`finished_file_problem`) is moved aside and its
+    task counts as pending; a checkpoint left beside a good finished task (a kill between the
+    two renames) is removed. ``dry_run`` changes nothing on disk.
     """
     keep = []
     for t in tasks:
-        st = taskfile.task_status(taskfile.task_path(run_dir, t.task_id))
-        if st == "done" or (st == "failed" and not retry_failed):
-            if not dry_run:
-                taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, t.task_id))
-            continue
+        path = taskfile.task_path(run_dir, t.task_id)
+        if path.exists():
+            problem = finished_file_problem(path, t, spec_hash)
+            if problem is None:
+                st = taskfile.task_status(path)
+                if st == "done" or (st == "failed" and not retry_failed):
+                    if not dry_run:
+                        taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, t.task_id))
+                    continue
+            elif not dry_run:
+                reject(path, problem)
         keep.append(t)
     return order_tasks(keep)

@@ -85,7 +85,8 @@ def _setup(spec_or_path, output, size: int, retry_failed: bool) -> tuple[JobSpec
     run_dir = Path(output if output is not None else spec.output)
     check_output(spec, run_dir)
     prepare(spec, run_dir)
-    pending = [t.task_id for t in pending_tasks(jobspec.expand(spec), run_dir, retry_failed)]
+    pending = [t.task_id for t in pending_tasks(jobspec.expand(spec), run_dir, jobspec.spec_hash(spec),
+                                                retry_failed)]
     return spec, str(run_dir), pending
 
 

@@ -16,17 +16,19 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
 from spvmpi.ensemble import taskfile as taskfile
 from spvmpi.ensemble.jobspec import Task
 
-__all__ = ["run_task", "Outcome", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
+__all__ = ["run_task", "Outcome", "StorageError", "NonFiniteState", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
 
 
 class NonFiniteState(FloatingPointError):
@@ -148,6 +150,95 @@ def _rng_json(rng: np.random.Generator) -> str:
     return json.dumps(rng.bit_generator.state)
 
 
+class StorageError(OSError):
+    """Writing to the run folder failed (disk full, read-only, quota): an error of the run, not
+    of the task, so the runner stops the job (which stays resumable) instead of failing tasks."""
+
+
+@contextmanager
+def _storage(what: Path) -> Iterator[None]:
+    try:
+        yield
+    except OSError as err:
+        raise StorageError(err.errno, f"cannot write {what}: {err.strerror or err}") from err
+
+
+@dataclass
+class _Progressing:
+    """A task under way: the tissue, its random stream, its records, wall time of earlier runs."""
+
+    tissue: Any
+    rng: np.random.Generator
+    acc: _Records
+    wall_before: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+
+def _start(task: Task, ckpt_path: Path, spec_hash: str) -> _Progressing:
+    """From the newest checkpoint that passes its checks, else from the task's seeds."""
+    from spvmpi.ensemble.integrity import checkpoint_problem
+
+    Tissue, _ = _engine()
+    ck, notes = taskfile.load_checkpoint(ckpt_path, lambda c: checkpoint_problem(c, task, spec_hash))
+    for note in notes:
+        print(f"warning: task {task.task_id}: checkpoint discarded: {note}", file=sys.stderr, flush=True)
+    if ck is not None:
+        return _Progressing(Tissue.from_state(ck["state"]), _rng_from(ck["meta"]["rng_state"]),
+                            _Records(ck["acc"]), float(ck["meta"]["wall_time_s"]), notes)
+    if notes:
+        notes.append("restarted from step 0")
+    init_seed, dyn_seq = task.seeds()
+    return _Progressing(Tissue.random(task.n_cells, seed=init_seed), np.random.default_rng(dyn_seq),
+                        _Records.fresh(task), 0.0, notes)
+
+
+def _advance(run: _Progressing, task: Task, params, step: int, end: int, frames_abs: np.ndarray) -> None:
+    """Steps ``step`` .. ``end - 1``; records only in production."""
+    eq, n = task.equilibration_steps, end - step
+    if step < eq:
+        run.tissue.advance(params, n, dt=task.dt, rng=run.rng, scheme=task.scheme,
+                           series_every=0, series=(), frame_steps=None)
+    else:
+        fs = frames_abs[(frames_abs >= step) & (frames_abs < end)]
+        rec = run.tissue.advance(params, n, dt=task.dt, rng=run.rng, scheme=task.scheme,
+                                 series_every=task.series_every if task.series else 0,
+                                 series=task.series, frame_steps=fs if len(fs) else None)
+        _collect(rec, run.acc, task, eq)
+    if not np.all(np.isfinite(run.tissue.positions)):
+        raise NonFiniteState(f"non-finite positions at step {int(run.tissue.step)}")
+
+
+def _integrate(run: _Progressing, task: Task, ckpt_path: Path, spec_hash: str, t_start: float,
+               between, chunk_steps) -> tuple[bool, int]:
+    """Advance to the end, checkpointing at segment ends and on a stop: (stopped?, cell-steps)."""
+    _, ModelParams = _engine()
+    params = ModelParams(**task.params)
+    eq, total, seg = task.equilibration_steps, task.total_steps, max(1, task.segment_steps)
+    frames_abs = np.asarray(task.frame_steps, dtype=np.int64) + eq
+    done_now = 0
+    while True:
+        step = int(run.tissue.step)
+        if step >= total:
+            # a call covering steps s0..s0+n-1 records those; the last state is taken here
+            if task.frame_fields and len(frames_abs) and frames_abs[-1] == total:
+                _record_state_frame(run.tissue, run.acc, task, task.production_steps)
+            return False, done_now
+        end = min(((step // seg) + 1) * seg, total, eq if step < eq else total)
+        if chunk_steps is not None:
+            end = min(end, step + max(1, int(chunk_steps())))
+        _advance(run, task, params, step, end, frames_abs)
+        done_now += (end - step) * task.n_cells
+        stop = between((end - step) * task.n_cells) if between is not None else False
+        if end < total and (end % seg == 0 or stop):
+            meta = {"task_id": task.task_id, "spec_hash": spec_hash, "key": task.key,
+                    "step": int(run.tissue.step), "rng_state": _rng_json(run.rng),
+                    "wall_time_s": run.wall_before + time.perf_counter() - t_start}
+            with _storage(ckpt_path):
+                taskfile.save_checkpoint(ckpt_path, run.tissue.state(), run.acc.arrays(), meta)
+        if stop and end < total:
+            return True, done_now
+
+
 def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
              between: Callable[[int], bool] | None = None, chunk_steps: Callable[[], int] | None = None,
              rank: int = 0) -> Outcome:
@@ -155,99 +246,57 @@ def run_task(task: Task, run_dir: str | Path, *, spec_hash: str = "",
 
     ``between(cell_steps_just_done) -> stop?`` is called after each chunk. ``chunk_steps()``
     gives the largest chunk to advance in one engine call (default: to the segment boundary).
-    A failure (engine exception, non-finite state) gives a task file with status "failed".
+    Any exception inside the task (an engine failure, a non-finite state, MemoryError, ...)
+    gives a task file with status "failed" and the reason; only :class:`StorageError` (the run
+    folder cannot be written) propagates, for the runner to stop the job.
     """
     t_start = time.perf_counter()
     run_dir = Path(run_dir)
     ckpt_path = taskfile.checkpoint_path(run_dir, task.task_id)
-    out_path = taskfile.task_path(run_dir, task.task_id)
-    eq, total, seg = task.equilibration_steps, task.total_steps, max(1, task.segment_steps)
-    frames_abs = np.asarray(task.frame_steps, dtype=np.int64) + eq
-    wall_before = 0.0
-    done_now = 0
-    tissue = None
+    run = None
     try:
-        Tissue, ModelParams = _engine()
-        params = ModelParams(**task.params)
-        ck = taskfile.load_checkpoint(ckpt_path)
-        if ck is not None and ck["meta"].get("task_id") == task.task_id \
-                and ck["meta"].get("spec_hash") == spec_hash:
-            tissue = Tissue.from_state(ck["state"])
-            rng = _rng_from(ck["meta"]["rng_state"])
-            acc = _Records(ck["acc"])
-            wall_before = float(ck["meta"]["wall_time_s"])
-        else:
-            init_seed, dyn_seq = task.seeds()
-            tissue = Tissue.random(task.n_cells, seed=init_seed)
-            rng = np.random.default_rng(dyn_seq)
-            acc = _Records.fresh(task)
+        run = _start(task, ckpt_path, spec_hash)
+        stopped, done_now = _integrate(run, task, ckpt_path, spec_hash, t_start, between, chunk_steps)
+    except StorageError:
+        raise
+    except Exception as err:  # noqa: BLE001 - fails this task only (the job goes on)
+        wall = (run.wall_before if run else 0.0) + time.perf_counter() - t_start
+        return _write_result(task, run_dir, spec_hash, wall, run, rank, f"{type(err).__name__}: {err}")
+    wall = run.wall_before + time.perf_counter() - t_start
+    if stopped:
+        return Outcome(task.task_id, "interrupted", "stop requested", wall, done_now)
+    out = _write_result(task, run_dir, spec_hash, wall, run, rank, "")
+    out.cell_steps = done_now
+    return out
 
-        def checkpoint() -> None:
-            meta = {"task_id": task.task_id, "spec_hash": spec_hash, "step": int(tissue.step),
-                    "rng_state": _rng_json(rng),
-                    "wall_time_s": wall_before + time.perf_counter() - t_start}
-            taskfile.save_checkpoint(ckpt_path, tissue.state(), acc.arrays(), meta)
 
-        while True:
-            step = int(tissue.step)
-            if step >= total:
-                # a call covering steps s0..s0+n-1 records those; the last state is taken here
-                if task.frame_fields and len(frames_abs) and frames_abs[-1] == total:
-                    _record_state_frame(tissue, acc, task, task.production_steps)
-                break
-            end = min(((step // seg) + 1) * seg, total, eq if step < eq else total)
-            if chunk_steps is not None:
-                end = min(end, step + max(1, int(chunk_steps())))
-            n = end - step
-            if step < eq:
-                tissue.advance(params, n, dt=task.dt, rng=rng, scheme=task.scheme,
-                               series_every=0, series=(), frame_steps=None)
-            else:
-                fs = frames_abs[(frames_abs >= step) & (frames_abs < end)]
-                rec = tissue.advance(params, n, dt=task.dt, rng=rng, scheme=task.scheme,
-                                     series_every=task.series_every if task.series else 0,
-                                     series=task.series, frame_steps=fs if len(fs) else None)
-                _collect(rec, acc, task, eq)
-            if not np.all(np.isfinite(tissue.positions)):
-                raise NonFiniteState(f"non-finite positions at step {int(tissue.step)}")
-            done_now += n * task.n_cells
-            stop = between(n * task.n_cells) if between is not None else False
-            if end < total and (end % seg == 0 or stop):
-                checkpoint()
-            if stop and end < total:
-                wall = wall_before + time.perf_counter() - t_start
-                return Outcome(task.task_id, "interrupted", "stop requested", wall, done_now)
-    except (RuntimeError, ArithmeticError, ValueError) as err:  # the engine's failures (and
-        # NonFiniteState) fail this task only; anything else is a bug and stops the run
-        wall = wall_before + time.perf_counter() - t_start
-        attrs = task_attrs(task)
-        attrs.update(library_versions())
-        attrs.update(_timing(task, wall, tissue, status="failed", reason=f"{type(err).__name__}: {err}"))
-        taskfile.write_task(out_path, attrs, None, None)
-        taskfile.remove_checkpoint(ckpt_path)
-        row = _row(task, attrs, None, rank)
-        taskfile.write_row(run_dir, row)
-        return Outcome(task.task_id, "failed", attrs["reason"], wall, done_now, row)
-
-    wall = wall_before + time.perf_counter() - t_start
-    acc = acc.arrays()
-    series = None
-    if task.series:
-        series = {"step": acc["series_step"], **{s: acc[f"series_{s}"] for s in task.series}}
-    frames = None
-    if task.frame_fields:
-        frames = {"step": acc["frame_step"]}
-        for f in task.frame_fields:
-            frames[f] = acc[f"frame_{f}"]
+def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _Progressing | None,
+                  rank: int, reason: str) -> Outcome:
+    """The task file (done, or failed with ``reason``), its status row; the checkpoint goes."""
+    tissue = run.tissue if run is not None else None
+    series = frames = None
+    if not reason:
+        acc = run.acc.arrays()
+        if task.series:
+            series = {"step": acc["series_step"], **{s: acc[f"series_{s}"] for s in task.series}}
+        if task.frame_fields:
+            frames = {"step": acc["frame_step"], **{f: acc[f"frame_{f}"] for f in task.frame_fields}}
+    status = "failed" if reason else "done"
     attrs = task_attrs(task)
-    attrs["box_size"] = float(getattr(tissue, "box_size", attrs["box_size"]))
+    attrs["spec_hash"] = spec_hash
+    if tissue is not None and not reason:
+        attrs["box_size"] = float(getattr(tissue, "box_size", attrs["box_size"]))
     attrs.update(library_versions())
-    attrs.update(_timing(task, wall, tissue, status="done", reason=""))
-    taskfile.write_task(out_path, attrs, series, frames)
-    taskfile.remove_checkpoint(ckpt_path)
-    row = _row(task, attrs, series, rank)
-    taskfile.write_row(run_dir, row)
-    return Outcome(task.task_id, "done", "", wall, done_now, row)
+    attrs.update(_timing(task, wall, tissue, status=status, reason=reason))
+    if run is not None and run.notes:
+        attrs["notes"] = "; ".join(run.notes)
+    out_path = taskfile.task_path(run_dir, task.task_id)
+    with _storage(out_path):
+        taskfile.write_task(out_path, attrs, series, frames)
+        taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, task.task_id))
+        row = _row(task, attrs, series, rank)
+        taskfile.write_row(run_dir, row)
+    return Outcome(task.task_id, status, reason, wall, 0, row)
 
 
 def _timing(task: Task, wall: float, tissue, status: str, reason: str) -> dict[str, Any]:

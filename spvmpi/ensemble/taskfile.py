@@ -21,9 +21,11 @@ import json
 import os
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
+
+from spvmpi.ensemble.integrity import checksums
 
 __all__ = [
     "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
@@ -113,18 +115,18 @@ def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, 
     """
     h5py = _h5py()
     path = Path(path)
+    groups = {g: {k: np.ascontiguousarray(v, dtype=np.int64 if k == "step" else np.float64)
+                  for k, v in data.items()}
+              for g, data in (("series", series), ("frames", frames)) if data is not None}
     with atomic_write(path) as tmp:
         with h5py.File(tmp, "w") as f:
             for k, v in attrs.items():
                 _set_attr(f.attrs, k, v)
-            for gname, data in (("series", series), ("frames", frames)):
-                if data is None:
-                    continue
+            _set_attr(f.attrs, "checksums", json.dumps(checksums(groups), sort_keys=True))
+            for gname, data in groups.items():
                 g = f.create_group(gname)
-                for k, v in data.items():
-                    dtype = np.int64 if k == "step" else np.float64
-                    arr = np.ascontiguousarray(v, dtype=dtype)
-                    g.create_dataset(k, data=arr, dtype=dtype)
+                for k, arr in data.items():
+                    g.create_dataset(k, data=arr, dtype=arr.dtype)
     return path
 
 
@@ -214,31 +216,46 @@ def save_checkpoint(path: str | Path, state: Mapping[str, Any], acc: Mapping[str
     """Write a checkpoint atomically, keeping the previous one as ``<path>.prev``.
 
     ``state``: ``tissue.state()``; ``acc``: accumulated series/frames arrays; ``meta``:
-    JSON-serialisable (step, rng state, wall time, spec hash, ...).
+    JSON-serialisable (step, rng state, wall time, spec hash, task key, ...); the checksums of
+    ``state`` and ``acc`` are added to it as ``meta["checksums"]``.
     """
     h5py = _h5py()
+    meta = {**meta, "checksums": checksums({"state": state, "acc": acc})}
     with atomic_write(path, keep_previous=True) as tmp:
         with h5py.File(tmp, "w") as f:
-            f.attrs.create("meta", json.dumps(dict(meta), sort_keys=True), dtype=h5py.string_dtype())
+            f.attrs.create("meta", json.dumps(meta, sort_keys=True), dtype=h5py.string_dtype())
             _write_arrays(f.create_group("state"), state)
             _write_arrays(f.create_group("acc"), acc)
     return Path(path)
 
 
-def load_checkpoint(path: str | Path) -> dict[str, Any] | None:
-    """{"state", "acc", "meta"} from ``path``, or from ``path.prev`` when ``path`` is unreadable."""
-    h5py = _h5py()
+def _read_checkpoint(p: Path) -> dict[str, Any]:
+    with _h5py().File(p, "r") as f:
+        meta = json.loads(attr_value(f.attrs["meta"]))
+        return {"meta": meta, "state": _read_arrays(f["state"]), "acc": _read_arrays(f["acc"])}
+
+
+def load_checkpoint(path: str | Path, problem: Callable[[dict], str | None] | None = None
+                    ) -> tuple[dict[str, Any] | None, list[str]]:
+    """The newest acceptable checkpoint: ``path``, else ``path.prev``; and the reasons why
+    the files tried before it were discarded ("<file>: <reason>").
+
+    ``problem(ck)`` returns why a readable checkpoint must not be used (None: use it).
+    """
     path = Path(path)
+    reasons = []
     for p in (path, path.with_name(path.name + ".prev")):
         if not p.exists():
             continue
         try:
-            with h5py.File(p, "r") as f:
-                return {"meta": json.loads(_get_attr(f.attrs["meta"])),
-                        "state": _read_arrays(f["state"]), "acc": _read_arrays(f["acc"])}
-        except (OSError, KeyError, ValueError):
-            continue
-    return None
+            ck = _read_checkpoint(p)
+            why = problem(ck) if problem is not None else None
+        except Exception as err:  # noqa: BLE001 - any damage: discard this file, with the reason
+            why = f"unreadable ({type(err).__name__}: {err})"
+        if why is None:
+            return ck, reasons
+        reasons.append(f"{p.name}: {why}")
+    return None, reasons
 
 
 def remove_checkpoint(path: str | Path) -> None:

@@ -60,7 +60,7 @@ def test_halves_equal_unbroken_run(tmp_path):
     assert full.status == "done"
     half = _run(task, tmp_path / "b", stop_after=task.cost // 2, seed=1)
     assert half.status == "interrupted"
-    assert taskfile.load_checkpoint(taskfile.checkpoint_path(tmp_path / "b", task.task_id)) is not None
+    assert taskfile.load_checkpoint(taskfile.checkpoint_path(tmp_path / "b", task.task_id))[0] is not None
     again = _run(task, tmp_path / "b", seed=2)
     assert again.status == "done" and 0 < again.cell_steps < task.cost
     A = taskfile.read_task(taskfile.task_path(tmp_path / "a", task.task_id))

@@ -56,7 +56,8 @@ def test_checkpoint_round_trip_and_prev(tmp_path):
     meta = {"step": 40, "rng_state": json.dumps(rng.bit_generator.state), "task_id": "t"}
     p = tmp_path / "checkpoints" / "t.h5"
     taskfile.save_checkpoint(p, state, acc, meta)
-    ck = taskfile.load_checkpoint(p)
+    ck, notes = taskfile.load_checkpoint(p)
+    assert notes == []
     for k, v in state.items():
         assert type(ck["state"][k]) is type(v) or isinstance(ck["state"][k], np.ndarray)
         assert np.array_equal(ck["state"][k], v)
@@ -70,9 +71,10 @@ def test_checkpoint_round_trip_and_prev(tmp_path):
     taskfile.save_checkpoint(p, dict(state, step=np.int64(80)), acc, dict(meta, step=80))
     assert p.with_name("t.h5.prev").exists()
     p.write_bytes(b"garbage")
-    assert taskfile.load_checkpoint(p)["meta"]["step"] == 40
+    ck, notes = taskfile.load_checkpoint(p)
+    assert ck["meta"]["step"] == 40 and len(notes) == 1 and notes[0].startswith("t.h5: unreadable")
     taskfile.remove_checkpoint(p)
-    assert taskfile.load_checkpoint(p) is None
+    assert taskfile.load_checkpoint(p) == (None, [])
 
 
 def test_summary_files(tmp_path):
