@@ -34,7 +34,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
-    "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes",
+    "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes", "settings",
+    "settings_diff", "task_id_of", "from_canonical", "FOLDER_FORMAT",
 ]
 
 #: Engine speed used for cost estimates and default segment lengths, cell-steps per second per
@@ -163,7 +164,7 @@ class Task:
     """One simulation of the grid: parameters, grid indices, seed and cost."""
 
     task_id: str
-    grid_index: tuple[int, ...]  # (i_N, i_p0, i_J, i_v0, i_Dr, i_KA, i_KP, i_A0, i_mu, replica)
+    grid_index: tuple[int, ...]  # place in this job's grid (i_N, i_p0, ..., i_mu, replica); not identity
     n_cells: int
     params: Mapping[str, float]  # p0, J, v0, Dr, KA, KP, A0, mu
     replica: int
@@ -187,11 +188,14 @@ class Task:
 
     @property
     def spawn_key(self) -> tuple[int, ...]:
-        return self.grid_index
+        """Four 32-bit words of the sha256 of :attr:`key`: the task's place among the root
+        seed's streams, from its parameter values alone (not from the grid it came from)."""
+        return key_words(self.key)
 
     @property
     def seed_sequence(self) -> np.random.SeedSequence:
-        """Root of this task's random streams; depends only on the root seed and grid indices."""
+        """Root of this task's random streams; depends only on the root seed and the task's
+        parameter values (so a grown grid keeps every existing task's streams)."""
         return np.random.SeedSequence(entropy=self.seed_entropy, spawn_key=self.spawn_key)
 
     def seeds(self) -> tuple[int, np.random.SeedSequence]:
@@ -467,10 +471,61 @@ def canonical(spec: JobSpec) -> dict[str, Any]:
             if f.name not in NOT_RESULTS and not _at_default(f, getattr(spec, f.name))}
 
 
+def from_canonical(d: Mapping[str, Any], output: str, name: str = "job") -> JobSpec:
+    """The JobSpec of a canonical form (as kept in ``job.json``); inverse of :func:`canonical`."""
+    d = dict(d)
+    d["grid"] = {k: tuple(float(x) for x in v) for k, v in d["grid"].items()}
+    d["n_cells"] = tuple(int(x) for x in d["n_cells"])
+    d["frames"] = FrameSchedule(**d.get("frames", {}))
+    if "observables" in d:
+        d["observables"] = tuple(d["observables"])
+    return JobSpec(**d, output=output, name=name)
+
+
+#: JobSpec fields that say which tasks a job has, not how each is run: a job that changes only
+#: these (more p0 or J values, more replicas) extends a run folder instead of conflicting with it
+GRID_FIELDS = ("grid", "n_cells", "replicas")
+#: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values
+FOLDER_FORMAT = 2
+
+
+def settings(spec: JobSpec) -> dict[str, Any]:
+    """The canonical form without the grid: what every task of the job shares."""
+    return {k: v for k, v in canonical(spec).items() if k not in GRID_FIELDS}
+
+
 def spec_hash(spec: JobSpec) -> str:
-    """sha256 of the canonical spec (hex)."""
-    blob = json.dumps(canonical(spec), sort_keys=True, separators=(",", ":"))
+    """sha256 (hex) of :func:`settings`: equal for two jobs whose common tasks give the same results."""
+    blob = json.dumps(settings(spec), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def settings_diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
+    """Names of the settings that differ between two :func:`settings` dicts (defaults omitted)."""
+    return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+
+
+def key_words(key: Mapping[str, Any]) -> tuple[int, ...]:
+    """Four 32-bit words of the sha256 of a task key (floats by their shortest exact repr)."""
+    blob = json.dumps(dict(key), sort_keys=True, separators=(",", ":")).encode()
+    d = hashlib.sha256(blob).digest()
+    return tuple(int.from_bytes(d[4 * i:4 * i + 4], "little") for i in range(4))
+
+
+def value_tag(x: float) -> str:
+    """A parameter value as it appears in a task id: its shortest exact repr, no trailing ``.0``."""
+    r = repr(float(x))
+    return r[:-2] if r.endswith(".0") else r
+
+
+def task_id_of(n_cells: int, params: Mapping[str, float], replica: int) -> str:
+    """``N{N}_p0={p0}_J={J}`` plus ``_{name}={value}`` for each other parameter away from its
+    default, then ``_r{replica}``: the task's values, unambiguous in a file name."""
+    parts = [f"N{n_cells}"]
+    for name, value in params.items():
+        if name in REQUIRED_PARAMS or value != MODEL_PARAMS[name]:
+            parts.append(f"{name}={value_tag(value)}")
+    return "_".join(parts + [f"r{replica}"])
 
 
 # --------------------------------------------------------------------------------------------
@@ -497,14 +552,11 @@ def default_segment_steps(n_cells: int, rate: float = DEFAULT_RATE) -> int:
     return max(1000, int(SEGMENT_SECONDS * rate / n_cells))
 
 
-_AXIS_TAGS = ("p", "J", "v", "D", "KA", "KP", "A", "mu")
-
-
 def expand(spec: JobSpec) -> list["Task"]:
     """All tasks of the job in grid order (N outermost, replica innermost).
 
-    ``task_id`` is built from the grid indices only: ``N{i_N}_p{i_p0}_J{i_J}`` plus one tag per
-    further swept axis and ``_r{replica}``, so it is stable for a given job.
+    ``task_id`` and the random streams come from the task's own parameter values
+    (:func:`task_id_of`, :attr:`Task.spawn_key`), so they do not change when the grid grows.
     """
     fsteps = frame_steps(spec.frames, spec.production_steps) if spec.frame_fields else ()
     axes = [range(len(spec.n_cells))] + [range(len(v)) for v in spec.grid.values()] + [range(spec.replicas)]
@@ -512,15 +564,11 @@ def expand(spec: JobSpec) -> list["Task"]:
     tasks = []
     for idx in itertools.product(*axes):
         i_n, pidx, rep = idx[0], idx[1:-1], idx[-1]
-        parts = [f"N{i_n}"]
-        for k, (pname, tag) in enumerate(zip(names, _AXIS_TAGS)):
-            if pname in ("p0", "J") or len(spec.grid[pname]) > 1:
-                parts.append(f"{tag}{pidx[k]:03d}")
-        parts.append(f"r{rep:03d}")
         n = spec.n_cells[i_n]
+        params = {p: spec.grid[p][pidx[k]] for k, p in enumerate(names)}
         tasks.append(Task(
-            task_id="_".join(parts), grid_index=tuple(int(i) for i in idx), n_cells=n,
-            params={p: spec.grid[p][pidx[k]] for k, p in enumerate(names)}, replica=rep,
+            task_id=task_id_of(n, params, rep), grid_index=tuple(int(i) for i in idx), n_cells=n,
+            params=params, replica=rep,
             seed_entropy=spec.seed, dt=spec.dt, scheme=spec.scheme,
             equilibration_steps=spec.equilibration_steps, production_steps=spec.production_steps,
             series_every=spec.series_every if spec.series else 0, series=spec.series,

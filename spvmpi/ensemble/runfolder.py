@@ -12,24 +12,50 @@ from typing import Sequence
 
 from spvmpi.ensemble import integrity, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
+from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "prepare", "pending_tasks", "finished_file_problem", "reject", "SUBFOLDERS"]
+__all__ = ["check_output", "prepare", "pending_tasks", "finished_file_problem", "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
 
+def _leftovers_only(run_dir: Path) -> bool:
+    """True when the folder holds nothing but what a run killed before its first job.json
+    leaves: its lock, temporary files and empty standard subfolders."""
+    for p in run_dir.iterdir():
+        if p.name == LOCK_NAME or (p.name.startswith(".") and ".tmp" in p.name):
+            continue
+        if p.name in SUBFOLDERS and p.is_dir() and not any(p.iterdir()):
+            continue
+        return False
+    return True
+
+
 def check_output(spec: JobSpec, run_dir: Path) -> None:
-    """Refuse an output folder that holds another job (or unrelated files). Writes nothing."""
+    """Refuse an output folder that holds another job (or unrelated files). Writes nothing.
+
+    A folder of the same job settings (:func:`jobspec.settings`) is accepted whatever its grid:
+    a job with more p0/J/N values or replicas extends it, and its finished tasks are reused.
+    """
     have = taskfile.read_job_json(run_dir)
-    want = jobspec.spec_hash(spec)
-    if have is not None:
-        if have.get("spec_hash") != want:
-            raise JobSpecError("output", f"{run_dir} holds a different job (spec hash "
-                               f"{str(have.get('spec_hash'))[:12]} != {want[:12]}); "
-                               "choose another output folder")
-    elif run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())):
-        raise JobSpecError("output", f"{run_dir} exists and is not an spvmpi run folder (no job.json)")
+    if have is None:
+        if run_dir.exists() and (not run_dir.is_dir() or not _leftovers_only(run_dir)):
+            raise JobSpecError("output", f"{run_dir} exists and is not an spvmpi run folder (no job.json)")
+        return
+    if have.get("format") == "unreadable":
+        raise JobSpecError("output", f"{run_dir / 'job.json'} is unreadable or not an spvmpi job record; "
+                           "choose another output folder")
+    if have.get("format") != jobspec.FOLDER_FORMAT:
+        raise JobSpecError("output", f"{run_dir} was written by an older spvmpi (run-folder format "
+                           f"{have.get('format', 1)}: tasks keyed and seeded by grid index), whose task "
+                           f"ids and seeds differ from this version's (format {jobspec.FOLDER_FORMAT}); "
+                           "run into a new folder")
+    if have.get("spec_hash") != jobspec.spec_hash(spec):
+        theirs = have.get("settings") if isinstance(have.get("settings"), dict) else {}
+        diff = jobspec.settings_diff(theirs, jobspec.settings(spec)) or ["unreadable settings"]
+        raise JobSpecError("output", f"{run_dir} holds a different job (differs in: {', '.join(diff)}); "
+                           "choose another output folder")
 
 
 def _clean_temporaries(run_dir: Path) -> None:
@@ -39,17 +65,26 @@ def _clean_temporaries(run_dir: Path) -> None:
             tmp.unlink(missing_ok=True)
 
 
-def prepare(spec: JobSpec, run_dir: Path) -> None:
-    """Create the run folder and job.json (after :func:`check_output`)."""
+def job_record(spec: JobSpec, created: str | None = None) -> dict:
+    """The content of job.json: format, spec hash, settings, the current grid, versions."""
     from spvmpi import __version__
 
-    for sub in SUBFOLDERS:
-        (run_dir / sub).mkdir(parents=True, exist_ok=True)
+    return {"format": jobspec.FOLDER_FORMAT, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
+            "settings": jobspec.settings(spec), "spec": jobspec.canonical(spec),
+            "spvmpi_version": __version__,
+            "created": created or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+
+def prepare(spec: JobSpec, run_dir: Path) -> None:
+    """Write job.json (atomically, before anything else: a kill leaves no half folder), then the
+    subfolders; a grown grid updates job.json's ``spec`` (after :func:`check_output`)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
     _clean_temporaries(run_dir)
-    if taskfile.read_job_json(run_dir) is None:
-        taskfile.write_job_json(run_dir, {"spec_hash": jobspec.spec_hash(spec), "name": spec.name,
-                                          "spec": jobspec.canonical(spec), "spvmpi_version": __version__,
-                                          "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    have = taskfile.read_job_json(run_dir)
+    if have is None or have.get("spec") != jobspec.canonical(spec):
+        taskfile.write_job_json(run_dir, job_record(spec, have.get("created") if have else None))
+    for sub in SUBFOLDERS:
+        (run_dir / sub).mkdir(exist_ok=True)
 
 
 def finished_file_problem(path: Path, task: Task, spec_hash: str) -> str | None:

@@ -326,6 +326,7 @@ def read_job_json(run_dir: str | Path) -> dict[str, Any] | None:
     if not p.exists():
         return None
     try:
-        return json.loads(p.read_text())
-    except ValueError:
-        return {"spec_hash": "<unreadable job.json>"}
+        data = json.loads(p.read_text())
+    except (ValueError, UnicodeDecodeError):
+        data = None
+    return data if isinstance(data, dict) else {"spec_hash": "<unreadable job.json>", "format": "unreadable"}

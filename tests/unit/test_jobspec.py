@@ -34,9 +34,9 @@ def test_expand_grid_order_params_and_cost():
     assert len(tasks) == 2 * 3 * 2 * 2
     t = tasks[0]
     assert t.grid_index == (0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
-    assert t.task_id == "N0_p000_J000_r000"
-    assert tasks[1].task_id == "N0_p000_J000_r001"
-    assert tasks[-1].task_id == "N1_p002_J001_r001"
+    assert t.task_id == "N16_p0=3.6_J=0_r0"
+    assert tasks[1].task_id == "N16_p0=3.6_J=0_r1"
+    assert tasks[-1].task_id == "N36_p0=4_J=2_r1"
     assert tasks[-1].params["p0"] == pytest.approx(4.0) and tasks[-1].params["J"] == 2.0
     assert tasks[-1].params["Dr"] == 0.5 and tasks[-1].params["v0"] == 1.0
     assert {t.cost for t in tasks} == {16 * 100, 36 * 100}
@@ -48,7 +48,8 @@ def test_ranges_and_scalars():
     assert s.grid["J"] == (0.0, 0.25, 0.5, 0.75, 1.0)
     s = spec_of(BASE.replace("replicas = 2", "replicas = 1\nDr = [0.1, 0.5]"))
     ids = [t.task_id for t in jobspec.expand(s)]
-    assert "N0_p000_J000_D001_r000" in ids  # a swept extra axis gets its own tag
+    assert "N16_p0=3.6_J=0_Dr=0.1_r0" in ids  # a value away from its default gets its own tag
+    assert "N16_p0=3.6_J=0_r0" in ids  # at the default (Dr = 0.5): the same id as without the axis
 
 
 def test_grouped_tables_equal_flat():
@@ -73,7 +74,7 @@ output = "out"
         jobspec.parse(grouped)
 
 
-def test_seeds_depend_only_on_grid_indices():
+def test_seeds_depend_only_on_parameter_values():
     a = jobspec.expand(spec_of(BASE))
     b = list(reversed(jobspec.expand(spec_of(BASE))))
     sa = {t.task_id: t.seed_sequence.generate_state(4).tolist() for t in a}
@@ -81,11 +82,48 @@ def test_seeds_depend_only_on_grid_indices():
     assert sa == sb
     assert len({tuple(v) for v in sa.values()}) == len(a)  # all distinct
     t = a[5]
-    ref = np.random.SeedSequence(entropy=7, spawn_key=t.grid_index).generate_state(4)
+    ref = np.random.SeedSequence(entropy=7, spawn_key=jobspec.key_words(t.key)).generate_state(4)
     assert np.array_equal(ref, t.seed_sequence.generate_state(4))
     s1, d1 = t.seeds()
     s2, d2 = t.seeds()
     assert s1 == s2 and np.array_equal(d1.generate_state(2), d2.generate_state(2))
+
+
+def test_grown_grid_keeps_ids_seeds_and_hash():
+    """More p0 and J values (before and between the old ones), more replicas, another N and a
+    Dr axis holding the default: every old task keeps its id and streams, the hash its value."""
+    old = jobspec.expand(spec_of(BASE))
+    grown_spec = spec_of(BASE.replace("replicas = 2", "replicas = 3\nDr = [0.5, 0.25]")
+                         .replace("J = [0.0, 2.0]", "J = [0.0, 1.0, 2.0]")
+                         .replace("n_cells = [16, 36]", "n_cells = [16, 25, 36]")
+                         .replace("p0 = {start = 3.6, stop = 4.0, num = 3}", "p0 = [3.5, 3.6, 3.8, 4.0]"))
+    grown = {t.task_id: t for t in jobspec.expand(grown_spec)}
+    assert len(grown) == 3 * 4 * 3 * 2 * 3
+    for t in old:
+        g = grown[t.task_id]
+        assert g.key == t.key and g.seed_sequence.generate_state(4).tolist() == \
+            t.seed_sequence.generate_state(4).tolist()
+    assert jobspec.spec_hash(grown_spec) == jobspec.spec_hash(spec_of(BASE))
+    for change in ("seed = 8", "seed = 7\ndt = 0.005", "seed = 7\nequilibration_steps = 3"):
+        other = spec_of(BASE.replace("seed = 7", change))
+        assert jobspec.spec_hash(other) != jobspec.spec_hash(spec_of(BASE))
+        assert jobspec.settings_diff(jobspec.settings(other), jobspec.settings(spec_of(BASE)))
+
+
+def test_new_job_field_with_default_keeps_the_hash():
+    """How to add a job field: give it a default (the value every older job implicitly had);
+    canonical() leaves fields at their default out, so existing run folders keep their hash."""
+    import dataclasses
+
+    Toy = dataclasses.make_dataclass("Toy", [("toy_knob", int, dataclasses.field(default=0))],
+                                     bases=(jobspec.JobSpec,), frozen=True)
+    spec = spec_of(BASE)
+    same = Toy(**{f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)})
+    assert jobspec.canonical(same) == jobspec.canonical(spec)
+    assert jobspec.spec_hash(same) == jobspec.spec_hash(spec)
+    changed = dataclasses.replace(same, toy_knob=3)
+    assert jobspec.canonical(changed)["toy_knob"] == 3
+    assert jobspec.spec_hash(changed) != jobspec.spec_hash(spec)
 
 
 def test_task_ids_stable_across_runs_and_output():
@@ -166,13 +204,13 @@ def test_bad_job_file_exit_2(tmp_path, capsys, label, text, message):
 def test_output_folder_with_other_job_refused(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
-    (out / "job.json").write_text('{"spec_hash": "0123abcd"}')
+    (out / "job.json").write_text('{"spec_hash": "0123abcd", "format": 2, "settings": {"seed": 1}}')
     job = tmp_path / "job.toml"
     job.write_text(GOOD + f'\noutput = "{out}"\n')
     before = _tree(tmp_path)
     assert cli.main(["run", str(job), "--no-mpi"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: output: ") and "holds a different job" in err
+    assert err.startswith("error: output: ") and "holds a different job (differs in: " in err and "seed" in err
     assert _tree(tmp_path) == before
     (out / "job.json").unlink()
     (out / "stray.txt").write_text("x")

@@ -114,7 +114,8 @@ def test_task_file_attrs(tmp_path):
               "h5py_version", "wall_time_s", "cell_steps_per_s", "flips", "substeps", "rebuilds",
               "status", "reason", "observables"):
         assert k in a, k
-    assert list(a["spawn_key"]) == list(t.grid_index) and a["seed_entropy"] == 3
+    assert list(a["spawn_key"]) == list(t.spawn_key) and a["seed_entropy"] == 3
+    assert a["spec_hash"] == jobspec.spec_hash(spec) and a["task_id"] == "N16_p0=3.8_J=1_r0"
     assert a["box_size"] == 4.0 and a["status"] == "done"
     row = taskfile.read_summary(res["run_dir"])["tasks"][0]
     assert row["mean_phi"] is not None and row["mean_q"] is not None
@@ -128,7 +129,7 @@ def test_status_command_and_resume_is_noop(tmp_path, capsys):
     assert res["status"] == "complete" and res["n_run"] == 2
     assert cli.main(["status", res["run_dir"]]) == 0
     out = capsys.readouterr().out
-    assert "2 tasks: 2 done, 0 failed, 0 interrupted, 0 pending" in out and "N0_p000_J001_r000" in out
+    assert "2 tasks: 2 done, 0 failed, 0 interrupted, 0 pending" in out and "N16_p0=3.8_J=0.5_r0" in out
     files = sorted((tmp_path / "run" / "tasks").glob("*.h5"))
     stamp = [(f.stat().st_mtime_ns, f.read_bytes()) for f in files]
     again = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
@@ -151,3 +152,26 @@ def test_kill_between_task_file_and_row_is_repaired(tmp_path):
     rebuilt = taskfile.read_rows(run_dir)[t.task_id]
     assert rebuilt["mean_phi"] == row["mean_phi"] and rebuilt["status"] == "done"
     assert res["status"] == "complete"
+
+
+def test_grown_run_reuses_finished_tasks_and_equals_a_fresh_run(tmp_path):
+    """A job with a new p0 value and a new replica on the same folder runs only the new tasks;
+    the old task files are untouched (bytes) and the folder equals a fresh run of the grown job."""
+    small = tiny(["phi", "q"], tmp_path, p0=[3.8], replicas=1, production_steps=40)
+    grown = tiny(["phi", "q"], tmp_path, p0=[3.7, 3.8], replicas=2, production_steps=40)
+    runner.run_job(small, use_mpi=False, progress=False, install_signals=False)
+    before = {p.name: p.read_bytes() for p in taskfile.task_files(tmp_path / "run")}
+    res = runner.run_job(grown, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "complete" and res["n_run"] == 3
+    after = {p.name: p.read_bytes() for p in taskfile.task_files(tmp_path / "run")}
+    assert all(after[k] == v for k, v in before.items()) and len(after) == 4
+    fresh = runner.run_job(grown, output=tmp_path / "fresh", use_mpi=False, progress=False,
+                           install_signals=False)
+    for p in taskfile.task_files(fresh["run_dir"]):
+        a, b = taskfile.read_task(p), taskfile.read_task(tmp_path / "run" / "tasks" / p.name)
+        assert a["frames"] is None and b["frames"] is None
+        assert set(a["series"]) == set(b["series"]) == {"step", "phi", "q"}
+        assert all(np.array_equal(a["series"][k], b["series"][k]) for k in a["series"])
+    other = tiny(["phi", "q"], tmp_path, p0=[3.8], replicas=1, production_steps=40, seed=4)
+    with pytest.raises(jobspec.JobSpecError, match="differs in: seed"):
+        runner.run_job(other, use_mpi=False, progress=False, install_signals=False)

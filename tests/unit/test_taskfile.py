@@ -112,4 +112,4 @@ def test_order_tasks_largest_first_stable():
                           "production_steps": 10, "output": "o"})
     order = runner.order_tasks(jobspec.expand(spec))
     assert [t.n_cells for t in order] == [64, 64, 16, 16]
-    assert [t.task_id for t in order][:2] == ["N1_p000_J000_r000", "N1_p001_J000_r000"]
+    assert [t.task_id for t in order][:2] == ["N64_p0=3.8_J=0_r0", "N64_p0=3.9_J=0_r0"]
