@@ -2,14 +2,18 @@
 
 ``run`` and ``status`` live here; the others are thin delegations to entry points elsewhere,
 imported only when called (one line each in :data:`DELEGATES`). Exit status: 0 success, 1 some
-task failed, 2 a bad job file or command line, 128+signal when a run was interrupted by a
-signal after checkpointing (rerun the same command to resume).
+task failed (or ``status --verify`` found bad files), 2 a bad job file, command line or run
+folder (nothing written), 3 the run folder could not be written (disk full, read-only; the run
+is resumable once fixed), 70 an internal error (a bug: ``--debug`` shows the traceback),
+128+signal when a run was interrupted by a signal after checkpointing (rerun to resume).
+Every failure is one line ``error: ...`` on stderr; tracebacks only with ``--debug``.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -55,6 +59,8 @@ def at_least(kind, lowest, strict: bool = False):
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
         if not (value > lowest if strict else value >= lowest):
             raise argparse.ArgumentTypeError(
                 f"{text} is out of range: must be {'>' if strict else '>='} {lowest:g}")
@@ -67,6 +73,7 @@ def _parser() -> argparse.ArgumentParser:
 
     ap = argparse.ArgumentParser(prog="spvmpi", description="Polar SPV model: ensembles over MPI, "
                                  "analysis and theory. Units: length √A0, time 1/(μ K_A A0).")
+    ap.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run or resume a job (mpirun -n K spvmpi run job.toml)")
     r.add_argument("job", help="job file (TOML)")
@@ -75,6 +82,10 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"engine speed for estimates, cell-steps/s per core (default {DEFAULT_RATE:g}; "
                         f"cellGPU CPU: {CELLGPU_RATE:g})")
     r.add_argument("--output", help="run folder (default: the job's `output`)")
+    r.add_argument("--ranks", type=at_least(int, 1), default=None,
+                   help="ranks for the dry run's wall-time estimate (default: SLURM_NTASKS or 1)")
+    r.add_argument("--no-limits", action="store_true",
+                   help="run even beyond the task, memory and disk bounds (docs/RUNNER.md)")
     r.add_argument("--retry-failed", action="store_true", help="run failed tasks again")
     r.add_argument("--threads", type=at_least(int, 1), default=None,
                    help="threads per rank, >= 1 (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
@@ -84,6 +95,8 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("status", help="progress of a run folder")
     s.add_argument("run_dir")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.add_argument("--verify", action="store_true",
+                   help="check every task file and checkpoint (identity, checksums, consistency)")
     for name, module, func, help_ in DELEGATES:
         d = sub.add_parser(name, help=help_, add_help=False)
         d.add_argument("args", nargs=argparse.REMAINDER)
@@ -91,43 +104,61 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _dry_run(args) -> int:
-    from spvmpi.ensemble import jobspec, runner
+    from spvmpi.ensemble import estimate, jobspec, runner
+    from spvmpi.ensemble.progress import duration
+    from spvmpi.ensemble.estimate import human_bytes
 
     spec = jobspec.load(args.job)
-    run_dir = Path(args.output or spec.output)
+    run_dir = Path(args.output or spec.output).expanduser()
     runner.check_output(spec, run_dir)
-    tasks = jobspec.expand(spec)
-    est = jobspec.estimate(tasks, args.rate)
-    ranks = int(os.environ.get("SLURM_NTASKS", "1") or 1)
-    plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
+    for w in jobspec.warnings(spec):
+        print(f"warning: {w}", file=sys.stderr)
+    ranks = args.ranks or int(os.environ.get("SLURM_NTASKS", "1") or 1)
+    est = estimate.estimate(spec, args.rate)
     print(f"job {spec.name}: {est['tasks']} tasks, {est['cell_steps']:.4g} cell-steps")
-    print(f"estimated cost: {est['core_hours']:.4g} core-hours at {args.rate:.3g} cell-steps/s per core")
-    print(f"                {est['core_hours_cellgpu']:.4g} core-hours at the cellGPU CPU rate "
-          f"{jobspec.CELLGPU_RATE:.3g} cell-steps/s per core")
-    print(f"estimated wall time on {ranks} rank(s): {plan['makespan'] / 3600:.4g} h "
-          f"(ideal {plan['ideal'] / 3600:.4g} h)")
-    print(f"output: {run_dir}  (observables: {', '.join(spec.observables) or 'none'})")
-    if (run_dir / "job.json").exists():  # same job (check_output passed): what is left
-        left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
-        rest = jobspec.estimate(left, args.rate)
-        print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
-              f"{rest['core_hours']:.4g} core-hours")
-    return 0
+    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core "
+          f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE)} at the cellGPU CPU rate "
+          f"{jobspec.CELLGPU_RATE:.3g})")
+    print(f"memory: {human_bytes(est['task_memory'])} for the largest task (per rank); "
+          f"disk: {human_bytes(est['disk'])} of task files + {human_bytes(est['checkpoint'])} of "
+          "checkpoints per running task")
+    problems = estimate.limit_problems(spec, run_dir, ranks, args.rate)
+    for p in problems:
+        print(f"limit: {p}")
+    if est["tasks"] <= estimate.MAX_TASKS:
+        tasks = jobspec.expand(spec)
+        plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
+        print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
+              f"(ideal {duration(plan['ideal'])})")
+        if (run_dir / "job.json").exists():  # same job settings (check_output passed): what is left
+            left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
+            print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
+                  f"{duration(sum(t.cost for t in left) / args.rate)} CPU")
+    print(f"output: {run_dir}  (observables: {', '.join(spec.observables)})")
+    return 2 if problems and not args.no_limits else 0
 
 
 def _run(args) -> int:
-    from spvmpi.ensemble import runner
+    from spvmpi.ensemble import jobspec, runner
 
     runner.cap_threads(args.threads)
     if args.dry_run:
         return _dry_run(args)
-    try:
-        res = runner.run_job(args.job, output=args.output, use_mpi=not args.no_mpi,
-                             progress=not args.quiet, retry_failed=args.retry_failed)
-    except Exception:
-        _abort_other_ranks()
-        raise
+    if _rank() == 0 or "mpi4py.MPI" not in sys.modules:
+        try:
+            for w in jobspec.warnings(jobspec.load(args.job)):
+                print(f"warning: {w}", file=sys.stderr)
+        except jobspec.JobSpecError:
+            pass  # reported by run_job, on rank 0 only
+    res = runner.run_job(args.job, output=args.output, use_mpi=not args.no_mpi,
+                         progress=not args.quiet, retry_failed=args.retry_failed,
+                         limits=not args.no_limits)
     rank0 = "counts" in res
+    if res["status"] == "stopped":
+        if rank0:
+            _err(f"{res['error']}; the run folder {res['run_dir']} is resumable: fix the cause and "
+                 "rerun the same command")
+        return 3
     if res["status"] == "interrupted":
         if rank0:
             print("interrupted; rerun the same command to resume", file=sys.stderr)
@@ -145,26 +176,27 @@ def _run(args) -> int:
 
 
 def _status(args) -> int:
-    from spvmpi.ensemble import taskfile as taskfile
-    from spvmpi.ensemble.jobspec import JobSpecError
+    from spvmpi.ensemble import status
+    from spvmpi.ensemble.progress import printable
 
-    run_dir = Path(args.run_dir)
-    summ = taskfile.read_summary(run_dir)
-    if summ is None:
-        raise JobSpecError("run_dir", f"{run_dir} has no summary.json (not a run folder, or not started)")
-    rows = {r["task_id"]: r for r in summ["tasks"]}
-    for tid, r in taskfile.read_rows(run_dir).items():  # rows newer than the last summary
-        if tid in rows and r.get("status") in ("done", "failed"):
-            rows[tid] = r
-    rows_l = list(rows.values())
+    run_dir = Path(args.run_dir).expanduser()
+    if args.verify:
+        problems = status.verify(run_dir)
+        for line in problems:
+            print(printable(line))
+        print(f"{run_dir}: {'no problem found' if not problems else f'{len(problems)} problem(s)'}")
+        return 1 if problems else 0
+    info, rows_l = status.rows(run_dir)
     if args.json:
-        print(json.dumps({"info": summ["info"], "tasks": rows_l}, indent=1))
+        print(json.dumps({"info": info, "tasks": rows_l}, indent=1))
         return 0
-    counts = {k: sum(1 for r in rows_l if r["status"] == k) for k in ("done", "failed", "interrupted", "pending")}
-    print(f"{summ['info'].get('name', '?')}: {len(rows_l)} tasks: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+    counts = {k: sum(1 for r in rows_l if r.get("status") == k) for k in ("done", "failed", "interrupted", "pending")}
+    print(printable(f"{info.get('name', '?')}: {len(rows_l)} tasks: " +
+                    ", ".join(f"{v} {k}" for k, v in counts.items()) +
+                    (f" ({info['note']})" if info.get("note") else "")))
     cols = ("task_id", "status", "n_cells", "p0", "J", "replica", "wall_time_s", "mean_phi", "chi_phi",
             "mean_q", "reason")
-    table = [cols] + [tuple(_fmt(r.get(c)) for c in cols) for r in rows_l]
+    table = [cols] + [tuple(printable(_fmt(r.get(c))) for c in cols) for r in rows_l]
     widths = [max(len(row[i]) for row in table) for i in range(len(cols))]
     for row in table:
         print("  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip())
@@ -184,9 +216,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from spvmpi.ensemble.jobspec import JobSpecError
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    delegate = next((d for d in DELEGATES if argv and d[0] == argv[0]), None)
+    debug = bool(argv) and argv[0] == "--debug"
+    delegate = next((d for d in DELEGATES if argv[debug:] and d[0] == argv[debug]), None)
     if delegate is not None:  # its own parser takes every option (argparse's REMAINDER
-        return _delegate(delegate[1], delegate[2], argv[1:])  # drops a leading --flag)
+        return _delegate(delegate[1], delegate[2], argv[debug + 1:])  # drops a leading --flag)
     args = _parser().parse_args(argv)
     try:
         if args.cmd == "run":
@@ -202,6 +235,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # `spvmpi status RUN | head`
         sys.stdout = open(os.devnull, "w")
         return 0
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return 130
+    except Exception as err:  # noqa: BLE001 - a bug: one line (traceback with --debug), abort MPI
+        if args.debug:
+            import traceback
+
+            traceback.print_exc()
+        _err(f"internal error: {type(err).__name__}: {err} (rank {_rank()}; rerun with --debug for the "
+             "traceback)")
+        sys.stderr.flush()
+        _abort_other_ranks()
+        return 70
 
 
 def _abort_other_ranks() -> None:
@@ -212,11 +258,7 @@ def _abort_other_ranks() -> None:
             return
     except Exception:  # noqa: BLE001
         return
-    import traceback
-
-    traceback.print_exc()
-    sys.stderr.flush()
-    mpi.COMM_WORLD.Abort(1)
+    mpi.COMM_WORLD.Abort(70)
 
 
 def _rank() -> int:

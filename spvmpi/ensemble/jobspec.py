@@ -16,6 +16,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -35,7 +36,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
     "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes", "settings",
-    "settings_diff", "task_id_of", "from_canonical", "FOLDER_FORMAT",
+    "settings_diff", "task_id_of", "from_canonical", "FOLDER_FORMAT", "warnings", "MAX_AXIS",
 ]
 
 #: Engine speed used for cost estimates and default segment lengths, cell-steps per second per
@@ -44,6 +45,9 @@ __all__ = [
 DEFAULT_RATE = 3.2e6
 #: CPU rate of the public reference code cellGPU, for comparison (cell-steps/s per core).
 CELLGPU_RATE = 7.0e5
+#: Most values one grid axis or ``replicas`` may have (a range of 10^12 values is refused here,
+#: before anything is built; the whole job is bounded by ``estimate.MAX_TASKS``)
+MAX_AXIS = 1_000_000
 #: Wall-clock target of one checkpointed segment when ``segment_steps`` is not given, seconds.
 SEGMENT_SECONDS = 60.0
 
@@ -263,6 +267,14 @@ def _is_num(x: Any) -> bool:
     return (isinstance(x, (int, float)) and not isinstance(x, bool)) and math.isfinite(x)
 
 
+def _number(name: str, x: Any, what: str = "must be a finite number") -> None:
+    """Refuse a non-number, naming a non-finite one (nan, inf) as such."""
+    if isinstance(x, float) and not math.isfinite(x):
+        raise JobSpecError(name, f"{what}, got {x!r}")
+    if not _is_num(x):
+        raise JobSpecError(name, f"{what}, got {x!r} ({type(x).__name__})")
+
+
 def _int(raw: Mapping, key: str, default: int | None, lo: int, where: str = "") -> int:
     name = f"{where}{key}"
     if key not in raw:
@@ -279,22 +291,24 @@ def _int(raw: Mapping, key: str, default: int | None, lo: int, where: str = "") 
 
 def _values(name: str, v: Any) -> tuple[float, ...]:
     """Scalar, list, {start, stop, num} or {start, stop, step} -> tuple of floats."""
-    if _is_num(v):
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        _number(name, v)
         return (float(v),)
     if isinstance(v, list):
         if not v:
             raise JobSpecError(name, "empty list: the grid would be empty")
-        bad = [x for x in v if not _is_num(x)]
-        if bad:
-            raise JobSpecError(name, f"list entries must be finite numbers, got {bad[0]!r}")
+        for x in v:
+            _number(name, x, "list entries must be finite numbers")
+        if len(v) > MAX_AXIS:
+            raise JobSpecError(name, f"{len(v)} values > {MAX_AXIS}")
         return tuple(float(x) for x in v)
     if isinstance(v, dict):
         keys = set(v)
         if keys == {"start", "stop", "num"}:
             if not (_is_num(v["start"]) and _is_num(v["stop"])):
                 raise JobSpecError(name, "start and stop must be finite numbers")
-            if not _is_int(v["num"]) or v["num"] < 1:
-                raise JobSpecError(f"{name}.num", f"must be an integer >= 1, got {v['num']!r}")
+            if not _is_int(v["num"]) or not 1 <= v["num"] <= MAX_AXIS:
+                raise JobSpecError(f"{name}.num", f"must be an integer in [1, {MAX_AXIS}], got {v['num']!r}")
             return tuple(float(x) for x in np.linspace(v["start"], v["stop"], v["num"]))
         if keys == {"start", "stop", "step"}:
             if not all(_is_num(v[k]) for k in keys):
@@ -302,7 +316,10 @@ def _values(name: str, v: Any) -> tuple[float, ...]:
             start, stop, step = float(v["start"]), float(v["stop"]), float(v["step"])
             if step <= 0 or stop < start:
                 raise JobSpecError(f"{name}.step", "need step > 0 and stop >= start")
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            n_float = (stop - start) / step
+            if not n_float < MAX_AXIS:
+                raise JobSpecError(f"{name}.step", f"the range has more than {MAX_AXIS} values")
+            n = int(math.floor(n_float + 1e-9)) + 1
             return tuple(float(start + i * step) for i in range(n))
         for k in keys - {"start", "stop", "num", "step"}:
             raise _unknown(k, {"start", "stop", "num", "step"}, f"{name}.")
@@ -354,11 +371,14 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
         raise JobSpecError("n_cells", "values must be distinct")
 
     replicas = _int(raw, "replicas", 1, 1)
+    if replicas > MAX_AXIS:
+        raise JobSpecError("replicas", f"must be an integer in [1, {MAX_AXIS}], got {replicas}")
     seed = _int(raw, "seed", None, 0)
     if seed >= 2**63:
         raise JobSpecError("seed", f"must be an integer in [0, 2^63), got {seed}")
     dt = raw.get("dt", 0.01)
-    if not _is_num(dt) or dt <= 0:
+    _number("dt", dt, "must be a number > 0")
+    if dt <= 0:
         raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
     for mu in grid["mu"]:
         for KA in grid["KA"]:
@@ -421,7 +441,52 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
         raise JobSpecError("series_every", f"must be <= production_steps ({prod}), got {series_every}")
     if spec.frame_fields and not frames.enabled:
         raise JobSpecError("frames", "observables need frames: set frames.every or frames.max_lag >= 1")
+    _check_meaningful(spec)
     return spec
+
+
+def _check_meaningful(spec: JobSpec) -> None:
+    """Refuse jobs that cannot produce what they ask for."""
+    if not spec.observables:
+        raise JobSpecError("observables", "empty: the job would store nothing (allowed: "
+                                          f"{', '.join(OBSERVABLES)})")
+    if spec.series and spec.production_steps == 0:
+        raise JobSpecError("production_steps", f"must be >= 1: observables need series "
+                                               f"{', '.join(spec.series)}, recorded in production only")
+    if spec.frame_fields:
+        fr = spec.frames
+        if spec.production_steps == 0 or (fr.max_lag == 0 and fr.every > spec.production_steps):
+            raise JobSpecError("frames", f"the only frame would be production step 0 (production_steps = "
+                                         f"{spec.production_steps}): the observables "
+                                         f"{', '.join(o for o in spec.observables if OBSERVABLES[o].frames)} "
+                                         "need frames at two steps at least")
+
+
+def warnings(spec: JobSpec) -> list[str]:
+    """Things that are allowed but probably not meant: a scheme beyond its stable range."""
+    from spvmpi.engine.schemes import SCHEMES
+
+    out = []
+    limit = SCHEMES[spec.scheme].max_stable_Jdt
+    jdt = max(spec.grid["J"]) * spec.dt
+    if limit is not None and jdt > limit:
+        out.append(f"scheme {spec.scheme!r} is unstable for J·dt > {limit:g} (docs/STABILITY.md); this "
+                   f"job reaches J·dt = {jdt:.3g}: use a smaller dt or scheme = \"exact_align\"")
+    return out
+
+
+def _toml_message(path: Path, err: Exception) -> str:
+    """tomllib's message, plus the key when it names a line that redefines one."""
+    msg = str(err)
+    m = re.search(r"line (\d+)", msg)
+    if "overwrite" in msg.lower() and m:
+        try:
+            line = path.read_text().splitlines()[int(m.group(1)) - 1]
+        except (OSError, IndexError, UnicodeDecodeError):
+            return msg
+        key = line.split("=", 1)[0].strip()
+        return f"key {key!r} is given twice ({msg})"
+    return msg
 
 
 def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec:
@@ -433,7 +498,9 @@ def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec
     except FileNotFoundError:
         raise JobSpecError("job", f"no such file: {p}") from None
     except _toml.TOMLDecodeError as err:
-        raise JobSpecError("job", f"not valid TOML: {err}") from None
+        raise JobSpecError("job", f"not valid TOML: {_toml_message(p, err)}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise JobSpecError("job", f"cannot read {p}: {getattr(err, 'strerror', None) or err}") from None
     return parse(raw, schemes=schemes)
 
 
@@ -474,7 +541,7 @@ def canonical(spec: JobSpec) -> dict[str, Any]:
 def from_canonical(d: Mapping[str, Any], output: str, name: str = "job") -> JobSpec:
     """The JobSpec of a canonical form (as kept in ``job.json``); inverse of :func:`canonical`."""
     d = dict(d)
-    d["grid"] = {k: tuple(float(x) for x in v) for k, v in d["grid"].items()}
+    d["grid"] = {k: tuple(float(x) for x in d["grid"][k]) for k in MODEL_PARAMS}  # grid order
     d["n_cells"] = tuple(int(x) for x in d["n_cells"])
     d["frames"] = FrameSchedule(**d.get("frames", {}))
     if "observables" in d:

@@ -24,11 +24,13 @@ from __future__ import annotations
 import os
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
-from spvmpi.ensemble import jobspec, taskfile
+from spvmpi.ensemble import estimate, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
+from spvmpi.ensemble.lock import FolderLock, LockedError
 from spvmpi.ensemble.progress import FinishedTasks, Progress
 from spvmpi.ensemble.runfolder import check_output, pending_tasks, prepare
 from spvmpi.ensemble.schedule import order_tasks, plan_schedule
@@ -78,16 +80,66 @@ def _check_launch(size: int) -> None:
                            "that mpi4py uses")
 
 
-def _setup(spec_or_path, output, size: int, retry_failed: bool) -> tuple[JobSpec, str, list[str]]:
-    """Rank 0: validate, claim and prepare the folder; the ids of the pending tasks."""
-    _check_launch(size)
-    spec = spec_or_path if isinstance(spec_or_path, JobSpec) else jobspec.load(spec_or_path)
-    run_dir = Path(output if output is not None else spec.output)
-    check_output(spec, run_dir)
-    prepare(spec, run_dir)
-    pending = [t.task_id for t in pending_tasks(jobspec.expand(spec), run_dir, jobspec.spec_hash(spec),
-                                                retry_failed)]
-    return spec, str(run_dir), pending
+class _Setup:
+    """Rank 0 before any task: validate, check the limits, lock and prepare the folder, and
+    list the pending tasks. Keeps the folder lock (released by :meth:`release`)."""
+
+    def __init__(self, spec_or_path, output, size: int, retry_failed: bool, limits: bool):
+        self.args = (spec_or_path, output, size, retry_failed, limits)
+        self.lock: FolderLock | None = None
+
+    def __call__(self) -> tuple[JobSpec, str, list[str]]:
+        spec_or_path, output, size, retry_failed, limits = self.args
+        _check_launch(size)
+        spec = spec_or_path if isinstance(spec_or_path, JobSpec) else jobspec.load(spec_or_path)
+        run_dir = Path(output if output is not None else spec.output).expanduser()
+        with _path_errors(run_dir):
+            check_output(spec, run_dir)
+            if limits:
+                problems = estimate.limit_problems(spec, run_dir, _ranks_per_node(size), jobspec.DEFAULT_RATE)
+                if problems:
+                    raise JobSpecError("limits", "; ".join(problems) + " (--no-limits to run anyway)")
+            run_dir.mkdir(parents=True, exist_ok=True)
+            self.lock = FolderLock(run_dir)
+            try:
+                self.lock.acquire()
+            except LockedError as err:
+                self.lock = None
+                raise JobSpecError("output", str(err)) from None
+            try:
+                prepare(spec, run_dir)
+                tasks = jobspec.expand(spec)
+                pending = [t.task_id for t in pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), retry_failed)]
+            except BaseException:
+                self.release()
+                raise
+        return spec, str(run_dir), pending
+
+    def release(self) -> None:
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+
+
+def _ranks_per_node(size: int) -> int:
+    """Ranks sharing this machine's memory: the launcher's local count, else the world size."""
+    for var in ("MPI_LOCALNRANKS", "OMPI_COMM_WORLD_LOCAL_SIZE", "SLURM_NTASKS_PER_NODE"):
+        v = os.environ.get(var, "")
+        if v.isdigit():
+            return int(v)
+    return size
+
+
+@contextmanager
+def _path_errors(run_dir: Path) -> Iterator[None]:
+    """An output path that cannot be used is a bad command line: one line, exit 2."""
+    try:
+        yield
+    except (OSError, ValueError) as err:
+        if isinstance(err, JobSpecError):
+            raise
+        why = getattr(err, "strerror", None) or str(err)
+        raise JobSpecError("output", f"cannot use {str(run_dir)!r} as the run folder: {why}") from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -97,13 +149,16 @@ class _Rank0Duties:
     """What rank 0 does between chunks: serve the window, print progress, refresh the summary."""
 
     def __init__(self, spec: JobSpec, tasks: Sequence[Task], run_dir: Path, queue, prog: Progress,
-                 watch: set[str], progress: bool):
+                 watch: set[str], progress: bool, lock: FolderLock | None):
         self.spec, self.tasks, self.run_dir, self.queue, self.prog = spec, tasks, run_dir, queue, prog
+        self.lock = lock
         self.finished = FinishedTasks(run_dir, taskfile.read_row, watch)
         self.progress, self.last_summary = progress, time.perf_counter()
 
     def tick(self, force: bool = False, line: bool = True) -> None:
         self.queue.poke()
+        if self.lock is not None:
+            self.lock.beat()
         done, cells = self.queue.counters()
         if done != self.prog.last_done or force:
             if self.progress:
@@ -114,7 +169,10 @@ class _Rank0Duties:
             self.prog.show(done, cells, force=force)
         if time.perf_counter() - self.last_summary > SUMMARY_EVERY_S:
             self.last_summary = time.perf_counter()
-            build_summary(self.spec, self.tasks, self.run_dir, final=False, rows=self.finished.rows)
+            try:
+                build_summary(self.spec, self.tasks, self.run_dir, final=False, rows=self.finished.rows)
+            except OSError as err:  # a full disk: the final summary tries again
+                print(f"warning: summary not updated: {err}", file=sys.stderr, flush=True)
 
 
 class _Pacer:
@@ -162,30 +220,36 @@ def _stop_now(queue, stop: StopFlag) -> bool:
 
 
 def _work(queue, queue_list: Sequence[Task], run_dir: Path, h: str, pacer: _Pacer, rank: int,
-          duties: _Rank0Duties | None) -> tuple[list[dict[str, Any]], int, bool]:
-    """Take and run tasks until none is left or a stop is requested."""
+          duties: _Rank0Duties | None) -> dict[str, Any]:
+    """Take and run tasks until none is left, a stop is requested or the folder cannot be
+    written (then the stop flag goes up for every rank). Returns this rank's record."""
     from spvmpi.ensemble import simulate
 
-    mine: list[dict[str, Any]] = []
-    cells_total = 0
+    mine: dict[str, Any] = {"tasks": [], "cell_steps": 0, "interrupted": True, "error": ""}
     while not _stop_now(queue, pacer.stop):
         i = queue.take()
         if i is None:
-            return mine, cells_total, False
+            mine["interrupted"] = False
+            break
         task = queue_list[i]
         p = pacer.for_task(task.n_cells)
         cpu0 = time.process_time()
-        out = simulate.run_task(task, run_dir, spec_hash=h, between=p.between,
-                                chunk_steps=p.chunk_steps, rank=rank)
-        cells_total += out.cell_steps
-        mine.append({"task_id": out.task_id, "status": out.status, "wall_time_s": out.wall_time_s,
-                     "cpu_s": time.process_time() - cpu0, "reason": out.reason, "cost": task.cost})
+        try:
+            out = simulate.run_task(task, run_dir, spec_hash=h, between=p.between,
+                                    chunk_steps=p.chunk_steps, rank=rank)
+        except simulate.StorageError as err:
+            queue.request_stop()
+            mine["error"] = f"task {task.task_id}: {err.strerror or err}"
+            break
+        mine["cell_steps"] += out.cell_steps
+        mine["tasks"].append({"task_id": out.task_id, "status": out.status, "wall_time_s": out.wall_time_s,
+                              "cpu_s": time.process_time() - cpu0, "reason": out.reason, "cost": task.cost})
         if out.status == "interrupted":
-            return mine, cells_total, True
+            break
         queue.add(1, 0)
         if duties is not None:
             duties.tick()
-    return mine, cells_total, True
+    return mine
 
 
 def _wait_for_all(comm, queue, stop: StopFlag, duties: _Rank0Duties | None) -> None:
@@ -208,9 +272,10 @@ def _wait_for_all(comm, queue, stop: StopFlag, duties: _Rank0Duties | None) -> N
 # --------------------------------------------------------------------------------------------
 def _result(gathered: list[dict[str, Any]], counts: dict[str, int]) -> dict[str, Any]:
     any_int = any(g["interrupted"] for g in gathered)
-    status = "interrupted" if any_int or counts["pending"] or counts["interrupted"] else (
+    error = next((g["error"] for g in gathered if g["error"]), "")
+    status = "stopped" if error else "interrupted" if any_int or counts["pending"] or counts["interrupted"] else (
         "failed" if counts["failed"] else "complete")
-    return {"status": status, "signal": max((g["signal"] for g in gathered), default=0),
+    return {"status": status, "error": error, "signal": max((g["signal"] for g in gathered), default=0),
             "counts": counts, "per_rank": gathered,
             "n_run": sum(1 for g in gathered for t in g["tasks"] if t["status"] != "interrupted"),
             "cell_steps": sum(g["cell_steps"] for g in gathered),
@@ -232,10 +297,13 @@ def _final_lines(prog: Progress, duties: _Rank0Duties, gathered, n_queued: int, 
 
 def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str | os.PathLike | None = None,
             use_mpi: bool = True, progress: bool = True, retry_failed: bool = False,
-            poll_seconds: float = 0.2, install_signals: bool = True) -> dict[str, Any]:
+            poll_seconds: float = 0.2, install_signals: bool = True, limits: bool = True) -> dict[str, Any]:
     """Run (or resume) a job on ``comm`` (default: MPI world if mpi4py works, else serial).
 
-    Returns on every rank a dict: ``status`` ("complete" | "failed" | "interrupted"),
+    ``limits``: refuse a job beyond the bounds of :mod:`spvmpi.ensemble.estimate` (exit 2).
+
+    Returns on every rank a dict: ``status`` ("complete" | "failed" | "interrupted" |
+    "stopped": the run folder could not be written, ``error`` says why; resumable),
     ``signal``, ``run_dir``, ``n_tasks``, ``n_run`` (tasks finished now), ``wall_s`` (whole
     call), ``work_s`` (from the first task handed out to the last rank finishing), ``warmup_s``,
     ``ranks``, ``cell_steps`` (integrated now), and on rank 0 ``per_rank`` (list of dicts: rank,
@@ -251,40 +319,62 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     comm = world(comm, use_mpi)
     size = comm.Get_size() if comm is not None else 1
     rank = comm.Get_rank() if comm is not None else 0
-    spec, run_dir_s, pending = bcast_from_root(comm, lambda: _setup(spec_or_path, output, size, retry_failed))
-    comm = comm if size > 1 else None
-    run_dir = Path(run_dir_s)
+    setup = _Setup(spec_or_path, output, size, retry_failed, limits)
+    spec, run_dir_s, pending = bcast_from_root(comm, setup)
+    try:
+        return _run(spec, Path(run_dir_s), pending, comm if size > 1 else None, rank, size, setup.lock,
+                    progress=progress, poll_seconds=poll_seconds, install_signals=install_signals,
+                    t_call=t_call)
+    finally:
+        setup.release()
+
+
+def _run(spec: JobSpec, run_dir: Path, pending: list[str], comm, rank: int, size: int,
+         lock: FolderLock | None, *, progress: bool, poll_seconds: float, install_signals: bool,
+         t_call: float) -> dict[str, Any]:
+    """Every rank: warm up, work, wait for the others, summarise (rank 0). Stop signals set the
+    flag until the very end, so that a SIGTERM during the final summary cannot cut it short."""
     tasks = jobspec.expand(spec)
     by_id = {t.task_id: t for t in tasks}
     queue_list = [by_id[i] for i in pending]
-
     with stop_signals(install_signals) as stop:
         warm = staged_warmup(comm, (spec.scheme,)) if queue_list else 0.0
         queue = make_queue(comm, len(queue_list))
         prog = Progress(len(tasks), len(queue_list), sum(t.cost for t in queue_list),
                         enabled=progress and rank == 0)
-        duties = _Rank0Duties(spec, tasks, run_dir, queue, prog, set(pending), progress) if rank == 0 else None
+        duties = _Rank0Duties(spec, tasks, run_dir, queue, prog, set(pending), progress, lock) \
+            if rank == 0 else None
         target_s = poll_seconds if (rank == 0 and size > 1) else max(2.0, 10 * poll_seconds)
         # the first chunks assume a quarter of the nominal engine speed: short, then adapted
         pacer = _Pacer(queue, stop, duties, target_s, jobspec.DEFAULT_RATE / 4)
         t_work = time.perf_counter()
-        mine, cells, interrupted = _work(queue, queue_list, run_dir, jobspec.spec_hash(spec), pacer,
-                                         rank, duties)
-        t_mine = time.perf_counter() - t_work
+        local = _work(queue, queue_list, run_dir, jobspec.spec_hash(spec), pacer, rank, duties)
+        local.update(rank=rank, busy_s=time.perf_counter() - t_work)
         _wait_for_all(comm, queue, stop, duties)
         work_s = time.perf_counter() - t_work
         queue.close()
-
-    local = {"rank": rank, "tasks": mine, "busy_s": t_mine, "cell_steps": cells,
-             "interrupted": interrupted, "signal": stop.signum}
-    gathered = comm.gather(local, root=0) if comm is not None else [local]
-    result: dict[str, Any] = {"run_dir": str(run_dir), "n_tasks": len(tasks), "ranks": size,
-                              "warmup_s": warm, "work_s": work_s}
-    if rank == 0:
-        counts = build_summary(spec, tasks, run_dir, final=True)
-        _final_lines(prog, duties, gathered, len(queue_list), len(tasks), run_dir, counts, progress)
-        result.update(_result(gathered, counts))
-    if comm is not None:
-        result.update(comm.bcast({k: result.get(k) for k in ("status", "signal", "n_run", "cell_steps")}, root=0))
+        local["signal"] = stop.signum
+        gathered = comm.gather(local, root=0) if comm is not None else [local]
+        result: dict[str, Any] = {"run_dir": str(run_dir), "n_tasks": len(tasks), "ranks": size,
+                                  "warmup_s": warm, "work_s": work_s}
+        if rank == 0:
+            counts = _final_summary(spec, tasks, run_dir, gathered)
+            _final_lines(prog, duties, gathered, len(queue_list), len(tasks), run_dir, counts, progress)
+            result.update(_result(gathered, counts))
+        if comm is not None:
+            result.update(comm.bcast({k: result.get(k) for k in ("status", "signal", "n_run", "cell_steps",
+                                                                 "error")}, root=0))
     result["wall_s"] = time.perf_counter() - t_call
     return result
+
+
+def _final_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, gathered) -> dict[str, int]:
+    """summary.json/csv from the task files; on a write error the counts still come back."""
+    try:
+        return build_summary(spec, tasks, run_dir, final=True)
+    except OSError as err:
+        if not any(g["error"] for g in gathered):
+            gathered[0]["error"] = f"summary: {err.strerror or err}"
+        counts = dict.fromkeys(("done", "failed", "pending", "interrupted"), 0)
+        counts["pending"] = len(tasks)
+        return counts

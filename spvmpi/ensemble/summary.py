@@ -13,7 +13,7 @@ from typing import Any, Sequence
 from spvmpi.ensemble import jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, Task
 
-__all__ = ["build_summary", "pending_row", "STATES"]
+__all__ = ["build_summary", "pending_row", "unfinished_status", "STATES"]
 
 STATES = ("done", "failed", "pending", "interrupted")
 
@@ -24,7 +24,7 @@ def pending_row(task: Task, status: str) -> dict[str, Any]:
             "replica": task.replica, "cost": task.cost}
 
 
-def _unfinished_status(run_dir: Path, task: Task) -> str:
+def unfinished_status(run_dir: Path, task: Task) -> str:
     ck = taskfile.checkpoint_path(run_dir, task.task_id)
     return "interrupted" if ck.exists() or ck.with_name(ck.name + ".prev").exists() else "pending"
 
@@ -56,7 +56,7 @@ def build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: bo
         if final:
             st, row = _final_row(run_dir, t, row)
         if st not in ("done", "failed"):
-            st = _unfinished_status(run_dir, t)
+            st = unfinished_status(run_dir, t)
             row = pending_row(t, st)
         counts[st] += 1
         out.append(dict(row, status=st))

@@ -283,17 +283,24 @@ def write_row(run_dir: str | Path, row: Mapping[str, Any]) -> None:
 
 
 def read_row(run_dir: str | Path, task_id: str) -> dict[str, Any]:
-    return json.loads((Path(run_dir) / "status" / f"{task_id}.json").read_text())
+    """One status row; ValueError when it is not a JSON object."""
+    row = json.loads((Path(run_dir) / "status" / f"{task_id}.json").read_text())
+    if not isinstance(row, dict):
+        raise ValueError(f"status row of {task_id} is not an object")
+    return row
 
 
 def read_rows(run_dir: str | Path) -> dict[str, dict[str, Any]]:
+    """Every well-formed status row (a JSON object with a task_id and a status), by task id;
+    malformed ones (``{}``, ``[]``, garbage) are skipped."""
     rows = {}
     for p in sorted((Path(run_dir) / "status").glob("*.json")):
         try:
             row = json.loads(p.read_text())
-        except (OSError, ValueError):
+        except (OSError, ValueError, UnicodeDecodeError):
             continue
-        rows[row["task_id"]] = row
+        if isinstance(row, dict) and isinstance(row.get("task_id"), str) and isinstance(row.get("status"), str):
+            rows[row["task_id"]] = row
     return rows
 
 

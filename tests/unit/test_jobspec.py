@@ -230,12 +230,21 @@ def test_slurm_ntasks_mismatch(tmp_path, capsys, monkeypatch):
 def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
     job = tmp_path / "job.toml"
     job.write_text(GOOD + f'\noutput = "{tmp_path / "out"}"\n')
-    assert cli.main(["run", "--dry-run", str(job), "--rate", "1e6"]) == 0
+    assert cli.main(["run", "--dry-run", str(job), "--rate", "1e3", "--ranks", "4"]) == 0
     out = capsys.readouterr().out
-    assert "24 tasks" in out and "core-hours at 1e+06" in out and "cellGPU" in out
+    assert "24 tasks" in out and "at 1e+03 cell-steps/s" in out and "cellGPU" in out
     cs = 12 * (16 + 36) * 100
-    assert f"{cs / 1e6 / 3600:.4g} core-hours" in out
+    assert f"estimated CPU time: {cs / 1e3:.3g} s" in out
+    assert "on 4 rank(s)" in out and "memory: " in out and "disk: " in out
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("seconds,text", [(42.0, "42 s"), (600.0, "10 min"), (3 * 3600.0, "3 h"),
+                                          (10 * 86400.0, "10 days")])
+def test_durations_read_as_they_fit(seconds, text):
+    from spvmpi.ensemble.progress import duration
+
+    assert duration(seconds) == text
 
 
 def test_shipped_jobs_are_valid():

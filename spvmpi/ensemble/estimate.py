@@ -1,0 +1,121 @@
+"""What a job will cost before anything is written: tasks, CPU time, memory per task, disk.
+
+Pure and cheap: nothing here expands the task list or the frame schedule (a job of 10^12 tasks
+or of 10^9 frames is counted, not built). Refusal bounds (``spvmpi run`` exits 2 beyond them
+unless ``--no-limits``): at most :data:`MAX_TASKS` tasks; the largest task's memory times the
+ranks of a node within the machine's memory; the run's disk estimate within the free space of
+the output's file system. Units: bytes, seconds, cell-steps.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+from spvmpi.ensemble.jobspec import JobSpec
+
+__all__ = ["MAX_TASKS", "count_tasks", "count_frames", "count_series", "task_bytes", "estimate",
+           "limit_problems", "machine_memory", "BYTES_PER_CELL_STATE"]
+
+#: most tasks one job may have (one task file, status row and summary line each)
+MAX_TASKS = 1_000_000
+#: engine memory per cell, bytes: a generous round-up of the state (positions, images, angles,
+#: 2N triangles with vertices, shifts, neighbours and opposite corners, ~300 B) plus the
+#: per-triangle and per-cell work arrays of the step kernels and a checkpoint's copy
+BYTES_PER_CELL_STATE = 4096
+#: fixed memory of one rank (Python, NumPy, Numba and the compiled engine), bytes
+RANK_OVERHEAD_BYTES = 300 * 2**20
+
+
+def count_tasks(spec: JobSpec) -> int:
+    """Number of tasks (exact integer, without expanding the grid)."""
+    return math.prod(len(v) for v in spec.grid.values()) * len(spec.n_cells) * spec.replicas
+
+
+def count_frames(spec: JobSpec) -> int:
+    """Upper bound of the frames per task (exact when only one of every / max_lag is used)."""
+    if not spec.frame_fields or not spec.frames.enabled:
+        return 0
+    f, p = spec.frames, spec.production_steps
+    n = p // f.every + 1 if f.every > 0 else 0
+    if f.max_lag > 0:
+        lags = (math.ceil(math.log10(f.max_lag) * f.per_decade) + 2) if f.max_lag > 1 else 2
+        origins = p // f.origin_every + 1 if f.origin_every else 1
+        n += min(lags * origins, p + 1)
+    return min(n, p + 1)
+
+
+def count_series(spec: JobSpec) -> int:
+    """Series samples per task."""
+    if not spec.series or spec.series_every <= 0:
+        return 0
+    return spec.production_steps // spec.series_every + 1
+
+
+def task_bytes(spec: JobSpec, n_cells: int) -> dict[str, int]:
+    """Memory and disk of one task of N cells: {"records", "state", "memory", "file", "checkpoint"}."""
+    per_frame = n_cells * 8 * (2 * ("positions" in spec.frame_fields) + ("theta" in spec.frame_fields))
+    records = count_frames(spec) * per_frame + count_series(spec) * 8 * (1 + len(spec.series))
+    state = n_cells * BYTES_PER_CELL_STATE
+    # a checkpoint joins the records once more while writing: twice the records in memory
+    return {"records": records, "state": state, "memory": state + 2 * records,
+            "file": records + 16 * 2**10, "checkpoint": 2 * (state + records)}
+
+
+def estimate(spec: JobSpec, rate: float) -> dict[str, Any]:
+    """Totals of the job: tasks, cell-steps, CPU seconds at ``rate`` cell-steps/s, memory of the
+    largest task, disk of all task files plus the checkpoints of ``ranks`` running tasks."""
+    n_tasks = count_tasks(spec)
+    per_n = len(spec.n_cells) and n_tasks // len(spec.n_cells)
+    cell_steps = sum(per_n * n for n in spec.n_cells) * (spec.equilibration_steps + spec.production_steps)
+    big = task_bytes(spec, max(spec.n_cells))
+    disk = sum(per_n * task_bytes(spec, n)["file"] for n in spec.n_cells)
+    return {"tasks": n_tasks, "cell_steps": float(cell_steps), "cpu_s": cell_steps / rate,
+            "task_memory": big["memory"], "disk": disk, "checkpoint": big["checkpoint"]}
+
+
+def machine_memory() -> int | None:
+    """Physical memory of this machine in bytes (None when unknown)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _free_disk(path: Path) -> int | None:
+    p = Path(path).expanduser().absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    try:
+        return shutil.disk_usage(p).free
+    except OSError:
+        return None
+
+
+def limit_problems(spec: JobSpec, run_dir: Path, ranks_per_node: int, rate: float) -> list[str]:
+    """Why the job should not start on this machine (empty: it may)."""
+    est = estimate(spec, rate)
+    out = []
+    if est["tasks"] > MAX_TASKS:
+        out.append(f"{est['tasks']:.3g} tasks > {MAX_TASKS:.0e} (split the job)")
+    mem = machine_memory()
+    need = ranks_per_node * (est["task_memory"] + RANK_OVERHEAD_BYTES)
+    if mem is not None and need > mem:
+        out.append(f"{ranks_per_node} rank(s) of the largest task need ~{human_bytes(need)} of memory, "
+                   f"this machine has {human_bytes(mem)} (fewer frames or cells, or fewer ranks per node)")
+    free = _free_disk(run_dir)
+    disk = est["disk"] + ranks_per_node * est["checkpoint"]
+    if free is not None and disk > free:
+        out.append(f"the run needs ~{human_bytes(disk)} of disk, {human_bytes(free)} are free at {run_dir}")
+    return out
+
+
+def human_bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if n < 1024 or unit == "TiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    return f"{n:.3g} PiB"  # pragma: no cover
+
