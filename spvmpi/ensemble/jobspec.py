@@ -349,7 +349,7 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
             grid[pname] = (default,)
             continue
         vals = _values(pname, raw[pname])
-        for x in vals:
+        for x in (min(vals), max(vals)):  # ModelParams' rules are bounds: the extremes decide
             problem = param_problem(pname, x)
             if problem:
                 raise JobSpecError(pname, problem)
@@ -380,14 +380,11 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
     _number("dt", dt, "must be a number > 0")
     if dt <= 0:
         raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
-    for mu in grid["mu"]:
-        for KA in grid["KA"]:
-            for KP in grid["KP"]:
-                for A0 in grid["A0"]:
-                    problem = stiffness_problem(mu, KA, KP, A0, dt)
-                    if problem:
-                        raise JobSpecError("dt", f"{problem} (at KA = {KA:g}, KP = {KP:g}, "
-                                                 f"A0 = {A0:g}, mu = {mu:g})")
+    # μ K_A A0 dt and μ K_P dt grow with each parameter: the largest values decide
+    mu, KA, KP, A0 = (max(grid[k]) for k in ("mu", "KA", "KP", "A0"))
+    problem = stiffness_problem(mu, KA, KP, A0, dt)
+    if problem:
+        raise JobSpecError("dt", f"{problem} (at KA = {KA:g}, KP = {KP:g}, A0 = {A0:g}, mu = {mu:g})")
     allowed_schemes = tuple(schemes) if schemes is not None else default_schemes()
     scheme = raw.get("scheme", "euler")
     if not isinstance(scheme, str) or scheme not in allowed_schemes:

@@ -6,6 +6,7 @@ there); the tests are skipped when it is absent.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import signal
 import subprocess
@@ -221,3 +222,57 @@ def test_bug_on_one_rank_aborts_instead_of_hanging(tmp_path):
     p = subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, str(script), "run", str(job), "--quiet"],
                        cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60)
     assert p.returncode != 0 and "a bug on rank 1" in p.stderr
+
+
+PIDS = """
+import os, sys
+from mpi4py import MPI
+from spvmpi import cli
+open(os.path.join(sys.argv[1], f"rank{MPI.COMM_WORLD.Get_rank()}.pid"), "w").write(str(os.getpid()))
+sys.exit(cli.main(sys.argv[2:]))
+"""
+#: documented bound (docs/RUNNER.md, "Signals"): every rank checkpointed and out within this
+STOP_BOUND_S = 5.0
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+@need_mpiexec
+def test_sigterm_to_an_idle_rank_stops_every_rank_within_the_bound(tmp_path):
+    """One small and one long task on 2 ranks: SIGTERM to the rank that finished the small one
+    (idle, waiting for the other) reaches the busy rank, which checkpoints and exits."""
+    out = tmp_path / "out"
+    job = tmp_path / "job.toml"
+    job.write_text(f'output = "{out}"\nn_cells = [16, 144]\np0 = 3.8\nJ = 1.0\nseed = 3\n'
+                   'production_steps = 400000\nsegment_steps = 10000000\nseries_every = 100\n'
+                   'observables = ["phi"]\n')
+    script = tmp_path / "pids.py"
+    script.write_text(PIDS)
+    p = subprocess.Popen([str(MPIEXEC), "-n", "2", sys.executable, str(script), str(tmp_path), "run",
+                          str(job), "--quiet"], cwd=ROOT, env=_env(), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    small = out / "status" / "N16_p0=3.8_J=1_r0.json"
+    t0 = time.time()
+    while not small.exists():
+        assert p.poll() is None and time.time() - t0 < 120, p.communicate()
+        time.sleep(0.05)
+    idle = json.loads(small.read_text())["rank"]
+    time.sleep(0.5)  # the idle rank is now waiting for the other
+    pid = int((tmp_path / f"rank{idle}.pid").read_text())
+    cpu0, w0 = _cpu_seconds(pid), time.time()
+    time.sleep(1.5)
+    spent = (_cpu_seconds(pid) - cpu0) / (time.time() - w0)
+    print(f"idle rank CPU use while waiting: {spent:.1%}")
+    assert spent < 0.2, f"the waiting rank spins: {spent:.0%} of a core"
+    t_sig = time.time()
+    os.kill(pid, signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    took = time.time() - t_sig
+    assert p.returncode == 128 + signal.SIGTERM, err
+    print(f"all ranks out {took:.2f} s after SIGTERM to idle rank {idle}")
+    assert took < STOP_BOUND_S, f"{took:.1f} s"
+    ck = taskfile.checkpoint_path(out, "N144_p0=3.8_J=1_r0")
+    assert ck.exists() and taskfile.load_checkpoint(ck)[0]["meta"]["step"] > 0
