@@ -23,4 +23,5 @@ srun --mpi=${SPVMPI_SRUN_MPI:-pmi2} --cpu-bind=cores spvmpi run "$JOB"
 rc=$?
 spvmpi status "$(python -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb"))["output"])' "$JOB")" | head -5
 if [ "$rc" -ge 128 ]; then echo "interrupted: resubmit to resume"; fi
+if [ "$rc" -eq 3 ]; then echo "run folder not writable (disk full?): fix, then resubmit to resume"; fi
 exit $rc

@@ -27,5 +27,6 @@ srun --mpi=${SPVMPI_SRUN_MPI:-pmi2} --cpu-bind=cores spvmpi run "$JOB"
 # and add B: to the signal line (#SBATCH --signal=B:USR1@300) with a forwarding trap:
 #   mpirun -n "$SLURM_NTASKS" spvmpi run "$JOB" & trap 'kill -USR1 $!' USR1; wait; wait
 rc=$?
-# 0 done; 1 some task failed (see summary.csv); 128+signal interrupted: resubmit to resume
+# 0 done; 1 some task failed (see summary.csv); 2 bad job or folder in use (nothing written);
+# 3 run folder not writable, e.g. disk full (fix, then resubmit); 128+signal interrupted: resubmit
 exit $rc

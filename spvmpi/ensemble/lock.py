@@ -5,6 +5,7 @@ is written, and holds the holder's host, pid and start time. Rank 0 refreshes it
 time at least every :data:`HEARTBEAT_S` seconds while the run goes on, and removes it at the end.
 A lock is stale, and is taken over, when its holder is on this host and its pid is gone, or when
 it has not been refreshed for :data:`STALE_S` seconds (a run killed on another node).
+A holder that is still there is given 2 s to go (a run killed just before).
 """
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ __all__ = ["FolderLock", "LockedError", "HEARTBEAT_S", "STALE_S", "LOCK_NAME"]
 
 LOCK_NAME = ".lock"
 HEARTBEAT_S = 20.0
-STALE_S = 120.0
+#: longer than a first Numba compilation (about 2 min), during which rank 0 cannot refresh it
+STALE_S = 600.0
 
 
 class LockedError(RuntimeError):
@@ -26,13 +28,18 @@ class LockedError(RuntimeError):
 
 
 def _alive(pid: int) -> bool:
+    """True while ``pid`` runs on this host (a zombie, killed but not yet reaped, is dead)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:  # exists, another user's
-        return True
-    return True
+        pass
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True  # no /proc: trust kill(0)
+    return state not in ("Z", "X")
 
 
 def _read(path: Path) -> dict:
@@ -70,7 +77,7 @@ class FolderLock:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
                 holder = _read(self.path)
-                if not _stale(self.path, holder):
+                if not _stale(self.path, holder) and not self._dies_soon(holder):
                     raise LockedError(f"{self.path.parent} is in use by another run (host "
                                       f"{holder.get('host', '?')}, pid {holder.get('pid', '?')}, "
                                       f"since {holder.get('started', '?')}); wait for it, or remove "
@@ -82,6 +89,14 @@ class FolderLock:
             self.held, self.last_beat = True, time.time()
             return
         raise LockedError(f"could not take the lock {self.path}")
+
+    def _dies_soon(self, holder: dict) -> bool:
+        """A holder killed a moment ago may take a second to go: wait for it that long."""
+        for _ in range(20):
+            time.sleep(0.1)
+            if _stale(self.path, holder):
+                return True
+        return False
 
     def beat(self) -> None:
         """Refresh the lock's modification time (at most every HEARTBEAT_S / 2 seconds)."""

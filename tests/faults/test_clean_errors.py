@@ -68,14 +68,9 @@ def test_scheme_beyond_its_stable_range_warns(tmp_path, capsys):
     assert rc == 0 and "warning: scheme 'euler' is unstable for J·dt > 2" in err and "J·dt = 3" in err
 
 
-def test_job_json_holding_a_list_and_option_values(tmp_path, capsys):
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "job.json").write_text("[1, 2]")
+def test_bad_option_values(tmp_path, capsys):
     job = tmp_path / "job.toml"
-    job.write_text(JOB + f'output = "{out}"\n')
-    rc, err = _run_cli(capsys, "run", str(job), "--no-mpi")
-    assert rc == 2 and "not an spvmpi job record" in err
+    job.write_text(JOB + f'output = "{tmp_path / "out"}"\n')
     for bad in ("inf", "nan", "-1"):
         with pytest.raises(SystemExit) as exc:
             cli.main(["run", str(job), "--dry-run", "--rate", bad])

@@ -212,6 +212,9 @@ def test_output_folder_with_other_job_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: output: ") and "holds a different job (differs in: " in err and "seed" in err
     assert _tree(tmp_path) == before
+    (out / "job.json").write_text("[1, 2]")  # valid JSON, but not a job record
+    assert cli.main(["run", str(job), "--no-mpi"]) == 2
+    assert "not an spvmpi job record" in capsys.readouterr().err
     (out / "job.json").unlink()
     (out / "stray.txt").write_text("x")
     assert cli.main(["run", str(job), "--no-mpi"]) == 2
