@@ -19,7 +19,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -640,10 +640,3 @@ def expand(spec: JobSpec) -> list["Task"]:
             segment_steps=spec.segment_steps or default_segment_steps(n),
         ))
     return tasks
-
-
-def estimate(tasks: list[Task], rate: float = DEFAULT_RATE) -> dict[str, float]:
-    """Total cell-steps and core-hours at ``rate`` and at the cellGPU CPU rate."""
-    cs = float(sum(t.cost for t in tasks))
-    return {"tasks": len(tasks), "cell_steps": cs, "rate": rate,
-            "core_hours": cs / rate / 3600.0, "core_hours_cellgpu": cs / CELLGPU_RATE / 3600.0}
