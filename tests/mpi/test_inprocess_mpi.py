@@ -73,15 +73,33 @@ def _bad(d: Path) -> Path:
     return p
 
 
-@pytest.mark.mpi
-@pytest.mark.skipif(os.environ.get(UNDER_MPIEXEC) == "1", reason="already under mpiexec")
-@pytest.mark.skipif(not MPIEXEC.exists(), reason=f"no mpiexec next to {sys.executable}")
-def test_suite_under_mpiexec():
+def needs_launch(test):
+    """Tests that start ``mpiexec -n 2 python -m pytest`` themselves (not from inside it)."""
+    for mark in (pytest.mark.mpi,
+                 pytest.mark.skipif(os.environ.get(UNDER_MPIEXEC) == "1", reason="already under mpiexec"),
+                 pytest.mark.skipif(not MPIEXEC.exists(), reason=f"no mpiexec next to {sys.executable}")):
+        test = mark(test)
+    return test
+
+
+def _pytest_on_two_ranks(path: Path, timeout: float) -> subprocess.CompletedProcess:
     env = dict(os.environ, **{UNDER_MPIEXEC: "1"})
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     env = {k: v for k, v in env.items() if not k.startswith(("SLURM_", "PMI_", "OMPI_"))}
-    p = subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, "-m", "pytest", "-q", "-x",
-                        "-p", "no:cacheprovider", str(Path(__file__))], cwd=ROOT, env=env,
-                       capture_output=True, text=True, timeout=300)
+    return subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, "-m", "pytest", "-q", "-x",
+                           "-p", "no:cacheprovider", str(path)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@needs_launch
+def test_suite_under_mpiexec():
+    p = _pytest_on_two_ranks(Path(__file__), 300)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     assert "passed" in p.stdout
+
+
+@needs_launch
+def test_failure_on_one_rank_aborts_all():
+    p = _pytest_on_two_ranks(Path(__file__).with_name("_fails_on_rank_1.py"), 60)  # hangs without the hook
+    assert p.returncode != 0 and "aborting all ranks" in p.stderr and "deliberate failure" in p.stderr
+
