@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 import time
 from contextlib import contextmanager
@@ -160,7 +161,10 @@ def _storage(what: Path) -> Iterator[None]:
     try:
         yield
     except OSError as err:
-        raise StorageError(err.errno, f"cannot write {what}: {err.strerror or err}") from err
+        why = err.strerror or str(err)
+        hdf5 = re.search(r"error message = '([^']*)'", why)  # HDF5's long text: its C error only
+        why = " ".join((hdf5.group(1) if hdf5 else why).split())
+        raise StorageError(err.errno, f"cannot write {what}: {why}") from err
 
 
 @dataclass

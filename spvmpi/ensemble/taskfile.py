@@ -16,9 +16,11 @@ the time of step s is ``s * dt`` with dt in units of 1/(μ K_A A0), lengths in u
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
+import shutil
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
@@ -61,6 +63,25 @@ def atomic_write(path: str | Path, keep_previous: bool = False) -> Iterator[Path
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+#: room kept free beyond an HDF5 file's arrays (metadata, attributes), bytes
+HDF5_OVERHEAD = 1 << 20
+
+
+def ensure_space(folder: Path, nbytes: int) -> None:
+    """Raise ENOSPC *before* HDF5 writes a file that cannot fit: an HDF5 write failing half-way
+    leaves the library holding a broken file, which can crash the process at exit."""
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return
+    if free < nbytes + HDF5_OVERHEAD:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(folder))
+
+
+def _nbytes(*groups: Mapping[str, Any] | None) -> int:
+    return sum(np.asarray(v).nbytes for g in groups if g for v in g.values() if not isinstance(v, str))
 
 
 def _h5py():
@@ -118,6 +139,8 @@ def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, 
     groups = {g: {k: np.ascontiguousarray(v, dtype=np.int64 if k == "step" else np.float64)
                   for k, v in data.items()}
               for g, data in (("series", series), ("frames", frames)) if data is not None}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ensure_space(path.parent, _nbytes(*groups.values()))
     with atomic_write(path) as tmp:
         with h5py.File(tmp, "w") as f:
             for k, v in attrs.items():
@@ -221,6 +244,8 @@ def save_checkpoint(path: str | Path, state: Mapping[str, Any], acc: Mapping[str
     """
     h5py = _h5py()
     meta = {**meta, "checksums": checksums({"state": state, "acc": acc})}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    ensure_space(Path(path).parent, _nbytes(state, acc))
     with atomic_write(path, keep_previous=True) as tmp:
         with h5py.File(tmp, "w") as f:
             f.attrs.create("meta", json.dumps(meta, sort_keys=True), dtype=h5py.string_dtype())

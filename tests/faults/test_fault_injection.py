@@ -14,6 +14,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -319,3 +320,39 @@ def test_sigterm_during_the_final_summary_keeps_it(tmp_path, monkeypatch):
     assert res["status"] == "complete"
     assert (out / "summary.csv").read_text().count("\n") == 5
     assert not list(out.glob(".summary*"))
+
+
+@pytest.fixture
+def tiny_filesystem(tmp_path):
+    """A 300 KiB tmpfs (needs the right to mount: skipped elsewhere)."""
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(mnt)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    yield mnt
+    subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+MPIEXEC = Path(sys.executable).parent / "mpiexec"
+
+
+@pytest.mark.skipif(not MPIEXEC.exists(), reason="no mpiexec beside Python")
+def test_real_full_disk_on_two_ranks_exits_3_without_a_crash(tmp_path, tiny_filesystem):
+    root = Path(__file__).resolve().parents[2]
+    job = tmp_path / "job.toml"
+    job.write_text(f'output = "{tiny_filesystem / "run"}"\nn_cells = [100, 64]\np0 = [3.8, 3.9]\n'
+                   'J = 0.0\nseed = 1\nproduction_steps = 2000\nsegment_steps = 200\n'
+                   'observables = ["msd"]\n[frames]\nevery = 20\n')
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    argv = [sys.executable, "-m", "spvmpi", "run", str(job), "--quiet"]
+    p = subprocess.run([str(MPIEXEC), "-n", "2", *argv, "--no-limits"], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 3, p.stderr
+    assert "No space left on device" in p.stderr and "resumable" in p.stderr
+    assert "Segmentation" not in p.stdout + p.stderr and "Traceback" not in p.stderr
+    shutil.copytree(tiny_filesystem / "run", tmp_path / "moved")  # the user frees space elsewhere
+    q = subprocess.run(argv + ["--no-mpi", "--output", str(tmp_path / "moved")], env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert q.returncode == 0, q.stderr
+    assert cli.main(["status", "--verify", str(tmp_path / "moved")]) == 0
