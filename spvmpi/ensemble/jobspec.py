@@ -328,6 +328,108 @@ def _values(name: str, v: Any) -> tuple[float, ...]:
         name, f"must be a number, a list of numbers, or a range table, got {type(v).__name__}")
 
 
+def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
+    """The model-parameter axes, each checked against ModelParams' rules."""
+    grid: dict[str, tuple[float, ...]] = {}
+    for pname, default in MODEL_PARAMS.items():
+        if pname not in raw:
+            if default is None:
+                rule = param_problem(pname, -1.0).split(",")[0].removeprefix("must be ")
+                raise JobSpecError(pname, f"required (a number {rule}, a list or a range)")
+            grid[pname] = (default,)
+            continue
+        vals = _values(pname, raw[pname])
+        for x in (min(vals), max(vals)):  # ModelParams' rules are bounds: the extremes decide
+            problem = param_problem(pname, x)
+            if problem:
+                raise JobSpecError(pname, problem)
+        if len(set(vals)) != len(vals):
+            raise JobSpecError(pname, "values must be distinct")
+        grid[pname] = vals
+    return grid
+
+
+def _n_cells(raw: Mapping[str, Any]) -> tuple[int, ...]:
+    if "n_cells" not in raw:
+        raise JobSpecError("n_cells", f"required (a list of integers >= {JOB_MIN_CELLS})")
+    nc = raw["n_cells"]
+    nc = [nc] if _is_int(nc) else nc
+    if not isinstance(nc, list) or not all(_is_int(x) for x in nc):
+        raise JobSpecError("n_cells", f"must be a list of integers >= {JOB_MIN_CELLS}, got {raw['n_cells']!r}")
+    if not nc:
+        raise JobSpecError("n_cells", "empty list: the grid would be empty")
+    if any(x < JOB_MIN_CELLS for x in nc):
+        raise JobSpecError("n_cells", f"must be integers >= {JOB_MIN_CELLS}, got {min(nc)}")
+    if len(set(nc)) != len(nc) or len(nc) > MAX_AXIS:
+        raise JobSpecError("n_cells", f"values must be distinct (at most {MAX_AXIS})")
+    return tuple(nc)
+
+
+def _time_step(raw: Mapping[str, Any], grid: Mapping[str, tuple[float, ...]]) -> float:
+    dt = raw.get("dt", 0.01)
+    _number("dt", dt, "must be a number > 0")
+    if dt <= 0:
+        raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
+    # μ K_A A0 dt and μ K_P dt grow with each parameter: the largest values decide
+    mu, KA, KP, A0 = (max(grid[k]) for k in ("mu", "KA", "KP", "A0"))
+    problem = stiffness_problem(mu, KA, KP, A0, dt)
+    if problem:
+        raise JobSpecError("dt", f"{problem} (at KA = {KA:g}, KP = {KP:g}, A0 = {A0:g}, mu = {mu:g})")
+    return float(dt)
+
+
+def _frames(raw: Mapping[str, Any]) -> FrameSchedule:
+    fr = raw.get("frames", {})
+    if not isinstance(fr, dict):
+        raise JobSpecError("frames", f"must be a table {{every, origin_every, max_lag, per_decade}}, got {fr!r}")
+    for key in fr:
+        if key not in _FRAME_KEYS:
+            raise _unknown(key, _FRAME_KEYS, "frames.")
+    return FrameSchedule(
+        every=_int(fr, "every", 0, 0, "frames."),
+        origin_every=_int(fr, "origin_every", 0, 0, "frames."),
+        max_lag=_int(fr, "max_lag", 0, 0, "frames."),
+        per_decade=_int(fr, "per_decade", 10, 1, "frames."),
+    )
+
+
+def _observables(raw: Mapping[str, Any]) -> tuple[str, ...]:
+    obs = raw.get("observables", ["phi", "chi_phi", "q"])
+    if not isinstance(obs, list) or not all(isinstance(o, str) for o in obs):
+        raise JobSpecError("observables", f"must be a list of names, got {obs!r}")
+    for o in obs:
+        if o not in OBSERVABLES:
+            close = difflib.get_close_matches(o, sorted(OBSERVABLES), n=1, cutoff=0.6)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise JobSpecError("observables", f"unknown observable {o!r}{hint} (allowed: {', '.join(OBSERVABLES)})")
+    return tuple(dict.fromkeys(obs))
+
+
+def _string(raw: Mapping[str, Any], key: str, default: str | None, what: str) -> str:
+    v = raw.get(key, default)
+    if not isinstance(v, str) or not v:
+        raise JobSpecError(key, (f"must be {what}" if default else f"required ({what})") + f", got {v!r}")
+    return v
+
+
+def _run_settings(raw: Mapping[str, Any], schemes: tuple[str, ...] | None) -> dict[str, Any]:
+    """seed, scheme, step counts, segment length, series period."""
+    seed = _int(raw, "seed", None, 0)
+    if seed >= 2**63:
+        raise JobSpecError("seed", f"must be an integer in [0, 2^63), got {seed}")
+    allowed_schemes = tuple(schemes) if schemes is not None else default_schemes()
+    scheme = raw.get("scheme", "euler")
+    if not isinstance(scheme, str) or scheme not in allowed_schemes:
+        raise JobSpecError("scheme", f"unknown scheme {scheme!r} (allowed: {', '.join(allowed_schemes)})")
+    eq = _int(raw, "equilibration_steps", 0, 0)
+    prod = _int(raw, "production_steps", None, 0)
+    if eq + prod == 0:
+        raise JobSpecError("production_steps", "the job integrates no steps (need eq + prod >= 1)")
+    seg = _int(raw, "segment_steps", None, 1) if "segment_steps" in raw else None
+    return {"seed": seed, "scheme": scheme, "equilibration_steps": eq, "production_steps": prod,
+            "segment_steps": seg, "series_every": _int(raw, "series_every", min(100, max(prod, 1)), 0)}
+
+
 def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> JobSpec:
     """Validate a job dict (as read from TOML) and return a :class:`JobSpec`.
 
@@ -339,107 +441,30 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
         if key not in _TOP_KEYS and key not in _SECTIONS:
             raise _unknown(key, _TOP_KEYS | set(_SECTIONS))
     raw = _flatten(raw)
-
-    grid: dict[str, tuple[float, ...]] = {}
-    for pname, default in MODEL_PARAMS.items():
-        if pname not in raw:
-            if default is None:
-                raise JobSpecError(pname, f"required (a number {param_problem(pname, -1.0).split(',')[0].removeprefix('must be ')}, "
-                                          "a list or a range)")
-            grid[pname] = (default,)
-            continue
-        vals = _values(pname, raw[pname])
-        for x in (min(vals), max(vals)):  # ModelParams' rules are bounds: the extremes decide
-            problem = param_problem(pname, x)
-            if problem:
-                raise JobSpecError(pname, problem)
-        if len(set(vals)) != len(vals):
-            raise JobSpecError(pname, "values must be distinct")
-        grid[pname] = vals
-
-    if "n_cells" not in raw:
-        raise JobSpecError("n_cells", f"required (a list of integers >= {JOB_MIN_CELLS})")
-    nc = raw["n_cells"]
-    nc = [nc] if _is_int(nc) else nc
-    if not isinstance(nc, list) or not all(_is_int(x) for x in nc):
-        raise JobSpecError("n_cells", f"must be a list of integers >= {JOB_MIN_CELLS}, got {raw['n_cells']!r}")
-    if not nc:
-        raise JobSpecError("n_cells", "empty list: the grid would be empty")
-    if any(x < JOB_MIN_CELLS for x in nc):
-        raise JobSpecError("n_cells", f"must be integers >= {JOB_MIN_CELLS}, got {min(nc)}")
-    if len(set(nc)) != len(nc):
-        raise JobSpecError("n_cells", "values must be distinct")
-
+    grid = _grid(raw)
+    n_cells = _n_cells(raw)
     replicas = _int(raw, "replicas", 1, 1)
     if replicas > MAX_AXIS:
         raise JobSpecError("replicas", f"must be an integer in [1, {MAX_AXIS}], got {replicas}")
-    seed = _int(raw, "seed", None, 0)
-    if seed >= 2**63:
-        raise JobSpecError("seed", f"must be an integer in [0, 2^63), got {seed}")
-    dt = raw.get("dt", 0.01)
-    _number("dt", dt, "must be a number > 0")
-    if dt <= 0:
-        raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
-    # μ K_A A0 dt and μ K_P dt grow with each parameter: the largest values decide
-    mu, KA, KP, A0 = (max(grid[k]) for k in ("mu", "KA", "KP", "A0"))
-    problem = stiffness_problem(mu, KA, KP, A0, dt)
-    if problem:
-        raise JobSpecError("dt", f"{problem} (at KA = {KA:g}, KP = {KP:g}, A0 = {A0:g}, mu = {mu:g})")
-    allowed_schemes = tuple(schemes) if schemes is not None else default_schemes()
-    scheme = raw.get("scheme", "euler")
-    if not isinstance(scheme, str) or scheme not in allowed_schemes:
-        raise JobSpecError("scheme", f"unknown scheme {scheme!r} (allowed: {', '.join(allowed_schemes)})")
-    eq = _int(raw, "equilibration_steps", 0, 0)
-    prod = _int(raw, "production_steps", None, 0)
-    if eq + prod == 0:
-        raise JobSpecError("production_steps", "the job integrates no steps (need eq + prod >= 1)")
-    seg = None
-    if "segment_steps" in raw:
-        seg = _int(raw, "segment_steps", None, 1)
-    series_every = _int(raw, "series_every", min(100, max(prod, 1)), 0)
-
-    fr = raw.get("frames", {})
-    if not isinstance(fr, dict):
-        raise JobSpecError("frames", f"must be a table {{every, origin_every, max_lag, per_decade}}, got {fr!r}")
-    for key in fr:
-        if key not in _FRAME_KEYS:
-            raise _unknown(key, _FRAME_KEYS, "frames.")
-    frames = FrameSchedule(
-        every=_int(fr, "every", 0, 0, "frames."),
-        origin_every=_int(fr, "origin_every", 0, 0, "frames."),
-        max_lag=_int(fr, "max_lag", 0, 0, "frames."),
-        per_decade=_int(fr, "per_decade", 10, 1, "frames."),
-    )
-
-    obs = raw.get("observables", ["phi", "chi_phi", "q"])
-    if not isinstance(obs, list) or not all(isinstance(o, str) for o in obs):
-        raise JobSpecError("observables", f"must be a list of names, got {obs!r}")
-    for o in obs:
-        if o not in OBSERVABLES:
-            close = difflib.get_close_matches(o, sorted(OBSERVABLES), n=1, cutoff=0.6)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            raise JobSpecError("observables", f"unknown observable {o!r}{hint} (allowed: {', '.join(OBSERVABLES)})")
-    obs_t = tuple(dict.fromkeys(obs))
-
-    name = raw.get("name", "job")
-    if not isinstance(name, str) or not name:
-        raise JobSpecError("name", f"must be a non-empty string, got {name!r}")
-    output = raw.get("output")
-    if not isinstance(output, str) or not output:
-        raise JobSpecError("output", f"required (a folder path string), got {output!r}")
-
-    spec = JobSpec(name=name, grid=grid, n_cells=tuple(nc), replicas=replicas, seed=seed, dt=float(dt),
-                   scheme=scheme, equilibration_steps=eq, production_steps=prod,
-                   series_every=series_every, frames=frames, observables=obs_t, output=output,
-                   segment_steps=seg)
-    if spec.series and series_every == 0:
-        raise JobSpecError("series_every", f"must be >= 1: observables need series {', '.join(spec.series)}")
-    if spec.series and series_every > max(prod, 1):
-        raise JobSpecError("series_every", f"must be <= production_steps ({prod}), got {series_every}")
-    if spec.frame_fields and not frames.enabled:
-        raise JobSpecError("frames", "observables need frames: set frames.every or frames.max_lag >= 1")
+    dt = _time_step(raw, grid)
+    run = _run_settings(raw, schemes)
+    spec = JobSpec(grid=grid, n_cells=n_cells, replicas=replicas, dt=dt, frames=_frames(raw),
+                   observables=_observables(raw), name=_string(raw, "name", "job", "a non-empty string"),
+                   output=_string(raw, "output", None, "a folder path string"), **run)
+    _check_records(spec)
     _check_meaningful(spec)
     return spec
+
+
+def _check_records(spec: JobSpec) -> None:
+    """Series and frames scheduled as the observables need them."""
+    every, prod = spec.series_every, spec.production_steps
+    if spec.series and every == 0:
+        raise JobSpecError("series_every", f"must be >= 1: observables need series {', '.join(spec.series)}")
+    if spec.series and every > max(prod, 1):
+        raise JobSpecError("series_every", f"must be <= production_steps ({prod}), got {every}")
+    if spec.frame_fields and not spec.frames.enabled:
+        raise JobSpecError("frames", "observables need frames: set frames.every or frames.max_lag >= 1")
 
 
 def _check_meaningful(spec: JobSpec) -> None:
