@@ -356,3 +356,20 @@ def test_real_full_disk_on_two_ranks_exits_3_without_a_crash(tmp_path, tiny_file
                        capture_output=True, text=True, timeout=120)
     assert q.returncode == 0, q.stderr
     assert cli.main(["status", "--verify", str(tmp_path / "moved")]) == 0
+
+
+def test_read_only_output_is_refused_before_the_run(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a read-only tmpfs here")
+    try:
+        job = tmp_path / "job.toml"
+        job.write_text(f'output = "{ro / "run"}"\nn_cells = [16]\np0 = 3.8\nJ = 0.0\nseed = 1\n'
+                       'production_steps = 20\n')
+        assert cli.main(["run", str(job), "--no-mpi", "--quiet", "--no-limits"]) == 2
+        err = capsys.readouterr().err
+        assert err == f"error: output: cannot use '{ro / 'run'}' as the run folder: Read-only file system\n"
+    finally:
+        subprocess.run(["umount", str(ro)], capture_output=True)
