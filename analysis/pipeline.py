@@ -36,7 +36,7 @@ from spvmpi._argtypes import at_least
 from spvmpi.observables import FRAME_FIELDS, OBSERVABLES, curve_names, scalar_names
 
 from . import figures as figs
-from .load import RunError, iter_tasks, open_run
+from .load import RunError, open_run
 from .measure import TaskData
 from .motion import LagCurve, d0_free
 from .phases import phase_diagram

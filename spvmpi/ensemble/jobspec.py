@@ -16,13 +16,14 @@ import hashlib
 import itertools
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
-from spvmpi.engine.params import stiffness_problem
+from spvmpi.engine.params import ModelParams, stiffness_problem
 from spvmpi.engine.schemes import names as scheme_names
 from spvmpi.engine.series import names as series_names
 from spvmpi.observables import OBSERVABLES, Observable  # noqa: F401  (re-exported)
@@ -34,14 +35,19 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
-    "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes",
+    "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes", "settings",
+    "settings_diff", "task_id_of", "from_canonical", "FOLDER_FORMAT", "warnings", "MAX_AXIS",
 ]
 
-#: Engine speed used for cost estimates, cell-steps per second per core: the median measured
-#: by `spvmpi bench` at N = 400 on the 2-core development machine (liquid 3.1e6, solid 3.4e6).
+#: Engine speed used for cost estimates and default segment lengths, cell-steps per second per
+#: core: a deliberately low figure, below the `spvmpi bench` medians at N = 400 on the 2-core
+#: development machine (docs/BENCH.md), so that estimates err on the long side.
 DEFAULT_RATE = 3.2e6
 #: CPU rate of the public reference code cellGPU, for comparison (cell-steps/s per core).
 CELLGPU_RATE = 7.0e5
+#: Most values one grid axis or ``replicas`` may have (a range of 10^12 values is refused here,
+#: before anything is built; the whole job is bounded by ``estimate.MAX_TASKS``)
+MAX_AXIS = 1_000_000
 #: Wall-clock target of one checkpointed segment when ``segment_steps`` is not given, seconds.
 SEGMENT_SECONDS = 60.0
 
@@ -58,24 +64,34 @@ class JobSpecError(ValueError):
 # --------------------------------------------------------------------------------------------
 # Model parameters and observables
 # --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _ParamRule:
-    default: float | None
-    check: Callable[[float], bool]
-    allowed: str
+#: Model parameters a job must give (no default): the two axes of the paper's phase diagram.
+REQUIRED_PARAMS = ("p0", "J")
 
 
-#: Model parameters in grid order, with defaults (paper values) and allowed ranges.
-MODEL_PARAMS: dict[str, _ParamRule] = {
-    "p0": _ParamRule(None, lambda x: x > 0, "> 0"),
-    "J": _ParamRule(None, lambda x: x >= 0, ">= 0"),
-    "v0": _ParamRule(1.0, lambda x: x >= 0, ">= 0"),
-    "Dr": _ParamRule(0.5, lambda x: x >= 0, ">= 0"),
-    "KA": _ParamRule(1.0, lambda x: x > 0, "> 0"),
-    "KP": _ParamRule(1.0, lambda x: x >= 0, ">= 0"),
-    "A0": _ParamRule(1.0, lambda x: x > 0, "> 0"),
-    "mu": _ParamRule(1.0, lambda x: x > 0, "> 0"),
-}
+def _model_params() -> dict[str, float | None]:
+    """Model parameters in grid order with their defaults, read from :class:`ModelParams` (the
+    one declaration of their defaults and allowed ranges); None for :data:`REQUIRED_PARAMS`."""
+    return {f.name: (None if f.name in REQUIRED_PARAMS else float(f.default))
+            for f in dataclasses.fields(ModelParams)}
+
+
+#: Model parameters in grid order -> default (paper values; None: required).
+MODEL_PARAMS: dict[str, float | None] = _model_params()
+
+
+def param_problem(name: str, value: float) -> str | None:
+    """Why ``value`` is not allowed for model parameter ``name`` (ModelParams' own rule), or None."""
+    try:
+        ModelParams(**{"p0": 1.0, name: value})
+    except ValueError as err:
+        return str(err).removeprefix(f"ModelParams.{name} ")
+    return None
+
+
+#: Smallest N a job accepts. The engine tessellates from ``tissue.MIN_CELLS`` = 4 cells on, but
+#: below 16 cells (a box of 4 × 4 cell diameters) a cell's neighbour shell wraps onto its own
+#: periodic images, so the observables of the paper's model are not meaningful there.
+JOB_MIN_CELLS = 16
 
 SERIES_NAMES = series_names()
 
@@ -109,21 +125,26 @@ class FrameSchedule:
 
 @dataclass(frozen=True)
 class JobSpec:
-    """A validated job. Grid axes: ``n_cells`` then MODEL_PARAMS order, then replicas."""
+    """A validated job. Grid axes: ``n_cells`` then MODEL_PARAMS order, then replicas.
 
-    name: str
+    Fields with a default are left out of :func:`canonical` while at that default, so a new
+    field added here with a default (the value every older job implicitly had) leaves the
+    spec hash of every existing run folder unchanged (``docs/RUNNER.md``, "Adding a job field").
+    """
+
     grid: Mapping[str, tuple[float, ...]]  # model parameter -> values
     n_cells: tuple[int, ...]
-    replicas: int
     seed: int
-    dt: float
-    scheme: str
-    equilibration_steps: int
     production_steps: int
     series_every: int
-    frames: FrameSchedule
-    observables: tuple[str, ...]
     output: str
+    name: str = "job"
+    replicas: int = 1
+    dt: float = 0.01
+    scheme: str = "euler"
+    equilibration_steps: int = 0
+    frames: FrameSchedule = FrameSchedule()
+    observables: tuple[str, ...] = ("phi", "chi_phi", "q")
     segment_steps: int | None = None  # None: ~SEGMENT_SECONDS at DEFAULT_RATE
 
     @property
@@ -147,7 +168,7 @@ class Task:
     """One simulation of the grid: parameters, grid indices, seed and cost."""
 
     task_id: str
-    grid_index: tuple[int, ...]  # (i_N, i_p0, i_J, i_v0, i_Dr, i_KA, i_KP, i_A0, i_mu, replica)
+    grid_index: tuple[int, ...]  # place in this job's grid (i_N, i_p0, ..., i_mu, replica); not identity
     n_cells: int
     params: Mapping[str, float]  # p0, J, v0, Dr, KA, KP, A0, mu
     replica: int
@@ -164,12 +185,21 @@ class Task:
     segment_steps: int = 0
 
     @property
+    def key(self) -> dict[str, Any]:
+        """The task's own parameter values: what it is, whatever job or grid it came from."""
+        return {"n_cells": self.n_cells, **{k: float(v) for k, v in self.params.items()},
+                "replica": self.replica}
+
+    @property
     def spawn_key(self) -> tuple[int, ...]:
-        return self.grid_index
+        """Four 32-bit words of the sha256 of :attr:`key`: the task's place among the root
+        seed's streams, from its parameter values alone (not from the grid it came from)."""
+        return key_words(self.key)
 
     @property
     def seed_sequence(self) -> np.random.SeedSequence:
-        """Root of this task's random streams; depends only on the root seed and grid indices."""
+        """Root of this task's random streams; depends only on the root seed and the task's
+        parameter values (so a grown grid keeps every existing task's streams)."""
         return np.random.SeedSequence(entropy=self.seed_entropy, spawn_key=self.spawn_key)
 
     def seeds(self) -> tuple[int, np.random.SeedSequence]:
@@ -237,6 +267,14 @@ def _is_num(x: Any) -> bool:
     return (isinstance(x, (int, float)) and not isinstance(x, bool)) and math.isfinite(x)
 
 
+def _number(name: str, x: Any, what: str = "must be a finite number") -> None:
+    """Refuse a non-number, naming a non-finite one (nan, inf) as such."""
+    if isinstance(x, float) and not math.isfinite(x):
+        raise JobSpecError(name, f"{what}, got {x!r}")
+    if not _is_num(x):
+        raise JobSpecError(name, f"{what}, got {x!r} ({type(x).__name__})")
+
+
 def _int(raw: Mapping, key: str, default: int | None, lo: int, where: str = "") -> int:
     name = f"{where}{key}"
     if key not in raw:
@@ -253,22 +291,24 @@ def _int(raw: Mapping, key: str, default: int | None, lo: int, where: str = "") 
 
 def _values(name: str, v: Any) -> tuple[float, ...]:
     """Scalar, list, {start, stop, num} or {start, stop, step} -> tuple of floats."""
-    if _is_num(v):
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        _number(name, v)
         return (float(v),)
     if isinstance(v, list):
         if not v:
             raise JobSpecError(name, "empty list: the grid would be empty")
-        bad = [x for x in v if not _is_num(x)]
-        if bad:
-            raise JobSpecError(name, f"list entries must be finite numbers, got {bad[0]!r}")
+        for x in v:
+            _number(name, x, "list entries must be finite numbers")
+        if len(v) > MAX_AXIS:
+            raise JobSpecError(name, f"{len(v)} values > {MAX_AXIS}")
         return tuple(float(x) for x in v)
     if isinstance(v, dict):
         keys = set(v)
         if keys == {"start", "stop", "num"}:
             if not (_is_num(v["start"]) and _is_num(v["stop"])):
                 raise JobSpecError(name, "start and stop must be finite numbers")
-            if not _is_int(v["num"]) or v["num"] < 1:
-                raise JobSpecError(f"{name}.num", f"must be an integer >= 1, got {v['num']!r}")
+            if not _is_int(v["num"]) or not 1 <= v["num"] <= MAX_AXIS:
+                raise JobSpecError(f"{name}.num", f"must be an integer in [1, {MAX_AXIS}], got {v['num']!r}")
             return tuple(float(x) for x in np.linspace(v["start"], v["stop"], v["num"]))
         if keys == {"start", "stop", "step"}:
             if not all(_is_num(v[k]) for k in keys):
@@ -276,13 +316,118 @@ def _values(name: str, v: Any) -> tuple[float, ...]:
             start, stop, step = float(v["start"]), float(v["stop"]), float(v["step"])
             if step <= 0 or stop < start:
                 raise JobSpecError(f"{name}.step", "need step > 0 and stop >= start")
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            n_float = (stop - start) / step
+            if not n_float < MAX_AXIS:
+                raise JobSpecError(f"{name}.step", f"the range has more than {MAX_AXIS} values")
+            n = int(math.floor(n_float + 1e-9)) + 1
             return tuple(float(start + i * step) for i in range(n))
         for k in keys - {"start", "stop", "num", "step"}:
             raise _unknown(k, {"start", "stop", "num", "step"}, f"{name}.")
         raise JobSpecError(name, "a range table needs {start, stop, num} or {start, stop, step}")
     raise JobSpecError(
         name, f"must be a number, a list of numbers, or a range table, got {type(v).__name__}")
+
+
+def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
+    """The model-parameter axes, each checked against ModelParams' rules."""
+    grid: dict[str, tuple[float, ...]] = {}
+    for pname, default in MODEL_PARAMS.items():
+        if pname not in raw:
+            if default is None:
+                rule = param_problem(pname, -1.0).split(",")[0].removeprefix("must be ")
+                raise JobSpecError(pname, f"required (a number {rule}, a list or a range)")
+            grid[pname] = (default,)
+            continue
+        vals = _values(pname, raw[pname])
+        for x in (min(vals), max(vals)):  # ModelParams' rules are bounds: the extremes decide
+            problem = param_problem(pname, x)
+            if problem:
+                raise JobSpecError(pname, problem)
+        if len(set(vals)) != len(vals):
+            raise JobSpecError(pname, "values must be distinct")
+        grid[pname] = vals
+    return grid
+
+
+def _n_cells(raw: Mapping[str, Any]) -> tuple[int, ...]:
+    if "n_cells" not in raw:
+        raise JobSpecError("n_cells", f"required (a list of integers >= {JOB_MIN_CELLS})")
+    nc = raw["n_cells"]
+    nc = [nc] if _is_int(nc) else nc
+    if not isinstance(nc, list) or not all(_is_int(x) for x in nc):
+        raise JobSpecError("n_cells", f"must be a list of integers >= {JOB_MIN_CELLS}, got {raw['n_cells']!r}")
+    if not nc:
+        raise JobSpecError("n_cells", "empty list: the grid would be empty")
+    if any(x < JOB_MIN_CELLS for x in nc):
+        raise JobSpecError("n_cells", f"must be integers >= {JOB_MIN_CELLS}, got {min(nc)}")
+    if len(set(nc)) != len(nc) or len(nc) > MAX_AXIS:
+        raise JobSpecError("n_cells", f"values must be distinct (at most {MAX_AXIS})")
+    return tuple(nc)
+
+
+def _time_step(raw: Mapping[str, Any], grid: Mapping[str, tuple[float, ...]]) -> float:
+    dt = raw.get("dt", 0.01)
+    _number("dt", dt, "must be a number > 0")
+    if dt <= 0:
+        raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
+    # μ K_A A0 dt and μ K_P dt grow with each parameter: the largest values decide
+    mu, KA, KP, A0 = (max(grid[k]) for k in ("mu", "KA", "KP", "A0"))
+    problem = stiffness_problem(mu, KA, KP, A0, dt)
+    if problem:
+        raise JobSpecError("dt", f"{problem} (at KA = {KA:g}, KP = {KP:g}, A0 = {A0:g}, mu = {mu:g})")
+    return float(dt)
+
+
+def _frames(raw: Mapping[str, Any]) -> FrameSchedule:
+    fr = raw.get("frames", {})
+    if not isinstance(fr, dict):
+        raise JobSpecError("frames", f"must be a table {{every, origin_every, max_lag, per_decade}}, got {fr!r}")
+    for key in fr:
+        if key not in _FRAME_KEYS:
+            raise _unknown(key, _FRAME_KEYS, "frames.")
+    return FrameSchedule(
+        every=_int(fr, "every", 0, 0, "frames."),
+        origin_every=_int(fr, "origin_every", 0, 0, "frames."),
+        max_lag=_int(fr, "max_lag", 0, 0, "frames."),
+        per_decade=_int(fr, "per_decade", 10, 1, "frames."),
+    )
+
+
+def _observables(raw: Mapping[str, Any]) -> tuple[str, ...]:
+    obs = raw.get("observables", ["phi", "chi_phi", "q"])
+    if not isinstance(obs, list) or not all(isinstance(o, str) for o in obs):
+        raise JobSpecError("observables", f"must be a list of names, got {obs!r}")
+    for o in obs:
+        if o not in OBSERVABLES:
+            close = difflib.get_close_matches(o, sorted(OBSERVABLES), n=1, cutoff=0.6)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise JobSpecError("observables", f"unknown observable {o!r}{hint} (allowed: {', '.join(OBSERVABLES)})")
+    return tuple(dict.fromkeys(obs))
+
+
+def _string(raw: Mapping[str, Any], key: str, default: str | None, what: str) -> str:
+    v = raw.get(key, default)
+    if not isinstance(v, str) or not v:
+        raise JobSpecError(key, (f"must be {what}" if default else f"required ({what})") + f", got {v!r}")
+    return v
+
+
+def _run_settings(raw: Mapping[str, Any], schemes: tuple[str, ...] | None) -> dict[str, Any]:
+    """seed, scheme, step counts, segment length, series period."""
+    seed = _int(raw, "seed", None, 0)
+    if seed >= 2**63:
+        raise JobSpecError("seed", f"must be an integer in [0, 2^63), got {seed}")
+    allowed_schemes = tuple(schemes) if schemes is not None else default_schemes()
+    scheme = raw.get("scheme", "euler")
+    if not isinstance(scheme, str) or scheme not in allowed_schemes:
+        raise JobSpecError("scheme", f"unknown scheme {scheme!r} (allowed: {', '.join(allowed_schemes)})")
+    eq = _int(raw, "equilibration_steps", 0, 0)
+    prod = _int(raw, "production_steps", None, 0)
+    if eq + prod == 0:
+        raise JobSpecError("production_steps", "the job integrates no steps (need eq + prod >= 1)")
+    seg = _int(raw, "segment_steps", None, 1) if "segment_steps" in raw else None
+    return {"seed": seed, "scheme": scheme, "equilibration_steps": eq, "production_steps": prod,
+            "segment_steps": seg, "series_every": _int(raw, "series_every", min(100, max(prod, 1)), 0)}
 
 
 def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> JobSpec:
@@ -296,104 +441,74 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
         if key not in _TOP_KEYS and key not in _SECTIONS:
             raise _unknown(key, _TOP_KEYS | set(_SECTIONS))
     raw = _flatten(raw)
-
-    grid: dict[str, tuple[float, ...]] = {}
-    for pname, rule in MODEL_PARAMS.items():
-        if pname not in raw:
-            if rule.default is None:
-                raise JobSpecError(pname, f"required (a number {rule.allowed}, a list or a range)")
-            grid[pname] = (rule.default,)
-            continue
-        vals = _values(pname, raw[pname])
-        bad = [x for x in vals if not rule.check(x)]
-        if bad:
-            raise JobSpecError(pname, f"must be {rule.allowed}, got {bad[0]:g}")
-        if len(set(vals)) != len(vals):
-            raise JobSpecError(pname, "values must be distinct")
-        grid[pname] = vals
-
-    if "n_cells" not in raw:
-        raise JobSpecError("n_cells", "required (a list of integers >= 16)")
-    nc = raw["n_cells"]
-    nc = [nc] if _is_int(nc) else nc
-    if not isinstance(nc, list) or not all(_is_int(x) for x in nc):
-        raise JobSpecError("n_cells", f"must be a list of integers >= 16, got {raw['n_cells']!r}")
-    if not nc:
-        raise JobSpecError("n_cells", "empty list: the grid would be empty")
-    if any(x < 16 for x in nc):
-        raise JobSpecError("n_cells", f"must be integers >= 16, got {min(nc)}")
-    if len(set(nc)) != len(nc):
-        raise JobSpecError("n_cells", "values must be distinct")
-
+    grid = _grid(raw)
+    n_cells = _n_cells(raw)
     replicas = _int(raw, "replicas", 1, 1)
-    seed = _int(raw, "seed", None, 0)
-    if seed >= 2**63:
-        raise JobSpecError("seed", f"must be an integer in [0, 2^63), got {seed}")
-    dt = raw.get("dt", 0.01)
-    if not _is_num(dt) or dt <= 0:
-        raise JobSpecError("dt", f"must be a number > 0, got {dt!r}")
-    for mu in grid["mu"]:
-        for KA in grid["KA"]:
-            for KP in grid["KP"]:
-                for A0 in grid["A0"]:
-                    problem = stiffness_problem(mu, KA, KP, A0, dt)
-                    if problem:
-                        raise JobSpecError("dt", f"{problem} (at KA = {KA:g}, KP = {KP:g}, "
-                                                 f"A0 = {A0:g}, mu = {mu:g})")
-    allowed_schemes = tuple(schemes) if schemes is not None else default_schemes()
-    scheme = raw.get("scheme", "euler")
-    if not isinstance(scheme, str) or scheme not in allowed_schemes:
-        raise JobSpecError("scheme", f"unknown scheme {scheme!r} (allowed: {', '.join(allowed_schemes)})")
-    eq = _int(raw, "equilibration_steps", 0, 0)
-    prod = _int(raw, "production_steps", None, 0)
-    if eq + prod == 0:
-        raise JobSpecError("production_steps", "the job integrates no steps (need eq + prod >= 1)")
-    seg = None
-    if "segment_steps" in raw:
-        seg = _int(raw, "segment_steps", None, 1)
-    series_every = _int(raw, "series_every", min(100, max(prod, 1)), 0)
-
-    fr = raw.get("frames", {})
-    if not isinstance(fr, dict):
-        raise JobSpecError("frames", f"must be a table {{every, origin_every, max_lag, per_decade}}, got {fr!r}")
-    for key in fr:
-        if key not in _FRAME_KEYS:
-            raise _unknown(key, _FRAME_KEYS, "frames.")
-    frames = FrameSchedule(
-        every=_int(fr, "every", 0, 0, "frames."),
-        origin_every=_int(fr, "origin_every", 0, 0, "frames."),
-        max_lag=_int(fr, "max_lag", 0, 0, "frames."),
-        per_decade=_int(fr, "per_decade", 10, 1, "frames."),
-    )
-
-    obs = raw.get("observables", ["phi", "chi_phi", "q"])
-    if not isinstance(obs, list) or not all(isinstance(o, str) for o in obs):
-        raise JobSpecError("observables", f"must be a list of names, got {obs!r}")
-    for o in obs:
-        if o not in OBSERVABLES:
-            close = difflib.get_close_matches(o, sorted(OBSERVABLES), n=1, cutoff=0.6)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            raise JobSpecError("observables", f"unknown observable {o!r}{hint} (allowed: {', '.join(OBSERVABLES)})")
-    obs_t = tuple(dict.fromkeys(obs))
-
-    name = raw.get("name", "job")
-    if not isinstance(name, str) or not name:
-        raise JobSpecError("name", f"must be a non-empty string, got {name!r}")
-    output = raw.get("output")
-    if not isinstance(output, str) or not output:
-        raise JobSpecError("output", f"required (a folder path string), got {output!r}")
-
-    spec = JobSpec(name=name, grid=grid, n_cells=tuple(nc), replicas=replicas, seed=seed, dt=float(dt),
-                   scheme=scheme, equilibration_steps=eq, production_steps=prod,
-                   series_every=series_every, frames=frames, observables=obs_t, output=output,
-                   segment_steps=seg)
-    if spec.series and series_every == 0:
-        raise JobSpecError("series_every", f"must be >= 1: observables need series {', '.join(spec.series)}")
-    if spec.series and series_every > max(prod, 1):
-        raise JobSpecError("series_every", f"must be <= production_steps ({prod}), got {series_every}")
-    if spec.frame_fields and not frames.enabled:
-        raise JobSpecError("frames", "observables need frames: set frames.every or frames.max_lag >= 1")
+    if replicas > MAX_AXIS:
+        raise JobSpecError("replicas", f"must be an integer in [1, {MAX_AXIS}], got {replicas}")
+    dt = _time_step(raw, grid)
+    run = _run_settings(raw, schemes)
+    spec = JobSpec(grid=grid, n_cells=n_cells, replicas=replicas, dt=dt, frames=_frames(raw),
+                   observables=_observables(raw), name=_string(raw, "name", "job", "a non-empty string"),
+                   output=_string(raw, "output", None, "a folder path string"), **run)
+    _check_records(spec)
+    _check_meaningful(spec)
     return spec
+
+
+def _check_records(spec: JobSpec) -> None:
+    """Series and frames scheduled as the observables need them."""
+    every, prod = spec.series_every, spec.production_steps
+    if spec.series and every == 0:
+        raise JobSpecError("series_every", f"must be >= 1: observables need series {', '.join(spec.series)}")
+    if spec.series and every > max(prod, 1):
+        raise JobSpecError("series_every", f"must be <= production_steps ({prod}), got {every}")
+    if spec.frame_fields and not spec.frames.enabled:
+        raise JobSpecError("frames", "observables need frames: set frames.every or frames.max_lag >= 1")
+
+
+def _check_meaningful(spec: JobSpec) -> None:
+    """Refuse jobs that cannot produce what they ask for."""
+    if not spec.observables:
+        raise JobSpecError("observables", "empty: the job would store nothing (allowed: "
+                                          f"{', '.join(OBSERVABLES)})")
+    if spec.series and spec.production_steps == 0:
+        raise JobSpecError("production_steps", f"must be >= 1: observables need series "
+                                               f"{', '.join(spec.series)}, recorded in production only")
+    if spec.frame_fields:
+        fr = spec.frames
+        if spec.production_steps == 0 or (fr.max_lag == 0 and fr.every > spec.production_steps):
+            raise JobSpecError("frames", f"the only frame would be production step 0 (production_steps = "
+                                         f"{spec.production_steps}): the observables "
+                                         f"{', '.join(o for o in spec.observables if OBSERVABLES[o].frames)} "
+                                         "need frames at two steps at least")
+
+
+def warnings(spec: JobSpec) -> list[str]:
+    """Things that are allowed but probably not meant: a scheme beyond its stable range."""
+    from spvmpi.engine.schemes import SCHEMES
+
+    out = []
+    limit = SCHEMES[spec.scheme].max_stable_Jdt
+    jdt = max(spec.grid["J"]) * spec.dt
+    if limit is not None and jdt > limit:
+        out.append(f"scheme {spec.scheme!r} is unstable for J·dt > {limit:g} (docs/STABILITY.md); this "
+                   f"job reaches J·dt = {jdt:.3g}: use a smaller dt or scheme = \"exact_align\"")
+    return out
+
+
+def _toml_message(path: Path, err: Exception) -> str:
+    """tomllib's message, plus the key when it names a line that redefines one."""
+    msg = str(err)
+    m = re.search(r"line (\d+)", msg)
+    if "overwrite" in msg.lower() and m:
+        try:
+            line = path.read_text().splitlines()[int(m.group(1)) - 1]
+        except (OSError, IndexError, UnicodeDecodeError):
+            return msg
+        key = line.split("=", 1)[0].strip()
+        return f"key {key!r} is given twice ({msg})"
+    return msg
 
 
 def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec:
@@ -405,28 +520,101 @@ def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec
     except FileNotFoundError:
         raise JobSpecError("job", f"no such file: {p}") from None
     except _toml.TOMLDecodeError as err:
-        raise JobSpecError("job", f"not valid TOML: {err}") from None
+        raise JobSpecError("job", f"not valid TOML: {_toml_message(p, err)}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise JobSpecError("job", f"cannot read {p}: {getattr(err, 'strerror', None) or err}") from None
     return parse(raw, schemes=schemes)
 
 
 # --------------------------------------------------------------------------------------------
 # Canonical form and hash
 # --------------------------------------------------------------------------------------------
+#: JobSpec fields that do not change any result: left out of the canonical form
+NOT_RESULTS = ("output", "segment_steps", "name")
+
+
+def _plain(value: Any) -> Any:
+    """A field value as JSON types; a dataclass value without its fields at their defaults."""
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not _at_default(f, getattr(value, f.name))}
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _at_default(f: dataclasses.Field, value: Any) -> bool:
+    if f.default is not dataclasses.MISSING:
+        return value == f.default
+    if f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+        return value == f.default_factory()  # type: ignore[misc]
+    return False
+
+
 def canonical(spec: JobSpec) -> dict[str, Any]:
-    """Everything that determines the results, as plain JSON types (not output/segments/name)."""
-    d = dataclasses.asdict(spec)
-    for k in ("output", "segment_steps", "name"):
-        d.pop(k)
-    d["grid"] = {k: list(v) for k, v in spec.grid.items()}
-    d["n_cells"] = list(spec.n_cells)
-    d["observables"] = list(spec.observables)
-    return d
+    """Everything that determines the results, as plain JSON types: not output, segment length
+    or name, and no field (nor frames key) at its declared default."""
+    return {f.name: _plain(getattr(spec, f.name)) for f in dataclasses.fields(spec)
+            if f.name not in NOT_RESULTS and not _at_default(f, getattr(spec, f.name))}
+
+
+def from_canonical(d: Mapping[str, Any], output: str, name: str = "job") -> JobSpec:
+    """The JobSpec of a canonical form (as kept in ``job.json``); inverse of :func:`canonical`."""
+    d = dict(d)
+    d["grid"] = {k: tuple(float(x) for x in d["grid"][k]) for k in MODEL_PARAMS}  # grid order
+    d["n_cells"] = tuple(int(x) for x in d["n_cells"])
+    d["frames"] = FrameSchedule(**d.get("frames", {}))
+    if "observables" in d:
+        d["observables"] = tuple(d["observables"])
+    return JobSpec(**d, output=output, name=name)
+
+
+#: JobSpec fields that say which tasks a job has, not how each is run: a job that changes only
+#: these (more p0 or J values, more replicas) extends a run folder instead of conflicting with it
+GRID_FIELDS = ("grid", "n_cells", "replicas")
+#: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values
+FOLDER_FORMAT = 2
+
+
+def settings(spec: JobSpec) -> dict[str, Any]:
+    """The canonical form without the grid: what every task of the job shares."""
+    return {k: v for k, v in canonical(spec).items() if k not in GRID_FIELDS}
 
 
 def spec_hash(spec: JobSpec) -> str:
-    """sha256 of the canonical spec (hex)."""
-    blob = json.dumps(canonical(spec), sort_keys=True, separators=(",", ":"))
+    """sha256 (hex) of :func:`settings`: equal for two jobs whose common tasks give the same results."""
+    blob = json.dumps(settings(spec), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def settings_diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
+    """Names of the settings that differ between two :func:`settings` dicts (defaults omitted)."""
+    return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+
+
+def key_words(key: Mapping[str, Any]) -> tuple[int, ...]:
+    """Four 32-bit words of the sha256 of a task key (floats by their shortest exact repr)."""
+    blob = json.dumps(dict(key), sort_keys=True, separators=(",", ":")).encode()
+    d = hashlib.sha256(blob).digest()
+    return tuple(int.from_bytes(d[4 * i:4 * i + 4], "little") for i in range(4))
+
+
+def value_tag(x: float) -> str:
+    """A parameter value as it appears in a task id: its shortest exact repr, no trailing ``.0``."""
+    r = repr(float(x))
+    return r[:-2] if r.endswith(".0") else r
+
+
+def task_id_of(n_cells: int, params: Mapping[str, float], replica: int) -> str:
+    """``N{N}_p0={p0}_J={J}`` plus ``_{name}={value}`` for each other parameter away from its
+    default, then ``_r{replica}``: the task's values, unambiguous in a file name."""
+    parts = [f"N{n_cells}"]
+    for name, value in params.items():
+        if name in REQUIRED_PARAMS or value != MODEL_PARAMS[name]:
+            parts.append(f"{name}={value_tag(value)}")
+    return "_".join(parts + [f"r{replica}"])
 
 
 # --------------------------------------------------------------------------------------------
@@ -453,14 +641,11 @@ def default_segment_steps(n_cells: int, rate: float = DEFAULT_RATE) -> int:
     return max(1000, int(SEGMENT_SECONDS * rate / n_cells))
 
 
-_AXIS_TAGS = ("p", "J", "v", "D", "KA", "KP", "A", "mu")
-
-
 def expand(spec: JobSpec) -> list["Task"]:
     """All tasks of the job in grid order (N outermost, replica innermost).
 
-    ``task_id`` is built from the grid indices only: ``N{i_N}_p{i_p0}_J{i_J}`` plus one tag per
-    further swept axis and ``_r{replica}``, so it is stable for a given job.
+    ``task_id`` and the random streams come from the task's own parameter values
+    (:func:`task_id_of`, :attr:`Task.spawn_key`), so they do not change when the grid grows.
     """
     fsteps = frame_steps(spec.frames, spec.production_steps) if spec.frame_fields else ()
     axes = [range(len(spec.n_cells))] + [range(len(v)) for v in spec.grid.values()] + [range(spec.replicas)]
@@ -468,15 +653,11 @@ def expand(spec: JobSpec) -> list["Task"]:
     tasks = []
     for idx in itertools.product(*axes):
         i_n, pidx, rep = idx[0], idx[1:-1], idx[-1]
-        parts = [f"N{i_n}"]
-        for k, (pname, tag) in enumerate(zip(names, _AXIS_TAGS)):
-            if pname in ("p0", "J") or len(spec.grid[pname]) > 1:
-                parts.append(f"{tag}{pidx[k]:03d}")
-        parts.append(f"r{rep:03d}")
         n = spec.n_cells[i_n]
+        params = {p: spec.grid[p][pidx[k]] for k, p in enumerate(names)}
         tasks.append(Task(
-            task_id="_".join(parts), grid_index=tuple(int(i) for i in idx), n_cells=n,
-            params={p: spec.grid[p][pidx[k]] for k, p in enumerate(names)}, replica=rep,
+            task_id=task_id_of(n, params, rep), grid_index=tuple(int(i) for i in idx), n_cells=n,
+            params=params, replica=rep,
             seed_entropy=spec.seed, dt=spec.dt, scheme=spec.scheme,
             equilibration_steps=spec.equilibration_steps, production_steps=spec.production_steps,
             series_every=spec.series_every if spec.series else 0, series=spec.series,
@@ -484,10 +665,3 @@ def expand(spec: JobSpec) -> list["Task"]:
             segment_steps=spec.segment_steps or default_segment_steps(n),
         ))
     return tasks
-
-
-def estimate(tasks: list[Task], rate: float = DEFAULT_RATE) -> dict[str, float]:
-    """Total cell-steps and core-hours at ``rate`` and at the cellGPU CPU rate."""
-    cs = float(sum(t.cost for t in tasks))
-    return {"tasks": len(tasks), "cell_steps": cs, "rate": rate,
-            "core_hours": cs / rate / 3600.0, "core_hours_cellgpu": cs / CELLGPU_RATE / 3600.0}

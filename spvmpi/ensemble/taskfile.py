@@ -16,17 +16,22 @@ the time of step s is ``s * dt`` with dt in units of 1/(μ K_A A0), lengths in u
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
+import shutil
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from spvmpi.ensemble.integrity import checksums
+
 __all__ = [
-    "atomic_write", "write_task", "read_task", "task_status", "save_checkpoint", "load_checkpoint",
+    "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
+    "attr_value", "GROUPS", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
     "write_job_json", "read_job_json", "task_path", "checkpoint_path",
 ]
@@ -60,6 +65,25 @@ def atomic_write(path: str | Path, keep_previous: bool = False) -> Iterator[Path
             tmp.unlink()
 
 
+#: room kept free beyond an HDF5 file's arrays (metadata, attributes), bytes
+HDF5_OVERHEAD = 1 << 20
+
+
+def ensure_space(folder: Path, nbytes: int) -> None:
+    """Raise ENOSPC *before* HDF5 writes a file that cannot fit: an HDF5 write failing half-way
+    leaves the library holding a broken file, which can crash the process at exit."""
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return
+    if free < nbytes + HDF5_OVERHEAD:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(folder))
+
+
+def _nbytes(*groups: Mapping[str, Any] | None) -> int:
+    return sum(np.asarray(v).nbytes for g in groups if g for v in g.values() if not isinstance(v, str))
+
+
 def _h5py():
     import h5py  # lazy: keeps `spvmpi run --dry-run` and job validation light
 
@@ -84,14 +108,19 @@ def _set_attr(attrs, key: str, value: Any) -> None:
         attrs.create(key, arr, dtype=arr.dtype)
 
 
-def _get_attr(value: Any) -> Any:
+def attr_value(value: Any) -> Any:
+    """An h5py attribute value as plain Python: str for strings, a list for string arrays,
+    a Python scalar for numpy scalars; numeric arrays stay numpy arrays."""
     if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.ndarray) and value.dtype == object:
-        return [v.decode() if isinstance(v, bytes) else v for v in value.tolist()]
+        return value.decode("utf-8", "replace")
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OSU":
+        return [attr_value(v) if isinstance(v, bytes) else str(v) for v in value.tolist()]
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+_get_attr = attr_value
 
 
 # --------------------------------------------------------------------------------------------
@@ -107,29 +136,58 @@ def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, 
     """
     h5py = _h5py()
     path = Path(path)
+    groups = {g: {k: np.ascontiguousarray(v, dtype=np.int64 if k == "step" else np.float64)
+                  for k, v in data.items()}
+              for g, data in (("series", series), ("frames", frames)) if data is not None}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ensure_space(path.parent, _nbytes(*groups.values()))
     with atomic_write(path) as tmp:
         with h5py.File(tmp, "w") as f:
             for k, v in attrs.items():
                 _set_attr(f.attrs, k, v)
-            for gname, data in (("series", series), ("frames", frames)):
-                if data is None:
-                    continue
+            _set_attr(f.attrs, "checksums", json.dumps(checksums(groups), sort_keys=True))
+            for gname, data in groups.items():
                 g = f.create_group(gname)
-                for k, v in data.items():
-                    dtype = np.int64 if k == "step" else np.float64
-                    arr = np.ascontiguousarray(v, dtype=dtype)
-                    g.create_dataset(k, data=arr, dtype=dtype)
+                for k, arr in data.items():
+                    g.create_dataset(k, data=arr, dtype=arr.dtype)
     return path
+
+
+#: the data groups of a task file
+GROUPS = ("series", "frames")
+
+
+def task_files(run_dir: str | Path) -> list[Path]:
+    """The task files of a run folder, sorted by name (temporary and rejected files excluded)."""
+    return sorted(p for p in (Path(run_dir) / "tasks").glob("*.h5") if not p.name.startswith("."))
+
+
+def read_attrs(path: str | Path) -> dict[str, Any]:
+    """Root attributes of a task file as plain Python values (:func:`attr_value`)."""
+    with _h5py().File(path, "r") as f:
+        return {k: attr_value(v) for k, v in f.attrs.items()}
+
+
+def contents(path: str | Path) -> dict[str, list[str]]:
+    """Names of the datasets of each group, without reading arrays: {"series": [...], "frames": [...]}."""
+    with _h5py().File(path, "r") as f:
+        return {g: sorted(f[g].keys()) if g in f else [] for g in GROUPS}
+
+
+def read_group(path: str | Path, group: str, names: Sequence[str] | None = None) -> dict[str, np.ndarray] | None:
+    """Datasets of ``group`` ("series" or "frames"): ``step`` plus ``names`` (all by default;
+    absent names are left out). None when the file has no such group."""
+    with _h5py().File(path, "r") as f:
+        if group not in f:
+            return None
+        g = f[group]
+        keys = list(g.keys()) if names is None else ["step", *names]
+        return {k: g[k][()] for k in dict.fromkeys(keys) if k in g}
 
 
 def read_task(path: str | Path) -> dict[str, Any]:
     """{"attrs": {...}, "series": {...} | None, "frames": {...} | None} as numpy arrays."""
-    h5py = _h5py()
-    with h5py.File(path, "r") as f:
-        out: dict[str, Any] = {"attrs": {k: _get_attr(v) for k, v in f.attrs.items()}}
-        for g in ("series", "frames"):
-            out[g] = {k: f[g][k][()] for k in f[g]} if g in f else None
-    return out
+    return {"attrs": read_attrs(path), **{g: read_group(path, g) for g in GROUPS}}
 
 
 def task_status(path: str | Path) -> str | None:
@@ -181,31 +239,48 @@ def save_checkpoint(path: str | Path, state: Mapping[str, Any], acc: Mapping[str
     """Write a checkpoint atomically, keeping the previous one as ``<path>.prev``.
 
     ``state``: ``tissue.state()``; ``acc``: accumulated series/frames arrays; ``meta``:
-    JSON-serialisable (step, rng state, wall time, spec hash, ...).
+    JSON-serialisable (step, rng state, wall time, spec hash, task key, ...); the checksums of
+    ``state`` and ``acc`` are added to it as ``meta["checksums"]``.
     """
     h5py = _h5py()
+    meta = {**meta, "checksums": checksums({"state": state, "acc": acc})}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    ensure_space(Path(path).parent, _nbytes(state, acc))
     with atomic_write(path, keep_previous=True) as tmp:
         with h5py.File(tmp, "w") as f:
-            f.attrs.create("meta", json.dumps(dict(meta), sort_keys=True), dtype=h5py.string_dtype())
+            f.attrs.create("meta", json.dumps(meta, sort_keys=True), dtype=h5py.string_dtype())
             _write_arrays(f.create_group("state"), state)
             _write_arrays(f.create_group("acc"), acc)
     return Path(path)
 
 
-def load_checkpoint(path: str | Path) -> dict[str, Any] | None:
-    """{"state", "acc", "meta"} from ``path``, or from ``path.prev`` when ``path`` is unreadable."""
-    h5py = _h5py()
+def _read_checkpoint(p: Path) -> dict[str, Any]:
+    with _h5py().File(p, "r") as f:
+        meta = json.loads(attr_value(f.attrs["meta"]))
+        return {"meta": meta, "state": _read_arrays(f["state"]), "acc": _read_arrays(f["acc"])}
+
+
+def load_checkpoint(path: str | Path, problem: Callable[[dict], str | None] | None = None
+                    ) -> tuple[dict[str, Any] | None, list[str]]:
+    """The newest acceptable checkpoint: ``path``, else ``path.prev``; and the reasons why
+    the files tried before it were discarded ("<file>: <reason>").
+
+    ``problem(ck)`` returns why a readable checkpoint must not be used (None: use it).
+    """
     path = Path(path)
+    reasons = []
     for p in (path, path.with_name(path.name + ".prev")):
         if not p.exists():
             continue
         try:
-            with h5py.File(p, "r") as f:
-                return {"meta": json.loads(_get_attr(f.attrs["meta"])),
-                        "state": _read_arrays(f["state"]), "acc": _read_arrays(f["acc"])}
-        except (OSError, KeyError, ValueError):
-            continue
-    return None
+            ck = _read_checkpoint(p)
+            why = problem(ck) if problem is not None else None
+        except Exception as err:  # noqa: BLE001 - any damage: discard this file, with the reason
+            why = f"unreadable ({type(err).__name__}: {err})"
+        if why is None:
+            return ck, reasons
+        reasons.append(f"{p.name}: {why}")
+    return None, reasons
 
 
 def remove_checkpoint(path: str | Path) -> None:
@@ -233,17 +308,24 @@ def write_row(run_dir: str | Path, row: Mapping[str, Any]) -> None:
 
 
 def read_row(run_dir: str | Path, task_id: str) -> dict[str, Any]:
-    return json.loads((Path(run_dir) / "status" / f"{task_id}.json").read_text())
+    """One status row; ValueError when it is not a JSON object."""
+    row = json.loads((Path(run_dir) / "status" / f"{task_id}.json").read_text())
+    if not isinstance(row, dict):
+        raise ValueError(f"status row of {task_id} is not an object")
+    return row
 
 
 def read_rows(run_dir: str | Path) -> dict[str, dict[str, Any]]:
+    """Every well-formed status row (a JSON object with a task_id and a status), by task id;
+    malformed ones (``{}``, ``[]``, garbage) are skipped."""
     rows = {}
     for p in sorted((Path(run_dir) / "status").glob("*.json")):
         try:
             row = json.loads(p.read_text())
-        except (OSError, ValueError):
+        except (OSError, ValueError, UnicodeDecodeError):
             continue
-        rows[row["task_id"]] = row
+        if isinstance(row, dict) and isinstance(row.get("task_id"), str) and isinstance(row.get("status"), str):
+            rows[row["task_id"]] = row
     return rows
 
 
@@ -276,6 +358,7 @@ def read_job_json(run_dir: str | Path) -> dict[str, Any] | None:
     if not p.exists():
         return None
     try:
-        return json.loads(p.read_text())
-    except ValueError:
-        return {"spec_hash": "<unreadable job.json>"}
+        data = json.loads(p.read_text())
+    except (ValueError, UnicodeDecodeError):
+        data = None
+    return data if isinstance(data, dict) else {"spec_hash": "<unreadable job.json>", "format": "unreadable"}
