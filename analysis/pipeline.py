@@ -25,7 +25,6 @@ import argparse
 import time
 import json
 import logging
-import math
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
