@@ -23,6 +23,7 @@ SERIES: dict[str, Series] = {
         Series("q", "1", "mean shape index ⟨P_i/√A_i⟩ over cells"),
         Series("energy", "K_A A0²", "total tissue energy Σ K_A(A−A0)² + K_P(P−P0)² (Eq. 1, no ½)"),
         Series("speed", "√A0 μ K_A A0", "mean cell speed ⟨|v_i|⟩"),
+        Series("speed_sq", "(√A0 μ K_A A0)²", "mean-square cell speed ⟨|v_i|²⟩"),
     )
 }
 

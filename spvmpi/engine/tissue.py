@@ -6,16 +6,18 @@ A thin layer over the kernels of :mod:`spvmpi.engine.tessellation`, :mod:`spvmpi
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import Iterable
 
 import numpy as np
 
-from spvmpi.engine import dynamics, tessellation
+from spvmpi.engine import advance, dynamics, tessellation
 from spvmpi.engine.forces import energy as _energy
 from spvmpi.engine.forces import tissue_forces
 from spvmpi.engine.geometry import cell_shapes, circumcentres
 from spvmpi.engine.geometry import neighbor_counts as _neighbor_counts
-from spvmpi.engine.params import ModelParams, stiffness_problem
+from spvmpi.engine.params import ModelParams
+from spvmpi.engine.structs import Cells, Clock, KernelParams, Mesh, Workspace, kernel_params, make_workspace
 
 #: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
 #: density has cells touching their own images)
@@ -85,6 +87,11 @@ class Tissue:
         self.step = 0
         self.counters = {k: 0 for k in COUNTERS}
         self._sort_cells()
+
+    def __repr__(self) -> str:
+        c = ", ".join(f"{k}={v}" for k, v in self.counters.items())
+        return (f"Tissue(n_cells={self.n_cells}, box_size={self._L:g}, step={self.step}, "
+                f"density={self.n_cells / self._L ** 2:.4g}, {c})")
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -266,126 +273,99 @@ class Tissue:
                 check_stiffness: bool = True) -> dict:
         """Integrate ``steps`` steps of length ``dt`` in place (see :mod:`spvmpi.engine.dynamics`).
 
-        ``rng`` is a ``numpy.random.Generator`` used and advanced in place; without it one is
-        made from ``seed``. ``series_every=k`` records the named ``series`` at every step s
-        with s % k == 0; ``frame_steps`` lists absolute steps at which unwrapped positions and
-        θ are stored. A dt beyond the explicit stability limits of the tissue forces
-        (:data:`spvmpi.engine.params.STIFFNESS_LIMITS`) is refused up front unless ``check_stiffness=False``.
-        A step that would move a cell by more than ``split_displacement``
-        (√A0) integrates its positions as shorter sub-steps (``counters["split_steps"]``).
-        Returns a dict of arrays (see docs/ARCHITECTURE.md).
+        ``scheme`` is a name in :data:`spvmpi.engine.schemes.SCHEMES`. ``rng`` is a
+        ``numpy.random.Generator`` used and advanced in place; without it one is made from
+        ``seed``. ``series_every=k`` records the named ``series`` at every step s with
+        s % k == 0; ``frame_steps`` lists sorted, distinct absolute steps at which unwrapped
+        positions and θ are stored. A dt beyond the explicit stability limits of the tissue
+        forces (:data:`spvmpi.engine.params.STIFFNESS_LIMITS`) is refused up front unless
+        ``check_stiffness=False``. A step that would move a cell by more than
+        ``split_displacement`` (√A0) integrates its positions as shorter sub-steps
+        (``counters["split_steps"]``). Returns a dict of arrays (:func:`spvmpi.engine.advance.results`).
         """
-        if not isinstance(params, ModelParams):
-            raise ValueError("params must be a spvmpi.ModelParams")
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
-            raise ValueError(f"steps must be an integer >= 0, got {steps!r}")
-        if not isinstance(dt, (int, float, np.floating)) or not math.isfinite(dt) or dt <= 0:
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        if check_stiffness:
-            problem = stiffness_problem(params.mu, params.KA, params.KP, params.A0, dt)
-            if problem:
-                raise ValueError(problem)
-        if scheme not in dynamics.SCHEMES:
-            raise ValueError(f"scheme must be one of {sorted(dynamics.SCHEMES)}, got {scheme!r}")
-        if isinstance(series_every, bool) or not isinstance(series_every, (int, np.integer)) or series_every < 0:
-            raise ValueError(f"series_every must be an integer >= 0, got {series_every!r}")
-        if not isinstance(split_displacement, (int, float)) or not split_displacement > 0:
-            raise ValueError(f"split_displacement must be > 0, got {split_displacement!r}")
-        series = tuple(series)
-        unknown = [s for s in series if s not in dynamics.SERIES]
-        if unknown:
-            raise ValueError(f"unknown series {unknown}; choose from {list(dynamics.SERIES)}")
-        if rng is None:
-            rng = np.random.default_rng(seed)
-        elif not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
-                             f"got {type(rng).__name__}")
-        s0 = self.step
-        n = self.n_cells
-        # records due in [s0, s0 + steps)
-        if series_every > 0 and series:
-            first = -(-s0 // series_every) * series_every
-            n_series = max(0, -(-(s0 + steps - first) // series_every)) if first < s0 + steps else 0
-        else:
-            n_series = 0
-        if frame_steps is None:
-            fsteps = np.zeros(0, dtype=np.int64)
-        else:
-            fsteps = np.unique(np.asarray(frame_steps, dtype=np.int64))
-        fsteps = fsteps[(fsteps >= s0) & (fsteps < s0 + steps)]
-        rec_flags = np.array([name in series for name in dynamics.SERIES], dtype=np.bool_)
-        series_steps = np.zeros(n_series, dtype=np.int64)
-        series_out = np.full((n_series, len(dynamics.SERIES)), np.nan)
-        frame_pos = np.zeros((len(fsteps), n, 2))
-        frame_theta = np.zeros((len(fsteps), n))
-        prm = np.array([params.v0, params.mu, params.J, params.Dr, params.KA, params.KP,
-                        params.A0, params.P0], dtype=np.float64)
-        work = dynamics.make_workspace(n, self._topo.tri.shape[0])
-        counts = np.zeros(3, dtype=np.int64)
-        done = ns = nf = 0
-        reuse_noise = False
-        code = dynamics.SCHEMES[scheme]
-        se = int(series_every) if n_series else 0
-        retry_step = -1  # step whose Heun predictor failed once, before a rebuild
-        while done < steps:
-            if self.step % RESORT_EVERY == 0 and self._sorted_at != self.step:
-                self._sort_cells()
-            chunk = min(steps - done, RESORT_EVERY - self.step % RESORT_EVERY)
-            step_code = code
-            if retry_step == self.step:
-                # the predictor failed again from a fresh triangulation (retrying would loop
-                # for ever): this one step takes the Euler update with the same Gaussian
-                # increments, as split steps do
-                step_code, chunk = 0, 1
-            t = self._topo
-            status, k, dns, dnf = dynamics.run_steps(
-                self._x, self._img, self._theta, self._L, t.tri, t.sh, t.nbr, t.opp, prm,
-                float(dt), step_code, self.step, chunk, rng, se, rec_flags,
-                series_steps[ns:], series_out[ns:], fsteps, frame_pos[nf:], frame_theta[nf:],
-                counts, work, reuse_noise, float(split_displacement),
-            )
-            if dnf:  # frames back into the user's cell order
-                frame_pos[nf:nf + dnf][:, self._perm] = frame_pos[nf:nf + dnf].copy()
-                frame_theta[nf:nf + dnf][:, self._perm] = frame_theta[nf:nf + dnf].copy()
-            done += k
-            self.step += k
+        advance.check_run(params, steps, dt, scheme, check_stiffness)
+        series = advance.check_recording(series_every, series, split_displacement)
+        rng = advance.check_rng(rng, seed)
+        fsteps = advance.frames_due(frame_steps, self.step, steps)
+        rec = advance.make_records(series_every, series, fsteps, self.step, steps, self.n_cells)
+        run = _Run(kernel_params(params), float(dt), float(split_displacement), rng,
+                   make_workspace(self.n_cells, self._topo.tri.shape[0]))
+        ns = nf = 0
+        end = self.step + steps
+        while self.step < end:
+            dns, dnf = self._advance_chunk(run, scheme, end, advance.records_from(rec, ns, nf))
             ns += dns
             nf += dnf
-            reuse_noise = False
-            if status == tessellation.STATUS_OK:
-                continue
-            if status in (tessellation.STATUS_INVERTED, tessellation.STATUS_FLIP_FAILED):
-                self._rebuild()
-            elif status == dynamics.STATUS_PREDICTOR_FAILED:
-                self._rebuild()
-                reuse_noise = True
-                retry_step = self.step
-            elif status == dynamics.STATUS_NONFINITE:
-                self._finish_counters(counts)
-                raise SimulationError(
-                    f"non-finite velocity at step {self.step}: the integration diverged "
-                    f"(reduce dt = {dt:g}, or check the stiffness K_A = {params.KA:g}, K_P = {params.KP:g})")
-            elif status == dynamics.STATUS_TOO_FAST:
-                self._finish_counters(counts)
-                vmax = float(np.max(np.hypot(work[5][:, 0], work[5][:, 1])))
-                raise SimulationError(
-                    f"refused: at step {self.step} a cell would move {vmax * dt:.3g} √A0 in one step, "
-                    f"more than {dynamics.MAX_SPLIT} sub-steps of {split_displacement} √A0 can follow; "
-                    f"reduce dt = {dt:g}")
-            else:  # pragma: no cover
-                raise SimulationError(f"unknown status {status}")
-        self._finish_counters(counts)
-        out = {"series_step": series_steps[:ns]}
-        for j, name in enumerate(dynamics.SERIES):
-            if name in series:
-                out[name] = series_out[:ns, j].copy()
-        out["frame_step"] = fsteps[:nf]
-        out["frame_positions"] = frame_pos[:nf]
-        out["frame_theta"] = frame_theta[:nf]
-        return out
+        self._finish_counters(run.counts)
+        return advance.results(rec, series, ns, nf)
+
+    def _advance_chunk(self, run: "_Run", scheme: str, end: int, rec) -> tuple[int, int]:
+        """One call of the step loop, up to ``end`` or the next re-sort; then the rebuild,
+        retry or error its status asks for. Returns the series rows and frames recorded."""
+        if self.step % RESORT_EVERY == 0 and self._sorted_at != self.step:
+            self._sort_cells()
+        chunk = min(end - self.step, RESORT_EVERY - self.step % RESORT_EVERY)
+        if run.retry_step == self.step:
+            # the predictor failed again from a fresh triangulation (retrying would loop for
+            # ever): this one step takes the Euler update with the same Gaussian increments,
+            # as split steps do
+            scheme, chunk = "euler", 1
+        t = self._topo
+        clock = Clock(run.dt, self.step, chunk, run.reuse_noise, run.split_disp)
+        status, k, dns, dnf = dynamics.run_steps(
+            scheme, Cells(self._x, self._img, self._theta, self._L), Mesh(t.tri, t.sh, t.nbr, t.opp),
+            run.prm, clock, rec, run.work, run.counts, run.rng)
+        if dnf:  # frames back into the user's cell order
+            rec.frame_pos[:dnf][:, self._perm] = rec.frame_pos[:dnf].copy()
+            rec.frame_theta[:dnf][:, self._perm] = rec.frame_theta[:dnf].copy()
+        self.step += k
+        run.reuse_noise = False
+        self._after_status(status, run)
+        return dns, dnf
+
+    def _after_status(self, status: int, run: "_Run") -> None:
+        """Rebuild after a topology failure, prepare the retry of a failed Heun predictor, or
+        raise :class:`SimulationError` for a diverged or too fast step."""
+        if status == tessellation.STATUS_OK:
+            return
+        if status in (tessellation.STATUS_INVERTED, tessellation.STATUS_FLIP_FAILED):
+            self._rebuild()
+        elif status == dynamics.STATUS_PREDICTOR_FAILED:
+            self._rebuild()
+            run.reuse_noise = True
+            run.retry_step = self.step
+        elif status == dynamics.STATUS_NONFINITE:
+            self._finish_counters(run.counts)
+            raise SimulationError(
+                f"non-finite velocity at step {self.step}: the integration diverged "
+                f"(reduce dt = {run.dt:g}, or check the stiffness K_A = {run.prm.KA:g}, "
+                f"K_P = {run.prm.KP:g})")
+        elif status == dynamics.STATUS_TOO_FAST:
+            self._finish_counters(run.counts)
+            vmax = float(np.max(np.hypot(run.work.v[:, 0], run.work.v[:, 1])))
+            raise SimulationError(
+                f"refused: at step {self.step} a cell would move {vmax * run.dt:.3g} √A0 in one "
+                f"step, more than {dynamics.MAX_SPLIT} sub-steps of {run.split_disp} √A0 can "
+                f"follow; reduce dt = {run.dt:g}")
+        else:  # pragma: no cover
+            raise SimulationError(f"unknown status {status}")
 
     def _finish_counters(self, counts):
         self.counters["flips"] += int(counts[0])
         self.counters["substeps"] += int(counts[1])
         self.counters["split_steps"] += int(counts[2])
         counts[:] = 0
+
+
+@dataclass
+class _Run:
+    """What stays the same over the chunks of one :meth:`Tissue.advance` call."""
+
+    prm: KernelParams
+    dt: float
+    split_disp: float
+    rng: np.random.Generator
+    work: Workspace
+    counts: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=np.int64))
+    reuse_noise: bool = False
+    retry_step: int = -1  # step whose Heun predictor failed once, before a rebuild
