@@ -4,7 +4,30 @@ import math
 import numpy as np
 
 import spvmpi
-from spvmpi.engine import tessellation
+from spvmpi.engine import delaunay, tessellation
+
+
+def canonical_triangles(topo: tessellation.Topology, x: np.ndarray, L: float) -> set:
+    """Set of triangles as translation- and rotation-invariant tuples, for comparing two
+    triangulations of the same points given in possibly different periodic images ``x``:
+    (c0, c1, dx1, dy1, c2, dx2, dy2), shifts relative to corner 0 and to the wrapped
+    positions, rotated so that the tuple is smallest."""
+    w = np.floor(np.asarray(x) / L).astype(np.int64)
+    shw = topo.sh + w[topo.tri]
+    out = set()
+    for t in range(topo.tri.shape[0]):
+        best = None
+        for r in range(3):
+            order = [(r + k) % 3 for k in range(3)]
+            s0 = shw[t, order[0]]
+            key = (int(topo.tri[t, order[0]]),)
+            for k in order[1:]:
+                d = shw[t, k] - s0
+                key += (int(topo.tri[t, k]), int(d[0]), int(d[1]))
+            if best is None or key < best:
+                best = key
+        out.add(best)
+    return out
 
 
 def check_invariants(t, label, p=None):
@@ -29,10 +52,8 @@ def check_invariants(t, label, p=None):
     xs = t.topology_positions
     bad = tessellation.count_non_delaunay(xs, L, topo.tri, topo.sh, topo.nbr, topo.opp)
     assert bad == 0, f"{msg}: {bad} non-Delaunay edges or inverted triangles"
-    fresh = tessellation.build(x, L)
-    mine = tessellation.canonical_triangles(topo, xs, L)
-    theirs = tessellation.canonical_triangles(fresh, x, L)
+    fresh = delaunay.build(x, L)
+    mine = canonical_triangles(topo, xs, L)
+    theirs = canonical_triangles(fresh, x, L)
     assert len(mine) == 2 * n, msg
     assert mine == theirs, f"{msg}: {len(mine ^ theirs)} triangles differ from a fresh build"
-    if hasattr(t, "is_fresh_delaunay"):
-        assert t.is_fresh_delaunay(), msg

@@ -30,7 +30,6 @@ from spvmpi.engine.steps import (  # noqa: F401
     STATUS_TOO_FAST,
     scheme_step,
 )
-from spvmpi.engine.structs import make_workspace  # noqa: F401
 from spvmpi.engine.tessellation import STATUS_OK, WRAP_EVERY, wrap_into_box
 
 #: scheme name -> registry code (the studies' single-cell models take the code)

@@ -14,16 +14,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from spvmpi.engine.tessellation import (
+from spvmpi.engine.prefilter import (
     _circumcentre,
     circumcentres_inverted,
     corner_cross,
-    corner_vectors,
     may_not_be_delaunay,
-    next_around,
-    push_edge,
     voronoi_edge,
 )
+from spvmpi.engine.tessellation import corner_vectors, next_around, push_edge
 
 
 @njit(cache=True, error_model="numpy")
@@ -171,12 +169,12 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
 def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim, evec, eunit,
                                  inv):
     """One pass after a move: the circumcentres (as :func:`circumcentres`), the cell shapes
-    and the Delaunay pre-filter of :func:`spvmpi.engine.tessellation.circumcentres_checked`
+    and the Delaunay pre-filter of :func:`spvmpi.engine.prefilter.circumcentres_checked`
     (:func:`_shapes_pass`). Returns (stack entries of the edges that may not be Delaunay or
     −1 if the stack is full, number of inverted triangles, listed in ``inv``); where
     triangles are inverted, their circumcentres, the shapes of the cells around them and the
     pre-filter of their edges are meaningless until repaired
-    (:func:`spvmpi.engine.tessellation.local_substeps`)."""
+    (:func:`spvmpi.engine.substeps.local_substeps`)."""
     ninv = circumcentres_inverted(x, L, tri, sh, d, inv, inv.shape[0])
     return _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, True), ninv
 

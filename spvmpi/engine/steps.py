@@ -29,14 +29,9 @@ from spvmpi.engine.kinematics import (
     exact_polarity,
     velocities,
 )
-from spvmpi.engine.tessellation import (
-    STATUS_FLIP_FAILED,
-    STATUS_INVERTED,
-    STATUS_OK,
-    flip_flagged,
-    local_substeps,
-    move_and_repair,
-)
+from spvmpi.engine.flips import flip_flagged, move_and_repair
+from spvmpi.engine.substeps import local_substeps
+from spvmpi.engine.tessellation import STATUS_FLIP_FAILED, STATUS_INVERTED, STATUS_OK
 
 STATUS_NONFINITE = 10
 STATUS_TOO_FAST = 11

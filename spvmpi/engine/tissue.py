@@ -11,7 +11,7 @@ from typing import Iterable
 
 import numpy as np
 
-from spvmpi.engine import advance, dynamics, tessellation
+from spvmpi.engine import advance, delaunay, dynamics, ordering, tessellation
 from spvmpi.engine.forces import energy as _energy
 from spvmpi.engine.forces import tissue_forces
 from spvmpi.engine.geometry import cell_shapes, circumcentres
@@ -83,7 +83,7 @@ class Tissue:
         self._theta = th
         self._L = L
         self._perm = np.arange(n, dtype=np.int64)  # user index of each internal cell
-        self._topo = tessellation.build(x, L)
+        self._topo = delaunay.build(x, L)
         self.step = 0
         self.counters = {k: 0 for k in COUNTERS}
         self._sort_cells()
@@ -135,12 +135,12 @@ class Tissue:
 
     def _sort_cells(self):
         """Renumber the cells along a space-filling curve (and the triangles with them)."""
-        order = tessellation.morton_order(self._x, self._L)
+        order = ordering.morton_order(self._x, self._L)
         self._x = np.ascontiguousarray(self._x[order])
         self._img = np.ascontiguousarray(self._img[order])
         self._theta = np.ascontiguousarray(self._theta[order])
         self._perm = np.ascontiguousarray(self._perm[order])
-        self._topo = tessellation.reorder(self._topo, order)
+        self._topo = ordering.reorder(self._topo, order)
         self._sorted_at = self.step
 
     @property
@@ -171,13 +171,6 @@ class Tissue:
     def topology_positions(self) -> np.ndarray:
         """The positions (user order) that the shifts of :attr:`topology` refer to."""
         return self._user(self._x)
-
-    def is_fresh_delaunay(self) -> bool:
-        """True when the maintained triangulation equals a fresh one of the current
-        positions (a check for tests; it rebuilds with scipy)."""
-        fresh = tessellation.build(self.positions, self._L)
-        return (tessellation.canonical_triangles(fresh, self.positions, self._L)
-                == tessellation.canonical_triangles(self.topology, self.topology_positions, self._L))
 
     def state(self) -> dict:
         """Everything needed for a bit-identical continuation (see :meth:`from_state`)."""
@@ -262,7 +255,7 @@ class Tissue:
     def _rebuild(self):
         t = self._topo
         tessellation.wrap_into_box(self._x, self._img, self._L, t.tri, t.sh)
-        self._topo = tessellation.build(self._x, self._L)
+        self._topo = delaunay.build(self._x, self._L)
         self.counters["rebuilds"] += 1
         self._sort_cells()
 

@@ -5,7 +5,6 @@
 (The noise term is statistical: tests/physics/test_engine_noise.py.)
 """
 import copy
-import inspect
 
 import numpy as np
 import pytest
@@ -48,12 +47,8 @@ def test_propulsion_alone_is_exact(scheme, J):
 
 # -------------------------------------------------------------------------------- alignment kernels
 def _sin_mis(th, vx, vy):
-    """The engine's sin(theta - phi) kernel, whichever of its two signatures is present:
-    (theta, vx, vy) or (cos theta, sin theta, vx, vy)."""
-    n_args = len(inspect.signature(_sin_misalignment.py_func).parameters)
-    if n_args == 4:
-        return _sin_misalignment(np.cos(th), np.sin(th), vx, vy)
-    return _sin_misalignment(th, vx, vy)
+    """The engine's sin(theta - phi) kernel, which takes (cos theta, sin theta, vx, vy)."""
+    return _sin_misalignment(np.cos(th), np.sin(th), vx, vy)
 
 
 def test_sin_misalignment_kernel():

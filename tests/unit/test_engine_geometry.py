@@ -6,8 +6,9 @@ import pytest
 
 import engine_reference as ref
 import spvmpi
-from engine_invariants import check_invariants
-from spvmpi.engine import tessellation
+from engine_invariants import canonical_triangles, check_invariants
+from spvmpi.engine import delaunay, substeps, tessellation
+from spvmpi.engine.flips import flip_flagged
 from spvmpi.engine.geometry import regular_polygon_shape_index
 
 
@@ -76,34 +77,34 @@ def test_local_shape_update_is_bit_identical(n, seed):
     """After a move that needs flips, the fast path updates the circumcentres and cell shapes
     of the flipped triangles only (geometry.cell_shapes_of); the result must equal a full
     recomputation bit for bit, so that restarts (which recompute everything) stay exact."""
-    from spvmpi.engine import dynamics, geometry
+    from spvmpi.engine import geometry, structs
 
     t = spvmpi.Tissue.random(n, seed=seed)
     x = t.topology_positions.copy()
     topo = t.topology.copy()
     L = t.box_size
     rng = np.random.default_rng(seed)
-    w = dynamics.make_workspace(n, topo.tri.shape[0])
-    d, area, perim, evec, stack, eunit = w[0], w[1], w[2], w[3], w[9], w[16]
+    w = structs.make_workspace(n, topo.tri.shape[0])
+    d, area, perim, evec, stack, eunit = w.d, w.area, w.perim, w.evec, w.stack, w.eunit
     total_flips = 0
     for _ in range(30):
         move = 0.02 * rng.standard_normal(x.shape)
         x += move
         nflag, ninv = geometry.circumcentres_shapes_checked(
-            x, L, topo.tri, topo.sh, topo.nbr, topo.opp, d, stack, area, perim, evec, eunit, w[22])
+            x, L, topo.tri, topo.sh, topo.nbr, topo.opp, d, stack, area, perim, evec, eunit, w.inverted)
         if ninv > 0:  # this move inverts a triangle (the engine would sub-step): undo
             x -= move
             continue
         assert nflag >= 0
-        flips, nt = tessellation.flip_flagged(x, L, topo.tri, topo.sh, topo.nbr, topo.opp, stack,
-                                              nflag, w[17], w[18], 0)
+        flips, nt = flip_flagged(x, L, topo.tri, topo.sh, topo.nbr, topo.opp, stack,
+                                              nflag, w.dirty, w.touched, 0)
         assert flips >= 0
         total_flips += flips
         if flips > 0:
-            geometry.circumcentres_of(x, L, topo.tri, topo.sh, d, w[18], nt, w[17])
+            geometry.circumcentres_of(x, L, topo.tri, topo.sh, d, w.touched, nt, w.dirty)
             geometry.cell_shapes_of(topo.tri, topo.nbr, topo.opp, d, area, perim, evec, eunit,
-                                    w[18], nt, w[19], w[20], w[21])
-        assert not w[17].any() and not w[19].any(), "scratch marks must be cleared"
+                                    w.touched, nt, w.cell_marks, w.cell_list, w.ring)
+        assert not w.dirty.any() and not w.cell_marks.any(), "scratch marks must be cleared"
         d2 = np.empty_like(d)
         a2, p2 = np.empty(n), np.empty(n)
         e2, u2 = np.empty_like(evec), np.empty_like(eunit)
@@ -119,10 +120,10 @@ def test_local_shape_update_is_bit_identical(n, seed):
 @pytest.mark.parametrize("n,seed,jump", [(64, 1, 0.9), (400, 2, 1.3), (400, 3, 2.5)])
 def test_local_substeps_after_an_inverting_move(n, seed, jump):
     """A few cells jump across their neighbours (inverting triangles) while all others move
-    a little: tessellation.local_substeps lets the cells near the inverted triangles catch up
+    a little: substeps.local_substeps lets the cells near the inverted triangles catch up
     in topological sub-steps. The cells end exactly at xold + delta, the triangulation equals
     a fresh Delaunay build, and the locally updated geometry equals a full recomputation."""
-    from spvmpi.engine import dynamics, geometry
+    from spvmpi.engine import geometry, structs
 
     t = spvmpi.Tissue.random(n, seed=seed)
     topo = t.topology.copy()
@@ -134,26 +135,26 @@ def test_local_substeps_after_an_inverting_move(n, seed, jump):
     ang = rng.uniform(0, 2 * np.pi, 3)
     delta[jumpers] = jump * np.c_[np.cos(ang), np.sin(ang)]
     x = xold + delta
-    w = dynamics.make_workspace(n, topo.tri.shape[0])
-    d, area, perim, evec, stack, eunit = w[0], w[1], w[2], w[3], w[9], w[16]
+    w = structs.make_workspace(n, topo.tri.shape[0])
+    d, area, perim, evec, stack, eunit = w.d, w.area, w.perim, w.evec, w.stack, w.eunit
     args = (topo.tri, topo.sh, topo.nbr, topo.opp)
     nflag, ninv = geometry.circumcentres_shapes_checked(x, L, *args, d, stack, area, perim, evec,
-                                                        eunit, w[22])
+                                                        eunit, w.inverted)
     assert nflag >= 0 and ninv > 0, "the jumps must invert triangles"
     counts = np.zeros(3, dtype=np.int64)
-    flips, nt = tessellation.local_substeps(x, xold, delta, L, *args, stack, nflag, w[22], ninv,
-                                            w[17], w[18], w[19], w[24], w[23], w[25],
+    flips, nt = substeps.local_substeps(x, xold, delta, L, *args, stack, nflag, w.inverted, ninv,
+                                            w.dirty, w.touched, w.cell_marks, w.lag_cells, w.lag_tris, w.vertex_tri,
                                             counts)
     assert flips > 0 and counts[1] >= 1
     assert np.array_equal(x, xold + delta)
-    assert not w[19].any(), "lagging-cell marks must be cleared"
-    geometry.circumcentres_of(x, L, topo.tri, topo.sh, d, w[18], nt, w[17])
-    geometry.cell_shapes_of(topo.tri, topo.nbr, topo.opp, d, area, perim, evec, eunit, w[18], nt,
-                            w[19], w[20], w[21])
-    assert not w[17].any()
+    assert not w.cell_marks.any(), "lagging-cell marks must be cleared"
+    geometry.circumcentres_of(x, L, topo.tri, topo.sh, d, w.touched, nt, w.dirty)
+    geometry.cell_shapes_of(topo.tri, topo.nbr, topo.opp, d, area, perim, evec, eunit, w.touched, nt,
+                            w.cell_marks, w.cell_list, w.ring)
+    assert not w.dirty.any()
     assert tessellation.count_non_delaunay(x, L, *args) == 0
-    fresh = tessellation.build(np.mod(x, L), L)
-    assert tessellation.canonical_triangles(topo, x, L) == tessellation.canonical_triangles(
+    fresh = delaunay.build(np.mod(x, L), L)
+    assert canonical_triangles(topo, x, L) == canonical_triangles(
         fresh, np.mod(x, L), L)
     d2, a2, p2 = np.empty_like(d), np.empty(n), np.empty(n)
     geometry.circumcentres(x, L, topo.tri, topo.sh, d2)
