@@ -1,6 +1,8 @@
 """Poisson-Voronoi statistics of uniformly random centres (unit density), from the engine's
-geometry: <A> = 1, <P> = 4 and <sides> = 6 exactly, Var(A) = 0.280, <P/sqrt A> = 4.185
-(NOTES.md; the paper quotes q_rand = 4.186).
+geometry: <A> = 1, <P> = 4 and <sides> = 6 exactly, Var(A) = 0.280, <P/sqrt A> = 4.186
+(Meijering 1953 and Gilbert 1962, tabulated in Okabe, Boots, Sugihara & Chiu, "Spatial
+Tessellations", 2nd ed., Wiley 2000, ch. 5; q_rand = 4.186 as quoted by the paper, Giavazzi
+et al. 2018; provenance in tests/validation/README.md).
 
 Error bars: M = 64 independent tissues of N = 1600 cells (fixed seeds 5000..5063); each
 quantity is estimated per tissue, and the standard error is the standard deviation of the
@@ -41,7 +43,7 @@ def test_mean_area_and_sides_exact(samples):
 
 
 @pytest.mark.parametrize("key,expected,allowance", [("P", 4.0, 0.0), ("varA", 0.280, 0.003),
-                                                    ("q", 4.185, 0.003)])
+                                                    ("q", 4.186, 0.003)])
 def test_poisson_voronoi_moments(samples, key, expected, allowance):
     m, se = _mean_se(samples[key])
     assert se > 0

@@ -32,7 +32,8 @@ def test_invariants_after_liquid_run(scheme):
 
 
 def test_regular_polygon_shape_index_values():
-    """2 sqrt(n tan(pi/n)): hexagon 3.7224, pentagon 3.8119, square 4 (NOTES.md)."""
+    """2 sqrt(n tan(pi/n)) (elementary geometry: a regular n-gon of unit area has perimeter
+    2 sqrt(n tan(pi/n))): hexagon 3.7224, pentagon 3.8119, square 4."""
     assert regular_polygon_shape_index(4) == pytest.approx(4.0, abs=1e-12)
     assert regular_polygon_shape_index(5) == pytest.approx(3.8119, abs=5e-5)
     assert regular_polygon_shape_index(6) == pytest.approx(3.7224, abs=5e-5)

@@ -92,9 +92,9 @@ def test_noise_increments_are_sqrt_2_Dr_dt_normals(scheme):
 
 
 def test_sincos_matches_the_library_within_two_ulp():
-    """dynamics.sincos (one argument reduction, Taylor polynomials) against numpy's sin and
+    """kinematics.sincos (one argument reduction, Taylor polynomials) against numpy's sin and
     cos: exact quadrant points, small and large angles, and the fallback beyond 1e5."""
-    from spvmpi.engine.dynamics import sincos
+    from spvmpi.engine.kinematics import sincos
 
     rng = np.random.default_rng(11)
     th = np.concatenate([np.arange(-40, 41) * np.pi / 4, rng.uniform(-7, 7, 20000),
@@ -112,7 +112,7 @@ def test_sincos_matches_the_library_within_two_ulp():
 def test_a_diverged_velocity_is_detected_before_the_move(bad):
     """The largest squared displacement of a step must not be finite when one velocity is
     nan or infinite wherever it sits among finite ones (nan fails every comparison)."""
-    from spvmpi.engine.dynamics import _displacements
+    from spvmpi.engine.kinematics import _displacements
 
     for where in range(5):
         x = np.zeros((5, 2))

@@ -42,6 +42,11 @@ def toy_scheme(monkeypatch):
     return "toy_euler"
 
 
+#: the smallest job (tests/unit/test_jobspec.py has the full rules)
+BASE_JOB = {"name": "toy", "n_cells": 16, "p0": 3.8, "J": 1.0, "seed": 1, "dt": 0.01,
+            "replicas": 1, "equilibration_steps": 0, "production_steps": 10, "output": "unused"}
+
+
 def _run(scheme, split_displacement=0.5):
     t = Tissue.random(64, seed=5)
     rec = t.advance(ModelParams(p0=3.8, J=1.0), 300, rng=np.random.default_rng(6), scheme=scheme,
@@ -64,12 +69,10 @@ def test_toy_scheme_reproduces_euler_bit_for_bit(toy_scheme):
 
 def test_job_spec_accepts_a_registered_scheme(toy_scheme):
     assert toy_scheme in jobspec.default_schemes()
-    spec = jobspec.parse({"name": "toy", "n_cells": 16, "p0": 3.8, "J": 1.0, "dt": 0.01,
-                          "scheme": toy_scheme, "production_steps": 10, "output": "unused"})
-    assert spec.scheme == toy_scheme
+    raw = dict(BASE_JOB, scheme=toy_scheme)
+    assert jobspec.parse(raw).scheme == toy_scheme
     with pytest.raises(jobspec.JobSpecError, match="scheme"):
-        jobspec.parse({"name": "toy", "n_cells": 16, "p0": 3.8, "J": 1.0, "dt": 0.01,
-                       "scheme": "no_such_scheme", "production_steps": 10, "output": "unused"})
+        jobspec.parse(dict(BASE_JOB, scheme="no_such_scheme"))
 
 
 def test_every_registered_scheme_has_a_step_function():
