@@ -12,10 +12,7 @@ from typing import Iterable
 import numpy as np
 
 from spvmpi.engine import advance, delaunay, dynamics, ordering, tessellation
-from spvmpi.engine.forces import energy as _energy
-from spvmpi.engine.forces import tissue_forces
-from spvmpi.engine.geometry import cell_shapes, circumcentres
-from spvmpi.engine.geometry import neighbor_counts as _neighbor_counts
+from spvmpi.engine.queries import CellGeometry
 from spvmpi.engine.params import ModelParams
 from spvmpi.engine.structs import Cells, Clock, KernelParams, Mesh, Workspace, kernel_params, make_workspace
 
@@ -47,7 +44,37 @@ def _as_positions(positions, name="positions") -> np.ndarray:
     return arr
 
 
-class Tissue:
+def _as_box_size(box_size) -> float:
+    if isinstance(box_size, bool) or not isinstance(box_size, (int, float, np.floating, np.integer)):
+        raise ValueError(f"box_size must be a real number, got {box_size!r}")
+    L = float(box_size)
+    if not math.isfinite(L) or L <= 0:
+        raise ValueError(f"box_size must be finite and > 0, got {box_size!r}")
+    return L
+
+
+def _wrapped(x: np.ndarray, L: float) -> np.ndarray:
+    """x with the positions outside [0, L) wrapped into it (those inside kept bit for bit)."""
+    outside = (x < 0.0) | (x >= L)
+    if outside.any():
+        x[outside] = np.mod(x[outside], L)
+        x[x >= L] -= L  # mod can round up to L
+    return x
+
+
+def _as_angles(theta, n: int, seed) -> np.ndarray:
+    """The polarity angles given, checked, or uniform ones from ``default_rng(seed)``."""
+    if theta is None:
+        return np.random.default_rng(seed).uniform(-np.pi, np.pi, n)
+    th = np.array(theta, dtype=np.float64, copy=True)
+    if th.shape != (n,):
+        raise ValueError(f"theta must have shape ({n},), got {th.shape}")
+    if not np.all(np.isfinite(th)):
+        raise ValueError("theta must be finite")
+    return th
+
+
+class Tissue(CellGeometry):
     """Cell centres ``positions`` (N, 2) and polarity angles ``theta`` (N,) in a periodic
     square box of side ``box_size``.
 
@@ -57,26 +84,12 @@ class Tissue:
 
     def __init__(self, positions, box_size, theta=None, seed=None):
         x = _as_positions(positions)
+        L = _as_box_size(box_size)
+        x = _wrapped(x, L)
         n = x.shape[0]
-        if isinstance(box_size, bool) or not isinstance(box_size, (int, float, np.floating, np.integer)):
-            raise ValueError(f"box_size must be a real number, got {box_size!r}")
-        L = float(box_size)
-        if not math.isfinite(L) or L <= 0:
-            raise ValueError(f"box_size must be finite and > 0, got {box_size!r}")
         if n < MIN_CELLS:
             raise ValueError(f"too few cells for a periodic tessellation: N = {n} < {MIN_CELLS}")
-        outside = (x < 0.0) | (x >= L)
-        if outside.any():
-            x[outside] = np.mod(x[outside], L)
-            x[x >= L] -= L  # mod can round up to L
-        if theta is None:
-            th = np.random.default_rng(seed).uniform(-np.pi, np.pi, n)
-        else:
-            th = np.array(theta, dtype=np.float64, copy=True)
-            if th.shape != (n,):
-                raise ValueError(f"theta must have shape ({n},), got {th.shape}")
-            if not np.all(np.isfinite(th)):
-                raise ValueError("theta must be finite")
+        th = _as_angles(theta, n, seed)
         self._check_coincident(x, L)
         self._x = x
         self._img = np.zeros((n, 2), dtype=np.int64)
@@ -201,55 +214,6 @@ class Tissue:
         c = np.asarray(state["counters"], dtype=np.int64)
         self.counters = {k: int(v) for k, v in zip(COUNTERS, c)}
         return self
-
-    # ------------------------------------------------------------------ geometry
-    def _geometry(self):
-        T = self._topo.tri.shape[0]
-        n = self.n_cells
-        d = np.empty(6 * T)
-        circumcentres(self._x, self._L, self._topo.tri, self._topo.sh, d)
-        area = np.empty(n)
-        perim = np.empty(n)
-        evec = np.empty(6 * T)
-        eunit = np.empty(6 * T)
-        cell_shapes(self._topo.tri, self._topo.nbr, self._topo.opp, d, area, perim, evec, eunit)
-        return d, area, perim, (evec, eunit)
-
-    def areas(self) -> np.ndarray:
-        """Voronoi cell areas A_i (units A0); Σ A_i = L²."""
-        return self._user(self._geometry()[1])
-
-    def perimeters(self) -> np.ndarray:
-        """Voronoi cell perimeters P_i (units √A0)."""
-        return self._user(self._geometry()[2])
-
-    def neighbor_counts(self) -> np.ndarray:
-        """Number of neighbours (polygon sides) of each cell; Σ = 6N."""
-        return self._user(_neighbor_counts(self._topo.tri, self.n_cells))
-
-    def shape_index(self) -> float:
-        """Mean cell shape index q = ⟨P_i/√A_i⟩ (Methods)."""
-        _, a, p, _ = self._geometry()
-        return float(np.mean(p / np.sqrt(a)))
-
-    def energy(self, params: ModelParams) -> float:
-        """Tissue energy E = Σ K_A(A − A0)² + K_P(P − P0)² (Eq. 1), units K_A A0²."""
-        _, a, p, _ = self._geometry()
-        return float(_energy(a, p, params.KA, params.KP, params.A0, params.P0))
-
-    def forces(self, params: ModelParams) -> np.ndarray:
-        """F_i = −∇_i E (N, 2), units K_A A0^{3/2}, from the analytic vertex Jacobians."""
-        d, a, p, (evec, eunit) = self._geometry()
-        F = np.zeros((self.n_cells, 2))
-        tissue_forces(self._topo.tri, self._topo.nbr, self._topo.opp, d, evec, eunit, a, p, params.KA, params.KP, params.A0,
-                      params.P0, F, np.empty(self.n_cells), np.empty(self.n_cells))
-        return self._user(F)
-
-    def velocities(self, params: ModelParams) -> np.ndarray:
-        """v_i = v0 n_i + μ F_i (Eq. 2), (N, 2)."""
-        th = self.theta
-        n = np.stack([np.cos(th), np.sin(th)], axis=1)
-        return params.v0 * n + params.mu * self.forces(params)
 
     # ------------------------------------------------------------------ dynamics
     def _rebuild(self):

@@ -7,7 +7,7 @@ again as the A/A control. Each worker holds a solid (p0 = 3.2) and a liquid (p0 
 of N cells (J = 1, v0 = 1, D_r = 0.5, dt = 0.01, the paper's parameters), warmed up for 200
 steps. Per round and phase every worker times one block of ``--block`` cell-steps, one worker
 at a time, the order rotating from round to round. Printed: per phase the median rate of each
-worker, and the medians of the paired per-round ratios B/A and B'/B (the control).
+worker, and the medians of the paired per-round ratios B/A, B'/A and B'/B (the control).
 """
 from __future__ import annotations
 
@@ -86,9 +86,10 @@ def main() -> None:
         med = {w: statistics.median(rates[w, ph]) for w in names}
         ab = statistics.median(b / a for a, b in zip(rates["A", ph], rates["B", ph]))
         aa = statistics.median(c / b for b, c in zip(rates["B", ph], rates["B'", ph]))
+        ab2 = statistics.median(c / a for a, c in zip(rates["A", ph], rates["B'", ph]))
         a, b, c = (med[w] for w in names)
         print(f"{ph}: median rate A {a:.3g}, B {b:.3g}, B' {c:.3g} cell-steps/s; "
-              f"paired B/A {ab:.3f}, control B'/B {aa:.3f}")
+              f"paired B/A {ab:.3f} and B'/A {ab2:.3f}, control B'/B {aa:.3f}")
 
 
 if __name__ == "__main__":
