@@ -155,3 +155,21 @@ def test_rng_must_be_a_numpy_generator(bad_rng):
     t = spvmpi.Tissue.random(16, seed=3)
     with pytest.raises(ValueError, match="rng"):
         t.advance(spvmpi.ModelParams(p0=3.8), 1, rng=bad_rng)
+
+
+@pytest.mark.parametrize("frames", [[5, 3], [2, 2, 7]])
+def test_frame_steps_must_be_sorted_and_distinct(frames):
+    """Unsorted or repeated frame steps are refused up front (they were silently sorted)."""
+    t = spvmpi.Tissue.random(16, seed=3)
+    with pytest.raises(ValueError, match="frame_steps must be sorted and distinct"):
+        t.advance(spvmpi.ModelParams(p0=3.8), 10, frame_steps=frames)
+    assert t.step == 0  # nothing was integrated
+
+
+def test_repr_names_size_box_step_and_counters():
+    t = spvmpi.Tissue.random(16, seed=3)
+    t.advance(spvmpi.ModelParams(p0=3.8), 3, seed=1)
+    r = repr(t)
+    assert r.startswith("Tissue(n_cells=16, box_size=4, step=3, density=1,")
+    for k in t.counters:
+        assert f"{k}={t.counters[k]}" in r

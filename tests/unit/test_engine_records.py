@@ -40,6 +40,7 @@ def test_series_and_frames_describe_the_labelled_step(scheme):
             q=np.mean(probe.perimeters() / np.sqrt(probe.areas())),
             energy=probe.energy(P),
             speed=sp.mean(),
+            speed_sq=np.mean(sp ** 2),
             pos=probe.unwrapped_positions,
             theta=probe.theta,
         ))
@@ -50,7 +51,7 @@ def test_series_and_frames_describe_the_labelled_step(scheme):
     assert r["series_step"].tolist() == [sn["step"] for sn in snaps]
     assert r["frame_step"].tolist() == [sn["step"] for sn in snaps]
     for k, snap in enumerate(snaps):
-        for key in ("phi", "q", "energy", "speed"):
+        for key in ("phi", "q", "energy", "speed", "speed_sq"):
             assert r[key][k] == pytest.approx(snap[key], rel=1e-12, abs=1e-12), f"step {snap['step']}: {key}"
         assert np.array_equal(r["frame_positions"][k], snap["pos"])
         assert np.array_equal(r["frame_theta"][k], snap["theta"])
@@ -85,3 +86,20 @@ def test_zero_steps_changes_nothing():
     after = t.state()
     assert all(np.array_equal(before[k], after[k]) for k in before)
     assert len(r["series_step"]) == 0 and len(r["frame_step"]) == 0
+
+
+def test_a_series_column_is_computed_only_when_requested_and_changes_no_other():
+    """speed_sq (or any column) recorded or not: the other series, frames and state are
+    bit-identical, and a series left out is not returned."""
+    runs = []
+    for series in (("phi", "q", "energy", "speed"), ("phi", "q", "energy", "speed", "speed_sq")):
+        t = _liquid()
+        r = t.advance(P, 40, dt=0.01, rng=np.random.default_rng(3), series_every=3, series=series,
+                      frame_steps=[t.step + 5])
+        runs.append((t, r))
+    (a, ra), (b, rb) = runs
+    assert "speed_sq" not in ra and "speed_sq" in rb
+    for k in ra:
+        assert np.array_equal(ra[k], rb[k]), k
+    assert np.array_equal(a.unwrapped_positions, b.unwrapped_positions)
+    assert np.array_equal(a.theta, b.theta)
