@@ -18,10 +18,10 @@ def at_least(kind, lowest, strict: bool = False):
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
-        if kind is float and not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{text} is not a finite number")
         if not (value > lowest if strict else value >= lowest):
             raise argparse.ArgumentTypeError(
                 f"{text} is out of range: must be {'>' if strict else '>='} {lowest:g}")
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
         return value
     return parse
