@@ -64,12 +64,6 @@ class Observable:
         return getattr(importlib.import_module(module), fn)
 
 
-def _series_names() -> tuple[str, ...]:
-    from spvmpi.engine.series import SERIES  # numba-free
-
-    return tuple(SERIES)
-
-
 def _entries(*obs: Observable) -> dict[str, Observable]:
     return {o.name: o for o in obs}
 
@@ -103,16 +97,9 @@ OBSERVABLES: dict[str, Observable] = _entries(
                frames=("positions",), compute=_M + "displacement_map", outputs=()),
     Observable("msd_theta", "rad²", "mean-square angular displacement of the polarity",
                frames=("theta",), compute=_M + "msd_theta", outputs=(), curves=("msd_theta",)),
+    Observable("mean_square_speed", "A0 (μ K_A A0)²", "time-averaged mean-square cell speed ⟨|v|²⟩",
+               series=("speed_sq",), compute=_M + "mean_square_speed"),
 )
-
-
-# ⟨|v|²⟩ needs the engine series speed_sq, which the engine branch of issue 14 adds to
-# spvmpi.engine.series; until that is merged the entry is left out rather than accepted by job
-# validation and then never recorded. (After the merge this condition can go.)
-if "speed_sq" in _series_names():
-    OBSERVABLES["mean_square_speed"] = Observable(
-        "mean_square_speed", "A0 (μ K_A A0)²", "time-averaged mean-square cell speed ⟨|v|²⟩",
-        series=("speed_sq",), compute=_M + "mean_square_speed")
 
 
 def register(obs: Observable) -> None:

@@ -81,12 +81,15 @@ def test_voronoi_areas_from_gsd_match_engine(exported):
             np.testing.assert_allclose(eng, ref, rtol=0, atol=1e-10)
 
 
-def test_tissue_round_trip_continues_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("api", ["functions", "methods"])
+def test_tissue_round_trip_continues_bit_for_bit(tmp_path, api):
     p = ModelParams(p0=3.8, J=1.0)
     a = Tissue.random(25, seed=4)
     a.advance(p, 150, dt=0.01, seed=5)
-    path = tissue_to_gsd(a, tmp_path / "t.gsd")
-    b = tissue_from_gsd(path)
+    if api == "functions":
+        b = tissue_from_gsd(tissue_to_gsd(a, tmp_path / "t.gsd"))
+    else:
+        b = Tissue.from_gsd(a.to_gsd(tmp_path / "t.gsd"))
     assert b.step == a.step == 150
     ra = a.advance(p, 300, dt=0.01, seed=6, frame_steps=[200, 449])
     rb = b.advance(p, 300, dt=0.01, seed=6, frame_steps=[200, 449])
