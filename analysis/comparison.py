@@ -39,6 +39,7 @@ import os
 import numpy as np
 
 from spvmpi.theory import compare, results
+from spvmpi._format import fmt
 
 
 def _split(rows):
@@ -56,11 +57,7 @@ def _arr(rows, key, default=np.nan):
 
 
 def _fmt(x, e=None, digits=3):
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "—"
-    if e is None or not math.isfinite(e):
-        return f"{x:.{digits}g}"
-    return f"{x:.{digits}g} ± {e:.2g}"
+    return fmt(x, e, digits=digits)
 
 
 def _z(z) -> str:

@@ -34,12 +34,9 @@ class RunError(Exception):
 
 
 def read_attrs(path) -> dict:
-    """Root attributes of one task file as plain Python values (read by :mod:`spvmpi.ensemble.taskfile`)."""
-    import h5py
-
+    """Root attributes of one task file as plain Python values (:func:`spvmpi.ensemble.taskfile.read_attrs`)."""
     try:
-        with h5py.File(path, "r") as h:
-            return {k: taskfile._get_attr(v) for k, v in h.attrs.items()}
+        return taskfile.read_attrs(path)
     except OSError as e:
         raise RunError(f"cannot read task file {path}: {e}") from e
 

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from spvmpi._argtypes import at_least
+from spvmpi._format import fmt
 from spvmpi.observables import FRAME_FIELDS, OBSERVABLES, curve_names, scalar_names
 
 from . import figures as figs
@@ -228,12 +229,7 @@ def _nearest(values, target):
 
 
 def _fmt(v, e=None):
-    if v is None or (isinstance(v, float) and not np.isfinite(v)):
-        return "–"
-    s = f"{v:.4g}"
-    if e is not None and np.isfinite(e):
-        s += f" ± {e:.2g}"
-    return s
+    return fmt(v, e, digits=4, missing="–")
 
 
 def _figures(points, diagrams, out_dir: Path, cfg: AnalysisConfig, notes: list) -> list:

@@ -1,7 +1,7 @@
 """Command line: ``spvmpi run | status | analyze | theory | report | bench | accuracy | stability``.
 
 ``run`` and ``status`` live here; the others are thin delegations to entry points elsewhere,
-imported only when called (one line each in :data:`DELEGATES`). Exit status: 0 success, 1 some
+imported only when called (one small function each, listed in :data:`DELEGATES`). Exit status: 0 success, 1 some
 task failed (or ``status --verify`` found bad files), 2 a bad job file, command line or run
 folder (nothing written), 3 the run folder could not be written (disk full, read-only; the run
 is resumable once fixed), 70 an internal error (a bug: ``--debug`` shows the traceback),
@@ -11,7 +11,6 @@ Every failure is one line ``error: ...`` on stderr; tracebacks only with ``--deb
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import sys
@@ -21,35 +20,66 @@ from typing import Sequence
 from spvmpi import __version__
 from spvmpi._argtypes import at_least
 
-#: (subcommand, module, function, help): the function takes the remaining argv, returns an int.
-DELEGATES: tuple[tuple[str, str, str, str], ...] = (
-    ("analyze", "spvmpi.analysis.pipeline", "main", "analyse a run folder (analysis.pipeline)"),
-    ("theory", "spvmpi.theory", "cli_main", "theory results and checks (theory.cli_main)"),
-    ("report", "spvmpi.analysis.report", "main", "Markdown report of a run: theory vs simulation"),
-    ("bench", "spvmpi.studies.bench", "main", "engine speed and parallel efficiency"),
-    ("accuracy", "spvmpi.studies.accuracy", "main", "time-step accuracy checks"),
-    ("stability", "spvmpi.studies.stability", "main", "stability of the step schemes"),
-    ("export", "spvmpi.export", "main", "write each task's frames as a GSD trajectory"),
-)
+# Subcommands that live elsewhere. Each is a function that imports its entry point when called
+# (so that `spvmpi run` never loads matplotlib or sympy, and `--help` never loads Numba); the
+# imports are written out, so the dependency is visible to readers and tools.
+def _analyze(argv):
+    from spvmpi.analysis.pipeline import main
+    return main(argv)
+
+
+def _theory(argv):
+    from spvmpi.theory import cli_main
+    return cli_main(argv)
+
+
+def _report(argv):
+    from spvmpi.analysis.report import main
+    return main(argv)
+
+
+def _bench(argv):
+    from spvmpi.studies.bench import main
+    return main(argv)
+
+
+def _accuracy(argv):
+    from spvmpi.studies.accuracy import main
+    return main(argv)
+
+
+def _stability(argv):
+    from spvmpi.studies.stability import main
+    return main(argv)
+
+
+def _export(argv):
+    from spvmpi.export import main
+    return main(argv)
+
+
+#: subcommand -> (entry point taking the remaining argv and returning the exit status, help)
+DELEGATES: dict[str, tuple] = {
+    "analyze": (_analyze, "observables, errors, phases and figures of a run folder"),
+    "theory": (_theory, "theory results and their checks (Markdown, JSON, LaTeX)"),
+    "report": (_report, "Markdown report of a run: theory vs simulation"),
+    "bench": (_bench, "engine speed and parallel efficiency"),
+    "accuracy": (_accuracy, "time-step accuracy of every scheme"),
+    "stability": (_stability, "stiff and extreme cases for every scheme"),
+    "export": (_export, "write each task's frames as a GSD trajectory"),
+}
 
 
 def _err(msg: str) -> None:
     print(f"error: {msg}", file=sys.stderr)
 
 
-def _delegate(module: str, func: str, argv: list[str]) -> int:
+def _delegate(entry, argv: list[str]) -> int:
     try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as err:
-        if err.name and (module == err.name or module.startswith(err.name + ".")):
-            _err(f"{module} is not available in this installation")
-            return 2
-        raise
-    fn = getattr(mod, func, None)
-    if fn is None:
-        _err(f"{module}.{func} is not available in this installation")
+        rc = entry(argv)
+    except ModuleNotFoundError as err:  # a dependency missing from a broken installation
+        _err(f"{err.name or err} is not installed (pip install spvmpi brings every dependency)")
         return 2
-    rc = fn(argv)
     return int(rc or 0)
 
 
@@ -83,7 +113,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("--verify", action="store_true",
                    help="check every task file and checkpoint (identity, checksums, consistency)")
-    for name, module, func, help_ in DELEGATES:
+    for name, (_, help_) in DELEGATES.items():
         d = sub.add_parser(name, help=help_, add_help=False)
         d.add_argument("args", nargs=argparse.REMAINDER)
     return ap
@@ -150,9 +180,8 @@ def _run(args) -> int:
             print("interrupted; rerun the same command to resume", file=sys.stderr)
         return 128 + int(res.get("signal") or 15)
     if rank0 and args.report:
-        for name in ("analyze", "report"):
-            mod, fn = next((m, f) for n, m, f, _ in DELEGATES if n == name)
-            _delegate(mod, fn, [res["run_dir"]])
+        for entry in (_analyze, _report):
+            _delegate(entry, [res["run_dir"]])
     if res["status"] == "failed":
         if rank0:
             print(f"{res['counts']['failed']} task(s) failed; see {res['run_dir']}/summary.csv",
@@ -190,11 +219,9 @@ def _status(args) -> int:
 
 
 def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
+    from spvmpi._format import fmt
+
+    return fmt(v, digits=4, missing="-") if v is None or isinstance(v, float) else str(v)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -203,17 +230,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = bool(argv) and argv[0] == "--debug"
-    delegate = next((d for d in DELEGATES if argv[debug:] and d[0] == argv[debug]), None)
+    delegate = DELEGATES.get(argv[debug]) if argv[debug:] else None
     if delegate is not None:  # its own parser takes every option (argparse's REMAINDER
-        return _delegate(delegate[1], delegate[2], argv[debug + 1:])  # drops a leading --flag)
+        return _delegate(delegate[0], argv[debug + 1:])  # drops a leading --flag)
     args = _parser().parse_args(argv)
     try:
         if args.cmd == "run":
             return _run(args)
         if args.cmd == "status":
             return _status(args)
-        _, module, func, _ = next(d for d in DELEGATES if d[0] == args.cmd)
-        return _delegate(module, func, list(args.args))
+        return _delegate(DELEGATES[args.cmd][0], list(args.args))
     except JobSpecError as err:
         if _rank() == 0:
             _err(str(err))
