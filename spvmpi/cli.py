@@ -128,6 +128,10 @@ def _run(args) -> int:
     from spvmpi.ensemble import jobspec, runner
 
     runner.cap_threads(args.threads)
+    from spvmpi.ensemble import refine_run
+
+    if refine_run.is_refine_job(args.job):  # a [refine] table: rounds of grown jobs (docs/REFINE.md)
+        return refine_run.cli_run(args)
     if args.dry_run:
         return _dry_run(args)
     if _rank() == 0 or "mpi4py.MPI" not in sys.modules:

@@ -437,6 +437,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
     """
     if not isinstance(raw, Mapping):
         raise JobSpecError("job", "the job file must be a TOML table")
+    if "refine" in raw:  # a refine job: its own driver (spvmpi.ensemble.refine_run) builds the rounds
+        raise JobSpecError("refine", "a [refine] job runs with `spvmpi run JOB` (spvmpi.ensemble.refine_run)")
     for key in raw:
         if key not in _TOP_KEYS and key not in _SECTIONS:
             raise _unknown(key, _TOP_KEYS | set(_SECTIONS))
@@ -513,6 +515,11 @@ def _toml_message(path: Path, err: Exception) -> str:
 
 def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec:
     """Read and validate a TOML job file."""
+    return parse(read_toml(path), schemes=schemes)
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The job file as a dict (not validated); JobSpecError("job", ...) when it cannot be read."""
     p = Path(path)
     try:
         with p.open("rb") as fh:
@@ -523,7 +530,7 @@ def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec
         raise JobSpecError("job", f"not valid TOML: {_toml_message(p, err)}") from None
     except (OSError, UnicodeDecodeError) as err:
         raise JobSpecError("job", f"cannot read {p}: {getattr(err, 'strerror', None) or err}") from None
-    return parse(raw, schemes=schemes)
+    return raw
 
 
 # --------------------------------------------------------------------------------------------

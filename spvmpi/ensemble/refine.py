@@ -1,0 +1,286 @@
+"""Adaptive phase lines, the pure part: the ``[refine]`` table and the round logic (issue 15).
+
+A refine job locates the solid-liquid line p_c(J) (the up-crossing of D_self(p0) through
+D_self = 10⁻³, paper "Model and Methods") at each J of a list, and optionally the flocking line
+J_flock(p0) (the χ_φ peak in J, paper Fig. 2) at each p0 of a list, in rounds. A *line* is one
+such search: a fixed value (J or p0), a bracket on the other axis, and the points run so far,
+each with a number of replicas. Each round asks every running line for new points
+(:func:`next_points`), from the analysed results of the earlier rounds only:
+
+1. round 0: ``initial_points`` evenly spaced values over the bracket (bracketing);
+2. while the interpolation error of the line (:func:`spvmpi.analysis.phases.crossing_interpolation_error`,
+   :func:`~spvmpi.analysis.phases.peak_interpolation_error`) is at least its resampled point
+   error: one secant point (the log-linear crossing, kept a quarter of the bracket away from its
+   ends, so the bracket shrinks at least by 3/4 each round) for a crossing; the midpoints on
+   either side of the maximum for a peak;
+3. otherwise more replicas (doubled, up to ``max_replicas``) at the points that fix the line:
+   the bracketing pair of a crossing, the maximum and its neighbours for a peak.
+
+A line stops at its target (total error ≤ target, with at least ``crossing_replicas`` at the
+points that fix it), at the resolution (nothing left to add), or when the next round would
+exceed the budget (:mod:`spvmpi.ensemble.refine_run`). All new values are rounded to
+:data:`DIGITS` decimals, so task keys (and seeds) are stable. Units: p0 dimensionless, J in
+μ K_A A0 (the engine's rate unit), costs in cell-steps.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from spvmpi.ensemble.jobspec import DEFAULT_RATE, JobSpecError, param_problem
+
+__all__ = ["RefineSpec", "Line", "LineResult", "parse_refine", "make_lines", "next_points",
+           "measure_line", "canon", "DIGITS", "estimate_tasks"]
+
+#: decimals of every p0 or J value a refinement adds (task keys stay exactly representable)
+DIGITS = 6
+_KEYS = {"J", "p0", "target", "budget_cell_steps", "budget_core_hours", "replicas",
+         "crossing_replicas", "max_replicas", "initial_points", "resolution", "max_rounds",
+         "flock_p0", "flock_J", "flock_target", "flock_resolution"}
+
+
+def canon(x: float) -> float:
+    """``x`` rounded to :data:`DIGITS` decimals: the value a task key holds."""
+    return float(round(float(x), DIGITS))
+
+
+@dataclass(frozen=True)
+class RefineSpec:
+    """The validated ``[refine]`` table (docs/REFINE.md)."""
+
+    J: tuple[float, ...]                 # p_c(J) lines
+    p0: tuple[float, float]              # p0 bracket of the p_c lines
+    target: float                        # wanted error of p_c (p0 units)
+    budget: float                        # cell-steps
+    replicas: int = 1                    # replicas of every new point
+    crossing_replicas: int = 4           # at least this many at the points that fix a line
+    max_replicas: int = 16
+    initial_points: int = 3
+    resolution: float = 1e-4             # no two p0 values of a line closer than this
+    max_rounds: int = 40
+    flock_p0: tuple[float, ...] = ()     # J_flock(p0) lines
+    flock_J: tuple[float, float] | None = None
+    flock_target: float = 0.0
+    flock_resolution: float = 1e-3
+
+
+# --------------------------------------------------------------------------------------------
+# Parsing
+# --------------------------------------------------------------------------------------------
+def _num(table: Mapping, key: str, default: Any, lo: float, strict: bool, integer: bool = False) -> Any:
+    name = f"refine.{key}"
+    v = table.get(key, default)
+    kind = "an integer" if integer else "a number"
+    rel = ">" if strict else ">="
+    ok = (isinstance(v, int) if integer else isinstance(v, (int, float))) and not isinstance(v, bool)
+    if v is None or not ok or not math.isfinite(v) or (v <= lo if strict else v < lo):
+        raise JobSpecError(name, f"must be {kind} {rel} {lo:g}, got {v!r}")
+    return int(v) if integer else float(v)
+
+
+def _values(table: Mapping, key: str, param: str, required: bool) -> tuple[float, ...]:
+    name = f"refine.{key}"
+    v = table.get(key)
+    if v is None and not required:
+        return ()
+    if not isinstance(v, list) or not v:
+        raise JobSpecError(name, f"must be a non-empty list of {param} values, got {v!r}")
+    for x in v:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise JobSpecError(name, f"entries must be finite numbers, got {x!r}")
+        problem = param_problem(param, float(x))
+        if problem:
+            raise JobSpecError(name, f"{param} {problem}")
+    vals = tuple(canon(x) for x in v)
+    if len(set(vals)) != len(vals):
+        raise JobSpecError(name, f"values must be distinct (at {DIGITS} decimals)")
+    return vals
+
+
+def _bracket(table: Mapping, key: str, param: str) -> tuple[float, float]:
+    name = f"refine.{key}"
+    v = table.get(key)
+    if not isinstance(v, list) or len(v) != 2:
+        raise JobSpecError(name, f"must be a bracket [lo, hi] of {param} values, got {v!r}")
+    (lo,), (hi,) = (_values({key: [x]}, key, param, True) for x in v)
+    if not lo < hi:
+        raise JobSpecError(name, f"need lo < hi, got [{v[0]!r}, {v[1]!r}]")
+    return lo, hi
+
+
+def _budget(table: Mapping) -> float:
+    given = [k for k in ("budget_cell_steps", "budget_core_hours") if k in table]
+    if len(given) != 1:
+        raise JobSpecError("refine.budget_cell_steps", "give exactly one of budget_cell_steps and "
+                           f"budget_core_hours (got {', '.join(given) or 'none'})")
+    v = _num(table, given[0], None, 0.0, True)
+    return v if given[0] == "budget_cell_steps" else v * 3600.0 * DEFAULT_RATE
+
+
+def parse_refine(table: Any) -> RefineSpec:
+    """Validate a ``[refine]`` table; :class:`JobSpecError` names the field and the allowed range."""
+    if not isinstance(table, Mapping):
+        raise JobSpecError("refine", "must be a table")
+    for k in table:
+        if k not in _KEYS:
+            raise JobSpecError(f"refine.{k}", f"unknown key (allowed: {', '.join(sorted(_KEYS))})")
+    reps = _num(table, "replicas", 1, 1, False, True)
+    cross = _num(table, "crossing_replicas", max(4, reps), reps, False, True)
+    target = _num(table, "target", None, 0.0, True)
+    rs = RefineSpec(
+        J=_values(table, "J", "J", True), p0=_bracket(table, "p0", "p0"), target=target,
+        budget=_budget(table), replicas=reps, crossing_replicas=cross,
+        max_replicas=_num(table, "max_replicas", max(16, cross), cross, False, True),
+        initial_points=_num(table, "initial_points", 3, 2, False, True),
+        resolution=_num(table, "resolution", 1e-4, 10.0 ** -DIGITS, False),
+        max_rounds=_num(table, "max_rounds", 40, 1, False, True),
+        flock_p0=_values(table, "flock_p0", "p0", False),
+        flock_J=_bracket(table, "flock_J", "J") if "flock_p0" in table else None,
+        flock_target=_num(table, "flock_target", target, 0.0, True),
+        flock_resolution=_num(table, "flock_resolution", 1e-3, 10.0 ** -DIGITS, False))
+    if "flock_J" in table and not rs.flock_p0:
+        raise JobSpecError("refine.flock_J", "given without refine.flock_p0 (the p0 of the flocking lines)")
+    return rs
+
+
+# --------------------------------------------------------------------------------------------
+# Lines and rounds
+# --------------------------------------------------------------------------------------------
+@dataclass
+class Line:
+    """One search: ``kind`` "p_c" (over p0 at fixed J) or "J_flock" (over J at fixed p0)."""
+
+    kind: str
+    fixed: float
+    bracket: tuple[float, float]
+    target: float
+    resolution: float
+    points: dict[float, int] = field(default_factory=dict)  # value on the axis -> replicas
+    status: str = "running"  # running | target | resolution | budget | no bracket | max rounds
+
+    @property
+    def name(self) -> str:
+        return f"p_c(J={self.fixed:g})" if self.kind == "p_c" else f"J_flock(p0={self.fixed:g})"
+
+    @property
+    def axis(self) -> str:
+        return "p0" if self.kind == "p_c" else "J"
+
+    def params(self, x: float) -> dict[str, float]:
+        """The (p0, J) of the point at ``x`` on this line's axis."""
+        return {"p0": x, "J": self.fixed} if self.kind == "p_c" else {"p0": self.fixed, "J": x}
+
+
+@dataclass
+class LineResult:
+    """A line's estimate from its points: value, total error and its two parts, and the
+    indices (into the sorted points) of the points that fix it; ``value`` NaN without one."""
+
+    value: float
+    err: float
+    err_resample: float
+    err_interpolation: float
+    fixing: tuple[float, ...]
+
+
+def make_lines(rs: RefineSpec) -> list[Line]:
+    """Every line of the refinement, p_c lines first, with their round-0 points."""
+    lines = [Line("p_c", J, rs.p0, rs.target, rs.resolution) for J in rs.J]
+    lines += [Line("J_flock", p0, rs.flock_J, rs.flock_target, rs.flock_resolution)  # type: ignore[arg-type]
+              for p0 in rs.flock_p0]
+    for ln in lines:
+        lo, hi = ln.bracket
+        ln.points = {canon(x): rs.replicas for x in np.linspace(lo, hi, rs.initial_points)}
+    return lines
+
+
+def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot: int = 300) -> LineResult:
+    """The line's estimate from ``values`` (axis value -> (point value, point error): D_self for
+    p_c lines, χ_φ for J_flock lines), by the analysis' own line functions."""
+    from spvmpi.analysis import phases
+
+    xs = np.array(sorted(values))
+    v = np.array([values[x][0] for x in xs])
+    e = np.array([values[x][1] for x in xs])
+    if line.kind == "p_c":
+        r = phases.solid_liquid_line(xs, v, e, n_boot=n_boot, seed=0)
+        val, k = r["x_c"], phases._bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
+        fixing = () if k is None else (float(xs[k]), float(xs[k + 1]))
+    else:
+        r = phases.flocking_line(xs, v, e, n_boot=n_boot, seed=0)
+        val = np.nan if r["at_edge"] else r["J_c"]
+        k = int(np.nanargmax(v)) if np.isfinite(v).any() else 0
+        fixing = tuple(float(x) for x in xs[max(k - 1, 0):k + 2]) if np.isfinite(val) else ()
+    return LineResult(float(val), float(r["err"]), float(np.nan_to_num(r["err_resample"])),
+                      float(np.nan_to_num(r["err_interpolation"])), fixing)
+
+
+def _new_abscissae(line: Line, res: LineResult) -> list[float]:
+    """Values that shrink the interpolation error: a safeguarded secant step inside the bracket
+    (p_c) or the midpoints beside the maximum (J_flock); those too close to a point are dropped."""
+    xs = sorted(line.points)
+    if line.kind == "p_c":
+        a, b = res.fixing
+        h = b - a
+        cands = [min(max(res.value, a + h / 4), b - h / 4)]
+    else:
+        k = xs.index(res.fixing[1]) if len(res.fixing) == 3 else xs.index(res.fixing[0])
+        cands = [0.5 * (xs[i] + xs[i + 1]) for i in (k - 1, k) if 0 <= i < len(xs) - 1]
+    out = []
+    for c in map(canon, cands):
+        if min(abs(c - x) for x in xs) >= line.resolution and c not in out:
+            out.append(c)
+    return out
+
+
+def next_points(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
+    """The points (value -> total replicas) the next round adds or raises for ``line``; sets
+    ``line.status`` when the line is finished. Depends only on ``line`` and ``res``."""
+    if not np.isfinite(res.value):
+        line.status = "no bracket"
+        return {}
+    low_reps = [x for x in res.fixing if line.points[x] < rs.crossing_replicas]
+    if res.err <= line.target and not low_reps:
+        line.status = "target"
+        return {}
+    if res.err_interpolation >= res.err_resample:
+        new = _new_abscissae(line, res)
+        if new:
+            return {x: rs.replicas for x in new}
+    raised = {x: min(rs.max_replicas, max(rs.crossing_replicas, 2 * line.points[x])) for x in res.fixing}
+    raised = {x: r for x, r in raised.items() if r > line.points[x]}
+    if res.err <= line.target:  # at the target: only the replicas policy is left
+        raised = {x: max(r, rs.crossing_replicas) for x, r in raised.items()}
+    if not raised:
+        new = _new_abscissae(line, res)
+        if new:
+            return {x: rs.replicas for x in new}
+        line.status = "resolution"
+    return raised
+
+
+# --------------------------------------------------------------------------------------------
+# A-priori cost (for --dry-run)
+# --------------------------------------------------------------------------------------------
+def estimate_tasks(line: Line, rs: RefineSpec) -> dict[str, float]:
+    """Tasks of one line, adaptive and on a uniform grid of the same precision, before any run.
+
+    Adaptive: the round-0 points, one bisection point per halving of the bracket spacing down to
+    h_t = target·√6 (an interpolation error h/√12 of target/√2, half the error budget in
+    quadrature), then ``crossing_replicas`` at the points that fix the line (2 for a crossing,
+    3 for a peak). Grid: spacing h_t over the bracket, each point with ``crossing_replicas``
+    (a grid does not know beforehand which points will fix the line).
+    """
+    lo, hi = line.bracket
+    h_t = max(line.target * math.sqrt(6.0), line.resolution)
+    h0 = (hi - lo) / (rs.initial_points - 1)
+    steps = max(0, math.ceil(math.log2(h0 / h_t))) if h0 > h_t else 0
+    n_fix = 2 if line.kind == "p_c" else 3
+    per = 1 if line.kind == "p_c" else 2
+    adaptive = (rs.initial_points + per * steps) * rs.replicas + n_fix * (rs.crossing_replicas - rs.replicas)
+    grid_points = math.ceil((hi - lo) / h_t) + 1
+    return {"adaptive": adaptive, "grid": grid_points * rs.crossing_replicas, "grid_points": grid_points,
+            "rounds": 1 + steps + 1}

@@ -1,0 +1,332 @@
+"""Adaptive phase lines, the run: rounds of grown job specs on one run folder (issue 15).
+
+Each round turns every line's points into job specs (one per line and replica count: the
+job's settings with that line's p0 or J values) and runs them with
+:func:`spvmpi.ensemble.runner.run_job` on the same folder, every rank taking part. Finished
+tasks are reused bit for bit, so rerunning the same command after a kill re-derives every
+finished round from the task files on disk (no state file) and continues where it stopped.
+After each round rank 0 analyses the task files of the lines (per task
+:func:`spvmpi.analysis.pipeline.analyze_task`, replicas combined by
+:func:`spvmpi.analysis.stats.combine_replicas`) and broadcasts the point values; every rank
+then plans the next round from them alone (:func:`spvmpi.ensemble.refine.next_points`), so
+the run is the same on any number of ranks. ``refine.json`` in the run folder is a report,
+rewritten at the end; nothing reads it back.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from spvmpi.ensemble import jobspec
+from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
+from spvmpi.ensemble.refine import (Line, LineResult, RefineSpec, estimate_tasks, make_lines,
+                                    measure_line, next_points, parse_refine)
+
+__all__ = ["load", "is_refine_job", "line_specs", "plan_cost", "refine_rounds", "run_refine",
+           "dry_run", "cli_run", "QUANTITY"]
+
+#: the analysed scalar each kind of line follows
+QUANTITY = {"p_c": "d_self", "J_flock": "chi"}
+_NEEDS = {"p_c": "d_self", "J_flock": "chi_phi"}  # observable of the job that gives it
+
+
+# --------------------------------------------------------------------------------------------
+# The job file
+# --------------------------------------------------------------------------------------------
+def is_refine_job(path: str) -> bool:
+    """True when the job file parses as TOML and has a ``[refine]`` table."""
+    try:
+        return "refine" in jobspec.read_toml(path)
+    except JobSpecError:
+        return False
+
+
+def load(path: str) -> tuple[JobSpec, RefineSpec]:
+    """The job's settings (a JobSpec over every value the refinement starts from) and its
+    validated ``[refine]`` table. Raises :class:`JobSpecError` naming the field."""
+    raw = dict(jobspec.read_toml(path))
+    rs = parse_refine(raw.pop("refine"))
+    for name in ("p0", "J"):
+        if name in raw or name in (raw.get("model") or {}):
+            raise JobSpecError(name, "set by the [refine] table (refine.J, refine.p0, refine.flock_p0, "
+                                     "refine.flock_J): remove it")
+    lines = make_lines(rs)
+    raw["p0"] = sorted({ln.params(x)["p0"] for ln in lines for x in ln.points})
+    raw["J"] = sorted({ln.params(x)["J"] for ln in lines for x in ln.points})
+    spec = jobspec.parse(raw)
+    for k, v in spec.grid.items():
+        if len(v) != 1 and k not in ("p0", "J"):
+            raise JobSpecError(k, f"a refine job takes one {k} value (a line per run folder), got {list(v)}")
+    if len(spec.n_cells) != 1:
+        raise JobSpecError("n_cells", f"a refine job locates lines at one system size, got {list(spec.n_cells)}")
+    for ln in lines:
+        if _NEEDS[ln.kind] not in spec.observables:
+            raise JobSpecError("observables", f"the {ln.kind} lines need {_NEEDS[ln.kind]!r}")
+    first = plan_cost(spec, lines)
+    if first > rs.budget:
+        raise JobSpecError("refine.budget_cell_steps", f"{rs.budget:.4g} cell-steps is less than the first "
+                           f"round's {first:.4g} (the bracketing points of {len(lines)} line(s))")
+    return spec, rs
+
+
+# --------------------------------------------------------------------------------------------
+# Lines -> job specs and costs
+# --------------------------------------------------------------------------------------------
+def _params(spec: JobSpec, line: Line, x: float) -> dict[str, float]:
+    own = line.params(x)
+    return {k: own.get(k, v[0]) for k, v in spec.grid.items()}
+
+
+def line_specs(spec: JobSpec, line: Line) -> list[JobSpec]:
+    """One job spec per replica count of the line's points: the job's settings, the line's
+    fixed value and those points on its axis. Their tasks are exactly the line's tasks."""
+    by_reps: dict[int, list[float]] = {}
+    for x, r in sorted(line.points.items()):
+        by_reps.setdefault(r, []).append(x)
+    out = []
+    for r, xs in sorted(by_reps.items()):
+        grid = {k: (v if k not in ("p0", "J") else ()) for k, v in spec.grid.items()}
+        for k in ("p0", "J"):
+            grid[k] = tuple(sorted({_params(spec, line, x)[k] for x in xs}))
+        out.append(dataclasses.replace(spec, grid=grid, replicas=r))
+    return out
+
+
+def _task_keys(spec: JobSpec, lines: Sequence[Line]) -> set[tuple]:
+    return {(tuple(_params(spec, ln, x).values()), rep) for ln in lines
+            for x, r in ln.points.items() for rep in range(r)}
+
+
+def plan_cost(spec: JobSpec, lines: Sequence[Line]) -> float:
+    """Cell-steps of every distinct task the lines' points need (finished or not)."""
+    return len(_task_keys(spec, lines)) * spec.n_cells[0] * spec.total_steps
+
+
+# --------------------------------------------------------------------------------------------
+# The rounds (pure given run_round and measure)
+# --------------------------------------------------------------------------------------------
+def _grow(spec: JobSpec, rs: RefineSpec, lines: Sequence[Line], plans: dict[int, dict[float, int]]) -> None:
+    """Add each line's planned points in line order while the whole plan fits the budget; a
+    line whose points do not fit stops with status "budget"."""
+    for i, ln in enumerate(lines):
+        if i not in plans:
+            continue
+        before = dict(ln.points)
+        ln.points.update(plans[i])
+        if plan_cost(spec, lines) > rs.budget:
+            ln.points = before
+            ln.status = "budget"
+
+
+def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult]) -> None:
+    bad = [ln for ln, r in zip(lines, results) if not math.isfinite(r.value)]
+    if bad:
+        ln = bad[0]
+        field = "refine.p0" if ln.kind == "p_c" else "refine.flock_J"
+        what = ("D_self does not cross 1e-3 upwards" if ln.kind == "p_c"
+                else "the chi_phi maximum is at an edge")
+        raise JobSpecError(field, f"[{ln.bracket[0]:g}, {ln.bracket[1]:g}] does not bracket {ln.name}: "
+                           f"{what} (after round 0; {len(bad)} line(s)); widen the bracket")
+
+
+def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]], str],
+                  measure: Callable[[list[Line]], list[LineResult]], *,
+                  stop_after: int | None = None, log: Callable[[str], None] = lambda s: None) -> dict[str, Any]:
+    """Run rounds until every line has stopped. ``run_round(lines)`` runs the lines' points and
+    returns the runner status; ``measure(lines)`` gives each line's :class:`LineResult` from the
+    finished tasks. ``stop_after``: return after that many rounds (an interruption between
+    rounds, for the tests). Returns the report dict (``status``: "complete" or the runner's)."""
+    lines = make_lines(rs)
+    results: list[LineResult] = []
+    for rnd in range(rs.max_rounds):
+        status = run_round([ln for ln in lines])
+        if status not in ("complete", "failed"):
+            return _report(spec, rs, lines, results, rnd, status)
+        results = measure(lines)
+        if rnd == 0:
+            _check_brackets(lines, results)
+        plans = {i: next_points(ln, r, rs) for i, (ln, r) in enumerate(zip(lines, results))
+                 if ln.status == "running"}
+        log(f"round {rnd}: " + "; ".join(f"{ln.name} = {r.value:.5g} ± {r.err:.2g} [{ln.status}]"
+                                         for ln, r in zip(lines, results)))
+        _grow(spec, rs, lines, {i: p for i, p in plans.items() if p})
+        if not any(ln.status == "running" for ln in lines) or (stop_after is not None and rnd + 1 >= stop_after):
+            return _report(spec, rs, lines, results, rnd + 1,
+                           "complete" if stop_after is None or rnd + 1 < stop_after else "paused")
+    for ln in lines:
+        if ln.status == "running":
+            ln.status = "max rounds"
+    return _report(spec, rs, lines, results, rs.max_rounds, "complete")
+
+
+def _grid_equivalent(spec: JobSpec, rs: RefineSpec, ln: Line, r: LineResult) -> dict[str, float]:
+    """Tasks of a uniform grid over the bracket with the same precision as the line reached:
+    spacing err·√6 (interpolation error ≤ err/√2) and, at every point, the replicas the line
+    needed at its fixing points."""
+    if not math.isfinite(r.err) or r.err <= 0:
+        return {"points": math.nan, "tasks": math.nan}
+    lo, hi = ln.bracket
+    pts = math.ceil((hi - lo) / max(r.err * math.sqrt(6.0), ln.resolution)) + 1
+    reps = max((ln.points[x] for x in r.fixing), default=rs.replicas)
+    return {"points": pts, "replicas": reps, "tasks": pts * reps}
+
+
+def _report(spec, rs, lines, results, rounds, status) -> dict[str, Any]:
+    task_cost = spec.n_cells[0] * spec.total_steps
+    rows = []
+    for i, ln in enumerate(lines):
+        r = results[i] if i < len(results) else None
+        row = {"line": ln.name, "kind": ln.kind, "fixed": ln.fixed, "status": ln.status,
+               "target": ln.target, "points": {repr(x): n for x, n in sorted(ln.points.items())},
+               "tasks": sum(ln.points.values())}
+        if r is not None:
+            row |= {"value": r.value, "err": r.err, "err_resample": r.err_resample,
+                    "err_interpolation": r.err_interpolation, "fixing": list(r.fixing),
+                    "grid_equivalent": _grid_equivalent(spec, rs, ln, r)}
+        rows.append(row)
+    used = len(_task_keys(spec, lines))
+    grid = sum(row.get("grid_equivalent", {}).get("tasks", math.nan) for row in rows)
+    return {"status": status, "rounds": rounds, "lines": rows, "tasks": used,
+            "cell_steps": used * task_cost, "budget_cell_steps": rs.budget,
+            "grid_equivalent_tasks": grid, "ratio": grid / used if used else math.nan}
+
+
+# --------------------------------------------------------------------------------------------
+# Running and measuring on a run folder
+# --------------------------------------------------------------------------------------------
+class _Measure:
+    """Rank 0: each line's point values from its task files (analysed once per process)."""
+
+    def __init__(self, spec: JobSpec, run_dir: Path):
+        self.spec, self.run_dir, self.cache = spec, run_dir, {}
+
+    def _scalars(self, task_id: str) -> dict:
+        if task_id not in self.cache:
+            from spvmpi.analysis.load import RunError, TaskHandle, read_attrs
+            from spvmpi.analysis.pipeline import AnalysisConfig, analyze_task
+            from spvmpi.ensemble import taskfile
+
+            path = taskfile.task_path(self.run_dir, task_id)
+            try:
+                h = TaskHandle(path, read_attrs(path))
+                out = analyze_task(h, AnalysisConfig(make_figures=False))["scalars"] if h.ok else {}
+            except (RunError, KeyError, ValueError, OSError):
+                out = {}  # a failed or unreadable task counts as a missing replica
+            self.cache[task_id] = out
+        return self.cache[task_id]
+
+    def point(self, line: Line, x: float) -> tuple[float, float]:
+        from spvmpi.analysis.stats import combine_replicas
+
+        n = self.spec.n_cells[0]
+        ests = [self._scalars(jobspec.task_id_of(n, _params(self.spec, line, x), rep)).get(QUANTITY[line.kind])
+                for rep in range(line.points[x])]
+        e = combine_replicas([e for e in ests if e is not None])
+        return e.value, e.err
+
+    def __call__(self, lines: Sequence[Line]) -> list[LineResult]:
+        return [measure_line(ln, {x: self.point(ln, x) for x in ln.points}) for ln in lines]
+
+
+def _write_report(run_dir: Path, report: dict) -> None:
+    """refine.json, atomically (a report: nothing reads it back)."""
+    tmp = run_dir / ".refine.json.tmp"
+    tmp.write_text(json.dumps(report, indent=1, default=float))
+    tmp.replace(run_dir / "refine.json")
+
+
+def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool = True,
+               progress: bool = True, limits: bool = True, stop_after: int | None = None) -> dict[str, Any]:
+    """Run (or resume) the refine job at ``path`` on every rank of ``comm``; the report on every rank."""
+    from spvmpi.ensemble.runner import run_job
+    from spvmpi.ensemble.world import bcast_from_root, world
+
+    spec, rs = load(path)
+    spec = dataclasses.replace(spec, output=str(output or spec.output))
+    run_dir = Path(spec.output).expanduser()
+    comm = world(comm, use_mpi)
+    rank0 = comm is None or comm.Get_rank() == 0
+    measure = _Measure(spec, run_dir)
+    last: dict[str, Any] = {}
+
+    def run_round(lines: list[Line]) -> str:
+        for ln in lines:
+            for s in line_specs(spec, ln):
+                res = run_job(s, comm, use_mpi=use_mpi, progress=False, limits=limits)
+                last.update(res)
+                if res["status"] not in ("complete", "failed"):
+                    return res["status"]
+        return "complete"
+
+    def log(line: str) -> None:
+        if progress and rank0:
+            print(line, file=sys.stderr, flush=True)
+
+    report = refine_rounds(spec, rs, run_round, lambda lines: bcast_from_root(comm, lambda: measure(lines)),
+                           stop_after=stop_after, log=log)
+    report |= {"run_dir": str(run_dir), "signal": last.get("signal", 0), "error": last.get("error", "")}
+    if rank0 and report["status"] in ("complete", "paused"):
+        _write_report(run_dir, report)
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# Command line (spvmpi run JOB with a [refine] table)
+# --------------------------------------------------------------------------------------------
+def dry_run(path: str, output: str | None, rate: float) -> int:
+    """Print the a-priori cost of the refinement against a uniform grid of the same precision."""
+    from spvmpi.ensemble import runner
+    from spvmpi.ensemble.progress import duration
+
+    spec, rs = load(path)
+    run_dir = Path(output or spec.output).expanduser()
+    runner.check_output(spec, run_dir)
+    task_cost = spec.n_cells[0] * spec.total_steps
+    ad = gr = 0
+    for ln in make_lines(rs):
+        e = estimate_tasks(ln, rs)
+        ad, gr = ad + e["adaptive"], gr + e["grid"]
+        print(f"{ln.name}: about {e['adaptive']} tasks in about {e['rounds']} rounds; grid of the same "
+              f"precision {e['grid_points']} points x {rs.crossing_replicas} replicas = {e['grid']} tasks")
+    print(f"refine job {spec.name} (N = {spec.n_cells[0]}, {spec.total_steps} steps per task): about {ad} tasks, "
+          f"{ad * task_cost:.4g} cell-steps, {duration(ad * task_cost / rate)} CPU at {rate:.3g} cell-steps/s; "
+          f"full grid of the same precision: {gr} tasks, {gr * task_cost:.4g} cell-steps, "
+          f"{duration(gr * task_cost / rate)} CPU; ratio {gr / ad:.3g}")
+    print(f"budget: {rs.budget:.4g} cell-steps ({duration(rs.budget / rate)} CPU); output: {run_dir}")
+    return 0
+
+
+def _print_lines(report: dict) -> None:
+    for row in report["lines"]:
+        val = f"{row['value']:.5g} ± {row['err']:.2g}" if "value" in row else "not measured"
+        print(f"{row['line']} = {val}: stopped at {row['status']} (target {row['target']:g}, "
+              f"{row['tasks']} tasks)")
+    print(f"{report['tasks']} tasks, {report['cell_steps']:.4g} cell-steps of a budget of "
+          f"{report['budget_cell_steps']:.4g}; a uniform grid of the same precision: "
+          f"{report['grid_equivalent_tasks']:.4g} tasks (ratio {report['ratio']:.3g}); "
+          f"report: {report['run_dir']}/refine.json")
+
+
+def cli_run(args) -> int:
+    """``spvmpi run JOB`` for a refine job: exit 0 done, 2 bad input (or no bracket), 3 folder not
+    writable, 128+signal interrupted (rerun the same command to resume)."""
+    if args.dry_run:
+        return dry_run(args.job, args.output, args.rate)
+    report = run_refine(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
+                        limits=not args.no_limits)
+    rank0 = "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
+    if report["status"] == "stopped" and report["error"]:
+        if rank0:
+            print(f"error: {report['error']}; rerun the same command once fixed", file=sys.stderr)
+        return 3
+    if report["status"] == "interrupted":
+        if rank0:
+            print("interrupted; rerun the same command to resume", file=sys.stderr)
+        return 128 + int(report.get("signal") or 15)
+    if rank0:
+        _print_lines(report)
+    return 0
