@@ -1,0 +1,187 @@
+"""The [refine] job mode: round logic on synthetic lines with a known answer, budget and stop
+rules, the a-priori estimate, and bad input (exit 2, nothing written)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spvmpi import cli
+from spvmpi.ensemble import refine, refine_run
+from spvmpi.ensemble.jobspec import JobSpecError
+
+BASE = """name = "t"
+n_cells = 16
+seed = 1
+equilibration_steps = 10
+production_steps = 100
+series_every = 10
+observables = ["phi", "chi_phi", "msd", "d_self"]
+output = "{out}"
+[frames]
+every = 10
+[refine]
+"""
+GOOD = {"J": "[0.0, 1.0]", "p0": "[3.0, 4.2]", "target": "0.01", "budget_cell_steps": "1e9"}
+
+
+def _job(tmp_path: Path, **over) -> Path:
+    keys = {**GOOD, **over}
+    body = "".join(f"{k} = {v}\n" for k, v in keys.items() if v is not None)
+    p = tmp_path / "job.toml"
+    p.write_text(BASE.format(out=tmp_path / "run") + body)
+    return p
+
+
+def _rs(**over) -> refine.RefineSpec:
+    base = dict(J=(0.0,), p0=(3.0, 4.2), target=0.005, budget=1e12, replicas=1, crossing_replicas=4,
+                max_replicas=16, initial_points=3, resolution=1e-4)
+    return refine.RefineSpec(**(base | over))
+
+
+def _synthetic(log_d, rel_err=0.05, peak=None):
+    """measure(lines) of a known curve: D_self(p0) = 10**log_d(p0) with a relative error
+    rel_err/√replicas (p_c lines); χ(J) = peak(J) with error 0.02/√replicas (J_flock lines)."""
+    def measure(lines):
+        out = []
+        for ln in lines:
+            if ln.kind == "p_c":
+                vals = {x: (10 ** log_d(x), rel_err * 10 ** log_d(x) / math.sqrt(r)) for x, r in ln.points.items()}
+            else:
+                vals = {x: (peak(x), 0.02 / math.sqrt(r)) for x, r in ln.points.items()}
+            out.append(refine.measure_line(ln, vals, n_boot=200))
+        return out
+    return measure
+
+
+def _spec(tmp_path):
+    spec, _ = refine_run.load(str(_job(tmp_path)))
+    return spec
+
+
+@pytest.mark.parametrize("log_d, p_c", [
+    (lambda x: -3 + 4.0 * (x - 3.81), 3.81),                   # log-linear: the secant is exact
+    (lambda x: -3 + 3.0 * np.tanh(2.5 * (x - 3.655)), 3.655),  # curved: interpolation error matters
+])
+def test_rounds_converge_on_a_known_crossing(tmp_path, log_d, p_c):
+    rs = _rs()
+    rep = refine_run.refine_rounds(_spec(tmp_path), rs, lambda lines: "complete", _synthetic(log_d))
+    (row,) = rep["lines"]
+    assert row["status"] == "target"
+    assert row["err"] <= rs.target
+    assert abs(row["value"] - p_c) <= 3 * row["err"]
+    # the points that fix the crossing carry the replicas policy, the others do not
+    assert all(row["points"][repr(x)] >= rs.crossing_replicas for x in row["fixing"])
+    assert sum(1 for n in row["points"].values() if n >= rs.crossing_replicas) <= 4
+    # every added value is canonical (6 decimals) and inside the bracket
+    assert all(float(k) == round(float(k), 6) and 3.0 <= float(k) <= 4.2 for k in row["points"])
+    assert rep["ratio"] > 1
+
+
+def test_rounds_locate_a_chi_peak():
+    rs = _rs(J=(), flock_p0=(3.1,), flock_J=(0.0, 4.0), flock_target=0.02, flock_resolution=1e-3,
+             initial_points=5)
+    measure = _synthetic(None, peak=lambda J: math.exp(-(J - 1.37) ** 2 / (2 * 0.6 ** 2)))
+    rep = refine_run.refine_rounds(_fake_spec(), rs, lambda lines: "complete", measure)
+    (row,) = rep["lines"]
+    assert row["status"] == "target" and row["err"] <= 0.02
+    assert abs(row["value"] - 1.37) <= 3 * row["err"] + 0.01
+
+
+def _fake_spec():
+    from spvmpi.ensemble import jobspec
+
+    return jobspec.parse({"n_cells": 16, "p0": 3.1, "J": 0.0, "seed": 1, "production_steps": 100,
+                          "output": "unused"})
+
+
+def test_rounds_are_a_function_of_the_results_only(tmp_path):
+    """Two refinements of the same curve plan the same points; a different curve other points."""
+    spec = _spec(tmp_path)
+    f = lambda x: -3 + 3.0 * np.tanh(2.5 * (x - 3.7))  # noqa: E731
+    a = refine_run.refine_rounds(spec, _rs(), lambda ls: "complete", _synthetic(f))
+    b = refine_run.refine_rounds(spec, _rs(), lambda ls: "complete", _synthetic(f))
+    c = refine_run.refine_rounds(spec, _rs(), lambda ls: "complete", _synthetic(lambda x: f(x - 0.05)))
+    assert a["lines"][0]["points"] == b["lines"][0]["points"]
+    assert a["lines"][0]["points"] != c["lines"][0]["points"]
+
+
+def test_budget_stops_the_line_and_says_so(tmp_path):
+    spec = _spec(tmp_path)
+    per_task = spec.n_cells[0] * spec.total_steps
+    rs = _rs(budget=5 * per_task)
+    rep = refine_run.refine_rounds(spec, rs, lambda ls: "complete",
+                                   _synthetic(lambda x: -3 + 4.0 * (x - 3.81)))
+    assert rep["lines"][0]["status"] == "budget"
+    assert rep["cell_steps"] <= rs.budget
+
+
+def test_interrupted_round_returns_the_runner_status(tmp_path):
+    rep = refine_run.refine_rounds(_spec(tmp_path), _rs(), lambda ls: "interrupted",
+                                   _synthetic(lambda x: -3 + x))
+    assert rep["status"] == "interrupted" and rep["rounds"] == 0
+
+
+def test_a_bracket_that_does_not_bracket_is_named_after_round_0(tmp_path):
+    with pytest.raises(JobSpecError, match=r"refine\.p0: \[3, 4\.2\] does not bracket p_c\(J=0\)"):
+        refine_run.refine_rounds(_spec(tmp_path), _rs(), lambda ls: "complete",
+                                 _synthetic(lambda x: -1.0))  # liquid everywhere
+
+
+def test_line_specs_grow_the_same_folder(tmp_path):
+    """Each round's specs share the job's settings (same spec hash: one run folder)."""
+    from spvmpi.ensemble import jobspec
+
+    spec = _spec(tmp_path)
+    ln = refine.make_lines(_rs(J=(1.0,)))[0]
+    ln.points[3.5] = 4
+    specs = refine_run.line_specs(spec, ln)
+    assert {jobspec.spec_hash(s) for s in specs} == {jobspec.spec_hash(spec)}
+    tasks = [t.task_id for s in specs for t in jobspec.expand(s)]
+    assert sorted(tasks) == sorted([f"N16_p0={x}_J=1_r0" for x in ("3", "3.6", "4.2")]
+                                   + [f"N16_p0=3.5_J=1_r{r}" for r in range(4)])
+
+
+def test_estimate_is_cheaper_than_the_grid_of_the_same_precision():
+    e = refine.estimate_tasks(refine.make_lines(_rs())[0], _rs())
+    # spacing target·√6 = 0.0122 over 1.2: 100 grid points, 4 replicas each
+    assert e["grid_points"] == math.ceil(1.2 / (0.005 * math.sqrt(6))) + 1
+    assert e["grid"] == 4 * e["grid_points"]
+    assert e["adaptive"] == 3 + math.ceil(math.log2(0.6 / (0.005 * math.sqrt(6)))) + 2 * 3
+
+
+@pytest.mark.parametrize("over, field", [
+    ({"p0": "[4.2, 3.0]"}, "refine.p0"),
+    ({"p0": "[3.5, 3.5]"}, "refine.p0"),
+    ({"target": "0.0"}, "refine.target"),
+    ({"target": "-1"}, "refine.target"),
+    ({"J": "[]"}, "refine.J"),
+    ({"budget_cell_steps": "1000"}, "refine.budget_cell_steps"),
+    ({"budget_cell_steps": None}, "refine.budget_cell_steps"),
+    ({"replicas": "0"}, "refine.replicas"),
+    ({"colour": "1"}, "refine.colour"),
+])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, over, field):
+    job = _job(tmp_path, **over)
+    for extra in ([], ["--dry-run"]):
+        assert cli.main(["run", str(job), "--no-mpi", *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"error: {field}:"), err
+    assert not (tmp_path / "run").exists()
+
+
+def test_p0_given_outside_the_refine_table_is_refused(tmp_path, capsys):
+    job = _job(tmp_path)
+    job.write_text("p0 = 3.8\n" + job.read_text())
+    assert cli.main(["run", str(job), "--no-mpi"]) == 2
+    assert "error: p0: set by the [refine] table" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
+def test_run_job_refuses_a_refine_file(tmp_path):
+    from spvmpi.ensemble import jobspec
+
+    with pytest.raises(JobSpecError, match="refine"):
+        jobspec.load(_job(tmp_path))
