@@ -51,7 +51,7 @@ def canon(x: float) -> float:
 class RefineSpec:
     """The validated ``[refine]`` table (docs/REFINE.md)."""
 
-    J: tuple[float, ...]                 # p_c(J) lines
+    J: tuple[float, ...]                 # p_c(J) lines (may be absent when flock_p0 is given)
     p0: tuple[float, float]              # p0 bracket of the p_c lines
     target: float                        # wanted error of p_c (p0 units)
     budget: float                        # cell-steps
@@ -129,9 +129,11 @@ def parse_refine(table: Any) -> RefineSpec:
             raise JobSpecError(f"refine.{k}", f"unknown key (allowed: {', '.join(sorted(_KEYS))})")
     reps = _num(table, "replicas", 1, 1, False, True)
     cross = _num(table, "crossing_replicas", max(4, reps), reps, False, True)
-    target = _num(table, "target", None, 0.0, True)
+    only_flock = "J" not in table and "flock_p0" in table  # then target may be given as flock_target
+    target = _num(table, "target", table.get("flock_target") if only_flock else None, 0.0, True)
     rs = RefineSpec(
-        J=_values(table, "J", "J", True), p0=_bracket(table, "p0", "p0"), target=target,
+        J=_values(table, "J", "J", "flock_p0" not in table),
+        p0=_bracket(table, "p0", "p0") if "J" in table else (0.0, 0.0), target=target,
         budget=_budget(table), replicas=reps, crossing_replicas=cross,
         max_replicas=_num(table, "max_replicas", max(16, cross), cross, False, True),
         initial_points=_num(table, "initial_points", 3, 2, False, True),
@@ -176,8 +178,8 @@ class Line:
 
 @dataclass
 class LineResult:
-    """A line's estimate from its points: value, total error and its two parts, and the
-    indices (into the sorted points) of the points that fix it; ``value`` NaN without one."""
+    """A line's estimate from its points: value, total error and its two parts, and the points
+    that fix it (a peak at an edge: that edge and its neighbour); ``value`` NaN without one."""
 
     value: float
     err: float
@@ -213,7 +215,7 @@ def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot
         r = phases.flocking_line(xs, v, e, n_boot=n_boot, seed=0)
         val = np.nan if r["at_edge"] else r["J_c"]
         k = int(np.nanargmax(v)) if np.isfinite(v).any() else 0
-        fixing = tuple(float(x) for x in xs[max(k - 1, 0):k + 2]) if np.isfinite(val) else ()
+        fixing = tuple(float(x) for x in xs[max(k - 1, 0):k + 2])  # at an edge: the edge and its neighbour
     return LineResult(float(val), float(r["err"]), float(np.nan_to_num(r["err_resample"])),
                       float(np.nan_to_num(r["err_interpolation"])), fixing)
 
@@ -239,9 +241,12 @@ def _new_abscissae(line: Line, res: LineResult) -> list[float]:
 def next_points(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
     """The points (value -> total replicas) the next round adds or raises for ``line``; sets
     ``line.status`` when the line is finished. Depends only on ``line`` and ``res``."""
-    if not np.isfinite(res.value):
-        line.status = "no bracket"
-        return {}
+    if not np.isfinite(res.value):  # lost its bracket to noise (a peak now at an edge): more replicas there
+        more = {x: min(rs.max_replicas, 2 * line.points[x]) for x in res.fixing}
+        more = {x: r for x, r in more.items() if r > line.points[x]}
+        if not more:
+            line.status = "no bracket"
+        return more
     low_reps = [x for x in res.fixing if line.points[x] < rs.crossing_replicas]
     if res.err <= line.target and not low_reps:
         line.status = "target"
