@@ -238,12 +238,18 @@ def _new_abscissae(line: Line, res: LineResult) -> list[float]:
     return out
 
 
+def _raised(line: Line, xs, rs: RefineSpec, at_least: int) -> dict[float, int]:
+    """The points of ``xs`` whose replicas double (to at least ``at_least``, at most
+    ``max_replicas``), with their new counts; those already at the cap are left out."""
+    want = {x: min(rs.max_replicas, max(at_least, 2 * line.points[x])) for x in xs}
+    return {x: r for x, r in want.items() if r > line.points[x]}
+
+
 def next_points(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
     """The points (value -> total replicas) the next round adds or raises for ``line``; sets
     ``line.status`` when the line is finished. Depends only on ``line`` and ``res``."""
     if not np.isfinite(res.value):  # lost its bracket to noise (a peak now at an edge): more replicas there
-        more = {x: min(rs.max_replicas, 2 * line.points[x]) for x in res.fixing}
-        more = {x: r for x, r in more.items() if r > line.points[x]}
+        more = _raised(line, res.fixing, rs, 1)
         if not more:
             line.status = "no bracket"
         return more
@@ -255,10 +261,7 @@ def next_points(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]
         new = _new_abscissae(line, res)
         if new:
             return {x: rs.replicas for x in new}
-    raised = {x: min(rs.max_replicas, max(rs.crossing_replicas, 2 * line.points[x])) for x in res.fixing}
-    raised = {x: r for x, r in raised.items() if r > line.points[x]}
-    if res.err <= line.target:  # at the target: only the replicas policy is left
-        raised = {x: max(r, rs.crossing_replicas) for x, r in raised.items()}
+    raised = _raised(line, res.fixing, rs, rs.crossing_replicas)
     if not raised:
         new = _new_abscissae(line, res)
         if new:

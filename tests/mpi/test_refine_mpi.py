@@ -12,13 +12,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from spvmpi.ensemble import refine_run, taskfile
-
-ROOT = Path(__file__).resolve().parents[2]
-MPIEXEC = Path(sys.executable).parent / "mpiexec"
-need_mpiexec = pytest.mark.skipif(not MPIEXEC.exists(), reason=f"no mpiexec next to {sys.executable}")
+from test_mpi_runs import MPIEXEC, ROOT, _env, compiled_engine, need_mpiexec  # noqa: F401 (autouse warm-up)
 
 JOB = """name = "refine_mpi"
 n_cells = 16
@@ -40,19 +36,6 @@ max_replicas = 2
 max_rounds = 4
 resolution = 0.01
 """
-
-
-@pytest.fixture(scope="module", autouse=True)
-def compiled_engine():
-    from spvmpi.ensemble import simulate
-
-    simulate.warmup(("euler",))
-
-
-def _env() -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("SLURM_", "PMI_", "OMPI_"))}
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
 
 
 def _cmd(job: Path, ranks: int | None) -> list[str]:

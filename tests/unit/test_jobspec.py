@@ -255,4 +255,6 @@ def test_shipped_jobs_are_valid():
     files = sorted(root.rglob("*.toml"))
     assert root / "demo.toml" in files and root / "test_tiny.toml" in files
     for f in files:
+        if "refine" in jobspec.read_toml(f):  # refine jobs: tests/unit/test_refine.py
+            continue
         assert jobspec.expand(jobspec.load(f)), f

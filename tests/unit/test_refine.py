@@ -192,3 +192,15 @@ def test_dry_run_prices_adaptive_against_grid_and_writes_nothing(tmp_path, capsy
     out = capsys.readouterr().out
     assert "p_c(J=0): about" in out and "full grid of the same precision" in out and "ratio" in out
     assert not (tmp_path / "run").exists()
+
+
+def test_shipped_refine_jobs_are_valid_and_cheaper_than_their_grid():
+    root = Path(__file__).resolve().parents[2] / "jobs"
+    files = [f for f in sorted(root.rglob("*.toml")) if refine_run.is_refine_job(str(f))]
+    assert root / "paper" / "lines_N400.toml" in files
+    for f in files:
+        pr = refine_run.price(str(f), 3.2e6, output="/nonexistent/refine-price")
+        assert pr["grid_tasks"] > pr["adaptive_tasks"] and pr["budget"] > pr["adaptive_cell_steps"], f
+    spec, rs = refine_run.load(str(root / "paper" / "lines_N400.toml"))
+    assert spec.n_cells == (400,) and spec.production_steps >= 2 ** 17 and rs.crossing_replicas >= 4
+    assert {0.0, 0.5, 1.0, 2.0, 4.0, 8.0} <= set(rs.J) and len(rs.J) >= 11
