@@ -78,3 +78,30 @@ def angular_msd() -> sp.Expr:
     """<[theta(t) - theta(0)]^2> at J = 0: the variance of the Wiener integral,
     int_0^t int_0^t 2 Dr delta(s1 - s2) ds1 ds2 = int_0^t 2 Dr ds."""
     return integrate_exp(2 * S.Dr, S.s1, 0, S.t)
+
+
+def declare():
+    """The registry entries of this module (theory.results)."""
+    from spvmpi.theory import printed as P
+    from spvmpi.theory.result import Printed, Result
+    t, v0, Dr = S.t, S.v0, S.Dr
+    common = dict(model=P.ABP_MODEL, defaults=P.DEFAULTS)
+    return (
+        Result(name="abp.msd", title="MSD of a free active Brownian particle in 2D", expr=msd(),
+               assumptions=("any start; isotropic random theta(0)", "exact (no linearisation)"),
+               printed=(Printed("project notes / standard result (not printed in the paper)",
+                                (2 * v0**2 / Dr**2) * (Dr * t - 1 + sp.exp(-Dr * t))),),
+               variable=t, checks=("abp.moment_residuals", "abp.limit_checks"), **common),
+        Result(name="abp.polarity_correlation", title="<cos(theta(t) - theta(0))>",
+               expr=polarity_correlation(), assumptions=("exact; Gaussian angle increments",),
+               printed=(Printed("project notes / standard result", sp.exp(-Dr * t)),),
+               variable=t, checks=("abp.moment_residuals",), **common),
+        Result(name="abp.angular_msd", title="MSD_theta(t) at J = 0", expr=angular_msd(),
+               assumptions=("J = 0: free rotational diffusion",),
+               printed=(Printed("MT, angular MSD paragraph: MSD_theta = 2 Dr t", 2 * Dr * t),),
+               variable=t, **common),
+        Result(name="abp.D0", title="free-cell diffusivity D0 = lim MSD/(4t)",
+               expr=diffusivity(), assumptions=("long-time limit; 2D Einstein relation MSD = 4 D t",),
+               note="The paper normalises D_self by D0 without defining it; Bi et al. 2016 use "
+                    "this v0^2/(2 Dr).", checks=("abp.limit_checks",), **common),
+    )

@@ -163,3 +163,38 @@ def flocking_msd_stationary(mu_k: float, J: float, v0: float, vbar: float, Dr: f
             out[want[s]] = 2 * (Sig[0, 0] - P[0, 0])
         P = Mh @ P
     return out
+
+
+def declare():
+    """The registry entries of this module (theory.results)."""
+    from spvmpi.theory import printed as P
+    from spvmpi.theory import tethered
+    from spvmpi.theory.result import Result
+    D = P.DEFAULTS
+    tm, fm = "Euler scheme of " + P.TETHER_MODEL, "Euler scheme of " + P.FLOCK_MODEL
+    fb = flocking_relative_bias()
+    first = ("O(dt) term, from A S1 + S1 A^T + A S0 A^T = 0",)
+    return (
+        Result(name="euler.tethered_variance", title="stationary <|dr|^2> of the Euler scheme (step dt)",
+               expr=tethered_variance(), model=tm,
+               assumptions=("stationary state of the discrete scheme", "exact in dt"), defaults=D),
+        Result(name="euler.tethered_variance_bias",
+               title="first-order relative bias of the Euler variance",
+               expr=first_order_bias(tethered_variance(), tethered.variance()) * S.h, model=tm,
+               assumptions=("O(dt) term of (discrete/continuous - 1)",), defaults=D),
+        Result(name="euler.tethered_mean_square_speed_bias",
+               title="first-order relative bias of Euler <|v|^2>",
+               expr=first_order_bias(tethered_mean_square_speed(),
+                                     tethered.mean_square_speed()) * S.h,
+               model=tm, assumptions=("O(dt) term",), defaults=D),
+        Result(name="euler.flocking_y2_bias", title="first-order relative bias of the Euler <y^2>",
+               expr=fb[0, 0] * S.h, model=fm, assumptions=first, defaults=D),
+        Result(name="euler.flocking_theta2_bias",
+               title="first-order relative bias of the Euler <theta^2>",
+               expr=fb[1, 1] * S.h, model=fm, assumptions=first, defaults=D),
+        Result(name="euler.ou_variance",
+               title="stationary variance of the Euler scheme of an OU process",
+               expr=ou_variance(), model="dx = -lambda x dt + sqrt(2 D) dW, Euler step h",
+               assumptions=("stationary state of the discrete scheme", "exact in h"), defaults=D,
+               note="Relative bias lambda h/(2 - lambda h) = lambda h/2 + O(h^2)."),
+    )

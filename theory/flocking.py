@@ -229,3 +229,67 @@ def limit_checks() -> dict[str, sp.Expr]:
         "J <y^2> at J -> 0, vbar = v0": sp.simplify(
             sp.limit(S.J * y2_stationary().subs(at_v0), S.J, 0) - S.v0**2 * S.Dr / GAMMA**2),
     }
+
+
+def declare():
+    """The registry entries of this module (theory.results)."""
+    from spvmpi.theory import printed as P
+    from spvmpi.theory.result import Printed, Result
+    common = dict(model=P.FLOCK_MODEL, defaults=P.DEFAULTS)
+    lin = ("linearised about theta = 0 (valid if <theta^2> << 1)", "stationary state")
+    checks = ("flocking.residuals", "flocking.limit_checks")
+    y2_t = (Printed("SI-MSD printed <[y(t)]^2>", P.SI_Y2_T, P.DEEP_FLOCK),)
+    return (
+        Result(name="flocking.y2_stationary",
+               title="stationary transverse <y^2> (exact Lyapunov solution)",
+               expr=y2_stationary(), assumptions=lin + ("requires stability margin > 0",),
+               printed=(Printed("MT-solid: lim MSD = v0^2 Dr/[mu k J (mu k + J(1 - v0/vbar))]",
+                                P.MT_Y2),
+                        Printed("SI-MSD: lim <y^2> with (1 - v/v0)", P.SI_Y2, P.DEEP_FLOCK)),
+               checks=checks, **common),
+        Result(name="flocking.theta2_stationary", title="stationary <theta^2> (linearisation check)",
+               expr=theta2_stationary(), assumptions=lin, checks=checks,
+               note="Validity of the linearisation: <theta^2> << 1; at vbar = v0 this is "
+                    "Dr/J + Dr/(mu k) << 1.", **common),
+        Result(name="flocking.theta2_deep", title="<theta^2> at vbar = v0",
+               expr=sp.expand(theta2_stationary().subs(S.vbar, S.v0)), assumptions=lin,
+               checks=checks, **common),
+        Result(name="flocking.reduced_rate",
+               title="relaxation rate lambda of the reduced first-order equation",
+               expr=reduced_rate(),
+               assumptions=lin[:1] + ("overdamped reduction: drop y'' (needs reduction parameter << 1)",),
+               printed=(Printed("SI-MSD reduced equation, rate J mu k/(mu k + J(1 - v/v0))",
+                                P.SI_RATE, P.DEEP_FLOCK),),
+               note="Exact second-order equation: " + sp.sstr(second_order_equation()), **common),
+        Result(name="flocking.reduced_noise", title="noise amplitude of the reduced equation",
+               expr=reduced_noise_amplitude(), assumptions=lin[:1],
+               printed=(Printed("SI-MSD reduced equation, v0/(mu k + J(1 - v/v0))",
+                                S.v0 / P.SI_DENOM, P.DEEP_FLOCK),), **common),
+        Result(name="flocking.reduced_msd_from_zero",
+               title="<y(t)^2> of the reduced equation, y(0) = 0", expr=reduced_msd_from_zero(),
+               assumptions=lin[:1] + ("transient from y(0) = 0", "overdamped reduction"),
+               printed=y2_t, variable=S.t, checks=checks, **common),
+        Result(name="flocking.reduced_msd_stationary",
+               title="<[y(t) - y(0)]^2> of the reduced equation", expr=reduced_msd_stationary(),
+               assumptions=lin + ("overdamped reduction",), printed=y2_t, variable=S.t,
+               checks=checks, **common),
+        Result(name="flocking.msd_exact_stationary",
+               title="exact transverse stationary MSD (second order)", expr=msd_exact_stationary(),
+               assumptions=lin, printed=y2_t, variable=S.t, checks=checks,
+               note="Two-exponential (or damped oscillating) relaxation with the roots of "
+                    "s^2 + (mu k + J(1 - v0/vbar)) s + J mu k; reduces to the reduced-equation MSD "
+                    "only when the reduction parameter is small.", **common),
+        Result(name="flocking.stability_margin",
+               title="-tr A: flock linearly stable iff > 0 (det A = J mu k)",
+               expr=stability_margin(), assumptions=("linear stability, Routh-Hurwitz 2x2",),
+               note="In a rigidly translating tissue the internal forces cancel, so vbar = "
+                    "v0 <cos theta> <= v0 and J(1 - v0/vbar) <= 0 lowers the margin below mu k.",
+               **common),
+        Result(name="flocking.critical_vbar", title="vbar below which the linearised flock is unstable",
+               expr=critical_vbar(), assumptions=("linear stability",), **common),
+        Result(name="flocking.reduction_parameter",
+               title="4 J mu k/damping^2 (reduced equation needs << 1)",
+               expr=reduction_parameter(), assumptions=("overdamped reduction validity",),
+               note="At vbar = v0 it is 4J/(mu k): the SI's long-time reduction "
+                    "needs J << mu k/4, while the stationary <y^2> is exact anyway.", **common),
+    )

@@ -33,3 +33,17 @@ def shape_index(n=S.n) -> sp.Expr:
 def circle_limit() -> sp.Expr:
     """n -> oo: 2 sqrt(pi), the circle."""
     return sp.limit(shape_index(), S.n, sp.oo)
+
+
+def declare():
+    """The registry entries of this module (theory.results)."""
+    from spvmpi.theory.result import Printed, Result
+    return (
+        Result(name="polygon.shape_index", title="shape index of the unit-area regular n-gon",
+               expr=shape_index(), model="regular polygon geometry", assumptions=("unit area",),
+               printed=(Printed("project notes: 2 sqrt(n tan(pi/n))",
+                                2 * sp.sqrt(S.n * sp.tan(sp.pi / S.n))),),
+               note="n = 4, 5, 6: " + ", ".join(
+                   f"{float(shape_index().subs(S.n, m)):.4f}" for m in (4, 5, 6))
+               + f"; n -> oo: 2 sqrt(pi) = {float(circle_limit()):.4f}"),
+    )

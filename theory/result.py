@@ -192,9 +192,9 @@ class Printed:
     offset: sp.Expr | None = None
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class Result:
-    """A named derived result.
+    """A named derived result (constructed with keyword fields only).
 
     name: registry key, e.g. "tethered.variance".
     title: one-line description.
@@ -205,17 +205,23 @@ class Result:
     variable: the independent variable for the verdict (t for time dependences), or None.
     defaults: default numeric values of symbols for `numeric` (paper values and conventions).
     note: free text (e.g. why a comparison is by construction).
+    status: derivation status: "derived" (sympy, from the stated model), "postulate (restated,
+        not derived)", or "numerical" (a closed form that needs a numerical root or sum).
+    checks: the independent checks of this result, as "module.function" (symbolic residuals,
+        limits) or "tests/...py" (numerical checks against a simulation).
     """
 
     name: str
     title: str
     expr: sp.Expr
     model: str
-    assumptions: tuple[str, ...]
+    assumptions: tuple[str, ...] = ()
     printed: tuple[Printed, ...] = ()
     variable: sp.Symbol | None = None
     defaults: Mapping[sp.Symbol, float] = dataclasses.field(default_factory=dict)
     note: str = ""
+    status: str = "derived"
+    checks: tuple[str, ...] = ()
 
     @functools.cached_property
     def verdicts(self) -> tuple[Verdict, ...]:

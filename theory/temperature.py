@@ -58,3 +58,42 @@ def flock() -> sp.Expr:
 def flock_deep() -> sp.Expr:
     """T_eff^f deep in the flock, vbar -> v0 (the paper's approximation)."""
     return sp.factor(flock().subs(S.vbar, S.v0))
+
+
+def declare():
+    """The registry entries of this module (theory.results)."""
+    from spvmpi.theory import printed as P
+    from spvmpi.theory.result import Printed, Result
+    D = P.DEFAULTS
+    return (
+        Result(name="temperature.passive_cage_variance",
+               title="<|dr|^2> of a passive Brownian particle in a 2D harmonic cage",
+               expr=passive_cage_variance(2),
+               model="d(dr) = -mu k dr dt + sqrt(2 mu k_B T) dW (2D)",
+               assumptions=("stationary state",),
+               printed=(Printed("MT-solid: <[Delta r]^2>_th = k_B T/k", S.kT / S.k),), defaults=D,
+               note="The printed reference is the one-component value; in 2D equipartition gives "
+                    "2 k_B T/k. This is the origin of the convention d = 1 in the printed T_eff."),
+        Result(name="temperature.gas", title="k_B T_eff^g from the free-ABP diffusivity",
+               expr=gas(), model=P.ABP_MODEL,
+               assumptions=("MSD -> 2 d mu k_B T t defines T (convention d)",),
+               printed=(Printed("MT-solid: k_B T_eff^g = v0^2/(mu Dr)", P.T_GAS,
+                                P.PAPER_CONVENTION),), defaults=D),
+        Result(name="temperature.solid", title="k_B T_eff^s of the J = 0 caged cell",
+               expr=solid(), model=P.TETHER_MODEL,
+               assumptions=("stationary variance", "k <dr^2> = d k_B T (convention d)"),
+               printed=(Printed("MT-solid: k_B T_eff^s = v0^2/[mu (mu k + Dr)]", P.T_SOLID,
+                                P.PAPER_CONVENTION),), defaults=D),
+        Result(name="temperature.flock", title="k_B T_eff^f of a flocking solid cell (general vbar)",
+               expr=flock(), model=P.FLOCK_MODEL,
+               assumptions=("stationary transverse variance", "linearised about theta = 0",
+                            "longitudinal fluctuation undriven at linear order", "k <y^2> = d k_B T"),
+               printed=(Printed("MT-solid and SI-MSD: T_eff^f = v0^2 Dr/(mu^2 k J) (vbar ~ v0)",
+                                P.T_FLOCK, {"d = 1, vbar = v0": {S.d: 1, S.vbar: S.v0}}),),
+               defaults=D),
+        Result(name="temperature.flock_deep", title="k_B T_eff^f deep in the flock (vbar = v0)",
+               expr=flock_deep(), model=P.FLOCK_MODEL,
+               assumptions=("as temperature.flock with vbar = v0",),
+               printed=(Printed("MT-solid and SI-MSD: T_eff^f = v0^2 Dr/(mu^2 k J)", P.T_FLOCK,
+                                P.PAPER_CONVENTION),), defaults=D),
+    )

@@ -124,3 +124,43 @@ def limit_checks() -> dict[str, sp.Expr]:
             sp.limit(variance(), S.Dr, 0) - (S.v0 / GAMMA)**2),
         "k -> 0: speed^2 -> v0^2": sp.simplify(sp.limit(mean_square_speed(), S.k, 0) - S.v0**2),
     }
+
+
+def declare():
+    """The registry entries of this module (theory.results)."""
+    from spvmpi.theory import printed as P
+    from spvmpi.theory.result import Printed, Result
+    common = dict(model=P.TETHER_MODEL, defaults=P.DEFAULTS)
+    checks = ("tethered.moment_residuals", "tethered.limit_checks")
+    msd_printed = (Printed("SI-MSD printed MSD(t)", P.SI_TETHER_MSD),)
+    limit_printed = (Printed("SI-MSD long-time limit of MSD(t); MT-solid lim MSD",
+                             P.SI_TETHER_LIMIT),)
+    return (
+        Result(name="tethered.variance", title="stationary <|dr|^2> of the caged cell",
+               expr=variance(), assumptions=("stationary state", "exact (linear model)",
+                                             "generic mu k != Dr"),
+               printed=limit_printed, checks=checks,
+               note="The printed 'long-time MSD' equals the stationary variance, i.e. the MSD "
+                    "measured from the tether point, not the MSD between two stationary times.",
+               **common),
+        Result(name="tethered.msd_from_tether",
+               title="MSD from the tether point, <|dr(t)|^2>, dr(0) = 0", expr=msd_from_tether(),
+               assumptions=("transient: dr(0) = 0, uniformly random theta(0)", "exact"),
+               printed=msd_printed, variable=S.t, checks=checks, **common),
+        Result(name="tethered.msd_stationary",
+               title="MSD <|dr(t) - dr(0)|^2> between stationary times", expr=msd_stationary(),
+               assumptions=("stationary state", "exact"), printed=msd_printed, variable=S.t,
+               checks=checks,
+               note="The printed MSD(t) has this time dependence but the prefactor v0^2/(2 mu k) "
+                    "instead of 2 v0^2/(mu k Dr), which is not even dimensionally a length^2.",
+               **common),
+        Result(name="tethered.msd_stationary_plateau", title="plateau of the stationary MSD",
+               expr=msd_stationary_plateau(), assumptions=("stationary state, t -> oo",),
+               printed=(Printed("SI-MSD long-time limit; MT-solid lim MSD", P.SI_TETHER_LIMIT),),
+               checks=checks, **common),
+        Result(name="tethered.correlation", title="stationary <dr(t).dr(0)>", expr=correlation(),
+               assumptions=("stationary state",), variable=S.t, checks=checks, **common),
+        Result(name="tethered.mean_square_speed", title="stationary <|v|^2>, v = v0 n - mu k dr",
+               expr=mean_square_speed(), assumptions=("stationary state",), checks=checks,
+               **common),
+    )

@@ -68,3 +68,43 @@ def J_flock_solid() -> sp.Expr:
 def tau_cage_from_J_flock() -> sp.Expr:
     """Invert J_flock(p0) for the cage lifetime that the measured threshold implies."""
     return sp.apart(sp.solve(sp.Eq(J_flock(), S.J), S.tau_cage)[0], S.J)
+
+
+def declare():
+    """The registry entries of this module (theory.results)."""
+    from spvmpi.theory import printed as P
+    from spvmpi.theory.result import Printed, Result
+    D = P.DEFAULTS
+    conv = ("Delta E = kappa (p0* - p0)", "melting when Delta E = k_B T_eff (convention d)")
+    heur = ("postulate: flocking iff J exceeds the neighbour-exchange rate 1/tau*_cage + 1/tau_r",
+            "tau_r = 1/Dr, tau*_cage = tau_cage - a/v0")
+    postulate = dict(model=P.TIMESCALE_MODEL, assumptions=heur, defaults=D,
+                     status="postulate (restated, not derived)")
+    return (
+        Result(name="transitions.pc_isotropic", title="p_c(v0, J = 0)", expr=pc_isotropic(),
+               model=P.TETHER_MODEL, assumptions=conv,
+               printed=(Printed("MT-solid: p_c = p0* - v0^2/[mu(mu k + Dr)]", S.p0s - P.T_SOLID,
+                                P.PAPER_CONVENTION, offset=S.p0s),), defaults=D),
+        Result(name="transitions.pc_flocking", title="p_c(v0, J >> Dr)", expr=pc_flocking(),
+               model=P.FLOCK_MODEL, assumptions=conv + ("vbar = v0",),
+               printed=(Printed("MT-solid: p_c ~ p0* - v0^2 Dr/(mu^2 k J)", S.p0s - P.T_FLOCK,
+                                P.PAPER_CONVENTION, offset=S.p0s),), defaults=D),
+        Result(name="transitions.pc_flocking_general",
+               title="p_c(v0, J) with the full vbar dependence", expr=pc_flocking_general(),
+               model=P.FLOCK_MODEL, assumptions=conv, defaults=D),
+        Result(name="transitions.Jc", title="J_c(v0, p0): flocking solid -> flocking liquid",
+               expr=Jc(), model=P.FLOCK_MODEL, assumptions=conv + ("vbar = v0",),
+               printed=(Printed("MT eq. (Jc)", S.v0**2 * S.Dr / (S.mu**2 * S.k) / (S.p0s - S.p0),
+                                P.PAPER_CONVENTION),), defaults=D),
+        Result(name="transitions.J_flock", title="J_flock(p0) = 1/tau*_cage + Dr", expr=J_flock(),
+               printed=(Printed("MT-flock: J_flock = 1/tau*_cage + Dr",
+                                1 / (S.tau_cage - S.a_size / S.v0) + S.Dr),),
+               note="Agreement is by construction: the paper's time-scale postulate is restated, "
+                    "not derived from a stochastic model.", **postulate),
+        Result(name="transitions.J_flock_solid", title="J_flock deep in the solid (tau_cage -> oo)",
+               expr=J_flock_solid(),
+               printed=(Printed("MT-flock and SI: J_flock(p0 << p0*) = Dr", S.Dr),), **postulate),
+        Result(name="transitions.tau_cage_from_J_flock",
+               title="cage lifetime implied by a measured J_flock", expr=tau_cage_from_J_flock(),
+               **postulate),
+    )
