@@ -18,7 +18,8 @@ from spvmpi.theory.printed import *  # noqa: F401,F403  (re-export of the transc
 from spvmpi.theory.result import Result
 
 #: Modules (under spvmpi.theory) whose declare() contributes results, in output order.
-TOPICS = ("abp", "tethered", "temperature", "flocking", "transitions", "polygon", "euler")
+TOPICS = ("abp", "tethered", "temperature", "flocking", "transitions", "polygon", "euler",
+          "cage")
 
 
 @functools.lru_cache(maxsize=None)
