@@ -236,6 +236,7 @@ def declare():
     from spvmpi.theory import printed as P
     from spvmpi.theory.result import Printed, Result
     common = dict(model=P.FLOCK_MODEL, defaults=P.DEFAULTS)
+    stable = dict(domain=stability_margin())
     lin = ("linearised about theta = 0 (valid if <theta^2> << 1)", "stationary state")
     checks = ("flocking.residuals", "flocking.limit_checks")
     y2_t = (Printed("SI-MSD printed <[y(t)]^2>", P.SI_Y2_T, P.DEEP_FLOCK),)
@@ -246,11 +247,11 @@ def declare():
                printed=(Printed("MT-solid: lim MSD = v0^2 Dr/[mu k J (mu k + J(1 - v0/vbar))]",
                                 P.MT_Y2),
                         Printed("SI-MSD: lim <y^2> with (1 - v/v0)", P.SI_Y2, P.DEEP_FLOCK)),
-               checks=checks, **common),
+               checks=checks, **common, **stable),
         Result(name="flocking.theta2_stationary", title="stationary <theta^2> (linearisation check)",
                expr=theta2_stationary(), assumptions=lin, checks=checks,
                note="Validity of the linearisation: <theta^2> << 1; at vbar = v0 this is "
-                    "Dr/J + Dr/(mu k) << 1.", **common),
+                    "Dr/J + Dr/(mu k) << 1.", **common, **stable),
         Result(name="flocking.theta2_deep", title="<theta^2> at vbar = v0",
                expr=sp.expand(theta2_stationary().subs(S.vbar, S.v0)), assumptions=lin,
                checks=checks, **common),
@@ -268,17 +269,17 @@ def declare():
         Result(name="flocking.reduced_msd_from_zero",
                title="<y(t)^2> of the reduced equation, y(0) = 0", expr=reduced_msd_from_zero(),
                assumptions=lin[:1] + ("transient from y(0) = 0", "overdamped reduction"),
-               printed=y2_t, variable=S.t, checks=checks, **common),
+               printed=y2_t, variable=S.t, checks=checks, **common, **stable),
         Result(name="flocking.reduced_msd_stationary",
                title="<[y(t) - y(0)]^2> of the reduced equation", expr=reduced_msd_stationary(),
                assumptions=lin + ("overdamped reduction",), printed=y2_t, variable=S.t,
-               checks=checks, **common),
+               checks=checks, **common, **stable),
         Result(name="flocking.msd_exact_stationary",
                title="exact transverse stationary MSD (second order)", expr=msd_exact_stationary(),
                assumptions=lin, printed=y2_t, variable=S.t, checks=checks,
                note="Two-exponential (or damped oscillating) relaxation with the roots of "
                     "s^2 + (mu k + J(1 - v0/vbar)) s + J mu k; reduces to the reduced-equation MSD "
-                    "only when the reduction parameter is small.", **common),
+                    "only when the reduction parameter is small.", **common, **stable),
         Result(name="flocking.stability_margin",
                title="-tr A: flock linearly stable iff > 0 (det A = J mu k)",
                expr=stability_margin(), assumptions=("linear stability, Routh-Hurwitz 2x2",),

@@ -207,6 +207,9 @@ class Result:
     note: free text (e.g. why a comparison is by construction).
     status: derivation status: "derived" (sympy, from the stated model), "postulate (restated,
         not derived)", or "numerical" (a closed form that needs a numerical root or sum).
+    domain: an expression that must be > 0 for the result to hold (e.g. the flock's stability
+        margin); `numeric` raises ValueError where it is <= 0 instead of returning a number
+        (a negative "variance" of an unstable linear model).
     checks: the independent checks of this result, as "module.function" (symbolic residuals,
         limits) or "tests/...py" (numerical checks against a simulation).
     """
@@ -221,6 +224,7 @@ class Result:
     defaults: Mapping[sp.Symbol, float] = dataclasses.field(default_factory=dict)
     note: str = ""
     status: str = "derived"
+    domain: sp.Expr | None = None
     checks: tuple[str, ...] = ()
 
     @functools.cached_property
@@ -245,7 +249,7 @@ class Result:
 
     @functools.cached_property
     def _lambdified(self) -> Callable:
-        return sp.lambdify(self.arguments, self.expr, modules="numpy")
+        return sp.lambdify(self.arguments, self.expr, modules=["numpy", "scipy"])
 
     @functools.cached_property
     def _lambdified_complex(self) -> Callable:
@@ -269,10 +273,26 @@ class Result:
                 args.append(self.defaults[sym])
             else:
                 raise TypeError(f"{self.name}: missing value for {name!r}")
+        self._check_domain(values)
         if complex_values:
             import numpy as np
             return np.real(self._lambdified_complex(*args))
         return self._lambdified(*args)
+
+    def _check_domain(self, values):
+        if self.domain is None:
+            return
+        import numpy as np
+        syms = sorted(self.domain.free_symbols, key=lambda s: S.PY_NAMES.get(s, s.name))
+        args = []
+        for s_ in syms:
+            name = S.PY_NAMES.get(s_, s_.name)
+            args.append(values[name] if name in values else self.defaults.get(s_, np.nan))
+        margin = np.asarray(sp.lambdify(syms, self.domain, "numpy")(*args), dtype=float)
+        if np.any(~(margin > 0)):
+            raise ValueError(f"{self.name}: outside its domain {sp.sstr(self.domain)} > 0 "
+                             f"(got {np.min(margin):.4g}); the linear model has no stationary "
+                             "state there, so no variance is returned")
 
     def latex(self) -> str:
         return sp.latex(self.expr)

@@ -90,7 +90,7 @@ def declare():
                             "longitudinal fluctuation undriven at linear order", "k <y^2> = d k_B T"),
                printed=(Printed("MT-solid and SI-MSD: T_eff^f = v0^2 Dr/(mu^2 k J) (vbar ~ v0)",
                                 P.T_FLOCK, {"d = 1, vbar = v0": {S.d: 1, S.vbar: S.v0}}),),
-               defaults=D),
+               defaults=D, domain=flocking.stability_margin()),
         Result(name="temperature.flock_deep", title="k_B T_eff^f deep in the flock (vbar = v0)",
                expr=flock_deep(), model=P.FLOCK_MODEL,
                assumptions=("as temperature.flock with vbar = v0",),

@@ -16,7 +16,7 @@ from __future__ import annotations
 import sympy as sp
 
 from spvmpi.theory import symbols as S
-from spvmpi.theory import temperature
+from spvmpi.theory import flocking, temperature
 
 _p = sp.Symbol("p_c", positive=True)
 
@@ -91,7 +91,8 @@ def declare():
                                 P.PAPER_CONVENTION, offset=S.p0s),), defaults=D),
         Result(name="transitions.pc_flocking_general",
                title="p_c(v0, J) with the full vbar dependence", expr=pc_flocking_general(),
-               model=P.FLOCK_MODEL, assumptions=conv, defaults=D),
+               model=P.FLOCK_MODEL, assumptions=conv, defaults=D,
+               domain=flocking.stability_margin()),
         Result(name="transitions.Jc", title="J_c(v0, p0): flocking solid -> flocking liquid",
                expr=Jc(), model=P.FLOCK_MODEL, assumptions=conv + ("vbar = v0",),
                printed=(Printed("MT eq. (Jc)", S.v0**2 * S.Dr / (S.mu**2 * S.k) / (S.p0s - S.p0),
