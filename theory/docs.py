@@ -9,9 +9,11 @@ from __future__ import annotations
 import argparse
 import time
 
-import sympy as sp
 
-from spvmpi.theory import render, results, validation
+from spvmpi.theory import predictions, render, results, validation
+
+#: committed data of the predictions table (theory.predictions), relative to the repository root
+DATA_DIR = "docs/theory_data"
 
 INTRO = """# Theory of the polar SPV model: derived results, the paper's printed forms, checks
 
@@ -124,47 +126,24 @@ def _nonlinear(rows) -> str:
 
 
 def _findings() -> str:
-    g = results.get
-    red = g("flocking.reduction_parameter").expr.subs(results.vbar, results.v0)
-    return "\n".join([
-        "## What the derivations say about the paper's theory", "",
-        f"- Tethered cell (SI): the printed long-time limit is the stationary variance "
-        f"<|dr|^2> = ${sp.latex(g('tethered.variance').expr)}$ (the MSD measured from the cage "
-        "centre); the MSD between two stationary times, which a simulation measures, plateaus at "
-        "twice that. The printed MSD(t) has the time dependence of the stationary MSD but the "
-        f"wrong prefactor ({g('tethered.msd_stationary').verdict.text()}).",
-        "- Effective temperatures: all three printed forms follow from the derivations with the "
-        "convention d = 1 (k <dr^2> = k_B T), i.e. not 2D equipartition; with d = 2 each is "
-        "halved, which rescales the fitted k by the same factor.",
-        "- Flocking solid (SI): the exact Lyapunov variance equals the reduced-equation variance "
-        "with the denominator mu k + J(1 - v0/vbar) as in the main text; the SI's (1 - v/v0) "
-        "agrees only at vbar = v0 (the two differ in sign at first order in v0 - vbar). The SI's "
-        "<[y(t)]^2> misses a factor 2 in the exponent (from y(0) = 0) or in the prefactor "
-        "(stationary MSD).",
-        f"- The SI's long-time first-order equation needs the reduction parameter "
-        f"${sp.latex(red)}$ (at vbar = v0) to be small, i.e. J << mu k/4; at J = 2, mu k = 1 the "
-        "transverse motion is an underdamped oscillation (the simulated MSD overshoots its "
-        "plateau, see the checks). The stationary variance is exact regardless.",
-        f"- Stability of the linearised flock: margin ${sp.latex(g('flocking.stability_margin').expr)} > 0$ "
-        f"(det = J mu k > 0), i.e. vbar > ${sp.latex(g('flocking.critical_vbar').expr)}$.",
-        f"- Linearisation validity: <theta^2> at vbar = v0 is ${sp.latex(g('flocking.theta2_deep').expr)}$; "
-        "it must be << 1, which at Dr = 0.5 needs mu k >> 0.5 and J >> 0.5.",
-        "- J_flock = 1/tau*_cage + Dr is a time-scale postulate; it is restated, not derived, so "
-        "its agreement is by construction.",
-        "- D0 is not defined in the paper; the free-ABP derivation gives D0 = v0^2/(2 Dr) "
-        "(lim MSD/4t), the normalisation of Bi et al. 2016.", ""])
+    from spvmpi.theory import findings
+    lines = ["## What the derivations say about the paper's theory", ""]
+    lines += [f"- {f}" for f in findings.all_findings(with_fokker_planck=True)]
+    return "\n".join(lines) + "\n"
 
 
 def generate(fast: bool = False) -> str:
     t0 = time.time()
     table = render.render("markdown")
     table = table.split("\n", 1)[1]  # drop its title; this document has its own
+    table = table.split("\n## What the derivations conclude")[0]  # findings come first below
     t_sym = time.time() - t0
     checks = validation.all_checks(fast=fast)
     nl = [validation.nonlinear_vs_linear(Dr=Dr) for Dr in (0.02, 0.1, 0.5)]
     t_num = time.time() - t0 - t_sym
     parts = [INTRO, _findings(), "## Derived results\n" + table.replace("\n## ", "\n### "),
              _summary(), _checks_table(checks), _transverse(checks), _nonlinear(nl),
+             predictions.table(DATA_DIR),
              f"\n_Generation took {t_sym:.0f} s (sympy) + {t_num:.0f} s (simulations)"
              f"{' in fast mode' if fast else ''}._\n"]
     return "\n".join(parts)

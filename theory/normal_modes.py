@@ -202,7 +202,8 @@ def simulate(tissue: Tissue, params: ModelParams, seed: int, lags=(0.5, 2.0, 10.
     """One replica of the SPV dynamics (spvmpi.engine, Euler, J = params.J) from a copy of the
     relaxed `tissue` (unchanged) with fresh uniform polarities from `seed`: the time-averaged
     MSD in the centre-of-mass frame at `lags` (all frame origins) and the per-cell variance
-    <|u_i - <u>|^2> of the displacement u from the relaxed positions, averaged over frames.
+    <|u_i - <u>|^2> of the displacement u from the relaxed positions, averaged over frames;
+    "msd4": <|d|^4> at the lags (for the 2D non-Gaussian parameter <d^4>/(2 <d^2>^2) - 1).
     Returns {"lags", "msd", "variance", "flips" (Delaunay edge flips: neighbour changes)}."""
     from spvmpi.engine.tissue import Tissue
     ref = tissue.unwrapped_positions
@@ -218,12 +219,14 @@ def simulate(tissue: Tissue, params: ModelParams, seed: int, lags=(0.5, 2.0, 10.
     X = X - X.mean(axis=1, keepdims=True)  # centre-of-mass frame
     ref_cm = ref - ref.mean(axis=0)
     var = float(np.mean(np.sum((X - ref_cm) ** 2, axis=2)))
-    msd = []
+    msd, m4 = [], []
     for lag in lags:
         k = int(round(lag / frame_dt))
-        d = X[k:] - X[:-k]
-        msd.append(float(np.mean(np.sum(d * d, axis=2))))
-    return {"lags": list(lags), "msd": msd, "variance": var, "flips": int(run.counters["flips"])}
+        d2 = np.sum((X[k:] - X[:-k]) ** 2, axis=2)
+        msd.append(float(np.mean(d2)))
+        m4.append(float(np.mean(d2 * d2)))
+    return {"lags": list(lags), "msd": msd, "msd4": m4, "variance": var,
+            "flips": int(run.counters["flips"])}
 
 
 _lam = sp.Symbol("lambda_n", positive=True)  # one Hessian eigenvalue

@@ -39,6 +39,7 @@ def one_configuration(n_cells: int, p0: float, v0s, replicas: int, t_prod: float
         sims = [nm.simulate(tissue, params, seed=s, lags=LAGS, t_prod=t_prod, dt=dt)
                 for s in range(1, replicas + 1)]
         msd = np.array([r["msd"] for r in sims])
+        a2 = np.array([r["msd4"] for r in sims]) / (2 * msd**2) - 1
         var = np.array([r["variance"] for r in sims])
         rec["runs"].append({
             "v0": v0, "lags": list(LAGS),
@@ -49,6 +50,8 @@ def one_configuration(n_cells: int, p0: float, v0s, replicas: int, t_prod: float
             "plateau_predicted": sums["plateau"], "plateau_euler": sums["plateau_euler"],
             "variance_measured": float(var.mean()),
             "variance_err": float(var.std(ddof=1) / np.sqrt(replicas)),
+            "alpha2_measured": a2.mean(axis=0).tolist(),
+            "alpha2_err": (a2.std(axis=0, ddof=1) / np.sqrt(replicas)).tolist(),
             "flips_per_replica": float(np.mean([r["flips"] for r in sims]))})
     return rec
 
@@ -71,7 +74,7 @@ def main(argv=None) -> int:
     ap.add_argument("--replicas", type=int, default=16)
     args = ap.parse_args(argv)
     data = study(sizes=tuple(args.sizes), replicas=args.replicas)
-    with open(args.out, "w") as fh:
+    with open(args.out, "w") as fh:  # opened only once the study has finished
         json.dump(data, fh, indent=1)
     return 0
 

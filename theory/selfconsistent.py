@@ -30,7 +30,6 @@ Units: length sqrt(A0), time 1/(mu K_A A0).
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import numpy as np
 import sympy as sp

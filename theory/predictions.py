@@ -1,0 +1,167 @@
+"""The predictions table of docs/THEORY.md: each parameter-free prediction, the simulation it is
+compared with (N, p0, J, v0, replicas), measured against predicted with uncertainties, verdict.
+
+Generated from committed data only (docs/theory_data/*.json, each with its provenance, and the
+fitted k of docs/reproduction/claims.json); `collect_reduced` writes the reduced-model data.
+    python -m spvmpi.theory.predictions --data docs/theory_data [--collect]
+prints the table (Markdown). Verdict: "agrees" if |z| < 3 with z = (measured - predicted) /
+combined standard error, else "disagrees"; "no prediction" where the theory has no state.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+
+from spvmpi.theory import results
+
+Z_AGREE = 3.0
+
+
+def _verdict(meas, err, pred, perr=0.0):
+    if pred is None:
+        return "—", "no prediction"
+    se = math.hypot(err, perr)
+    z = (meas - pred) / se if se > 0 else math.inf
+    return f"{z:+.1f}", "agrees" if abs(z) < Z_AGREE else "disagrees"
+
+
+def _row(pred_name, sim, meas, err, pred, perr=0.0, fmt=".4g"):
+    z, verdict = _verdict(meas, err, pred, perr)
+    p = "none" if pred is None else (f"{pred:{fmt}}" + (f" ± {perr:.2g}" if perr else ""))
+    return f"| {pred_name} | {sim} | {meas:{fmt}} ± {err:.2g} | {p} | {z} | {verdict} |"
+
+
+def collect_reduced(seed: int = 11) -> dict:
+    """Reduced-model checks for the table: theory.cage vs the tethered SDE (two dt), the FP
+    flock vs sde.aligning_nonlinear (two points)."""
+    import numpy as np
+
+    from spvmpi.theory import cage, sde
+    from spvmpi.theory import selfconsistent as sc
+    out = {"provenance": {"command": "python -m spvmpi.theory.predictions --collect",
+                          "seed": seed}, "cage": [], "flock_fp": []}
+    for dt in (0.01, 0.05):
+        out["cage"].append(cage.simulate(mu_k=1.0, dt=dt, n=20000, seed=seed))
+    for mk, J, vb in ((2.0, 2.0, 0.6), (1.0, 8.0, 0.6)):
+        r = sde.aligning_nonlinear(4000, 1.0, 0.5, mk, J, vb, 0.005, 2000, 20000, seed)
+        a = sc.averages(1.0, 0.5, mk, J, vb, sc.Grid(32, 48))
+        out["flock_fp"].append({"mu_k": mk, "J": J, "vbar": vb, "n": 4000, "dt": 0.005,
+                                "cos_sim": float(r["cos"].mean()),
+                                "cos_se": float(r["cos"].std(ddof=1) / np.sqrt(4000)),
+                                "cos_fp": a["cos_theta"], "cos_fp_err": a["cos_theta_grid_error"]})
+    return out
+
+
+def _num(name, **kw):
+    r = results.get(name)
+    return float(r.numeric(**{k: v for k, v in kw.items() if k in r.argument_names}))
+
+
+def _reduced_rows(d) -> list[str]:
+    rows = []
+    for c in d["cage"]:
+        sim = f"tethered SDE, {c['n']} particles, mu k = {c['mu_k']:g}, dt = {c['dt']:g}"
+        rows.append(_row("cage.alpha2", sim, *c["alpha2"],
+                         _num("cage.alpha2", k=c["mu_k"], Dr=c["Dr"])))
+        rows.append(_row("cage.displacement_alpha2_plateau", sim, *c["disp_alpha2"],
+                         _num("cage.displacement_alpha2_plateau", k=c["mu_k"], Dr=c["Dr"])))
+    for f in d["flock_fp"]:
+        sim = (f"sde.aligning_nonlinear, {f['n']} particles, mu k = {f['mu_k']:g}, J = {f['J']:g}, "
+               f"vbar = {f['vbar']:g}, dt = {f['dt']:g}")
+        rows.append(_row("selfconsistent FP <cos theta>", sim, f["cos_sim"], f["cos_se"],
+                         f["cos_fp"], f["cos_fp_err"]))
+    return rows
+
+
+def _normal_mode_rows(d) -> list[str]:
+    rows = []
+    for c in d["configurations"]:
+        for r in c["runs"]:
+            sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, J = 0, v0 = {r['v0']:g}, {c['replicas']} replicas"
+            i = r["lags"].index(50.0)
+            rows.append(_row("MSD_cm plateau (lag 50), mode sum", sim, r["msd_measured"][i],
+                             r["msd_err"][i], r["msd_predicted"][i]))
+            rows.append(_row("variance about R*, mode sum (Euler-exact)", sim, r["variance_measured"],
+                             r["variance_err"], r["variance_euler"]))
+            a2 = _num("cage.displacement_alpha2_plateau", k=c["mu_k_eff"], Dr=c["Dr"])
+            rows.append(_row("alpha2 (lag 50), single cell at mu k_eff", sim, r["alpha2_measured"][i],
+                             r["alpha2_err"][i], a2, fmt=".3f"))
+    return rows
+
+
+def _flock_rows(d) -> list[str]:
+    rows = []
+    for c in d["configurations"]:
+        for r in c["rows"]:
+            sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, J = {r['J']:g}, v0 = 1, {c['replicas']} replicas"
+            rows.append(_row(f"phi(J), FP at mu k_eff = {c['mu_k_eff']:.2f}", sim, r["phi_measured"],
+                             r["phi_err"], r.get("pred_phi"), r.get("pred_grid_error") or 0.0,
+                             fmt=".3f"))
+    return rows
+
+
+def k_comparison(nm_data, claims_path) -> list[str]:
+    """k_eff of the spectra against the k fitted to p_c(J) (both T_eff readings)."""
+    lines = []
+    if os.path.exists(claims_path):
+        with open(claims_path) as fh:
+            fit = json.load(fh).get("k_fit")
+    else:
+        fit = None
+    for c in nm_data["configurations"]:
+        lines.append(f"- N = {c['N']}, p0 = {c['p0']:g}: mu k_eff = {c['mu_k_eff']:.3f} "
+                     f"(lambda_min = {c['lambda_min']:.3f}, lambda_max = {c['lambda_max']:.3g}; "
+                     f"Hessian asymmetry {c['hessian_accuracy']['asymmetry']:.1g}, "
+                     f"h vs 2h change {c['hessian_accuracy']['step_change']:.1g})")
+    if fit:
+        lines.append(f"- k fitted to p_c(J) ({claims_path}): k = {fit['k']:.3f} ± {fit['k_err']:.2g} "
+                     f"in the paper's total-variance reading (d = 1); {fit['k'] / 2:.3f} ± "
+                     f"{fit['k_err'] / 2:.2g} in the per-component reading (d = 2); chi2/dof = "
+                     f"{fit['chi2'] / fit['dof']:.3g}.")
+    return lines
+
+
+def table(data_dir: str, claims_path: str = "docs/reproduction/claims.json") -> str:
+    head = ["## Predictions against simulations (no fitted parameter)", "",
+            f"Generated by `python -m spvmpi.theory.predictions --data {data_dir}` from the "
+            "committed data files (provenance inside each). z = (measured - predicted)/combined "
+            f"standard error; agrees if |z| < {Z_AGREE:g}.", "",
+            "| prediction | simulation | measured | predicted | z | verdict |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    rows = []
+    load = lambda name: json.load(open(os.path.join(data_dir, name)))  # noqa: E731
+    files = {"reduced.json": _reduced_rows, "normal_modes.json": _normal_mode_rows,
+             "flock.json": _flock_rows}
+    for name, fn in files.items():
+        if os.path.exists(os.path.join(data_dir, name)):
+            rows += fn(load(name))
+    tail = []
+    if os.path.exists(os.path.join(data_dir, "normal_modes.json")):
+        tail = ["", "### Cage stiffness from the spectrum vs the fitted k", ""] + \
+            k_comparison(load("normal_modes.json"), claims_path)
+    if os.path.exists(os.path.join(data_dir, "flock.json")):
+        tail += ["", "### Mean-field flocking onset at mu k_eff vs the measured onset", ""]
+        for c in load("flock.json")["configurations"]:
+            on = c["J_onset_predicted"]
+            tail.append(f"- p0 = {c['p0']:g}: predicted J_onset = "
+                        + ("none (no flocking root up to J = 50)" if on is None else f"{on:.3f}"))
+    return "\n".join(head + rows + tail) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.theory.predictions")
+    ap.add_argument("--data", default="docs/theory_data")
+    ap.add_argument("--claims", default="docs/reproduction/claims.json")
+    ap.add_argument("--collect", action="store_true", help="rerun the reduced-model checks")
+    args = ap.parse_args(argv)
+    if args.collect:
+        with open(os.path.join(args.data, "reduced.json"), "w") as fh:
+            json.dump(collect_reduced(), fh, indent=1)
+    print(table(args.data, args.claims), end="")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
