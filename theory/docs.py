@@ -24,14 +24,22 @@ The same table without the simulations is printed by `spvmpi theory --format mar
 
 Units: length sqrt(A0), time 1/(mu K_A A0); paper values v0 = 1, Dr = 0.5, mu = 1, p0* = 3.81.
 Every expression is derived by sympy from the stated stochastic equations (`theory/abp.py`,
-`tethered.py`, `flocking.py`, `temperature.py`, `transitions.py`, `polygon.py`, `euler.py`); the
+`tethered.py`, `flocking.py`, `temperature.py`, `transitions.py`, `polygon.py`, `euler.py`,
+`cage.py`, `selfconsistent.py`, `normal_modes.py`); the
 printed forms are transcriptions used only for the verdicts, computed by simplifying
 printed - derived and printed/derived. "differs in form" means the ratio depends on time.
 
 Conventions are explicit symbols: d maps a variance or diffusivity onto a temperature
 (k <dr^2> = d k_B T, MSD -> 2 d mu k_B T t; d = 2 is 2D equipartition, d = 1 reproduces every
 printed T_eff), kappa is Delta E = kappa (p0* - p0) (paper: 1). The SI's "v" in (1 - v/v0) is read
-as the flock speed vbar.
+as the flock speed vbar. Per-component equipartition (d = 2 for the isotropic cage, d = 1 for the
+one transverse component of the flock) halves T_eff^s/T_eff^f against the paper's total-variance
+reading; both readings are printed wherever a T_eff enters a comparison (theory.findings).
+
+The last section, "Predictions against simulations", is the table of `python -m
+spvmpi.theory.predictions` made from the committed data in docs/theory_data (each file states the
+command that made it: `spvmpi.theory.normal_modes_study`, `spvmpi.theory.flock_study`,
+`spvmpi.theory.predictions --collect`).
 """
 
 

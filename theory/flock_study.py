@@ -12,8 +12,6 @@ Run: python -m spvmpi.theory.flock_study --out docs/theory_data/flock.json
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import time
 
 import numpy as np
@@ -22,6 +20,7 @@ from spvmpi.engine.params import ModelParams
 from spvmpi.engine.tissue import Tissue
 from spvmpi.theory import normal_modes as nm
 from spvmpi.theory import selfconsistent as sc
+from spvmpi.theory.normal_modes_study import with_provenance, write_json
 
 GRID = sc.Grid(24, 32)
 
@@ -63,12 +62,8 @@ def study(p0s=(3.0, 3.1, 3.2), Js=(0.5, 1.0, 2.0, 4.0), replicas: int = 4, n_cel
                          **{f"pred_{k}": v for k, v in _prediction(mu_k, J).items()}})
         recs.append({"N": n_cells, "p0": p0, "v0": 1.0, "Dr": 0.5, "replicas": replicas,
                      "mu_k_eff": mu_k, "J_onset_predicted": onset, "rows": rows})
-    return {"provenance": {"command": "python -m spvmpi.theory.flock_study",
-                           "p0": list(p0s), "J": list(Js), "replicas": replicas,
-                           "python": platform.python_version(),
-                           "wall_s": round(time.time() - t0, 1),
-                           "date": time.strftime("%Y-%m-%d", time.gmtime())},
-            "configurations": recs}
+    return with_provenance("python -m spvmpi.theory.flock_study", t0, recs, p0=list(p0s),
+                           J=list(Js), replicas=replicas)
 
 
 def main(argv=None) -> int:
@@ -76,9 +71,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--replicas", type=int, default=4)
     args = ap.parse_args(argv)
-    data = study(replicas=args.replicas)
-    with open(args.out, "w") as fh:  # opened only once the study has finished
-        json.dump(data, fh, indent=1)
+    write_json(study(replicas=args.replicas), args.out)
     return 0
 
 

@@ -59,12 +59,21 @@ def one_configuration(n_cells: int, p0: float, v0s, replicas: int, t_prod: float
 def study(sizes=(100,), p0s=(3.0, 3.1, 3.2), v0s=(0.1, 1.0), replicas: int = 16) -> dict:
     t0 = time.time()
     recs = [one_configuration(n, p0, v0s, replicas) for n in sizes for p0 in p0s]
-    return {"provenance": {"command": "python -m spvmpi.theory.normal_modes_study",
-                           "sizes": list(sizes), "p0": list(p0s), "v0": list(v0s),
-                           "replicas": replicas, "python": platform.python_version(),
-                           "wall_s": round(time.time() - t0, 1),
-                           "date": time.strftime("%Y-%m-%d", time.gmtime())},
-            "configurations": recs}
+    return with_provenance("python -m spvmpi.theory.normal_modes_study", t0, recs,
+                           sizes=list(sizes), p0=list(p0s), v0=list(v0s), replicas=replicas)
+
+
+def with_provenance(command: str, t0: float, records: list, **fields) -> dict:
+    """{"provenance": command, fields, python version, wall time, date; "configurations"}."""
+    prov = {"command": command, **fields, "python": platform.python_version(),
+            "wall_s": round(time.time() - t0, 1), "date": time.strftime("%Y-%m-%d", time.gmtime())}
+    return {"provenance": prov, "configurations": records}
+
+
+def write_json(data: dict, path: str) -> None:
+    """Write once the study has finished (a failed study leaves no file)."""
+    with open(path, "w") as fh:
+        json.dump(data, fh, indent=1)
 
 
 def main(argv=None) -> int:
@@ -73,9 +82,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", default=[100])
     ap.add_argument("--replicas", type=int, default=16)
     args = ap.parse_args(argv)
-    data = study(sizes=tuple(args.sizes), replicas=args.replicas)
-    with open(args.out, "w") as fh:  # opened only once the study has finished
-        json.dump(data, fh, indent=1)
+    write_json(study(sizes=tuple(args.sizes), replicas=args.replicas), args.out)
     return 0
 
 

@@ -142,12 +142,40 @@ def table(data_dir: str, claims_path: str = "docs/reproduction/claims.json") -> 
         tail = ["", "### Cage stiffness from the spectrum vs the fitted k", ""] + \
             k_comparison(load("normal_modes.json"), claims_path)
     if os.path.exists(os.path.join(data_dir, "flock.json")):
-        tail += ["", "### Mean-field flocking onset at mu k_eff vs the measured onset", ""]
-        for c in load("flock.json")["configurations"]:
-            on = c["J_onset_predicted"]
-            tail.append(f"- p0 = {c['p0']:g}: predicted J_onset = "
-                        + ("none (no flocking root up to J = 50)" if on is None else f"{on:.3f}"))
+        rows += _onset_rows(load("flock.json"), claims_path)
     return "\n".join(head + rows + tail) + "\n"
+
+
+def _measured_onsets(claims_path) -> dict:
+    """{(N, p0): (J_c, err)} of the reproduction's "flocking onset in the solid" claims."""
+    if not os.path.exists(claims_path):
+        return {}
+    with open(claims_path) as fh:
+        claims = json.load(fh)["claims"]
+    out = {}
+    for c in claims:
+        if not c["claim"].startswith("flocking onset in the solid"):
+            continue
+        where = dict(part.split("=") for part in c["where"].replace(" ", "").split(","))
+        value, err = (float(x) for x in c["measured"].split("±"))
+        out[(int(where["N"]), float(where["p0"]))] = (value, err)
+    return out
+
+
+def _onset_rows(d, claims_path) -> list[str]:
+    """Mean-field onset J (slope of v0<cos theta> at vbar -> 0 equal to 1) at mu k_eff against
+    the measured onset of the reproduction (claims file) and the paper's J_flock = Dr."""
+    measured = _measured_onsets(claims_path)
+    rows = []
+    for c in d["configurations"]:
+        m = measured.get((c["N"], float(c["p0"])))
+        if m is None:
+            continue
+        sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, v0 = 1 (reproduction, {claims_path})"
+        rows.append(_row(f"J_flock, FP onset at mu k_eff = {c['mu_k_eff']:.2f}", sim, *m,
+                         c["J_onset_predicted"], fmt=".3f"))
+        rows.append(_row("J_flock = Dr (paper, postulate)", sim, *m, c["Dr"], fmt=".3f"))
+    return rows
 
 
 def main(argv=None) -> int:
