@@ -58,4 +58,9 @@ def test_nonlinear_aligning_particle_approaches_linear_theory_at_small_noise():
     paper = V.nonlinear_vs_linear(n=2000, Dr=0.5, t_burn=10.0, t_prod=15.0)
     # at the paper's Dr the linearisation overestimates <y^2> by far more than the error bars
     assert paper["y2"]["ratio"] < 0.8
-    assert np.isfinite(paper["cos"]["sim"])
+    # the nonlinear values themselves: Fokker-Planck solution of the same model (independent of
+    # the SDE), within 4 se + the FP grid-error bound + an O(dt) allowance of 0.005
+    from spvmpi.theory import selfconsistent as sc
+    fp = sc.averages(1.0, paper["Dr"], paper["mu_k"], paper["J"], 1.0, sc.Grid(24, 32))
+    for key, sim in (("cos_theta", paper["cos"]), ("y2", paper["y2"])):
+        assert abs(sim["sim"] - fp[key]) < 4 * sim["se"] + fp[key + "_grid_error"] + 0.005, key

@@ -1,7 +1,6 @@
 """The self-consistent flock (theory.selfconsistent): Fokker-Planck solution of the nonlinear
 caged aligning cell, its stiff-cage (von Mises) limit, flux balance, the root of vbar = v0<cos>,
 and the refusal to return a number where no flocking state exists."""
-import numpy as np
 import pytest
 from scipy.special import i0e, i1e
 
@@ -52,7 +51,11 @@ def test_linear_variance_refused_outside_stability_margin():
         y2.numeric(k=0.2, J=2.0, vbar=0.8)
     with pytest.raises(ValueError, match="outside its domain"):
         results.get("temperature.flock").numeric(k=0.2, J=2.0, vbar=0.8)
-    assert np.isfinite(y2.numeric(k=0.2, J=2.0, vbar=0.99))
+    # just inside the margin the value is the main text's printed form (an independent expression)
+    from spvmpi.theory import printed as P
+    from spvmpi.theory import symbols as S
+    mt = float(P.MT_Y2.subs({S.v0: 1, S.Dr: 0.5, S.mu: 1, S.k: 0.2, S.J: 2.0, S.vbar: 0.99}))
+    assert y2.numeric(k=0.2, J=2.0, vbar=0.99) == pytest.approx(mt, rel=1e-12)
 
 
 def test_deep_flock_margin_and_order_registered():

@@ -127,9 +127,12 @@ def test_printed_flocking_formulas(registry):
 
 
 def test_printed_abp_polygon_and_flock_threshold(registry):
-    for name in ("abp.msd", "abp.polarity_correlation", "abp.angular_msd", "polygon.shape_index",
-                 "transitions.J_flock", "transitions.J_flock_solid"):
+    for name in ("abp.msd", "abp.polarity_correlation", "abp.angular_msd", "polygon.shape_index"):
         assert registry[name].verdict.agrees, name
+    # J_flock "agrees" with the printed form only because it restates it: the registry must say
+    # so instead of presenting it as a derivation
+    for name in ("transitions.J_flock", "transitions.J_flock_solid"):
+        assert registry[name].status.startswith("postulate"), name
     assert registry["abp.D0"].verdict.status == "not comparable"
 
 
@@ -226,3 +229,26 @@ def test_reduction_parameter_and_exact_msd_limits(registry):
         assert real_roots == bool(red.numeric(k=kk, J=JJ, vbar=vb) < 1)
         long = msd.numeric(complex_values=True, t=400.0, k=kk, J=JJ, vbar=vb)
         assert long == pytest.approx(2 * y2.numeric(k=kk, J=JJ, vbar=vb), rel=1e-6)
+
+
+def test_flock_variance_from_the_spectral_density_and_the_kernel():
+    # Second derivation of <y^2>: y'' + a y' + b y = v0 eta has |H(w)|^2 = v0^2/((b - w^2)^2 + a^2 w^2)
+    # and <y^2> = (1/2 pi) int 2 Dr |H|^2 dw (white noise of intensity 2 Dr), by quadrature.
+    from scipy.integrate import quad
+    from spvmpi.theory import sde
+    y2 = {r.name: r for r in results.all_results()}["flocking.y2_stationary"]
+    rng = np.random.default_rng(9)
+    for _ in range(5):
+        kk, JJ, vb = rng.uniform(0.5, 3), rng.uniform(0.2, 6), rng.uniform(0.9, 1.0)
+        a, b = kk + JJ * (1 - 1 / vb), JJ * kk
+        if a <= 0:
+            continue
+        spec = quad(lambda w: 2 * 0.5 / ((b - w * w)**2 + a * a * w * w), -np.inf, np.inf,
+                    epsabs=1e-13, epsrel=1e-11)[0] / (2 * np.pi)
+        assert spec == pytest.approx(float(y2.numeric(k=kk, J=JJ, vbar=vb)), rel=1e-8)
+    # and the linear SDE kernel produces that value (Euler-exact at dt = 0.01, theory.euler)
+    run = sde.flocking_linear(4000, 1.0, 0.5, 1.0, 2.0, 1.0, 0.01, 1000, 3000, [0], seed=21)
+    m, se = sde.Run.mean_se(run.mean_sq["y2"])
+    exact = euler.flocking_stationary_numeric(1.0, 2.0, 1.0, 1.0, 0.5, 0.01)[0, 0]
+    assert abs(m - exact) < 4 * se
+    assert abs(exact / float(y2.numeric(k=1.0, J=2.0, vbar=1.0)) - 1) < 0.05
