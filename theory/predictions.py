@@ -79,10 +79,11 @@ def _normal_mode_rows(d) -> list[str]:
     rows = []
     for c in d["configurations"]:
         for r in c["runs"]:
-            sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, J = 0, v0 = {r['v0']:g}, {c['replicas']} replicas"
+            sim = (f"SPV N = {c['N']}, p0 = {c['p0']:g}, J = 0, v0 = {r['v0']:g}, "
+                   f"{c['replicas']} replicas ({r['flips_per_replica']:g} flips/replica)")
             i = r["lags"].index(50.0)
-            rows.append(_row("MSD_cm plateau (lag 50), mode sum", sim, r["msd_measured"][i],
-                             r["msd_err"][i], r["msd_predicted"][i]))
+            rows.append(_row("MSD_cm plateau (lag 50), mode sum (Euler-exact)", sim,
+                             r["msd_measured"][i], r["msd_err"][i], r["plateau_euler"]))
             rows.append(_row("variance about R*, mode sum (Euler-exact)", sim, r["variance_measured"],
                              r["variance_err"], r["variance_euler"]))
             a2 = _num("cage.displacement_alpha2_plateau", k=c["mu_k_eff"], Dr=c["Dr"])
