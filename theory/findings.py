@@ -18,7 +18,7 @@ from spvmpi.theory import results
 from spvmpi.theory import symbols as S
 
 #: parameters of the Fokker-Planck statement (paper: v0 = 1, Dr = 0.5; mu k of order 1)
-FP_POINTS = dict(v0=1.0, Dr=0.5, mu_k=(1.0, 2.0), J=(1.0, 2.0, 4.0, 8.0))
+FP_POINTS = dict(v0=1.0, Dr=0.5, mu_k=(1.0, 2.0, 4.0), J=(1.0, 2.0, 4.0, 8.0))
 
 
 def _tex(expr) -> str:
