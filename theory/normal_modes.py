@@ -203,7 +203,7 @@ def simulate(tissue: Tissue, params: ModelParams, seed: int, lags=(0.5, 2.0, 10.
     relaxed `tissue` (unchanged) with fresh uniform polarities from `seed`: the time-averaged
     MSD in the centre-of-mass frame at `lags` (all frame origins) and the per-cell variance
     <|u_i - <u>|^2> of the displacement u from the relaxed positions, averaged over frames;
-    "msd4": <|d|^4> at the lags (for the 2D non-Gaussian parameter <d^4>/(2 <d^2>^2) - 1).
+    MSD and the 2D alpha2 at `lags` are those of spvmpi.analysis.dynamics (msd, alpha2).
     Returns {"lags", "msd", "variance", "flips" (Delaunay edge flips: neighbour changes)}."""
     from spvmpi.engine.tissue import Tissue
     ref = tissue.unwrapped_positions
@@ -216,16 +216,17 @@ def simulate(tissue: Tissue, params: ModelParams, seed: int, lags=(0.5, 2.0, 10.
     frames = n_burn + np.arange(0, n_prod + 1, every)
     out = run.advance(params, n_prod + 1, dt=dt, rng=rng, frame_steps=frames)
     X = out["frame_positions"] + shift  # (F, N, 2)
-    X = X - X.mean(axis=1, keepdims=True)  # centre-of-mass frame
+    Xc = X - X.mean(axis=1, keepdims=True)  # centre-of-mass frame
     ref_cm = ref - ref.mean(axis=0)
-    var = float(np.mean(np.sum((X - ref_cm) ** 2, axis=2)))
-    msd, m4 = [], []
-    for lag in lags:
-        k = int(round(lag / frame_dt))
-        d2 = np.sum((X[k:] - X[:-k]) ** 2, axis=2)
-        msd.append(float(np.mean(d2)))
-        m4.append(float(np.mean(d2 * d2)))
-    return {"lags": list(lags), "msd": msd, "msd4": m4, "variance": var,
+    var = float(np.mean(np.sum((Xc - ref_cm) ** 2, axis=2)))
+    # MSD and alpha2 as the analysis measures them (centre-of-mass frame, all origins)
+    from spvmpi.analysis import dynamics as A
+    from spvmpi.analysis.schedule import pair_frames_by_lag
+    lag_steps = np.array([int(round(lag / dt)) for lag in lags], dtype=np.int64)
+    pairs = pair_frames_by_lag(out["frame_step"], lags=lag_steps)
+    msd = A.msd(X, out["frame_step"], dt, pairs=pairs, cm_frame=True).value.tolist()
+    a2 = A.alpha2(X, out["frame_step"], dt, dim=2, pairs=pairs, cm_frame=True).value.tolist()
+    return {"lags": list(lags), "msd": msd, "alpha2": a2, "variance": var,
             "flips": int(run.counters["flips"])}
 
 

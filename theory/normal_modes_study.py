@@ -39,7 +39,7 @@ def one_configuration(n_cells: int, p0: float, v0s, replicas: int, t_prod: float
         sims = [nm.simulate(tissue, params, seed=s, lags=LAGS, t_prod=t_prod, dt=dt)
                 for s in range(1, replicas + 1)]
         msd = np.array([r["msd"] for r in sims])
-        a2 = np.array([r["msd4"] for r in sims]) / (2 * msd**2) - 1
+        a2 = np.array([r["alpha2"] for r in sims])
         var = np.array([r["variance"] for r in sims])
         rec["runs"].append({
             "v0": v0, "lags": list(LAGS),
