@@ -18,7 +18,7 @@ Independent check (moment_residuals): the complex moments M(a, b) = <z^a zbar^b 
 z = dx + i dy, obey the recursion (gamma (a + b) + Dr (b - a)^2) M(a, b) = v0 [a M(a-1, b) +
 b M(a, b-1)], M(0, 0) = 1 (generator in lab coordinates); |dr|^4 = M(2, 2).
 
-Non-Gaussian parameter (2D convention, as spvmpi.analysis.dynamics.alpha2 with dim = 2):
+Non-Gaussian parameter (2D convention, as spvmpi.analysis.motion.alpha2 with dim = 2):
 alpha2 = <r^4>/(2 <r^2>^2) - 1; 0 for a Gaussian (thermal) cage. Displacements at long lags in
 a solid are differences of two independent, isotropic cage samples, dr1 - dr2, whose alpha2 is
 exactly half the cage's (displacement_alpha2_plateau). alpha2 < 0 (platykurtic): the cell is

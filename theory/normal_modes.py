@@ -203,7 +203,7 @@ def simulate(tissue: Tissue, params: ModelParams, seed: int, lags=(0.5, 2.0, 10.
     relaxed `tissue` (unchanged) with fresh uniform polarities from `seed`: the time-averaged
     MSD in the centre-of-mass frame at `lags` (all frame origins) and the per-cell variance
     <|u_i - <u>|^2> of the displacement u from the relaxed positions, averaged over frames;
-    MSD and the 2D alpha2 at `lags` are those of spvmpi.analysis.dynamics (msd, alpha2).
+    MSD and the 2D alpha2 at `lags` are those of spvmpi.analysis.motion (msd, alpha2).
     Returns {"lags", "msd", "variance", "flips" (Delaunay edge flips: neighbour changes)}."""
     from spvmpi.engine.tissue import Tissue
     ref = tissue.unwrapped_positions
@@ -220,7 +220,7 @@ def simulate(tissue: Tissue, params: ModelParams, seed: int, lags=(0.5, 2.0, 10.
     ref_cm = ref - ref.mean(axis=0)
     var = float(np.mean(np.sum((Xc - ref_cm) ** 2, axis=2)))
     # MSD and alpha2 as the analysis measures them (centre-of-mass frame, all origins)
-    from spvmpi.analysis import dynamics as A
+    from spvmpi.analysis import motion as A
     from spvmpi.analysis.schedule import pair_frames_by_lag
     lag_steps = np.array([int(round(lag / dt)) for lag in lags], dtype=np.int64)
     pairs = pair_frames_by_lag(out["frame_step"], lags=lag_steps)
