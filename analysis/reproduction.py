@@ -252,7 +252,13 @@ def render(out_dir) -> Path:
         lines += [f"![{png.stem}](figures/{png.name})", ""]
     out = out_dir / "REPORT.md"
     out.write_text("\n".join(lines) + "\n")
-    (out_dir / "claims.json").write_text(json.dumps({"claims": rows}, indent=1, default=float) + "\n")
+    doc = {"claims": rows}
+    if "k" in theory["fits"]:  # THE k, for the documents that quote it (docs/THEORY.md)
+        k, k_err = theory["fits"]["k"]
+        doc["k_fit"] = {"k": k, "k_err": k_err, "p0_star": compare.P0_STAR,
+                        "fits": {n: {"k": f.k, "k_err_scaled": f.k_err_scaled, "chi2_dof": f.chi2_dof}
+                                 for n, f in theory["fits"].items() if n.startswith("k_from")}}
+    (out_dir / "claims.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
     return out
 
 

@@ -117,10 +117,13 @@ def k_comparison(nm_data, claims_path) -> list[str]:
                      f"Hessian asymmetry {c['hessian_accuracy']['asymmetry']:.1g}, "
                      f"h vs 2h change {c['hessian_accuracy']['step_change']:.1g})")
     if fit:
-        lines.append(f"- k fitted to p_c(J) ({claims_path}): k = {fit['k']:.3f} ± {fit['k_err']:.2g} "
-                     f"in the paper's total-variance reading (d = 1); {fit['k'] / 2:.3f} ± "
-                     f"{fit['k_err'] / 2:.2g} in the per-component reading (d = 2); chi2/dof = "
-                     f"{fit['chi2'] / fit['dof']:.3g}.")
+        chi = "; ".join(f"{n.replace('k_from_', 'from ')}: chi2/dof = {f['chi2_dof']:.3g}"
+                        for n, f in fit["fits"].items())
+        lines.append(f"- k fitted to the melting lines (the one k of {claims_path}, p0* = "
+                     f"{fit['p0_star']} fixed): k = {fit['k']:.3f} ± {fit['k_err']:.2g} in the paper's "
+                     f"total-variance reading (d = 1); {fit['k'] / 2:.3f} ± {fit['k_err'] / 2:.2g} in "
+                     f"the per-component reading (d = 2) ({chi}; errors scaled by sqrt(chi2/dof) "
+                     "where it exceeds 1).")
     return lines
 
 
