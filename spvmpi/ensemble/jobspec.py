@@ -37,6 +37,7 @@ __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
     "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes", "settings",
     "settings_diff", "task_id_of", "from_canonical", "FOLDER_FORMAT", "warnings", "MAX_AXIS",
+    "EXTENDABLE", "growth_problem",
 ]
 
 #: Engine speed used for cost estimates and default segment lengths, cell-steps per second per
@@ -210,6 +211,12 @@ class Task:
     @property
     def total_steps(self) -> int:
         return self.equilibration_steps + self.production_steps
+
+    def shortened(self, production_steps: int) -> "Task":
+        """This task as a job with only ``production_steps`` of production ran it: the same
+        streams, series and the frames up to that step (a finished task file of a shorter job)."""
+        return dataclasses.replace(self, production_steps=int(production_steps),
+                                   frame_steps=tuple(s for s in self.frame_steps if s <= production_steps))
 
     @property
     def cost(self) -> int:
@@ -574,8 +581,13 @@ def from_canonical(d: Mapping[str, Any], output: str, name: str = "job") -> JobS
 #: JobSpec fields that say which tasks a job has, not how each is run: a job that changes only
 #: these (more p0 or J values, more replicas) extends a run folder instead of conflicting with it
 GRID_FIELDS = ("grid", "n_cells", "replicas")
-#: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values
-FOLDER_FORMAT = 2
+#: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values;
+#: 3: the spec hash leaves out :data:`EXTENDABLE`, task files keep their final state
+FOLDER_FORMAT = 3
+#: settings a job may change on an existing run folder: production may only grow (finished
+#: tasks are continued), and the frame schedule must keep the finished tasks' frames
+#: (:func:`growth_problem`); they are not part of :func:`spec_hash`
+EXTENDABLE = ("production_steps", "frames")
 
 
 def settings(spec: JobSpec) -> dict[str, Any]:
@@ -583,15 +595,44 @@ def settings(spec: JobSpec) -> dict[str, Any]:
     return {k: v for k, v in canonical(spec).items() if k not in GRID_FIELDS}
 
 
+def identity_settings(settings_: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`settings` without :data:`EXTENDABLE`: what a finished task must share with a job
+    to count as (a prefix of) its result."""
+    return {k: v for k, v in settings_.items() if k not in EXTENDABLE}
+
+
 def spec_hash(spec: JobSpec) -> str:
-    """sha256 (hex) of :func:`settings`: equal for two jobs whose common tasks give the same results."""
-    blob = json.dumps(settings(spec), sort_keys=True, separators=(",", ":"))
+    """sha256 (hex) of :func:`identity_settings`: equal for two jobs whose common tasks give
+    the same results up to the shorter production."""
+    blob = json.dumps(identity_settings(settings(spec)), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
 def settings_diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
-    """Names of the settings that differ between two :func:`settings` dicts (defaults omitted)."""
+    """Names of the identity settings (:func:`identity_settings`) that differ between two
+    :func:`settings` dicts (defaults omitted)."""
+    a, b = identity_settings(a), identity_settings(b)
     return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+
+
+def growth_problem(old: JobSpec, new: JobSpec) -> JobSpecError | None:
+    """Why ``new`` cannot continue the finished tasks of ``old`` (same :func:`spec_hash`), or
+    None: production may only grow, and ``new``'s frames up to ``old``'s last production step
+    must be exactly ``old``'s (frames already stored are kept, none can be added before it)."""
+    p_old, p_new = old.production_steps, new.production_steps
+    if p_new < p_old:
+        return JobSpecError("production_steps", f"may only grow on an existing run folder: it holds "
+                            f"{p_old} production steps per task, this job asks for {p_new}")
+    if not (old.frame_fields or new.frame_fields):
+        return None
+    have = set(frame_steps(old.frames, p_old)) if old.frame_fields else set()
+    want = {s for s in (frame_steps(new.frames, p_new) if new.frame_fields else ()) if s <= p_old}
+    if have != want:
+        lost, extra = sorted(have - want)[:5], sorted(want - have)[:5]
+        return JobSpecError("frames", f"this schedule (production_steps = {p_new}) must contain the "
+                            f"finished tasks' frames and add none up to their production step {p_old}: "
+                            f"missing {lost}, new {extra}; use another output folder")
+    return None
 
 
 def key_words(key: Mapping[str, Any]) -> tuple[int, ...]:

@@ -15,7 +15,7 @@ from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "prepare", "pending_tasks", "finished_file_problem", "reject", "job_record", "SUBFOLDERS"]
+__all__ = ["check_output", "folder_job", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -48,14 +48,29 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
                            "choose another output folder")
     if have.get("format") != jobspec.FOLDER_FORMAT:
         raise JobSpecError("output", f"{run_dir} was written by an older spvmpi (run-folder format "
-                           f"{have.get('format', 1)}: tasks keyed and seeded by grid index), whose task "
-                           f"ids and seeds differ from this version's (format {jobspec.FOLDER_FORMAT}); "
-                           "run into a new folder")
+                           f"{have.get('format', 1)}), whose task files this version (format "
+                           f"{jobspec.FOLDER_FORMAT}: spec hash without production_steps and frames, "
+                           "final states kept for extension) cannot check; run into a new folder")
     if have.get("spec_hash") != jobspec.spec_hash(spec):
         theirs = have.get("settings") if isinstance(have.get("settings"), dict) else {}
         diff = jobspec.settings_diff(theirs, jobspec.settings(spec)) or ["unreadable settings"]
         raise JobSpecError("output", f"{run_dir} holds a different job (differs in: {', '.join(diff)}); "
                            "choose another output folder")
+    old = folder_job(run_dir, have)
+    problem = jobspec.growth_problem(old, spec) if old is not None else None
+    if problem is not None:
+        raise problem
+
+
+def folder_job(run_dir: Path, have: dict | None = None) -> JobSpec | None:
+    """The job recorded in ``run_dir/job.json`` (its latest grid and production), or None."""
+    have = taskfile.read_job_json(run_dir) if have is None else have
+    if not have or have.get("format") != jobspec.FOLDER_FORMAT:
+        return None
+    try:
+        return jobspec.from_canonical(have["spec"], str(run_dir), str(have.get("name", "job")))
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def _clean_temporaries(run_dir: Path) -> None:
@@ -88,15 +103,38 @@ def prepare(spec: JobSpec, run_dir: Path) -> None:
 
 
 def finished_file_problem(path: Path, task: Task, spec_hash: str) -> str | None:
-    """Why the task file at ``path`` cannot count as this task's result (None: it can)."""
+    """Why the task file at ``path`` cannot count as this task's result, or as the start of
+    its extension (None: it can)."""
+    return finished_file(path, task, spec_hash)[0]
+
+
+def finished_file(path: Path, task: Task, spec_hash: str) -> tuple[str | None, dict | None]:
+    """(problem or None, the file's data when usable). A done file of a shorter production
+    (same spec hash) is usable when its records are those of ``task`` up to that production
+    (:meth:`Task.shortened`) and it holds its final state, so that it can be continued."""
     try:
         data = taskfile.read_task(path)
     except Exception as err:  # noqa: BLE001 - any damage makes the file unusable
-        return f"unreadable ({type(err).__name__}: {err})"
+        return f"unreadable ({type(err).__name__}: {err})", None
     attrs = data["attrs"]
-    return (integrity.identity_problem(attrs, task, spec_hash)
-            or integrity.checksum_problem(attrs.get("checksums"), {g: data[g] for g in taskfile.GROUPS})
-            or integrity.task_data_problem(attrs, data["series"], data["frames"], task))
+    problem = (integrity.identity_problem(attrs, task, spec_hash)
+               or integrity.checksum_problem(attrs.get("checksums"),
+                                             {g: data[g] for g in (*taskfile.GROUPS, taskfile.STATE)}))
+    if problem:
+        return problem, None
+    made = attrs.get("production_steps")
+    if not isinstance(made, int) or made > task.production_steps:
+        return f"production_steps = {made!r} in the file, {task.production_steps} in this job", None
+    if made < task.production_steps and attrs.get("status") == "done" and data[taskfile.STATE] is None:
+        return f"a shorter production ({made} steps) without its final state: cannot be extended", None
+    problem = integrity.task_data_problem(attrs, data["series"], data["frames"], task.shortened(made))
+    return problem, (None if problem else data)
+
+
+def to_extend(data: dict | None, task: Task) -> bool:
+    """True for the data of a done task file shorter than ``task`` (to be continued)."""
+    return bool(data) and data["attrs"].get("status") == "done" \
+        and data["attrs"].get("production_steps") < task.production_steps
 
 
 def reject(path: Path, reason: str) -> Path:
@@ -111,7 +149,7 @@ def reject(path: Path, reason: str) -> Path:
 def pending_tasks(tasks: Sequence[Task], run_dir: Path, spec_hash: str, retry_failed: bool = False,
                   dry_run: bool = False) -> list[Task]:
     """Tasks without a finished task file that passes its checks (failed ones too with
-    ``retry_failed``), largest first.
+    ``retry_failed``; done ones of a shorter production, to be continued), largest first.
 
     A task file that fails its checks (:func:`finished_file_problem`) is moved aside and its
     task counts as pending; a checkpoint left beside a good finished task (a kill between the
@@ -121,14 +159,14 @@ def pending_tasks(tasks: Sequence[Task], run_dir: Path, spec_hash: str, retry_fa
     for t in tasks:
         path = taskfile.task_path(run_dir, t.task_id)
         if path.exists():
-            problem = finished_file_problem(path, t, spec_hash)
-            if problem is None:
-                st = taskfile.task_status(path)
+            problem, data = finished_file(path, t, spec_hash)
+            if problem is None and not to_extend(data, t):
+                st = data["attrs"].get("status")
                 if st == "done" or (st == "failed" and not retry_failed):
                     if not dry_run:
                         taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, t.task_id))
                     continue
-            elif not dry_run:
+            elif problem is not None and not dry_run:
                 reject(path, problem)
         keep.append(t)
     return order_tasks(keep)

@@ -126,6 +126,21 @@ class _Records:
             arrays["frame_theta"] = np.zeros((0, task.n_cells), np.float64)
         return cls(arrays)
 
+    @classmethod
+    def of_task_file(cls, task: Task, data: dict[str, Any]) -> "_Records":
+        """The records of a finished task file, to be continued (same keys as :meth:`fresh`)."""
+        recs = cls.fresh(task)
+        for group, prefix in (("series", "series_"), ("frames", "frame_")):
+            for k, v in (data.get(group) or {}).items():
+                if prefix + k in recs._parts:
+                    recs.append(prefix + k, v)
+        return recs
+
+    def last(self, key: str) -> int | None:
+        """The last value recorded under ``key`` (a step array), None when empty."""
+        part = self._parts[key][-1]
+        return int(part[-1]) if len(part) else None
+
     def append(self, key: str, new) -> None:
         new = np.asarray(new, dtype=self._parts[key][0].dtype)
         if not np.all(np.isfinite(new)):
@@ -189,11 +204,30 @@ def _start(task: Task, ckpt_path: Path, spec_hash: str) -> _Progressing:
     if ck is not None:
         return _Progressing(Tissue.from_state(ck["state"]), _rng_from(ck["meta"]["rng_state"]),
                             _Records(ck["acc"]), float(ck["meta"]["wall_time_s"]), notes)
+    done = _finished_to_extend(task, ckpt_path, spec_hash)
+    if done is not None:
+        st = dict(done["state"])
+        rng = _rng_from(st.pop("rng_state"))
+        made = done["attrs"]["production_steps"]
+        return _Progressing(Tissue.from_state(st), rng, _Records.of_task_file(task, done),
+                            float(done["attrs"].get("wall_time_s", 0.0)),
+                            notes + [f"extended from production_steps = {made}"])
     if notes:
         notes.append("restarted from step 0")
     init_seed, dyn_seq = task.seeds()
     return _Progressing(Tissue.random(task.n_cells, seed=init_seed), np.random.default_rng(dyn_seq),
                         _Records.fresh(task), 0.0, notes)
+
+
+def _finished_to_extend(task: Task, ckpt_path: Path, spec_hash: str) -> dict[str, Any] | None:
+    """The data of this task's done file of a shorter production, if it passes its checks."""
+    from spvmpi.ensemble.runfolder import finished_file, to_extend
+
+    path = taskfile.task_path(ckpt_path.parent.parent, task.task_id)
+    if not path.exists():
+        return None
+    problem, data = finished_file(path, task, spec_hash)
+    return data if problem is None and to_extend(data, task) else None
 
 
 def _advance(run: _Progressing, task: Task, params, step: int, end: int, frames_abs: np.ndarray) -> None:
@@ -219,6 +253,9 @@ def _integrate(run: _Progressing, task: Task, ckpt_path: Path, spec_hash: str, t
     params = ModelParams(**task.params)
     eq, total, seg = task.equilibration_steps, task.total_steps, max(1, task.segment_steps)
     frames_abs = np.asarray(task.frame_steps, dtype=np.int64) + eq
+    last = run.acc.last("frame_step")  # a continued task holds its frames up to here already
+    if last is not None:
+        frames_abs = frames_abs[frames_abs > last + eq]
     done_now = 0
     while True:
         step = int(run.tissue.step)
@@ -278,8 +315,9 @@ def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _
                   rank: int, reason: str) -> Outcome:
     """The task file (done, or failed with ``reason``), its status row; the checkpoint goes."""
     tissue = run.tissue if run is not None else None
-    series = frames = None
+    series = frames = state = None
     if not reason:
+        state = {**tissue.state(), "rng_state": _rng_json(run.rng)}
         acc = run.acc.arrays()
         if task.series:
             series = {"step": acc["series_step"], **{s: acc[f"series_{s}"] for s in task.series}}
@@ -296,7 +334,7 @@ def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _
         attrs["notes"] = "; ".join(run.notes)
     out_path = taskfile.task_path(run_dir, task.task_id)
     with _storage(out_path):
-        taskfile.write_task(out_path, attrs, series, frames)
+        taskfile.write_task(out_path, attrs, series, frames, state)
         taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, task.task_id))
         row = _row(task, attrs, series, rank)
         taskfile.write_row(run_dir, row)

@@ -12,7 +12,7 @@ from typing import Any
 
 from spvmpi.ensemble import integrity, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
-from spvmpi.ensemble.runfolder import finished_file_problem
+from spvmpi.ensemble.runfolder import finished_file_problem, folder_job
 from spvmpi.ensemble.summary import unfinished_status, pending_row
 
 __all__ = ["rows", "verify", "job_of"]
@@ -20,13 +20,7 @@ __all__ = ["rows", "verify", "job_of"]
 
 def job_of(run_dir: Path) -> JobSpec | None:
     """The job in ``run_dir/job.json`` (its latest grid), or None when absent or unreadable."""
-    have = taskfile.read_job_json(run_dir)
-    if not have or have.get("format") != jobspec.FOLDER_FORMAT:
-        return None
-    try:
-        return jobspec.from_canonical(have["spec"], str(run_dir), str(have.get("name", "job")))
-    except (KeyError, TypeError, ValueError):
-        return None
+    return folder_job(run_dir)
 
 
 def _summary(run_dir: Path) -> tuple[dict, list[dict], str]:

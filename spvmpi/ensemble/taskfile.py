@@ -31,7 +31,7 @@ from spvmpi.ensemble.integrity import checksums
 
 __all__ = [
     "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
-    "attr_value", "GROUPS", "task_status", "save_checkpoint", "load_checkpoint",
+    "attr_value", "GROUPS", "STATE", "read_state", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
     "write_job_json", "read_job_json", "task_path", "checkpoint_path",
 ]
@@ -127,12 +127,14 @@ _get_attr = attr_value
 # Task files
 # --------------------------------------------------------------------------------------------
 def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, np.ndarray] | None,
-               frames: Mapping[str, np.ndarray] | None) -> Path:
+               frames: Mapping[str, np.ndarray] | None, state: Mapping[str, Any] | None = None) -> Path:
     """Write one task file atomically.
 
     ``series``: {"step": int64 (n_s,), name: float64 (n_s,), ...} or None (no /series group).
     ``frames``: {"step": int64 (n_f,), "positions": float64 (n_f,N,2), "theta": float64 (n_f,N)}
     (either field may be missing) or None (no /frames group).
+    ``state``: the final engine state (``Tissue.state()`` plus ``rng_state``, the bit
+    generator's state as JSON) in /state, or None; checksummed with the other groups.
     """
     h5py = _h5py()
     path = Path(path)
@@ -145,16 +147,20 @@ def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, 
         with h5py.File(tmp, "w") as f:
             for k, v in attrs.items():
                 _set_attr(f.attrs, k, v)
-            _set_attr(f.attrs, "checksums", json.dumps(checksums(groups), sort_keys=True))
+            _set_attr(f.attrs, "checksums", json.dumps(checksums({**groups, STATE: state}), sort_keys=True))
             for gname, data in groups.items():
                 g = f.create_group(gname)
                 for k, arr in data.items():
                     g.create_dataset(k, data=arr, dtype=arr.dtype)
+            if state is not None:
+                _write_arrays(f.create_group(STATE), state)
     return path
 
 
 #: the data groups of a task file
 GROUPS = ("series", "frames")
+#: the group of a done task's final state (for extending it)
+STATE = "state"
 
 
 def task_files(run_dir: str | Path) -> list[Path]:
@@ -185,9 +191,17 @@ def read_group(path: str | Path, group: str, names: Sequence[str] | None = None)
         return {k: g[k][()] for k in dict.fromkeys(keys) if k in g}
 
 
+def read_state(path: str | Path) -> dict[str, Any] | None:
+    """The final state of a done task (/state: ``Tissue.state()`` and ``rng_state``), or None."""
+    with _h5py().File(path, "r") as f:
+        return _read_arrays(f[STATE]) if STATE in f else None
+
+
 def read_task(path: str | Path) -> dict[str, Any]:
-    """{"attrs": {...}, "series": {...} | None, "frames": {...} | None} as numpy arrays."""
-    return {"attrs": read_attrs(path), **{g: read_group(path, g) for g in GROUPS}}
+    """{"attrs": {...}, "series": {...} | None, "frames": {...} | None, "state": {...} | None}
+    as numpy arrays."""
+    return {"attrs": read_attrs(path), **{g: read_group(path, g) for g in GROUPS},
+            STATE: read_state(path)}
 
 
 def task_status(path: str | Path) -> str | None:

@@ -204,7 +204,7 @@ def test_bad_job_file_exit_2(tmp_path, capsys, label, text, message):
 def test_output_folder_with_other_job_refused(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
-    (out / "job.json").write_text('{"spec_hash": "0123abcd", "format": 2, "settings": {"seed": 1}}')
+    (out / "job.json").write_text('{"spec_hash": "0123abcd", "format": 3, "settings": {"seed": 1}}')
     job = tmp_path / "job.toml"
     job.write_text(GOOD + f'\noutput = "{out}"\n')
     before = _tree(tmp_path)

@@ -175,3 +175,39 @@ def test_grown_run_reuses_finished_tasks_and_equals_a_fresh_run(tmp_path):
     other = tiny(["phi", "q"], tmp_path, p0=[3.8], replicas=1, production_steps=40, seed=4)
     with pytest.raises(jobspec.JobSpecError, match="differs in: seed"):
         runner.run_job(other, use_mpi=False, progress=False, install_signals=False)
+
+
+def _datasets(path):
+    """Every dataset of a task file (series, frames, final state) as {group/name: value}."""
+    data = taskfile.read_task(path)
+    return {f"{g}/{k}": v for g in (*taskfile.GROUPS, taskfile.STATE) for k, v in (data[g] or {}).items()}
+
+
+def _same_datasets(a, b):
+    assert set(a) == set(b)
+    for k in a:
+        assert (a[k] == b[k]) if isinstance(a[k], str) else np.array_equal(a[k], b[k]), k
+
+
+def test_extended_run_equals_one_long_run(tmp_path):
+    """production_steps 40 -> 100 on the same folder continues the finished task from its
+    stored final state: series, frames and final state bit-identical to a fresh 100-step run."""
+    kw = dict(observables=["phi", "q", "msd"], frames={"every": 20, "max_lag": 30, "per_decade": 3},
+              series_every=3, segment_steps=17)
+    short, long_ = tiny(tmp_path=tmp_path, production_steps=40, **kw), tiny(tmp_path=tmp_path, production_steps=100, **kw)
+    run = lambda spec, **o: runner.run_job(spec, use_mpi=False, progress=False, install_signals=False, **o)
+    assert run(short)["status"] == "complete"
+    t = jobspec.expand(long_)[0]
+    path = taskfile.task_path(tmp_path / "run", t.task_id)
+    assert taskfile.read_state(path)["step"] == 20 + 40  # the final state is kept
+    res = run(long_)
+    assert res["status"] == "complete" and res["n_run"] == 1 and res["cell_steps"] == 16 * 60
+    assert "extended from production_steps = 40" in taskfile.read_attrs(path)["notes"]
+    fresh = run(long_, output=tmp_path / "fresh")
+    _same_datasets(_datasets(path), _datasets(taskfile.task_path(fresh["run_dir"], t.task_id)))
+    assert run(long_)["n_run"] == 0  # nothing left
+    with pytest.raises(jobspec.JobSpecError, match="^production_steps: may only grow"):
+        run(short)
+    other = tiny(tmp_path=tmp_path, production_steps=200, **{**kw, "frames": {"every": 10}})
+    with pytest.raises(jobspec.JobSpecError, match="^frames: .*must contain the finished tasks' frames"):
+        run(other)
