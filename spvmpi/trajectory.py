@@ -27,7 +27,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 __all__ = ["frame_arrays", "write_gsd", "task_to_gsd", "tissue_to_gsd", "tissue_from_gsd",
-           "read_frames"]
+           "read_frames", "read_configuration"]
 
 POS64 = "particles/spvmpi/unwrapped_position"
 THETA64 = "particles/spvmpi/theta"
@@ -191,6 +191,17 @@ def _unwrapped_theta(f, L: float) -> tuple[np.ndarray, np.ndarray]:
          + L * np.asarray(p.image, np.float64)[:, :2])
     q = np.asarray(p.orientation, np.float64)
     return u, 2.0 * np.arctan2(q[:, 3], q[:, 0])
+
+
+def read_configuration(path: str | Path, frame: int = -1) -> dict[str, Any]:
+    """One frame of a GSD file without the engine: ``step``, ``box_size`` L (√A0), ``n_cells``,
+    ``positions`` unwrapped (N, 2) float64 and ``theta`` (N,) (:func:`read_frames`' rules).
+    ValueError for a frame index out of range or a box that is not square and untilted."""
+    f = _frame_at(path, frame)
+    L = _box_side(f, path)
+    u, th = _unwrapped_theta(f, L)
+    return {"step": int(f.configuration.step), "box_size": L, "n_cells": int(f.particles.N),
+            "positions": u, "theta": th}
 
 
 def _state_of(f) -> dict | None:

@@ -147,6 +147,9 @@ class JobSpec:
     frames: FrameSchedule = FrameSchedule()
     observables: tuple[str, ...] = ("phi", "chi_phi", "q")
     segment_steps: int | None = None  # None: ~SEGMENT_SECONDS at DEFAULT_RATE
+    init: str | None = None  # GSD file every task starts from (absolute path; not a result)
+    init_frame: int = -1  # its frame
+    init_sha256: str | None = None  # the file's content hash: part of the job's identity
 
     @property
     def series(self) -> tuple[str, ...]:
@@ -184,6 +187,8 @@ class Task:
     frame_steps: tuple[int, ...] = field(repr=False)  # production steps
     observables: tuple[str, ...] = ()
     segment_steps: int = 0
+    init: str | None = None  # GSD file of the initial configuration (None: random, from the seeds)
+    init_frame: int = -1
 
     @property
     def key(self) -> dict[str, Any]:
@@ -230,13 +235,13 @@ class Task:
 _TOP_KEYS = {
     "name", "n_cells", "replicas", "seed", "dt", "scheme", "equilibration_steps",
     "production_steps", "segment_steps", "series_every", "frames", "observables", "output",
-    *MODEL_PARAMS,
+    "init", "init_frame", *MODEL_PARAMS,
 }
 _FRAME_KEYS = {"every", "origin_every", "max_lag", "per_decade"}
 #: optional grouping tables: ``[model] p0 = ...`` is the same as a top-level ``p0 = ...``
 _SECTIONS = {
     "model": set(MODEL_PARAMS),
-    "system": {"n_cells", "replicas"},
+    "system": {"n_cells", "replicas", "init", "init_frame"},
     "run": {"name", "seed", "dt", "scheme", "equilibration_steps", "production_steps",
             "segment_steps", "series_every", "observables", "output"},
 }
@@ -437,9 +442,53 @@ def _run_settings(raw: Mapping[str, Any], schemes: tuple[str, ...] | None) -> di
             "segment_steps": seg, "series_every": _int(raw, "series_every", min(100, max(prod, 1)), 0)}
 
 
-def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> JobSpec:
+def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -> dict[str, Any]:
+    """``init`` (a GSD file, relative to ``base``, the job file's folder) and ``init_frame``:
+    the frame must hold one configuration of the job's single N in the square box of side √N
+    (√A0) every task uses; returns the JobSpec fields, the file's sha256 among them."""
+    if "init" not in raw:
+        if "init_frame" in raw:
+            raise JobSpecError("init_frame", "needs init (a GSD file to start the tasks from)")
+        return {}
+    path = _string(raw, "init", None, "a GSD file path string")
+    frame = raw.get("init_frame", -1)
+    if not _is_int(frame):
+        raise JobSpecError("init_frame", f"must be an integer (frame index, -1 = last), got {frame!r}")
+    p = (Path(base or ".") / Path(path).expanduser()).resolve()
+    try:
+        blob = p.read_bytes()
+    except OSError as err:
+        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
+    conf = _init_configuration(p, frame)
+    n, L = conf["n_cells"], conf["box_size"]
+    if tuple(n_cells) != (n,):
+        raise JobSpecError("init", f"{p} frame {frame} holds N = {n} cells; the job's n_cells must be "
+                                   f"[{n}], got {list(n_cells)}")
+    if not math.isclose(L, math.sqrt(n), rel_tol=1e-6):
+        raise JobSpecError("init", f"{p} frame {frame} has a box of side {L:g}; the tasks' box for "
+                                   f"N = {n} has side sqrt(N) = {math.sqrt(n):g} (mean cell area 1)")
+    return {"init": str(p), "init_frame": int(frame), "init_sha256": hashlib.sha256(blob).hexdigest()}
+
+
+def _init_configuration(p: Path, frame: int) -> dict[str, Any]:
+    try:
+        from spvmpi.trajectory import read_configuration
+
+        return read_configuration(p, frame)
+    except ModuleNotFoundError as err:
+        raise JobSpecError("init", f"reading GSD files needs the gsd package ({err})") from None
+    except ValueError as err:
+        field = "init_frame" if "frame must be" in str(err) else "init"
+        raise JobSpecError(field, str(err)) from None
+    except Exception as err:  # noqa: BLE001 - gsd's own errors for a file that is not GSD
+        raise JobSpecError("init", f"{p} is not a readable GSD file ({type(err).__name__}: {err})") from None
+
+
+def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
+          base: str | Path | None = None) -> JobSpec:
     """Validate a job dict (as read from TOML) and return a :class:`JobSpec`.
 
+    ``base``: the folder relative ``init`` paths start from (default: the working directory).
     Raises :class:`JobSpecError` naming the offending field and the allowed range.
     """
     if not isinstance(raw, Mapping):
@@ -457,7 +506,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
     run = _run_settings(raw, schemes)
     spec = JobSpec(grid=grid, n_cells=n_cells, replicas=replicas, dt=dt, frames=_frames(raw),
                    observables=_observables(raw), name=_string(raw, "name", "job", "a non-empty string"),
-                   output=_string(raw, "output", None, "a folder path string"), **run)
+                   output=_string(raw, "output", None, "a folder path string"),
+                   **_init(raw, n_cells, Path(base) if base is not None else None), **run)
     _check_records(spec)
     _check_meaningful(spec)
     return spec
@@ -530,14 +580,14 @@ def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec
         raise JobSpecError("job", f"not valid TOML: {_toml_message(p, err)}") from None
     except (OSError, UnicodeDecodeError) as err:
         raise JobSpecError("job", f"cannot read {p}: {getattr(err, 'strerror', None) or err}") from None
-    return parse(raw, schemes=schemes)
+    return parse(raw, schemes=schemes, base=p.parent)
 
 
 # --------------------------------------------------------------------------------------------
 # Canonical form and hash
 # --------------------------------------------------------------------------------------------
 #: JobSpec fields that do not change any result: left out of the canonical form
-NOT_RESULTS = ("output", "segment_steps", "name")
+NOT_RESULTS = ("output", "segment_steps", "name", "init")
 
 
 def _plain(value: Any) -> Any:
@@ -704,5 +754,6 @@ def expand(spec: JobSpec) -> list["Task"]:
             series_every=spec.series_every if spec.series else 0, series=spec.series,
             frame_fields=spec.frame_fields, frame_steps=fsteps, observables=spec.observables,
             segment_steps=spec.segment_steps or default_segment_steps(n),
+            init=spec.init, init_frame=spec.init_frame,
         ))
     return tasks

@@ -86,7 +86,7 @@ def job_record(spec: JobSpec, created: str | None = None) -> dict:
 
     return {"format": jobspec.FOLDER_FORMAT, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
             "settings": jobspec.settings(spec), "spec": jobspec.canonical(spec),
-            "spvmpi_version": __version__,
+            "spvmpi_version": __version__, "init": spec.init,
             "created": created or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 

@@ -214,9 +214,20 @@ def _start(task: Task, ckpt_path: Path, spec_hash: str) -> _Progressing:
                             notes + [f"extended from production_steps = {made}"])
     if notes:
         notes.append("restarted from step 0")
-    init_seed, dyn_seq = task.seeds()
-    return _Progressing(Tissue.random(task.n_cells, seed=init_seed), np.random.default_rng(dyn_seq),
+    return _Progressing(_initial_tissue(task), np.random.default_rng(task.seeds()[1]),
                         _Records.fresh(task), 0.0, notes)
+
+
+def _initial_tissue(task: Task):
+    """The tissue at step 0: the job's ``init`` frame (its centres, wrapped into the box of side
+    √N, and polarities, in a fresh tissue), else uniformly random from the task's own seed."""
+    Tissue, _ = _engine()
+    if task.init is None:
+        return Tissue.random(task.n_cells, seed=task.seeds()[0])
+    from spvmpi.trajectory import read_configuration
+
+    conf = read_configuration(task.init, task.init_frame)  # jobspec checked N and the box
+    return Tissue(conf["positions"], math.sqrt(task.n_cells), theta=conf["theta"])
 
 
 def _finished_to_extend(task: Task, ckpt_path: Path, spec_hash: str) -> dict[str, Any] | None:

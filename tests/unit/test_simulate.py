@@ -211,3 +211,66 @@ def test_extended_run_equals_one_long_run(tmp_path):
     other = tiny(tmp_path=tmp_path, production_steps=200, **{**kw, "frames": {"every": 10}})
     with pytest.raises(jobspec.JobSpecError, match="^frames: .*must contain the finished tasks' frames"):
         run(other)
+
+
+def _init_file(path, n=16, box=None, seed=5):
+    from spvmpi import ModelParams, Tissue
+    from spvmpi.trajectory import tissue_to_gsd
+
+    t = Tissue.random(n, seed=seed, box_size=box)
+    t.advance(ModelParams(p0=3.8, J=1.0), 7, dt=0.01, seed=1)  # unwrapped centres, step 7
+    return tissue_to_gsd(t, path), t
+
+
+def test_tasks_start_from_the_init_gsd_file(tmp_path, capsys):
+    pytest.importorskip("gsd.hoomd")
+    from spvmpi import Tissue, cli
+
+    path, t = _init_file(tmp_path / "init.gsd")
+    spec = tiny(["phi", "msd", "msd_theta"], tmp_path, init=str(path), equilibration_steps=0, production_steps=20,
+                replicas=2)
+    assert spec.init_sha256 and "init_sha256" in jobspec.settings(spec) and "init" not in jobspec.settings(spec)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "complete"
+    start = Tissue(t.unwrapped_positions, 4.0, theta=t.theta)
+    finals = []
+    for task in jobspec.expand(spec):  # both replicas start there (their noise differs)
+        fr = taskfile.read_task(taskfile.task_path(res["run_dir"], task.task_id))["frames"]
+        assert fr["step"][0] == 0 and np.array_equal(fr["positions"][0], start.unwrapped_positions)
+        assert np.array_equal(fr["theta"][0], t.theta)
+        finals.append(fr["positions"][-1])
+    assert not np.array_equal(*finals)
+    # a changed file is a different job: refused on resume, naming the hash
+    _init_file(path, seed=6)
+    with pytest.raises(jobspec.JobSpecError, match="differs in: init_sha256"):
+        runner.run_job(jobspec.parse({**_raw(spec), "init": str(path)}), use_mpi=False, progress=False,
+                       install_signals=False)
+
+
+def _raw(spec):
+    return {"n_cells": list(spec.n_cells), "p0": 3.8, "J": [1.0], "seed": 3, "equilibration_steps": 0,
+            "production_steps": 20, "segment_steps": 25, "series_every": 4, "replicas": 2,
+            "observables": ["phi", "msd", "msd_theta"], "frames": {"every": 20}, "output": spec.output}
+
+
+@pytest.mark.parametrize("change, field, words", [
+    ({"n_cells": [25]}, "init", "holds N = 16 cells; the job's n_cells must be [16]"),
+    ({"init_frame": 3}, "init_frame", "frame must be in [-1, 1)"),
+    ({"box": 5.0}, "init", "box of side 5; the tasks' box for N = 16 has side sqrt(N) = 4"),
+    ({"init": "missing.gsd"}, "init", "cannot read"),
+    ({"init": "job.toml"}, "init", "not a readable GSD file"),
+])
+def test_bad_init_refused_with_one_line_nothing_written(tmp_path, capsys, change, field, words):
+    pytest.importorskip("gsd.hoomd")
+    from spvmpi import cli
+
+    _init_file(tmp_path / "init.gsd", box=change.pop("box", None))
+    lines = ['n_cells = %s' % change.pop("n_cells", [16]), 'p0 = 3.8', 'J = 1.0', 'seed = 1',
+             'production_steps = 20', f'output = "{tmp_path / "out"}"', '[system]',
+             'init = "%s"' % change.pop("init", "init.gsd")]
+    lines += [f"{k} = {v}" for k, v in change.items()]
+    (tmp_path / "job.toml").write_text("\n".join(lines) + "\n")
+    assert cli.main(["run", str(tmp_path / "job.toml"), "--no-mpi"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {field}: ") and words in err and "\n" not in err, err
+    assert not (tmp_path / "out").exists()
