@@ -14,12 +14,17 @@ Written with the ``gsd`` library, never by hand. Conventions of each frame:
 * ``log/particles/spvmpi/unwrapped_position`` (N, 2) and ``log/particles/spvmpi/theta`` (N,):
   the same data in float64, unwrapped (θ never reduced modulo 2π), bit for bit as spvmpi holds it.
 * :func:`tissue_to_gsd` also stores ``log/spvmpi/state/<key>``: the full engine state
-  (:meth:`Tissue.state`), so that :func:`tissue_from_gsd` continues bit for bit.
+  (:meth:`Tissue.state`), so that :func:`tissue_from_gsd` continues bit for bit, and, when given
+  a random generator, ``log/spvmpi/rng_state`` (its bit generator's state as UTF-8 JSON bytes,
+  read by :func:`rng_from_gsd`). :func:`task_to_gsd` stores both in the frame of a done task's
+  final state (its last frame, or one more frame at the final step when the schedule ends
+  before it), so that an exported task continues exactly as the run would have.
 
 Units: length √A0, time 1/(μ K_A A0) (a step lasts ``dt``, in ``log/spvmpi/dt`` when known).
 """
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -27,13 +32,14 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 __all__ = ["frame_arrays", "write_gsd", "task_to_gsd", "tissue_to_gsd", "tissue_from_gsd",
-           "read_frames", "read_configuration"]
+           "read_frames", "read_configuration", "rng_from_gsd"]
 
 POS64 = "particles/spvmpi/unwrapped_position"
 THETA64 = "particles/spvmpi/theta"
 STATE = "spvmpi/state/"
 #: shape of each state entry (gsd stores 1- and 2-dimensional arrays only)
 STATE_SHAPE = "spvmpi/state_shape/"
+RNG = "spvmpi/rng_state"
 
 
 def _gsd_hoomd():
@@ -85,11 +91,23 @@ def _frame(step: int, unwrapped, theta, box_size: float, log: Mapping[str, Any])
     return f
 
 
+def _last_only(last_log: Mapping[str, Any], k: int, n: int) -> dict[str, Any]:
+    """Entries of the last frame only. GSD readers give a frame without an entry frame 0's
+    value, so frame 0 holds empty arrays of the same dtype (read as "absent")."""
+    if k == n - 1:
+        return dict(last_log)
+    if k == 0:
+        return {key: np.zeros((0,) + np.shape(v)[1:], np.asarray(v).dtype) for key, v in last_log.items()}
+    return {}
+
+
 def write_gsd(path: str | Path, steps: Iterable[int], positions: np.ndarray, theta: np.ndarray,
-              box_size: float, log: Mapping[str, Any] | None = None) -> Path:
+              box_size: float, log: Mapping[str, Any] | None = None,
+              last_log: Mapping[str, Any] | None = None) -> Path:
     """Write frames (``positions`` unwrapped (n_f, N, 2), ``theta`` (n_f, N)) at engine
     ``steps`` to a new GSD file, atomically (a reader never sees half a file). ``log``: extra
-    per-frame log entries (the same in every frame)."""
+    per-frame log entries (the same in every frame); ``last_log``: more in the last frame only
+    (empty in the others, :func:`_last_only`)."""
     from spvmpi.ensemble.taskfile import atomic_write
 
     steps = np.asarray(list(steps), dtype=np.int64)
@@ -100,7 +118,8 @@ def write_gsd(path: str | Path, steps: Iterable[int], positions: np.ndarray, the
     with atomic_write(path) as tmp:
         with _gsd_hoomd().open(str(tmp), "w") as traj:
             for k, s in enumerate(steps):
-                traj.append(_frame(s, positions[k], theta[k], box_size, log or {}))
+                traj.append(_frame(s, positions[k], theta[k], box_size,
+                                   {**(log or {}), **_last_only(last_log or {}, k, steps.size)}))
     return path
 
 
@@ -119,22 +138,61 @@ def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
     log = {f"spvmpi/{k}": np.float64(at[k]) for k in ("dt", "p0", "J", "v0", "Dr", "KA", "KP",
                                                       "A0", "mu") if k in at}
     log["spvmpi/equilibration_steps"] = np.int64(eq)
-    steps = np.asarray(fr["step"], dtype=np.int64)
+    steps = np.asarray(fr["step"], dtype=np.int64) + eq
+    pos, th = fr["positions"], fr["theta"]
     box = float(at.get("box_size", math.sqrt(int(at["n_cells"]))))
-    path = write_gsd(out_path, steps + eq, fr["positions"], fr["theta"], box, log)
-    return path
+    last = None
+    state = task.get("state")
+    if state is not None and at.get("status") == "done":
+        state = dict(state)
+        rng = str(state.pop("rng_state"))
+        last = {**_state_log(state), RNG: np.frombuffer(rng.encode(), dtype=np.uint8)}
+        if int(state["step"]) != steps[-1]:  # the schedule ends before the final state
+            u, t = _user_order(state)
+            steps, pos, th = np.append(steps, int(state["step"])), np.concatenate([pos, u[None]]), \
+                np.concatenate([th, t[None]])
+    return write_gsd(out_path, steps, pos, th, box, log, last)
 
 
-def tissue_to_gsd(tissue, path: str | Path) -> Path:
-    """One-frame GSD file of a :class:`~spvmpi.Tissue`, with its full engine state in the log
-    (``spvmpi/state/...``) so that :func:`tissue_from_gsd` continues it bit for bit."""
+def _state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """An engine state as GSD log entries (1- or 2-dimensional arrays, shapes beside them)."""
     log = {}
-    for k, v in tissue.state().items():
+    for k, v in state.items():
         v = np.asarray(v)
         log[STATE + k] = v.reshape(v.shape[0], -1) if v.ndim > 2 else v
         log[STATE_SHAPE + k] = np.array(v.shape, dtype=np.int64)
+    return log
+
+
+def _user_order(state: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Unwrapped centres and θ of an engine state in the user's cell order."""
+    u = np.asarray(state["x"]) + float(state["box_size"]) * np.asarray(state["img"])
+    order = np.empty_like(np.asarray(state["perm"]))
+    order[state["perm"]] = np.arange(order.size)  # internal index of each user cell
+    return u[order], np.asarray(state["theta"])[order]
+
+
+def tissue_to_gsd(tissue, path: str | Path, rng: np.random.Generator | None = None) -> Path:
+    """One-frame GSD file of a :class:`~spvmpi.Tissue`, with its full engine state in the log
+    (``spvmpi/state/...``) so that :func:`tissue_from_gsd` continues it bit for bit; with
+    ``rng``, also its random stream (:func:`rng_from_gsd`)."""
+    log = _state_log(tissue.state())
+    if rng is not None:
+        log[RNG] = np.frombuffer(json.dumps(rng.bit_generator.state).encode(), dtype=np.uint8)
     return write_gsd(path, [tissue.step], tissue.unwrapped_positions[None], tissue.theta[None],
                      tissue.box_size, log)
+
+
+def rng_from_gsd(path: str | Path, frame: int = -1) -> np.random.Generator | None:
+    """The random generator stored with a frame's engine state (:func:`tissue_to_gsd` with
+    ``rng``, or a done task's final frame from :func:`task_to_gsd`), or None."""
+    log = _frame_at(path, frame).log or {}
+    if RNG not in log or np.size(log[RNG]) == 0:
+        return None
+    st = json.loads(np.asarray(log[RNG], dtype=np.uint8).tobytes().decode())
+    bg = getattr(np.random, st["bit_generator"])()
+    bg.state = st
+    return np.random.Generator(bg)
 
 
 def _frame_at(path: str | Path, frame: int):
@@ -208,14 +266,12 @@ def _state_of(f) -> dict | None:
     """The engine state stored in a frame's log, or None when absent or when the frame's
     particles no longer match it (edited in another program: the particles win)."""
     log = f.log or {}
-    if STATE + "x" not in log:
+    if STATE + "x" not in log or np.size(log[STATE + "x"]) == 0:  # empty: another frame's state
         return None
     state = {k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
              for k, v in log.items() if k.startswith(STATE)}
-    u = state["x"] + float(state["box_size"]) * state["img"]
-    order = np.empty_like(state["perm"])
-    order[state["perm"]] = np.arange(order.size)  # internal index of each user cell
-    return state if _matches(f, u[order], state["theta"][order], float(state["box_size"])) else None
+    u, th = _user_order(state)
+    return state if _matches(f, u, th, float(state["box_size"])) else None
 
 
 def tissue_from_gsd(path: str | Path, frame: int = -1):

@@ -1,5 +1,7 @@
 """GSD in and out (spvmpi.trajectory, spvmpi export): a real tiny run exported and read back
 with gsd.hoomd, Voronoi areas from the file by scipy, and a bit-identical Tissue round trip."""
+import json
+
 import numpy as np
 import pytest
 
@@ -143,3 +145,40 @@ def test_edited_particles_win_over_the_stored_state(tmp_path):
     assert np.allclose(b.positions[0], [0.25 + L / 2, -0.5 + L / 2], atol=1e-6)
     assert np.allclose(b.positions[1:], a.positions[1:], atol=2e-6 * L)
     assert np.array_equal(tissue_from_gsd(path).positions, a.positions)
+
+
+@pytest.mark.parametrize("short", [40, 45])  # last frame at the final state / one frame added
+def test_task_round_trip_run_export_gsd_continue_is_bit_identical(tmp_path, short):
+    """run -> spvmpi export -> gsd.hoomd -> tissue_from_gsd + rng_from_gsd -> continue: the
+    final state equals, bit for bit, that of a run of the longer production that never left."""
+    from spvmpi.ensemble import jobspec, runner, taskfile
+    from spvmpi.trajectory import rng_from_gsd
+
+    def job(prod, out):
+        return jobspec.parse({"n_cells": [16], "p0": 3.8, "J": 1.0, "seed": 9, "equilibration_steps": 10,
+                              "production_steps": prod, "series_every": 5, "observables": ["phi", "msd", "msd_theta"],
+                              "frames": {"every": 20}, "output": str(tmp_path / out)})
+
+    def run(spec):
+        res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+        assert res["status"] == "complete"
+        return taskfile.task_path(res["run_dir"], jobspec.expand(spec)[0].task_id)
+
+    short_file, long_file = run(job(short, "short")), run(job(100, "long"))
+    assert export_main([str(short_file.parent.parent), "--out", str(tmp_path / "gsd")]) == 0
+    gsd_file = tmp_path / "gsd" / f"{short_file.stem}.gsd"
+    frames = read_task(short_file)["frames"]
+    with gsd_hoomd.open(str(gsd_file), "r") as traj:
+        steps = [int(f.configuration.step) for f in traj]
+        assert traj[-1].log["spvmpi/rng_state"].size and not traj[0].log["spvmpi/rng_state"].size
+    assert steps[:len(frames["step"])] == list(frames["step"] + 10) and steps[-1] == 10 + short
+    assert len(steps) == len(frames["step"]) + (short % 20 != 0)
+    tissue, rng = tissue_from_gsd(gsd_file), rng_from_gsd(gsd_file)
+    assert tissue.step == 10 + short and rng is not None
+    tissue.advance(ModelParams(p0=3.8, J=1.0), 100 - short, dt=0.01, rng=rng)
+    want = taskfile.read_state(long_file)
+    got = tissue.state()
+    assert set(got) == set(want) - {"rng_state"}
+    for k in got:
+        assert np.array_equal(got[k], want[k]), k
+    assert json.loads(want["rng_state"]) == rng.bit_generator.state
