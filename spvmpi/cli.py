@@ -73,6 +73,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-limits", action="store_true",
                    help="run even beyond the task, memory and disk bounds (docs/RUNNER.md)")
     r.add_argument("--retry-failed", action="store_true", help="run failed tasks again")
+    r.add_argument("--shard", default=None, metavar="I/N",
+                   help="run only share I of N (0 <= I < N) of the job's tasks: N runs (a Slurm job "
+                        "array) fill one folder, equal to one run (docs/RUNNER.md)")
     r.add_argument("--threads", type=at_least(int, 1), default=None,
                    help="threads per rank, >= 1 (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
     r.add_argument("--no-mpi", action="store_true", help="run serially without importing mpi4py")
@@ -128,6 +131,7 @@ def _run(args) -> int:
     from spvmpi.ensemble import jobspec, runner
 
     runner.cap_threads(args.threads)
+    shard = _shard(args.shard)
     if args.dry_run:
         return _dry_run(args)
     if _rank() == 0 or "mpi4py.MPI" not in sys.modules:
@@ -138,7 +142,7 @@ def _run(args) -> int:
             pass  # reported by run_job, on rank 0 only
     res = runner.run_job(args.job, output=args.output, use_mpi=not args.no_mpi,
                          progress=not args.quiet, retry_failed=args.retry_failed,
-                         limits=not args.no_limits)
+                         limits=not args.no_limits, shard=shard)
     rank0 = "counts" in res
     if res["status"] == "stopped":
         if rank0:
@@ -159,6 +163,18 @@ def _run(args) -> int:
                   file=sys.stderr)
         return 1
     return 0
+
+
+def _shard(text: str | None) -> tuple[int, int] | None:
+    from spvmpi.ensemble.jobspec import JobSpecError
+    from spvmpi.ensemble.schedule import parse_shard
+
+    if text is None:
+        return None
+    try:
+        return parse_shard(text)
+    except ValueError as err:
+        raise JobSpecError("--shard", str(err)) from None
 
 
 def _status(args) -> int:

@@ -6,6 +6,12 @@ time at least every :data:`HEARTBEAT_S` seconds while the run goes on, and remov
 A lock is stale, and is taken over, when its holder is on this host and its pid is gone, or when
 it has not been refreshed for :data:`STALE_S` seconds (a run killed on another node).
 A holder that is still there is given 2 s to go (a run killed just before).
+
+Shards (``spvmpi run --shard i/n``) share a folder: each holds ``RUN_DIR/.lock.shard-i-of-n``
+instead, so two runs of the same shard still refuse each other. A shard refuses to start while a
+whole-job run holds ``.lock`` or a shard of another count n is live (their shares overlap), and a
+whole-job run refuses while any shard is live. Checking the others and taking one's own lock are
+two steps: two runs started within the same instant may both pass (documented in docs/RUNNER.md).
 """
 from __future__ import annotations
 
@@ -15,12 +21,34 @@ import socket
 import time
 from pathlib import Path
 
-__all__ = ["FolderLock", "LockedError", "HEARTBEAT_S", "STALE_S", "LOCK_NAME"]
+__all__ = ["FolderLock", "LockedError", "HEARTBEAT_S", "STALE_S", "LOCK_NAME", "shard_lock_name",
+           "live_locks"]
 
 LOCK_NAME = ".lock"
 HEARTBEAT_S = 20.0
 #: longer than a first Numba compilation (about 2 min), during which rank 0 cannot refresh it
 STALE_S = 600.0
+
+
+def shard_lock_name(shard: tuple[int, int] | None) -> str:
+    """``.lock`` for a whole-job run, ``.lock.shard-i-of-n`` for shard (i, n)."""
+    return LOCK_NAME if shard is None else f"{LOCK_NAME}.shard-{shard[0]}-of-{shard[1]}"
+
+
+def live_locks(run_dir: str | Path) -> dict[str, dict]:
+    """The folder's locks whose holders are alive (not stale): {file name: holder}."""
+    out = {}
+    for p in sorted(Path(run_dir).glob(LOCK_NAME + "*")):
+        holder = _read(p)
+        if not _stale(p, holder):
+            out[p.name] = holder
+    return out
+
+
+def _holder_text(path: Path, holder: dict) -> str:
+    return (f"{path.parent} is in use by another run ({path.name}: host {holder.get('host', '?')}, "
+            f"pid {holder.get('pid', '?')}, since {holder.get('started', '?')}); wait for it, or "
+            f"remove {path} if that run is dead")
 
 
 class LockedError(RuntimeError):
@@ -64,12 +92,24 @@ class FolderLock:
     """Acquire with :meth:`acquire` (raises :class:`LockedError`), refresh with :meth:`beat`,
     release with :meth:`release`."""
 
-    def __init__(self, run_dir: str | Path):
-        self.path = Path(run_dir) / LOCK_NAME
+    def __init__(self, run_dir: str | Path, shard: tuple[int, int] | None = None):
+        self.path = Path(run_dir) / shard_lock_name(shard)
+        self.shard = shard
         self.held = False
         self.last_beat = 0.0
 
+    def _others(self) -> None:
+        """Refuse when a live lock of another run conflicts with this one's tasks."""
+        mine = shard_lock_name(self.shard)
+        for name, holder in live_locks(self.path.parent).items():
+            if name == mine:
+                continue  # the same lock: acquire's own checks decide
+            other_shard = name != LOCK_NAME
+            if self.shard is None or not other_shard or not name.endswith(f"-of-{self.shard[1]}"):
+                raise LockedError(_holder_text(self.path.parent / name, holder))
+
     def acquire(self) -> None:
+        self._others()
         me = {"host": socket.gethostname(), "pid": os.getpid(),
               "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         for _ in range(3):
@@ -78,10 +118,7 @@ class FolderLock:
             except FileExistsError:
                 holder = _read(self.path)
                 if not _stale(self.path, holder) and not self._dies_soon(holder):
-                    raise LockedError(f"{self.path.parent} is in use by another run (host "
-                                      f"{holder.get('host', '?')}, pid {holder.get('pid', '?')}, "
-                                      f"since {holder.get('started', '?')}); wait for it, or remove "
-                                      f"{self.path} if that run is dead") from None
+                    raise LockedError(_holder_text(self.path, holder)) from None
                 self.path.unlink(missing_ok=True)  # stale: a killed run's
                 continue
             with os.fdopen(fd, "w") as fh:

@@ -90,11 +90,13 @@ def job_record(spec: JobSpec, created: str | None = None) -> dict:
             "created": created or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 
-def prepare(spec: JobSpec, run_dir: Path) -> None:
+def prepare(spec: JobSpec, run_dir: Path, clean: bool = True) -> None:
     """Write job.json (atomically, before anything else: a kill leaves no half folder), then the
-    subfolders; a grown grid updates job.json's ``spec`` (after :func:`check_output`)."""
+    subfolders; a grown grid updates job.json's ``spec`` (after :func:`check_output`).
+    ``clean``: remove temporary files of killed runs (not while other shards write theirs)."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    _clean_temporaries(run_dir)
+    if clean:
+        _clean_temporaries(run_dir)
     have = taskfile.read_job_json(run_dir)
     if have is None or have.get("spec") != jobspec.canonical(spec):
         taskfile.write_job_json(run_dir, job_record(spec, have.get("created") if have else None))

@@ -30,10 +30,10 @@ from typing import Any, Iterator, Sequence
 
 from spvmpi.ensemble import estimate, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
-from spvmpi.ensemble.lock import FolderLock, LockedError
+from spvmpi.ensemble.lock import FolderLock, LockedError, live_locks
 from spvmpi.ensemble.progress import FinishedTasks, Progress
 from spvmpi.ensemble.runfolder import check_output, pending_tasks, prepare
-from spvmpi.ensemble.schedule import order_tasks, plan_schedule
+from spvmpi.ensemble.schedule import order_tasks, plan_schedule, shard_of
 from spvmpi.ensemble.signals import StopFlag, stop_signals
 from spvmpi.ensemble.summary import build_summary
 from spvmpi.ensemble.workqueue import make_queue
@@ -84,8 +84,10 @@ class _Setup:
     """Rank 0 before any task: validate, check the limits, lock and prepare the folder, and
     list the pending tasks. Keeps the folder lock (released by :meth:`release`)."""
 
-    def __init__(self, spec_or_path, output, size: int, retry_failed: bool, limits: bool):
+    def __init__(self, spec_or_path, output, size: int, retry_failed: bool, limits: bool,
+                 shard: tuple[int, int] | None = None):
         self.args = (spec_or_path, output, size, retry_failed, limits)
+        self.shard = shard
         self.lock: FolderLock | None = None
 
     def __call__(self) -> tuple[JobSpec, str, list[str]]:
@@ -100,15 +102,15 @@ class _Setup:
                 if problems:
                     raise JobSpecError("limits", "; ".join(problems) + " (--no-limits to run anyway)")
             run_dir.mkdir(parents=True, exist_ok=True)
-            self.lock = FolderLock(run_dir)
+            self.lock = FolderLock(run_dir, self.shard)
             try:
                 self.lock.acquire()
             except LockedError as err:
                 self.lock = None
                 raise JobSpecError("output", str(err)) from None
             try:
-                prepare(spec, run_dir)
-                tasks = jobspec.expand(spec)
+                prepare(spec, run_dir, clean=len(live_locks(run_dir)) <= 1)  # no other shard writes
+                tasks = shard_of(jobspec.expand(spec), self.shard)
                 pending = [t.task_id for t in pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), retry_failed)]
             except BaseException:
                 self.release()
@@ -297,10 +299,14 @@ def _final_lines(prog: Progress, duties: _Rank0Duties, gathered, n_queued: int, 
 
 def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str | os.PathLike | None = None,
             use_mpi: bool = True, progress: bool = True, retry_failed: bool = False,
-            poll_seconds: float = 0.2, install_signals: bool = True, limits: bool = True) -> dict[str, Any]:
+            poll_seconds: float = 0.2, install_signals: bool = True, limits: bool = True,
+            shard: tuple[int, int] | None = None) -> dict[str, Any]:
     """Run (or resume) a job on ``comm`` (default: MPI world if mpi4py works, else serial).
 
     ``limits``: refuse a job beyond the bounds of :mod:`spvmpi.ensemble.estimate` (exit 2).
+    ``shard=(i, n)``: run only that share of the job's tasks (:func:`schedule.shard_of`); n
+    shards may run at once on one folder (:mod:`spvmpi.ensemble.lock`), each writes the whole
+    job's summary at its end, serialised, so the last to finish leaves the complete one.
 
     Returns on every rank a dict: ``status`` ("complete" | "failed" | "interrupted" |
     "stopped": the run folder could not be written, ``error`` says why; resumable),
@@ -319,19 +325,19 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     comm = world(comm, use_mpi)
     size = comm.Get_size() if comm is not None else 1
     rank = comm.Get_rank() if comm is not None else 0
-    setup = _Setup(spec_or_path, output, size, retry_failed, limits)
+    setup = _Setup(spec_or_path, output, size, retry_failed, limits, shard)
     spec, run_dir_s, pending = bcast_from_root(comm, setup)
     try:
         return _run(spec, Path(run_dir_s), pending, comm if size > 1 else None, rank, size, setup.lock,
                     progress=progress, poll_seconds=poll_seconds, install_signals=install_signals,
-                    t_call=t_call)
+                    t_call=t_call, shard=shard)
     finally:
         setup.release()
 
 
 def _run(spec: JobSpec, run_dir: Path, pending: list[str], comm, rank: int, size: int,
          lock: FolderLock | None, *, progress: bool, poll_seconds: float, install_signals: bool,
-         t_call: float) -> dict[str, Any]:
+         t_call: float, shard: tuple[int, int] | None = None) -> dict[str, Any]:
     """Every rank: warm up, work, wait for the others, summarise (rank 0). Stop signals set the
     flag until the very end, so that a SIGTERM during the final summary cannot cut it short."""
     tasks = jobspec.expand(spec)
@@ -358,8 +364,9 @@ def _run(spec: JobSpec, run_dir: Path, pending: list[str], comm, rank: int, size
         result: dict[str, Any] = {"run_dir": str(run_dir), "n_tasks": len(tasks), "ranks": size,
                                   "warmup_s": warm, "work_s": work_s}
         if rank == 0:
-            counts = _final_summary(spec, tasks, run_dir, gathered)
-            _final_lines(prog, duties, gathered, len(queue_list), len(tasks), run_dir, counts, progress)
+            own = shard_of(tasks, shard)
+            counts = _final_summary(spec, tasks, run_dir, gathered, {t.task_id for t in own})
+            _final_lines(prog, duties, gathered, len(queue_list), len(own), run_dir, counts, progress)
             result.update(_result(gathered, counts))
         if comm is not None:
             result.update(comm.bcast({k: result.get(k) for k in ("status", "signal", "n_run", "cell_steps",
@@ -368,13 +375,15 @@ def _run(spec: JobSpec, run_dir: Path, pending: list[str], comm, rank: int, size
     return result
 
 
-def _final_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, gathered) -> dict[str, int]:
-    """summary.json/csv from the task files; on a write error the counts still come back."""
+def _final_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, gathered,
+                   own: set[str]) -> dict[str, int]:
+    """summary.json/csv from the task files; returns the counts of the ``own`` tasks (this
+    run's: all, or a shard's); on a write error the counts still come back."""
     try:
-        return build_summary(spec, tasks, run_dir, final=True)
+        return build_summary(spec, tasks, run_dir, final=True, count=own)
     except OSError as err:
         if not any(g["error"] for g in gathered):
             gathered[0]["error"] = f"summary: {err.strerror or err}"
         counts = dict.fromkeys(("done", "failed", "pending", "interrupted"), 0)
-        counts["pending"] = len(tasks)
+        counts["pending"] = len(own)
         return counts

@@ -373,7 +373,8 @@ def _row(task: Task, attrs: dict[str, Any], series, rank: int) -> dict[str, Any]
     row = {"task_id": task.task_id, "status": attrs["status"], "n_cells": task.n_cells,
            **{k: float(v) for k, v in task.params.items()}, "replica": task.replica,
            "wall_time_s": attrs["wall_time_s"], "cell_steps_per_s": attrs["cell_steps_per_s"],
-           "rank": rank, "reason": attrs.get("reason", ""), "cost": task.cost}
+           "rank": rank, "reason": attrs.get("reason", ""), "cost": task.cost,
+           "production_steps": attrs["production_steps"]}
     row.update(headline(series, task.n_cells))
     return row
 

@@ -13,7 +13,7 @@ from typing import Any
 from spvmpi.ensemble import integrity, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
 from spvmpi.ensemble.runfolder import finished_file_problem, folder_job
-from spvmpi.ensemble.summary import unfinished_status, pending_row
+from spvmpi.ensemble.summary import pending_row, row_status, unfinished_status
 
 __all__ = ["rows", "verify", "job_of"]
 
@@ -45,14 +45,14 @@ def rows(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         raise JobSpecError("run_dir", f"{run_dir} is not an spvmpi run folder (no readable job.json "
                                       "or summary.json)")
     by_id: dict[str, dict[str, Any]] = {r["task_id"]: r for r in summ_rows}
+    tasks = {t.task_id: t for t in jobspec.expand(spec)} if spec is not None else {}
     if spec is not None:
-        tasks = jobspec.expand(spec)
         info = {**info, "name": spec.name}
         base = {r["task_id"]: r for r in summ_rows}
         by_id = {t.task_id: base.get(t.task_id) or pending_row(t, unfinished_status(run_dir, t))
-                 for t in tasks}
+                 for t in tasks.values()}
     for tid, r in taskfile.read_rows(run_dir).items():  # rows newer than the last summary
-        if tid in by_id and r.get("status") in ("done", "failed"):
+        if tid in by_id and (row_status(r, tasks[tid]) if tid in tasks else r.get("status")) in ("done", "failed"):
             by_id[tid] = r
     if note:
         info = {**info, "note": note}

@@ -276,3 +276,38 @@ def test_sigterm_to_an_idle_rank_stops_every_rank_within_the_bound(tmp_path):
     assert took < STOP_BOUND_S, f"{took:.1f} s"
     ck = taskfile.checkpoint_path(out, "N144_p0=3.8_J=1_r0")
     assert ck.exists() and taskfile.load_checkpoint(ck)[0]["meta"]["step"] > 0
+
+
+@need_mpiexec
+def test_two_shards_fill_one_folder_equal_to_mpirun_n2(tmp_path):
+    """`run --shard 0/2` and `--shard 1/2`, at the same time on one folder, give the task files
+    (every dataset checksum, final state included) of one `mpiexec -n 2` run, and the complete
+    summary; a third run of a live shard is refused."""
+    job = write_job(tmp_path / "job.toml", tmp_path / "shards", n_cells=(16,), production_steps=400,
+                    segment_steps=128)
+    procs = [subprocess.Popen(cmd(job, None, "--shard", f"{i}/2"), cwd=ROOT, env=_env(),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in (0, 1)]
+    outs = [p.communicate(timeout=180) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    whole = write_job(tmp_path / "whole.toml", tmp_path / "n2", n_cells=(16,), production_steps=400,
+                      segment_steps=128)
+    run(whole, 2)
+    assert_same_results(tmp_path / "shards", tmp_path / "n2")
+    sums = {tid: taskfile.read_attrs(p)["checksums"] for tid, p in task_files(tmp_path / "shards").items()}
+    assert sums == {tid: taskfile.read_attrs(p)["checksums"] for tid, p in task_files(tmp_path / "n2").items()}
+    assert all("state/x" in json.loads(v) for v in sums.values()) and len(sums) == 8
+    info = taskfile.read_summary(tmp_path / "shards")["info"]
+    assert info["done"] + info["failed"] == 8 and info["pending"] == 0
+    # a live holder of shard 0/2's lock: shard 0/2 again, the whole job and 0/3 are refused
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (tmp_path / "shards" / ".lock.shard-0-of-2").write_text(json.dumps(
+            {"host": os.uname().nodename, "pid": holder.pid, "started": "now"}))
+        for extra in (("--shard", "0/2"), (), ("--shard", "0/3")):
+            p = subprocess.run(cmd(job, None, *extra), cwd=ROOT, env=_env(), capture_output=True, text=True)
+            assert p.returncode == 2 and "in use by another run (.lock.shard-0-of-2" in p.stderr, p.stderr
+        p = subprocess.run(cmd(job, None, "--shard", "1/2"), cwd=ROOT, env=_env(), capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr  # the other shard may run beside it
+    finally:
+        holder.kill()
+        holder.wait()

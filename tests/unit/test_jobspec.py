@@ -256,3 +256,41 @@ def test_shipped_jobs_are_valid():
     assert root / "demo.toml" in files and root / "test_tiny.toml" in files
     for f in files:
         assert jobspec.expand(jobspec.load(f)), f
+
+
+def test_shards_are_disjoint_cover_the_job_and_balance_the_cost():
+    from spvmpi.ensemble.schedule import shard_of
+
+    tasks = jobspec.expand(spec_of(BASE))
+    shares = [shard_of(tasks, (i, 3)) for i in range(3)]
+    ids = [t.task_id for s in shares for t in s]
+    assert sorted(ids) == sorted(t.task_id for t in tasks) and len(set(ids)) == len(ids)
+    costs = [sum(t.cost for t in s) for s in shares]
+    assert max(costs) - min(costs) <= max(t.cost for t in tasks)
+    assert shard_of(tasks, (1, 3)) == shares[1]  # deterministic
+    assert shard_of(tasks, None) == tasks
+
+
+@pytest.mark.parametrize("bad", ["2/2", "-1/2", "1", "a/b", "0/0", "1/2/3"])
+def test_bad_shard_exit_2(tmp_path, capsys, bad):
+    job = tmp_path / "job.toml"
+    job.write_text(GOOD + f'\noutput = "{tmp_path / "out"}"\n')
+    assert cli.main(["run", str(job), "--no-mpi", f"--shard={bad}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --shard: must be i/n with integers 0 <= i < n") and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_production_may_only_grow_and_frames_must_keep_the_old_ones():
+    old = spec_of(BASE + '\nobservables = ["msd"]\n[frames]\nevery = 20\n')
+    longer = spec_of(BASE.replace("production_steps = 100", "production_steps = 300")
+                     + '\nobservables = ["msd"]\n[frames]\nevery = 20\n')
+    assert jobspec.spec_hash(old) == jobspec.spec_hash(longer)
+    assert jobspec.growth_problem(old, longer) is None and jobspec.growth_problem(old, old) is None
+    assert jobspec.growth_problem(longer, old).field == "production_steps"
+    finer = spec_of(BASE.replace("production_steps = 100", "production_steps = 300")
+                    + '\nobservables = ["msd"]\n[frames]\nevery = 10\n')
+    err = jobspec.growth_problem(old, finer)
+    assert err.field == "frames" and "new [10, 30, 50, 70, 90]" in str(err)
+    t = jobspec.expand(longer)[0].shortened(100)
+    assert t.production_steps == 100 and t.frame_steps == jobspec.expand(old)[0].frame_steps
