@@ -55,14 +55,16 @@ def _engine():
     return Tissue, ModelParams
 
 
-def library_versions() -> dict[str, str]:
-    import h5py
-    import numba
-
+def library_versions() -> dict[str, Any]:
+    """Task-file provenance (:func:`spvmpi.provenance.provenance`: host, MPI size and library,
+    Python and library versions) as flat attributes (None: not written, see
+    ``taskfile._set_attr``) plus ``provenance``, the same as JSON (None as null); the running
+    spvmpi's own ``__version__`` as ``spvmpi_version``."""
     from spvmpi import __version__
+    from spvmpi.provenance import provenance
 
-    return {"spvmpi_version": __version__, "numpy_version": np.__version__,
-            "numba_version": numba.__version__, "h5py_version": h5py.__version__}
+    prov = {**provenance(), "spvmpi_version": __version__}
+    return {**prov, "provenance": json.dumps(prov, sort_keys=True)}
 
 
 def headline(series: dict[str, np.ndarray] | None, n_cells: int) -> dict[str, float | None]:

@@ -31,7 +31,7 @@ from spvmpi.ensemble.integrity import checksums
 
 __all__ = [
     "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
-    "attr_value", "GROUPS", "STATE", "read_state", "task_status", "save_checkpoint", "load_checkpoint",
+    "attr_value", "GROUPS", "STATE", "read_state", "FIELDS", "dataset_meta", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
     "write_job_json", "read_job_json", "task_path", "checkpoint_path",
 ]
@@ -91,7 +91,11 @@ def _h5py():
 
 
 def _set_attr(attrs, key: str, value: Any) -> None:
+    """Write one attribute with an explicit dtype. None (HDF5 has no null) is not written: an
+    absent attribute reads as unknown (``provenance`` keeps the nulls, as JSON)."""
     h5py = _h5py()
+    if value is None:
+        return
     if isinstance(value, str):
         attrs.create(key, value, dtype=h5py.string_dtype())
     elif isinstance(value, (list, tuple)) and (not value or isinstance(value[0], str)):
@@ -152,9 +156,64 @@ def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, 
                 g = f.create_group(gname)
                 for k, arr in data.items():
                     g.create_dataset(k, data=arr, dtype=arr.dtype)
+                _describe(g)
             if state is not None:
                 _write_arrays(f.create_group(STATE), state)
+                _describe(f[STATE])
     return path
+
+
+#: units and meaning of the datasets of a task file (series: spvmpi.engine.series.SERIES)
+FIELDS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "series/step": ("1", "production step s of each sample (0 = first production state; "
+                         "time s * dt in 1/(mu K_A A0))", ("step",)),
+    "frames/step": ("1", "production step s of each frame (time s * dt in 1/(mu K_A A0))", ("frame",)),
+    "frames/positions": ("sqrt(A0)", "unwrapped cell centres (x, y)", ("frame", "cell", "xy")),
+    "frames/theta": ("rad", "polarity angle theta_i, unwrapped (not reduced mod 2 pi)", ("frame", "cell")),
+    "state/x": ("sqrt(A0)", "final wrapped centres in [0, L), engine order", ("cell", "xy")),
+    "state/img": ("1", "periodic image of each centre (unwrapped = x + L img)", ("cell", "xy")),
+    "state/theta": ("rad", "final polarity angles, engine order", ("cell",)),
+    "state/box_size": ("sqrt(A0)", "side L of the periodic square box", ()),
+    "state/step": ("1", "absolute engine step of the final state (equilibration + production)", ()),
+    "state/perm": ("1", "user index of each engine-order cell", ("cell",)),
+    "state/sorted_at": ("1", "engine step of the last cell re-ordering", ()),
+    "state/counters": ("1", "cumulative engine counters", ("counter",)),
+    "state/rng_state": ("1", "bit generator state of the dynamics stream (JSON)", ()),
+}
+_TOPOLOGY = ("1", "periodic Delaunay triangulation (engine state for an exact continuation)",
+             ("triangle", "corner"))
+
+
+def dataset_meta(group: str, name: str) -> tuple[str, str, tuple[str, ...]]:
+    """(units, description, dimension names) of dataset ``group/name`` of a task file."""
+    from spvmpi.engine.series import SERIES  # numba-free
+
+    if group == "series" and name in SERIES:
+        return SERIES[name].units, SERIES[name].description, ("step",)
+    if group == STATE and name in ("tri", "sh", "nbr", "opp"):
+        return _TOPOLOGY
+    return FIELDS.get(f"{group}/{name}", ("1", "", ()))
+
+
+def _describe(group) -> None:
+    """``units`` and ``description`` on every dataset of ``group``, dimension labels, and its
+    ``step`` made the dimension scale of every dataset's first axis (read as named dimensions
+    by h5netcdf/xarray). Attributes only: the data and their checksums do not change."""
+    h5py = _h5py()
+    gname = group.name.strip("/")
+    for name, ds in group.items():
+        units, desc, dims = dataset_meta(gname, name)
+        ds.attrs.create("units", units, dtype=h5py.string_dtype())
+        ds.attrs.create("description", desc, dtype=h5py.string_dtype())
+        for axis, label in enumerate(dims[:ds.ndim]):
+            ds.dims[axis].label = label
+    scale = group.get("step")
+    if scale is None or gname == STATE:
+        return
+    scale.make_scale(dataset_meta(gname, "step")[2][0])
+    for name, ds in group.items():
+        if name != "step" and ds.ndim >= 1 and ds.shape[0] == scale.shape[0]:
+            ds.dims[0].attach_scale(scale)
 
 
 #: the data groups of a task file

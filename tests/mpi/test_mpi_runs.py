@@ -25,6 +25,8 @@ ROOT = Path(__file__).resolve().parents[2]
 MPIEXEC = Path(sys.executable).parent / "mpiexec"
 need_mpiexec = pytest.mark.skipif(not MPIEXEC.exists(), reason=f"no mpiexec next to {sys.executable}")
 TIMING_ATTRS = {"wall_time_s", "cell_steps_per_s"}
+#: provenance of the run (its MPI world, host): not a result
+PROVENANCE_ATTRS = {"provenance", "mpi_size", "mpi_library", "host", "platform"}
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -103,7 +105,7 @@ def assert_same_results(a: Path, b: Path) -> None:
             for k in A[g]:
                 assert A[g][k].dtype == B[g][k].dtype
                 assert np.array_equal(A[g][k], B[g][k]), (tid, g, k)
-        keep = set(A["attrs"]) - TIMING_ATTRS
+        keep = set(A["attrs"]) - TIMING_ATTRS - PROVENANCE_ATTRS
         for k in keep:
             assert np.array_equal(np.asarray(A["attrs"][k]), np.asarray(B["attrs"][k])), (tid, k)
     assert statuses.count("done") >= len(statuses) / 2, statuses

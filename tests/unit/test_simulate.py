@@ -1,10 +1,12 @@
 """run_task with the real engine on tiny tissues: storage per observable, halves, failures."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
-from spvmpi.ensemble import taskfile, jobspec, runner, simulate
+from spvmpi.ensemble import taskfile, jobspec, runfolder, runner, simulate
 
 ALL_SERIES = {"phi", "q", "energy", "speed"}
 
@@ -119,6 +121,37 @@ def test_task_file_attrs(tmp_path):
     assert a["box_size"] == 4.0 and a["status"] == "done"
     row = taskfile.read_summary(res["run_dir"])["tasks"][0]
     assert row["mean_phi"] is not None and row["mean_q"] is not None
+    prov = json.loads(a["provenance"])
+    assert prov["mpi_size"] == 1 and prov["mpi_library"] is None and "mpi_library" not in a
+    assert a["host"] == prov["host"] and a["python_version"] and a["scipy_version"]
+
+
+def test_every_dataset_has_units_description_and_a_step_scale(tmp_path):
+    import h5py
+
+    from spvmpi.engine.series import SERIES
+
+    spec = tiny(["phi", "q", "energy", "msd", "msd_theta"], tmp_path)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    path = taskfile.task_path(res["run_dir"], jobspec.expand(spec)[0].task_id)
+    with h5py.File(path, "r") as f:
+        seen = []
+        f.visititems(lambda name, obj: seen.append(name) if isinstance(obj, h5py.Dataset) else None)
+        assert len(seen) > 15 and any(n.startswith("state/") for n in seen)
+        for name in seen:
+            ds = f[name]
+            assert ds.attrs["units"] and ds.attrs["description"], name
+        assert f["series/phi"].attrs["description"] == SERIES["phi"].description
+        assert f["series/energy"].attrs["units"] == SERIES["energy"].units
+        assert f["frames/positions"].attrs["units"] == "sqrt(A0)"
+        for g, dim in (("series", "step"), ("frames", "frame")):
+            assert f[f"{g}/step"].is_scale
+            for k in f[g]:
+                if k != "step":
+                    assert f[g][k].dims[0].label == dim and f[g][k].dims[0][0] == f[f"{g}/step"], (g, k)
+        assert [d.label for d in f["frames/positions"].dims] == ["frame", "cell", "xy"]
+    # attributes are not data: the file still passes its checksums and identity checks
+    assert runfolder.finished_file_problem(path, jobspec.expand(spec)[0], jobspec.spec_hash(spec)) is None
 
 
 def test_status_command_and_resume_is_noop(tmp_path, capsys):
