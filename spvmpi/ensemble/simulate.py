@@ -27,7 +27,8 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from spvmpi.ensemble import taskfile as taskfile
-from spvmpi.ensemble.jobspec import Task
+from spvmpi.ensemble.jobspec import SERIES_NAMES, Task
+from spvmpi.ensemble.taskfile import HEADLINE_FIELDS
 
 __all__ = ["run_task", "Outcome", "StorageError", "NonFiniteState", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
 
@@ -68,18 +69,31 @@ def library_versions() -> dict[str, Any]:
 
 
 def headline(series: dict[str, np.ndarray] | None, n_cells: int) -> dict[str, float | None]:
-    """mean φ, χ_φ = N (⟨φ²⟩ − ⟨φ⟩²) (the SI's definition, with the factor N) and mean q."""
-    out: dict[str, float | None] = {"mean_phi": None, "chi_phi": None, "mean_q": None}
-    if not series:
-        return out
-    phi = series.get("phi")
-    if phi is not None and len(phi):
-        out["mean_phi"] = float(np.mean(phi))
-        out["chi_phi"] = float(n_cells * np.var(phi))
-    q = series.get("q")
-    if q is not None and len(q):
-        out["mean_q"] = float(np.mean(q))
+    """Every recorded series' time mean ``mean_<name>`` with its error ``mean_<name>_err``
+    (:func:`spvmpi.analysis.stats.time_average`: the standard error from the integrated
+    autocorrelation time), and χ_φ = N (⟨φ²⟩ − ⟨φ⟩²) (the SI's definition, with the factor N)
+    with ``chi_phi_err`` from a block jackknife (:func:`spvmpi.analysis.stats.block_jackknife`,
+    the analysis' method). None where the series was not recorded or an error is undefined.
+    Units: those of each series (:data:`spvmpi.engine.series.SERIES`)."""
+    out: dict[str, float | None] = dict.fromkeys(HEADLINE_FIELDS)
+    for name, x in (series or {}).items():
+        if name == "step" or name not in SERIES_NAMES or not len(x):
+            continue
+        from spvmpi.analysis.stats import block_jackknife, time_average  # scipy: on first use
+
+        x = np.asarray(x, dtype=np.float64)
+        out[f"mean_{name}"] = float(np.mean(x))
+        out[f"mean_{name}_err"] = _finite(time_average(x).err)
+        if name == "phi":
+            out["chi_phi"] = float(n_cells * np.var(x))
+            out["chi_phi_err"] = _finite(block_jackknife(x, lambda y: n_cells * np.var(y))[1]) \
+                if len(x) >= 4 else None
     return out
+
+
+def _finite(v: float) -> float | None:
+    """NaN (too few samples for an error) as None: an empty cell in summary.csv, null in JSON."""
+    return float(v) if np.isfinite(v) else None
 
 
 def task_attrs(task: Task) -> dict[str, Any]:

@@ -33,6 +33,7 @@ __all__ = [
     "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
     "attr_value", "GROUPS", "STATE", "read_state", "FIELDS", "dataset_meta", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
+    "HEADLINE_FIELDS",
     "write_job_json", "read_job_json", "task_path", "checkpoint_path",
 ]
 
@@ -365,8 +366,20 @@ def remove_checkpoint(path: str | Path) -> None:
 # --------------------------------------------------------------------------------------------
 # Summary rows, summary.json/csv, job.json
 # --------------------------------------------------------------------------------------------
+def _headline_fields() -> tuple[str, ...]:
+    """``mean_<s>``, ``mean_<s>_err`` for every engine series s (φ first), ``chi_phi`` and
+    ``chi_phi_err`` after φ's: the headline columns of summary.csv (``simulate.headline``)."""
+    from spvmpi.engine.series import names  # numba-free
+
+    out: list[str] = []
+    for s in names():
+        out += [f"mean_{s}", f"mean_{s}_err"] + (["chi_phi", "chi_phi_err"] if s == "phi" else [])
+    return tuple(out)
+
+
+HEADLINE_FIELDS = _headline_fields()
 SUMMARY_FIELDS = ("task_id", "status", "n_cells", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu",
-                  "replica", "wall_time_s", "cell_steps_per_s", "mean_phi", "chi_phi", "mean_q",
+                  "replica", "wall_time_s", "cell_steps_per_s", *HEADLINE_FIELDS, "production_steps",
                   "rank", "reason")
 
 

@@ -307,3 +307,23 @@ def test_bad_init_refused_with_one_line_nothing_written(tmp_path, capsys, change
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"error: {field}: ") and words in err and "\n" not in err, err
     assert not (tmp_path / "out").exists()
+
+
+def test_summary_csv_has_every_recorded_observable_with_its_error(tmp_path):
+    import csv
+
+    from spvmpi.analysis.stats import block_jackknife, time_average
+
+    spec = tiny(["phi", "chi_phi", "q", "energy", "speed"], tmp_path, production_steps=400, series_every=2)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    (row,) = csv.DictReader((tmp_path / "run" / "summary.csv").open())
+    series = taskfile.read_task(taskfile.task_path(res["run_dir"], row["task_id"]))["series"]
+    for s in ("phi", "q", "energy", "speed"):
+        assert float(row[f"mean_{s}"]) == float(np.mean(series[s]))
+        assert float(row[f"mean_{s}_err"]) == time_average(series[s]).err > 0
+    assert float(row["chi_phi"]) == 16 * float(np.var(series["phi"]))
+    assert float(row["chi_phi_err"]) == block_jackknife(series["phi"], lambda y: 16 * np.var(y))[1] > 0
+    only_q = tiny(["q"], tmp_path / "q")
+    runner.run_job(only_q, use_mpi=False, progress=False, install_signals=False)
+    (row,) = csv.DictReader((tmp_path / "q" / "run" / "summary.csv").open())
+    assert row["mean_q"] and row["mean_q_err"] and row["mean_phi"] == row["chi_phi_err"] == ""  # not recorded
