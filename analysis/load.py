@@ -26,7 +26,7 @@ import numpy as np
 from spvmpi.ensemble import taskfile
 
 __all__ = ["RunError", "RunFolder", "TaskHandle", "open_run", "iter_tasks", "read_attrs",
-           "read_summary"]
+           "read_summary", "completeness_warnings"]
 
 
 class RunError(Exception):
@@ -145,3 +145,49 @@ def iter_tasks(run):
         run = open_run(run)
     for p in run.task_paths:
         yield TaskHandle(Path(p), read_attrs(p))
+
+
+#: task ids named in one completeness warning
+_EXAMPLES = 3
+
+
+def _ids(ids: list[str]) -> str:
+    more = f", ... ({len(ids) - _EXAMPLES} more)" if len(ids) > _EXAMPLES else ""
+    return ", ".join(ids[:_EXAMPLES]) + more
+
+
+def completeness_warnings(run_dir) -> list[str]:
+    """What a run folder lacks against its job (``RUN_DIR/job.json``): tasks without a task
+    file (pending or interrupted), failed tasks, and done tasks of a shorter production (a
+    longer job not yet run to the end). One line each; empty when complete or without a
+    readable job.json (nothing to compare with)."""
+    from spvmpi.ensemble import jobspec
+    from spvmpi.ensemble.runfolder import folder_job
+
+    spec = folder_job(Path(run_dir))
+    if spec is None:
+        return []
+    missing, failed, short = [], [], []
+    tasks = jobspec.expand(spec)
+    for t in tasks:
+        path = taskfile.task_path(run_dir, t.task_id)
+        try:
+            attrs = taskfile.read_attrs(path) if path.exists() else None
+        except OSError:
+            attrs = None
+        if attrs is None:
+            missing.append(t.task_id)
+        elif attrs.get("status") == "failed":
+            failed.append(f"{t.task_id} ({attrs.get('reason', '')})")
+        elif attrs.get("production_steps") != t.production_steps:
+            short.append(t.task_id)
+    n, out = len(tasks), []
+    if missing:
+        out.append(f"{len(missing)} of {n} tasks of the job have no task file (pending or interrupted: "
+                   f"the run is not finished; `spvmpi status {run_dir}`): {_ids(missing)}")
+    if failed:
+        out.append(f"{len(failed)} of {n} tasks failed and are left out: {_ids(failed)}")
+    if short:
+        out.append(f"{len(short)} of {n} task files hold fewer production steps than the job's "
+                   f"{spec.production_steps} (an extension not yet run): {_ids(short)}")
+    return out

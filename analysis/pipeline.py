@@ -35,7 +35,7 @@ from spvmpi._argtypes import at_least
 from spvmpi.observables import FRAME_FIELDS, OBSERVABLES, curve_names, scalar_names
 
 from . import figures as figs
-from .load import RunError, open_run
+from .load import RunError, completeness_warnings, open_run
 from .measure import TaskData
 from .motion import LagCurve, d0_free
 from .phases import phase_diagram
@@ -494,6 +494,7 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, 
             figs.FORMATS = saved
     res = dict(run_dir=str(run.path), out_dir=str(out_dir), n_tasks=len(run), n_failed=n_failed,
                config=asdict(cfg), summary=run.summary, notes=notes,
+               warnings=completeness_warnings(run.path),
                figures=[str(f) for f in written],
                diagrams={str(N): dict(N=dg["N"], p0=dg["p0"], J=dg["J"], label=dg["label"],
                                       solid=dg["solid"], flocking=dg["flocking"],

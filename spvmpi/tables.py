@@ -87,6 +87,17 @@ def _point_rows(run_dir: Path) -> list[dict]:
     return rows
 
 
+def _warn_incomplete(run_dir: Path) -> None:
+    """A :class:`RuntimeWarning` per thing a half-finished run lacks against its job
+    (:func:`spvmpi.analysis.load.completeness_warnings`: missing, failed, shorter tasks)."""
+    import warnings
+
+    from spvmpi.analysis.load import completeness_warnings
+
+    for w in completeness_warnings(run_dir):
+        warnings.warn(f"{run_dir}: {w}", RuntimeWarning, stacklevel=3)
+
+
 def results(run_dirs, per: str = "task"):
     """A pandas DataFrame of one or several run folders: one row per task (``per="task"``)
     or per (N, p0, J) state point (``per="point"``), with a ``run_dir`` column.
@@ -94,13 +105,15 @@ def results(run_dirs, per: str = "task"):
     Columns: the parameters (:data:`PARAMETERS`, ``replica`` per task, ``n_replicas`` per
     point), each observable of :data:`spvmpi.analysis.pipeline.SCALARS` that the run has and
     its error ``<name>_err`` (NaN where an error is not estimated), and per point the phase
-    labels of the analysis. Raises ValueError for a bad ``per``; a missing run folder raises
-    :class:`spvmpi.analysis.load.RunError` naming it.
+    labels of the analysis. A run folder missing tasks of its job (pending, failed, shorter)
+    gives a :class:`RuntimeWarning` naming them. Raises ValueError for a bad ``per``; a missing
+    run folder raises :class:`spvmpi.analysis.load.RunError` naming it.
     """
     if per not in ("task", "point"):
         raise ValueError(f"per must be 'task' or 'point', got {per!r}")
     rows = []
     for rd in _run_dirs(run_dirs):
+        _warn_incomplete(rd)
         if per == "task":
             rows += [_task_row(rd, a, r) for a, r in _task_results(rd)]
         else:

@@ -65,3 +65,32 @@ def test_to_xarray_dims(run):
 
     ds = to_xarray(spvmpi.curves(run, "msd", per="task"))
     assert set(ds["value"].dims) == {"N", "p0", "J", "replica", "lag_steps"}
+
+
+def test_half_finished_run_warns_about_missing_and_failed_tasks(run, tmp_path, capsys):
+    import shutil
+
+    import h5py
+
+    from spvmpi.analysis.pipeline import main as analyze_main
+
+    half = tmp_path / "half"
+    shutil.copytree(run, half)
+    files = sorted((half / "tasks").glob("*.h5"))
+    files[0].unlink()  # never written (pending)
+    with h5py.File(files[1], "a") as f:  # failed in the engine
+        f.attrs["status"], f.attrs["reason"] = "failed", "SimulationError: test"
+    with pytest.warns(RuntimeWarning) as rec:
+        df = spvmpi.results(half)
+    text = [str(w.message) for w in rec]
+    assert len(df) == 2
+    assert any("1 of 4 tasks of the job have no task file" in t and files[0].stem in t for t in text)
+    assert any("1 of 4 tasks failed" in t and "SimulationError: test" in t for t in text)
+    assert analyze_main([str(half), "--no-figures", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("spvmpi analyze: warning: ") == 2 and files[0].stem in err and files[1].stem in err
+    import warnings
+
+    with warnings.catch_warnings():  # the complete run: no warning
+        warnings.simplefilter("error")
+        spvmpi.results(run, per="point")
