@@ -2,7 +2,7 @@
 
 Rows are written by the rank that ran a task (``status/<task_id>.json``); rank 0 merges them
 every ~30 s and at the end. Runs of several shards of one job (``--shard i/n``) write it in
-turn, under an advisory lock (``RUN_DIR/.summary.lock``, ``flock``), each from every task file it
+turn, under an advisory lock (``RUN_DIR/.flock-summary``, ``flock``), each from every task file it
 sees: each shard writes its final summary after its own task files, so the last one to write
 sees all of them. A malformed row (not a JSON object, no status) is ignored: the task
 then counts from its task file or checkpoint, like a task without a row.
@@ -65,7 +65,7 @@ def _summary_lock(run_dir: Path) -> Iterator[None]:
     try:
         import fcntl
 
-        fh = open(run_dir / ".summary.lock", "a")
+        fh = open(run_dir / ".flock-summary", "a")
     except (ImportError, OSError):
         yield
         return
