@@ -92,8 +92,9 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _dry_run(args) -> int:
+def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     from spvmpi.ensemble import estimate, jobspec, runner
+    from spvmpi.ensemble.schedule import shard_of
     from spvmpi.ensemble.progress import duration
     from spvmpi.ensemble.estimate import human_bytes
 
@@ -115,7 +116,10 @@ def _dry_run(args) -> int:
     for p in problems:
         print(f"limit: {p}")
     if est["tasks"] <= estimate.MAX_TASKS:
-        tasks = jobspec.expand(spec)
+        tasks = shard_of(jobspec.expand(spec), shard)
+        if shard is not None:
+            print(f"shard {shard[0]}/{shard[1]}: {len(tasks)} of {est['tasks']} tasks, "
+                  f"{duration(sum(t.cost for t in tasks) / args.rate)} CPU")
         plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
@@ -133,7 +137,7 @@ def _run(args) -> int:
     runner.cap_threads(args.threads)
     shard = _shard(args.shard)
     if args.dry_run:
-        return _dry_run(args)
+        return _dry_run(args, shard)
     if _rank() == 0 or "mpi4py.MPI" not in sys.modules:
         try:
             for w in jobspec.warnings(jobspec.load(args.job)):
