@@ -103,6 +103,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-limits", action="store_true",
                    help="run even beyond the task, memory and disk bounds (docs/RUNNER.md)")
     r.add_argument("--retry-failed", action="store_true", help="run failed tasks again")
+    r.add_argument("--shard", default=None, metavar="I/N",
+                   help="run only share I of N (0 <= I < N) of the job's tasks: N runs (a Slurm job "
+                        "array) fill one folder, equal to one run (docs/RUNNER.md)")
     r.add_argument("--threads", type=at_least(int, 1), default=None,
                    help="threads per rank, >= 1 (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
     r.add_argument("--no-mpi", action="store_true", help="run serially without importing mpi4py")
@@ -119,8 +122,9 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _dry_run(args) -> int:
+def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     from spvmpi.ensemble import estimate, jobspec, runner
+    from spvmpi.ensemble.schedule import shard_of
     from spvmpi.ensemble.progress import duration
     from spvmpi.ensemble.estimate import human_bytes
 
@@ -142,7 +146,10 @@ def _dry_run(args) -> int:
     for p in problems:
         print(f"limit: {p}")
     if est["tasks"] <= estimate.MAX_TASKS:
-        tasks = jobspec.expand(spec)
+        tasks = shard_of(jobspec.expand(spec), shard)
+        if shard is not None:
+            print(f"shard {shard[0]}/{shard[1]}: {len(tasks)} of {est['tasks']} tasks, "
+                  f"{duration(sum(t.cost for t in tasks) / args.rate)} CPU")
         plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
@@ -161,9 +168,14 @@ def _run(args) -> int:
     from spvmpi.ensemble import refine_run
 
     if refine_run.is_refine_job(args.job):  # a [refine] table: rounds of grown jobs (docs/REFINE.md)
+        if args.shard:
+            _err("--shard: a [refine] job runs its rounds on all ranks of one run; shards are "
+                 "for grid jobs")
+            return 2
         return refine_run.cli_run(args)
+    shard = _shard(args.shard)
     if args.dry_run:
-        return _dry_run(args)
+        return _dry_run(args, shard)
     if _rank() == 0 or "mpi4py.MPI" not in sys.modules:
         try:
             for w in jobspec.warnings(jobspec.load(args.job)):
@@ -172,7 +184,7 @@ def _run(args) -> int:
             pass  # reported by run_job, on rank 0 only
     res = runner.run_job(args.job, output=args.output, use_mpi=not args.no_mpi,
                          progress=not args.quiet, retry_failed=args.retry_failed,
-                         limits=not args.no_limits)
+                         limits=not args.no_limits, shard=shard)
     rank0 = "counts" in res
     if res["status"] == "stopped":
         if rank0:
@@ -192,6 +204,18 @@ def _run(args) -> int:
                   file=sys.stderr)
         return 1
     return 0
+
+
+def _shard(text: str | None) -> tuple[int, int] | None:
+    from spvmpi.ensemble.jobspec import JobSpecError
+    from spvmpi.ensemble.schedule import parse_shard
+
+    if text is None:
+        return None
+    try:
+        return parse_shard(text)
+    except ValueError as err:
+        raise JobSpecError("--shard", str(err)) from None
 
 
 def _status(args) -> int:

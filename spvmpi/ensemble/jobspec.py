@@ -37,6 +37,7 @@ __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
     "load", "parse", "expand", "frame_steps", "spec_hash", "canonical", "default_schemes", "settings",
     "settings_diff", "task_id_of", "from_canonical", "FOLDER_FORMAT", "warnings", "MAX_AXIS",
+    "EXTENDABLE", "growth_problem",
 ]
 
 #: Engine speed used for cost estimates and default segment lengths, cell-steps per second per
@@ -146,6 +147,9 @@ class JobSpec:
     frames: FrameSchedule = FrameSchedule()
     observables: tuple[str, ...] = ("phi", "chi_phi", "q")
     segment_steps: int | None = None  # None: ~SEGMENT_SECONDS at DEFAULT_RATE
+    init: str | None = None  # GSD file every task starts from (absolute path; not a result)
+    init_frame: int = -1  # its frame
+    init_sha256: str | None = None  # the file's content hash: part of the job's identity
 
     @property
     def series(self) -> tuple[str, ...]:
@@ -183,6 +187,8 @@ class Task:
     frame_steps: tuple[int, ...] = field(repr=False)  # production steps
     observables: tuple[str, ...] = ()
     segment_steps: int = 0
+    init: str | None = None  # GSD file of the initial configuration (None: random, from the seeds)
+    init_frame: int = -1
 
     @property
     def key(self) -> dict[str, Any]:
@@ -211,6 +217,12 @@ class Task:
     def total_steps(self) -> int:
         return self.equilibration_steps + self.production_steps
 
+    def shortened(self, production_steps: int) -> "Task":
+        """This task as a job with only ``production_steps`` of production ran it: the same
+        streams, series and the frames up to that step (a finished task file of a shorter job)."""
+        return dataclasses.replace(self, production_steps=int(production_steps),
+                                   frame_steps=tuple(s for s in self.frame_steps if s <= production_steps))
+
     @property
     def cost(self) -> int:
         """Cell-steps: N x total steps."""
@@ -223,13 +235,13 @@ class Task:
 _TOP_KEYS = {
     "name", "n_cells", "replicas", "seed", "dt", "scheme", "equilibration_steps",
     "production_steps", "segment_steps", "series_every", "frames", "observables", "output",
-    *MODEL_PARAMS,
+    "init", "init_frame", *MODEL_PARAMS,
 }
 _FRAME_KEYS = {"every", "origin_every", "max_lag", "per_decade"}
 #: optional grouping tables: ``[model] p0 = ...`` is the same as a top-level ``p0 = ...``
 _SECTIONS = {
     "model": set(MODEL_PARAMS),
-    "system": {"n_cells", "replicas"},
+    "system": {"n_cells", "replicas", "init", "init_frame"},
     "run": {"name", "seed", "dt", "scheme", "equilibration_steps", "production_steps",
             "segment_steps", "series_every", "observables", "output"},
 }
@@ -430,9 +442,53 @@ def _run_settings(raw: Mapping[str, Any], schemes: tuple[str, ...] | None) -> di
             "segment_steps": seg, "series_every": _int(raw, "series_every", min(100, max(prod, 1)), 0)}
 
 
-def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> JobSpec:
+def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -> dict[str, Any]:
+    """``init`` (a GSD file, relative to ``base``, the job file's folder) and ``init_frame``:
+    the frame must hold one configuration of the job's single N in the square box of side √N
+    (√A0) every task uses; returns the JobSpec fields, the file's sha256 among them."""
+    if "init" not in raw:
+        if "init_frame" in raw:
+            raise JobSpecError("init_frame", "needs init (a GSD file to start the tasks from)")
+        return {}
+    path = _string(raw, "init", None, "a GSD file path string")
+    frame = raw.get("init_frame", -1)
+    if not _is_int(frame):
+        raise JobSpecError("init_frame", f"must be an integer (frame index, -1 = last), got {frame!r}")
+    p = (Path(base or ".") / Path(path).expanduser()).resolve()
+    try:
+        blob = p.read_bytes()
+    except OSError as err:
+        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
+    conf = _init_configuration(p, frame)
+    n, L = conf["n_cells"], conf["box_size"]
+    if tuple(n_cells) != (n,):
+        raise JobSpecError("init", f"{p} frame {frame} holds N = {n} cells; the job's n_cells must be "
+                                   f"[{n}], got {list(n_cells)}")
+    if not math.isclose(L, math.sqrt(n), rel_tol=1e-6):
+        raise JobSpecError("init", f"{p} frame {frame} has a box of side {L:g}; the tasks' box for "
+                                   f"N = {n} has side sqrt(N) = {math.sqrt(n):g} (mean cell area 1)")
+    return {"init": str(p), "init_frame": int(frame), "init_sha256": hashlib.sha256(blob).hexdigest()}
+
+
+def _init_configuration(p: Path, frame: int) -> dict[str, Any]:
+    try:
+        from spvmpi.trajectory import read_configuration
+
+        return read_configuration(p, frame)
+    except ModuleNotFoundError as err:
+        raise JobSpecError("init", f"reading GSD files needs the gsd package ({err})") from None
+    except ValueError as err:
+        field = "init_frame" if "frame must be" in str(err) else "init"
+        raise JobSpecError(field, str(err)) from None
+    except Exception as err:  # noqa: BLE001 - gsd's own errors for a file that is not GSD
+        raise JobSpecError("init", f"{p} is not a readable GSD file ({type(err).__name__}: {err})") from None
+
+
+def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
+          base: str | Path | None = None) -> JobSpec:
     """Validate a job dict (as read from TOML) and return a :class:`JobSpec`.
 
+    ``base``: the folder relative ``init`` paths start from (default: the working directory).
     Raises :class:`JobSpecError` naming the offending field and the allowed range.
     """
     if not isinstance(raw, Mapping):
@@ -452,7 +508,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None) -> 
     run = _run_settings(raw, schemes)
     spec = JobSpec(grid=grid, n_cells=n_cells, replicas=replicas, dt=dt, frames=_frames(raw),
                    observables=_observables(raw), name=_string(raw, "name", "job", "a non-empty string"),
-                   output=_string(raw, "output", None, "a folder path string"), **run)
+                   output=_string(raw, "output", None, "a folder path string"),
+                   **_init(raw, n_cells, Path(base) if base is not None else None), **run)
     _check_records(spec)
     _check_meaningful(spec)
     return spec
@@ -514,8 +571,8 @@ def _toml_message(path: Path, err: Exception) -> str:
 
 
 def load(path: str | Path, *, schemes: tuple[str, ...] | None = None) -> JobSpec:
-    """Read and validate a TOML job file."""
-    return parse(read_toml(path), schemes=schemes)
+    """Read and validate a TOML job file (paths in it, e.g. ``init``, relative to its folder)."""
+    return parse(read_toml(path), schemes=schemes, base=Path(path).parent)
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -537,7 +594,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 # Canonical form and hash
 # --------------------------------------------------------------------------------------------
 #: JobSpec fields that do not change any result: left out of the canonical form
-NOT_RESULTS = ("output", "segment_steps", "name")
+NOT_RESULTS = ("output", "segment_steps", "name", "init")
 
 
 def _plain(value: Any) -> Any:
@@ -581,8 +638,13 @@ def from_canonical(d: Mapping[str, Any], output: str, name: str = "job") -> JobS
 #: JobSpec fields that say which tasks a job has, not how each is run: a job that changes only
 #: these (more p0 or J values, more replicas) extends a run folder instead of conflicting with it
 GRID_FIELDS = ("grid", "n_cells", "replicas")
-#: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values
-FOLDER_FORMAT = 2
+#: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values;
+#: 3: the spec hash leaves out :data:`EXTENDABLE`, task files keep their final state
+FOLDER_FORMAT = 3
+#: settings a job may change on an existing run folder: production may only grow (finished
+#: tasks are continued), and the frame schedule must keep the finished tasks' frames
+#: (:func:`growth_problem`); they are not part of :func:`spec_hash`
+EXTENDABLE = ("production_steps", "frames")
 
 
 def settings(spec: JobSpec) -> dict[str, Any]:
@@ -590,15 +652,44 @@ def settings(spec: JobSpec) -> dict[str, Any]:
     return {k: v for k, v in canonical(spec).items() if k not in GRID_FIELDS}
 
 
+def identity_settings(settings_: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`settings` without :data:`EXTENDABLE`: what a finished task must share with a job
+    to count as (a prefix of) its result."""
+    return {k: v for k, v in settings_.items() if k not in EXTENDABLE}
+
+
 def spec_hash(spec: JobSpec) -> str:
-    """sha256 (hex) of :func:`settings`: equal for two jobs whose common tasks give the same results."""
-    blob = json.dumps(settings(spec), sort_keys=True, separators=(",", ":"))
+    """sha256 (hex) of :func:`identity_settings`: equal for two jobs whose common tasks give
+    the same results up to the shorter production."""
+    blob = json.dumps(identity_settings(settings(spec)), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
 def settings_diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
-    """Names of the settings that differ between two :func:`settings` dicts (defaults omitted)."""
+    """Names of the identity settings (:func:`identity_settings`) that differ between two
+    :func:`settings` dicts (defaults omitted)."""
+    a, b = identity_settings(a), identity_settings(b)
     return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+
+
+def growth_problem(old: JobSpec, new: JobSpec) -> JobSpecError | None:
+    """Why ``new`` cannot continue the finished tasks of ``old`` (same :func:`spec_hash`), or
+    None: production may only grow, and ``new``'s frames up to ``old``'s last production step
+    must be exactly ``old``'s (frames already stored are kept, none can be added before it)."""
+    p_old, p_new = old.production_steps, new.production_steps
+    if p_new < p_old:
+        return JobSpecError("production_steps", f"may only grow on an existing run folder: it holds "
+                            f"{p_old} production steps per task, this job asks for {p_new}")
+    if not (old.frame_fields or new.frame_fields):
+        return None
+    have = set(frame_steps(old.frames, p_old)) if old.frame_fields else set()
+    want = {s for s in (frame_steps(new.frames, p_new) if new.frame_fields else ()) if s <= p_old}
+    if have != want:
+        lost, extra = sorted(have - want)[:5], sorted(want - have)[:5]
+        return JobSpecError("frames", f"this schedule (production_steps = {p_new}) must contain the "
+                            f"finished tasks' frames and add none up to their production step {p_old}: "
+                            f"missing {lost}, new {extra}; use another output folder")
+    return None
 
 
 def key_words(key: Mapping[str, Any]) -> tuple[int, ...]:
@@ -670,5 +761,6 @@ def expand(spec: JobSpec) -> list["Task"]:
             series_every=spec.series_every if spec.series else 0, series=spec.series,
             frame_fields=spec.frame_fields, frame_steps=fsteps, observables=spec.observables,
             segment_steps=spec.segment_steps or default_segment_steps(n),
+            init=spec.init, init_frame=spec.init_frame,
         ))
     return tasks

@@ -27,7 +27,8 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from spvmpi.ensemble import taskfile as taskfile
-from spvmpi.ensemble.jobspec import Task
+from spvmpi.ensemble.jobspec import SERIES_NAMES, Task
+from spvmpi.ensemble.taskfile import HEADLINE_FIELDS
 
 __all__ = ["run_task", "Outcome", "StorageError", "NonFiniteState", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
 
@@ -55,29 +56,44 @@ def _engine():
     return Tissue, ModelParams
 
 
-def library_versions() -> dict[str, str]:
-    import h5py
-    import numba
-
+def library_versions() -> dict[str, Any]:
+    """Task-file provenance (:func:`spvmpi.provenance.provenance`: host, MPI size and library,
+    Python and library versions) as flat attributes (None: not written, see
+    ``taskfile._set_attr``) plus ``provenance``, the same as JSON (None as null); the running
+    spvmpi's own ``__version__`` as ``spvmpi_version``."""
     from spvmpi import __version__
+    from spvmpi.provenance import provenance
 
-    return {"spvmpi_version": __version__, "numpy_version": np.__version__,
-            "numba_version": numba.__version__, "h5py_version": h5py.__version__}
+    prov = {**provenance(), "spvmpi_version": __version__}
+    return {**prov, "provenance": json.dumps(prov, sort_keys=True)}
 
 
 def headline(series: dict[str, np.ndarray] | None, n_cells: int) -> dict[str, float | None]:
-    """mean φ, χ_φ = N (⟨φ²⟩ − ⟨φ⟩²) (the SI's definition, with the factor N) and mean q."""
-    out: dict[str, float | None] = {"mean_phi": None, "chi_phi": None, "mean_q": None}
-    if not series:
-        return out
-    phi = series.get("phi")
-    if phi is not None and len(phi):
-        out["mean_phi"] = float(np.mean(phi))
-        out["chi_phi"] = float(n_cells * np.var(phi))
-    q = series.get("q")
-    if q is not None and len(q):
-        out["mean_q"] = float(np.mean(q))
+    """Every recorded series' time mean ``mean_<name>`` with its error ``mean_<name>_err``
+    (:func:`spvmpi.analysis.stats.time_average`: the standard error from the integrated
+    autocorrelation time), and χ_φ = N (⟨φ²⟩ − ⟨φ⟩²) (the SI's definition, with the factor N)
+    with ``chi_phi_err`` from a block jackknife (:func:`spvmpi.analysis.stats.block_jackknife`,
+    the analysis' method). None where the series was not recorded or an error is undefined.
+    Units: those of each series (:data:`spvmpi.engine.series.SERIES`)."""
+    out: dict[str, float | None] = dict.fromkeys(HEADLINE_FIELDS)
+    for name, x in (series or {}).items():
+        if name == "step" or name not in SERIES_NAMES or not len(x):
+            continue
+        from spvmpi.analysis.stats import block_jackknife, time_average  # scipy: on first use
+
+        x = np.asarray(x, dtype=np.float64)
+        out[f"mean_{name}"] = float(np.mean(x))
+        out[f"mean_{name}_err"] = _finite(time_average(x).err)
+        if name == "phi":
+            out["chi_phi"] = float(n_cells * np.var(x))
+            out["chi_phi_err"] = _finite(block_jackknife(x, lambda y: n_cells * np.var(y))[1]) \
+                if len(x) >= 4 else None
     return out
+
+
+def _finite(v: float) -> float | None:
+    """NaN (too few samples for an error) as None: an empty cell in summary.csv, null in JSON."""
+    return float(v) if np.isfinite(v) else None
 
 
 def task_attrs(task: Task) -> dict[str, Any]:
@@ -125,6 +141,21 @@ class _Records:
         if "theta" in task.frame_fields:
             arrays["frame_theta"] = np.zeros((0, task.n_cells), np.float64)
         return cls(arrays)
+
+    @classmethod
+    def of_task_file(cls, task: Task, data: dict[str, Any]) -> "_Records":
+        """The records of a finished task file, to be continued (same keys as :meth:`fresh`)."""
+        recs = cls.fresh(task)
+        for group, prefix in (("series", "series_"), ("frames", "frame_")):
+            for k, v in (data.get(group) or {}).items():
+                if prefix + k in recs._parts:
+                    recs.append(prefix + k, v)
+        return recs
+
+    def last(self, key: str) -> int | None:
+        """The last value recorded under ``key`` (a step array), None when empty."""
+        part = self._parts[key][-1]
+        return int(part[-1]) if len(part) else None
 
     def append(self, key: str, new) -> None:
         new = np.asarray(new, dtype=self._parts[key][0].dtype)
@@ -189,11 +220,41 @@ def _start(task: Task, ckpt_path: Path, spec_hash: str) -> _Progressing:
     if ck is not None:
         return _Progressing(Tissue.from_state(ck["state"]), _rng_from(ck["meta"]["rng_state"]),
                             _Records(ck["acc"]), float(ck["meta"]["wall_time_s"]), notes)
+    done = _finished_to_extend(task, ckpt_path, spec_hash)
+    if done is not None:
+        st = dict(done["state"])
+        rng = _rng_from(st.pop("rng_state"))
+        made = done["attrs"]["production_steps"]
+        return _Progressing(Tissue.from_state(st), rng, _Records.of_task_file(task, done),
+                            float(done["attrs"].get("wall_time_s", 0.0)),
+                            notes + [f"extended from production_steps = {made}"])
     if notes:
         notes.append("restarted from step 0")
-    init_seed, dyn_seq = task.seeds()
-    return _Progressing(Tissue.random(task.n_cells, seed=init_seed), np.random.default_rng(dyn_seq),
+    return _Progressing(_initial_tissue(task), np.random.default_rng(task.seeds()[1]),
                         _Records.fresh(task), 0.0, notes)
+
+
+def _initial_tissue(task: Task):
+    """The tissue at step 0: the job's ``init`` frame (its centres, wrapped into the box of side
+    √N, and polarities, in a fresh tissue), else uniformly random from the task's own seed."""
+    Tissue, _ = _engine()
+    if task.init is None:
+        return Tissue.random(task.n_cells, seed=task.seeds()[0])
+    from spvmpi.trajectory import read_configuration
+
+    conf = read_configuration(task.init, task.init_frame)  # jobspec checked N and the box
+    return Tissue(conf["positions"], math.sqrt(task.n_cells), theta=conf["theta"])
+
+
+def _finished_to_extend(task: Task, ckpt_path: Path, spec_hash: str) -> dict[str, Any] | None:
+    """The data of this task's done file of a shorter production, if it passes its checks."""
+    from spvmpi.ensemble.runfolder import finished_file, to_extend
+
+    path = taskfile.task_path(ckpt_path.parent.parent, task.task_id)
+    if not path.exists():
+        return None
+    problem, data = finished_file(path, task, spec_hash)
+    return data if problem is None and to_extend(data, task) else None
 
 
 def _advance(run: _Progressing, task: Task, params, step: int, end: int, frames_abs: np.ndarray) -> None:
@@ -219,6 +280,9 @@ def _integrate(run: _Progressing, task: Task, ckpt_path: Path, spec_hash: str, t
     params = ModelParams(**task.params)
     eq, total, seg = task.equilibration_steps, task.total_steps, max(1, task.segment_steps)
     frames_abs = np.asarray(task.frame_steps, dtype=np.int64) + eq
+    last = run.acc.last("frame_step")  # a continued task holds its frames up to here already
+    if last is not None:
+        frames_abs = frames_abs[frames_abs > last + eq]
     done_now = 0
     while True:
         step = int(run.tissue.step)
@@ -278,8 +342,9 @@ def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _
                   rank: int, reason: str) -> Outcome:
     """The task file (done, or failed with ``reason``), its status row; the checkpoint goes."""
     tissue = run.tissue if run is not None else None
-    series = frames = None
+    series = frames = state = None
     if not reason:
+        state = {**tissue.state(), "rng_state": _rng_json(run.rng)}
         acc = run.acc.arrays()
         if task.series:
             series = {"step": acc["series_step"], **{s: acc[f"series_{s}"] for s in task.series}}
@@ -296,7 +361,7 @@ def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _
         attrs["notes"] = "; ".join(run.notes)
     out_path = taskfile.task_path(run_dir, task.task_id)
     with _storage(out_path):
-        taskfile.write_task(out_path, attrs, series, frames)
+        taskfile.write_task(out_path, attrs, series, frames, state)
         taskfile.remove_checkpoint(taskfile.checkpoint_path(run_dir, task.task_id))
         row = _row(task, attrs, series, rank)
         taskfile.write_row(run_dir, row)
@@ -324,7 +389,8 @@ def _row(task: Task, attrs: dict[str, Any], series, rank: int) -> dict[str, Any]
     row = {"task_id": task.task_id, "status": attrs["status"], "n_cells": task.n_cells,
            **{k: float(v) for k, v in task.params.items()}, "replica": task.replica,
            "wall_time_s": attrs["wall_time_s"], "cell_steps_per_s": attrs["cell_steps_per_s"],
-           "rank": rank, "reason": attrs.get("reason", ""), "cost": task.cost}
+           "rank": rank, "reason": attrs.get("reason", ""), "cost": task.cost,
+           "production_steps": attrs["production_steps"]}
     row.update(headline(series, task.n_cells))
     return row
 

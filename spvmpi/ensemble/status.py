@@ -12,21 +12,15 @@ from typing import Any
 
 from spvmpi.ensemble import integrity, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
-from spvmpi.ensemble.runfolder import finished_file_problem
-from spvmpi.ensemble.summary import unfinished_status, pending_row
+from spvmpi.ensemble.runfolder import finished_file_problem, folder_job
+from spvmpi.ensemble.summary import pending_row, row_status, unfinished_status
 
 __all__ = ["rows", "verify", "job_of"]
 
 
 def job_of(run_dir: Path) -> JobSpec | None:
     """The job in ``run_dir/job.json`` (its latest grid), or None when absent or unreadable."""
-    have = taskfile.read_job_json(run_dir)
-    if not have or have.get("format") != jobspec.FOLDER_FORMAT:
-        return None
-    try:
-        return jobspec.from_canonical(have["spec"], str(run_dir), str(have.get("name", "job")))
-    except (KeyError, TypeError, ValueError):
-        return None
+    return folder_job(run_dir)
 
 
 def _summary(run_dir: Path) -> tuple[dict, list[dict], str]:
@@ -51,14 +45,14 @@ def rows(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         raise JobSpecError("run_dir", f"{run_dir} is not an spvmpi run folder (no readable job.json "
                                       "or summary.json)")
     by_id: dict[str, dict[str, Any]] = {r["task_id"]: r for r in summ_rows}
+    tasks = {t.task_id: t for t in jobspec.expand(spec)} if spec is not None else {}
     if spec is not None:
-        tasks = jobspec.expand(spec)
         info = {**info, "name": spec.name}
         base = {r["task_id"]: r for r in summ_rows}
         by_id = {t.task_id: base.get(t.task_id) or pending_row(t, unfinished_status(run_dir, t))
-                 for t in tasks}
+                 for t in tasks.values()}
     for tid, r in taskfile.read_rows(run_dir).items():  # rows newer than the last summary
-        if tid in by_id and r.get("status") in ("done", "failed"):
+        if tid in by_id and (row_status(r, tasks[tid]) if tid in tasks else r.get("status")) in ("done", "failed"):
             by_id[tid] = r
     if note:
         info = {**info, "note": note}

@@ -31,8 +31,9 @@ from spvmpi.ensemble.integrity import checksums
 
 __all__ = [
     "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
-    "attr_value", "GROUPS", "task_status", "save_checkpoint", "load_checkpoint",
+    "attr_value", "GROUPS", "STATE", "read_state", "FIELDS", "dataset_meta", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
+    "HEADLINE_FIELDS",
     "write_job_json", "read_job_json", "task_path", "checkpoint_path",
 ]
 
@@ -91,7 +92,11 @@ def _h5py():
 
 
 def _set_attr(attrs, key: str, value: Any) -> None:
+    """Write one attribute with an explicit dtype. None (HDF5 has no null) is not written: an
+    absent attribute reads as unknown (``provenance`` keeps the nulls, as JSON)."""
     h5py = _h5py()
+    if value is None:
+        return
     if isinstance(value, str):
         attrs.create(key, value, dtype=h5py.string_dtype())
     elif isinstance(value, (list, tuple)) and (not value or isinstance(value[0], str)):
@@ -127,12 +132,14 @@ _get_attr = attr_value
 # Task files
 # --------------------------------------------------------------------------------------------
 def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, np.ndarray] | None,
-               frames: Mapping[str, np.ndarray] | None) -> Path:
+               frames: Mapping[str, np.ndarray] | None, state: Mapping[str, Any] | None = None) -> Path:
     """Write one task file atomically.
 
     ``series``: {"step": int64 (n_s,), name: float64 (n_s,), ...} or None (no /series group).
     ``frames``: {"step": int64 (n_f,), "positions": float64 (n_f,N,2), "theta": float64 (n_f,N)}
     (either field may be missing) or None (no /frames group).
+    ``state``: the final engine state (``Tissue.state()`` plus ``rng_state``, the bit
+    generator's state as JSON) in /state, or None; checksummed with the other groups.
     """
     h5py = _h5py()
     path = Path(path)
@@ -145,16 +152,75 @@ def write_task(path: str | Path, attrs: Mapping[str, Any], series: Mapping[str, 
         with h5py.File(tmp, "w") as f:
             for k, v in attrs.items():
                 _set_attr(f.attrs, k, v)
-            _set_attr(f.attrs, "checksums", json.dumps(checksums(groups), sort_keys=True))
+            _set_attr(f.attrs, "checksums", json.dumps(checksums({**groups, STATE: state}), sort_keys=True))
             for gname, data in groups.items():
                 g = f.create_group(gname)
                 for k, arr in data.items():
                     g.create_dataset(k, data=arr, dtype=arr.dtype)
+                _describe(g)
+            if state is not None:
+                _write_arrays(f.create_group(STATE), state)
+                _describe(f[STATE])
     return path
+
+
+#: units and meaning of the datasets of a task file (series: spvmpi.engine.series.SERIES)
+FIELDS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "series/step": ("1", "production step s of each sample (0 = first production state; "
+                         "time s * dt in 1/(mu K_A A0))", ("step",)),
+    "frames/step": ("1", "production step s of each frame (time s * dt in 1/(mu K_A A0))", ("frame",)),
+    "frames/positions": ("sqrt(A0)", "unwrapped cell centres (x, y)", ("frame", "cell", "xy")),
+    "frames/theta": ("rad", "polarity angle theta_i, unwrapped (not reduced mod 2 pi)", ("frame", "cell")),
+    "state/x": ("sqrt(A0)", "final wrapped centres in [0, L), engine order", ("cell", "xy")),
+    "state/img": ("1", "periodic image of each centre (unwrapped = x + L img)", ("cell", "xy")),
+    "state/theta": ("rad", "final polarity angles, engine order", ("cell",)),
+    "state/box_size": ("sqrt(A0)", "side L of the periodic square box", ()),
+    "state/step": ("1", "absolute engine step of the final state (equilibration + production)", ()),
+    "state/perm": ("1", "user index of each engine-order cell", ("cell",)),
+    "state/sorted_at": ("1", "engine step of the last cell re-ordering", ()),
+    "state/counters": ("1", "cumulative engine counters", ("counter",)),
+    "state/rng_state": ("1", "bit generator state of the dynamics stream (JSON)", ()),
+}
+_TOPOLOGY = ("1", "periodic Delaunay triangulation (engine state for an exact continuation)",
+             ("triangle", "corner"))
+
+
+def dataset_meta(group: str, name: str) -> tuple[str, str, tuple[str, ...]]:
+    """(units, description, dimension names) of dataset ``group/name`` of a task file."""
+    from spvmpi.engine.series import SERIES  # numba-free
+
+    if group == "series" and name in SERIES:
+        return SERIES[name].units, SERIES[name].description, ("step",)
+    if group == STATE and name in ("tri", "sh", "nbr", "opp"):
+        return _TOPOLOGY
+    return FIELDS.get(f"{group}/{name}", ("1", "", ()))
+
+
+def _describe(group) -> None:
+    """``units`` and ``description`` on every dataset of ``group``, dimension labels, and its
+    ``step`` made the dimension scale of every dataset's first axis (read as named dimensions
+    by h5netcdf/xarray). Attributes only: the data and their checksums do not change."""
+    h5py = _h5py()
+    gname = group.name.strip("/")
+    for name, ds in group.items():
+        units, desc, dims = dataset_meta(gname, name)
+        ds.attrs.create("units", units, dtype=h5py.string_dtype())
+        ds.attrs.create("description", desc, dtype=h5py.string_dtype())
+        for axis, label in enumerate(dims[:ds.ndim]):
+            ds.dims[axis].label = label
+    scale = group.get("step")
+    if scale is None or gname == STATE:
+        return
+    scale.make_scale(dataset_meta(gname, "step")[2][0])
+    for name, ds in group.items():
+        if name != "step" and ds.ndim >= 1 and ds.shape[0] == scale.shape[0]:
+            ds.dims[0].attach_scale(scale)
 
 
 #: the data groups of a task file
 GROUPS = ("series", "frames")
+#: the group of a done task's final state (for extending it)
+STATE = "state"
 
 
 def task_files(run_dir: str | Path) -> list[Path]:
@@ -185,9 +251,17 @@ def read_group(path: str | Path, group: str, names: Sequence[str] | None = None)
         return {k: g[k][()] for k in dict.fromkeys(keys) if k in g}
 
 
+def read_state(path: str | Path) -> dict[str, Any] | None:
+    """The final state of a done task (/state: ``Tissue.state()`` and ``rng_state``), or None."""
+    with _h5py().File(path, "r") as f:
+        return _read_arrays(f[STATE]) if STATE in f else None
+
+
 def read_task(path: str | Path) -> dict[str, Any]:
-    """{"attrs": {...}, "series": {...} | None, "frames": {...} | None} as numpy arrays."""
-    return {"attrs": read_attrs(path), **{g: read_group(path, g) for g in GROUPS}}
+    """{"attrs": {...}, "series": {...} | None, "frames": {...} | None, "state": {...} | None}
+    as numpy arrays."""
+    return {"attrs": read_attrs(path), **{g: read_group(path, g) for g in GROUPS},
+            STATE: read_state(path)}
 
 
 def task_status(path: str | Path) -> str | None:
@@ -292,8 +366,20 @@ def remove_checkpoint(path: str | Path) -> None:
 # --------------------------------------------------------------------------------------------
 # Summary rows, summary.json/csv, job.json
 # --------------------------------------------------------------------------------------------
+def _headline_fields() -> tuple[str, ...]:
+    """``mean_<s>``, ``mean_<s>_err`` for every engine series s (φ first), ``chi_phi`` and
+    ``chi_phi_err`` after φ's: the headline columns of summary.csv (``simulate.headline``)."""
+    from spvmpi.engine.series import names  # numba-free
+
+    out: list[str] = []
+    for s in names():
+        out += [f"mean_{s}", f"mean_{s}_err"] + (["chi_phi", "chi_phi_err"] if s == "phi" else [])
+    return tuple(out)
+
+
+HEADLINE_FIELDS = _headline_fields()
 SUMMARY_FIELDS = ("task_id", "status", "n_cells", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu",
-                  "replica", "wall_time_s", "cell_steps_per_s", "mean_phi", "chi_phi", "mean_q",
+                  "replica", "wall_time_s", "cell_steps_per_s", *HEADLINE_FIELDS, "production_steps",
                   "rank", "reason")
 
 

@@ -1,10 +1,12 @@
 """run_task with the real engine on tiny tissues: storage per observable, halves, failures."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
-from spvmpi.ensemble import taskfile, jobspec, runner, simulate
+from spvmpi.ensemble import taskfile, jobspec, runfolder, runner, simulate
 
 ALL_SERIES = {"phi", "q", "energy", "speed"}
 
@@ -119,6 +121,37 @@ def test_task_file_attrs(tmp_path):
     assert a["box_size"] == 4.0 and a["status"] == "done"
     row = taskfile.read_summary(res["run_dir"])["tasks"][0]
     assert row["mean_phi"] is not None and row["mean_q"] is not None
+    prov = json.loads(a["provenance"])
+    assert prov["mpi_size"] == 1 and prov["mpi_library"] is None and "mpi_library" not in a
+    assert a["host"] == prov["host"] and a["python_version"] and a["scipy_version"]
+
+
+def test_every_dataset_has_units_description_and_a_step_scale(tmp_path):
+    import h5py
+
+    from spvmpi.engine.series import SERIES
+
+    spec = tiny(["phi", "q", "energy", "msd", "msd_theta"], tmp_path)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    path = taskfile.task_path(res["run_dir"], jobspec.expand(spec)[0].task_id)
+    with h5py.File(path, "r") as f:
+        seen = []
+        f.visititems(lambda name, obj: seen.append(name) if isinstance(obj, h5py.Dataset) else None)
+        assert len(seen) > 15 and any(n.startswith("state/") for n in seen)
+        for name in seen:
+            ds = f[name]
+            assert ds.attrs["units"] and ds.attrs["description"], name
+        assert f["series/phi"].attrs["description"] == SERIES["phi"].description
+        assert f["series/energy"].attrs["units"] == SERIES["energy"].units
+        assert f["frames/positions"].attrs["units"] == "sqrt(A0)"
+        for g, dim in (("series", "step"), ("frames", "frame")):
+            assert f[f"{g}/step"].is_scale
+            for k in f[g]:
+                if k != "step":
+                    assert f[g][k].dims[0].label == dim and f[g][k].dims[0][0] == f[f"{g}/step"], (g, k)
+        assert [d.label for d in f["frames/positions"].dims] == ["frame", "cell", "xy"]
+    # attributes are not data: the file still passes its checksums and identity checks
+    assert runfolder.finished_file_problem(path, jobspec.expand(spec)[0], jobspec.spec_hash(spec)) is None
 
 
 def test_status_command_and_resume_is_noop(tmp_path, capsys):
@@ -175,3 +208,122 @@ def test_grown_run_reuses_finished_tasks_and_equals_a_fresh_run(tmp_path):
     other = tiny(["phi", "q"], tmp_path, p0=[3.8], replicas=1, production_steps=40, seed=4)
     with pytest.raises(jobspec.JobSpecError, match="differs in: seed"):
         runner.run_job(other, use_mpi=False, progress=False, install_signals=False)
+
+
+def _datasets(path):
+    """Every dataset of a task file (series, frames, final state) as {group/name: value}."""
+    data = taskfile.read_task(path)
+    return {f"{g}/{k}": v for g in (*taskfile.GROUPS, taskfile.STATE) for k, v in (data[g] or {}).items()}
+
+
+def _same_datasets(a, b):
+    assert set(a) == set(b)
+    for k in a:
+        assert (a[k] == b[k]) if isinstance(a[k], str) else np.array_equal(a[k], b[k]), k
+
+
+def test_extended_run_equals_one_long_run(tmp_path):
+    """production_steps 40 -> 100 on the same folder continues the finished task from its
+    stored final state: series, frames and final state bit-identical to a fresh 100-step run."""
+    kw = dict(observables=["phi", "q", "msd"], frames={"every": 20, "max_lag": 30, "per_decade": 3},
+              series_every=3, segment_steps=17)
+    short, long_ = tiny(tmp_path=tmp_path, production_steps=40, **kw), tiny(tmp_path=tmp_path, production_steps=100, **kw)
+    run = lambda spec, **o: runner.run_job(spec, use_mpi=False, progress=False, install_signals=False, **o)
+    assert run(short)["status"] == "complete"
+    t = jobspec.expand(long_)[0]
+    path = taskfile.task_path(tmp_path / "run", t.task_id)
+    assert taskfile.read_state(path)["step"] == 20 + 40  # the final state is kept
+    res = run(long_)
+    assert res["status"] == "complete" and res["n_run"] == 1 and res["cell_steps"] == 16 * 60
+    assert "extended from production_steps = 40" in taskfile.read_attrs(path)["notes"]
+    fresh = run(long_, output=tmp_path / "fresh")
+    _same_datasets(_datasets(path), _datasets(taskfile.task_path(fresh["run_dir"], t.task_id)))
+    assert run(long_)["n_run"] == 0  # nothing left
+    with pytest.raises(jobspec.JobSpecError, match="^production_steps: may only grow"):
+        run(short)
+    other = tiny(tmp_path=tmp_path, production_steps=200, **{**kw, "frames": {"every": 10}})
+    with pytest.raises(jobspec.JobSpecError, match="^frames: .*must contain the finished tasks' frames"):
+        run(other)
+
+
+def _init_file(path, n=16, box=None, seed=5):
+    from spvmpi import ModelParams, Tissue
+    from spvmpi.trajectory import tissue_to_gsd
+
+    t = Tissue.random(n, seed=seed, box_size=box)
+    t.advance(ModelParams(p0=3.8, J=1.0), 7, dt=0.01, seed=1)  # unwrapped centres, step 7
+    return tissue_to_gsd(t, path), t
+
+
+def test_tasks_start_from_the_init_gsd_file(tmp_path, capsys):
+    pytest.importorskip("gsd.hoomd")
+    from spvmpi import Tissue, cli
+
+    path, t = _init_file(tmp_path / "init.gsd")
+    spec = tiny(["phi", "msd", "msd_theta"], tmp_path, init=str(path), equilibration_steps=0, production_steps=20,
+                replicas=2)
+    assert spec.init_sha256 and "init_sha256" in jobspec.settings(spec) and "init" not in jobspec.settings(spec)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    assert res["status"] == "complete"
+    start = Tissue(t.unwrapped_positions, 4.0, theta=t.theta)
+    finals = []
+    for task in jobspec.expand(spec):  # both replicas start there (their noise differs)
+        fr = taskfile.read_task(taskfile.task_path(res["run_dir"], task.task_id))["frames"]
+        assert fr["step"][0] == 0 and np.array_equal(fr["positions"][0], start.unwrapped_positions)
+        assert np.array_equal(fr["theta"][0], t.theta)
+        finals.append(fr["positions"][-1])
+    assert not np.array_equal(*finals)
+    # a changed file is a different job: refused on resume, naming the hash
+    _init_file(path, seed=6)
+    with pytest.raises(jobspec.JobSpecError, match="differs in: init_sha256"):
+        runner.run_job(jobspec.parse({**_raw(spec), "init": str(path)}), use_mpi=False, progress=False,
+                       install_signals=False)
+
+
+def _raw(spec):
+    return {"n_cells": list(spec.n_cells), "p0": 3.8, "J": [1.0], "seed": 3, "equilibration_steps": 0,
+            "production_steps": 20, "segment_steps": 25, "series_every": 4, "replicas": 2,
+            "observables": ["phi", "msd", "msd_theta"], "frames": {"every": 20}, "output": spec.output}
+
+
+@pytest.mark.parametrize("change, field, words", [
+    ({"n_cells": [25]}, "init", "holds N = 16 cells; the job's n_cells must be [16]"),
+    ({"init_frame": 3}, "init_frame", "frame must be in [-1, 1)"),
+    ({"box": 5.0}, "init", "box of side 5; the tasks' box for N = 16 has side sqrt(N) = 4"),
+    ({"init": "missing.gsd"}, "init", "cannot read"),
+    ({"init": "job.toml"}, "init", "not a readable GSD file"),
+])
+def test_bad_init_refused_with_one_line_nothing_written(tmp_path, capsys, change, field, words):
+    pytest.importorskip("gsd.hoomd")
+    from spvmpi import cli
+
+    _init_file(tmp_path / "init.gsd", box=change.pop("box", None))
+    lines = ['n_cells = %s' % change.pop("n_cells", [16]), 'p0 = 3.8', 'J = 1.0', 'seed = 1',
+             'production_steps = 20', f'output = "{tmp_path / "out"}"', '[system]',
+             'init = "%s"' % change.pop("init", "init.gsd")]
+    lines += [f"{k} = {v}" for k, v in change.items()]
+    (tmp_path / "job.toml").write_text("\n".join(lines) + "\n")
+    assert cli.main(["run", str(tmp_path / "job.toml"), "--no-mpi"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {field}: ") and words in err and "\n" not in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_summary_csv_has_every_recorded_observable_with_its_error(tmp_path):
+    import csv
+
+    from spvmpi.analysis.stats import block_jackknife, time_average
+
+    spec = tiny(["phi", "chi_phi", "q", "energy", "speed"], tmp_path, production_steps=400, series_every=2)
+    res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
+    (row,) = csv.DictReader((tmp_path / "run" / "summary.csv").open())
+    series = taskfile.read_task(taskfile.task_path(res["run_dir"], row["task_id"]))["series"]
+    for s in ("phi", "q", "energy", "speed"):
+        assert float(row[f"mean_{s}"]) == float(np.mean(series[s]))
+        assert float(row[f"mean_{s}_err"]) == time_average(series[s]).err > 0
+    assert float(row["chi_phi"]) == 16 * float(np.var(series["phi"]))
+    assert float(row["chi_phi_err"]) == block_jackknife(series["phi"], lambda y: 16 * np.var(y))[1] > 0
+    only_q = tiny(["q"], tmp_path / "q")
+    runner.run_job(only_q, use_mpi=False, progress=False, install_signals=False)
+    (row,) = csv.DictReader((tmp_path / "q" / "run" / "summary.csv").open())
+    assert row["mean_q"] and row["mean_q_err"] and row["mean_phi"] == row["chi_phi_err"] == ""  # not recorded
