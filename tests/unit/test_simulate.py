@@ -122,7 +122,12 @@ def test_task_file_attrs(tmp_path):
     row = taskfile.read_summary(res["run_dir"])["tasks"][0]
     assert row["mean_phi"] is not None and row["mean_q"] is not None
     prov = json.loads(a["provenance"])
-    assert prov["mpi_size"] == 1 and prov["mpi_library"] is None and "mpi_library" not in a
+    # a serial run: one rank; the MPI library is named only when mpi4py.MPI was already started in
+    # this process (by another test), and a None value is left out of the flat attributes
+    from spvmpi.provenance import provenance
+
+    assert prov["mpi_size"] == 1 and prov["mpi_library"] == provenance()["mpi_library"]
+    assert ("mpi_library" in a) == (prov["mpi_library"] is not None)
     assert a["host"] == prov["host"] and a["python_version"] and a["scipy_version"]
 
 
