@@ -52,7 +52,7 @@ def sincos(theta):
     return sin_t, cos_t
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def velocities(cells, mesh, w, prm, theta, v, pol, d_valid):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions ``cells.x``
     and the angles ``theta`` (Eq. 2); ``pol`` receives n = (cos θ, sin θ). ``d_valid``: the

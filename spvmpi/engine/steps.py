@@ -55,7 +55,7 @@ def scheme_step(code, m, cells, mesh, w, prm, dt, counts):
     raise NotImplementedError("scheme_step is only callable from jitted code")
 
 
-@overload(scheme_step)
+@overload(scheme_step, inline="always")
 def _scheme_step_impl(code, m, cells, mesh, w, prm, dt, counts):
     if not isinstance(code, types.IntegerLiteral):
         return None
@@ -100,7 +100,7 @@ def split_positions(m, cells, mesh, w, prm, dt, counts):
     return STATUS_OK
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def move_local(cells, mesh, w, counts):
     """x = xold + delta, then one fused pass computes the next step's circumcentres and cell
     shapes and flags the edges to test; flips and inverted triangles are repaired locally.
@@ -138,7 +138,7 @@ def move_local(cells, mesh, w, counts):
 
 # ---------------------------------------------------------------------------------- schemes
 @step_function("euler")
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def euler_step(m, cells, mesh, w, prm, dt, counts):
     """The paper's Euler–Maruyama scheme: r += dt v, θ += −J dt sin(θ − φ) + √(2 D_r dt) ξ."""
     if m > 1:
@@ -152,7 +152,7 @@ def euler_step(m, cells, mesh, w, prm, dt, counts):
 
 
 @step_function("exact_align")
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def exact_align_step(m, cells, mesh, w, prm, dt, counts):
     """Euler positions; the alignment ∂t ψ = −J sin ψ (ψ = θ − φ, φ frozen over the step)
     relaxed exactly, tan(ψ'/2) = tan(ψ/2) e^{−J dt}, then the noise (Lie splitting). Stable
@@ -169,7 +169,7 @@ def exact_align_step(m, cells, mesh, w, prm, dt, counts):
 
 
 @step_function("heun")
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def heun_step(m, cells, mesh, w, prm, dt, counts):
     """Stochastic Heun (predictor–corrector, trapezoidal) for the positions and the alignment
     drift, with the same Gaussian increments in both stages: weak order 2 in the drift for
