@@ -57,18 +57,19 @@ def velocities(cells, mesh, w, prm, theta, v, pol, d_valid):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions ``cells.x``
     and the angles ``theta`` (Eq. 2); ``pol`` receives n = (cos θ, sin θ). ``d_valid``: the
     circumcentres and cell shapes in the workspace ``w`` already belong to these positions."""
+    # the structs' members are read once, up front: a struct still in use further down is
+    # increfed and decrefed member by member (26 for the workspace) on every call
     x, L = cells.x, cells.L
     tri, sh, nbr, opp = mesh.tri, mesh.sh, mesh.nbr, mesh.opp
+    d, area, perim, evec, eunit, F, ca, cp = w.d, w.area, w.perim, w.evec, w.eunit, w.F, w.ca, w.cp
+    v0, mu, KA, KP, A0, P0 = prm.v0, prm.mu, prm.KA, prm.KP, prm.A0, prm.P0
     if not d_valid:
-        circumcentres(x, L, tri, sh, w.d)
-        cell_shapes(tri, nbr, opp, w.d, w.area, w.perim, w.evec, w.eunit)
-    F = w.F
-    if prm.KA != 0.0 or prm.KP != 0.0:
-        tissue_forces(tri, nbr, opp, w.d, w.evec, w.eunit, w.area, w.perim, prm.KA, prm.KP,
-                      prm.A0, prm.P0, F, w.ca, w.cp)
+        circumcentres(x, L, tri, sh, d)
+        cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit)
+    if KA != 0.0 or KP != 0.0:
+        tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp)
     else:
         F[:] = 0.0
-    v0, mu = prm.v0, prm.mu
     for i in range(x.shape[0]):
         s, c = sincos(theta[i])
         pol[i, 0] = c

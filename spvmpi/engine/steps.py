@@ -106,33 +106,38 @@ def move_local(cells, mesh, w, counts):
     shapes and flags the edges to test; flips and inverted triangles are repaired locally.
     Returns (status, applied, d_valid) as a step function does."""
     x, L, tri, sh, nbr, opp = cells.x, cells.L, mesh.tri, mesh.sh, mesh.nbr, mesh.opp
-    _move(x, w.xold, w.delta)
-    nflag, ninv = circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, w.d, w.stack, w.area,
-                                               w.perim, w.evec, w.eunit, w.inverted)
+    xold, delta, d, stack, dirty, touched = w.xold, w.delta, w.d, w.stack, w.dirty, w.touched
+    area, perim, evec, eunit, inverted = w.area, w.perim, w.evec, w.eunit, w.inverted
+    cell_marks, cell_list, ring = w.cell_marks, w.cell_list, w.ring
+    lag_cells, lag_tris, vertex_tri = w.lag_cells, w.lag_tris, w.vertex_tri
+    _move(x, xold, delta)
+    nflag, ninv = circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim,
+                                               evec, eunit, inverted)
     if nflag < 0:  # the pre-filter's stack is full: back, and move with a full sweep
-        x[:] = w.xold
-        return repair(cells, mesh, w, counts), True, False
+        x[:] = xold
+        return move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touched,
+                               counts), True, False
     flips = 0
     nt = 0
     if ninv > 0:
         # the move inverted triangles: the cells around them catch up in topological
         # sub-steps, the rest of the tissue is done
-        flips, nt = local_substeps(x, w.xold, w.delta, L, tri, sh, nbr, opp, w.stack, nflag,
-                                   w.inverted, ninv, w.dirty, w.touched, w.cell_marks,
-                                   w.lag_cells, w.lag_tris, w.vertex_tri, counts)
+        flips, nt = local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inverted,
+                                   ninv, dirty, touched, cell_marks, lag_cells, lag_tris,
+                                   vertex_tri, counts)
         if flips < 0:
             return (STATUS_INVERTED if flips == -2 else STATUS_FLIP_FAILED), True, False
     elif nflag > 0:
-        flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, w.stack, nflag, w.dirty, w.touched, 0)
+        flips, nt = flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, 0)
         if flips < 0:
             for j in range(nt):
-                w.dirty[w.touched[j]] = False
+                dirty[touched[j]] = False
             return STATUS_FLIP_FAILED, True, False
     if nt > 0:
         counts[0] += flips
-        circumcentres_of(x, L, tri, sh, w.d, w.touched, nt, w.dirty)
-        cell_shapes_of(tri, nbr, opp, w.d, w.area, w.perim, w.evec, w.eunit, w.touched, nt,
-                       w.cell_marks, w.cell_list, w.ring)
+        circumcentres_of(x, L, tri, sh, d, touched, nt, dirty)
+        cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, cell_marks,
+                       cell_list, ring)
     return STATUS_OK, True, True
 
 
@@ -141,14 +146,17 @@ def move_local(cells, mesh, w, counts):
 @njit(cache=True, error_model="numpy", inline="always")
 def euler_step(m, cells, mesh, w, prm, dt, counts):
     """The paper's Euler–Maruyama scheme: r += dt v, θ += −J dt sin(θ − φ) + √(2 D_r dt) ξ."""
+    theta, pol, v, noise, J, Dr = cells.theta, w.pol, w.v, w.noise, prm.J, prm.Dr
     if m > 1:
         status = split_positions(m, cells, mesh, w, prm, dt, counts)
         if status == STATUS_NONFINITE:
             return status, False, False
-        euler_polarity(cells.theta, w.pol, w.v, w.noise, prm.J, prm.Dr, dt)
+        euler_polarity(theta, pol, v, noise, J, Dr, dt)
         return status, True, False
-    euler_polarity(cells.theta, w.pol, w.v, w.noise, prm.J, prm.Dr, dt)
-    return move_local(cells, mesh, w, counts)
+    # the move first (it reads neither θ nor n nor v): the structs are last used here
+    status, applied, d_valid = move_local(cells, mesh, w, counts)
+    euler_polarity(theta, pol, v, noise, J, Dr, dt)
+    return status, applied, d_valid
 
 
 @step_function("exact_align")
@@ -157,15 +165,18 @@ def exact_align_step(m, cells, mesh, w, prm, dt, counts):
     """Euler positions; the alignment ∂t ψ = −J sin ψ (ψ = θ − φ, φ frozen over the step)
     relaxed exactly, tan(ψ'/2) = tan(ψ/2) e^{−J dt}, then the noise (Lie splitting). Stable
     for any J·dt (explicit Euler overshoots for J·dt > 2)."""
-    decay = np.exp(-prm.J * dt)
+    theta, v, noise, J, Dr = cells.theta, w.v, w.noise, prm.J, prm.Dr
+    decay = np.exp(-J * dt)
     if m > 1:
         status = split_positions(m, cells, mesh, w, prm, dt, counts)
         if status == STATUS_NONFINITE:
             return status, False, False
-        exact_polarity(cells.theta, w.v, w.noise, prm.J, prm.Dr, decay)
+        exact_polarity(theta, v, noise, J, Dr, decay)
         return status, True, False
-    exact_polarity(cells.theta, w.v, w.noise, prm.J, prm.Dr, decay)
-    return move_local(cells, mesh, w, counts)
+    # the move first (it reads neither θ nor v): the structs are last used here
+    status, applied, d_valid = move_local(cells, mesh, w, counts)
+    exact_polarity(theta, v, noise, J, Dr, decay)
+    return status, applied, d_valid
 
 
 @step_function("heun")
