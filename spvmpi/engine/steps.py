@@ -146,17 +146,14 @@ def move_local(cells, mesh, w, counts):
 @njit(cache=True, error_model="numpy", inline="always")
 def euler_step(m, cells, mesh, w, prm, dt, counts):
     """The paper's Euler–Maruyama scheme: r += dt v, θ += −J dt sin(θ − φ) + √(2 D_r dt) ξ."""
-    theta, pol, v, noise, J, Dr = cells.theta, w.pol, w.v, w.noise, prm.J, prm.Dr
     if m > 1:
         status = split_positions(m, cells, mesh, w, prm, dt, counts)
         if status == STATUS_NONFINITE:
             return status, False, False
-        euler_polarity(theta, pol, v, noise, J, Dr, dt)
+        euler_polarity(cells.theta, w.pol, w.v, w.noise, prm.J, prm.Dr, dt)
         return status, True, False
-    # the move first (it reads neither θ nor n nor v): the structs are last used here
-    status, applied, d_valid = move_local(cells, mesh, w, counts)
-    euler_polarity(theta, pol, v, noise, J, Dr, dt)
-    return status, applied, d_valid
+    euler_polarity(cells.theta, w.pol, w.v, w.noise, prm.J, prm.Dr, dt)
+    return move_local(cells, mesh, w, counts)
 
 
 @step_function("exact_align")
@@ -165,18 +162,15 @@ def exact_align_step(m, cells, mesh, w, prm, dt, counts):
     """Euler positions; the alignment ∂t ψ = −J sin ψ (ψ = θ − φ, φ frozen over the step)
     relaxed exactly, tan(ψ'/2) = tan(ψ/2) e^{−J dt}, then the noise (Lie splitting). Stable
     for any J·dt (explicit Euler overshoots for J·dt > 2)."""
-    theta, v, noise, J, Dr = cells.theta, w.v, w.noise, prm.J, prm.Dr
-    decay = np.exp(-J * dt)
+    decay = np.exp(-prm.J * dt)
     if m > 1:
         status = split_positions(m, cells, mesh, w, prm, dt, counts)
         if status == STATUS_NONFINITE:
             return status, False, False
-        exact_polarity(theta, v, noise, J, Dr, decay)
+        exact_polarity(cells.theta, w.v, w.noise, prm.J, prm.Dr, decay)
         return status, True, False
-    # the move first (it reads neither θ nor v): the structs are last used here
-    status, applied, d_valid = move_local(cells, mesh, w, counts)
-    exact_polarity(theta, v, noise, J, Dr, decay)
-    return status, applied, d_valid
+    exact_polarity(cells.theta, w.v, w.noise, prm.J, prm.Dr, decay)
+    return move_local(cells, mesh, w, counts)
 
 
 @step_function("heun")
