@@ -307,7 +307,7 @@ def _figures(points, diagrams, out_dir: Path, cfg: AnalysisConfig, notes: list) 
             p = next(p for p in with_maps if p["p0"] == p0m and p["J"] == Jm)
             mp = p["maps"]
             written += figs.plot_maps(mp["field"], mp["h"], mp["x"], mp["C"],
-                                      out_dir / f"maps_N{Nmain}_p0-{p0m:g}_J-{Jm:g}",
+                                      out_dir / figs.stem("maps", N=Nmain, p0=float(p0m), J=float(Jm)),
                                       title=f"N={Nmain} p0={p0m:g} J={Jm:g}, tau={mp['tau']:g}")
     else:
         note_skip("maps", "no frames in this run")

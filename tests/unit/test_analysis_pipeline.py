@@ -93,7 +93,8 @@ def test_analyze_run_end_to_end(tmp_path):
                  "msd_theta_chi4_N36"):
         assert (out / f"{stem}.png").stat().st_size > 1000, stem
         assert not (out / f"{stem}.pdf").exists()
-    assert list(out.glob("maps_*.png"))
+    maps = sorted(f.name for f in out.glob("maps_*.png"))
+    assert maps and all(f.startswith("maps_N=36_p0=") and "-" not in f for f in maps), maps
     md = (out / "analysis.md").read_text()
     assert "flocking liquid" in md and "Transition lines" in md
     with h5py.File(out / "curves.h5") as h:
