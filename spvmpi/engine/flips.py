@@ -18,7 +18,24 @@ from spvmpi.engine.tessellation import (
     _mark,
     flat_views,
     incircle,
+    next_corner,
+    prev_corner,
 )
+
+@njit(cache=True, inline="always")
+def _set_triangle(tri, sh, t, c0, c1, c2, s1x, s1y, s2x, s2y):
+    """Triangle t := (c0, c1, c2) with corner 0 in the home image and the image shifts of
+    corners 1 and 2 relative to it."""
+    tri[t, 0] = c0
+    tri[t, 1] = c1
+    tri[t, 2] = c2
+    sh[t, 0, 0] = 0
+    sh[t, 0, 1] = 0
+    sh[t, 1, 0] = s1x
+    sh[t, 1, 1] = s1y
+    sh[t, 2, 0] = s2x
+    sh[t, 2, 1] = s2y
+
 
 @njit(cache=True, error_model="numpy")
 def _flip(tri, sh, nbr, opp, t, a):
@@ -26,10 +43,10 @@ def _flip(tri, sh, nbr, opp, t, a):
     possible in this periodic configuration (a neighbour is t or its partner)."""
     tn = nbr[t, a]
     b = opp[t, a]
-    a1 = a + 1 if a < 2 else 0
-    a2 = a + 2 if a < 1 else a - 1
-    b1 = b + 1 if b < 2 else 0
-    b2 = b + 2 if b < 1 else b - 1
+    a1 = next_corner(a)
+    a2 = prev_corner(a)
+    b1 = next_corner(b)
+    b2 = prev_corner(b)
     n_a1 = nbr[t, a1]
     o_a1 = opp[t, a1]
     n_a2 = nbr[t, a2]
@@ -58,24 +75,8 @@ def _flip(tri, sh, nbr, opp, t, a):
     sqx = sh[tn, b, 0] + tx
     sqy = sh[tn, b, 1] + ty
     # new t = (P0, P1, Q), new tn = (P0, Q, P2); corner 0 is P0 so shifts relative to s0
-    tri[t, 0] = P0
-    tri[t, 1] = P1
-    tri[t, 2] = Q
-    sh[t, 0, 0] = 0
-    sh[t, 0, 1] = 0
-    sh[t, 1, 0] = s1x - s0x
-    sh[t, 1, 1] = s1y - s0y
-    sh[t, 2, 0] = sqx - s0x
-    sh[t, 2, 1] = sqy - s0y
-    tri[tn, 0] = P0
-    tri[tn, 1] = Q
-    tri[tn, 2] = P2
-    sh[tn, 0, 0] = 0
-    sh[tn, 0, 1] = 0
-    sh[tn, 1, 0] = sqx - s0x
-    sh[tn, 1, 1] = sqy - s0y
-    sh[tn, 2, 0] = s2x - s0x
-    sh[tn, 2, 1] = s2y - s0y
+    _set_triangle(tri, sh, t, P0, P1, Q, s1x - s0x, s1y - s0y, sqx - s0x, sqy - s0y)
+    _set_triangle(tri, sh, tn, P0, Q, P2, sqx - s0x, sqy - s0y, s2x - s0x, s2y - s0y)
     # adjacency of the new pair
     nbr[t, 0] = n_b1
     opp[t, 0] = o_b1

@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from spvmpi.engine.tessellation import next_corner, prev_corner
+
 
 
 @njit(cache=True, error_model="numpy")
@@ -167,10 +169,10 @@ def _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F):
                 continue
             if e3[t, a, 0] * e3[t, a, 0] + e3[t, a, 1] * e3[t, a, 1] > 1e-28:
                 continue
-            a1 = a + 1 if a < 2 else 0
-            a2 = a + 2 if a < 1 else a - 1
-            b1 = b + 1 if b < 2 else 0
-            b2 = b + 2 if b < 1 else b - 1
+            a1 = next_corner(a)
+            a2 = prev_corner(a)
+            b1 = next_corner(b)
+            b2 = prev_corner(b)
             P0 = tri[t, a]
             P1 = tri[t, a1]
             P2 = tri[t, a2]

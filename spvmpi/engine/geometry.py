@@ -21,7 +21,7 @@ from spvmpi.engine.prefilter import (
     may_not_be_delaunay,
     voronoi_edge,
 )
-from spvmpi.engine.tessellation import corner_vectors, next_around, push_edge
+from spvmpi.engine.tessellation import corner_vectors, next_around, prev_corner, push_edge
 
 
 @njit(cache=True, error_model="numpy")
@@ -57,7 +57,7 @@ def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     (zero for a degenerate, zero-length edge); returns (j, |e|, d_j × e): the edge's share of
     j's perimeter, and twice its share of j's shoelace area. Flat arrays and views
     (:data:`spvmpi.engine.tessellation.FLAT`)."""
-    a2 = a + 2 if a < 1 else a - 1
+    a2 = prev_corner(a)
     ex, ey = voronoi_edge(nbr1, opp1, d, t, a)
     length = np.sqrt(ex * ex + ey * ey)
     inv = 1.0 / length if length > 1e-14 else 0.0
@@ -88,7 +88,7 @@ def _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, check):
             perim[j] += length
             area[j] += 0.5 * cross
             if check:
-                m = 6 * t + 2 * (a + 2 if a < 1 else a - 1)
+                m = 6 * t + 2 * prev_corner(a)
                 if may_not_be_delaunay(cross, d[m], d[m + 1]) and nbr1[3 * t + a] >= t:
                     nflag = push_edge(stack, nflag, t, a)
                     if nflag < 0:
@@ -156,7 +156,7 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
         for q in range(m):
             t = ring[q] // 3
             a = ring[q] - 3 * t
-            a2 = a + 2 if a < 1 else a - 1
+            a2 = prev_corner(a)
             ex = evec[6 * t + 2 * a]
             ey = evec[6 * t + 2 * a + 1]
             pj += np.sqrt(ex * ex + ey * ey)

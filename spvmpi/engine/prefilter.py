@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from spvmpi.engine.tessellation import corner_vectors, push_edge, shared_corner
+from spvmpi.engine.tessellation import corner_vectors, prev_corner, push_edge, shared_corner
 
 #: relative margin of the circumcentre pre-filter of the Delaunay test: an edge is handed to
 #: the exact in-circle test when the signed area of (r_j, h_t, h_t') is below this × |h_t − r_j|²
@@ -96,7 +96,7 @@ def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
         for a in range(3):
             if nbr1[3 * t + a] < t:
                 continue
-            a2 = a + 2 if a < 1 else a - 1
+            a2 = prev_corner(a)
             ex, ey = voronoi_edge(nbr1, opp1, d, t, a)
             m = 6 * t + 2 * a2
             if may_not_be_delaunay(corner_cross(d, m, ex, ey), d[m], d[m + 1]):

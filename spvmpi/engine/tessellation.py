@@ -108,6 +108,18 @@ def flat_views(x, tri, sh, nbr, opp):
     return x.reshape(-1), tri.reshape(-1), sh.reshape(-1), nbr.reshape(-1), opp.reshape(-1)
 
 
+@njit(cache=True, inline="always")
+def next_corner(a):
+    """The corner after corner a of a triangle, counter-clockwise: (a + 1) mod 3."""
+    return a + 1 if a < 2 else 0
+
+
+@njit(cache=True, inline="always")
+def prev_corner(a):
+    """The corner before corner a of a triangle, counter-clockwise: (a + 2) mod 3."""
+    return a + 2 if a < 1 else a - 1
+
+
 @njit(cache=True, error_model="numpy")
 def shared_corner(nbr1, opp1, t, a):
     """Flat offsets (6t + 2(a+1), 6t' + 2(b+2)) of the corner that triangle t and its
@@ -115,9 +127,7 @@ def shared_corner(nbr1, opp1, t, a):
     Flat views (:data:`FLAT`)."""
     tn = nbr1[3 * t + a]
     b = opp1[3 * t + a]
-    a1 = a + 1 if a < 2 else 0
-    b2 = b + 2 if b < 1 else b - 1
-    return 6 * t + 2 * a1, 6 * tn + 2 * b2
+    return 6 * t + 2 * next_corner(a), 6 * tn + 2 * prev_corner(b)
 
 
 @njit(cache=True, error_model="numpy")
