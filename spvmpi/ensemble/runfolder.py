@@ -22,9 +22,11 @@ SUBFOLDERS = ("tasks", "checkpoints", "status")
 
 def _leftovers_only(run_dir: Path) -> bool:
     """True when the folder holds nothing but what a run killed before its first job.json
-    leaves: its lock, temporary files and empty standard subfolders."""
+    leaves, or what a shard starting at the same moment has made so far: the whole-job or a
+    shard lock, temporary files and empty standard subfolders."""
     for p in run_dir.iterdir():
-        if p.name == LOCK_NAME or (p.name.startswith(".") and ".tmp" in p.name):
+        if p.name == LOCK_NAME or p.name.startswith(LOCK_NAME + ".shard-") \
+                or (p.name.startswith(".") and ".tmp" in p.name):
             continue
         if p.name in SUBFOLDERS and p.is_dir() and not any(p.iterdir()):
             continue

@@ -296,3 +296,19 @@ def test_production_may_only_grow_and_frames_must_keep_the_old_ones():
     assert err.field == "frames" and "new [10, 30, 50, 70, 90]" in str(err)
     t = jobspec.expand(longer)[0].shortened(100)
     assert t.production_steps == 100 and t.frame_steps == jobspec.expand(old)[0].frame_steps
+
+
+def test_a_folder_another_shard_is_just_creating_is_accepted(tmp_path):
+    """Shards started at the same moment: one may see the other's lock (and empty subfolders)
+    before its job.json exists; that folder is not 'foreign'. A stray file still is."""
+    from spvmpi.ensemble import runfolder
+    from spvmpi.ensemble.lock import shard_lock_name
+
+    out = tmp_path / "out"
+    spec = spec_of(GOOD, str(out))
+    (out / "tasks").mkdir(parents=True)
+    (out / shard_lock_name((0, 2))).write_text("{}")
+    runfolder.check_output(spec, out)
+    (out / "stray.txt").write_text("x")
+    with pytest.raises(jobspec.JobSpecError, match="not an spvmpi run folder"):
+        runfolder.check_output(spec, out)
