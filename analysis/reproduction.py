@@ -91,7 +91,6 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
     rows = []
     dia = _diagram(phase, N)
     pts = _points(phase, N)
-    p0s = sorted({p["p0"] for p in pts})
     Js = sorted({p["J"] for p in pts})
 
     # 1. flocking onset in the solid

@@ -16,13 +16,7 @@ import numpy as np
 from numba import literally, njit, typeof, types
 
 from spvmpi.engine import schemes as _schemes, series as _series
-from spvmpi.engine.kinematics import (  # noqa: F401  (the alignment kernels, for the studies)
-    _displacements,
-    _exact_relaxation,
-    _polarity_step,
-    _sin_misalignment,
-    velocities,
-)
+from spvmpi.engine.kinematics import _displacements, velocities
 from spvmpi.engine.recorder import record_frame, record_series
 from spvmpi.engine.steps import (  # noqa: F401
     STATUS_NONFINITE,

@@ -7,7 +7,6 @@ Length √A0.
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from spvmpi.engine.prefilter import circumcentres_checked

@@ -15,7 +15,6 @@ K_A A0², force K_A A0^{3/2}.
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from spvmpi.engine.tessellation import next_corner, prev_corner

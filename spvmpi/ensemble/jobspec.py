@@ -26,7 +26,7 @@ import numpy as np
 from spvmpi.engine.params import ModelParams, stiffness_problem
 from spvmpi.engine.schemes import names as scheme_names
 from spvmpi.engine.series import names as series_names
-from spvmpi.observables import OBSERVABLES, Observable  # noqa: F401  (re-exported)
+from spvmpi.observables import OBSERVABLES
 
 try:  # Python >= 3.11
     import tomllib as _toml

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import spvmpi
-from spvmpi.engine.dynamics import _exact_relaxation, _sin_misalignment
+from spvmpi.engine.kinematics import _exact_relaxation, _sin_misalignment
 
 SCHEMES = ["euler", "exact_align", "heun"]
 

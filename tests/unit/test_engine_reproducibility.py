@@ -163,7 +163,7 @@ def test_exact_align_zero_rate_limit():
     bit-identical over many steps. What is required: the kernel changes theta by at most a few
     ulp at decay = 1, for every misalignment including psi near +-pi, and the Dr -> 0 limit is
     exact."""
-    from spvmpi.engine.dynamics import _exact_relaxation
+    from spvmpi.engine.kinematics import _exact_relaxation
 
     rng = np.random.default_rng(0)
     for theta in np.concatenate([np.linspace(-20, 20, 4001), [np.pi, -np.pi, 0.0]]):

@@ -1,8 +1,8 @@
 """Part A1/A2: reduced models with exact answers, stepped with the engine's own formulas.
 
-A1 alignment relaxation (φ frozen, D_r = 0) uses :func:`spvmpi.engine.dynamics._polarity_step`
+A1 alignment relaxation (φ frozen, D_r = 0) uses :func:`spvmpi.engine.kinematics._polarity_step`
 (and, for Heun, the engine's predictor and trapezoidal corrector written with
-:func:`spvmpi.engine.dynamics._sin_misalignment`). A2 tethered particle uses the integrator of
+:func:`spvmpi.engine.kinematics._sin_misalignment`). A2 tethered particle uses the integrator of
 the theory package, :func:`spvmpi.theory.sde.tethered_common_paths` (Euler and Heun on common
 Brownian paths). Units: length √A0, time 1/(μ K_A A0).
 """
@@ -14,7 +14,7 @@ import time
 import numpy as np
 from numba import njit
 
-from spvmpi.engine.dynamics import _polarity_step, _sin_misalignment
+from spvmpi.engine.kinematics import _polarity_step, _sin_misalignment
 from spvmpi.theory.sde import tethered_common_paths
 from spvmpi.studies.accuracy import exact
 from spvmpi.studies.accuracy.config import Config, scheme_code, uses_heun_positions
