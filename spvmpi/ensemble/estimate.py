@@ -31,6 +31,8 @@ RANK_OVERHEAD_BYTES = 300 * 2**20
 
 def count_tasks(spec: JobSpec) -> int:
     """Number of tasks (exact integer, without expanding the grid)."""
+    if spec.points:
+        return sum(r for _, r in spec.points) * len(spec.n_cells)
     return math.prod(len(v) for v in spec.grid.values()) * len(spec.n_cells) * spec.replicas
 
 

@@ -19,7 +19,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
 
 import numpy as np
 
@@ -150,6 +150,11 @@ class JobSpec:
     init: str | None = None  # GSD file every task starts from (absolute path; not a result)
     init_frame: int = -1  # its frame
     init_sha256: str | None = None  # the file's content hash: part of the job's identity
+    #: explicit parameter points instead of the product of ``grid``: each a tuple of model
+    #: parameter values in MODEL_PARAMS order and its replica count (``grid`` then holds the
+    #: sorted values of each parameter, ``replicas`` the largest count). Set by programs that
+    #: choose their points, the refine mode (one spec per round); not a job-file key.
+    points: tuple[tuple[tuple[float, ...], int], ...] = ()
 
     @property
     def series(self) -> tuple[str, ...]:
@@ -632,12 +637,14 @@ def from_canonical(d: Mapping[str, Any], output: str, name: str = "job") -> JobS
     d["frames"] = FrameSchedule(**d.get("frames", {}))
     if "observables" in d:
         d["observables"] = tuple(d["observables"])
+    if "points" in d:
+        d["points"] = tuple((tuple(float(x) for x in vals), int(r)) for vals, r in d["points"])
     return JobSpec(**d, output=output, name=name)
 
 
 #: JobSpec fields that say which tasks a job has, not how each is run: a job that changes only
 #: these (more p0 or J values, more replicas) extends a run folder instead of conflicting with it
-GRID_FIELDS = ("grid", "n_cells", "replicas")
+GRID_FIELDS = ("grid", "n_cells", "replicas", "points")
 #: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values;
 #: 3: the spec hash leaves out :data:`EXTENDABLE`, task files keep their final state
 FOLDER_FORMAT = 3
@@ -739,6 +746,22 @@ def default_segment_steps(n_cells: int, rate: float = DEFAULT_RATE) -> int:
     return max(1000, int(SEGMENT_SECONDS * rate / n_cells))
 
 
+def _grid_points(spec: JobSpec) -> Iterator[tuple[tuple[int, ...], int, dict[str, float], int]]:
+    """(grid index, N, parameters, replica) of every task: the product of the grid, or the
+    explicit :attr:`JobSpec.points` (index: N, point, replica)."""
+    names = list(spec.grid)
+    if spec.points:
+        for i_n, n in enumerate(spec.n_cells):
+            for i_p, (vals, reps) in enumerate(spec.points):
+                for rep in range(reps):
+                    yield (i_n, i_p, rep), n, dict(zip(names, vals)), rep
+        return
+    axes = [range(len(spec.n_cells))] + [range(len(v)) for v in spec.grid.values()] + [range(spec.replicas)]
+    for idx in itertools.product(*axes):
+        i_n, pidx, rep = idx[0], idx[1:-1], idx[-1]
+        yield idx, spec.n_cells[i_n], {p: spec.grid[p][pidx[k]] for k, p in enumerate(names)}, rep
+
+
 def expand(spec: JobSpec) -> list["Task"]:
     """All tasks of the job in grid order (N outermost, replica innermost).
 
@@ -746,13 +769,8 @@ def expand(spec: JobSpec) -> list["Task"]:
     (:func:`task_id_of`, :attr:`Task.spawn_key`), so they do not change when the grid grows.
     """
     fsteps = frame_steps(spec.frames, spec.production_steps) if spec.frame_fields else ()
-    axes = [range(len(spec.n_cells))] + [range(len(v)) for v in spec.grid.values()] + [range(spec.replicas)]
-    names = list(spec.grid)
     tasks = []
-    for idx in itertools.product(*axes):
-        i_n, pidx, rep = idx[0], idx[1:-1], idx[-1]
-        n = spec.n_cells[i_n]
-        params = {p: spec.grid[p][pidx[k]] for k, p in enumerate(names)}
+    for idx, n, params, rep in _grid_points(spec):
         tasks.append(Task(
             task_id=task_id_of(n, params, rep), grid_index=tuple(int(i) for i in idx), n_cells=n,
             params=params, replica=rep,

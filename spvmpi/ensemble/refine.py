@@ -39,7 +39,7 @@ __all__ = ["RefineSpec", "Line", "LineResult", "parse_refine", "make_lines", "ne
 DIGITS = 6
 _KEYS = {"J", "p0", "target", "budget_cell_steps", "budget_core_hours", "replicas",
          "crossing_replicas", "max_replicas", "initial_points", "resolution", "max_rounds",
-         "flock_p0", "flock_J", "flock_target", "flock_resolution"}
+         "flock_p0", "flock_J", "flock_target", "flock_resolution", "flock_initial_points"}
 
 
 def canon(x: float) -> float:
@@ -65,6 +65,11 @@ class RefineSpec:
     flock_J: tuple[float, float] | None = None
     flock_target: float = 0.0
     flock_resolution: float = 1e-3
+    flock_initial_points: int = 3        # round-0 points of the J_flock lines
+
+    def initial(self, kind: str) -> int:
+        """Round-0 points of a line of ``kind`` ("p_c" or "J_flock")."""
+        return self.initial_points if kind == "p_c" else self.flock_initial_points
 
 
 # --------------------------------------------------------------------------------------------
@@ -137,6 +142,7 @@ def parse_refine(table: Any) -> RefineSpec:
         budget=_budget(table), replicas=reps, crossing_replicas=cross,
         max_replicas=_num(table, "max_replicas", max(16, cross), cross, False, True),
         initial_points=_num(table, "initial_points", 3, 2, False, True),
+        flock_initial_points=_num(table, "flock_initial_points", table.get("initial_points", 3), 2, False, True),
         resolution=_num(table, "resolution", 1e-4, 10.0 ** -DIGITS, False),
         max_rounds=_num(table, "max_rounds", 40, 1, False, True),
         flock_p0=_values(table, "flock_p0", "p0", False),
@@ -195,7 +201,7 @@ def make_lines(rs: RefineSpec) -> list[Line]:
               for p0 in rs.flock_p0]
     for ln in lines:
         lo, hi = ln.bracket
-        ln.points = {canon(x): rs.replicas for x in np.linspace(lo, hi, rs.initial_points)}
+        ln.points = {canon(x): rs.replicas for x in np.linspace(lo, hi, rs.initial(ln.kind))}
     return lines
 
 
@@ -284,11 +290,12 @@ def estimate_tasks(line: Line, rs: RefineSpec) -> dict[str, float]:
     """
     lo, hi = line.bracket
     h_t = max(line.target * math.sqrt(6.0), line.resolution)
-    h0 = (hi - lo) / (rs.initial_points - 1)
+    n0 = rs.initial(line.kind)
+    h0 = (hi - lo) / (n0 - 1)
     steps = max(0, math.ceil(math.log2(h0 / h_t))) if h0 > h_t else 0
     n_fix = 2 if line.kind == "p_c" else 3
     per = 1 if line.kind == "p_c" else 2
-    adaptive = (rs.initial_points + per * steps) * rs.replicas + n_fix * (rs.crossing_replicas - rs.replicas)
+    adaptive = (n0 + per * steps) * rs.replicas + n_fix * (rs.crossing_replicas - rs.replicas)
     grid_points = math.ceil((hi - lo) / h_t) + 1
     return {"adaptive": adaptive, "grid": grid_points * rs.crossing_replicas, "grid_points": grid_points,
             "rounds": 1 + steps + 1}

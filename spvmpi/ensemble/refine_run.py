@@ -1,8 +1,8 @@
 """Adaptive phase lines, the run: rounds of grown job specs on one run folder (issue 15).
 
-Each round turns every line's points into job specs (one per line and replica count: the
-job's settings with that line's p0 or J values) and runs them with
-:func:`spvmpi.ensemble.runner.run_job` on the same folder, every rank taking part. Finished
+Each round turns the points of every line into one job spec (:func:`round_spec`: the job's
+settings with explicit (p0, J) points) and runs it with :func:`spvmpi.ensemble.runner.run_job`
+on the same folder, every rank taking part. Finished
 tasks are reused bit for bit, so rerunning the same command after a kill re-derives every
 finished round from the task files on disk (no state file) and continues where it stopped.
 After each round rank 0 analyses the task files of the lines (per task
@@ -26,7 +26,7 @@ from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
 from spvmpi.ensemble.refine import (Line, LineResult, RefineSpec, estimate_tasks, make_lines,
                                     measure_line, next_points, parse_refine)
 
-__all__ = ["load", "is_refine_job", "line_specs", "plan_cost", "refine_rounds", "run_refine",
+__all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", "run_refine",
            "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY"]
 
 #: the analysed scalar each kind of line follows
@@ -81,19 +81,18 @@ def _params(spec: JobSpec, line: Line, x: float) -> dict[str, float]:
     return {k: own.get(k, v[0]) for k, v in spec.grid.items()}
 
 
-def line_specs(spec: JobSpec, line: Line) -> list[JobSpec]:
-    """One job spec per replica count of the line's points: the job's settings, the line's
-    fixed value and those points on its axis. Their tasks are exactly the line's tasks."""
-    by_reps: dict[int, list[float]] = {}
-    for x, r in sorted(line.points.items()):
-        by_reps.setdefault(r, []).append(x)
-    out = []
-    for r, xs in sorted(by_reps.items()):
-        grid = {k: (v if k not in ("p0", "J") else ()) for k, v in spec.grid.items()}
-        for k in ("p0", "J"):
-            grid[k] = tuple(sorted({_params(spec, line, x)[k] for x in xs}))
-        out.append(dataclasses.replace(spec, grid=grid, replicas=r))
-    return out
+def round_spec(spec: JobSpec, lines: Sequence[Line]) -> JobSpec:
+    """One job spec for a round: the job's settings and, as explicit :attr:`JobSpec.points`,
+    every point of every line with the most replicas any line asks of it. Its tasks are exactly
+    the lines' tasks, so all ranks share one queue (no rank idles between lines)."""
+    reps: dict[tuple[float, ...], int] = {}
+    for ln in lines:
+        for x, r in ln.points.items():
+            key = tuple(_params(spec, ln, x).values())
+            reps[key] = max(r, reps.get(key, 0))
+    points = tuple(sorted(reps.items()))
+    grid = {k: tuple(sorted({vals[i] for vals in reps})) for i, k in enumerate(spec.grid)}
+    return dataclasses.replace(spec, grid=grid, replicas=max(reps.values()), points=points)
 
 
 def _task_keys(spec: JobSpec, lines: Sequence[Line]) -> set[tuple]:
@@ -254,13 +253,10 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     last: dict[str, Any] = {}
 
     def run_round(lines: list[Line]) -> str:
-        for ln in lines:
-            for s in line_specs(spec, ln):
-                res = run_job(s, comm, use_mpi=use_mpi, progress=False, limits=limits)
-                last.update(res)
-                if res["status"] not in ("complete", "failed"):
-                    return res["status"]
-        return "complete"
+        res = run_job(round_spec(spec, lines), comm, use_mpi=use_mpi, progress=False, limits=limits)
+        last.clear()
+        last.update(res)
+        return res["status"] if res["status"] not in ("complete", "failed") else "complete"
 
     def log(line: str) -> None:
         if progress and rank0:

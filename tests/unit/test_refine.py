@@ -130,18 +130,26 @@ def test_a_bracket_that_does_not_bracket_is_named_after_round_0(tmp_path):
                                  _synthetic(lambda x: -1.0))  # liquid everywhere
 
 
-def test_line_specs_grow_the_same_folder(tmp_path):
-    """Each round's specs share the job's settings (same spec hash: one run folder)."""
-    from spvmpi.ensemble import jobspec
+def test_a_round_is_one_spec_of_every_line_s_points(tmp_path):
+    """A round's spec shares the job's settings (same spec hash: one run folder); its tasks are
+    exactly the lines' tasks, a point shared by two lines once, at the larger replica count;
+    it survives job.json (canonical form) unchanged, and counts its tasks without expanding."""
+    from spvmpi.ensemble import estimate, jobspec
 
     spec = _spec(tmp_path)
-    ln = refine.make_lines(_rs(J=(1.0,)))[0]
-    ln.points[3.5] = 4
-    specs = refine_run.line_specs(spec, ln)
-    assert {jobspec.spec_hash(s) for s in specs} == {jobspec.spec_hash(spec)}
-    tasks = [t.task_id for s in specs for t in jobspec.expand(s)]
-    assert sorted(tasks) == sorted([f"N16_p0={x}_J=1_r0" for x in ("3", "3.6", "4.2")]
-                                   + [f"N16_p0=3.5_J=1_r{r}" for r in range(4)])
+    pc, fl = refine.make_lines(_rs(J=(1.0,), flock_p0=(3.6,), flock_J=(0.0, 2.0)))
+    pc.points[3.5] = 4
+    fl.points[1.0] = 2                               # (p0, J) = (3.6, 1): also a point of pc
+    rs = refine_run.round_spec(spec, [pc, fl])
+    assert jobspec.spec_hash(rs) == jobspec.spec_hash(spec)
+    tasks = [t.task_id for t in jobspec.expand(rs)]
+    assert sorted(tasks) == sorted([f"N16_p0={x}_J=1_r0" for x in ("3", "4.2")]
+                                   + [f"N16_p0=3.5_J=1_r{r}" for r in range(4)]
+                                   + [f"N16_p0=3.6_J=1_r{r}" for r in range(2)]
+                                   + [f"N16_p0=3.6_J={j}_r0" for j in ("0", "2")])
+    assert estimate.count_tasks(rs) == len(tasks)
+    back = jobspec.from_canonical(jobspec.canonical(rs), rs.output, rs.name)
+    assert back == rs
 
 
 def test_estimate_is_cheaper_than_the_grid_of_the_same_precision():
