@@ -141,11 +141,14 @@ def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]
     rounds, for the tests). Returns the report dict (``status``: "complete" or the runner's)."""
     lines = make_lines(rs)
     results: list[LineResult] = []
+    history: list[dict[str, Any]] = []  # per round: distinct tasks so far, each line's value and error
     for rnd in range(rs.max_rounds):
         status = run_round([ln for ln in lines])
         if status not in ("complete", "failed"):
-            return _report(spec, rs, lines, results, rnd, status)
+            return _report(spec, rs, lines, results, rnd, status, history)
         results = measure(lines)
+        history.append({"round": rnd, "tasks": len(_task_keys(spec, lines)),
+                         "lines": [[r.value, r.err] for r in results]})
         if rnd == 0:
             _check_brackets(lines, results)
         plans = {i: next_points(ln, r, rs) for i, (ln, r) in enumerate(zip(lines, results))
@@ -155,26 +158,32 @@ def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]
         _grow(spec, rs, lines, {i: p for i, p in plans.items() if p})
         if not any(ln.status == "running" for ln in lines) or (stop_after is not None and rnd + 1 >= stop_after):
             return _report(spec, rs, lines, results, rnd + 1,
-                           "complete" if stop_after is None or rnd + 1 < stop_after else "paused")
+                           "complete" if stop_after is None or rnd + 1 < stop_after else "paused", history)
     for ln in lines:
         if ln.status == "running":
             ln.status = "max rounds"
-    return _report(spec, rs, lines, results, rs.max_rounds, "complete")
+    return _report(spec, rs, lines, results, rs.max_rounds, "complete", history)
 
 
 def _grid_equivalent(spec: JobSpec, rs: RefineSpec, ln: Line, r: LineResult) -> dict[str, float]:
     """Tasks of a uniform grid over the bracket with the same precision as the line reached:
     spacing err·√6 (interpolation error ≤ err/√2) and, at every point, the replicas the line
-    needed at its fixing points."""
+    needed at its fixing points; ``target_points``/``target_tasks``: the same for the line's
+    target instead of the error reached (a grid that stops at the target)."""
     if not math.isfinite(r.err) or r.err <= 0:
         return {"points": math.nan, "tasks": math.nan}
     lo, hi = ln.bracket
-    pts = math.ceil((hi - lo) / max(r.err * math.sqrt(6.0), ln.resolution)) + 1
     reps = max((ln.points[x] for x in r.fixing), default=rs.replicas)
-    return {"points": pts, "replicas": reps, "tasks": pts * reps}
+    pts, at_target = (math.ceil((hi - lo) / max(e * math.sqrt(6.0), ln.resolution)) + 1
+                      for e in (r.err, max(r.err, ln.target)))
+    return {"points": pts, "replicas": reps, "tasks": pts * reps,
+            "target_points": at_target, "target_tasks": at_target * reps}
 
 
-def _report(spec, rs, lines, results, rounds, status) -> dict[str, Any]:
+def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, Any]:
+    """The refinement's report (``refine.json``): per line its value, errors, points, stop
+    status and grid equivalent; the distinct tasks and cell-steps; per round (``history``) the
+    distinct tasks so far and every line's [value, error] after it (error against cost)."""
     task_cost = spec.n_cells[0] * spec.total_steps
     rows = []
     for i, ln in enumerate(lines):
@@ -189,9 +198,12 @@ def _report(spec, rs, lines, results, rounds, status) -> dict[str, Any]:
         rows.append(row)
     used = len(_task_keys(spec, lines))
     grid = sum(row.get("grid_equivalent", {}).get("tasks", math.nan) for row in rows)
+    grid_t = sum(row.get("grid_equivalent", {}).get("target_tasks", math.nan) for row in rows)
     return {"status": status, "rounds": rounds, "lines": rows, "tasks": used,
             "cell_steps": used * task_cost, "budget_cell_steps": rs.budget,
-            "grid_equivalent_tasks": grid, "ratio": grid / used if used else math.nan}
+            "grid_equivalent_tasks": grid, "ratio": grid / used if used else math.nan,
+            "grid_at_target_tasks": grid_t, "ratio_at_target": grid_t / used if used else math.nan,
+            "task_cell_steps": task_cost, "history": list(history)}
 
 
 # --------------------------------------------------------------------------------------------
