@@ -396,6 +396,10 @@ def cli_run(args) -> int:
         return 128 + int(report.get("signal") or 15)
     if rank0:
         _print_lines(report)
+        if getattr(args, "report", False):  # the lines' report: analysis.paper_scale on this folder
+            from spvmpi.analysis import paper_scale
+
+            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report")])
     lost = [row["line"] for row in report["lines"] if row["status"] == "no bracket"]
     if lost and rank0:
         print(f"error: {', '.join(lost)}: the line left its bracket in a later round (noise at the edge "

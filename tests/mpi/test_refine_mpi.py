@@ -108,3 +108,17 @@ def test_refine_resumes_after_sigkill(tmp_path):
     assert not (tmp_path / "killed" / "refine.json").exists()  # killed before its end
     _run(killed, None)
     _same(tmp_path / "ref", tmp_path / "killed")
+
+
+def test_refine_report_names_the_lines_and_their_cost(tmp_path):
+    """``spvmpi run --report`` on a refine job: RUN/report/REPORT.md from analysis.paper_scale,
+    with the located line and the cost table; the reduced data beside it."""
+    job = _job(tmp_path, "reported")
+    p = subprocess.run(_cmd(job, None) + ["--report"], cwd=ROOT, env=_env(), capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    report = (tmp_path / "reported" / "report" / "REPORT.md").read_text()
+    line = _lines(tmp_path / "reported")[0]
+    assert f"| reported | 16 | 0.5 | 0.01 | p_c(J=0) | {line['value']:.4f} ± {line['err']:.2g} |" in report
+    assert "| run | N | D_r | dt | lines | tasks |" in report
+    assert (tmp_path / "reported" / "report" / "reduced" / "reported.json").exists()
