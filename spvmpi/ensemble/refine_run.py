@@ -265,7 +265,7 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     last: dict[str, Any] = {}
 
     def run_round(lines: list[Line]) -> str:
-        res = run_job(round_spec(spec, lines), comm, use_mpi=use_mpi, progress=False, limits=limits)
+        res = run_job(round_spec(spec, lines), comm, use_mpi=use_mpi, progress=progress, limits=limits)
         last.clear()
         last.update(res)
         return res["status"] if res["status"] not in ("complete", "failed") else "complete"
