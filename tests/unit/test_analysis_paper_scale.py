@@ -148,26 +148,12 @@ def test_render_is_deterministic_and_complete(tmp_path):
 
 
 def test_reduce_a_real_run(tmp_path):
-    """reduce_run on a tiny grid run: one point per (p0, J), replicas combined, cost counted."""
-    from spvmpi import cli
+    """reduce_run on the tiny tool-chain run: one point per (p0, J), replicas combined, cost counted."""
+    from toolchain_run import make_tiny_run
 
-    job = tmp_path / "job.toml"
-    job.write_text(f"""name = "tiny"
-n_cells = 16
-p0 = [3.2, 3.9]
-J = [0.0]
-replicas = 2
-seed = 5
-equilibration_steps = 20
-production_steps = 200
-series_every = 10
-observables = ["phi", "chi_phi", "q"]
-output = "{tmp_path / 'run'}"
-""")
-    assert cli.main(["run", str(job), "--no-mpi", "--quiet"]) == 0
-    red = paper_scale.reduce_run(tmp_path / "run")
+    red = paper_scale.reduce_run(make_tiny_run(tmp_path))
     assert red["run"] == "run" and red["settings"]["N"] == 16
-    assert [(p["p0"], p["n_replicas"]) for p in red["points"]] == [(3.2, 2), (3.9, 2)]
-    assert red["cost"]["tasks"] == 4 and red["cost"]["cell_steps"] == 4 * 16 * 220
+    assert [(p["p0"], p["J"], p["n_replicas"]) for p in red["points"]] == [(3.7, 1.0, 2), (3.9, 1.0, 2)]
+    assert red["cost"]["tasks"] == 4 and red["cost"]["cell_steps"] == 4 * 16 * 230
     assert all(np.isfinite(p["q"]) and p["q_err"] is not None for p in red["points"])
     assert "refine" not in red
