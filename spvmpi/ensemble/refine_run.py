@@ -128,8 +128,11 @@ def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult]) -> Non
         field = "refine.p0" if ln.kind == "p_c" else "refine.flock_J"
         what = ("D_self does not cross 1e-3 upwards" if ln.kind == "p_c"
                 else "the chi_phi maximum is at an edge")
+        fix = "widen the bracket" if ln.kind == "p_c" else (
+            "widen the bracket, or raise refine.flock_initial_points if the peak may lie between "
+            "the edge and its neighbour")
         raise JobSpecError(field, f"[{ln.bracket[0]:g}, {ln.bracket[1]:g}] does not bracket {ln.name}: "
-                           f"{what} (after round 0; {len(bad)} line(s)); widen the bracket")
+                           f"{what} (after round 0; {len(bad)} line(s)); {fix}")
 
 
 def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]], str],
