@@ -16,8 +16,8 @@ times, the span from the first task's start to the last one's end). ``render`` w
 
 The claims (paper section in brackets) are found by what the runs hold, not by their names:
 1. J_c = D_r in the solid, per N, and J_c → D_r with size [SI, finite-size effects];
-2. J_c ∝ D_r (solid p0 = 3.1, N = 400); in the liquid J_flock − D_r = 1/τ*_cage independent of
-   D_r [Flocking requires slow rearrangements];
+2. J_c ∝ D_r (solid p0 = 3.1, N = 400), and J_c(liquid) > J_c(solid) at each D_r [SI,
+   finite-size effects and flocking transition];
 3. alignment promotes solidification: p_c rises with J [Flocking promotes solidification];
 4. q ≈ 3.813 on the solid–liquid line [Methods];
 5. φ_max → 1 in the solid and ≈ 0.8 in the liquid [SI];
@@ -211,16 +211,13 @@ def _dr_rows(lines) -> list[dict]:
                          f"N=400, p0={_SOLID_P0:g}, D_r = {', '.join(f'{d:g}' for d in Drs)}; χ²/dof = {red:.2g}",
                          f"α = {alpha:.3f} ± {ea:.2g}", _z(alpha, ea, 1.0)))
     liq = _best(_select(lines, "J_flock", _LIQUID_P0, dt=0.01, N=400), "Dr")
-    if len(liq) >= 2:
-        Drs = np.array(list(liq))
-        d = np.array([liq[x]["value"] - x for x in Drs])
-        e = np.array([liq[x]["err"] for x in Drs])
-        (c, slope), (_, es), red, _ = _wls(Drs, d, e) if len(Drs) >= 3 else ((d[0], (d[1] - d[0]) / (Drs[1] - Drs[0])),
-                                                                             (0.0, math.hypot(*e) / (Drs[1] - Drs[0])), math.nan, 0)
-        rows.append(_row("liquid: J_flock − D_r (= 1/τ*_cage) does not depend on D_r: slope of J_flock − D_r in D_r",
-                         "0", f"N=400, p0={_LIQUID_P0:g}, D_r = {', '.join(f'{x:g}' for x in Drs)}: J_flock − D_r = "
-                         + ", ".join(f"{v:.3f} ± {s:.2g}" for v, s in zip(d, e)),
-                         f"{slope:.3f} ± {es:.2g}", _z(slope, es, 0.0)))
+    for Dr in sorted(set(best) & set(liq)):
+        a, b = best[Dr], liq[Dr]
+        d, e = b["value"] - a["value"], math.hypot(a["err"], b["err"])
+        z = _z(d, e, 0.0)
+        rows.append(_row("later onset in the liquid: J_c(liquid) > J_c(solid)", "J_c(3.7) − J_c(3.1) > 0",
+                         f"N=400, D_r={Dr:g}: J_c = {a['value']:.3f} (p0={_SOLID_P0:g}), {b['value']:.3f} (p0={_LIQUID_P0:g})",
+                         f"{d:+.3f} ± {e:.2g}", z, "agrees" if z > 3 else "disagrees"))
     return rows
 
 
@@ -497,8 +494,7 @@ def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
                     "good as that form;",
            "J_c ∝": "the paper states J_c ∝ D_r from D_r values it does not list; a finite-size offset "
                     "(J_c(N) < D_r) enters each D_r differently;",
-           "liquid": "1/τ*_cage depends on D_r through the cage's own dynamics; the paper's statement is "
-                     "a leading-order picture;",
+           "later onset": "close to p_c the liquid p0 may be solid at the J of the onset (p_c rises with J);",
            "q on": "the paper's 3.813 is the J = 0 rigidity point at v0 → 0 (Bi et al. 2016); at v0 = 1 the "
                    "crossing of D_self = 10⁻³ is not the same criterion;",
            "phi_max": "φ_max depends on N and on the production length at the largest J;",

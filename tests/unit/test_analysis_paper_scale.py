@@ -93,11 +93,13 @@ def test_Dr_exponent_of_a_power_law(alpha):
     assert (row["verdict"] == "agrees") == (alpha == 1.0)
 
 
-def test_liquid_offset_independent_of_Dr():
-    runs = [_run(f"dr{d}", Dr=d, lines=[("J_flock", 3.7, 0.6 + d, 0.02)]) for d in (0.25, 0.5, 1.0)]
+def test_later_onset_in_the_liquid_at_each_Dr():
+    runs = [_run(f"dr{d}", Dr=d, lines=[("J_flock", 3.1, d, 0.01), ("J_flock", 3.7, 2 * d + 0.2, 0.01)])
+            for d in (0.25, 1.0)]
     _, rows = _claims(runs)
-    row = _one(rows, "liquid: J_flock − D_r")
-    assert row["z"] == pytest.approx(0.0, abs=1e-6) and row["verdict"] == "agrees"
+    later = [r for r in rows if r["claim"].startswith("later onset")]
+    assert [r["measured"] for r in later] == ["+0.450 ± 0.014", "+1.200 ± 0.014"]
+    assert all(r["verdict"] == "agrees" for r in later)
 
 
 def test_pairs_compare_like_with_like():
