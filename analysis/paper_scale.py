@@ -156,9 +156,11 @@ def _best(lines, key) -> dict[Any, dict]:
     return dict(sorted(out.items()))
 
 
-def _row(claim, paper, where, measured, z, verdict=None) -> dict:
-    return {"claim": claim, "paper": paper, "where": where, "measured": measured, "z": z,
-            "verdict": verdict or _verdict(z)}
+def _row(claim, paper, where, measured, z, verdict=None, note="") -> dict:
+    """One claim or check; ``note``: a measured fact that helps to read a disagreement."""
+    row = {"claim": claim, "paper": paper, "where": where, "measured": measured, "z": z,
+           "verdict": verdict or _verdict(z)}
+    return row | ({"note": note} if note else {})
 
 
 def _wls(x, y, e) -> tuple[np.ndarray, np.ndarray, float, int]:
@@ -296,7 +298,8 @@ def _gas_rows(runs) -> list[dict]:
                 rows.append(_row("gas-like above p0 ≈ 4.2: q → q_rand", f"{Q_RANDOM}",
                                  f"N={r['settings']['N']}, p0={p['p0']:g}, J=0 ({p['n_replicas']} replicas, {name})",
                                  f"{p['q']:.4f} ± {p['q_err']:.2g}", z,
-                                 _verdict(z) if abs(p["q"] - Q_RANDOM) > 0.01 else "agrees (within 0.01)"))
+                                 _verdict(z) if abs(p["q"] - Q_RANDOM) > 0.01 else "agrees (within 0.01)",
+                                 note=f"Here q − p0 = {p['q'] - p['p0']:+.3f}."))
     return rows
 
 
@@ -498,15 +501,17 @@ def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
            "q on": "the paper's 3.813 is the J = 0 rigidity point at v0 → 0 (Bi et al. 2016); at v0 = 1 the "
                    "crossing of D_self = 10⁻³ is not the same criterion;",
            "phi_max": "φ_max depends on N and on the production length at the largest J;",
-           "gas-like": "q_rand = 4.186 is the Poisson-Voronoi value; a tissue with tension at p0 > 4.2 need not "
-                       "reach it, and q rises with p0 above it;",
+           "gas-like": "q_rand = 4.186 is the shape index of a Poisson-Voronoi tessellation; in this model the "
+                       "cells of a fluid tissue follow their preferred shape index (q close to p0) instead of "
+                       "levelling off at q_rand, as the reduced reproduction also found;",
            "cage stiffness": "k absorbs the error of the linearised tethered-cell model (docs/THEORY.md);",
            "time step": "the Euler scheme's bias in the liquid at dt = 0.01 (docs/ACCURACY.md);",
            "independent": "a failed agreement between seeds means an error bar is too small;"}
     for r in bad:
-        reason = next((v for k, v in why.items() if r["claim"].startswith(k)), "")
+        reason = next((v for k, v in why.items() if r["claim"].startswith(k)), "").rstrip(";")
+        reason = f"Why it might be: {reason}." if reason else ""
         out.append(f"- **{r['claim']}** ({r['where']}): measured {r['measured']} against {r['paper']}, "
-                   f"z = {r['z']:+.1f}. {reason}".rstrip())
+                   f"z = {r['z']:+.1f}. {r.get('note', '')} {reason}".replace("  ", " ").rstrip())
     return out + [""]
 
 
