@@ -515,6 +515,27 @@ def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
     return out + [""]
 
 
+def _drift_lines(runs: dict) -> list[str]:
+    """φ at J = 0 in the solid (p0 = 3.1) against the random level √(π/4N), per N and D_r."""
+    from .vicsek import phi_random
+
+    got = []
+    for name, r in sorted(runs.items()):
+        st = r["settings"]
+        for p in r["points"]:
+            if p["J"] == 0 and abs(p["p0"] - _SOLID_P0) < 1e-9 and p.get("phi") is not None:
+                got.append((st["N"], st["Dr"], st["dt"], p["phi"], p["phi_err"], name))
+    if not got:
+        return []
+    parts = [f"φ = {phi:.3f} ± {e:.2g} at N = {N}, D_r = {Dr:g}, dt = {dt:g} ({name}; √(π/4N) = "
+             f"{float(phi_random(N)):.3f})" for N, Dr, dt, phi, e, name in sorted(got)]
+    return [f"- **The solid is not isotropic at J = 0.** In the solid (p0 = {_SOLID_P0:g}, J = 0): "
+            + "; ".join(parts) + ". The forces sum to zero, so the centre-of-mass velocity v0⟨n⟩ "
+            "survives while each cell's own motion is caged, and the velocity directions share it: "
+            "χ_φ is already large at J = 0, so a χ_φ peak near J = 0 needs a fine round 0 "
+            "(flock_initial_points), and the peak may be pulled towards J = 0 where D_r is small.", ""]
+
+
 def render(out_dir) -> Path:
     """REPORT.md, claims.json, theory/theory_report.md and the figures of ``out_dir`` from
     ``out_dir/reduced/*.json``."""
@@ -552,6 +573,7 @@ def render(out_dir) -> Path:
     md += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |" for r in checks]
     md += ["", "## Where simulation and paper disagree, and why that might be", ""]
     md += _disagreement_lines(rows + checks, runs)
+    md += _drift_lines(runs)
     md += _line_table(lines)
     md += ["## Theory against the N = 400 lines", "",
            "The full table is in [theory/theory_report.md](theory/theory_report.md). "
