@@ -177,6 +177,16 @@ def _wls(x, y, e) -> tuple[np.ndarray, np.ndarray, float, int]:
     return coef, np.sqrt(np.diag(cov)) * scale, red, dof
 
 
+def _fit_verdict(z: float, red: float, dof: int, what: str) -> str:
+    """The verdict of a value from a fit: "inconclusive" when the fit itself fails (p < 0.01),
+    since an error scaled by √(χ²/dof) then only measures the misfit."""
+    from scipy import stats
+
+    if dof > 0 and math.isfinite(red) and stats.chi2.sf(red * dof, dof) < 0.01:
+        return f"inconclusive: {what} does not fit (χ²/dof = {red:.3g}, p < 0.01)"
+    return _verdict(z)
+
+
 def _onset_rows(lines) -> list[dict]:
     rows = []
     by_N = defaultdict(list)
@@ -195,7 +205,8 @@ def _onset_rows(lines) -> list[dict]:
         (a, b), (ea, eb), red, dof = _wls(1.0 / Ns, [best[n]["value"] for n in Ns], [best[n]["err"] for n in Ns])
         rows.append(_row("J_c → D_r with size (fit J_c = J_∞ + b/N)", "0.5",
                          f"N = {', '.join(str(int(n)) for n in Ns)}; χ²/dof = {red:.2g}",
-                         f"J_∞ = {a:.3f} ± {ea:.2g} (b = {b:.3g} ± {eb:.2g})", _z(a, ea, 0.5)))
+                         f"J_∞ = {a:.3f} ± {ea:.2g} (b = {b:.3g} ± {eb:.2g})", _z(a, ea, 0.5),
+                         _fit_verdict(_z(a, ea, 0.5), red, dof, "J_c(N) = J_∞ + b/N")))
     return rows
 
 
@@ -208,10 +219,11 @@ def _dr_rows(lines) -> list[dict]:
     if len(best) >= 3:
         Drs = np.array(list(best))
         J = np.array([best[d]["value"] for d in Drs])
-        (c, alpha), (_, ea), red, _ = _wls(np.log(Drs), np.log(J), np.array([best[d]["err"] for d in Drs]) / J)
+        (c, alpha), (_, ea), red, dof = _wls(np.log(Drs), np.log(J), np.array([best[d]["err"] for d in Drs]) / J)
         rows.append(_row("J_c ∝ D_r in the solid: exponent α of J_c ∝ D_r^α", "1",
                          f"N=400, p0={_SOLID_P0:g}, D_r = {', '.join(f'{d:g}' for d in Drs)}; χ²/dof = {red:.2g}",
-                         f"α = {alpha:.3f} ± {ea:.2g}", _z(alpha, ea, 1.0)))
+                         f"α = {alpha:.3f} ± {ea:.2g}", _z(alpha, ea, 1.0),
+                         _fit_verdict(_z(alpha, ea, 1.0), red, dof, "a power law J_c ∝ D_r^α")))
     liq = _best(_select(lines, "J_flock", _LIQUID_P0, dt=0.01, N=400), "Dr")
     for Dr in sorted(set(best) & set(liq)):
         a, b = best[Dr], liq[Dr]
@@ -392,14 +404,15 @@ def _cost_lines(runs: dict, main: dict | None) -> list[str]:
     if main and main.get("refine"):
         ref = main["refine"]
         reps = sorted(ln["grid_equivalent"]["replicas"] for ln in ref["lines"] if ln.get("grid_equivalent", {}).get("replicas"))
-        r = reps[len(reps) // 2] if reps else 1
+        r_min, r_med = (reps[0], reps[len(reps) // 2]) if reps else (1, 1)
         nJ, np0 = _PAPER_GRID
-        paper = nJ * np0 * r
         out += ["", f"**Against the paper's {nJ} × {np0} grid** (Fig. 3a; p0 spacing 1.2/{np0 - 1} = {1.2 / (np0 - 1):.3f}, "
-                f"an interpolation error of {1.2 / (np0 - 1) / math.sqrt(12):.3f} in p_c, about the target of {main['run']}): "
-                f"{nJ * np0} points × {r} replicas (the median the crossings of {main['run']} needed) = {paper} tasks "
-                f"of the same length, against the {ref['tasks']} distinct tasks of {main['run']}: "
-                f"**{paper / ref['tasks']:.3g}× cheaper**."]
+                f"an interpolation error of {1.2 / (np0 - 1) / math.sqrt(12):.3f} in p_c, about the target of {main['run']}), "
+                f"whose every point needs the replicas of a crossing: {nJ * np0} points × {r_med} replicas (the median "
+                f"the crossings of {main['run']} needed) = {nJ * np0 * r_med} tasks of the same length, or × {r_min} "
+                f"(the fewest any of its crossings needed) = {nJ * np0 * r_min}, against the {ref['tasks']} distinct "
+                f"tasks of {main['run']}: **{nJ * np0 * r_med / ref['tasks']:.3g}× cheaper** "
+                f"({nJ * np0 * r_min / ref['tasks']:.3g}× with the fewest replicas)."]
     return out + [""]
 
 
@@ -486,8 +499,9 @@ def _line_table(lines) -> list[str]:
 
 
 def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
-    bad = [r for r in rows if r["verdict"].startswith("disagrees") or r["verdict"] == "beyond its uncertainty"]
-    out = [f"{len(bad)} of {len(rows)} checks disagree beyond 3σ. Point errors: each replica's own time-series "
+    bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive")) or r["verdict"] == "beyond its uncertainty"]
+    n_inc = sum(1 for r in bad if r["verdict"].startswith("inconclusive"))
+    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails). Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
            "(the replica scatter × Student t from 4 replicas on); line errors: those point errors propagated by "
            "resampling, plus the interpolation error between points, in quadrature (docs/ANALYSIS.md).", ""]
@@ -505,6 +519,7 @@ def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
                        "cells of a fluid tissue follow their preferred shape index (q close to p0) instead of "
                        "levelling off at q_rand, as the reduced reproduction also found;",
            "cage stiffness": "k absorbs the error of the linearised tethered-cell model (docs/THEORY.md);",
+           "inconclusive": "",
            "time step": "the Euler scheme's bias in the liquid at dt = 0.01 (docs/ACCURACY.md);",
            "independent": "a failed agreement between seeds means an error bar is too small;"}
     for r in bad:
@@ -555,6 +570,9 @@ def render(out_dir) -> Path:
     k_row = _k_claim(theory)
     if k_row and main:
         k_row["where"] = f"N={main['settings']['N']} ({main['run']}); " + k_row["where"]
+        fit = theory["fits"].get("k_from_pc")
+        if fit is not None:
+            k_row["verdict"] = _fit_verdict(k_row["z"], fit.chi2_dof, fit.dof, "the derived line p_c(J) = p0* − v0²D_r/(μ²kJ)")
         rows.append(k_row)
     checks = _check_rows(lines)
     figs = _figures(runs, lines, main, out_dir / "figures")
