@@ -158,7 +158,8 @@ def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]
                  if ln.status == "running"}
         log(f"round {rnd}: " + "; ".join(f"{ln.name} = {r.value:.5g} ± {r.err:.2g} [{ln.status}]"
                                          for ln, r in zip(lines, results)))
-        _grow(spec, rs, lines, {i: p for i, p in plans.items() if p})
+        if rnd + 1 < rs.max_rounds:  # the last round's plan is not run: it stays out of the report
+            _grow(spec, rs, lines, {i: p for i, p in plans.items() if p})
         if not any(ln.status == "running" for ln in lines) or (stop_after is not None and rnd + 1 >= stop_after):
             return _report(spec, rs, lines, results, rnd + 1,
                            "complete" if stop_after is None or rnd + 1 < stop_after else "paused", history)

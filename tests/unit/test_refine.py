@@ -231,3 +231,19 @@ def test_committed_price_table_is_what_its_command_gives(capsys):
     finally:
         os.chdir(cwd)
     assert capsys.readouterr().out == committed
+
+
+def test_max_rounds_reports_only_the_tasks_that_ran(tmp_path):
+    """A line stopped by max_rounds: the report's points and task count are those of the rounds
+    that ran, not the plan of a round that never did."""
+    spec = _spec(tmp_path)
+    ran: list[int] = []
+
+    def run_round(lines):
+        ran.append(len(refine_run._task_keys(spec, lines)))
+        return "complete"
+
+    rep = refine_run.refine_rounds(spec, _rs(max_rounds=2, target=1e-6), run_round,
+                                   _synthetic(lambda x: -3 + 2 * (x - 3.5)))
+    assert rep["lines"][0]["status"] == "max rounds" and rep["rounds"] == 2
+    assert rep["tasks"] == ran[-1] and len(ran) == 2
