@@ -278,6 +278,14 @@ def _main_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
                          f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}",
                          f"p_c = {a['value']:.3f} ± {a['err']:.2g} → {b['value']:.3f} ± {b['err']:.2g}",
                          z, "agrees" if z > 3 else "disagrees"))
+    if len(pc) >= 3:  # the paper: no effect for J << D_r, solidification for J >> D_r; a dip between?
+        steps = [(b["value"] - a["value"], math.hypot(a["err"], b["err"]), a, b) for a, b in zip(pc, pc[1:])]
+        d, e, a, b = min(steps, key=lambda t: _z(t[0], t[1], 0.0))
+        z = _z(d, e, 0.0)
+        rows.append(_row("p_c(J) does not fall with J anywhere (largest fall between neighbouring J)", "≥ 0",
+                         f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}",
+                         f"p_c = {a['value']:.3f} → {b['value']:.3f}: {d:+.3f} ± {e:.2g}", z,
+                         "agrees" if z > -3 else "disagrees"))
     for ln in pc:
         got = _interp(_line_points(main, ln), ln["value"], "q")
         if got is None:
@@ -509,8 +517,12 @@ def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
                              "J_c = D_r is a statement about large N;",
            "J_c →": "the 1/N form of the size fit is an assumption; with few sizes the extrapolation is only as "
                     "good as that form;",
-           "J_c ∝": "the paper states J_c ∝ D_r from D_r values it does not list; a finite-size offset "
-                    "(J_c(N) < D_r) enters each D_r differently;",
+           "J_c ∝": "the paper's J_flock = D_r equates the alignment time 1/J with the rotational time 1/D_r, "
+                    "an order-of-magnitude argument, and it lists no D_r but 0.5; the size dependence measured "
+                    "at D_r = 0.5 (rows above) is smaller than this departure;",
+           "p_c(J) does not fall": "near J ≈ D_r, where the tissue starts to flock, alignment may help "
+                                   "rearrangements before it suppresses them; the paper's argument covers "
+                                   "J ≪ D_r and J ≫ D_r only;",
            "later onset": "close to p_c the liquid p0 may be solid at the J of the onset (p_c rises with J);",
            "q on": "the paper's 3.813 is the J = 0 rigidity point at v0 → 0 (Bi et al. 2016); at v0 = 1 the "
                    "crossing of D_self = 10⁻³ is not the same criterion;",
