@@ -366,10 +366,11 @@ def _theory_rows(main: dict | None, mine: list) -> list[dict]:
     rows = [{"kind": "state", "p0": p["p0"], "J": p["J"], "N": st["N"], "Dr": st["Dr"], "solid": p["solid"],
              **{k: p[k] for k in ("phi", "phi_err", "chi", "d_self", "d_self_err", "q", "q_err") if p.get(k) is not None}}
             for p in main["points"]]
+    solid_at_J0 = {p["p0"] for p in main["points"] if p["J"] == 0 and p["solid"]}
     for ln in mine:
         if ln["kind"] == "p_c":
             rows.append({"kind": "p_c", "N": st["N"], "J": ln["fixed"], "p0": ln["value"], "p0_err": ln["err"]})
-        else:
+        elif ln["fixed"] in solid_at_J0:  # the liquid's J_flock = 1/τ*_cage + D_r needs τ_cage, not measured here
             rows.append({"kind": "J_flock", "N": st["N"], "p0": ln["fixed"], "J": ln["value"], "J_err": ln["err"]})
     return rows
 
