@@ -235,7 +235,9 @@ def render(out_dir) -> Path:
              "Rendered by `python -m spvmpi.analysis.reproduction --render docs/reproduction` from the "
              "reduced data in `reduced/` (made from the runs of `jobs/reduced/phase.toml` and "
              "`jobs/reduced/finite_size.toml`). z is (measured − paper)/(combined uncertainty); "
-             "verdicts use |z| ≤ 3.", ""]
+             "verdicts use |z| ≤ 3.", "",
+             "The paper at its own scale (N = 400 lines located adaptively, N = 100–900, D_r = "
+             "0.25–1, the time step) is in [paper/REPORT.md](paper/REPORT.md).", ""]
     lines += _cost_lines(timing)
     lines += ["## Claims", "", "| claim | paper | where | measured | z | verdict |", "|---|---|---|---|---|---|"]
     lines += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | "
