@@ -41,8 +41,10 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from spvmpi.ensemble import jobspec
+
 from .phases import Q_STAR, classify_point
-from .reproduction import K_PAPER, Q_RANDOM, _k_claim, _verdict, _z
+from .reproduction import K_PAPER, Q_RANDOM, _k_claim, _verdict, _z, value_at_crossing
 from .stats import combine_replicas
 
 QUANTITIES = ("phi", "chi", "q", "d_self")
@@ -54,43 +56,35 @@ _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simul
 # --------------------------------------------------------------------------------------------
 # reduce: run folder -> plain JSON
 # --------------------------------------------------------------------------------------------
-def _task_scalars(path: Path) -> tuple[dict, dict]:
-    from .load import TaskHandle, read_attrs
-    from .pipeline import AnalysisConfig, analyze_task
-
-    attrs = read_attrs(path)
-    if attrs.get("status") != "done":
-        return attrs, {}
-    sc = analyze_task(TaskHandle(path, attrs), AnalysisConfig(make_figures=False))["scalars"]
-    return attrs, {k: sc[k] for k in QUANTITIES if k in sc}
-
-
-def _settings(job: dict) -> dict:
-    spec = job["spec"]
-    grid = spec["grid"]
-    return {"N": int(spec["n_cells"][0]), "dt": float(spec.get("dt", 0.01)),
-            "Dr": float(grid["Dr"][0]), "v0": float(grid["v0"][0]), "seed": int(spec["seed"]),
-            "equilibration_steps": int(spec.get("equilibration_steps", 0)),
-            "production_steps": int(spec["production_steps"])}
+def _settings(job: dict, run_dir: Path) -> dict:
+    spec = jobspec.from_canonical(job["spec"], str(run_dir))
+    return {"N": spec.n_cells[0], "dt": spec.dt, "Dr": spec.grid["Dr"][0], "v0": spec.grid["v0"][0],
+            "seed": spec.seed, "equilibration_steps": spec.equilibration_steps,
+            "production_steps": spec.production_steps}
 
 
 def reduce_run(run_dir) -> dict[str, Any]:
     """The reduced data of one run folder (see the module docstring)."""
     from spvmpi.ensemble import taskfile
 
+    from .pipeline import AnalysisConfig, analyze_file
+
     run_dir = Path(run_dir)
     job = taskfile.read_job_json(run_dir)
     if not job or "spec" not in job:
         raise SystemExit(f"error: {run_dir} is not an spvmpi run folder (no readable job.json)")
-    st = _settings(job)
+    st = _settings(job, run_dir)
+    cfg = AnalysisConfig(make_figures=False)
     by_point: dict[tuple[float, float], list[dict]] = defaultdict(list)
     cost = {"tasks": 0, "cell_steps": 0, "task_cpu_s": 0.0, "ranks": 1}
     starts, ends = [], []
     for path in taskfile.task_files(run_dir):
-        attrs, sc = _task_scalars(path)
-        if not sc:
+        res = analyze_file(path, cfg)
+        if "error" in res:  # a failed or unreadable task: neither a replica nor a cost
             continue
-        by_point[(float(attrs["p0"]), float(attrs["J"]))].append(sc)
+        attrs = taskfile.read_attrs(path)
+        by_point[(float(attrs["p0"]), float(attrs["J"]))].append({k: res["scalars"][k] for k in QUANTITIES
+                                                                  if k in res["scalars"]})
         wall = float(attrs.get("wall_time_s", 0.0))
         cost["tasks"] += 1
         cost["cell_steps"] += int(attrs["n_cells"]) * (int(attrs["equilibration_steps"]) + int(attrs["production_steps"]))
@@ -188,18 +182,11 @@ def _fit_verdict(z: float, red: float, dof: int, what: str) -> str:
 
 
 def _onset_rows(lines) -> list[dict]:
-    rows = []
-    by_N = defaultdict(list)
-    for ln in _select(lines, "J_flock", _SOLID_P0, dt=0.01):
-        by_N[(ln["Dr"], ln["N"])].append(ln)
-    for (Dr, N), lns in sorted(by_N.items()):
-        if Dr != 0.5:
-            continue
-        for ln in lns:
-            rows.append(_row("flocking onset in the solid, J_c = D_r", f"{Dr:g}",
-                             f"N={N}, p0={_SOLID_P0:g} ({ln['run']})", f"{ln['value']:.3f} ± {ln['err']:.2g}",
-                             _z(ln["value"], ln["err"], Dr)))
-    best = _best(_select(lines, "J_flock", _SOLID_P0, dt=0.01, Dr=0.5), "N")
+    solid = _select(lines, "J_flock", _SOLID_P0, dt=0.01, Dr=0.5)
+    rows = [_row("flocking onset in the solid, J_c = D_r", "0.5", f"N={ln['N']}, p0={_SOLID_P0:g} ({ln['run']})",
+                 f"{ln['value']:.3f} ± {ln['err']:.2g}", _z(ln["value"], ln["err"], 0.5))
+            for ln in sorted(solid, key=lambda ln: ln["N"])]
+    best = _best(solid, "N")
     if len(best) >= 3:
         Ns = np.array(list(best))
         (a, b), (ea, eb), red, dof = _wls(1.0 / Ns, [best[n]["value"] for n in Ns], [best[n]["err"] for n in Ns])
@@ -243,24 +230,12 @@ def _main_run(runs: dict, lines: list) -> dict | None:
     return runs[max(counts, key=counts.get)] if counts else None
 
 
-def _interp(pts, x, key):
-    """``key`` linearly interpolated at ``x`` between its two nearest points of ``pts`` (sorted by
-    their abscissa ``a``), with the propagated error; None outside."""
-    lo = [p for p in pts if p["a"] <= x and p.get(key) is not None]
-    hi = [p for p in pts if p["a"] > x and p.get(key) is not None]
-    if not lo or not hi:
-        return None
-    a, b = lo[-1], hi[0]
-    w = (x - a["a"]) / (b["a"] - a["a"])
-    v = (1 - w) * a[key] + w * b[key]
-    e = math.hypot((1 - w) * (a.get(f"{key}_err") or 0.0), w * (b.get(f"{key}_err") or 0.0))
-    return v, e, (b[key] - a[key]) / (b["a"] - a["a"])
-
-
-def _line_points(run, ln) -> list[dict]:
-    """The points of a p_c line (fixed J), sorted in p0, with ``a`` = p0."""
-    return sorted(({**p, "a": p["p0"]} for p in run["points"] if abs(p["J"] - ln["fixed"]) < 1e-9),
-                  key=lambda p: p["a"])
+def _q_at_crossing(run, ln):
+    """q of the run's points on the p_c line ``ln`` (fixed J) at its crossing, or None."""
+    pts = sorted((p for p in run["points"] if abs(p["J"] - ln["fixed"]) < 1e-9 and p.get("q") is not None),
+                 key=lambda p: p["p0"])
+    return value_at_crossing([p["p0"] for p in pts], [p["q"] for p in pts],
+                             [p.get("q_err") or 0.0 for p in pts], ln["value"], ln["err"])
 
 
 def _main_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
@@ -287,11 +262,10 @@ def _main_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
                          f"p_c = {a['value']:.3f} → {b['value']:.3f}: {d:+.3f} ± {e:.2g}", z,
                          "agrees" if z > -3 else "disagrees"))
     for ln in pc:
-        got = _interp(_line_points(main, ln), ln["value"], "q")
+        got = _q_at_crossing(main, ln)
         if got is None:
             continue
-        q, qe, slope = got
-        err = math.hypot(qe, slope * ln["err"])
+        q, err = got
         z = _z(q, err, Q_STAR)
         rows.append(_row("q on the solid–liquid line", f"{Q_STAR}", f"N={N}, J={ln['fixed']:g} (p_c = {ln['value']:.3f})",
                          f"{q:.4f} ± {err:.2g}", z, _verdict(z) if abs(q - Q_STAR) > 0.01 else "agrees (within 0.01)"))
@@ -507,7 +481,7 @@ def _line_table(lines) -> list[str]:
     return out + [""]
 
 
-def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
+def _disagreement_lines(rows: list[dict]) -> list[str]:
     bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive")) or r["verdict"] == "beyond its uncertainty"]
     n_inc = sum(1 for r in bad if r["verdict"].startswith("inconclusive"))
     out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails). Point errors: each replica's own time-series "
@@ -532,7 +506,6 @@ def _disagreement_lines(rows: list[dict], runs: dict) -> list[str]:
                        "cells of a fluid tissue follow their preferred shape index (q close to p0) instead of "
                        "levelling off at q_rand, as the reduced reproduction also found;",
            "cage stiffness": "k absorbs the error of the linearised tethered-cell model (docs/THEORY.md);",
-           "inconclusive": "",
            "time step": "the Euler scheme's bias in the liquid at dt = 0.01 (docs/ACCURACY.md);",
            "independent": "a failed agreement between seeds means an error bar is too small;"}
     for r in bad:
@@ -603,7 +576,7 @@ def render(out_dir) -> Path:
            "| check | expected | where | measured | z | verdict |", "|---|---|---|---|---|---|"]
     md += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |" for r in checks]
     md += ["", "## Where simulation and paper disagree, and why that might be", ""]
-    md += _disagreement_lines(rows + checks, runs)
+    md += _disagreement_lines(rows + checks)
     md += _drift_lines(runs)
     md += _line_table(lines)
     md += ["## Theory against the N = 400 lines", "",

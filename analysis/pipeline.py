@@ -44,7 +44,7 @@ from .stats import Estimate, combine_replicas, replica_mean
 
 log = logging.getLogger(__name__)
 
-__all__ = ["AnalysisConfig", "analyze_task", "group_results", "analyze_run", "main", "SCALARS",
+__all__ = ["AnalysisConfig", "analyze_task", "analyze_file", "group_results", "analyze_run", "main", "SCALARS",
            "CURVES"]
 
 #: Scalar and curve outputs of the built-in observables (spvmpi.observables.scalar_names() and
@@ -375,7 +375,7 @@ def _markdown(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def _analyse_one(path, cfg: AnalysisConfig) -> dict:
+def analyze_file(path, cfg: AnalysisConfig) -> dict:
     """One task file: its analysis, or ``{"error": reason}`` (failed or unreadable task)."""
     from .load import TaskHandle, read_attrs
 
@@ -397,13 +397,13 @@ def _analysed_tasks(run, cfg: AnalysisConfig, jobs: int, progress):
     ``progress(done, total)`` after each file."""
     paths, total = list(run.task_paths), len(run.task_paths)
     if jobs <= 1 or total <= 1:
-        results = (_analyse_one(p, cfg) for p in paths)
+        results = (analyze_file(p, cfg) for p in paths)
         pool = None
     else:
         from concurrent.futures import ProcessPoolExecutor
 
         pool = ProcessPoolExecutor(max_workers=min(jobs, total))
-        results = pool.map(_analyse_one, paths, [cfg] * total)
+        results = pool.map(analyze_file, paths, [cfg] * total)
     try:
         for i, r in enumerate(results, 1):
             if progress is not None:

@@ -62,6 +62,20 @@ def _solid_at_J0(analysis, N) -> set:
     return {p["p0"] for p in _points(analysis, N) if p["J"] == 0 and p.get("solid")}
 
 
+def value_at_crossing(xs, ys, errs, xc, xc_err):
+    """``ys`` interpolated linearly at the crossing ``xc`` between its neighbours in ``xs``
+    (ascending), with the points' errors and the slope times ``xc_err`` in quadrature:
+    (value, error), or None when ``xc`` is outside (xs[0], xs[-1]]."""
+    xs = np.asarray(xs, dtype=np.float64)
+    j = int(np.searchsorted(xs, xc))
+    if j == 0 or j >= len(xs):
+        return None
+    w = (xc - xs[j - 1]) / (xs[j] - xs[j - 1])
+    value = (1 - w) * ys[j - 1] + w * ys[j]
+    slope = (ys[j] - ys[j - 1]) / (xs[j] - xs[j - 1])
+    return value, math.hypot(math.hypot((1 - w) * errs[j - 1], w * errs[j]), slope * xc_err)
+
+
 def _q_on_line(analysis, N):
     """q interpolated (linearly in p0) at the measured crossing p_c(J) of each J row."""
     out = []
@@ -71,17 +85,10 @@ def _q_on_line(analysis, N):
         if pc is None or not math.isfinite(pc):
             continue
         row = sorted((p for p in pts if p["J"] == line["J"]), key=lambda p: p["p0"])
-        p0 = np.array([p["p0"] for p in row])
-        q = np.array([p["q"] for p in row])
-        qe = np.array([p.get("q_err") or 0.0 for p in row])
-        j = int(np.searchsorted(p0, pc))
-        if j == 0 or j >= len(p0):
-            continue
-        w = (pc - p0[j - 1]) / (p0[j] - p0[j - 1])
-        qv = (1 - w) * q[j - 1] + w * q[j]
-        dq = (q[j] - q[j - 1]) / (p0[j] - p0[j - 1])
-        err = math.hypot(math.hypot((1 - w) * qe[j - 1], w * qe[j]), dq * (line.get("err") or 0.0))
-        out.append({"J": line["J"], "p0_c": pc, "q": qv, "q_err": err})
+        got = value_at_crossing([p["p0"] for p in row], [p["q"] for p in row],
+                                [p.get("q_err") or 0.0 for p in row], pc, line.get("err") or 0.0)
+        if got is not None:
+            out.append({"J": line["J"], "p0_c": pc, "q": got[0], "q_err": got[1]})
     return out
 
 

@@ -81,6 +81,11 @@ def _params(spec: JobSpec, line: Line, x: float) -> dict[str, float]:
     return {k: own.get(k, v[0]) for k, v in spec.grid.items()}
 
 
+def _point(spec: JobSpec, line: Line, x: float) -> tuple[float, ...]:
+    """The model parameter values (grid order) of the line's point at ``x``."""
+    return tuple(_params(spec, line, x).values())
+
+
 def round_spec(spec: JobSpec, lines: Sequence[Line]) -> JobSpec:
     """One job spec for a round: the job's settings and, as explicit :attr:`JobSpec.points`,
     every point of every line with the most replicas any line asks of it. Its tasks are exactly
@@ -88,7 +93,7 @@ def round_spec(spec: JobSpec, lines: Sequence[Line]) -> JobSpec:
     reps: dict[tuple[float, ...], int] = {}
     for ln in lines:
         for x, r in ln.points.items():
-            key = tuple(_params(spec, ln, x).values())
+            key = _point(spec, ln, x)
             reps[key] = max(r, reps.get(key, 0))
     points = tuple(sorted(reps.items()))
     grid = {k: tuple(sorted({vals[i] for vals in reps})) for i, k in enumerate(spec.grid)}
@@ -96,8 +101,7 @@ def round_spec(spec: JobSpec, lines: Sequence[Line]) -> JobSpec:
 
 
 def _task_keys(spec: JobSpec, lines: Sequence[Line]) -> set[tuple]:
-    return {(tuple(_params(spec, ln, x).values()), rep) for ln in lines
-            for x, r in ln.points.items() for rep in range(r)}
+    return {(_point(spec, ln, x), rep) for ln in lines for x, r in ln.points.items() for rep in range(r)}
 
 
 def plan_cost(spec: JobSpec, lines: Sequence[Line]) -> float:
@@ -221,17 +225,11 @@ class _Measure:
 
     def _scalars(self, task_id: str) -> dict:
         if task_id not in self.cache:
-            from spvmpi.analysis.load import RunError, TaskHandle, read_attrs
-            from spvmpi.analysis.pipeline import AnalysisConfig, analyze_task
+            from spvmpi.analysis.pipeline import AnalysisConfig, analyze_file
             from spvmpi.ensemble import taskfile
 
-            path = taskfile.task_path(self.run_dir, task_id)
-            try:
-                h = TaskHandle(path, read_attrs(path))
-                out = analyze_task(h, AnalysisConfig(make_figures=False))["scalars"] if h.ok else {}
-            except (RunError, KeyError, ValueError, OSError):
-                out = {}  # a failed or unreadable task counts as a missing replica
-            self.cache[task_id] = out
+            res = analyze_file(taskfile.task_path(self.run_dir, task_id), AnalysisConfig(make_figures=False))
+            self.cache[task_id] = res.get("scalars", {})  # a failed or unreadable task: a missing replica
         return self.cache[task_id]
 
     def point(self, line: Line, x: float) -> tuple[float, float]:
@@ -400,7 +398,7 @@ def cli_run(args) -> int:
         return 128 + int(report.get("signal") or 15)
     if rank0:
         _print_lines(report)
-        if getattr(args, "report", False):  # the lines' report: analysis.paper_scale on this folder
+        if args.report:  # the lines' report: analysis.paper_scale on this folder
             from spvmpi.analysis import paper_scale
 
             paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report")])
