@@ -98,14 +98,25 @@ class TaskHandle:
 
 @dataclass
 class RunFolder:
-    """A run folder: its path, the sorted task-file paths and the run summary (or None)."""
+    """A run folder: its path, the paths of the task files that passed the one reader's checks
+    (:func:`spvmpi.ensemble.reader.check_folder`), the run summary (or None) and the check
+    itself (what was left out and why: :meth:`left_out_lines`)."""
 
     path: Path
     task_paths: list
     summary: dict | None
+    check: object = None
 
     def __len__(self) -> int:
         return len(self.task_paths)
+
+    @property
+    def n_files(self) -> int:
+        """Task files in the folder, used or left out."""
+        return len(self.task_paths) + (len(self.check.left_out) if self.check is not None else 0)
+
+    def left_out_lines(self) -> list[str]:
+        return self.check.lines() if self.check is not None else []
 
 
 def read_summary(run_dir) -> dict | None:
@@ -126,65 +137,32 @@ def open_run(run_dir) -> RunFolder:
     tasks = run_dir / "tasks"
     if not tasks.is_dir():
         raise RunError(f"{run_dir} has no tasks/ folder (expected RUN_DIR/tasks/*.h5)")
-    paths = sorted(tasks.glob("*.h5"))
-    if not paths:
+    if not taskfile.task_files(run_dir):
         raise RunError(f"{tasks} contains no task files (*.h5)")
-    return RunFolder(run_dir, paths, read_summary(run_dir))
+    from spvmpi.ensemble.reader import check_folder
+
+    check = check_folder(run_dir)
+    return RunFolder(run_dir, [p for p, _ in check.usable], read_summary(run_dir), check)
 
 
 def iter_tasks(run):
-    """Yield a :class:`TaskHandle` (attributes only) for each task file of a run, in file order.
+    """Yield a :class:`TaskHandle` (attributes only) for each task file of a run that passed the
+    reader's checks, in file order (:attr:`RunFolder.left_out_lines` says what was left out).
 
-    ``run`` is a run folder path or a :class:`RunFolder`. Unreadable files raise
-    :class:`RunError` naming the file.
+    ``run`` is a run folder path or a :class:`RunFolder`.
     """
     if not isinstance(run, RunFolder):
         run = open_run(run)
+    attrs = {str(p): a for p, a in run.check.usable} if run.check is not None else {}
     for p in run.task_paths:
-        yield TaskHandle(Path(p), read_attrs(p))
-
-
-#: task ids named in one completeness warning
-_EXAMPLES = 3
-
-
-def _ids(ids: list[str]) -> str:
-    more = f", ... ({len(ids) - _EXAMPLES} more)" if len(ids) > _EXAMPLES else ""
-    return ", ".join(ids[:_EXAMPLES]) + more
+        yield TaskHandle(Path(p), attrs.get(str(p)) or read_attrs(p))
 
 
 def completeness_warnings(run_dir) -> list[str]:
-    """What a run folder lacks against its job (``RUN_DIR/job.json``): tasks without a task
-    file (pending or interrupted), failed tasks, and done tasks of a shorter production (a
-    longer job not yet run to the end). One line each; empty when complete or without a
-    readable job.json (nothing to compare with)."""
-    from spvmpi.ensemble import jobspec
-    from spvmpi.ensemble.runfolder import folder_job
+    """What a run folder's results leave out, one line each (:meth:`spvmpi.ensemble.reader.FolderCheck.lines`):
+    tasks of the folder's jobs without a task file (pending or interrupted), failed tasks,
+    done tasks of a shorter production (an extension not yet run), damaged or foreign files.
+    Empty when everything the folder holds is there and sound."""
+    from spvmpi.ensemble.reader import check_folder
 
-    spec = folder_job(Path(run_dir))
-    if spec is None:
-        return []
-    missing, failed, short = [], [], []
-    tasks = jobspec.expand(spec)
-    for t in tasks:
-        path = taskfile.task_path(run_dir, t.task_id)
-        try:
-            attrs = taskfile.read_attrs(path) if path.exists() else None
-        except OSError:
-            attrs = None
-        if attrs is None:
-            missing.append(t.task_id)
-        elif attrs.get("status") == "failed":
-            failed.append(f"{t.task_id} ({attrs.get('reason', '')})")
-        elif attrs.get("production_steps") != t.production_steps:
-            short.append(t.task_id)
-    n, out = len(tasks), []
-    if missing:
-        out.append(f"{len(missing)} of {n} tasks of the job have no task file (pending or interrupted: "
-                   f"the run is not finished; `spvmpi status {run_dir}`): {_ids(missing)}")
-    if failed:
-        out.append(f"{len(failed)} of {n} tasks failed and are left out: {_ids(failed)}")
-    if short:
-        out.append(f"{len(short)} of {n} task files hold fewer production steps than the job's "
-                   f"{spec.production_steps} (an extension not yet run): {_ids(short)}")
-    return out
+    return check_folder(Path(run_dir)).lines()

@@ -42,7 +42,10 @@ class TaskData:
         at = self.handle.attrs
         return dict(task_id=self.handle.task_id, path=str(self.handle.path), N=self.N,
                     p0=float(at["p0"]), J=float(at["J"]), replica=int(at.get("replica", 0)),
-                    dt=self.dt, box=self.box, v0=self.v0, Dr=self.Dr, D0=self.D0)
+                    dt=self.dt, box=self.box, v0=self.v0, Dr=self.Dr, D0=self.D0,
+                    KA=float(at.get("KA", 1.0)), KP=float(at.get("KP", 1.0)),
+                    A0=float(at.get("A0", 1.0)), mu=float(at.get("mu", 1.0)),
+                    scheme=str(at.get("scheme", "euler")))
 
     # ---- raw data -------------------------------------------------------------------------
     @cached_property

@@ -36,7 +36,7 @@ from spvmpi._format import fmt
 from spvmpi.observables import FRAME_FIELDS, OBSERVABLES, curve_names, scalar_names
 
 from . import figures as figs
-from .load import RunError, completeness_warnings, open_run
+from .load import RunError, open_run
 from .measure import TaskData
 from .motion import LagCurve, d0_free
 from .phases import phase_diagram
@@ -181,15 +181,57 @@ def _summarise_maps(rs: list) -> dict | None:
                 field=maps[0]["field"], h=maps[0]["h"], tau=maps[0]["tau"])
 
 
+#: what defines a state point: every model parameter, the time step and the scheme (tasks
+#: that differ in any of them are never averaged as replicas); sorted in this order
+POINT_KEYS = ("N", "Dr", "p0", "J", "v0", "KA", "KP", "A0", "mu", "dt", "scheme")
+#: defaults of the point keys that are not the grid's (p0, J) or N: left out of names
+_SLICE_DEFAULTS = {"Dr": 0.5, "v0": 1.0, "KA": 1.0, "KP": 1.0, "A0": 1.0, "mu": 1.0, "dt": 0.01,
+                   "scheme": "euler"}
+
+
+def point_key(m: dict) -> tuple:
+    """The state point of a task's meta (or of a point): the values of :data:`POINT_KEYS`."""
+    return tuple(m[k] for k in POINT_KEYS)
+
+
+def slice_key(p: dict) -> tuple:
+    """A point's phase-diagram slice: N and every point key but p0 and J."""
+    return tuple(p[k] for k in POINT_KEYS if k not in ("p0", "J"))
+
+
+def _tag(name: str, value) -> str:
+    from spvmpi.ensemble.jobspec import value_tag
+
+    return f"{name}={value if isinstance(value, str) else value_tag(value)}"
+
+
+def point_name(p: dict) -> str:
+    """An HDF5 group name of a point that no two points share: ``N16_p0=3.7_J=1`` plus
+    ``_<key>=<value>`` for each other point key away from its default, values by their
+    shortest exact repr (:func:`spvmpi.ensemble.jobspec.value_tag`), never ``%g``."""
+    parts = [f"N{p['N']}", _tag("p0", p["p0"]), _tag("J", p["J"])]
+    parts += [_tag(k, p[k]) for k, d in _SLICE_DEFAULTS.items() if p[k] != d]
+    return "_".join(parts)
+
+
+def slice_name(p: dict, alone: bool) -> str:
+    """The key of a phase diagram: ``str(N)`` when N has one slice (``alone``), else N plus
+    each slice parameter away from its default (``16_v0=0.05``)."""
+    if alone:
+        return str(p["N"])
+    rest = [_tag(k, p[k]) for k, d in _SLICE_DEFAULTS.items() if p[k] != d]
+    return "_".join([str(p["N"]), *rest]) if rest else f"{p['N']}_defaults"
+
+
 def group_results(task_results: list) -> list:
-    """Group per-task results by (N, D_r, p0, J) into points (replica summaries, replica lists)."""
+    """Group per-task results by their state point (:data:`POINT_KEYS`: N, every model
+    parameter, dt, scheme) into points (replica summaries, replica lists)."""
     groups: dict = {}
     for r in task_results:
-        m = r["meta"]
-        groups.setdefault((m["N"], m["Dr"], m["p0"], m["J"]), []).append(r)
+        groups.setdefault(point_key(r["meta"]), []).append(r)
     points = []
-    for (N, Dr, p0, J), rs in sorted(groups.items()):
-        pt = dict(N=N, p0=p0, J=J, Dr=Dr, n_replicas=len(rs),
+    for key, rs in sorted(groups.items()):
+        pt = dict(**dict(zip(POINT_KEYS, key)), n_replicas=len(rs),
                   task_ids=[r["meta"]["task_id"] for r in rs], replicas={}, replica_errors={},
                   curves={})
         _summarise_scalars(pt, rs)
@@ -315,12 +357,16 @@ def _figures(points, diagrams, out_dir: Path, cfg: AnalysisConfig, notes: list) 
 
 
 def _write_curves(points, path: Path):
+    """curves.h5, written to a temporary file renamed into place (a kill leaves the old file or
+    none, never half of one); one group per point, named by :func:`point_name`."""
     import h5py
 
-    with h5py.File(path, "w") as h:
+    from spvmpi.ensemble.taskfile import atomic_write
+
+    with atomic_write(path) as tmp, h5py.File(tmp, "w") as h:
         for p in points:
-            g = h.create_group(f"N{p['N']}_p0{p['p0']:g}_J{p['J']:g}")
-            for k in ("N", "p0", "J", "n_replicas"):
+            g = h.create_group(point_name(p))
+            for k in (*POINT_KEYS, "n_replicas"):
                 g.attrs[k] = p[k]
             for name, c in p["curves"].items():
                 gc = g.create_group(name)
@@ -441,6 +487,57 @@ def _clock(seconds: float) -> str:
     return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
+def _diagrams(points: list, cfg: AnalysisConfig, notes: list) -> tuple[dict, list]:
+    """A phase diagram per slice (N and every point key but p0, J; :func:`slice_key`), keyed
+    by :func:`slice_name`, each point labelled from its own slice; and the points the figures
+    show: per N its slice with the most points (notes name the others)."""
+    slices: dict = {}
+    for p in points:
+        slices.setdefault(slice_key(p), []).append(p)
+    per_N: dict = {}
+    for key, pts in slices.items():
+        per_N.setdefault(pts[0]["N"], []).append(key)
+    best = {N: max(sorted(keys), key=lambda k: len(slices[k])) for N, keys in per_N.items()}
+    diagrams, fig_points = {}, []
+    for key in sorted(slices):
+        pts = slices[key]
+        N = pts[0]["N"]
+        name = slice_name(pts[0], alone=len(per_N[N]) == 1)
+        dg = phase_diagram(pts, n_cells=N, phi_factor=cfg.phi_factor, n_boot=cfg.n_boot)
+        dg["slice"] = {k: pts[0][k] for k in POINT_KEYS if k not in ("p0", "J")}
+        for p in pts:
+            iJ = int(np.searchsorted(dg["J"], p["J"]))
+            ip = int(np.searchsorted(dg["p0"], p["p0"]))
+            p["phase"] = dg["label"][iJ, ip] or None
+            p["solid"] = dg["solid"][iJ, ip]
+            p["flocking"] = dg["flocking"][iJ, ip]
+        shown = key == best[N]
+        if shown:
+            fig_points += pts
+        diagrams[name] = (dg, shown)
+    for N, keys in per_N.items():
+        if len(keys) > 1:
+            notes.append(f"N = {N}: {len(keys)} slices of other parameters (phase diagrams "
+                         f"{', '.join(sorted(slice_name(slices[k][0], False) for k in keys))}); "
+                         "the curve figures show the one with the most points")
+    return diagrams, fig_points
+
+
+def inputs_of(run_dir) -> dict:
+    """{task file name: [size, mtime_ns]} of the files an analysis used and left out: what
+    :func:`spvmpi.tables.results` compares to know whether the analysis is stale."""
+    from spvmpi.ensemble.taskfile import task_files
+
+    out = {}
+    for p in task_files(run_dir):
+        try:
+            st = p.stat()
+        except OSError:
+            continue
+        out[p.name] = [st.st_size, st.st_mtime_ns]
+    return out
+
+
 def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, jobs: int = 1,
                 progress=None) -> dict:
     """Analyse a run folder end to end (see module docstring). Returns the result dict that is
@@ -451,6 +548,7 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, 
     Raises :class:`analysis.load.RunError` for a missing folder or no task files.
     """
     cfg = config or AnalysisConfig()
+    inputs = inputs_of(run_dir)  # before reading: a file written meanwhile makes the analysis stale
     run = open_run(run_dir)
     out_dir = Path(out_dir) if out_dir is not None else run.path / "analysis"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -468,31 +566,23 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, 
     notes = sorted(set(notes))
     points = group_results(task_results)
     del task_results
-    diagrams = {}
-    for N in sorted({p["N"] for p in points}):
-        dg = phase_diagram(points, n_cells=N, phi_factor=cfg.phi_factor, n_boot=cfg.n_boot)
-        diagrams[N] = dg
-        for p in points:
-            if p["N"] != N:
-                continue
-            iJ = int(np.searchsorted(dg["J"], p["J"]))
-            ip = int(np.searchsorted(dg["p0"], p["p0"]))
-            p["phase"] = dg["label"][iJ, ip] or None
-            p["solid"] = dg["solid"][iJ, ip]
-            p["flocking"] = dg["flocking"][iJ, ip]
+    diagrams, fig_points = _diagrams(points, cfg, notes)
     written = []
     if cfg.make_figures:
         saved = figs.FORMATS
         figs.FORMATS = tuple(cfg.figure_formats)
         try:
-            written = _figures(points, diagrams, out_dir, cfg, notes)
+            written = _figures(fig_points, {k: dg for k, (dg, shown) in diagrams.items()}, out_dir, cfg, notes)
         finally:
             figs.FORMATS = saved
-    res = dict(run_dir=str(run.path), out_dir=str(out_dir), n_tasks=len(run), n_failed=n_failed,
-               config=asdict(cfg), summary=run.summary, notes=notes,
-               warnings=completeness_warnings(run.path),
+    diagrams = {k: dg for k, (dg, _) in diagrams.items()}
+    left_out = run.left_out_lines()
+    res = dict(run_dir=str(run.path), out_dir=str(out_dir), n_tasks=run.n_files,
+               n_failed=n_failed + run.n_files - len(run),
+               config=asdict(cfg), summary=run.summary, notes=notes + left_out,
+               warnings=left_out, inputs=inputs,
                figures=[str(f) for f in written],
-               diagrams={str(N): dict(N=dg["N"], p0=dg["p0"], J=dg["J"], label=dg["label"],
+               diagrams={str(N): dict(N=dg["N"], slice=dg["slice"], p0=dg["p0"], J=dg["J"], label=dg["label"],
                                       solid=dg["solid"], flocking=dg["flocking"],
                                       solid_liquid=dg["solid_liquid"],
                                       solid_liquid_J=dg["solid_liquid_J"],

@@ -38,14 +38,28 @@ def _pd():
     return pd
 
 
-def _task_results(run_dir: Path, cfg=None) -> Iterable[tuple[dict, dict]]:
-    """(attrs, analyze_task result) of every finished task of a run folder."""
+def _task_results(run, cfg=None) -> Iterable[tuple[dict, dict]]:
+    """(attrs, analyze_task result) of every task file of a run folder (a path or an opened
+    :class:`spvmpi.analysis.load.RunFolder`) that passes the reader's checks."""
     from spvmpi.analysis.load import iter_tasks
     from spvmpi.analysis.pipeline import analyze_task
 
-    for h in iter_tasks(run_dir):
-        if h.ok:
-            yield h.attrs, analyze_task(h, cfg)
+    for h in iter_tasks(run):
+        yield h.attrs, analyze_task(h, cfg)
+
+
+def _open(run_dir: Path):
+    """The run folder, checked once (:func:`spvmpi.analysis.load.open_run`), with a
+    :class:`RuntimeWarning` per thing its tables leave out (missing, failed, shorter, damaged
+    or foreign task files)."""
+    import warnings
+
+    from spvmpi.analysis.load import open_run
+
+    run = open_run(run_dir)
+    for w in run.left_out_lines():
+        warnings.warn(f"{run_dir}: {w}", RuntimeWarning, stacklevel=4)
+    return run
 
 
 def _task_row(run_dir: Path, attrs: dict, res: dict) -> dict:
@@ -59,23 +73,45 @@ def _task_row(run_dir: Path, attrs: dict, res: dict) -> dict:
     return row
 
 
-def _read_analysis(run_dir: Path) -> dict | None:
+def _fresh_analysis(run_dir: Path) -> dict | None:
+    """``analysis.json`` when it was computed from the task files the folder holds now (same
+    names, sizes and modification times: :func:`spvmpi.analysis.pipeline.inputs_of`), else
+    None with a :class:`RuntimeWarning` saying the table is recomputed from the task files
+    (grown or extended since, or written by an spvmpi that did not record its inputs)."""
+    import warnings
+
+    from spvmpi.analysis.pipeline import inputs_of
+
     p = run_dir / "analysis" / _ANALYSIS_JSON
-    return json.loads(p.read_text()) if p.is_file() else None
+    if not p.is_file():
+        return None
+    try:
+        res = json.loads(p.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        res = None
+    if not isinstance(res, dict) or res.get("inputs") != inputs_of(run_dir):
+        why = "unreadable" if not isinstance(res, dict) else (
+            "without the list of its task files" if "inputs" not in res else
+            "older than the task files (the run grew or was extended since)")
+        warnings.warn(f"{run_dir}: {p} is {why}: recomputed from the task files "
+                      f"(`spvmpi analyze {run_dir}` refreshes it)", RuntimeWarning, stacklevel=4)
+        return None
+    return res
 
 
-def _point_rows(run_dir: Path) -> list[dict]:
-    from spvmpi.analysis.pipeline import SCALARS, group_results
+def _point_rows(run) -> list[dict]:
+    from spvmpi.analysis.pipeline import POINT_KEYS, SCALARS, group_results
 
-    res = _read_analysis(run_dir)
+    run_dir = run.path
+    res = _fresh_analysis(run_dir)
     if res is not None:
         points = res["points"]
     else:
-        points = group_results([r for _, r in _task_results(run_dir)])
+        points = group_results([r for _, r in _task_results(run)])
     rows = []
     for p in points:
-        row = {"run_dir": str(run_dir), "N": p["N"], "p0": p["p0"], "J": p["J"],
-               "n_replicas": p["n_replicas"], "Dr": p.get("Dr")}
+        row = {"run_dir": str(run_dir), **{k: p.get(k) for k in POINT_KEYS},
+               "n_replicas": p["n_replicas"]}
         for k in SCALARS:
             if k in p:
                 row[k] = np.nan if p[k] is None else p[k]
@@ -87,37 +123,29 @@ def _point_rows(run_dir: Path) -> list[dict]:
     return rows
 
 
-def _warn_incomplete(run_dir: Path) -> None:
-    """A :class:`RuntimeWarning` per thing a half-finished run lacks against its job
-    (:func:`spvmpi.analysis.load.completeness_warnings`: missing, failed, shorter tasks)."""
-    import warnings
-
-    from spvmpi.analysis.load import completeness_warnings
-
-    for w in completeness_warnings(run_dir):
-        warnings.warn(f"{run_dir}: {w}", RuntimeWarning, stacklevel=3)
-
-
 def results(run_dirs, per: str = "task"):
     """A pandas DataFrame of one or several run folders: one row per task (``per="task"``)
-    or per (N, p0, J) state point (``per="point"``), with a ``run_dir`` column.
+    or per state point (``per="point"``: N and every model parameter, dt and scheme,
+    :data:`spvmpi.analysis.pipeline.POINT_KEYS`), with a ``run_dir`` column. Only task files
+    that pass the reader's checks count (:mod:`spvmpi.ensemble.reader`); the per-point table
+    comes from ``analysis.json`` only while it matches the task files, else it is recomputed.
 
     Columns: the parameters (:data:`PARAMETERS`, ``replica`` per task, ``n_replicas`` per
     point), each observable of :data:`spvmpi.analysis.pipeline.SCALARS` that the run has and
     its error ``<name>_err`` (NaN where an error is not estimated), and per point the phase
-    labels of the analysis. A run folder missing tasks of its job (pending, failed, shorter)
-    gives a :class:`RuntimeWarning` naming them. Raises ValueError for a bad ``per``; a missing
+    labels of the analysis. A run folder missing tasks of its job (pending, failed, shorter,
+    damaged, foreign) gives a :class:`RuntimeWarning` naming them. Raises ValueError for a bad ``per``; a missing
     run folder raises :class:`spvmpi.analysis.load.RunError` naming it.
     """
     if per not in ("task", "point"):
         raise ValueError(f"per must be 'task' or 'point', got {per!r}")
     rows = []
     for rd in _run_dirs(run_dirs):
-        _warn_incomplete(rd)
+        run = _open(rd)
         if per == "task":
-            rows += [_task_row(rd, a, r) for a, r in _task_results(rd)]
+            rows += [_task_row(rd, a, r) for a, r in _task_results(run)]
         else:
-            rows += _point_rows(rd)
+            rows += _point_rows(run)
     return _pd().DataFrame(rows)
 
 
@@ -130,20 +158,24 @@ def _curve_rows(keys: dict, c: dict) -> list[dict]:
 def _point_curves(run_dir: Path, observable: str) -> list[dict]:
     import h5py
 
+    from spvmpi.analysis.pipeline import POINT_KEYS
+
     path = run_dir / "analysis" / "curves.h5"
-    if not path.is_file():
+    if not path.is_file() or _fresh_analysis(run_dir) is None:
         from spvmpi.analysis.pipeline import group_results
 
-        points = group_results([r for _, r in _task_results(run_dir)])
-        return sum((_curve_rows({"run_dir": str(run_dir), "N": p["N"], "p0": p["p0"], "J": p["J"]},
+        points = group_results([r for _, r in _task_results(_open(run_dir))])
+        return sum((_curve_rows({"run_dir": str(run_dir), **{k: p[k] for k in POINT_KEYS}},
                                 p["curves"][observable])
                     for p in points if observable in p["curves"]), [])
     rows = []
     with h5py.File(path, "r") as h:
         for g in h.values():
             if observable in g:
-                keys = {"run_dir": str(run_dir), "N": int(g.attrs["N"]), "p0": float(g.attrs["p0"]),
-                        "J": float(g.attrs["J"])}
+                keys = {"run_dir": str(run_dir)}
+                for k in POINT_KEYS:
+                    v = g.attrs[k]
+                    keys[k] = v.decode() if isinstance(v, bytes) else v.item() if hasattr(v, "item") else v
                 rows += _curve_rows(keys, {k: g[observable][k][()] for k in g[observable]})
     return rows
 
@@ -152,8 +184,10 @@ def curves(run_dirs, observable: str = "msd", per: str = "point"):
     """Long-form DataFrame of a lag curve (``msd``, ``msd_theta``, ``alpha2``, ``mss_nn``,
     ``Q``, ``chi4``; :data:`spvmpi.analysis.pipeline.CURVES`): one row per (run, N, p0, J[,
     task_id, replica], lag) with ``lag_steps``, ``t`` (= lag·dt), ``value``, ``sem`` and
-    ``n_pairs``. ``per="point"`` reads ``analysis/curves.h5`` (replica means; computed when
-    absent), ``per="task"`` computes each task's own curve."""
+    ``n_pairs``; per point also every other point key (:data:`spvmpi.analysis.pipeline.POINT_KEYS`).
+    ``per="point"`` reads ``analysis/curves.h5`` (replica means; computed from the task files,
+    with a RuntimeWarning, when absent or older than the task files), ``per="task"`` computes
+    each task's own curve."""
     from spvmpi.analysis.pipeline import CURVES
 
     if observable not in CURVES:
@@ -165,7 +199,7 @@ def curves(run_dirs, observable: str = "msd", per: str = "point"):
         if per == "point":
             rows += _point_curves(rd, observable)
             continue
-        for _, r in _task_results(rd):
+        for _, r in _task_results(_open(rd)):
             if observable in r["curves"]:
                 m = r["meta"]
                 keys = {"run_dir": str(rd), "task_id": m["task_id"], "N": m["N"], "p0": m["p0"],

@@ -194,6 +194,7 @@ class Task:
     segment_steps: int = 0
     init: str | None = None  # GSD file of the initial configuration (None: random, from the seeds)
     init_frame: int = -1
+    init_sha256: str | None = None  # the init file's hash at parse time: checked before each task reads it
 
     @property
     def key(self) -> dict[str, Any]:
@@ -779,6 +780,6 @@ def expand(spec: JobSpec) -> list["Task"]:
             series_every=spec.series_every if spec.series else 0, series=spec.series,
             frame_fields=spec.frame_fields, frame_steps=fsteps, observables=spec.observables,
             segment_steps=spec.segment_steps or default_segment_steps(n),
-            init=spec.init, init_frame=spec.init_frame,
+            init=spec.init, init_frame=spec.init_frame, init_sha256=spec.init_sha256,
         ))
     return tasks

@@ -15,7 +15,7 @@ from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "folder_job", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
+__all__ = ["check_output", "folder_job", "held_tasks", "recorded_grids", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -75,6 +75,42 @@ def folder_job(run_dir: Path, have: dict | None = None) -> JobSpec | None:
         return None
 
 
+def _grid_part(canon: dict) -> dict:
+    return {k: canon[k] for k in jobspec.GRID_FIELDS if k in canon}
+
+
+def recorded_grids(have: dict | None, spec: JobSpec | None = None) -> list[dict]:
+    """The grids (:data:`jobspec.GRID_FIELDS` of the canonical form) of every job that wrote to
+    the folder, oldest first, plus ``spec``'s: the record in job.json that never shrinks. A
+    folder written before this record existed starts it with its job.json ``spec``."""
+    grids = [g for g in (have or {}).get("grids", []) if isinstance(g, dict)]
+    if not grids and have and isinstance(have.get("spec"), dict):
+        grids = [_grid_part(have["spec"])]
+    if spec is not None and _grid_part(jobspec.canonical(spec)) not in grids:
+        grids.append(_grid_part(jobspec.canonical(spec)))
+    return grids
+
+
+def held_tasks(run_dir: Path, have: dict | None = None) -> list[Task] | None:
+    """Every task any job run on this folder had: the union over job.json's :func:`recorded_grids`,
+    each with the folder's latest settings (its production and frames: production only grows),
+    the latest job's tasks first. None without a readable job.json."""
+    have = taskfile.read_job_json(run_dir) if have is None else have
+    spec = folder_job(run_dir, have)
+    if spec is None:
+        return None
+    base = {k: v for k, v in jobspec.canonical(spec).items() if k not in jobspec.GRID_FIELDS}
+    out = {t.task_id: t for t in jobspec.expand(spec)}
+    for g in recorded_grids(have):
+        try:
+            old = jobspec.from_canonical({**base, **g}, spec.output, spec.name)
+        except (KeyError, TypeError, ValueError):
+            continue
+        for t in jobspec.expand(old):
+            out.setdefault(t.task_id, t)
+    return list(out.values())
+
+
 def _clean_temporaries(run_dir: Path) -> None:
     """Remove temporary files of a killed run (the folder lock says nobody writes them now)."""
     for sub in ("", *SUBFOLDERS):
@@ -82,26 +118,30 @@ def _clean_temporaries(run_dir: Path) -> None:
             tmp.unlink(missing_ok=True)
 
 
-def job_record(spec: JobSpec, created: str | None = None) -> dict:
-    """The content of job.json: format, spec hash, settings, the current grid, versions."""
+def job_record(spec: JobSpec, created: str | None = None, grids: list[dict] | None = None) -> dict:
+    """The content of job.json: format, spec hash, settings, the current grid, the grids of
+    every job run on the folder (:func:`recorded_grids`), versions."""
     from spvmpi import __version__
 
     return {"format": jobspec.FOLDER_FORMAT, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
             "settings": jobspec.settings(spec), "spec": jobspec.canonical(spec),
+            "grids": grids if grids is not None else recorded_grids(None, spec),
             "spvmpi_version": __version__, "init": spec.init,
             "created": created or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 
 def prepare(spec: JobSpec, run_dir: Path, clean: bool = True) -> None:
     """Write job.json (atomically, before anything else: a kill leaves no half folder), then the
-    subfolders; a grown grid updates job.json's ``spec`` (after :func:`check_output`).
+    subfolders; another grid updates job.json's ``spec`` (after :func:`check_output`) and adds
+    to its ``grids``, which never lose an entry (:func:`held_tasks`).
     ``clean``: remove temporary files of killed runs (not while other shards write theirs)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     if clean:
         _clean_temporaries(run_dir)
     have = taskfile.read_job_json(run_dir)
-    if have is None or have.get("spec") != jobspec.canonical(spec):
-        taskfile.write_job_json(run_dir, job_record(spec, have.get("created") if have else None))
+    grids = recorded_grids(have, spec)
+    if have is None or have.get("spec") != jobspec.canonical(spec) or have.get("grids") != grids:
+        taskfile.write_job_json(run_dir, job_record(spec, have.get("created") if have else None, grids))
     for sub in SUBFOLDERS:
         (run_dir / sub).mkdir(exist_ok=True)
 

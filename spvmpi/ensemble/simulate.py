@@ -30,7 +30,7 @@ from spvmpi.ensemble import taskfile as taskfile
 from spvmpi.ensemble.jobspec import SERIES_NAMES, Task
 from spvmpi.ensemble.taskfile import HEADLINE_FIELDS
 
-__all__ = ["run_task", "Outcome", "StorageError", "NonFiniteState", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
+__all__ = ["run_task", "Outcome", "StorageError", "InitChanged", "NonFiniteState", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
 
 
 class NonFiniteState(FloatingPointError):
@@ -187,6 +187,12 @@ class StorageError(OSError):
     of the task, so the runner stops the job (which stays resumable) instead of failing tasks."""
 
 
+class InitChanged(StorageError):
+    """The job's ``init`` GSD file no longer has the sha256 taken when the job was parsed (it
+    was replaced or damaged during the run): an error of the run, not of the task, so the job
+    stops (exit 3, resumable once the original file is back) and no task starts from it."""
+
+
 @contextmanager
 def _storage(what: Path) -> Iterator[None]:
     try:
@@ -242,8 +248,26 @@ def _initial_tissue(task: Task):
         return Tissue.random(task.n_cells, seed=task.seeds()[0])
     from spvmpi.trajectory import read_configuration
 
+    _check_init_hash(task)
     conf = read_configuration(task.init, task.init_frame)  # jobspec checked N and the box
     return Tissue(conf["positions"], math.sqrt(task.n_cells), theta=conf["theta"])
+
+
+def _check_init_hash(task: Task) -> None:
+    """Raise :class:`InitChanged` unless the init file still hashes to ``task.init_sha256``."""
+    import hashlib
+
+    if task.init_sha256 is None:
+        return
+    try:
+        have = hashlib.sha256(Path(task.init).read_bytes()).hexdigest()
+    except OSError as err:
+        raise InitChanged(err.errno, f"init: cannot read {task.init}: {err.strerror or err}; "
+                                     "put the job's init file back") from err
+    if have != task.init_sha256:
+        raise InitChanged(0, f"init: {task.init} changed during the run (sha256 {have[:12]}, the job "
+                             f"was parsed with {task.init_sha256[:12]}); no task starts from it: put "
+                             "the original back")
 
 
 def _finished_to_extend(task: Task, ckpt_path: Path, spec_hash: str) -> dict[str, Any] | None:

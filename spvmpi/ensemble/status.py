@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from spvmpi.ensemble import integrity, jobspec, taskfile
-from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
-from spvmpi.ensemble.runfolder import finished_file_problem, folder_job
+from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
+from spvmpi.ensemble.runfolder import folder_job, held_tasks
 from spvmpi.ensemble.summary import pending_row, row_status, unfinished_status
 
 __all__ = ["rows", "verify", "job_of"]
@@ -45,12 +45,11 @@ def rows(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         raise JobSpecError("run_dir", f"{run_dir} is not an spvmpi run folder (no readable job.json "
                                       "or summary.json)")
     by_id: dict[str, dict[str, Any]] = {r["task_id"]: r for r in summ_rows}
-    tasks = {t.task_id: t for t in jobspec.expand(spec)} if spec is not None else {}
+    tasks = {t.task_id: t for t in held_tasks(run_dir) or []} if spec is not None else {}
     if spec is not None:
         info = {**info, "name": spec.name}
         base = {r["task_id"]: r for r in summ_rows}
-        by_id = {t.task_id: base.get(t.task_id) or pending_row(t, unfinished_status(run_dir, t))
-                 for t in tasks.values()}
+        by_id = {t.task_id: _summary_row(run_dir, base.get(t.task_id), t) for t in tasks.values()}
     for tid, r in taskfile.read_rows(run_dir).items():  # rows newer than the last summary
         if tid in by_id and (row_status(r, tasks[tid]) if tid in tasks else r.get("status")) in ("done", "failed"):
             by_id[tid] = r
@@ -59,20 +58,38 @@ def rows(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     return info, list(by_id.values())
 
 
+def _summary_row(run_dir: Path, row: dict[str, Any] | None, task: Task) -> dict[str, Any]:
+    """A task's row of the last summary, unless it no longer holds (a done row of a shorter
+    production, or a done row whose task file is now shorter than the folder's job: an
+    extension under way or killed); then the task's pending or interrupted row."""
+    if row_status(row, task) is not None and not (row.get("status") == "done" and _file_short(run_dir, task)):
+        return row
+    return pending_row(task, unfinished_status(run_dir, task))
+
+
+def _file_short(run_dir: Path, task: Task) -> bool:
+    try:
+        made = taskfile.read_attrs(taskfile.task_path(run_dir, task.task_id)).get("production_steps")
+    except OSError:
+        return True
+    return made != task.production_steps
+
+
 def verify(run_dir: Path) -> list[str]:
-    """One line per problem found in the task files and checkpoints of ``run_dir`` (empty: none)."""
+    """One line per problem found in the task files and checkpoints of ``run_dir`` (empty:
+    none): every task file in the folder, also those outside the latest job's grid, is checked
+    by the one reader (:func:`spvmpi.ensemble.reader.check_folder`; files of a shorter
+    production, still to be extended, and failed tasks are not problems)."""
+    from spvmpi.ensemble.reader import check_folder
+
     spec = job_of(run_dir)
     if spec is None:
         raise JobSpecError("run_dir", f"{run_dir} has no readable job.json (format "
                                       f"{jobspec.FOLDER_FORMAT}): nothing to verify against")
     h = jobspec.spec_hash(spec)
-    out = []
-    for t in jobspec.expand(spec):
-        path = taskfile.task_path(run_dir, t.task_id)
-        if path.exists():
-            problem = finished_file_problem(path, t, h)
-            if problem:
-                out.append(f"{path}: {problem}")
+    out = [f"{run_dir / 'tasks' / name}: {why}" for name, why, kind in check_folder(run_dir).left_out
+           if kind == "bad"]
+    for t in held_tasks(run_dir) or []:
         ck = taskfile.checkpoint_path(run_dir, t.task_id)
         _, notes = taskfile.load_checkpoint(ck, lambda c, t=t: integrity.checkpoint_problem(c, t, h))
         out.extend(f"{ck.parent / n}" for n in notes)
