@@ -7,7 +7,8 @@ observable (:data:`spvmpi.observables.OBSERVABLES`) whose raw data the file hold
 MSD, D_self, MSD_theta, alpha_2, MSS_nn, tau_cage, Q, chi_4, tau_Q and the displacement
 correlation C(x_par, x_perp). Only small per-task results are kept (curves on the lag grid,
 scalars, summed correlation maps); the frames of a task are released before the next file is
-opened. Tasks are then grouped by (N, D_r, p0, J) and each output summarised by its observable's
+opened. Tasks are then grouped by their state point (N and every model parameter, dt and scheme:
+:data:`POINT_KEYS`) and each output summarised by its observable's
 rule (:func:`analysis.stats.combine_replicas`: value, error, n_eff), a phase diagram per N
 (:func:`analysis.phases.phase_diagram`) and the figures of :mod:`analysis.figures`.
 
@@ -15,7 +16,8 @@ Outputs (``out_dir``, default ``RUN_DIR/analysis``):
 
 * ``analysis.json``: configuration, per-point scalars with errors and labels, transition lines,
   notes (skipped data, failed tasks, criterion disagreements), list of figures;
-* ``curves.h5``: every grouped curve, ``/<N>_<p0>_<J>/<name>/{t, value, sem, n_pairs}``;
+* ``curves.h5``: every grouped curve, ``/<point name>/<name>/{t, value, sem, n_pairs}`` (:func:`point_name`;
+  the group's attributes hold every :data:`POINT_KEYS` value), written atomically;
 * ``analysis.md``: a Markdown summary; figures as PNG and PDF.
 """
 
@@ -365,20 +367,25 @@ def _write_curves(points, path: Path):
 
     with atomic_write(path) as tmp, h5py.File(tmp, "w") as h:
         for p in points:
-            g = h.create_group(point_name(p))
-            for k in (*POINT_KEYS, "n_replicas"):
-                g.attrs[k] = p[k]
-            for name, c in p["curves"].items():
-                gc = g.create_group(name)
-                for k in ("lag_steps", "t", "value", "sem", "n_pairs"):
-                    arr = np.asarray(c[k])
-                    gc.create_dataset(k, data=arr, dtype=arr.dtype)
-            if "maps" in p:
-                gm = g.create_group("C_par_perp")
-                gm.create_dataset("x", data=np.asarray(p["maps"]["x"], np.float64), dtype=np.float64)
-                gm.create_dataset("C", data=np.asarray(p["maps"]["C"], np.float64), dtype=np.float64)
-                gm.attrs["n_maps"] = p["maps"]["n"]
-                gm.attrs["tau"] = p["maps"]["tau"]
+            _curve_group(h, p)
+
+
+def _curve_group(h, p: dict) -> None:
+    """One point's group of curves.h5: its key attributes, curves and correlation map."""
+    g = h.create_group(point_name(p))
+    for k in (*POINT_KEYS, "n_replicas"):
+        g.attrs[k] = p[k]
+    for name, c in p["curves"].items():
+        gc = g.create_group(name)
+        for k in ("lag_steps", "t", "value", "sem", "n_pairs"):
+            arr = np.asarray(c[k])
+            gc.create_dataset(k, data=arr, dtype=arr.dtype)
+    if "maps" in p:
+        gm = g.create_group("C_par_perp")
+        gm.create_dataset("x", data=np.asarray(p["maps"]["x"], np.float64), dtype=np.float64)
+        gm.create_dataset("C", data=np.asarray(p["maps"]["C"], np.float64), dtype=np.float64)
+        gm.attrs["n_maps"] = p["maps"]["n"]
+        gm.attrs["tau"] = p["maps"]["tau"]
 
 
 def _markdown(res: dict) -> str:

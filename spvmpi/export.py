@@ -1,8 +1,10 @@
 """``spvmpi export RUN_DIR --format gsd [--out DIR]``: one trajectory file per task.
 
 Each finished task with frames (positions and θ) becomes ``DIR/<task_id>.gsd`` (default
-``RUN_DIR/gsd``), in the conventions of :mod:`spvmpi.trajectory`. Tasks without frames or
-that failed are listed and skipped. A bad run folder exits 2 with one line and writes nothing.
+``RUN_DIR/gsd``), in the conventions of :mod:`spvmpi.trajectory`. Only task files that pass
+the one reader's checks are exported (:mod:`spvmpi.ensemble.reader`); the others, and tasks
+without frames, are listed and skipped. A bad run folder exits 2 with one line and writes
+nothing; an output that cannot be written exits 2 (3 for a full disk) with one line.
 """
 from __future__ import annotations
 
@@ -17,26 +19,28 @@ FORMATS = ("gsd",)
 
 
 def _task_files(run_dir: Path) -> list[Path]:
-    return sorted((run_dir / "tasks").glob("*.h5"))
+    from spvmpi.ensemble.taskfile import task_files
+
+    return task_files(run_dir)
 
 
 def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
                fmt: str = "gsd") -> dict[str, list]:
-    """Write one file per task of ``run_dir``; returns {"written": [paths], "skipped":
-    [(task_id, why)]}."""
-    from spvmpi.ensemble.taskfile import task_status
+    """Write one file per task of ``run_dir`` that passes the reader's checks
+    (:func:`spvmpi.ensemble.reader.check_folder`); returns {"written": [paths], "skipped":
+    [(task_id, why)]}: failed, shorter, damaged or foreign files and tasks without frames."""
+    from spvmpi.ensemble.reader import check_folder
     from spvmpi.trajectory import task_to_gsd
 
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {list(FORMATS)}, got {fmt!r}")
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir / fmt
-    written, skipped = [], []
-    for p in _task_files(run_dir):
-        status = task_status(p)
-        if status != "done":
-            skipped.append((p.stem, f"status {status!r}"))
-            continue
+    check = check_folder(run_dir)
+    skipped = [(Path(name).stem, why if kind == "bad" else f"{kind}: {why}")
+               for name, why, kind in check.left_out]
+    written = []
+    for p, _ in check.usable:
         path = task_to_gsd(p, out / f"{p.stem}.gsd")
         if path is None:
             skipped.append((p.stem, "no frames with positions and theta"))
@@ -61,7 +65,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"spvmpi export: error: RUN_DIR {run_dir} has no task files (tasks/*.h5)",
               file=sys.stderr)
         return 2
-    res = export_run(run_dir, args.out, args.format)
+    try:
+        res = export_run(run_dir, args.out, args.format)
+    except OSError as err:  # an output folder that cannot be made or written, a full disk
+        print(f"spvmpi export: error: cannot write the export: {err.strerror or err}"
+              f"{f' ({err.filename})' if err.filename else ''}", file=sys.stderr)
+        return 3 if getattr(err, "errno", None) in (28, 122) else 2
     for tid, why in res["skipped"]:
         print(f"skipped {tid}: {why}", file=sys.stderr)
     out = Path(args.out) if args.out else run_dir / args.format

@@ -307,8 +307,26 @@ def _int(raw: Mapping, key: str, default: int | None, lo: int, where: str = "") 
     return int(v)
 
 
+#: significant digits of every grid value (:func:`canonical_value`)
+VALUE_DIGITS = 12
+
+
+def canonical_value(x: float) -> float:
+    """An axis value as the job holds it: rounded to :data:`VALUE_DIGITS` significant digits,
+    so that ``linspace(2.5, 2.9, 5)``'s 2.9000000000000004 and a typed 2.9 are one point (one
+    task id, one seed). The one rounding of grids, of their growth and of the refine rounds
+    (:func:`spvmpi.ensemble.refine.canon`); values with at most 12 significant digits, as typed
+    or as refine makes them, are unchanged."""
+    return float(f"{float(x):.{VALUE_DIGITS}g}")
+
+
 def _values(name: str, v: Any) -> tuple[float, ...]:
-    """Scalar, list, {start, stop, num} or {start, stop, step} -> tuple of floats."""
+    """Scalar, list, {start, stop, num} or {start, stop, step} -> tuple of floats, each
+    :func:`canonical_value`."""
+    return tuple(canonical_value(x) for x in _raw_values(name, v))
+
+
+def _raw_values(name: str, v: Any) -> tuple[float, ...]:
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         _number(name, v)
         return (float(v),)
@@ -362,7 +380,7 @@ def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
             if problem:
                 raise JobSpecError(pname, problem)
         if len(set(vals)) != len(vals):
-            raise JobSpecError(pname, "values must be distinct")
+            raise JobSpecError(pname, f"values must be distinct (at {VALUE_DIGITS} significant digits)")
         grid[pname] = vals
     return grid
 

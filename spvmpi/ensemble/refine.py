@@ -30,7 +30,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from spvmpi.ensemble.jobspec import DEFAULT_RATE, JobSpecError, param_problem
+from spvmpi.ensemble.jobspec import DEFAULT_RATE, JobSpecError, canonical_value, param_problem
 
 __all__ = ["RefineSpec", "Line", "LineResult", "parse_refine", "make_lines", "next_points",
            "measure_line", "canon", "DIGITS", "estimate_tasks"]
@@ -43,8 +43,9 @@ _KEYS = {"J", "p0", "target", "budget_cell_steps", "budget_core_hours", "replica
 
 
 def canon(x: float) -> float:
-    """``x`` rounded to :data:`DIGITS` decimals: the value a task key holds."""
-    return float(round(float(x), DIGITS))
+    """``x`` rounded to :data:`DIGITS` decimals: the value a task key holds (already canonical
+    for the job's grids: :func:`spvmpi.ensemble.jobspec.canonical_value` leaves it unchanged)."""
+    return canonical_value(round(float(x), DIGITS))
 
 
 @dataclass(frozen=True)

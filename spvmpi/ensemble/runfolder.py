@@ -15,7 +15,7 @@ from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "folder_job", "held_tasks", "recorded_grids", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
+__all__ = ["check_output", "folder_job", "held_tasks", "shard_version_problem", "recorded_grids", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -109,6 +109,29 @@ def held_tasks(run_dir: Path, have: dict | None = None) -> list[Task] | None:
         for t in jobspec.expand(old):
             out.setdefault(t.task_id, t)
     return list(out.values())
+
+
+def shard_version_problem(spec: JobSpec, run_dir: Path) -> JobSpecError | None:
+    """Why a shard (``--shard i/n``) of ``spec`` may not run on ``run_dir`` now, or None: a
+    shard may change the folder's job (another grid or production than job.json's) only once
+    every task of the recorded job is finished, or shards of two versions of a job file would
+    each run their share of a different task list and leave tasks of both unrun."""
+    old = folder_job(run_dir)
+    if old is None or jobspec.canonical(old) == jobspec.canonical(spec):
+        return None
+    open_ = []
+    for t in jobspec.expand(old):
+        path = taskfile.task_path(run_dir, t.task_id)
+        st = taskfile.task_status(path)
+        if st not in ("done", "failed") or (st == "done" and taskfile.read_attrs(path).get(
+                "production_steps") != t.production_steps):
+            open_.append(t.task_id)
+    if not open_:
+        return None
+    return JobSpecError("shard", f"{run_dir} holds an unfinished run of another version of the job "
+                        f"(job.json's grid or production differ from this job file's; {len(open_)} of its "
+                        f"tasks are unfinished, e.g. {open_[0]}): run every shard with the same job file, "
+                        "or finish that job first")
 
 
 def _clean_temporaries(run_dir: Path) -> None:

@@ -32,7 +32,7 @@ from spvmpi.ensemble import estimate, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import FolderLock, LockedError, live_locks
 from spvmpi.ensemble.progress import FinishedTasks, Progress
-from spvmpi.ensemble.runfolder import check_output, pending_tasks, prepare
+from spvmpi.ensemble.runfolder import check_output, pending_tasks, prepare, shard_version_problem
 from spvmpi.ensemble.schedule import order_tasks, plan_schedule, shard_of
 from spvmpi.ensemble.signals import StopFlag, stop_signals
 from spvmpi.ensemble.summary import build_summary
@@ -109,6 +109,9 @@ class _Setup:
                 self.lock = None
                 raise JobSpecError("output", str(err)) from None
             try:
+                problem = shard_version_problem(spec, run_dir) if self.shard is not None else None
+                if problem is not None:
+                    raise problem
                 prepare(spec, run_dir, clean=len(live_locks(run_dir)) <= 1)  # no other shard writes
                 tasks = shard_of(jobspec.expand(spec), self.shard)
                 pending = [t.task_id for t in pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), retry_failed)]
