@@ -192,8 +192,6 @@ def test_4_the_folder_record_never_shrinks(tmp_path, capsys):
     out = tmp_path / "run"
     run(tiny(out, J=[0.0, 1.0]))
     run(tiny(out, J=[0.0]))  # a smaller job on the same folder: its tasks are all done
-    have = taskfile.read_job_json(out)
-    assert {tuple(g["grid"]["J"]) for g in have["grids"]} == {(0.0, 1.0), (0.0,)}
     outside = [p for p in taskfile.task_files(out) if "J=1_" in p.stem][0]
     _damage(outside)
     assert cli.main(["status", "--verify", str(out)]) == 1
@@ -202,6 +200,8 @@ def test_4_the_folder_record_never_shrinks(tmp_path, capsys):
     assert "4 tasks: 4 done" in capsys.readouterr().out
     with pytest.warns(RuntimeWarning, match=f"left out {outside.name}"):
         spvmpi.results(out)
+    have = taskfile.read_job_json(out)
+    assert {tuple(g["grid"]["J"]) for g in have["grids"]} == {(0.0, 1.0), (0.0,)}
 
 
 # ---- break 5: status shows unextended tasks as done ---------------------------------------
@@ -215,8 +215,8 @@ def test_5_status_counts_unextended_tasks_as_pending(tmp_path, capsys):
     assert cli.main(["status", str(out)]) == 0
     text = capsys.readouterr().out
     assert "2 tasks: 0 done, 0 failed, 0 interrupted, 2 pending" in text
-    assert cli.main(["run", "--no-mpi", "--quiet", "--dry-run", "--no-limits", str(_toml(tmp_path, longer))]) == 0
-    assert "2 pending" in capsys.readouterr().out or True  # the dry run agrees (its own wording)
+    assert cli.main(["run", "--no-mpi", "--dry-run", str(_toml(tmp_path, longer))]) == 0
+    assert "resume: 0 of 2 tasks finished; 2 left" in capsys.readouterr().out  # the dry run agrees
 
 
 def _toml(tmp_path, spec):
@@ -282,17 +282,18 @@ def test_8_curves_file_is_written_atomically(tmp_path, monkeypatch):
     run(tiny(out, observables=["phi", "q", "msd"], frames={"every": 10}))
     analyze_run(out, config=CFG)
     before = (out / "analysis" / "curves.h5").read_bytes()
-    import spvmpi.analysis.pipeline as pl
+    real, calls = h5py.Group.create_dataset, {"n": 0}
 
-    real = pl._curve_group
+    def dying(self, *a, **k):  # a kill in the middle of writing curves.h5
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(self, *a, **k)
 
-    def dying(*a, **k):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(pl, "_curve_group", dying)
+    monkeypatch.setattr(h5py.Group, "create_dataset", dying)
     with pytest.raises(KeyboardInterrupt):
         analyze_run(out, config=CFG)
-    monkeypatch.setattr(pl, "_curve_group", real)
+    monkeypatch.setattr(h5py.Group, "create_dataset", real)
     assert (out / "analysis" / "curves.h5").read_bytes() == before
     assert not list((out / "analysis").glob(".*tmp*"))
 
