@@ -1,0 +1,157 @@
+"""Golden identity of every job in jobs/: the spec hash, the task count, a few task ids with
+their seeds, the first task's frame schedule, segment length and series period.
+
+Existing run folders depend on all of these (the hash is kept in ``job.json``, a task's file
+is named by its id, its results come from its seeds): the literals were recorded with the code
+before the job fields were declared in ``spvmpi.ensemble.fields`` and jobspec was split
+(commit cf950e7), and no refactor may change them. A deliberate change of an identity rule must
+bump ``identity.FOLDER_FORMAT`` and re-record them.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import pytest
+
+from spvmpi.ensemble import identity, jobspec, refine_run
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: job -> (spec hash, tasks, (frames of the first task, sha256[:16] of its comma-joined frame
+#: steps, its segment_steps, its series_every), ((task id, initial-position seed, first word of
+#: the dynamics stream) of the first, middle and last task))
+GOLDEN = {
+    "jobs/demo.toml": ("fbd7e3ba4e4e088faa967f1da5e6d7f07dfe569cbcf4ecf98d6213ce277bf81b", 32, (143, "229d45659d6fd381", 32768, 32), (
+        ("N100_p0=3.2_J=0_r0", 14484325740363139180, 2653157282),
+        ("N100_p0=3.8_J=0_r0", 15074277177665046497, 739088415),
+        ("N100_p0=4.1_J=4_r1", 9035974006271028466, 3202072596),
+    )),
+    "jobs/paper/cage_lifetime.toml": ("c0d48b417bac55c29ef7f1241b54766499dc32a5b6ea4c6dcde6a32d4cb0a53e", 42, (186, "e3d75f51b3f2dce3", 480000, 64), (
+        ("N400_p0=3.5_J=0_r0", 18082715751565663713, 4284206505),
+        ("N400_p0=4_J=0_r1", 3635805585380355168, 973900219),
+        ("N400_p0=4.5_J=0_r1", 2440018039068694187, 4003980023),
+    )),
+    "jobs/paper/displacement_maps.toml": ("8bc609346fa6f324f81526c2e4dd1c63bf421518b6b83941bcbbdc048391219a", 20, (7, "6af84ff5cd3c5e2b", 39183, 64), (
+        ("N4900_p0=3.75_J=0_r0", 9087272732929441609, 981133798),
+        ("N4900_p0=3.75_J=2_r0", 2557664171908774759, 151951505),
+        ("N4900_p0=3.75_J=2_r9", 8758201829397727515, 2322555966),
+    )),
+    "jobs/paper/dt_N100_dt0p005.toml": ("85c80041a9f61847c191925bda88d21121c2fedaddb6c7948a1c2485940bdaf9", 54, (314, "baa4a1a698ffc7a0", 1920000, 32), (
+        ("N100_p0=2.9_J=0_r0", 16349934812461823190, 236781820),
+        ("N100_p0=3.5_J=0_r0", 17633739378610372433, 904400565),
+        ("N100_p0=4.1_J=4_r0", 3311857525199744513, 2049768016),
+    )),
+    "jobs/paper/dt_N100_dt0p01.toml": ("002f48dc5fc2fa718c369e5d96adb923c0f0a0ca6fa034182bc873e099ee8d04", 54, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=2.9_J=0_r0", 16349934812461823190, 236781820),
+        ("N100_p0=3.5_J=0_r0", 17633739378610372433, 904400565),
+        ("N100_p0=4.1_J=4_r0", 3311857525199744513, 2049768016),
+    )),
+    "jobs/paper/finite_size.toml": ("d5357dd1555639e7345df92d9c01cd277930bb684a7567aa5fea0edf5940abf7", 544, (0, "e3b0c44298fc1c14", 1920000, 32), (
+        ("N100_p0=3.1_J=0_r0", 4977564180663224491, 1853566176),
+        ("N400_p0=3.1_J=0_r0", 18018687556096970804, 106640325),
+        ("N900_p0=3.7_J=4_r3", 13650225370193052471, 3810375222),
+    )),
+    "jobs/paper/gas_N400.toml": ("84c5c7a476aaf9378a3b5258e3178189ba25bbdc26147e1cc8d89667b38efe76", 12, (0, "e3b0c44298fc1c14", 480000, 32), (
+        ("N400_p0=4.2_J=0_r0", 11459942113383723147, 2053472009),
+        ("N400_p0=4.4_J=0_r2", 9159906498038498945, 3470069701),
+        ("N400_p0=4.6_J=0_r3", 14605883801611712668, 602534820),
+    )),
+    "jobs/paper/lines_N400.toml": ("14057b9ad2ffbd4d48a9467575c4315801e90e0b6855024bbc8eb77c0af17313", 171, (298, "3c0c4a2e476d5a6e", 480000, 32), (
+        ("N400_p0=2.9_J=0_r0", 1944317300207371960, 2131310401),
+        ("N400_p0=3.5_J=3.5_r0", 3297979233389307508, 2801696833),
+        ("N400_p0=4.1_J=8_r0", 436687430632617701, 145177407),
+    )),
+    "jobs/paper/lines_N400_Dr0p25.toml": ("0dfb02e6e9ceaaf86dfbc3d2e620d22a9661eb99c139b4303aadf62264635d91", 34, (0, "e3b0c44298fc1c14", 480000, 32), (
+        ("N400_p0=3.1_J=0_Dr=0.25_r0", 11282282690346273989, 1491617692),
+        ("N400_p0=3.7_J=0_Dr=0.25_r0", 8997392591307599093, 3077553785),
+        ("N400_p0=3.7_J=1_Dr=0.25_r0", 6627328445889401260, 3974057344),
+    )),
+    "jobs/paper/lines_N400_Dr1p0.toml": ("0dfb02e6e9ceaaf86dfbc3d2e620d22a9661eb99c139b4303aadf62264635d91", 34, (0, "e3b0c44298fc1c14", 480000, 32), (
+        ("N400_p0=3.1_J=0_Dr=1_r0", 4739310277943238671, 2689921638),
+        ("N400_p0=3.7_J=0_Dr=1_r0", 5429199498617746315, 1961585863),
+        ("N400_p0=3.7_J=8_Dr=1_r0", 5502581072794221477, 490701178),
+    )),
+    "jobs/paper/msd_J2.toml": ("04cd18e7f052db89e50fd99c1c9503d7ed1c3a9bac53873f66a8cc63e9a8a758", 26, (415, "e780f821d0876e8f", 480000, 64), (
+        ("N400_p0=3.4_J=2_r0", 6913759204822643733, 1846651341),
+        ("N400_p0=3.7_J=2_r1", 7906361907853471575, 587048830),
+        ("N400_p0=4_J=2_r1", 12299703931059643744, 1049389596),
+    )),
+    "jobs/paper/msd_theta_chi4.toml": ("be3bc48f930fb383a3d06dcd471581b1be5b07424da901bf2ccae4bf8af47f23", 56, (367, "c4241032d07240cf", 480000, 64), (
+        ("N400_p0=3_J=0_r0", 12520275527557893356, 3799324720),
+        ("N400_p0=3.3_J=2_r0", 13353151152043075463, 806545274),
+        ("N400_p0=3.8_J=2_r3", 10288472109973635175, 1045261179),
+    )),
+    "jobs/paper/onset_solid_N100.toml": ("68fd70ffe1019947f4b14ac6cb3e61c9d497297bf34679e70c78a42eb07767d8", 9, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=3.1_J=0_r0", 4977564180663224491, 1853566176),
+        ("N100_p0=3.1_J=2_r0", 10607836273980935458, 2298159497),
+        ("N100_p0=3.1_J=4_r0", 13139590602325070896, 210319471),
+    )),
+    "jobs/paper/onset_solid_N256.toml": ("68fd70ffe1019947f4b14ac6cb3e61c9d497297bf34679e70c78a42eb07767d8", 9, (298, "3c0c4a2e476d5a6e", 750000, 32), (
+        ("N256_p0=3.1_J=0_r0", 9460924108719990410, 2160112164),
+        ("N256_p0=3.1_J=2_r0", 5181273722552038945, 789438872),
+        ("N256_p0=3.1_J=4_r0", 4171585731742110364, 1731355904),
+    )),
+    "jobs/paper/onset_solid_N400.toml": ("68fd70ffe1019947f4b14ac6cb3e61c9d497297bf34679e70c78a42eb07767d8", 9, (298, "3c0c4a2e476d5a6e", 480000, 32), (
+        ("N400_p0=3.1_J=0_r0", 18018687556096970804, 106640325),
+        ("N400_p0=3.1_J=2_r0", 9169448553934122001, 794411021),
+        ("N400_p0=3.1_J=4_r0", 393623314674914355, 4040767129),
+    )),
+    "jobs/paper/onset_solid_N900.toml": ("68fd70ffe1019947f4b14ac6cb3e61c9d497297bf34679e70c78a42eb07767d8", 9, (298, "3c0c4a2e476d5a6e", 213333, 32), (
+        ("N900_p0=3.1_J=0_r0", 12592228926117411415, 2106019843),
+        ("N900_p0=3.1_J=2_r0", 4390283954963854035, 2159015386),
+        ("N900_p0=3.1_J=4_r0", 10505870370441574498, 2139583344),
+    )),
+    "jobs/paper/phase_diagram.toml": ("14057b9ad2ffbd4d48a9467575c4315801e90e0b6855024bbc8eb77c0af17313", 1408, (298, "3c0c4a2e476d5a6e", 480000, 32), (
+        ("N400_p0=2.9_J=0_r0", 1944317300207371960, 2131310401),
+        ("N400_p0=3.519354838709677_J=0_r0", 2144234436047034742, 2514537817),
+        ("N400_p0=4.1_J=8_r1", 7887182266170664117, 1617777981),
+    )),
+    "jobs/reduced/finite_size.toml": ("3fc3aa5922b7fa8ab784dde6979eee54c69df96aef66aa0d540cbd8b7148f0bc", 108, (0, "e3b0c44298fc1c14", 1920000, 16), (
+        ("N100_p0=3.1_J=0_r0", 4977564180663224491, 1853566176),
+        ("N256_p0=3.1_J=0_r0", 9460924108719990410, 2160112164),
+        ("N256_p0=3.7_J=4_r2", 11631922478523037754, 3082552470),
+    )),
+    "jobs/reduced/phase.toml": ("16583f39e38ad77895045dd3f29490ae2a1d92b3a90888ce444c9321963be466", 220, (143, "229d45659d6fd381", 1920000, 16), (
+        ("N100_p0=3_J=0_r0", 3562370394444223083, 3215165644),
+        ("N100_p0=3.7_J=1_r0", 7525855017410319685, 2270084681),
+        ("N100_p0=4.4_J=8_r1", 493052608053448140, 1208636016),
+    )),
+    "jobs/reduced/refine_N64.toml": ("5286be87eb0cc65460c1e9a21b03b6773b9456b306451c9622b5f2a88456f29d", 9, (41, "73512136ff6adac5", 3000000, 10), (
+        ("N64_p0=2.4_J=0_r0", 11074178255313351769, 4282698942),
+        ("N64_p0=3.3_J=1_r0", 4624632259872001841, 1436934604),
+        ("N64_p0=4.2_J=4_r0", 15824444940021074079, 1251099483),
+    )),
+    "jobs/test_tiny.toml": ("f5a3442e2323b1ace850d43d2cbfb5e34536c5740879931f61e75ab598c62c9e", 16, (23, "c3d93911ee97fb50", 64, 5), (
+        ("N16_p0=3.7_J=0_r0", 4754542082670228250, 2443317545),
+        ("N25_p0=3.7_J=0_r0", 1454558696637618159, 2949918622),
+        ("N25_p0=3.9_J=1_r1", 4426543388551738426, 3340337754),
+    )),
+}
+
+
+def _spec(rel: str) -> jobspec.JobSpec:
+    path = str(ROOT / rel)
+    return refine_run.load(path)[0] if refine_run.is_refine_job(path) else jobspec.load(path)
+
+
+def test_every_job_is_pinned():
+    jobs = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "jobs").rglob("*.toml"))
+    assert jobs == sorted(GOLDEN), "a job file was added or removed: pin it in GOLDEN"
+
+
+@pytest.mark.parametrize("rel", sorted(GOLDEN))
+def test_identity_unchanged(rel):
+    digest, n_tasks, (n_frames, frames_sha, segment, series_every), sample = GOLDEN[rel]
+    spec = _spec(rel)
+    assert identity.FOLDER_FORMAT == 3
+    assert jobspec.spec_hash(spec) == digest
+    tasks = jobspec.expand(spec)
+    assert len(tasks) == n_tasks
+    for task, (task_id, init_seed, first_word) in zip((tasks[0], tasks[len(tasks) // 2], tasks[-1]), sample):
+        init, dyn = task.seeds()
+        assert (task.task_id, init, int(dyn.generate_state(1)[0])) == (task_id, init_seed, first_word)
+    t0 = tasks[0]
+    steps = ",".join(map(str, t0.frame_steps)).encode()
+    assert (len(t0.frame_steps), hashlib.sha256(steps).hexdigest()[:16], t0.segment_steps,
+            t0.series_every) == (n_frames, frames_sha, segment, series_every)
