@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import json
 from typing import Any, Mapping
 
@@ -22,7 +23,7 @@ from spvmpi.ensemble.fields import (
 from spvmpi.ensemble.frames import frame_steps
 
 __all__ = [
-    "canonical_value", "VALUE_DIGITS",
+    "canonical_value", "VALUE_DIGITS", "VALUE_ULPS",
     "NOT_RESULTS", "GRID_FIELDS", "EXTENDABLE", "FOLDER_FORMAT", "canonical", "from_canonical",
     "settings", "identity_settings", "spec_hash", "settings_diff", "growth_problem", "key_words",
     "value_tag", "task_id_of", "seed_sequence",
@@ -141,17 +142,22 @@ def seed_sequence(seed: int, key: Mapping[str, Any]) -> np.random.SeedSequence:
     return np.random.SeedSequence(entropy=seed, spawn_key=key_words(key))
 
 
-#: significant digits of every grid value (:func:`canonical_value`)
+#: significant digits of the decimal a grid value is snapped to (:func:`canonical_value`)
 VALUE_DIGITS = 12
+#: how close (in units in the last place) a value must be to that decimal to be snapped
+VALUE_ULPS = 4
 
 
 def canonical_value(x: float) -> float:
-    """An axis value as a job holds it: rounded to :data:`VALUE_DIGITS` significant digits, so
-    that ``linspace(2.5, 2.9, 5)``'s 2.9000000000000004 and a typed 2.9 are one point (one task
-    id, one seed). The one rounding of grids, of their growth and of the refine rounds
-    (:func:`spvmpi.ensemble.refine.canon`); values with at most 12 significant digits, as typed
-    or as refine makes them, are unchanged."""
-    return float(f"{float(x):.{VALUE_DIGITS}g}")
+    """An axis value as a job holds it: a value within :data:`VALUE_ULPS` ulps of a decimal of
+    :data:`VALUE_DIGITS` significant digits is that decimal, so that ``linspace(2.5, 2.9, 5)``'s
+    2.9000000000000004 and a typed 2.9 are one point (one task id, one seed); any other value
+    (as typed, or a genuine fraction such as linspace(3.4, 4.3, 31)'s 3.519354838709677) is
+    kept exactly, so that no existing task id changes. The one rounding of grids, of their
+    growth and of the refine rounds (:func:`spvmpi.ensemble.refine.canon`)."""
+    x = float(x)
+    y = float(f"{x:.{VALUE_DIGITS}g}")
+    return y if abs(x - y) <= VALUE_ULPS * math.ulp(x) else x
 
 
 def value_tag(x: float) -> str:

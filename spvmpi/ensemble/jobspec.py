@@ -35,7 +35,7 @@ from spvmpi.ensemble.fields import (  # noqa: F401 - re-exported
 )
 from spvmpi.ensemble.frames import frame_steps  # noqa: F401 - re-exported
 from spvmpi.ensemble.identity import (  # noqa: F401 - re-exported
-    EXTENDABLE, FOLDER_FORMAT, GRID_FIELDS, NOT_RESULTS, VALUE_DIGITS, canonical, canonical_value,
+    EXTENDABLE, FOLDER_FORMAT, GRID_FIELDS, NOT_RESULTS, canonical, canonical_value,
     from_canonical, growth_problem,
     identity_settings, key_words, settings, settings_diff, spec_hash, task_id_of, value_tag,
 )
@@ -176,7 +176,8 @@ def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
             if problem:
                 raise JobSpecError(pname, problem)
         if len(set(vals)) != len(vals):
-            raise JobSpecError(pname, f"values must be distinct (at {VALUE_DIGITS} significant digits)")
+            raise JobSpecError(pname, "values must be distinct (a value a few ulps from a short decimal counts as "
+                                      "that decimal: identity.canonical_value)")
         grid[pname] = vals
     return grid
 
