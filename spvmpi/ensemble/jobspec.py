@@ -19,6 +19,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any, Mapping
@@ -274,11 +275,11 @@ def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -
     if not _is_int(frame):
         raise JobSpecError("init_frame", f"must be an integer (frame index, -1 = last), got {frame!r}")
     p = (Path(base or ".") / Path(path).expanduser()).resolve()
-    try:
-        blob = p.read_bytes()
-    except OSError as err:
-        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
+    digest = init_file_sha256(p)
     conf = _init_configuration(p, frame)
+    problem = _init_frame_problem(conf)
+    if problem:
+        raise JobSpecError("init", f"{p} frame {frame}: {problem}")
     n, L = conf["n_cells"], conf["box_size"]
     if tuple(n_cells) != (n,):
         raise JobSpecError("init", f"{p} frame {frame} holds N = {n} cells; the job's n_cells must be "
@@ -286,7 +287,49 @@ def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -
     if not math.isclose(L, math.sqrt(n), rel_tol=1e-6):
         raise JobSpecError("init", f"{p} frame {frame} has a box of side {L:g}; the tasks' box for "
                                    f"N = {n} has side sqrt(N) = {math.sqrt(n):g} (mean cell area 1)")
-    return {"init": str(p), "init_frame": int(frame), "init_sha256": hashlib.sha256(blob).hexdigest()}
+    return {"init": str(p), "init_frame": int(frame), "init_sha256": digest}
+
+
+#: largest init GSD file accepted, bytes (one frame of N = 10^6 cells takes ~30 MB)
+MAX_INIT_BYTES = 1 << 31
+
+
+def init_file_sha256(p: Path) -> str:
+    """sha256 of an ``init`` file, read in chunks; :class:`JobSpecError` ("init") for anything
+    but a readable regular file of at most :data:`MAX_INIT_BYTES` (a named pipe would block, a
+    device such as /dev/zero never ends). Used at parse time and before each task starts."""
+    import stat
+
+    try:
+        st = os.stat(p)
+    except OSError as err:
+        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a named pipe" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "not a file")
+        raise JobSpecError("init", f"{p} is {kind}: init must be a regular GSD file")
+    if st.st_size > MAX_INIT_BYTES:
+        raise JobSpecError("init", f"{p} has {st.st_size} bytes, more than the {MAX_INIT_BYTES} an init "
+                                   "GSD file may have (keep only the frame to start from)")
+    try:
+        with open(p, "rb") as fh:
+            return hashlib.file_digest(fh, "sha256").hexdigest()
+    except OSError as err:
+        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
+
+
+def _init_frame_problem(conf: Mapping[str, Any]) -> str | None:
+    """Centres and polarities every task can start from: finite, centres distinct in the box."""
+    x, th = np.asarray(conf["positions"], float), np.asarray(conf["theta"], float)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(th))):
+        return "non-finite centres or orientations"
+    L = float(conf["box_size"])
+    if not (math.isfinite(L) and L > 0):
+        return f"box side {L!r} is not a positive number"
+    w = np.mod(x, L)
+    if len(np.unique(w, axis=0)) != len(w):
+        return "two cells share a centre (coincident points have no Voronoi cells)"
+    return None
 
 
 def _init_configuration(p: Path, frame: int) -> dict[str, Any]:

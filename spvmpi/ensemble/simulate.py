@@ -255,15 +255,14 @@ def _initial_tissue(task: Task):
 
 def _check_init_hash(task: Task) -> None:
     """Raise :class:`InitChanged` unless the init file still hashes to ``task.init_sha256``."""
-    import hashlib
+    from spvmpi.ensemble.jobspec import JobSpecError, init_file_sha256
 
     if task.init_sha256 is None:
         return
     try:
-        have = hashlib.sha256(Path(task.init).read_bytes()).hexdigest()
-    except OSError as err:
-        raise InitChanged(err.errno, f"init: cannot read {task.init}: {err.strerror or err}; "
-                                     "put the job's init file back") from err
+        have = init_file_sha256(Path(task.init))
+    except JobSpecError as err:
+        raise InitChanged(0, f"{err}; put the job's init file back") from err
     if have != task.init_sha256:
         raise InitChanged(0, f"init: {task.init} changed during the run (sha256 {have[:12]}, the job "
                              f"was parsed with {task.init_sha256[:12]}); no task starts from it: put "

@@ -306,3 +306,50 @@ def test_8_axis_values_have_one_canonical_rounding(tmp_path):
     assert rng.grid["p0"] == (0.1, 0.2, 0.3)
     assert {t.task_id for t in jobspec.expand(lst)} <= {t.task_id for t in jobspec.expand(lin)}
     assert jobspec.canonical_value(2.9000000000000004) == 2.9 and jobspec.canonical_value(3.7000001) == 3.7000001
+
+
+# ---- break 9: init files that are not files, or hold configurations no task can start from ----
+@pytest.mark.parametrize("kind", ["/dev/zero", "fifo", "folder", "nan", "coincident"])
+def test_9_bad_init_refused_up_front_one_line(tmp_path, kind, capsys):
+    import os
+
+    if kind in ("nan", "coincident"):
+        pytest.importorskip("gsd.hoomd")
+        import gsd.hoomd
+
+        init = _init_file(tmp_path / "init.gsd", seed=1)
+        with gsd.hoomd.open(init, "r") as f:
+            frame = f[-1]
+        pos = frame.particles.position
+        if kind == "nan":
+            pos[3, 0] = np.nan
+        else:
+            pos[3] = pos[4]
+        with gsd.hoomd.open(init, "w") as f:
+            f.append(frame)
+        want = "non-finite centres" if kind == "nan" else "two cells share a centre"
+    elif kind == "fifo":
+        init = tmp_path / "pipe.gsd"
+        os.mkfifo(init)
+        want = "is a named pipe: init must be a regular GSD file"
+    elif kind == "folder":
+        init = tmp_path
+        want = "is a folder"
+    else:
+        init, want = "/dev/zero", "is a device"
+    job = tmp_path / "job.toml"
+    job.write_text("\n".join([f'init = "{init}"', 'n_cells = [16]', 'p0 = 3.8', 'J = 0.0', 'seed = 5',
+                              'production_steps = 20', 'series_every = 4', f'output = "{tmp_path / "run"}"']))
+    assert cli.main(["run", "--no-mpi", "--quiet", "--dry-run", str(job)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: init: ") and want in err[0], err
+    assert not (tmp_path / "run").exists()
+
+
+def test_9_export_to_an_unwritable_place_is_one_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    run(tiny(out, observables=["phi", "msd", "msd_theta"], frames={"every": 20}))
+    (tmp_path / "file").write_text("x")
+    assert cli.main(["export", str(out), "--out", str(tmp_path / "file" / "gsd")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("spvmpi export: error: cannot write the export: "), err
