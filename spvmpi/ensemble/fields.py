@@ -209,9 +209,10 @@ FIELDS: tuple[JobField, ...] = (
     JobField("init", "init", "path", NONE, "a GSD file every task starts from (centres wrapped into "
              "the box, polarities; step 0) instead of random positions; relative to the job file's "
              "folder. The frame must hold N = the job's single `n_cells` value in a square box of "
-             "side √N (mean cell area 1). Its sha256 (`init_sha256`), not its path, is part of the "
-             "job's identity: a changed file is refused on resume", default=None,
-             allowed="a GSD file path string", section="system"),
+             "side √N (mean cell area 1), with finite and distinct centres. Its sha256 (`init_sha256`), "
+             "not its path, is part of the job's identity: a changed file is refused on resume, and "
+             "checked again before each task reads it (a file changed during the run stops it, exit 3)",
+             default=None, allowed="a regular GSD file of at most 2 GiB", section="system"),
     JobField("init_frame", "init_frame", "frame", HASH, "frame of `init` (-1: the last); needs `init`",
              default=-1, allowed="a frame index of `init`", section="system"),
     JobField("", "init_sha256", "derived", HASH, "sha256 of the `init` file (set by the parser)",
