@@ -125,8 +125,13 @@ def _grow(spec: JobSpec, rs: RefineSpec, lines: Sequence[Line], plans: dict[int,
             ln.status = "budget"
 
 
-def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult]) -> None:
+def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult], status: str = "complete") -> None:
     bad = [ln for ln, r in zip(lines, results) if not math.isfinite(r.value)]
+    if bad and status == "failed":  # failed tasks, not the bracket, may have left the line unmeasured
+        ln = bad[0]
+        raise JobSpecError("refine", f"{ln.name} could not be measured after round 0: tasks of the round "
+                           "failed (RUN_DIR/summary.csv names them and why): fix their cause and run again "
+                           f"into a new output folder; {len(bad)} line(s) unmeasured")
     if bad:
         ln = bad[0]
         field = "refine.p0" if ln.kind == "p_c" else "refine.flock_J"
@@ -157,7 +162,7 @@ def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]
         history.append({"round": rnd, "tasks": len(_task_keys(spec, lines)),
                          "lines": [[r.value, r.err] for r in results]})
         if rnd == 0:
-            _check_brackets(lines, results)
+            _check_brackets(lines, results, status)
         plans = {i: next_points(ln, r, rs) for i, (ln, r) in enumerate(zip(lines, results))
                  if ln.status == "running"}
         log(f"round {rnd}: " + "; ".join(f"{ln.name} = {r.value:.5g} ± {r.err:.2g} [{ln.status}]"
@@ -379,15 +384,28 @@ def _print_lines(report: dict) -> None:
           f"report: {report['run_dir']}/refine.json")
 
 
+def _stability_warnings(path: str) -> None:
+    """The grid job's warnings (:func:`jobspec.warnings`: a scheme beyond its stable J·dt) for
+    the J values of the refinement's round 0, which span every line's bracket."""
+    try:
+        spec, _ = load(path)
+    except JobSpecError:
+        return  # reported by the run, with its exit status
+    for w in jobspec.warnings(spec):
+        print(f"warning: {w}", file=sys.stderr)
+
+
 def cli_run(args) -> int:
     """``spvmpi run JOB`` for a refine job: exit 0 done, 1 a line lost its bracket in a later round,
     2 bad input (or no bracket after round 0), 3 folder not writable, 128+signal interrupted
     (rerun the same command to resume)."""
+    rank0 = "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
+    if rank0:
+        _stability_warnings(args.job)
     if args.dry_run:
         return dry_run(args.job, args.output, args.rate)
     report = run_refine(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
                         limits=not args.no_limits)
-    rank0 = "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
     if report["status"] == "stopped" and report["error"]:
         if rank0:
             print(f"error: {report['error']}; rerun the same command once fixed", file=sys.stderr)

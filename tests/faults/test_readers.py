@@ -9,6 +9,7 @@ docs/RELIABILITY.md ("Readers of a run folder").
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import warnings
 
@@ -353,3 +354,48 @@ def test_9_export_to_an_unwritable_place_is_one_line(tmp_path, capsys):
     assert cli.main(["export", str(out), "--out", str(tmp_path / "file" / "gsd")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("spvmpi export: error: cannot write the export: "), err
+
+
+# ---- break 10: refine's messages when tasks fail; its stability warning ---------------------
+REFINE_JOB = """
+n_cells = [16]
+seed = 3
+production_steps = 100
+series_every = 10
+dt = {dt}
+observables = ["phi", "chi_phi", "msd", "d_self"]
+output = "{out}"
+[frames]
+every = 10
+[refine]
+J = [0.0, {J}]
+p0 = [3.0, 4.2]
+target = 0.01
+budget_cell_steps = 1e9
+"""
+
+
+def test_10_refine_round_of_failed_tasks_is_not_called_a_bad_bracket(tmp_path):
+    from spvmpi.ensemble import refine, refine_run
+
+    job = tmp_path / "job.toml"
+    job.write_text(REFINE_JOB.format(dt=0.01, J=1.0, out=tmp_path / "run"))
+    spec, rs = refine_run.load(str(job))
+
+    def unmeasured(lines):  # what measure gives when every task of the round failed
+        return [refine.LineResult(math.nan, math.nan, 0.0, 0.0, ()) for _ in lines]
+
+    with pytest.raises(jobspec.JobSpecError, match=r"^refine: p_c\(J=0\) could not be measured after "
+                                                   r"round 0: tasks of the round failed") as err:
+        refine_run.refine_rounds(spec, rs, lambda ls: "failed", unmeasured)
+    assert "widen" not in str(err.value)
+    with pytest.raises(jobspec.JobSpecError, match="widen the bracket"):  # all ran: the bracket is wrong
+        refine_run.refine_rounds(spec, rs, lambda ls: "complete", unmeasured)
+
+
+def test_10_refine_job_beyond_the_stable_j_dt_warns(tmp_path, capsys):
+    job = tmp_path / "job.toml"
+    job.write_text(REFINE_JOB.format(dt=0.1, J=30.0, out=tmp_path / "run"))
+    assert cli.main(["run", str(job), "--dry-run"]) == 0
+    assert "warning: scheme 'euler' is unstable for J·dt > 2" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
