@@ -258,9 +258,11 @@ def _write_report(run_dir: Path, report: dict) -> None:
 
 
 def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool = True,
-               progress: bool = True, limits: bool = True, stop_after: int | None = None) -> dict[str, Any]:
+               progress: bool = True, limits: bool = True, stop_after: int | None = None,
+               install_signals: bool = True) -> dict[str, Any]:
     """Run (or resume) the refine job at ``path`` on every rank of ``comm``; the report on every rank."""
     from spvmpi.ensemble.runner import run_job
+    from spvmpi.ensemble.signals import stop_signals
     from spvmpi.ensemble.world import bcast_from_root, world
 
     spec, rs = load(path)
@@ -271,18 +273,22 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     measure = _Measure(spec, run_dir)
     last: dict[str, Any] = {}
 
-    def run_round(lines: list[Line]) -> str:
-        res = run_job(round_spec(spec, lines), comm, use_mpi=use_mpi, progress=progress, limits=limits)
-        last.clear()
-        last.update(res)
-        return res["status"] if res["status"] not in ("complete", "failed") else "complete"
-
     def log(line: str) -> None:
         if progress and rank0:
             print(line, file=sys.stderr, flush=True)
 
-    report = refine_rounds(spec, rs, run_round, lambda lines: bcast_from_root(comm, lambda: measure(lines)),
-                           stop_after=stop_after, log=log)
+    # one stop flag over every round and the measuring between them: a signal while rank 0
+    # measures stops the next round at its start (exit 128 + signal, resumable), never the job
+    with stop_signals(install_signals) as stop:
+        def run_round(lines: list[Line]) -> str:
+            res = run_job(round_spec(spec, lines), comm, use_mpi=use_mpi, progress=progress, limits=limits,
+                          stop=stop)
+            last.clear()
+            last.update(res)
+            return res["status"] if res["status"] not in ("complete", "failed") else "complete"
+
+        report = refine_rounds(spec, rs, run_round, lambda lines: bcast_from_root(comm, lambda: measure(lines)),
+                               stop_after=stop_after, log=log)
     report |= {"run_dir": str(run_dir), "signal": last.get("signal", 0), "error": last.get("error", "")}
     if rank0 and report["status"] in ("complete", "paused"):
         _write_report(run_dir, report)

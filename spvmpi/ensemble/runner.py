@@ -37,7 +37,7 @@ from spvmpi.ensemble.schedule import order_tasks, plan_schedule, shard_of
 from spvmpi.ensemble.signals import StopFlag, stop_signals
 from spvmpi.ensemble.summary import build_summary
 from spvmpi.ensemble.workqueue import make_queue
-from spvmpi.ensemble.world import bcast_from_root, staged_warmup, world
+from spvmpi.ensemble.world import bcast_from_root, staged_warmup, wait_sleeping, world
 
 __all__ = ["run_job", "cap_threads", "order_tasks", "plan_schedule", "prepare", "pending_tasks",
            "check_output", "build_summary"]
@@ -258,18 +258,17 @@ def _work(queue, queue_list: Sequence[Task], run_dir: Path, h: str, pacer: _Pace
 
 
 def _wait_for_all(comm, queue, stop: StopFlag, duties: _Rank0Duties | None) -> None:
-    """Wait until every rank has finished, without spinning: sleep with backoff, and pass on a
-    stop request that arrives meanwhile (rank 0 keeps serving the window)."""
+    """Wait until every rank has finished, without spinning (:func:`world.wait_sleeping`), and
+    pass on a stop request that arrives meanwhile (rank 0 keeps serving the window)."""
     if comm is None:
         return
-    req = comm.Ibarrier()
-    nap = 0.005
-    while not req.Test():
+
+    def tick() -> None:
         _stop_now(queue, stop)
         if duties is not None:
             duties.tick()
-        time.sleep(nap)
-        nap = min(2 * nap, IDLE_SLEEP_MAX_S if duties is None else 0.05)
+
+    wait_sleeping(comm.Ibarrier(), tick, IDLE_SLEEP_MAX_S if duties is None else 0.05)
 
 
 # --------------------------------------------------------------------------------------------
@@ -303,8 +302,13 @@ def _final_lines(prog: Progress, duties: _Rank0Duties, gathered, n_queued: int, 
 def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str | os.PathLike | None = None,
             use_mpi: bool = True, progress: bool = True, retry_failed: bool = False,
             poll_seconds: float = 0.2, install_signals: bool = True, limits: bool = True,
-            shard: tuple[int, int] | None = None) -> dict[str, Any]:
+            shard: tuple[int, int] | None = None, stop: StopFlag | None = None) -> dict[str, Any]:
     """Run (or resume) a job on ``comm`` (default: MPI world if mpi4py works, else serial).
+
+    The stop signals (:mod:`spvmpi.ensemble.signals`) are caught from the first line on (the
+    set-up's reading of the folder included) to the last, unless ``install_signals`` is False;
+    ``stop``: a flag whose handlers the caller installed (the refine rounds: one flag over
+    every round and the measuring between them), used instead.
 
     ``limits``: refuse a job beyond the bounds of :mod:`spvmpi.ensemble.estimate` (exit 2).
     ``shard=(i, n)``: run only that share of the job's tasks (:func:`schedule.shard_of`); n
@@ -328,52 +332,53 @@ def run_job(spec_or_path: JobSpec | str | os.PathLike, comm=None, *, output: str
     comm = world(comm, use_mpi)
     size = comm.Get_size() if comm is not None else 1
     rank = comm.Get_rank() if comm is not None else 0
-    setup = _Setup(spec_or_path, output, size, retry_failed, limits, shard)
-    spec, run_dir_s, pending = bcast_from_root(comm, setup)
-    try:
-        return _run(spec, Path(run_dir_s), pending, comm if size > 1 else None, rank, size, setup.lock,
-                    progress=progress, poll_seconds=poll_seconds, install_signals=install_signals,
-                    t_call=t_call, shard=shard)
-    finally:
-        setup.release()
+    with stop_signals(install_signals and stop is None) as own:
+        flag = stop if stop is not None else own
+        setup = _Setup(spec_or_path, output, size, retry_failed, limits, shard)
+        spec, run_dir_s, pending = bcast_from_root(comm, setup)
+        try:
+            return _run(spec, Path(run_dir_s), pending, comm if size > 1 else None, rank, size, setup.lock,
+                        flag, progress=progress, poll_seconds=poll_seconds, t_call=t_call, shard=shard)
+        finally:
+            setup.release()
 
 
 def _run(spec: JobSpec, run_dir: Path, pending: list[str], comm, rank: int, size: int,
-         lock: FolderLock | None, *, progress: bool, poll_seconds: float, install_signals: bool,
+         lock: FolderLock | None, stop: StopFlag, *, progress: bool, poll_seconds: float,
          t_call: float, shard: tuple[int, int] | None = None) -> dict[str, Any]:
     """Every rank: warm up, work, wait for the others, summarise (rank 0). Stop signals set the
-    flag until the very end, so that a SIGTERM during the final summary cannot cut it short."""
+    flag until the very end (:func:`run_job` holds them), so that a SIGTERM during the final
+    summary cannot cut it short."""
     tasks = jobspec.expand(spec)
     by_id = {t.task_id: t for t in tasks}
     queue_list = [by_id[i] for i in pending]
-    with stop_signals(install_signals) as stop:
-        warm = staged_warmup(comm, (spec.scheme,)) if queue_list else 0.0
-        queue = make_queue(comm, len(queue_list))
-        prog = Progress(len(tasks), len(queue_list), sum(t.cost for t in queue_list),
-                        enabled=progress and rank == 0)
-        duties = _Rank0Duties(spec, tasks, run_dir, queue, prog, set(pending), progress, lock) \
-            if rank == 0 else None
-        target_s = poll_seconds if (rank == 0 and size > 1) else max(2.0, 10 * poll_seconds)
-        # the first chunks assume a quarter of the nominal engine speed: short, then adapted
-        pacer = _Pacer(queue, stop, duties, target_s, jobspec.DEFAULT_RATE / 4)
-        t_work = time.perf_counter()
-        local = _work(queue, queue_list, run_dir, jobspec.spec_hash(spec), pacer, rank, duties)
-        local.update(rank=rank, busy_s=time.perf_counter() - t_work)
-        _wait_for_all(comm, queue, stop, duties)
-        work_s = time.perf_counter() - t_work
-        queue.close()
-        local["signal"] = stop.signum
-        gathered = comm.gather(local, root=0) if comm is not None else [local]
-        result: dict[str, Any] = {"run_dir": str(run_dir), "n_tasks": len(tasks), "ranks": size,
-                                  "warmup_s": warm, "work_s": work_s}
-        if rank == 0:
-            own = shard_of(tasks, shard)
-            counts = _final_summary(spec, tasks, run_dir, gathered, {t.task_id for t in own})
-            _final_lines(prog, duties, gathered, len(queue_list), len(own), run_dir, counts, progress)
-            result.update(_result(gathered, counts))
-        if comm is not None:
-            result.update(comm.bcast({k: result.get(k) for k in ("status", "signal", "n_run", "cell_steps",
-                                                                 "error")}, root=0))
+    warm = staged_warmup(comm, (spec.scheme,)) if queue_list else 0.0
+    queue = make_queue(comm, len(queue_list))
+    prog = Progress(len(tasks), len(queue_list), sum(t.cost for t in queue_list),
+                    enabled=progress and rank == 0)
+    duties = _Rank0Duties(spec, tasks, run_dir, queue, prog, set(pending), progress, lock) \
+        if rank == 0 else None
+    target_s = poll_seconds if (rank == 0 and size > 1) else max(2.0, 10 * poll_seconds)
+    # the first chunks assume a quarter of the nominal engine speed: short, then adapted
+    pacer = _Pacer(queue, stop, duties, target_s, jobspec.DEFAULT_RATE / 4)
+    t_work = time.perf_counter()
+    local = _work(queue, queue_list, run_dir, jobspec.spec_hash(spec), pacer, rank, duties)
+    local.update(rank=rank, busy_s=time.perf_counter() - t_work)
+    _wait_for_all(comm, queue, stop, duties)
+    work_s = time.perf_counter() - t_work
+    queue.close()
+    local["signal"] = stop.signum
+    gathered = comm.gather(local, root=0) if comm is not None else [local]
+    result: dict[str, Any] = {"run_dir": str(run_dir), "n_tasks": len(tasks), "ranks": size,
+                              "warmup_s": warm, "work_s": work_s}
+    if rank == 0:
+        own = shard_of(tasks, shard)
+        counts = _final_summary(spec, tasks, run_dir, gathered, {t.task_id for t in own})
+        _final_lines(prog, duties, gathered, len(queue_list), len(own), run_dir, counts, progress)
+        result.update(_result(gathered, counts))
+    if comm is not None:
+        result.update(comm.bcast({k: result.get(k) for k in ("status", "signal", "n_run", "cell_steps",
+                                                             "error")}, root=0))
     result["wall_s"] = time.perf_counter() - t_call
     return result
 

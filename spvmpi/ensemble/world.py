@@ -2,11 +2,15 @@
 from __future__ import annotations
 
 import os
+import time
 from typing import Any, Callable
 
 from spvmpi.ensemble.jobspec import JobSpecError
 
-__all__ = ["world", "bcast_from_root", "staged_warmup", "launched_by_mpi"]
+__all__ = ["world", "bcast_from_root", "wait_sleeping", "staged_warmup", "launched_by_mpi", "MAX_NAP_S"]
+
+#: longest sleep of a rank waiting for the others (s): the bound on the latency it adds
+MAX_NAP_S = 0.2
 
 #: environment variables that a process manager (mpiexec/mpirun/srun) sets on its ranks
 _LAUNCHER_VARS = ("PMI_RANK", "PMI_SIZE", "PMIX_RANK", "OMPI_COMM_WORLD_SIZE", "MPI_LOCALNRANKS",
@@ -38,8 +42,21 @@ def world(comm, use_mpi: bool):
     return MPI.COMM_WORLD
 
 
+def wait_sleeping(req, tick: Callable[[], None] | None = None, max_nap: float = MAX_NAP_S) -> None:
+    """Wait for a non-blocking MPI request (``Ibarrier``) sleeping with a doubling nap from 5 ms
+    up to ``max_nap``, calling ``tick()`` between naps: a waiting rank uses next to no CPU,
+    where a blocking MPI call polls at 100 % of a core, and its Python signal handlers run."""
+    nap = 0.005
+    while not req.Test():
+        if tick is not None:
+            tick()
+        time.sleep(nap)
+        nap = min(2 * nap, max_nap)
+
+
 def bcast_from_root(comm, fn: Callable[[], Any]) -> Any:
-    """Run ``fn`` on rank 0 and broadcast the result; a JobSpecError is re-raised on every rank."""
+    """Run ``fn`` on rank 0 and broadcast the result; a JobSpecError is re-raised on every rank.
+    The other ranks wait for it sleeping (:func:`wait_sleeping`), not spinning."""
     res: Any = None
     if comm is None or comm.Get_rank() == 0:
         try:
@@ -47,6 +64,7 @@ def bcast_from_root(comm, fn: Callable[[], Any]) -> Any:
         except JobSpecError as err:
             res = ("err", (err.field, err.message))
     if comm is not None and comm.Get_size() > 1:
+        wait_sleeping(comm.Ibarrier())
         res = comm.bcast(res, root=0)
     if res[0] == "err":
         raise JobSpecError(*res[1])

@@ -399,3 +399,75 @@ def test_10_refine_job_beyond_the_stable_j_dt_warns(tmp_path, capsys):
     assert cli.main(["run", str(job), "--dry-run"]) == 0
     assert "warning: scheme 'euler' is unstable for J·dt > 2" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+_SIGNAL_IN_SETUP = """
+import os, signal, sys
+from spvmpi.ensemble import jobspec, runner
+real = runner.pending_tasks
+def signalled(*a, **k):  # SIGTERM while rank 0 reads the folder, before any task
+    os.kill(os.getpid(), signal.SIGTERM)
+    return real(*a, **k)
+runner.pending_tasks = signalled
+spec = jobspec.parse({raw!r})
+res = runner.run_job(spec, use_mpi=False, progress=False)
+print(res["status"], res["signal"])
+"""
+
+_SIGNAL_WHILE_MEASURING = """
+import os, signal
+from spvmpi.ensemble import refine_run
+real = refine_run._Measure.__call__
+def signalled(self, lines):  # SIGUSR1 while rank 0 measures round 0
+    os.kill(os.getpid(), signal.SIGUSR1)
+    return real(self, lines)
+refine_run._Measure.__call__ = signalled
+rep = refine_run.run_refine({job!r}, use_mpi=False, progress=False)
+print(rep["status"], rep["signal"])
+"""
+
+
+def _python(code, tmp_path):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path, env={**__import__("os").environ, "SPVMPI_NO_MPI": "1"})
+
+
+def test_10_a_stop_signal_during_set_up_is_a_clean_stop(tmp_path):
+    out = tmp_path / "run"
+    p = _python(_SIGNAL_IN_SETUP.format(raw=raw(out)), tmp_path)
+    assert p.returncode == 0 and p.stdout.split() == ["interrupted", "15"], (p.returncode, p.stderr[-500:])
+    assert not taskfile.task_files(out) and not (out / ".lock").exists()
+    assert run(tiny(out))["status"] == "complete"
+
+
+BRACKETING_JOB = """n_cells = 16
+seed = 7
+equilibration_steps = 200
+production_steps = 800
+series_every = 10
+observables = ["phi", "chi_phi", "msd", "d_self"]
+output = "{out}"
+[frames]
+every = 50
+[refine]
+J = [0.0]
+p0 = [2.4, 4.2]
+target = 0.01
+budget_cell_steps = 1e6
+crossing_replicas = 2
+max_replicas = 2
+max_rounds = 4
+resolution = 0.01
+"""
+
+
+def test_10_a_stop_signal_while_refine_measures_is_a_clean_stop(tmp_path):
+    job = tmp_path / "job.toml"
+    job.write_text(BRACKETING_JOB.format(out=tmp_path / "run"))
+    p = _python(_SIGNAL_WHILE_MEASURING.format(job=str(job)), tmp_path)
+    assert p.returncode == 0 and p.stdout.split() == ["interrupted", str(int(__import__("signal").SIGUSR1))], \
+        (p.returncode, p.stderr[-500:])
+    assert not (tmp_path / "run" / ".lock").exists()
