@@ -86,6 +86,17 @@ def machine_memory() -> int | None:
         return None
 
 
+def _written_bytes(run_dir: Path) -> int:
+    """Bytes of the task files already in ``run_dir`` (0 for a new folder)."""
+    total = 0
+    for p in Path(run_dir).expanduser().glob("tasks/*.h5"):
+        try:
+            total += p.stat().st_size
+        except OSError:
+            continue
+    return total
+
+
 def _free_disk(path: Path) -> int | None:
     p = Path(path).expanduser().absolute()
     while not p.exists() and p != p.parent:
@@ -108,9 +119,13 @@ def limit_problems(spec: JobSpec, run_dir: Path, ranks_per_node: int, rate: floa
         out.append(f"{ranks_per_node} rank(s) of the largest task need ~{human_bytes(need)} of memory, "
                    f"this machine has {human_bytes(mem)} (fewer frames or cells, or fewer ranks per node)")
     free = _free_disk(run_dir)
-    disk = est["disk"] + ranks_per_node * est["checkpoint"]
+    written = _written_bytes(run_dir)
+    # task files already in the folder are not charged again; each running task may hold its
+    # checkpoint and a new task file beside the old one (an extension renames it into place)
+    disk = max(0, est["disk"] - written) + ranks_per_node * (est["checkpoint"] + task_bytes(
+        spec, max(spec.n_cells))["file"] * (written > 0))
     if free is not None and disk > free:
-        out.append(f"the run needs ~{human_bytes(disk)} of disk, {human_bytes(free)} are free at {run_dir}")
+        out.append(f"the run needs ~{human_bytes(disk)} more of disk, {human_bytes(free)} are free at {run_dir}")
     return out
 
 

@@ -257,9 +257,16 @@ def _run_settings(raw: Mapping[str, Any], schemes: tuple[str, ...] | None) -> di
         raise JobSpecError("production_steps", "the job integrates no steps (need eq + prod >= 1)")
     seg = _int(raw, "segment_steps")
     # series_every's default is derived (declared as FIELD["series_every"].default_doc)
-    every = _int(raw, "series_every") if "series_every" in raw else min(100, max(prod, 1))
+    every = _int(raw, "series_every") if "series_every" in raw else default_series_every(prod)
     return {"seed": seed, "scheme": scheme, "equilibration_steps": eq, "production_steps": prod,
             "segment_steps": seg, "series_every": every}
+
+
+def default_series_every(production_steps: int) -> int:
+    """``series_every`` when the job file leaves it out: every 100 steps, or once for a shorter
+    production (it enters the spec hash: :func:`spvmpi.ensemble.runfolder.with_folder_defaults`
+    keeps a folder's own default when a longer production extends it)."""
+    return min(100, max(production_steps, 1))
 
 
 def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -> dict[str, Any]:

@@ -96,7 +96,7 @@ class FolderLock:
         self.path = Path(run_dir) / shard_lock_name(shard)
         self.shard = shard
         self.held = False
-        self.last_beat = 0.0
+        self.last_beat = 0.0  # time.monotonic() of the last heartbeat
 
     def _others(self) -> None:
         """Refuse when a live lock of another run conflicts with this one's tasks."""
@@ -123,7 +123,7 @@ class FolderLock:
                 continue
             with os.fdopen(fd, "w") as fh:
                 fh.write(json.dumps(me))
-            self.held, self.last_beat = True, time.time()
+            self.held, self.last_beat = True, time.monotonic()
             return
         raise LockedError(f"could not take the lock {self.path}")
 
@@ -136,8 +136,9 @@ class FolderLock:
         return False
 
     def beat(self) -> None:
-        """Refresh the lock's modification time (at most every HEARTBEAT_S / 2 seconds)."""
-        now = time.time()
+        """Refresh the lock's modification time (at most every HEARTBEAT_S / 2 seconds, paced
+        by the monotonic clock: a wall clock set back cannot stop the heartbeat)."""
+        now = time.monotonic()
         if self.held and now - self.last_beat > HEARTBEAT_S / 2:
             try:
                 os.utime(self.path)

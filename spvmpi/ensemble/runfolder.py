@@ -4,6 +4,7 @@ Nothing here runs a task; :mod:`spvmpi.ensemble.taskfile` reads and writes the f
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
@@ -15,7 +16,7 @@ from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "folder_job", "held_tasks", "shard_version_problem", "recorded_grids", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
+__all__ = ["check_output", "with_folder_defaults", "folder_job", "held_tasks", "shard_version_problem", "recorded_grids", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -59,9 +60,52 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
         raise JobSpecError("output", f"{run_dir} holds a different job (differs in: {', '.join(diff)}); "
                            "choose another output folder")
     old = folder_job(run_dir, have)
+    if old is not None and spec.production_steps < old.production_steps:
+        old = _held_production(run_dir, old, spec)
     problem = jobspec.growth_problem(old, spec) if old is not None else None
     if problem is not None:
         raise problem
+
+
+def _held_production(run_dir: Path, old: JobSpec, spec: JobSpec) -> JobSpec:
+    """A job of a shorter production than job.json's: allowed when no task file holds more
+    production steps than it asks for (an extension started but none of its tasks extended:
+    the folder returns to the shorter job); else refused naming the task files that do."""
+    made = []
+    for p in taskfile.task_files(run_dir):
+        try:
+            n = taskfile.read_attrs(p).get("production_steps")
+        except OSError:
+            continue
+        if isinstance(n, int):
+            made.append(n)
+    longer = [n for n in made if n > spec.production_steps]
+    if longer:
+        raise JobSpecError("production_steps", f"may only grow on an existing run folder: {len(longer)} of "
+                           f"its task files hold {max(longer)} production steps (an extension to "
+                           f"{old.production_steps} was started), this job asks for {spec.production_steps}; "
+                           f"rerun with production_steps = {old.production_steps} to finish it, or use "
+                           "another output folder")
+    return dataclasses.replace(old, production_steps=max(made, default=spec.production_steps))
+
+
+def with_folder_defaults(spec: JobSpec, run_dir: Path) -> JobSpec:
+    """``spec`` with the folder's ``series_every`` when both are the parser's default for their
+    production (:func:`jobspec.default_series_every`) and it is the only setting that differs:
+    a longer production left at the default would otherwise change the spec hash and be refused
+    (a production of 60 samples every 60 steps, one of 120 every 100). Says so on stderr."""
+    old = folder_job(run_dir)
+    if old is None or old.series_every == spec.series_every \
+            or spec.series_every != jobspec.default_series_every(spec.production_steps) \
+            or old.series_every != jobspec.default_series_every(old.production_steps):
+        return spec
+    kept = dataclasses.replace(spec, series_every=old.series_every)
+    if jobspec.spec_hash(kept) != jobspec.spec_hash(old):
+        return spec  # other settings differ too: check_output names them
+    print(f"warning: series_every: kept at the run folder's {old.series_every} (the default for its "
+          f"{old.production_steps} production steps), not {spec.series_every}; give series_every to "
+          "choose", file=sys.stderr, flush=True)
+    return kept
 
 
 def folder_job(run_dir: Path, have: dict | None = None) -> JobSpec | None:

@@ -32,7 +32,8 @@ from spvmpi.ensemble import estimate, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import FolderLock, LockedError, live_locks
 from spvmpi.ensemble.progress import FinishedTasks, Progress
-from spvmpi.ensemble.runfolder import check_output, pending_tasks, prepare, shard_version_problem
+from spvmpi.ensemble.runfolder import (check_output, pending_tasks, prepare, shard_version_problem,
+                                       with_folder_defaults)
 from spvmpi.ensemble.schedule import order_tasks, plan_schedule, shard_of
 from spvmpi.ensemble.signals import StopFlag, stop_signals
 from spvmpi.ensemble.summary import build_summary
@@ -58,8 +59,10 @@ def cap_threads(threads: int | None = None) -> None:
     templates export the caps before Python starts.
     """
     # one writer per file and readers only see renamed, finished files: no HDF5 locks needed,
-    # and locks fail on some network file systems (effective before h5py is first imported)
-    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
+    # and locks fail on some network file systems. Set, not defaulted: a cluster module's TRUE
+    # would make a task file that a notebook holds open unreadable, and so rejected and
+    # recomputed (effective before h5py is first imported, as in `spvmpi run`)
+    os.environ["HDF5_USE_FILE_LOCKING"] = "FALSE"
     for var in _THREAD_VARS:
         if var == "NUMBA_NUM_THREADS" and "numba" in sys.modules:
             continue
@@ -96,6 +99,7 @@ class _Setup:
         spec = spec_or_path if isinstance(spec_or_path, JobSpec) else jobspec.load(spec_or_path)
         run_dir = Path(output if output is not None else spec.output).expanduser()
         with _path_errors(run_dir):
+            spec = with_folder_defaults(spec, run_dir)
             check_output(spec, run_dir)
             if limits:
                 problems = estimate.limit_problems(spec, run_dir, _ranks_per_node(size), jobspec.DEFAULT_RATE)

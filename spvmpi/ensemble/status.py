@@ -92,5 +92,7 @@ def verify(run_dir: Path) -> list[str]:
     for t in held_tasks(run_dir) or []:
         ck = taskfile.checkpoint_path(run_dir, t.task_id)
         _, notes = taskfile.load_checkpoint(ck, lambda c, t=t: integrity.checkpoint_problem(c, t, h))
+        if notes and not (ck.exists() or ck.with_name(ck.name + ".prev").exists()):
+            continue  # removed while being read: the running job finished or moved it on
         out.extend(f"{ck.parent / n}" for n in notes)
     return out

@@ -471,3 +471,109 @@ def test_10_a_stop_signal_while_refine_measures_is_a_clean_stop(tmp_path):
     assert p.returncode == 0 and p.stdout.split() == ["interrupted", str(int(__import__("signal").SIGUSR1))], \
         (p.returncode, p.stderr[-500:])
     assert not (tmp_path / "run" / ".lock").exists()
+
+
+# ---- break 11: the smaller ones -------------------------------------------------------------
+def _no_series_every(out, production):
+    r = raw(out, production_steps=production)
+    del r["series_every"]
+    return jobspec.parse(r)
+
+
+def test_11_extension_with_series_every_left_out(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert run(_no_series_every(out, 60))["status"] == "complete"  # series every 60 steps (its default)
+    res = run(_no_series_every(out, 120))  # the default would be 100: the folder's 60 is kept
+    assert res["status"] == "complete" and res["n_run"] == 2
+    assert "series_every: kept at the run folder's 60" in capsys.readouterr().err
+    ref = tmp_path / "ref"
+    run(tiny(ref, production_steps=120, series_every=60))
+    assert files(out) == files(ref)
+
+
+def test_11_an_extension_started_but_not_run_may_return_to_the_shorter_job(tmp_path):
+    out = tmp_path / "run"
+    run(tiny(out))
+    runner.prepare(tiny(out, production_steps=120), out)  # killed before any task was extended
+    res = run(tiny(out))
+    assert res["status"] == "complete" and res["n_run"] == 0
+    run(tiny(out, production_steps=120))  # extended: now the shorter job is refused, saying why
+    with pytest.raises(jobspec.JobSpecError, match=r"^production_steps: may only grow on an existing run "
+                                                   r"folder: 2 of its task files hold 120 production steps"):
+        run(tiny(out))
+
+
+def test_11_a_resume_is_not_charged_the_files_already_written(tmp_path, monkeypatch):
+    from spvmpi.ensemble import estimate
+
+    out = tmp_path / "run"
+    spec = tiny(out, replicas=4, observables=["phi", "msd"], frames={"every": 2})
+    run(spec)
+    est = estimate.estimate(spec, jobspec.DEFAULT_RATE)
+    written = sum(p.stat().st_size for p in taskfile.task_files(out))
+    assert written > 0.5 * est["disk"]
+    free = est["disk"] + est["checkpoint"] - written // 2  # less than a fresh run needs
+    monkeypatch.setattr(estimate, "_free_disk", lambda p: free)
+    assert estimate.limit_problems(spec, out, 1, jobspec.DEFAULT_RATE) == []
+    assert estimate.limit_problems(spec, tmp_path / "new", 1, jobspec.DEFAULT_RATE)  # a new folder is
+
+
+def test_11_verify_ignores_checkpoints_that_vanish_while_it_reads(tmp_path, monkeypatch):
+    from spvmpi.ensemble import status
+
+    out = tmp_path / "run"
+    run(tiny(out))
+    ck = taskfile.checkpoint_path(out, jobspec.expand(tiny(out))[0].task_id)
+    ck.write_bytes(b"")  # a checkpoint of the running job, removed while --verify reads it
+    real = taskfile.load_checkpoint
+
+    def vanishing(path, check):
+        got = real(path, check)
+        path.unlink(missing_ok=True)
+        return got
+
+    monkeypatch.setattr(taskfile, "load_checkpoint", vanishing)
+    assert status.verify(out) == []
+
+
+def test_11_hdf5_file_locking_from_the_environment_does_not_reject_files(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    run(tiny(out))
+    before = files(out)
+    victim = taskfile.task_files(out)[0]
+    env = {**os.environ, "HDF5_USE_FILE_LOCKING": "TRUE", "SPVMPI_NO_MPI": "1"}
+    holder = subprocess.Popen([sys.executable, "-c", f"import h5py, sys, time\nf = h5py.File({str(victim)!r}, 'a')\n"
+                               "print('held', flush=True)\ntime.sleep(120)"], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        assert holder.stdout.readline().strip() == "held"  # a notebook holds the file open
+        job = _toml(tmp_path, tiny(out))
+        p = subprocess.run([sys.executable, "-m", "spvmpi", "run", "--no-mpi", str(job)], capture_output=True,
+                           text=True, env=env, timeout=300, cwd=tmp_path)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert p.returncode == 0 and "rejected" not in p.stderr and "nothing to do" in p.stderr, p.stderr
+    assert files(out) == before and not list((out / "tasks").glob("*.rejected"))
+
+
+def test_11_the_lock_heartbeat_survives_a_wall_clock_set_back(tmp_path, monkeypatch):
+    import os
+    import time
+
+    from spvmpi.ensemble import lock
+
+    out = tmp_path / "run"
+    out.mkdir()
+    fl = lock.FolderLock(out)
+    fl.acquire()
+    os.utime(fl.path, (1.0, 1.0))
+    real_time, real_mono = time.time, time.monotonic
+    monkeypatch.setattr(time, "time", lambda: real_time() - 3600)  # the clock set back an hour
+    monkeypatch.setattr(time, "monotonic", lambda: real_mono() + lock.HEARTBEAT_S)  # while time passes
+    fl.beat()
+    assert fl.path.stat().st_mtime > 1.0
+    fl.release()
