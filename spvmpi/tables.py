@@ -161,7 +161,13 @@ def _point_curves(run_dir: Path, observable: str) -> list[dict]:
     from spvmpi.analysis.pipeline import POINT_KEYS
 
     path = run_dir / "analysis" / "curves.h5"
-    if not path.is_file() or _fresh_analysis(run_dir) is None:
+    res = _fresh_analysis(run_dir) if path.is_file() else None
+    if res is not None:  # the analysis' own list of what it left out
+        import warnings
+
+        for w in res.get("warnings") or []:
+            warnings.warn(f"{run_dir}: {w}", RuntimeWarning, stacklevel=3)
+    else:
         from spvmpi.analysis.pipeline import group_results
 
         points = group_results([r for _, r in _task_results(_open(run_dir))])
