@@ -124,7 +124,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     from spvmpi.ensemble import estimate, jobspec, runner
-    from spvmpi.ensemble.schedule import shard_of
+    from spvmpi.ensemble.schedule import plan_groups, shard_of
     from spvmpi.ensemble.progress import duration
     from spvmpi.ensemble.estimate import human_bytes
 
@@ -147,14 +147,16 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     for p in problems:
         print(f"limit: {p}")
     if est["tasks"] <= estimate.MAX_TASKS:
-        tasks = shard_of(jobspec.expand(spec), shard)
+        groups = estimate.cost_groups(spec, shard)  # priced without expanding the tasks
+        n_own = sum(k for _, k in groups)
         if shard is not None:
-            print(f"shard {shard[0]}/{shard[1]}: {len(tasks)} of {est['tasks']} tasks, "
-                  f"{duration(sum(t.cost for t in tasks) / args.rate)} CPU")
-        plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
+            print(f"shard {shard[0]}/{shard[1]}: {n_own} of {est['tasks']} tasks, "
+                  f"{duration(sum(c * k for c, k in groups) / args.rate)} CPU")
+        plan = plan_groups([(c / args.rate, k) for c, k in groups], ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
         if (run_dir / "job.json").exists():  # same job settings (check_output passed): what is left
+            tasks = shard_of(jobspec.expand(spec), shard)
             left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
             print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
                   f"{duration(sum(t.cost for t in left) / args.rate)} CPU")

@@ -36,6 +36,20 @@ def count_tasks(spec: JobSpec) -> int:
     return math.prod(len(v) for v in spec.grid.values()) * len(spec.n_cells) * spec.replicas
 
 
+def cost_groups(spec: JobSpec, shard: tuple[int, int] | None = None) -> list[tuple[int, int]]:
+    """(cost in cell-steps, number of tasks) of the job's tasks (or a shard's share) in the
+    runner's order, largest first, without expanding the grid: every task of one N costs
+    N x total steps (:attr:`Task.cost`)."""
+    from spvmpi.ensemble.schedule import shard_count
+
+    per_n = count_tasks(spec) // max(len(spec.n_cells), 1)
+    out, start = [], 0
+    for n in sorted(spec.n_cells, reverse=True):
+        out.append((n * spec.total_steps, shard_count(start, per_n, shard)))
+        start += per_n
+    return out
+
+
 def count_frames(spec: JobSpec) -> int:
     """Upper bound of the frames per task (exact when only one of every / max_lag is used)."""
     if not spec.frame_fields or not spec.frames.enabled:

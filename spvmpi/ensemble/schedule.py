@@ -7,7 +7,7 @@ import numpy as np
 
 from spvmpi.ensemble.jobspec import Task
 
-__all__ = ["order_tasks", "plan_schedule", "shard_of", "parse_shard"]
+__all__ = ["order_tasks", "plan_schedule", "plan_groups", "shard_count", "shard_of", "parse_shard"]
 
 
 def order_tasks(tasks: Sequence[Task]) -> list[Task]:
@@ -29,6 +29,47 @@ def plan_schedule(costs: Sequence[float], n_ranks: int) -> dict[str, Any]:
         assignment.append(r)
     return {"makespan": float(free.max()) if n_ranks else 0.0, "loads": free.tolist(),
             "assignment": assignment, "ideal": float(sum(costs)) / max(n_ranks, 1)}
+
+
+def plan_groups(groups: Sequence[tuple[float, int]], n_ranks: int) -> dict[str, Any]:
+    """:func:`plan_schedule` of ``count`` tasks of each ``cost``, in the given order, without a
+    list of the tasks: the same loads (exactly for integer costs, to rounding for others; a heap
+    of the ranks' free times, lowest rank first on ties, and whole rounds at once where every
+    rank takes one task in turn), so that a dry run prices 10^6 tasks in a fraction of a second."""
+    import heapq
+
+    heap = [(0.0, r) for r in range(n_ranks)]
+    top = 0.0  # the largest free time
+    for cost, count in groups:
+        count = int(count)
+        while count > 0:
+            if count >= n_ranks and top - heap[0][0] < cost:
+                # every rank is free before the first one given a task again: whole rounds, one
+                # task to each rank in (free time, rank) order, which the shift keeps
+                m = count // n_ranks
+                heap = [(t + m * cost, r) for t, r in heap]
+                top += m * cost
+                count -= m * n_ranks
+                continue
+            t, r = heapq.heappop(heap)
+            heapq.heappush(heap, (t + cost, r))
+            top = max(top, t + cost)
+            count -= 1
+    loads = [0.0] * n_ranks
+    for t, r in heap:
+        loads[r] = t
+    total = float(sum(c * k for c, k in groups))
+    return {"makespan": max(loads) if n_ranks else 0.0, "loads": loads, "ideal": total / max(n_ranks, 1)}
+
+
+def shard_count(start: int, count: int, shard: tuple[int, int] | None) -> int:
+    """How many of the positions ``start .. start + count - 1`` of the cost order shard ``(i,
+    n)`` takes (:func:`shard_of`: every n-th from the i-th); all without a shard."""
+    if shard is None:
+        return count
+    i, n = shard
+    upto = lambda m: (m - i + n - 1) // n if m > i else 0  # noqa: E731 - positions < m that are = i mod n
+    return upto(start + count) - upto(start)
 
 
 def shard_of(tasks: Sequence[Task], shard: tuple[int, int] | None) -> list[Task]:

@@ -577,3 +577,42 @@ def test_11_the_lock_heartbeat_survives_a_wall_clock_set_back(tmp_path, monkeypa
     fl.beat()
     assert fl.path.stat().st_mtime > 1.0
     fl.release()
+
+
+def test_11_grouped_plan_equals_the_task_by_task_plan():
+    from spvmpi.ensemble import estimate, schedule
+
+    spec = tiny("/tmp/x", n_cells=[16, 25, 36], J=[0.0, 0.5, 1.0], p0=[3.7, 3.8], replicas=3)
+    tasks = jobspec.expand(spec)
+    for shard in (None, (0, 2), (1, 2), (2, 5)):
+        mine = schedule.shard_of(tasks, shard)
+        groups = estimate.cost_groups(spec, shard)
+        assert sum(k for _, k in groups) == len(mine)
+        for ranks in (1, 3, 7):
+            a = schedule.plan_schedule([t.cost for t in schedule.order_tasks(mine)], ranks)
+            b = schedule.plan_groups(groups, ranks)
+            assert a["loads"] == b["loads"] and a["makespan"] == b["makespan"]
+
+
+def test_11_a_dry_run_of_a_million_tasks_expands_none(tmp_path, monkeypatch, capsys):
+    import time
+    import tracemalloc
+
+    job = tmp_path / "job.toml"
+    job.write_text("\n".join(['n_cells = [16, 25]', 'p0 = {start = 3.0, stop = 4.0, num = 500}',
+                              'J = {start = 0.0, stop = 2.0, num = 100}', 'replicas = 10', 'seed = 1',
+                              'production_steps = 100', f'output = "{tmp_path / "run"}"']))
+
+    def no_expand(*a, **k):
+        raise AssertionError("the dry run expanded the tasks")
+
+    monkeypatch.setattr(jobspec, "expand", no_expand)
+    tracemalloc.start()
+    t0 = time.process_time()
+    assert cli.main(["run", "--no-mpi", "--dry-run", "--ranks", "64", str(job)]) == 0
+    cpu = time.process_time() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    out = capsys.readouterr().out
+    assert "job job: 1000000 tasks" in out and "estimated wall time on 64 rank(s)" in out
+    assert peak < 50 * 2**20 and cpu < 15, (peak, cpu)  # was 19 s and 1 GB expanding them
