@@ -137,8 +137,9 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     ranks = args.ranks or int(os.environ.get("SLURM_NTASKS", "1") or 1)
     est = estimate.estimate(spec, args.rate)
     print(f"job {spec.name}: {est['tasks']} tasks, {est['cell_steps']:.4g} cell-steps")
-    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core "
-          f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE)} at the cellGPU CPU rate "
+    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core and "
+          f"{estimate.TASK_OVERHEAD_S:g} s per task "
+          f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE + est['overhead_s'])} at the cellGPU CPU rate "
           f"{jobspec.CELLGPU_RATE:.3g})")
     print(f"memory: {human_bytes(est['task_memory'])} for the largest task (per rank); "
           f"disk: {human_bytes(est['disk'])} of task files + {human_bytes(est['checkpoint'])} of "
@@ -151,15 +152,15 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
         n_own = sum(k for _, k in groups)
         if shard is not None:
             print(f"shard {shard[0]}/{shard[1]}: {n_own} of {est['tasks']} tasks, "
-                  f"{duration(sum(c * k for c, k in groups) / args.rate)} CPU")
-        plan = plan_groups([(c / args.rate, k) for c, k in groups], ranks)
+                  f"{duration(sum((c / args.rate + estimate.TASK_OVERHEAD_S) * k for c, k in groups))} CPU")
+        plan = plan_groups([(c / args.rate + estimate.TASK_OVERHEAD_S, k) for c, k in groups], ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
         if (run_dir / "job.json").exists():  # same job settings (check_output passed): what is left
             tasks = shard_of(jobspec.expand(spec), shard)
             left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
             print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
-                  f"{duration(sum(t.cost for t in left) / args.rate)} CPU")
+                  f"{duration(sum(t.cost / args.rate + estimate.TASK_OVERHEAD_S for t in left))} CPU")
     print(f"output: {run_dir}  (observables: {', '.join(spec.observables)})")
     return 2 if problems and not args.no_limits else 0
 

@@ -29,6 +29,14 @@ BYTES_PER_CELL_STATE = 4096
 RANK_OVERHEAD_BYTES = 300 * 2**20
 
 
+#: CPU seconds of a task beyond its engine steps (set-up, HDF5 writes and checksums, status row,
+#: its share of the summaries): 0.036-0.038 s measured on the 2-core development VM on
+#: 2026-12-21 with 40 tasks of N = 16 and 10 steps through ``runner.run_job`` (CPU time of
+#: the run less its JIT warm-up, over 40); wall time was 0.17-0.20 s per task there while
+#: five other sessions shared the two cores. Tiny tasks cost this, not cell-steps / rate.
+TASK_OVERHEAD_S = 0.04
+
+
 def count_tasks(spec: JobSpec) -> int:
     """Number of tasks (exact integer, without expanding the grid)."""
     if spec.points:
@@ -81,14 +89,16 @@ def task_bytes(spec: JobSpec, n_cells: int) -> dict[str, int]:
 
 
 def estimate(spec: JobSpec, rate: float) -> dict[str, Any]:
-    """Totals of the job: tasks, cell-steps, CPU seconds at ``rate`` cell-steps/s, memory of the
+    """Totals of the job: tasks, cell-steps, CPU seconds at ``rate`` cell-steps/s plus
+    :data:`TASK_OVERHEAD_S` per task (``overhead_s`` of them), memory of the
     largest task, disk of all task files plus the checkpoints of ``ranks`` running tasks."""
     n_tasks = count_tasks(spec)
     per_n = len(spec.n_cells) and n_tasks // len(spec.n_cells)
     cell_steps = sum(per_n * n for n in spec.n_cells) * (spec.equilibration_steps + spec.production_steps)
     big = task_bytes(spec, max(spec.n_cells))
     disk = sum(per_n * task_bytes(spec, n)["file"] for n in spec.n_cells)
-    return {"tasks": n_tasks, "cell_steps": float(cell_steps), "cpu_s": cell_steps / rate,
+    return {"tasks": n_tasks, "cell_steps": float(cell_steps), "cpu_s": cell_steps / rate + n_tasks * TASK_OVERHEAD_S,
+            "overhead_s": n_tasks * TASK_OVERHEAD_S,
             "task_memory": big["memory"], "disk": disk, "checkpoint": big["checkpoint"]}
 
 

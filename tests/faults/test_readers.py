@@ -616,3 +616,19 @@ def test_11_a_dry_run_of_a_million_tasks_expands_none(tmp_path, monkeypatch, cap
     out = capsys.readouterr().out
     assert "job job: 1000000 tasks" in out and "estimated wall time on 64 rank(s)" in out
     assert peak < 50 * 2**20 and cpu < 15, (peak, cpu)  # was 19 s and 1 GB expanding them
+
+
+def test_11_the_dry_run_prices_many_tiny_tasks_within_a_factor_4(tmp_path, capsys):
+    import time
+
+    from spvmpi.ensemble import estimate
+
+    warm = tiny(tmp_path / "warm", production_steps=10, series_every=10, replicas=1)
+    run(warm)  # the engine compiled or loaded: its warm-up is not a task's cost
+    spec = tiny(tmp_path / "run", production_steps=10, series_every=10, replicas=40)
+    predicted = estimate.estimate(spec, jobspec.DEFAULT_RATE)["cpu_s"]
+    t0 = time.process_time()
+    res = run(spec)
+    measured = time.process_time() - t0 - res["warmup_s"]
+    assert res["status"] == "complete"
+    assert predicted / 4 < measured < 4 * predicted, (predicted, measured)  # cell-steps alone: 2 ms

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from spvmpi import cli
-from spvmpi.ensemble import jobspec
+from spvmpi.ensemble import estimate, jobspec
 from spvmpi.ensemble.jobspec import JobSpecError
 
 BASE = """
@@ -237,7 +237,7 @@ def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "24 tasks" in out and "at 1e+03 cell-steps/s" in out and "cellGPU" in out
     cs = 12 * (16 + 36) * 100
-    assert f"estimated CPU time: {cs / 1e3:.3g} s" in out
+    assert f"estimated CPU time: {cs / 1e3 + 24 * estimate.TASK_OVERHEAD_S:.3g} s" in out
     assert "on 4 rank(s)" in out and "memory: " in out and "disk: " in out
     assert not (tmp_path / "out").exists()
 
