@@ -24,8 +24,8 @@ pd = pytest.importorskip("pandas")
 
 import spvmpi  # noqa: E402
 from spvmpi.analysis.pipeline import AnalysisConfig, analyze_run  # noqa: E402
+from test_fault_injection import results as files  # noqa: E402 - every task file's content but timings
 
-VOLATILE = {"wall_time_s", "cell_steps_per_s", "notes"}
 CFG = AnalysisConfig(make_figures=False, n_boot=10)
 
 
@@ -43,17 +43,6 @@ def tiny(out, **kw):
 
 def run(spec, **kw):
     return runner.run_job(spec, use_mpi=False, progress=False, install_signals=False, **kw)
-
-
-def files(run_dir) -> dict:
-    """Every task file's content but timings: {task_id: (attrs, series, frames)}."""
-    out = {}
-    for p in taskfile.task_files(run_dir):
-        d = taskfile.read_task(p)
-        attrs = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in d["attrs"].items()
-                 if k not in VOLATILE}
-        out[p.stem] = (attrs, *({k: v.tobytes() for k, v in (d[g] or {}).items()} for g in taskfile.GROUPS))
-    return out
 
 
 def quiet_results(*a, **kw):
@@ -357,30 +346,22 @@ def test_9_export_to_an_unwritable_place_is_one_line(tmp_path, capsys):
 
 
 # ---- break 10: refine's messages when tasks fail; its stability warning ---------------------
-REFINE_JOB = """
-n_cells = [16]
-seed = 3
-production_steps = 100
-series_every = 10
-dt = {dt}
-observables = ["phi", "chi_phi", "msd", "d_self"]
-output = "{out}"
-[frames]
-every = 10
-[refine]
-J = [0.0, {J}]
-p0 = [3.0, 4.2]
-target = 0.01
-budget_cell_steps = 1e9
-"""
+
+
+def _refine_job(tmp_path, dt=None, **keys):
+    from refine_jobs import BASE, GOOD
+
+    base = BASE.format(out=tmp_path / "run") if dt is None else BASE.format(out=tmp_path / "run").replace(
+        "seed = 1\n", f"seed = 1\ndt = {dt}\n")
+    job = tmp_path / "job.toml"
+    job.write_text(base + "".join(f"{k} = {v}\n" for k, v in {**GOOD, **keys}.items()))
+    return job
 
 
 def test_10_refine_round_of_failed_tasks_is_not_called_a_bad_bracket(tmp_path):
     from spvmpi.ensemble import refine, refine_run
 
-    job = tmp_path / "job.toml"
-    job.write_text(REFINE_JOB.format(dt=0.01, J=1.0, out=tmp_path / "run"))
-    spec, rs = refine_run.load(str(job))
+    spec, rs = refine_run.load(str(_refine_job(tmp_path)))
 
     def unmeasured(lines):  # what measure gives when every task of the round failed
         return [refine.LineResult(math.nan, math.nan, 0.0, 0.0, ()) for _ in lines]
@@ -394,8 +375,7 @@ def test_10_refine_round_of_failed_tasks_is_not_called_a_bad_bracket(tmp_path):
 
 
 def test_10_refine_job_beyond_the_stable_j_dt_warns(tmp_path, capsys):
-    job = tmp_path / "job.toml"
-    job.write_text(REFINE_JOB.format(dt=0.1, J=30.0, out=tmp_path / "run"))
+    job = _refine_job(tmp_path, dt=0.1, J="[0.0, 30.0]")  # J·dt = 3 > 2
     assert cli.main(["run", str(job), "--dry-run"]) == 0
     assert "warning: scheme 'euler' is unstable for J·dt > 2" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
@@ -443,30 +423,13 @@ def test_10_a_stop_signal_during_set_up_is_a_clean_stop(tmp_path):
     assert run(tiny(out))["status"] == "complete"
 
 
-BRACKETING_JOB = """n_cells = 16
-seed = 7
-equilibration_steps = 200
-production_steps = 800
-series_every = 10
-observables = ["phi", "chi_phi", "msd", "d_self"]
-output = "{out}"
-[frames]
-every = 50
-[refine]
-J = [0.0]
-p0 = [2.4, 4.2]
-target = 0.01
-budget_cell_steps = 1e6
-crossing_replicas = 2
-max_replicas = 2
-max_rounds = 4
-resolution = 0.01
-"""
 
 
 def test_10_a_stop_signal_while_refine_measures_is_a_clean_stop(tmp_path):
+    from refine_jobs import BRACKETED_JOB
+
     job = tmp_path / "job.toml"
-    job.write_text(BRACKETING_JOB.format(out=tmp_path / "run"))
+    job.write_text(BRACKETED_JOB.format(out=tmp_path / "run"))
     p = _python(_SIGNAL_WHILE_MEASURING.format(job=str(job)), tmp_path)
     assert p.returncode == 0 and p.stdout.split() == ["interrupted", str(int(__import__("signal").SIGUSR1))], \
         (p.returncode, p.stderr[-500:])

@@ -14,28 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from spvmpi.ensemble import refine_run, taskfile
+from refine_jobs import BRACKETED_JOB as JOB  # noqa: E402
 from test_mpi_runs import MPIEXEC, ROOT, _env, compiled_engine, need_mpiexec  # noqa: F401 (autouse warm-up)
-
-JOB = """name = "refine_mpi"
-n_cells = 16
-seed = 7
-equilibration_steps = 200
-production_steps = 800
-series_every = 10
-observables = ["phi", "chi_phi", "msd", "d_self"]
-output = "{out}"
-[frames]
-every = 50
-[refine]
-J = [0.0]
-p0 = [2.4, 4.2]
-target = 0.01
-budget_cell_steps = 1e6
-crossing_replicas = 2
-max_replicas = 2
-max_rounds = 4
-resolution = 0.01
-"""
 
 
 def _cmd(job: Path, ranks: int | None) -> list[str]:

@@ -12,20 +12,7 @@ import pytest
 from spvmpi import cli
 from spvmpi.ensemble import refine, refine_run
 from spvmpi.ensemble.jobspec import JobSpecError
-
-BASE = """name = "t"
-n_cells = 16
-seed = 1
-equilibration_steps = 10
-production_steps = 100
-series_every = 10
-observables = ["phi", "chi_phi", "msd", "d_self"]
-output = "{out}"
-[frames]
-every = 10
-[refine]
-"""
-GOOD = {"J": "[0.0, 1.0]", "p0": "[3.0, 4.2]", "target": "0.01", "budget_cell_steps": "1e9"}
+from refine_jobs import BASE, GOOD  # noqa: E402
 
 
 def _job(tmp_path: Path, **over) -> Path:
