@@ -44,7 +44,7 @@ import numpy as np
 from spvmpi.ensemble import jobspec
 
 from .phases import Q_STAR, classify_point
-from .reproduction import K_PAPER, Q_RANDOM, _k_claim, _verdict, _z, value_at_crossing
+from .reproduction import K_PAPER, Q_RANDOM, k_claim, value_at_crossing, verdict_of, z_score
 from .stats import combine_replicas
 
 QUANTITIES = ("phi", "chi", "q", "d_self")
@@ -153,7 +153,7 @@ def _best(lines, key) -> dict[Any, dict]:
 def _row(claim, paper, where, measured, z, verdict=None, note="") -> dict:
     """One claim or check; ``note``: a measured fact that helps to read a disagreement."""
     row = {"claim": claim, "paper": paper, "where": where, "measured": measured, "z": z,
-           "verdict": verdict or _verdict(z)}
+           "verdict": verdict or verdict_of(z)}
     return row | ({"note": note} if note else {})
 
 
@@ -178,13 +178,13 @@ def _fit_verdict(z: float, red: float, dof: int, what: str) -> str:
 
     if dof > 0 and math.isfinite(red) and stats.chi2.sf(red * dof, dof) < 0.01:
         return f"inconclusive: {what} does not fit (χ²/dof = {red:.3g}, p < 0.01)"
-    return _verdict(z)
+    return verdict_of(z)
 
 
 def _onset_rows(lines) -> list[dict]:
     solid = _select(lines, "J_flock", _SOLID_P0, dt=0.01, Dr=0.5)
     rows = [_row("flocking onset in the solid, J_c = D_r", "0.5", f"N={ln['N']}, p0={_SOLID_P0:g} ({ln['run']})",
-                 f"{ln['value']:.3f} ± {ln['err']:.2g}", _z(ln["value"], ln["err"], 0.5))
+                 f"{ln['value']:.3f} ± {ln['err']:.2g}", z_score(ln["value"], ln["err"], 0.5))
             for ln in sorted(solid, key=lambda ln: ln["N"])]
     best = _best(solid, "N")
     if len(best) >= 3:
@@ -192,8 +192,8 @@ def _onset_rows(lines) -> list[dict]:
         (a, b), (ea, eb), red, dof = _wls(1.0 / Ns, [best[n]["value"] for n in Ns], [best[n]["err"] for n in Ns])
         rows.append(_row("J_c → D_r with size (fit J_c = J_∞ + b/N)", "0.5",
                          f"N = {', '.join(str(int(n)) for n in Ns)}; χ²/dof = {red:.2g}",
-                         f"J_∞ = {a:.3f} ± {ea:.2g} (b = {b:.3g} ± {eb:.2g})", _z(a, ea, 0.5),
-                         _fit_verdict(_z(a, ea, 0.5), red, dof, "J_c(N) = J_∞ + b/N")))
+                         f"J_∞ = {a:.3f} ± {ea:.2g} (b = {b:.3g} ± {eb:.2g})", z_score(a, ea, 0.5),
+                         _fit_verdict(z_score(a, ea, 0.5), red, dof, "J_c(N) = J_∞ + b/N")))
     return rows
 
 
@@ -202,20 +202,20 @@ def _dr_rows(lines) -> list[dict]:
     best = _best(_select(lines, "J_flock", _SOLID_P0, dt=0.01, N=400), "Dr")
     for Dr, ln in best.items():
         rows.append(_row("J_c ∝ D_r in the solid: J_c / D_r = 1", "1", f"N=400, p0={_SOLID_P0:g}, D_r={Dr:g} ({ln['run']})",
-                         f"{ln['value'] / Dr:.3f} ± {ln['err'] / Dr:.2g}", _z(ln["value"] / Dr, ln["err"] / Dr, 1.0)))
+                         f"{ln['value'] / Dr:.3f} ± {ln['err'] / Dr:.2g}", z_score(ln["value"] / Dr, ln["err"] / Dr, 1.0)))
     if len(best) >= 3:
         Drs = np.array(list(best))
         J = np.array([best[d]["value"] for d in Drs])
         (c, alpha), (_, ea), red, dof = _wls(np.log(Drs), np.log(J), np.array([best[d]["err"] for d in Drs]) / J)
         rows.append(_row("J_c ∝ D_r in the solid: exponent α of J_c ∝ D_r^α", "1",
                          f"N=400, p0={_SOLID_P0:g}, D_r = {', '.join(f'{d:g}' for d in Drs)}; χ²/dof = {red:.2g}",
-                         f"α = {alpha:.3f} ± {ea:.2g}", _z(alpha, ea, 1.0),
-                         _fit_verdict(_z(alpha, ea, 1.0), red, dof, "a power law J_c ∝ D_r^α")))
+                         f"α = {alpha:.3f} ± {ea:.2g}", z_score(alpha, ea, 1.0),
+                         _fit_verdict(z_score(alpha, ea, 1.0), red, dof, "a power law J_c ∝ D_r^α")))
     liq = _best(_select(lines, "J_flock", _LIQUID_P0, dt=0.01, N=400), "Dr")
     for Dr in sorted(set(best) & set(liq)):
         a, b = best[Dr], liq[Dr]
         d, e = b["value"] - a["value"], math.hypot(a["err"], b["err"])
-        z = _z(d, e, 0.0)
+        z = z_score(d, e, 0.0)
         rows.append(_row("later onset in the liquid: J_c(liquid) > J_c(solid)", "J_c(3.7) − J_c(3.1) > 0",
                          f"N=400, D_r={Dr:g}: J_c = {a['value']:.3f} (p0={_SOLID_P0:g}), {b['value']:.3f} (p0={_LIQUID_P0:g})",
                          f"{d:+.3f} ± {e:.2g}", z, "agrees" if z > 3 else "disagrees"))
@@ -248,15 +248,15 @@ def _main_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
     N = main["settings"]["N"]
     if len(pc) >= 2:
         a, b = pc[0], pc[-1]
-        z = _z(b["value"] - a["value"], math.hypot(a["err"], b["err"]), 0.0)
+        z = z_score(b["value"] - a["value"], math.hypot(a["err"], b["err"]), 0.0)
         rows.append(_row("alignment promotes solidification: p_c(J) rises", f"p_c(J = {b['fixed']:g}) > p_c(J = {a['fixed']:g})",
                          f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}",
                          f"p_c = {a['value']:.3f} ± {a['err']:.2g} → {b['value']:.3f} ± {b['err']:.2g}",
                          z, "agrees" if z > 3 else "disagrees"))
     if len(pc) >= 3:  # the paper: no effect for J << D_r, solidification for J >> D_r; a dip between?
         steps = [(b["value"] - a["value"], math.hypot(a["err"], b["err"]), a, b) for a, b in zip(pc, pc[1:])]
-        d, e, a, b = min(steps, key=lambda t: _z(t[0], t[1], 0.0))
-        z = _z(d, e, 0.0)
+        d, e, a, b = min(steps, key=lambda t: z_score(t[0], t[1], 0.0))
+        z = z_score(d, e, 0.0)
         rows.append(_row("p_c(J) does not fall with J anywhere (largest fall between neighbouring J)", "≥ 0",
                          f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}",
                          f"p_c = {a['value']:.3f} → {b['value']:.3f}: {d:+.3f} ± {e:.2g}", z,
@@ -266,9 +266,9 @@ def _main_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
         if got is None:
             continue
         q, err = got
-        z = _z(q, err, Q_STAR)
+        z = z_score(q, err, Q_STAR)
         rows.append(_row("q on the solid–liquid line", f"{Q_STAR}", f"N={N}, J={ln['fixed']:g} (p_c = {ln['value']:.3f})",
-                         f"{q:.4f} ± {err:.2g}", z, _verdict(z) if abs(q - Q_STAR) > 0.01 else "agrees (within 0.01)"))
+                         f"{q:.4f} ± {err:.2g}", z, verdict_of(z) if abs(q - Q_STAR) > 0.01 else "agrees (within 0.01)"))
     if pc:
         Jmax = pc[-1]["fixed"]
         on = [p for p in main["points"] if abs(p["J"] - Jmax) < 1e-9 and p.get("phi") is not None]
@@ -276,10 +276,10 @@ def _main_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
                                    ("liquid", [p for p in on if p["solid"] is False and p["p0"] < 4.0], 0.8)):
             if sel:
                 p = max(sel, key=lambda p: p["phi"])
-                z = _z(p["phi"], p["phi_err"], expect, 0.05)
+                z = z_score(p["phi"], p["phi_err"], expect, 0.05)
                 rows.append(_row(f"phi_max in the {label}", "→ 1" if expect == 1 else "≈ 0.8",
                                  f"N={N}, J={Jmax:g}: the largest φ of {len(sel)} {label} points (p0={p['p0']:g})",
-                                 f"{p['phi']:.3f} ± {p['phi_err']:.2g}", z, _verdict(z) + " (±0.05 allowed)"))
+                                 f"{p['phi']:.3f} ± {p['phi_err']:.2g}", z, verdict_of(z) + " (±0.05 allowed)"))
     return rows, mine
 
 
@@ -288,11 +288,11 @@ def _gas_rows(runs) -> list[dict]:
     for name, r in sorted(runs.items()):
         for p in r["points"]:
             if p["p0"] >= 4.2 and p["J"] == 0 and p.get("q") is not None:
-                z = _z(p["q"], p.get("q_err") or 0.0, Q_RANDOM, 0.002)
+                z = z_score(p["q"], p.get("q_err") or 0.0, Q_RANDOM, 0.002)
                 rows.append(_row("gas-like above p0 ≈ 4.2: q → q_rand", f"{Q_RANDOM}",
                                  f"N={r['settings']['N']}, p0={p['p0']:g}, J=0 ({p['n_replicas']} replicas, {name})",
                                  f"{p['q']:.4f} ± {p['q_err']:.2g}", z,
-                                 _verdict(z) if abs(p["q"] - Q_RANDOM) > 0.01 else "agrees (within 0.01)",
+                                 verdict_of(z) if abs(p["q"] - Q_RANDOM) > 0.01 else "agrees (within 0.01)",
                                  note=f"Here q − p0 = {p['q'] - p['p0']:+.3f}."))
     return rows
 
@@ -319,13 +319,13 @@ def _check_rows(lines) -> list[dict]:
     rows = []
     for a, b in _pairs(lines, "dt"):
         d, e = b["value"] - a["value"], math.hypot(a["err"], b["err"])
-        z = _z(d, e, 0.0)
+        z = z_score(d, e, 0.0)
         rows.append(_row(f"time step: {_name(a)} at dt = {b['dt']:g} minus dt = {a['dt']:g}", "0 (dt → 0)",
                          f"N={a['N']}, D_r={a['Dr']:g} ({b['run']} − {a['run']})", f"{d:+.3f} ± {e:.2g}", z,
                          "within its uncertainty" if abs(z) <= 3 else "beyond its uncertainty"))
     for a, b in _pairs(lines, "seed"):
         d, e = a["value"] - b["value"], math.hypot(a["err"], b["err"])
-        z = _z(d, e, 0.0)
+        z = z_score(d, e, 0.0)
         rows.append(_row(f"independent runs agree: {_name(a)}, seed {a['seed']} minus seed {b['seed']}", "0",
                          f"N={a['N']}, D_r={a['Dr']:g}, dt={a['dt']:g} ({a['run']} − {b['run']})",
                          f"{d:+.3f} ± {e:.2g}", z))
@@ -553,7 +553,7 @@ def render(out_dir) -> Path:
     rows += main_rows + _gas_rows(runs)
     theory = write_theory(_theory_rows(main, mine), out_dir / "theory",
                           **({"Dr": main["settings"]["Dr"]} if main else {}))
-    k_row = _k_claim(theory)
+    k_row = k_claim(theory)
     if k_row and main:
         k_row["where"] = f"N={main['settings']['N']} ({main['run']}); " + k_row["where"]
         fit = theory["fits"].get("k_from_pc")

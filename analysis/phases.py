@@ -93,14 +93,14 @@ def log_crossing(x, y, threshold: float = D_SOLID, floor: float = 1e-6, directio
     point whose D_self is pure noise cannot drag the interpolated crossing arbitrarily far.
     NaN points are skipped. Returns NaN when y never crosses (all below or all above).
     """
-    x, ly, k = _bracket(x, y, threshold, floor, direction)
+    x, ly, k = first_bracket(x, y, threshold, floor, direction)
     if k is None:
         return np.nan
     lt = np.log10(threshold)
     return float(x[k] + (lt - ly[k]) * (x[k + 1] - x[k]) / (ly[k + 1] - ly[k]))
 
 
-def _bracket(x, y, threshold, floor, direction):
+def first_bracket(x, y, threshold, floor, direction):
     """Sorted finite x, clipped log10 y and the index k of the first bracketing pair (or None)."""
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -125,7 +125,7 @@ def crossing_interpolation_error(x, y, threshold: float = D_SOLID, floor: float 
     pair is replaced by the parabola through it and the next point on either side, capped at
     h/√12 (the standard deviation of a crossing known only to lie in the bracket of width h),
     which is also the value when no third point exists. NaN without a crossing."""
-    x, ly, k = _bracket(x, y, threshold, floor, direction)
+    x, ly, k = first_bracket(x, y, threshold, floor, direction)
     if k is None:
         return np.nan
     h = x[k + 1] - x[k]

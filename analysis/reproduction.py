@@ -40,12 +40,12 @@ Q_RANDOM = 4.186
 K_PAPER = (0.85, 0.03)
 
 
-def _z(measured, err, expected, expected_err=0.0):
+def z_score(measured, err, expected, expected_err=0.0):
     s = math.hypot(err or 0.0, expected_err or 0.0)
     return (measured - expected) / s if s > 0 else float("inf")
 
 
-def _verdict(z, tol=3.0):
+def verdict_of(z, tol=3.0):
     return "agrees" if abs(z) <= tol else "disagrees"
 
 
@@ -109,10 +109,10 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
                 if line["p0"] in solid_p0 and not line.get("at_edge"):
                     meas.append((f"N={d['N']}, p0={line['p0']:g}", line["J_c"], line["err"]))
     for where, Jc, err in meas:
-        z = _z(Jc, err, Dr)
+        z = z_score(Jc, err, Dr)
         rows.append({"claim": "flocking onset in the solid, J_c = D_r", "paper": f"{Dr:g}",
                      "where": where, "measured": f"{Jc:.3g} ± {err:.2g}", "z": z,
-                     "verdict": _verdict(z)})
+                     "verdict": verdict_of(z)})
 
     # 2. phi_max
     Jmax = max(Js)
@@ -120,18 +120,18 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
                                     ("liquid", [p for p in pts if p["J"] == Jmax and not p["solid"]
                                                 and p["p0"] < 4.0], 0.8, 0.05)):
         for p in sel:
-            z = _z(p["phi"], p["phi_err"], expect, tol)
+            z = z_score(p["phi"], p["phi_err"], expect, tol)
             rows.append({"claim": f"phi_max in the {label}", "paper": f"{'→ 1' if expect == 1 else '≈ 0.8'}",
                          "where": f"N={N}, p0={p['p0']:g}, J={Jmax:g}",
                          "measured": f"{p['phi']:.3f} ± {p['phi_err']:.2g}", "z": z,
-                         "verdict": _verdict(z) + " (±0.05 allowed)"})
+                         "verdict": verdict_of(z) + " (±0.05 allowed)"})
 
     # 3. p_c rises with J
     line = [(r["J"], r["p0_c"], r["err"]) for r in dia["solid_liquid"] if math.isfinite(r["p0_c"])]
     if len(line) >= 2:
         J0 = min(line)
         J1 = max(line)
-        z = _z(J1[1] - J0[1], math.hypot(J0[2], J1[2]), 0.0)
+        z = z_score(J1[1] - J0[1], math.hypot(J0[2], J1[2]), 0.0)
         rows.append({"claim": "alignment promotes solidification: p_c(J) rises",
                      "paper": "p_c(J = 8) > p_c(J = 0)",
                      "where": f"N={N}, J = {J0[0]:g} → {J1[0]:g}",
@@ -140,20 +140,20 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
 
     # 4. q on the line
     for r in _q_on_line(phase, N):
-        z = _z(r["q"], r["q_err"], Q_STAR)
+        z = z_score(r["q"], r["q_err"], Q_STAR)
         rows.append({"claim": "q on the solid–liquid line", "paper": f"{Q_STAR}",
                      "where": f"N={N}, J={r['J']:g} (p_c = {r['p0_c']:.3f})",
                      "measured": f"{r['q']:.4f} ± {r['q_err']:.2g}", "z": z,
-                     "verdict": _verdict(z) if abs(r["q"] - Q_STAR) > 0.01 else "agrees (within 0.01)"})
+                     "verdict": verdict_of(z) if abs(r["q"] - Q_STAR) > 0.01 else "agrees (within 0.01)"})
 
     # 5. gas-like regime
     for p in pts:
         if p["p0"] >= 4.2 and p["J"] == 0:
-            z = _z(p["q"], p.get("q_err") or 0.0, Q_RANDOM, 0.002)
+            z = z_score(p["q"], p.get("q_err") or 0.0, Q_RANDOM, 0.002)
             rows.append({"claim": "gas-like above p0 ≈ 4.2: q → q_rand", "paper": f"{Q_RANDOM}",
                          "where": f"N={N}, p0={p['p0']:g}, J=0",
                          "measured": f"{p['q']:.4f} ± {(p.get('q_err') or 0):.2g}", "z": z,
-                         "verdict": _verdict(z) if abs(p["q"] - Q_RANDOM) > 0.01 else "agrees (within 0.01)"})
+                         "verdict": verdict_of(z) if abs(p["q"] - Q_RANDOM) > 0.01 else "agrees (within 0.01)"})
     return rows
 
 
@@ -170,20 +170,20 @@ def reduce_analysis(analysis: dict) -> dict:
     return {"points": pts, "diagrams": dia}
 
 
-def _k_claim(theory: dict) -> dict | None:
+def k_claim(theory: dict) -> dict | None:
     """Claim 6 from THE k (analysis.comparison.fit_k, as the theory report quotes it)."""
     fits = theory["fits"]
     if "k" not in fits:
         return None
     k, k_err = fits["k"]
-    z = _z(k, k_err, *K_PAPER)
+    z = z_score(k, k_err, *K_PAPER)
     parts = [f"{n.replace('k_from_', 'from ')}: χ²/dof = {f.chi2_dof:.3g}"
              + (f", error × {f.scale:.2g}" if f.scaled else "")
              for n, f in fits.items() if n.startswith("k_from")]
     return {"claim": "cage stiffness k fitted to the melting lines (p0* = "
                      f"{compare.P0_STAR} fixed)", "paper": f"{K_PAPER[0]} ± {K_PAPER[1]}",
             "where": "; ".join(parts), "measured": f"{k:.3f} ± {k_err:.2g}", "z": z,
-            "verdict": _verdict(z)}
+            "verdict": verdict_of(z)}
 
 
 def _cost_lines(timing: dict | None) -> list:
@@ -235,7 +235,7 @@ def render(out_dir) -> Path:
 
     theory = write_theory(theory_rows(phase), out_dir / "theory")
     rows = claims(phase, finite)
-    k_row = _k_claim(theory)
+    k_row = k_claim(theory)
     if k_row:
         rows.append(k_row)
     lines = ["# Reduced reproduction of Giavazzi et al. 2018", "",

@@ -17,7 +17,7 @@ import spvmpi
 from spvmpi.analysis.motion import msd
 from spvmpi.analysis.figures import draw_msd
 from spvmpi.analysis.schedule import frame_schedule
-from spvmpi.trajectory import tissue_to_gsd
+from spvmpi.io.gsd import tissue_to_gsd
 
 
 def main(argv=None):

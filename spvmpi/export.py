@@ -1,17 +1,23 @@
 """``spvmpi export RUN_DIR --format gsd [--out DIR]``: one trajectory file per task.
 
 Each finished task with frames (positions and θ) becomes ``DIR/<task_id>.gsd`` (default
-``RUN_DIR/gsd``), in the conventions of :mod:`spvmpi.trajectory`. Tasks without frames or
+``RUN_DIR/gsd``), in the conventions of :mod:`spvmpi.io.gsd` (:func:`task_to_gsd`). Tasks without frames or
 that failed are listed and skipped. A bad run folder exits 2 with one line and writes nothing.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Sequence
 
-__all__ = ["export_run", "main"]
+import numpy as np
+
+from spvmpi.ensemble.taskfile import read_task, task_status
+from spvmpi.io import gsd as G
+
+__all__ = ["task_to_gsd", "export_run", "main"]
 
 FORMATS = ("gsd",)
 
@@ -20,13 +26,40 @@ def _task_files(run_dir: Path) -> list[Path]:
     return sorted((run_dir / "tasks").glob("*.h5"))
 
 
+def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
+    """One GSD file with every frame of a task file (``RUN_DIR/tasks/<id>.h5``, layout in
+    docs/ARCHITECTURE.md). Returns None (writes nothing) when the task has no frames with both
+    positions and θ. Frame k is at engine step ``equilibration_steps + frames/step[k]``; the
+    production step, dt and the model parameters go in the log (``spvmpi/...``)."""
+    task = read_task(task_path)
+    fr, at = task["frames"], task["attrs"]
+    if not fr or "positions" not in fr or "theta" not in fr or len(fr["step"]) == 0:
+        return None
+    eq = int(at.get("equilibration_steps", 0))
+    log = {f"spvmpi/{k}": np.float64(at[k]) for k in ("dt", "p0", "J", "v0", "Dr", "KA", "KP",
+                                                      "A0", "mu") if k in at}
+    log["spvmpi/equilibration_steps"] = np.int64(eq)
+    steps = np.asarray(fr["step"], dtype=np.int64) + eq
+    pos, th = fr["positions"], fr["theta"]
+    box = float(at.get("box_size", math.sqrt(int(at["n_cells"]))))
+    last = None
+    state = task.get("state")
+    if state is not None and at.get("status") == "done":
+        state = dict(state)
+        rng = str(state.pop("rng_state"))
+        last = {**G.state_log(state), G.RNG: np.frombuffer(rng.encode(), dtype=np.uint8)}
+        if int(state["step"]) != steps[-1]:  # the schedule ends before the final state
+            u, t = G.user_order(state)
+            steps, pos, th = np.append(steps, int(state["step"])), np.concatenate([pos, u[None]]), \
+                np.concatenate([th, t[None]])
+    return G.write_frames(out_path, steps, pos, th, box, log, last)
+
+
+
 def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
                fmt: str = "gsd") -> dict[str, list]:
     """Write one file per task of ``run_dir``; returns {"written": [paths], "skipped":
     [(task_id, why)]}."""
-    from spvmpi.ensemble.taskfile import task_status
-    from spvmpi.trajectory import task_to_gsd
-
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {list(FORMATS)}, got {fmt!r}")
     run_dir = Path(run_dir)

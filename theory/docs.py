@@ -38,8 +38,9 @@ reading; both readings are printed wherever a T_eff enters a comparison (theory.
 
 The last section, "Predictions against simulations", is the table of `python -m
 spvmpi.theory.predictions` made from the committed data in docs/theory_data (each file states the
-command that made it: `spvmpi.theory.normal_modes_study`, `spvmpi.theory.flock_study`,
-`spvmpi.theory.predictions --collect`).
+command that made it; the two simulation studies have since moved out of the theory package, to
+`spvmpi.studies.normal_modes_study` and `spvmpi.studies.flock_study`, unchanged; the reduced
+models come from `spvmpi.theory.predictions --collect`).
 """
 
 

@@ -18,9 +18,11 @@ and in the lab frame <|v_i|^2> adds v0^2/N (the free translation modes).
 k_eff: the cage stiffness for which the single-cell picture (theory.tethered) has the same
 stationary MSD plateau, i.e. the root of 2 V(k_eff) = MSD_cm(oo); no parameter is fitted.
 
-The Hessian is built by central differences of the analytic forces (Tissue.forces):
-H[:, j] = -(F(R + h e_j) - F(R - h e_j)) / (2 h); `hessian` reports the asymmetry
-|H - H^T|/|H| and the change between step h and 2h (truncation error O(h^2)).
+This module is the theory only (sympy and numpy, no engine): `from_hessian` turns a Hessian
+into the predictions. The engine side, spvmpi.studies.normal_modes, relaxes a tissue, builds
+H by central differences of the analytic forces (Tissue.forces),
+H[:, j] = -(F(R + h e_j) - F(R - h e_j)) / (2 h), with its asymmetry |H - H^T|/|H| and the
+change between step h and 2h (truncation error O(h^2)), and simulates the same tissue.
 Linear-response validity: the cells must stay in their cages (no T1 transitions) and
 |u| must be small compared with the distance over which H changes; the mode sums are exact
 for the linear model at any v0 (the variances scale as v0^2), so a deviation at v0 = 1 measures
@@ -34,64 +36,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
 
 from spvmpi.theory import symbols as S
 from spvmpi.theory import tethered
-
-if TYPE_CHECKING:  # the engine is imported where it is used, so the registry does not need it
-    from spvmpi.engine.params import ModelParams
-    from spvmpi.engine.tissue import Tissue
-
-
-def relax(tissue: Tissue, params: ModelParams, dt: float = 0.05, chunk: int = 2000,
-          f_tol: float = 1e-9, max_steps: int = 2_000_000) -> dict:
-    """Gradient descent (overdamped dynamics at v0 = 0, Dr = 0, J = 0) of `tissue` in place until
-    max_i |F_i| < f_tol. Returns {"steps", "max_force", "energy"}; raises RuntimeError if the
-    force does not drop below f_tol within max_steps."""
-    quiet = dataclasses.replace(params, v0=0.0, Dr=0.0, J=0.0)
-    steps = 0
-    while True:
-        fmax = float(np.max(np.abs(tissue.forces(quiet))))
-        if fmax < f_tol:
-            return {"steps": steps, "max_force": fmax, "energy": tissue.energy(quiet)}
-        if steps >= max_steps:
-            raise RuntimeError(f"relax: max |F| = {fmax:.3g} > {f_tol:g} after {steps} steps")
-        tissue.advance(quiet, chunk, dt=dt, seed=0)
-        steps += chunk
-
-
-def _forces_at(positions: np.ndarray, L: float, params: ModelParams) -> np.ndarray:
-    from spvmpi.engine.tissue import Tissue
-    return Tissue(positions, L, theta=np.zeros(len(positions))).forces(params).ravel()
-
-
-def hessian(tissue: Tissue, params: ModelParams, h: float = 1e-5) -> tuple[np.ndarray, dict]:
-    """Central-difference Hessian (2N x 2N, units K_A A0) of the SPV energy at the tissue's
-    positions, symmetrised; accuracy: {"asymmetry": |H - H^T|_F/|H|_F,
-    "step_change": |H_h - H_2h|_F/|H|_F (O(h^2) truncation), "h": h}."""
-    x0 = tissue.positions
-    L = tissue.box_size
-    n2 = x0.size
-
-    def build(step):
-        H = np.empty((n2, n2))
-        for j in range(n2):
-            xp, xm = x0.copy(), x0.copy()
-            xp.flat[j] += step
-            xm.flat[j] -= step
-            H[:, j] = -(_forces_at(xp, L, params) - _forces_at(xm, L, params)) / (2 * step)
-        return H
-    H = build(h)
-    H2 = build(2 * h)
-    norm = np.linalg.norm(H)
-    acc = {"asymmetry": float(np.linalg.norm(H - H.T) / norm),
-           "step_change": float(np.linalg.norm(H - H2) / norm), "h": h}
-    return 0.5 * (H + H.T), acc
-
 
 @functools.lru_cache(maxsize=None)
 def _mode_functions():
@@ -112,7 +62,7 @@ class Prediction:
     modes: the corresponding eigenvectors (columns); n_cells; v0, Dr, mu;
     variance: stationary <|u_i|^2> per cell (centre-of-mass frame); plateau: MSD_cm(oo);
     v2_cm, v2_lab: mean-square speed per cell; mu_k_eff: mu k of the single cell with the same
-    plateau; hessian_accuracy: see `hessian`; zero_modes: the two smallest |lambda| (should be ~0).
+    plateau; hessian_accuracy: see spvmpi.studies.normal_modes.hessian; zero_modes: the two smallest |lambda| (should be ~0).
     """
 
     eigenvalues: np.ndarray
@@ -172,62 +122,21 @@ def mu_k_effective(plateau: float, v0: float, Dr: float, mu: float) -> float:
     return float((-Dr + np.sqrt(Dr**2 + 8 * v0**2 / plateau)) / 2)
 
 
-def predict(tissue: Tissue, params: ModelParams, h: float = 1e-5) -> Prediction:
-    """Normal-mode predictions of the J = 0 active solid around `tissue`, which must be at a
-    mechanical equilibrium of the energy (use `relax` first; max |F| is checked < 1e-6).
-    params supplies v0, Dr, mu and the energy parameters (p0, K_A, K_P, A0); params.J is
-    ignored (the theory is for J = 0). Raises ValueError if the tissue is not relaxed or the
-    Hessian has a negative eigenvalue beyond the translations (not a stable solid)."""
-    fmax = float(np.max(np.abs(tissue.forces(params))))
-    if fmax > 1e-6:
-        raise ValueError(f"tissue is not at a force balance (max |F| = {fmax:.3g} > 1e-6); "
-                         "call spvmpi.theory.normal_modes.relax first")
-    H, acc = hessian(tissue, params, h)
+def from_hessian(H: np.ndarray, accuracy: dict, n_cells: int, v0: float, Dr: float,
+                 mu: float) -> Prediction:
+    """Normal-mode predictions from the Hessian H (2N x 2N, units K_A A0) of the SPV energy at
+    a mechanical equilibrium (the study side, spvmpi.studies.normal_modes.hessian, builds it
+    from the engine's forces; `accuracy` is its error report). Raises ValueError if H has a
+    non-positive eigenvalue beyond the two translations (not a rigid solid)."""
     lam, vec = np.linalg.eigh(H)
     scale = float(np.max(np.abs(lam)))
     if lam[2] <= 1e-8 * scale:
         raise ValueError(f"Hessian has a third non-positive eigenvalue {lam[2]:.3g}: not a "
                          "rigid solid (a floppy or unstable mode besides the translations)")
-    n = tissue.n_cells
-    sums = mode_sums(lam[2:], n, params.v0, params.Dr, params.mu)
-    return Prediction(lam, vec, n, params.v0, params.Dr, params.mu, sums["variance"],
-                      sums["plateau"], sums["v2_cm"], sums["v2_lab"],
-                      mu_k_effective(sums["plateau"], params.v0, params.Dr, params.mu),
-                      acc, (float(lam[0]), float(lam[1])))
-
-
-def simulate(tissue: Tissue, params: ModelParams, seed: int, lags=(0.5, 2.0, 10.0, 50.0),
-             t_burn: float = 20.0, t_prod: float = 200.0, dt: float = 0.01,
-             frame_dt: float = 0.5) -> dict:
-    """One replica of the SPV dynamics (spvmpi.engine, Euler, J = params.J) from a copy of the
-    relaxed `tissue` (unchanged) with fresh uniform polarities from `seed`: the time-averaged
-    MSD in the centre-of-mass frame at `lags` (all frame origins) and the per-cell variance
-    <|u_i - <u>|^2> of the displacement u from the relaxed positions, averaged over frames;
-    MSD and the 2D alpha2 at `lags` are those of spvmpi.analysis.motion (msd, alpha2).
-    Returns {"lags", "msd", "variance", "flips" (Delaunay edge flips: neighbour changes)}."""
-    from spvmpi.engine.tissue import Tissue
-    ref = tissue.unwrapped_positions
-    run = Tissue(tissue.positions, tissue.box_size, seed=seed)
-    shift = ref - run.unwrapped_positions  # same cells, unwrapped reference
-    n_burn, n_prod = int(round(t_burn / dt)), int(round(t_prod / dt))
-    every = int(round(frame_dt / dt))
-    rng = np.random.default_rng(seed)
-    run.advance(params, n_burn, dt=dt, rng=rng)
-    frames = n_burn + np.arange(0, n_prod + 1, every)
-    out = run.advance(params, n_prod + 1, dt=dt, rng=rng, frame_steps=frames)
-    X = out["frame_positions"] + shift  # (F, N, 2)
-    Xc = X - X.mean(axis=1, keepdims=True)  # centre-of-mass frame
-    ref_cm = ref - ref.mean(axis=0)
-    var = float(np.mean(np.sum((Xc - ref_cm) ** 2, axis=2)))
-    # MSD and alpha2 as the analysis measures them (centre-of-mass frame, all origins)
-    from spvmpi.analysis import motion as A
-    from spvmpi.analysis.schedule import pair_frames_by_lag
-    lag_steps = np.array([int(round(lag / dt)) for lag in lags], dtype=np.int64)
-    pairs = pair_frames_by_lag(out["frame_step"], lags=lag_steps)
-    msd = A.msd(X, out["frame_step"], dt, pairs=pairs, cm_frame=True).value.tolist()
-    a2 = A.alpha2(X, out["frame_step"], dt, dim=2, pairs=pairs, cm_frame=True).value.tolist()
-    return {"lags": list(lags), "msd": msd, "alpha2": a2, "variance": var,
-            "flips": int(run.counters["flips"])}
+    sums = mode_sums(lam[2:], n_cells, v0, Dr, mu)
+    return Prediction(lam, vec, n_cells, v0, Dr, mu, sums["variance"], sums["plateau"],
+                      sums["v2_cm"], sums["v2_lab"], mu_k_effective(sums["plateau"], v0, Dr, mu),
+                      accuracy, (float(lam[0]), float(lam[1])))
 
 
 _lam = sp.Symbol("lambda_n", positive=True)  # one Hessian eigenvalue

@@ -79,7 +79,7 @@ def velocities(cells, mesh, w, prm, theta, v, pol, d_valid):
 
 
 @njit(cache=True, error_model="numpy")
-def _sin_misalignment(cos_t, sin_t, vx, vy):
+def sin_misalignment(cos_t, sin_t, vx, vy):
     """sin(θ − φ) from (cos θ, sin θ) and v, φ = arg v, without evaluating φ; 0 when v = 0."""
     s = np.sqrt(vx * vx + vy * vy)
     if s == 0.0:
@@ -105,7 +105,7 @@ def euler_polarity(theta, pol, v, noise, J, Dr, dt):
     θ += −J dt sin(θ − φ) + √(2 D_r dt) ξ."""
     for i in range(theta.shape[0]):
         if J != 0.0:
-            theta[i] -= J * dt * _sin_misalignment(pol[i, 0], pol[i, 1], v[i, 0], v[i, 1])
+            theta[i] -= J * dt * sin_misalignment(pol[i, 0], pol[i, 1], v[i, 0], v[i, 1])
         if Dr > 0.0:
             theta[i] += noise[i]
 
@@ -122,7 +122,7 @@ def exact_polarity(theta, v, noise, J, Dr, decay):
 
 
 @njit(cache=True, error_model="numpy")
-def _polarity_step(theta, pol, v, noise, J, Dr, dt, decay, code):
+def polarity_step(theta, pol, v, noise, J, Dr, dt, decay, code):
     """:func:`exact_polarity` for ``code`` 1 (``exact_align``), else :func:`euler_polarity`:
     the polarity update of the schemes by their registry code, for the single-cell reduced
     models of :mod:`spvmpi.studies.accuracy` (the step loop calls the two directly)."""

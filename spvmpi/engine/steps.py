@@ -24,7 +24,7 @@ from spvmpi.engine import schemes
 from spvmpi.engine.geometry import cell_shapes_of, circumcentres_of, circumcentres_shapes_checked
 from spvmpi.engine.kinematics import (
     _move,
-    _sin_misalignment,
+    sin_misalignment,
     euler_polarity,
     exact_polarity,
     velocities,
@@ -198,8 +198,8 @@ def heun_step(m, cells, mesh, w, prm, dt, counts):
             xold[i, c] = x[i, c]
         if J != 0.0:
             theta[i] -= 0.5 * J * dt * (
-                _sin_misalignment(pol[i, 0], pol[i, 1], v[i, 0], v[i, 1])
-                + _sin_misalignment(pol2[i, 0], pol2[i, 1], v2[i, 0], v2[i, 1])
+                sin_misalignment(pol[i, 0], pol[i, 1], v[i, 0], v[i, 1])
+                + sin_misalignment(pol2[i, 0], pol2[i, 1], v2[i, 0], v2[i, 1])
             )
         if prm.Dr > 0.0:
             theta[i] += w.noise[i]

@@ -197,20 +197,6 @@ class Tissue(CellGeometry):
                                  dtype=np.int64),
         }
 
-    def to_gsd(self, path):
-        """Write this tissue as a one-frame HOOMD GSD file that :meth:`from_gsd` continues bit for
-        bit (:func:`spvmpi.trajectory.tissue_to_gsd`); returns the path."""
-        from spvmpi.trajectory import tissue_to_gsd
-
-        return tissue_to_gsd(self, path)
-
-    @classmethod
-    def from_gsd(cls, path, frame: int = -1) -> "Tissue":
-        """The tissue of one frame of a GSD file (:func:`spvmpi.trajectory.tissue_from_gsd`)."""
-        from spvmpi.trajectory import tissue_from_gsd
-
-        return tissue_from_gsd(path, frame)
-
     @classmethod
     def from_state(cls, state: dict) -> "Tissue":
         self = cls.__new__(cls)

@@ -477,7 +477,7 @@ def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -
 
 def _init_configuration(p: Path, frame: int) -> dict[str, Any]:
     try:
-        from spvmpi.trajectory import read_configuration
+        from spvmpi.io.gsd import read_configuration
 
         return read_configuration(p, frame)
     except ModuleNotFoundError as err:

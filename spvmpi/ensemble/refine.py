@@ -215,7 +215,7 @@ def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot
     e = np.array([values[x][1] for x in xs])
     if line.kind == "p_c":
         r = phases.solid_liquid_line(xs, v, e, n_boot=n_boot, seed=0)
-        val, k = r["x_c"], phases._bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
+        val, k = r["x_c"], phases.first_bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
         fixing = () if k is None else (float(xs[k]), float(xs[k + 1]))
     else:
         r = phases.flocking_line(xs, v, e, n_boot=n_boot, seed=0)

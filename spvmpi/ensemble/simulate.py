@@ -240,7 +240,7 @@ def _initial_tissue(task: Task):
     Tissue, _ = _engine()
     if task.init is None:
         return Tissue.random(task.n_cells, seed=task.seeds()[0])
-    from spvmpi.trajectory import read_configuration
+    from spvmpi.io.gsd import read_configuration
 
     conf = read_configuration(task.init, task.init_frame)  # jobspec checked N and the box
     return Tissue(conf["positions"], math.sqrt(task.n_cells), theta=conf["theta"])

@@ -28,9 +28,10 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import numpy as np
 
 from spvmpi.ensemble.integrity import checksums
+from spvmpi.io.atomic import atomic_write
 
 __all__ = [
-    "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
+    "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
     "attr_value", "GROUPS", "STATE", "read_state", "FIELDS", "dataset_meta", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
     "HEADLINE_FIELDS",
@@ -44,26 +45,6 @@ def task_path(run_dir: str | Path, task_id: str) -> Path:
 
 def checkpoint_path(run_dir: str | Path, task_id: str) -> Path:
     return Path(run_dir) / "checkpoints" / f"{task_id}.h5"
-
-
-@contextmanager
-def atomic_write(path: str | Path, keep_previous: bool = False) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; on success rename it onto ``path``.
-
-    With ``keep_previous`` an existing ``path`` is first renamed to ``path.prev``. On an
-    exception the temporary file is removed and ``path`` is left as it was.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        yield tmp
-        if keep_previous and path.exists():
-            os.replace(path, path.with_name(path.name + ".prev"))
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 #: room kept free beyond an HDF5 file's arrays (metadata, attributes), bytes

@@ -13,16 +13,17 @@ import pytest
 
 from spvmpi.engine.params import ModelParams
 from spvmpi.engine.tissue import Tissue
+from spvmpi.studies import normal_modes as study
 from spvmpi.theory import normal_modes as nm
 
 
 def test_msd_plateau_and_variance_match_mode_sums():
     t = Tissue.random(36, seed=3)
     p = ModelParams(p0=3.0, v0=0.05, Dr=0.5)
-    nm.relax(t, dataclasses.replace(p, v0=0.0))
-    pred = nm.predict(t, p)
+    study.relax(t, dataclasses.replace(p, v0=0.0))
+    pred = study.predict(t, p)
     sums = nm.mode_sums(pred.eigenvalues[2:], 36, p.v0, p.Dr, p.mu, dt=0.01)
-    runs = [nm.simulate(t, p, seed=s, lags=(50.0,)) for s in range(1, 9)]
+    runs = [study.simulate(t, p, seed=s, lags=(50.0,)) for s in range(1, 9)]
     msd = np.array([r["msd"][0] for r in runs])
     var = np.array([r["variance"] for r in runs])
     se_m, se_v = msd.std(ddof=1) / np.sqrt(8), var.std(ddof=1) / np.sqrt(8)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import spvmpi
-from spvmpi.engine.kinematics import _exact_relaxation, _sin_misalignment
+from spvmpi.engine.kinematics import _exact_relaxation, sin_misalignment
 
 SCHEMES = ["euler", "exact_align", "heun"]
 
@@ -48,7 +48,7 @@ def test_propulsion_alone_is_exact(scheme, J):
 # -------------------------------------------------------------------------------- alignment kernels
 def _sin_mis(th, vx, vy):
     """The engine's sin(theta - phi) kernel, which takes (cos theta, sin theta, vx, vy)."""
-    return _sin_misalignment(np.cos(th), np.sin(th), vx, vy)
+    return sin_misalignment(np.cos(th), np.sin(th), vx, vy)
 
 
 def test_sin_misalignment_kernel():

@@ -253,7 +253,7 @@ def test_extended_run_equals_one_long_run(tmp_path):
 
 def _init_file(path, n=16, box=None, seed=5):
     from spvmpi import ModelParams, Tissue
-    from spvmpi.trajectory import tissue_to_gsd
+    from spvmpi.io.gsd import tissue_to_gsd
 
     t = Tissue.random(n, seed=seed, box_size=box)
     t.advance(ModelParams(p0=3.8, J=1.0), 7, dt=0.01, seed=1)  # unwrapped centres, step 7

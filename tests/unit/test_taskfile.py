@@ -8,18 +8,19 @@ import numpy as np
 import pytest
 
 from spvmpi.ensemble import taskfile as taskfile, runner
+from spvmpi.io.atomic import atomic_write
 
 
 def test_atomic_write_keeps_old_file_on_error(tmp_path):
     p = tmp_path / "a.txt"
     p.write_text("old")
     with pytest.raises(RuntimeError):
-        with taskfile.atomic_write(p) as tmp:
+        with atomic_write(p) as tmp:
             tmp.write_text("half")
             raise RuntimeError("killed")
     assert p.read_text() == "old"
     assert [f.name for f in tmp_path.iterdir()] == ["a.txt"]  # no temporary left behind
-    with taskfile.atomic_write(p, keep_previous=True) as tmp:
+    with atomic_write(p, keep_previous=True) as tmp:
         tmp.write_text("new")
     assert p.read_text() == "new" and (tmp_path / "a.txt.prev").read_text() == "old"
 

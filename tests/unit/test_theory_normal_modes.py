@@ -7,6 +7,7 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from spvmpi.engine.params import ModelParams
 from spvmpi.engine.tissue import Tissue
+from spvmpi.studies import normal_modes as study
 from spvmpi.theory import normal_modes as nm
 
 
@@ -45,14 +46,14 @@ def test_single_mode_is_the_tethered_cell_and_k_eff_inverts_it():
 def relaxed():
     t = Tissue.random(16, seed=4)
     p = ModelParams(p0=3.2)
-    info = nm.relax(t, p)
+    info = study.relax(t, p)
     return t, p, info
 
 
 def test_relaxed_hessian_predicts_force_response(relaxed):
     t, p, info = relaxed
     assert info["max_force"] < 1e-9
-    H, acc = nm.hessian(t, p)
+    H, acc = study.hessian(t, p)
     assert acc["asymmetry"] < 1e-7 and acc["step_change"] < 1e-6
     lam = np.linalg.eigvalsh(H)
     assert abs(lam[0]) < 1e-6 and abs(lam[1]) < 1e-6 and lam[2] > 1e-3  # two translations
@@ -60,7 +61,7 @@ def test_relaxed_hessian_predicts_force_response(relaxed):
     d = 1e-4 * rng.normal(size=t.positions.shape)
     F1 = Tissue(t.positions + d, t.box_size, theta=np.zeros(16)).forces(p).ravel()
     assert np.linalg.norm(F1 + H @ d.ravel()) < 1e-3 * np.linalg.norm(H @ d.ravel())
-    pr = nm.predict(t, dataclasses_replace(p, v0=1.0))
+    pr = study.predict(t, dataclasses_replace(p, v0=1.0))
     assert pr.plateau == pytest.approx(pr.msd([1e4])[0], rel=1e-9)
     assert pr.msd([0.0])[0] == pytest.approx(0.0, abs=1e-14)
 
@@ -73,4 +74,4 @@ def dataclasses_replace(p, **kw):
 def test_unrelaxed_tissue_refused():
     t = Tissue.random(16, seed=5)
     with pytest.raises(ValueError, match="not at a force balance"):
-        nm.predict(t, ModelParams(p0=3.2))
+        study.predict(t, ModelParams(p0=3.2))

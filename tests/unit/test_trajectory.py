@@ -1,4 +1,4 @@
-"""GSD in and out (spvmpi.trajectory, spvmpi export): a real tiny run exported and read back
+"""GSD in and out (spvmpi.io.gsd, spvmpi export): a real tiny run exported and read back
 with gsd.hoomd, Voronoi areas from the file by scipy, and a bit-identical Tissue round trip."""
 import json
 
@@ -7,10 +7,11 @@ import pytest
 
 gsd_hoomd = pytest.importorskip("gsd.hoomd")
 
+import spvmpi  # noqa: E402
 from spvmpi import ModelParams, Tissue  # noqa: E402
 from spvmpi.ensemble.taskfile import read_task  # noqa: E402
 from spvmpi.export import main as export_main  # noqa: E402
-from spvmpi.trajectory import read_frames, tissue_from_gsd, tissue_to_gsd  # noqa: E402
+from spvmpi.io.gsd import read_frames, tissue_from_gsd, tissue_to_gsd  # noqa: E402
 from toolchain_run import make_tiny_run  # noqa: E402
 
 
@@ -83,7 +84,7 @@ def test_voronoi_areas_from_gsd_match_engine(exported):
             np.testing.assert_allclose(eng, ref, rtol=0, atol=1e-10)
 
 
-@pytest.mark.parametrize("api", ["functions", "methods"])
+@pytest.mark.parametrize("api", ["functions", "package"])
 def test_tissue_round_trip_continues_bit_for_bit(tmp_path, api):
     p = ModelParams(p0=3.8, J=1.0)
     a = Tissue.random(25, seed=4)
@@ -91,7 +92,7 @@ def test_tissue_round_trip_continues_bit_for_bit(tmp_path, api):
     if api == "functions":
         b = tissue_from_gsd(tissue_to_gsd(a, tmp_path / "t.gsd"))
     else:
-        b = Tissue.from_gsd(a.to_gsd(tmp_path / "t.gsd"))
+        b = spvmpi.read_gsd(spvmpi.write_gsd(a, tmp_path / "t.gsd"))
     assert b.step == a.step == 150
     ra = a.advance(p, 300, dt=0.01, seed=6, frame_steps=[200, 449])
     rb = b.advance(p, 300, dt=0.01, seed=6, frame_steps=[200, 449])
@@ -122,6 +123,64 @@ def test_foreign_frame_gives_a_fresh_tissue(tmp_path):
     assert np.allclose(np.cos(t.theta), np.cos(th), atol=1e-6)
     with pytest.raises(ValueError, match="frame must be in"):
         tissue_from_gsd(tmp_path / "h.gsd", frame=3)
+
+
+def _hand_made(path, x, L=5.0, orientation=True, box=None, theta=None):
+    f = gsd_hoomd.Frame()
+    f.configuration.step, f.configuration.dimensions = 3, 2
+    f.configuration.box = box or [L, L, 0, 0, 0, 0]
+    f.particles.N, f.particles.position = len(x), np.asarray(x, np.float32)
+    if orientation:
+        th = np.linspace(0.1, 1.0, len(x)) if theta is None else theta
+        f.particles.orientation = np.stack([np.cos(th / 2), 0 * th, 0 * th, np.sin(th / 2)],
+                                           1).astype(np.float32)
+    with gsd_hoomd.open(str(path), "w") as t:
+        t.append(f)
+    return path
+
+
+def _grid(n=16, L=4.0):
+    g = (np.arange(4) + 0.5) * L / 4 - L / 2
+    x = np.zeros((n, 3))
+    x[:, :2] = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)[:n]
+    return x
+
+
+def test_frame_without_orientations_is_refused_unless_random_angles_are_asked(tmp_path):
+    """gsd.hoomd fills a missing orientation chunk with the identity quaternion (θ = 0 for every
+    cell): that must not pass silently as a polarised start."""
+    x = _grid()
+    path = _hand_made(tmp_path / "n.gsd", x, L=4.0, orientation=False)
+    with pytest.raises(ValueError, match="stores no particle orientations.*theta_seed"):
+        tissue_from_gsd(path)
+    t = tissue_from_gsd(path, theta_seed=7)
+    again = tissue_from_gsd(path, theta_seed=7)
+    assert np.array_equal(t.theta, again.theta)
+    assert np.all((t.theta >= 0) & (t.theta < 2 * np.pi)) and np.unique(t.theta).size == 16
+    # with orientations stored, they are the polarities
+    th = np.linspace(0.1, 1.0, 16)
+    assert np.allclose(tissue_from_gsd(_hand_made(tmp_path / "o.gsd", x, L=4.0, theta=th)).theta,
+                       th, atol=1e-6)
+
+
+@pytest.mark.parametrize("box, match", [
+    ([4.0, 4.0, 4.0, 0, 0, 0], "must be 2D"), ([4.0, 4.0, 0, 0.1, 0, 0], "must be 2D"),
+    ([4.0, 5.0, 0, 0, 0, 0], "must be square")])
+def test_a_box_that_is_not_the_2d_square_box_is_refused(tmp_path, box, match):
+    path = _hand_made(tmp_path / "b.gsd", _grid(), box=box)
+    with pytest.raises(ValueError, match=match):
+        tissue_from_gsd(path)
+
+
+@pytest.mark.parametrize("edit, match", [("nan", "is not finite"), ("same", "share the centre")])
+def test_nan_or_coincident_centres_are_refused(tmp_path, edit, match):
+    x = _grid()
+    if edit == "nan":
+        x[5, 0] = np.nan
+    else:
+        x[5] = x[2]
+    with pytest.raises(ValueError, match=match):
+        tissue_from_gsd(_hand_made(tmp_path / "c.gsd", x, L=4.0))
 
 
 def test_export_bad_run_dir_exits_2(tmp_path, capsys):
@@ -155,7 +214,7 @@ def test_task_round_trip_run_export_gsd_continue_is_bit_identical(tmp_path, shor
     """run -> spvmpi export -> gsd.hoomd -> tissue_from_gsd + rng_from_gsd -> continue: the
     final state equals, bit for bit, that of a run of the longer production that never left."""
     from spvmpi.ensemble import jobspec, runner, taskfile
-    from spvmpi.trajectory import rng_from_gsd
+    from spvmpi.io.gsd import rng_from_gsd
 
     def job(prod, out):
         return jobspec.parse({"n_cells": [16], "p0": 3.8, "J": 1.0, "seed": 9, "equilibration_steps": 10,

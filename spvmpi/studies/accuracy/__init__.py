@@ -11,10 +11,10 @@ Part A — cases with exact answers
     A1 *alignment relaxation* (deterministic, reduced model: one polarity with its velocity
        direction φ frozen, J > 0, D_r = 0): ∂t ψ = −J sin ψ, ψ = θ − φ, exact solution
        tan(ψ(t)/2) = tan(ψ0/2) e^{−J t}. The engine cannot freeze φ, so the reduced model is
-       integrated with the engine's own step formulas: :func:`spvmpi.engine.kinematics._polarity_step`
+       integrated with the engine's own step formulas: :func:`spvmpi.engine.kinematics.polarity_step`
        (``euler``: ψ −= J dt sin ψ; ``exact_align``: :func:`spvmpi.engine.kinematics._exact_relaxation`)
        and, for ``heun``, the engine's predictor (that same Euler update) and trapezoidal
-       corrector written out with :func:`spvmpi.engine.kinematics._sin_misalignment`.
+       corrector written out with :func:`spvmpi.engine.kinematics.sin_misalignment`.
     A2 *tethered active particle* (reduced model, the SI's caging model): ∂t δr = v0 n − μk δr,
        ∂t θ = η. Started at δr = 0, its exact second moment is
 

@@ -1,8 +1,8 @@
 """Part A1/A2: reduced models with exact answers, stepped with the engine's own formulas.
 
-A1 alignment relaxation (φ frozen, D_r = 0) uses :func:`spvmpi.engine.kinematics._polarity_step`
+A1 alignment relaxation (φ frozen, D_r = 0) uses :func:`spvmpi.engine.kinematics.polarity_step`
 (and, for Heun, the engine's predictor and trapezoidal corrector written with
-:func:`spvmpi.engine.kinematics._sin_misalignment`). A2 tethered particle uses the integrator of
+:func:`spvmpi.engine.kinematics.sin_misalignment`). A2 tethered particle uses the integrator of
 the theory package, :func:`spvmpi.theory.sde.tethered_common_paths` (Euler and Heun on common
 Brownian paths). Units: length √A0, time 1/(μ K_A A0).
 """
@@ -14,7 +14,7 @@ import time
 import numpy as np
 from numba import njit
 
-from spvmpi.engine.kinematics import _polarity_step, _sin_misalignment
+from spvmpi.engine.kinematics import polarity_step, sin_misalignment
 from spvmpi.theory.sde import tethered_common_paths
 from spvmpi.studies.accuracy import exact
 from spvmpi.studies.accuracy.config import Config, scheme_code, uses_heun_positions
@@ -41,13 +41,13 @@ def _relax_path(psi0, J, dt, nsteps, scheme, heun_code, out):
         pol[0, 1] = np.sin(theta[0])
         if scheme == heun_code:  # the engine's predictor then trapezoidal corrector
             theta2[0] = theta[0]
-            _polarity_step(theta2, pol, v, noise, J, 0.0, dt, decay, 0)
+            polarity_step(theta2, pol, v, noise, J, 0.0, dt, decay, 0)
             pol2[0, 0] = np.cos(theta2[0])
             pol2[0, 1] = np.sin(theta2[0])
-            theta[0] -= 0.5 * J * dt * (_sin_misalignment(pol[0, 0], pol[0, 1], v[0, 0], v[0, 1])
-                                        + _sin_misalignment(pol2[0, 0], pol2[0, 1], v[0, 0], v[0, 1]))
+            theta[0] -= 0.5 * J * dt * (sin_misalignment(pol[0, 0], pol[0, 1], v[0, 0], v[0, 1])
+                                        + sin_misalignment(pol2[0, 0], pol2[0, 1], v[0, 0], v[0, 1]))
         else:
-            _polarity_step(theta, pol, v, noise, J, 0.0, dt, decay, scheme)
+            polarity_step(theta, pol, v, noise, J, 0.0, dt, decay, scheme)
         out[k + 1] = theta[0]
 
 

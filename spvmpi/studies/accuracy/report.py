@@ -93,7 +93,7 @@ def _alignment_section(res):
     a = res["alignment"]
     L = [f"### A1 {a['label']}\n",
          f"Exact ψ(t) = {a['exact']:.10f}. The engine cannot freeze φ; the reduced model is stepped "
-         "with the engine's own `kinematics._polarity_step` (euler, exact_align) and the engine's Heun "
+         "with the engine's own `kinematics.polarity_step` (euler, exact_align) and the engine's Heun "
          "predictor/corrector formulas.\n",
          "| scheme | dt | ψ(t) | error | wall (s) |", "| --- | --- | --- | --- | --- |"]
     L += [f"| {r['scheme']} | {r['dt']:g} | {r['value']:.8f} | {r['error']:.3e} | {r['wall']:.1e} |"

@@ -16,7 +16,7 @@ Written with the ``gsd`` library, never by hand. Conventions of each frame:
 * :func:`tissue_to_gsd` also stores ``log/spvmpi/state/<key>``: the full engine state
   (:meth:`Tissue.state`), so that :func:`tissue_from_gsd` continues bit for bit, and, when given
   a random generator, ``log/spvmpi/rng_state`` (its bit generator's state as UTF-8 JSON bytes,
-  read by :func:`rng_from_gsd`). :func:`task_to_gsd` stores both in the frame of a done task's
+  read by :func:`rng_from_gsd`). :func:`spvmpi.export.task_to_gsd` stores both in the frame of a done task's
   final state (its last frame, or one more frame at the final step when the schedule ends
   before it), so that an exported task continues exactly as the run would have.
 
@@ -31,8 +31,10 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["frame_arrays", "write_gsd", "task_to_gsd", "tissue_to_gsd", "tissue_from_gsd",
-           "read_frames", "read_configuration", "rng_from_gsd"]
+from spvmpi.io.atomic import atomic_write
+
+__all__ = ["frame_arrays", "write_frames", "tissue_to_gsd", "tissue_from_gsd", "read_frames",
+           "read_configuration", "rng_from_gsd", "state_log", "user_order", "RNG"]
 
 POS64 = "particles/spvmpi/unwrapped_position"
 THETA64 = "particles/spvmpi/theta"
@@ -101,15 +103,13 @@ def _last_only(last_log: Mapping[str, Any], k: int, n: int) -> dict[str, Any]:
     return {}
 
 
-def write_gsd(path: str | Path, steps: Iterable[int], positions: np.ndarray, theta: np.ndarray,
+def write_frames(path: str | Path, steps: Iterable[int], positions: np.ndarray, theta: np.ndarray,
               box_size: float, log: Mapping[str, Any] | None = None,
               last_log: Mapping[str, Any] | None = None) -> Path:
     """Write frames (``positions`` unwrapped (n_f, N, 2), ``theta`` (n_f, N)) at engine
     ``steps`` to a new GSD file, atomically (a reader never sees half a file). ``log``: extra
     per-frame log entries (the same in every frame); ``last_log``: more in the last frame only
     (empty in the others, :func:`_last_only`)."""
-    from spvmpi.ensemble.taskfile import atomic_write
-
     steps = np.asarray(list(steps), dtype=np.int64)
     if positions.shape[0] != steps.size or theta.shape[0] != steps.size:
         raise ValueError(f"{steps.size} steps but {positions.shape[0]} position and "
@@ -123,38 +123,7 @@ def write_gsd(path: str | Path, steps: Iterable[int], positions: np.ndarray, the
     return path
 
 
-def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
-    """One GSD file with every frame of a task file (``RUN_DIR/tasks/<id>.h5``, layout in
-    docs/ARCHITECTURE.md). Returns None (writes nothing) when the task has no frames with both
-    positions and θ. Frame k is at engine step ``equilibration_steps + frames/step[k]``; the
-    production step, dt and the model parameters go in the log (``spvmpi/...``)."""
-    from spvmpi.ensemble.taskfile import read_task
-
-    task = read_task(task_path)
-    fr, at = task["frames"], task["attrs"]
-    if not fr or "positions" not in fr or "theta" not in fr or len(fr["step"]) == 0:
-        return None
-    eq = int(at.get("equilibration_steps", 0))
-    log = {f"spvmpi/{k}": np.float64(at[k]) for k in ("dt", "p0", "J", "v0", "Dr", "KA", "KP",
-                                                      "A0", "mu") if k in at}
-    log["spvmpi/equilibration_steps"] = np.int64(eq)
-    steps = np.asarray(fr["step"], dtype=np.int64) + eq
-    pos, th = fr["positions"], fr["theta"]
-    box = float(at.get("box_size", math.sqrt(int(at["n_cells"]))))
-    last = None
-    state = task.get("state")
-    if state is not None and at.get("status") == "done":
-        state = dict(state)
-        rng = str(state.pop("rng_state"))
-        last = {**_state_log(state), RNG: np.frombuffer(rng.encode(), dtype=np.uint8)}
-        if int(state["step"]) != steps[-1]:  # the schedule ends before the final state
-            u, t = _user_order(state)
-            steps, pos, th = np.append(steps, int(state["step"])), np.concatenate([pos, u[None]]), \
-                np.concatenate([th, t[None]])
-    return write_gsd(out_path, steps, pos, th, box, log, last)
-
-
-def _state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
+def state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """An engine state as GSD log entries (1- or 2-dimensional arrays, shapes beside them)."""
     log = {}
     for k, v in state.items():
@@ -164,7 +133,7 @@ def _state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return log
 
 
-def _user_order(state: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+def user_order(state: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """Unwrapped centres and θ of an engine state in the user's cell order."""
     u = np.asarray(state["x"]) + float(state["box_size"]) * np.asarray(state["img"])
     order = np.empty_like(np.asarray(state["perm"]))
@@ -176,17 +145,17 @@ def tissue_to_gsd(tissue, path: str | Path, rng: np.random.Generator | None = No
     """One-frame GSD file of a :class:`~spvmpi.Tissue`, with its full engine state in the log
     (``spvmpi/state/...``) so that :func:`tissue_from_gsd` continues it bit for bit; with
     ``rng``, also its random stream (:func:`rng_from_gsd`)."""
-    log = _state_log(tissue.state())
+    log = state_log(tissue.state())
     if rng is not None:
         log[RNG] = np.frombuffer(json.dumps(rng.bit_generator.state).encode(), dtype=np.uint8)
-    return write_gsd(path, [tissue.step], tissue.unwrapped_positions[None], tissue.theta[None],
+    return write_frames(path, [tissue.step], tissue.unwrapped_positions[None], tissue.theta[None],
                      tissue.box_size, log)
 
 
 def rng_from_gsd(path: str | Path, frame: int = -1) -> np.random.Generator | None:
     """The random generator stored with a frame's engine state (:func:`tissue_to_gsd` with
-    ``rng``, or a done task's final frame from :func:`task_to_gsd`), or None."""
-    log = _frame_at(path, frame).log or {}
+    ``rng``, or a done task's final frame from :func:`spvmpi.export.task_to_gsd`), or None."""
+    log = _frame_at(path, frame)[0].log or {}
     if RNG not in log or np.size(log[RNG]) == 0:
         return None
     st = json.loads(np.asarray(log[RNG], dtype=np.uint8).tobytes().decode())
@@ -195,32 +164,48 @@ def rng_from_gsd(path: str | Path, frame: int = -1) -> np.random.Generator | Non
     return np.random.Generator(bg)
 
 
+def _has_orientation(traj, k: int) -> bool:
+    """True when frame ``k`` stores polarities: its own ``particles/orientation`` chunk or frame
+    0's (which gsd.hoomd gives to later frames without one); else the reader would fill in the
+    identity quaternion, θ = 0 for every cell. (gsd.hoomd writes no chunk whose every value is
+    the default, so a frame whose cells all have θ = 0 reads as one without orientations.)"""
+    return bool(traj.file.chunk_exists(k, "particles/orientation")
+                or traj.file.chunk_exists(0, "particles/orientation"))
+
+
 def _frame_at(path: str | Path, frame: int):
+    """Frame ``frame`` of a GSD file (negative counts from the end), its index k >= 0 and
+    whether it stores orientations."""
     with _gsd_hoomd().open(str(path), "r") as traj:
         n = len(traj)
         if not -n <= frame < n:
             raise ValueError(f"frame must be in [{-n}, {n}) for {path} ({n} frames), got {frame}")
-        return traj[frame]
+        k = frame % n
+        return traj[k], k, _has_orientation(traj, k)
 
 
 def _box_side(f, path) -> float:
-    Lx, Ly = float(f.configuration.box[0]), float(f.configuration.box[1])
-    tilt = np.asarray(f.configuration.box[3:], dtype=np.float64)
-    if Lx != Ly or np.any(tilt != 0) or not Lx > 0:
-        raise ValueError(f"box of {path} must be square and untilted (Lx = Ly > 0, tilts 0), "
-                         f"got {list(f.configuration.box)}")
+    """Side L of the frame's box, which must be the 2D square periodic box [L, L, 0, 0, 0, 0]."""
+    box = [float(b) for b in f.configuration.box]
+    Lx, Ly, Lz = box[:3]
+    if Lz != 0 or any(b != 0 for b in box[3:]):
+        raise ValueError(f"box of {path} must be 2D (Lz = 0, tilts xy = xz = yz = 0), got {box}")
+    if Lx != Ly or not Lx > 0:
+        raise ValueError(f"box of {path} must be square (Lx = Ly > 0), got {box}")
     return Lx
 
 
 def read_frames(path: str | Path) -> dict[str, np.ndarray]:
     """All frames of a GSD file: ``step`` (n_f,), ``positions`` unwrapped (n_f, N, 2) float64 and
     ``theta`` (n_f, N), from the float64 log when present and matching the particles, else from
-    position, image and orientation (float32 precision)."""
+    position, image and orientation (float32 precision). ValueError for a frame that is not a
+    valid 2D tissue (:func:`read_configuration`' rules)."""
     steps, pos, th = [], [], []
     with _gsd_hoomd().open(str(path), "r") as traj:
-        for f in traj:
+        for k, f in enumerate(traj):
             steps.append(int(f.configuration.step))
-            p, t = _unwrapped_theta(f, _box_side(f, path))
+            p, t = _unwrapped_theta(f, _box_side(f, path), _has_orientation(traj, k),
+                                    f"{path} frame {k}")
             pos.append(p)
             th.append(t)
     return {"step": np.asarray(steps, np.int64), "positions": np.asarray(pos),
@@ -236,28 +221,56 @@ def _matches(f, unwrapped, theta, L: float) -> bool:
     return bool(np.array_equal(here["position"], p.position) and np.array_equal(here["image"], p.image))
 
 
-def _unwrapped_theta(f, L: float) -> tuple[np.ndarray, np.ndarray]:
+def _check_centres(u: np.ndarray, L: float, where: str) -> None:
+    """ValueError unless every centre is finite and no two coincide in the periodic box (the
+    Voronoi tessellation of coincident centres has an empty cell)."""
+    bad = ~np.isfinite(u).all(axis=1)
+    if bad.any():
+        raise ValueError(f"{where}: centre of cell {int(np.argmax(bad))} is not finite "
+                         f"({u[bad][0].tolist()}); every position must be a finite number")
+    wrapped = np.mod(u, L)
+    wrapped[wrapped >= L] -= L
+    _, first, counts = np.unique(wrapped, axis=0, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        i = int(first[np.argmax(counts > 1)])
+        raise ValueError(f"{where}: {int(counts.max())} cells share the centre {wrapped[i].tolist()} "
+                         "(in the periodic box); centres must be distinct")
+
+
+def _unwrapped_theta(f, L: float, has_orientation: bool, where: str,
+                     theta_seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Unwrapped centres and θ of a frame: the float64 log when it matches the particles,
-    else position + image and the orientation quaternion (float32 precision)."""
+    else position + image and the orientation quaternion (float32 precision). A frame without
+    orientations is refused unless ``theta_seed`` is given: then θ is drawn uniform in [0, 2π)
+    from ``numpy.random.default_rng(theta_seed)``."""
     log = f.log or {}
     if POS64 in log and THETA64 in log:
         u, th = np.asarray(log[POS64], np.float64), np.asarray(log[THETA64], np.float64)
         if _matches(f, u, th, L):
+            _check_centres(u, L, where)
             return u, th
     p = f.particles
     u = (np.asarray(p.position, np.float64)[:, :2] + 0.5 * L
          + L * np.asarray(p.image, np.float64)[:, :2])
-    q = np.asarray(p.orientation, np.float64)
-    return u, 2.0 * np.arctan2(q[:, 3], q[:, 0])
+    _check_centres(u, L, where)
+    if has_orientation:
+        q = np.asarray(p.orientation, np.float64)
+        return u, 2.0 * np.arctan2(q[:, 3], q[:, 0])
+    if theta_seed is None:
+        raise ValueError(f"{where} stores no particle orientations (the polarities θ); write them "
+                         "(particles/orientation) or pass theta_seed to draw uniform random angles")
+    return u, np.random.default_rng(theta_seed).uniform(0.0, 2.0 * math.pi, u.shape[0])
 
 
-def read_configuration(path: str | Path, frame: int = -1) -> dict[str, Any]:
+def read_configuration(path: str | Path, frame: int = -1, theta_seed: int | None = None) -> dict[str, Any]:
     """One frame of a GSD file without the engine: ``step``, ``box_size`` L (√A0), ``n_cells``,
     ``positions`` unwrapped (N, 2) float64 and ``theta`` (N,) (:func:`read_frames`' rules).
-    ValueError for a frame index out of range or a box that is not square and untilted."""
-    f = _frame_at(path, frame)
+    ValueError, naming what is wrong, for a frame index out of range, a box that is not the 2D
+    square box (Lz = 0, no tilt), a centre that is not finite or coincides with another, or a
+    frame without orientations (unless ``theta_seed``: uniform random θ from that seed)."""
+    f, k, has_orientation = _frame_at(path, frame)
     L = _box_side(f, path)
-    u, th = _unwrapped_theta(f, L)
+    u, th = _unwrapped_theta(f, L, has_orientation, f"{path} frame {k}", theta_seed)
     return {"step": int(f.configuration.step), "box_size": L, "n_cells": int(f.particles.N),
             "positions": u, "theta": th}
 
@@ -270,26 +283,29 @@ def _state_of(f) -> dict | None:
         return None
     state = {k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
              for k, v in log.items() if k.startswith(STATE)}
-    u, th = _user_order(state)
+    u, th = user_order(state)
     return state if _matches(f, u, th, float(state["box_size"])) else None
 
 
-def tissue_from_gsd(path: str | Path, frame: int = -1):
+def tissue_from_gsd(path: str | Path, frame: int = -1, theta_seed: int | None = None):
     """A :class:`~spvmpi.Tissue` from one frame of a GSD file (default the last).
 
     A frame written by :func:`tissue_to_gsd` restores the full engine state (bit-identical
     continuation, same ``step``), unless its particles were changed since. Any other frame (a
-    task export, a HOOMD or hand-made file, an edited frame) gives a fresh tissue of its centres, polarities and square box, with ``step`` set to the
-    frame's step; its unwrapped trajectory restarts from the wrapped centres.
+    task export, a HOOMD or hand-made file, an edited frame) gives a fresh tissue of its centres,
+    polarities and square box, with ``step`` set to the frame's step; its unwrapped trajectory
+    restarts from the wrapped centres. Refused with a ValueError naming what is wrong (the
+    :func:`read_configuration` rules): a 3D or non-square box, non-finite or coincident
+    centres, no orientations (unless ``theta_seed`` asks for uniform random θ).
     """
     from spvmpi.engine.tissue import Tissue
 
-    f = _frame_at(path, frame)
+    f, k, has_orientation = _frame_at(path, frame)
     L = _box_side(f, path)
     state = _state_of(f)
     if state is not None:
         return Tissue.from_state(state)
-    u, th = _unwrapped_theta(f, L)
+    u, th = _unwrapped_theta(f, L, has_orientation, f"{path} frame {k}", theta_seed)
     t = Tissue(u, L, theta=th)
     t.step = int(f.configuration.step)
     return t

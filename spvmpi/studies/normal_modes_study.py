@@ -6,7 +6,7 @@ Hessian and spectrum; then `replicas` independent runs (seeds 1..replicas) at ea
 Dr = 0.5, J = 0, dt = 0.01 (engine Euler scheme), t_burn = 20, t_prod = 400, frames every 0.5;
 MSD in the centre-of-mass frame at the lags and the variance about the relaxed positions.
 Error bars: standard error over replicas. Run:
-    python -m spvmpi.theory.normal_modes_study --out docs/theory_data/normal_modes.json
+    python -m spvmpi.studies.normal_modes_study --out docs/theory_data/normal_modes.json
 """
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ import numpy as np
 
 from spvmpi.engine.params import ModelParams
 from spvmpi.engine.tissue import Tissue
-from spvmpi.theory import normal_modes as nm
+from spvmpi.studies import normal_modes as nm
+from spvmpi.theory.normal_modes import mode_sums
 
 LAGS = (0.5, 2.0, 10.0, 50.0)
 
@@ -35,7 +36,7 @@ def one_configuration(n_cells: int, p0: float, v0s, replicas: int, t_prod: float
            "lambda_max": float(pred.eigenvalues[-1]), "mu_k_eff": pred.mu_k_eff, "runs": []}
     for v0 in v0s:
         params = ModelParams(p0=p0, v0=v0, Dr=0.5)
-        sums = nm.mode_sums(pred.eigenvalues[2:], n_cells, v0, 0.5, 1.0, dt=dt)
+        sums = mode_sums(pred.eigenvalues[2:], n_cells, v0, 0.5, 1.0, dt=dt)
         sims = [nm.simulate(tissue, params, seed=s, lags=LAGS, t_prod=t_prod, dt=dt)
                 for s in range(1, replicas + 1)]
         msd = np.array([r["msd"] for r in sims])
@@ -59,7 +60,7 @@ def one_configuration(n_cells: int, p0: float, v0s, replicas: int, t_prod: float
 def study(sizes=(100,), p0s=(3.0, 3.1, 3.2), v0s=(0.1, 1.0), replicas: int = 16) -> dict:
     t0 = time.time()
     recs = [one_configuration(n, p0, v0s, replicas) for n in sizes for p0 in p0s]
-    return with_provenance("python -m spvmpi.theory.normal_modes_study", t0, recs,
+    return with_provenance("python -m spvmpi.studies.normal_modes_study", t0, recs,
                            sizes=list(sizes), p0=list(p0s), v0=list(v0s), replicas=replicas)
 
 
@@ -77,7 +78,7 @@ def write_json(data: dict, path: str) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m spvmpi.theory.normal_modes_study")
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.normal_modes_study")
     ap.add_argument("--out", required=True)
     ap.add_argument("--sizes", type=int, nargs="+", default=[100])
     ap.add_argument("--replicas", type=int, default=16)

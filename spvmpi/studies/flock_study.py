@@ -7,7 +7,7 @@ mu k_eff; the FP prediction of vbar/v0 = <cos theta>, phi = <cos phi_v> and the 
 J (theory.selfconsistent.J_onset), or "no flocking root"; then `replicas` SPV runs per J
 (v0 = 1, Dr = 0.5, dt = 0.01, polarities uniform from each seed, t_burn = 100, t_prod = 200)
 with the Vicsek order parameter phi (engine series) averaged over the production.
-Run: python -m spvmpi.theory.flock_study --out docs/theory_data/flock.json
+Run: python -m spvmpi.studies.flock_study --out docs/theory_data/flock.json
 """
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ import numpy as np
 
 from spvmpi.engine.params import ModelParams
 from spvmpi.engine.tissue import Tissue
-from spvmpi.theory import normal_modes as nm
+from spvmpi.studies import normal_modes as nm
+from spvmpi.studies.normal_modes_study import with_provenance, write_json
 from spvmpi.theory import selfconsistent as sc
-from spvmpi.theory.normal_modes_study import with_provenance, write_json
 
 GRID = sc.Grid(24, 32)
 
@@ -62,12 +62,12 @@ def study(p0s=(3.0, 3.1, 3.2), Js=(0.5, 1.0, 2.0, 4.0), replicas: int = 4, n_cel
                          **{f"pred_{k}": v for k, v in _prediction(mu_k, J).items()}})
         recs.append({"N": n_cells, "p0": p0, "v0": 1.0, "Dr": 0.5, "replicas": replicas,
                      "mu_k_eff": mu_k, "J_onset_predicted": onset, "rows": rows})
-    return with_provenance("python -m spvmpi.theory.flock_study", t0, recs, p0=list(p0s),
+    return with_provenance("python -m spvmpi.studies.flock_study", t0, recs, p0=list(p0s),
                            J=list(Js), replicas=replicas)
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m spvmpi.theory.flock_study")
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.flock_study")
     ap.add_argument("--out", required=True)
     ap.add_argument("--replicas", type=int, default=4)
     args = ap.parse_args(argv)
