@@ -355,13 +355,12 @@ def _validity(pc, jc, fits, model, p, J_min) -> tuple[list, list]:
 
 
 def _figures(st, pc, jc, jf, fits, model, p, out_dir) -> dict:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the backend is left as it is
 
     JcR = results.get("transitions.Jc")
     k_best = fits["k"][0] if "k" in fits else None
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig = Figure(figsize=(6.4, 4.8))
+    ax = fig.subplots()
     if st:
         p0s, Js = _arr(st, "p0"), _arr(st, "J")
         solid = np.array([bool(r["solid"]) for r in st])
@@ -400,11 +399,11 @@ def _figures(st, pc, jc, jf, fits, model, p, out_dir) -> dict:
     fig.tight_layout()
     pd_path = os.path.join(out_dir, "phase_diagram.png")
     fig.savefig(pd_path, dpi=120)
-    plt.close(fig)
     paths = {"phase_diagram": pd_path}
     if fits.get("Jc_collapse"):
         col = fits["Jc_collapse"]
-        fig, ax = plt.subplots(figsize=(5, 3.5))
+        fig = Figure(figsize=(5, 3.5))
+        ax = fig.subplots()
         ax.errorbar(col["p0"], col["values"], yerr=col["errors"], fmt="o")
         ax.axhline(col["mean"], color="k", ls="--", label="weighted mean")
         ax.set_xlabel("p0")
@@ -413,7 +412,6 @@ def _figures(st, pc, jc, jf, fits, model, p, out_dir) -> dict:
         fig.tight_layout()
         paths["Jc_collapse"] = os.path.join(out_dir, "Jc_collapse.png")
         fig.savefig(paths["Jc_collapse"], dpi=120)
-        plt.close(fig)
 
     return paths
 

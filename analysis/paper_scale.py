@@ -5,7 +5,7 @@ Two steps, so that the committed report can always be regenerated from committed
     python -m spvmpi.analysis.paper_scale reduce RUN [RUN ...] --out docs/reproduction/paper
     python -m spvmpi.analysis.paper_scale render docs/reproduction/paper
 
-``reduce`` reads each run folder (a refine run of :mod:`spvmpi.ensemble.refine_run` or a plain
+``reduce`` reads each run folder (a refine run of :mod:`spvmpi.refine.run` or a plain
 grid run) and writes ``OUT/reduced/<run>.json``: the job's settings, every (p0, J) point with
 its replicas combined (:func:`analysis.stats.combine_replicas`) and its phase call
 (:func:`analysis.phases.classify_point`), the refinement's report (``refine.json``: lines,
@@ -400,10 +400,7 @@ def _cost_lines(runs: dict, main: dict | None) -> list[str]:
 
 
 def _figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the backend is left as it is
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     names = []
@@ -411,12 +408,12 @@ def _figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> list[
     def save(fig, name):
         fig.tight_layout()
         fig.savefig(fig_dir / name, dpi=110, metadata={"Software": None})
-        plt.close(fig)
         names.append(name)
 
     if main is not None:
         mine = [ln for ln in lines if ln["run"] == main["run"]]
-        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        fig = Figure(figsize=(5.5, 4.2))
+        ax = fig.subplots()
         pc = sorted((ln for ln in mine if ln["kind"] == "p_c"), key=lambda ln: ln["fixed"])
         jf = sorted((ln for ln in mine if ln["kind"] == "J_flock"), key=lambda ln: ln["fixed"])
         ax.errorbar([ln["value"] for ln in pc], [ln["fixed"] for ln in pc], xerr=[ln["err"] for ln in pc],
@@ -430,7 +427,8 @@ def _figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> list[
         save(fig, "phase_lines.png")
     onset = _best(_select(lines, "J_flock", _SOLID_P0, dt=0.01, Dr=0.5), "N")
     if onset:
-        fig, ax = plt.subplots(figsize=(4.8, 3.6))
+        fig = Figure(figsize=(4.8, 3.6))
+        ax = fig.subplots()
         ax.errorbar(list(onset), [ln["value"] for ln in onset.values()], yerr=[ln["err"] for ln in onset.values()],
                     fmt="o", capsize=3)
         ax.axhline(0.5, ls="--", c="k", lw=1, label="D_r")
@@ -441,7 +439,8 @@ def _figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> list[
         save(fig, "onset_vs_N.png")
     dr = {p0: _best(_select(lines, "J_flock", p0, dt=0.01, N=400), "Dr") for p0 in (_SOLID_P0, _LIQUID_P0)}
     if any(len(v) >= 2 for v in dr.values()):
-        fig, ax = plt.subplots(figsize=(4.8, 3.6))
+        fig = Figure(figsize=(4.8, 3.6))
+        ax = fig.subplots()
         for p0, best in dr.items():
             ax.errorbar(list(best), [ln["value"] for ln in best.values()], yerr=[ln["err"] for ln in best.values()],
                         fmt="o-", capsize=3, label=f"p0 = {p0:g}")
@@ -453,7 +452,8 @@ def _figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> list[
         save(fig, "Jflock_vs_Dr.png")
     hist = [(name, r) for name, r in sorted(runs.items()) if (r.get("refine") or {}).get("history")]
     if hist:
-        fig, ax = plt.subplots(figsize=(5.5, 4.0))
+        fig = Figure(figsize=(5.5, 4.0))
+        ax = fig.subplots()
         for name, r in hist:
             ref = r["refine"]
             x = [h["tasks"] * ref["task_cell_steps"] for h in ref["history"]]

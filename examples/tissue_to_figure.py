@@ -11,7 +11,6 @@ OVITO, freud or gsd.hoomd open (and spvmpi continues bit for bit). Units: length
 import argparse
 from pathlib import Path
 
-import numpy as np
 
 import spvmpi
 from spvmpi.analysis.motion import msd

@@ -165,7 +165,7 @@ def _run(args) -> int:
     from spvmpi.ensemble import jobspec, runner
 
     runner.cap_threads(args.threads)
-    from spvmpi.ensemble import refine_run
+    from spvmpi.refine import run as refine_run
 
     if refine_run.is_refine_job(args.job):  # a [refine] table: rounds of grown jobs (docs/REFINE.md)
         if args.shard:

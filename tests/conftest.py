@@ -1,16 +1,75 @@
 """Shared pytest setup.
 
-* Put the source tree of this checkout first on ``sys.path`` so ``import spvmpi`` tests the code
-  next to these tests (not an installed copy from another checkout).
-* Put ``tests/validation`` on the path: it holds ``engine_reference.py``, the independent
+* The package under test is the one the import system finds (CI: the installed wheel; a
+  developer: the editable install, CONTRIBUTING.md); nothing here puts the source tree on
+  ``sys.path``. ``PYTHONSAFEPATH=1`` is set for the subprocesses the tests start (``python -m
+  spvmpi ...`` with the repository as working directory), so that they too import the installed
+  copy, never the folder they run in.
+* ``tests/validation`` is put on the path: it holds ``engine_reference.py``, the independent
   (numpy/scipy) reference computations that the engine tests compare against; and ``tests``
-  itself, for ``engine_invariants.py`` (the invariants every tier checks).
+  itself, for ``engine_invariants.py`` and ``toolchain_run.py`` (test helpers, not the package).
+* Each test gets the marker of its tier from its folder (``unit``, ``physics``, ``mpi``,
+  ``faults``, ``validation``): ``pytest -m unit`` runs the fast tier alone.
+* ``job_file``: the shared factory of the little TOML jobs the tests write.
 """
+from __future__ import annotations
+
 import os
 import sys
+from pathlib import Path
 
-_TESTS = os.path.dirname(os.path.abspath(__file__))
-_ROOT = os.path.dirname(_TESTS)
-for _p in (os.path.join(_TESTS, "validation"), _TESTS, _ROOT):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
+import pytest
+
+_TESTS = Path(__file__).resolve().parent
+for _p in (_TESTS / "validation", _TESTS):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+os.environ.setdefault("PYTHONSAFEPATH", "1")
+
+#: the test tiers: one folder and one marker each (registered in pyproject.toml)
+TIERS = ("unit", "physics", "mpi", "faults", "validation")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        tier = Path(str(item.fspath)).resolve().relative_to(_TESTS).parts[0]
+        if tier in TIERS:
+            item.add_marker(getattr(pytest.mark, tier))
+
+
+#: the smallest valid job (tests/unit/test_jobspec.py has the full rules)
+SMALL_JOB = {"n_cells": [16], "p0": 3.8, "J": 0.0, "seed": 1, "production_steps": 20}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, (str, os.PathLike)):
+        return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"no TOML form for {v!r}")
+
+
+def toml_text(fields: dict) -> str:
+    """TOML of a job: top-level keys first, then one ``[table]`` per dict value."""
+    top = [f"{k} = {_toml_value(v)}" for k, v in fields.items() if not isinstance(v, dict)]
+    tables = [f"\n[{k}]\n" + "\n".join(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items())
+              for k, v in fields.items() if isinstance(v, dict)]
+    return "\n".join(top) + "\n" + "".join(t + "\n" for t in tables)
+
+
+@pytest.fixture
+def job_file(tmp_path):
+    """``job_file(name="job.toml", base=SMALL_JOB, extra="", **fields) -> Path``: write a TOML
+    job into ``tmp_path``: ``base`` updated by ``fields`` (a value None drops the key), its
+    ``output`` ``tmp_path/"run"`` unless given, then the raw text ``extra`` (for bad TOML)."""
+    def make(name: str = "job.toml", base: dict | None = None, extra: str = "", **fields) -> Path:
+        spec = {**(SMALL_JOB if base is None else base), "output": tmp_path / "run", **fields}
+        path = tmp_path / name
+        path.write_text(toml_text({k: v for k, v in spec.items() if v is not None}) + extra)
+        return path
+
+    return make

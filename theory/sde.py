@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import dataclasses
 
-import numba
 import numpy as np
+
+from spvmpi.engine.jit import kernel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,13 +72,13 @@ class Run:
         return a.mean(axis=1), a.std(axis=1, ddof=1) / np.sqrt(a.shape[1])
 
 
-@numba.njit(cache=True)
+@kernel
 def _tethered_velocity(x, y, th, v0, mu_k):
     """Velocity v = v0 n(theta) - mu_k dr of the tethered ABP (sqrt(A0) per unit time)."""
     return v0 * np.cos(th) - mu_k * x, v0 * np.sin(th) - mu_k * y
 
 
-@numba.njit(cache=True)
+@kernel
 def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether, rng):
     sq_disp = np.zeros((lags.size, n))
     sq_pos = np.zeros((lags.size, n))
@@ -133,7 +134,7 @@ def tethered(n_particles: int, v0: float, Dr: float, mu_k: float, dt: float, n_b
     return Run(lags, sq_disp, sq_pos, {"r2": r2, "v2": v2}, float(dt), cos_dth)
 
 
-@numba.njit(cache=True)
+@kernel
 def _tethered_on_path(th, stride, dt, v0, mu_k, heun):
     """|dr|^2 at the end of theta path ``th`` (fine grid), stepped every ``stride`` fine points
     with step ``dt`` from dr = 0: Euler dr += dt v(dr, theta_k), or Heun's predictor with the
@@ -152,7 +153,7 @@ def _tethered_on_path(th, stride, dt, v0, mu_k, heun):
     return x * x + y * y
 
 
-@numba.njit(cache=True)
+@kernel
 def _common_paths_kernel(n_paths, t_end, dt_fine, strides, v0, mu_k, Dr, rng, out):
     nf = int(round(t_end / dt_fine))
     th = np.empty(nf + 1)
@@ -180,7 +181,7 @@ def tethered_common_paths(n_paths: int, t_end: float, dt_fine: float, strides, v
     return out
 
 
-@numba.njit(cache=True)
+@kernel
 def _flocking_linear_kernel(n, v0, Dr, mu_k, J, vbar, dt, n_burn, n_prod, lags, rng):
     sq_disp = np.zeros((lags.size, n))
     sq_pos = np.zeros((lags.size, n))
@@ -226,7 +227,7 @@ def flocking_linear(n_particles: int, v0: float, Dr: float, mu_k: float, J: floa
     return Run(lags, sq_disp, sq_pos, {"y2": y2, "theta2": th2}, float(dt))
 
 
-@numba.njit(cache=True)
+@kernel
 def _aligning_kernel(n, v0, Dr, mu_k, J, vbar, dt, n_burn, n_prod, rng):
     y2 = np.zeros(n)
     th2 = np.zeros(n)

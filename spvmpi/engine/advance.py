@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from spvmpi.engine import schemes, series as series_registry
+from spvmpi.engine import schemes
+from spvmpi.engine import series as series_registry
 from spvmpi.engine.params import ModelParams, stiffness_problem
 from spvmpi.engine.structs import Records
 

@@ -11,6 +11,7 @@ import numpy as np
 
 from spvmpi.engine.tessellation import Topology, count_non_delaunay
 
+
 def _adjacency(tri: np.ndarray, sh: np.ndarray):
     """Neighbour and opposite-corner arrays from an edge hash. Returns None if an edge
     is not shared by exactly two triangles with matching periodic images."""

@@ -13,9 +13,11 @@ x(s+1); a call covering steps s0 … s0+n−1 records every s in that range that
 from __future__ import annotations
 
 import numpy as np
-from numba import literally, njit, typeof, types
+from numba import literally, typeof, types
 
-from spvmpi.engine import schemes as _schemes, series as _series
+from spvmpi.engine import schemes as _schemes
+from spvmpi.engine import series as _series
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.kinematics import _displacements, velocities
 from spvmpi.engine.recorder import record_frame, record_series
 from spvmpi.engine.steps import (  # noqa: F401
@@ -38,7 +40,7 @@ SPLIT_DISPLACEMENT = 0.5
 MAX_SPLIT = 1024
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _split_factor(maxd2, split_disp):
     """The number m = 2^k of Euler sub-steps that keeps every move within ``split_disp``
     (1 when the step is short enough); > MAX_SPLIT means refuse."""
@@ -50,14 +52,14 @@ def _split_factor(maxd2, split_disp):
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _draw_noise(noise, amp, rng):
     """Gaussian increments √(2 D_r dt) ξ_i of one step, drawn in cell order."""
     for i in range(noise.shape[0]):
         noise[i] = amp * rng.standard_normal()
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _first_frame(frame_steps, step0):
     """Index of the first frame scheduled at or after ``step0``."""
     fptr = 0
@@ -66,7 +68,7 @@ def _first_frame(frame_steps, step0):
     return fptr
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _step_loop(scheme, cells, mesh, prm, clock, rec, w, counts, rng):
     """Integrate ``clock.nsteps`` steps in place (see :func:`run_steps`)."""
     code = literally(scheme)

@@ -7,8 +7,7 @@ Length √A0.
 """
 from __future__ import annotations
 
-from numba import njit
-
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.prefilter import circumcentres_checked
 from spvmpi.engine.tessellation import (
     STATUS_FLIP_FAILED,
@@ -21,7 +20,8 @@ from spvmpi.engine.tessellation import (
     prev_corner,
 )
 
-@njit(cache=True, inline="always")
+
+@kernel(inline="always")
 def _set_triangle(tri, sh, t, c0, c1, c2, s1x, s1y, s2x, s2y):
     """Triangle t := (c0, c1, c2) with corner 0 in the home image and the image shifts of
     corners 1 and 2 relative to it."""
@@ -36,7 +36,7 @@ def _set_triangle(tri, sh, t, c0, c1, c2, s1x, s1y, s2x, s2y):
     sh[t, 2, 1] = s2y
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _flip(tri, sh, nbr, opp, t, a):
     """Flip the edge opposite corner a of triangle t. Returns False if the flip is not
     possible in this periodic configuration (a neighbour is t or its partner)."""
@@ -101,7 +101,7 @@ def _flip(tri, sh, nbr, opp, t, a):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt):
     """Flip the edges recorded by a sweep that are (still) not locally Delaunay by the exact
     in-circle test, and re-test the triangles the flips create until every edge passes
@@ -149,7 +149,7 @@ def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt):
     return flips, nt
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def lawson(x, L, tri, sh, nbr, opp, d, stack, dirty, touched):
     """Restore the Delaunay property by Lawson edge flips: one sweep (nothing is changed if
     a triangle is inverted: returns −2, and the caller sub-steps), then the flips. Returns
@@ -164,7 +164,7 @@ def lawson(x, L, tri, sh, nbr, opp, d, stack, dirty, touched):
     return flips
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def move_and_repair(x, xold, delta, L, tri, sh, nbr, opp, d, stack, dirty, touched, counts):
     """Move the cells to ``xold + delta`` and keep the triangulation Delaunay.
 

@@ -15,13 +15,11 @@ K_A A0², force K_A A0^{3/2}.
 """
 from __future__ import annotations
 
-from numba import njit
-
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.tessellation import next_corner, prev_corner
 
 
-
-@njit(cache=True, error_model="numpy")
+@kernel
 def energy(area, perim, KA, KP, A0, P0):
     """E = Σ K_A (A − A0)² + K_P (P − P0)²."""
     e = 0.0
@@ -32,7 +30,7 @@ def energy(area, perim, KA, KP, A0, P0):
     return e
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _vertex_terms(c_a, c_p, evec, eunit, t, nxt, prv):
     """One cell's term of ∂E/∂h_t, for the cell with ½∂E/∂A = c_a and ∂E/∂P = c_p whose
     polygon runs h_t + evec[t, prv] → h_t → h_t + evec[t, nxt]:
@@ -49,7 +47,7 @@ def _vertex_terms(c_a, c_p, evec, eunit, t, nxt, prv):
     return gx, gy, alx, aly
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F, ca, cp):
     """Fill F (N, 2) with −∇E. Needs d from :func:`spvmpi.engine.geometry.circumcentres` and area,
     perim, evec, eunit from :func:`spvmpi.engine.geometry.cell_shapes` (flat, (6T,)); ``ca``,
@@ -117,7 +115,7 @@ def tissue_forces(tri, nbr, opp, d, evec, eunit, area, perim, KA, KP, A0, P0, F,
         _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _jacobian_t_apply(ux, uy, bx, by, cx, cy, gx, gy):
     """(∂h/∂r1)ᵀ g and (∂h/∂r2)ᵀ g for the circumcentre h = r0 + u of the triangle with
     b = r1 − r0, c = r2 − r0 (u = h − r0); (∂h/∂r0)ᵀ g = g − both.
@@ -133,7 +131,7 @@ def _jacobian_t_apply(ux, uy, bx, by, cx, cy, gx, gy):
     return (-s1 * (ux - bx), -s1 * (uy - by), -s2 * (ux - cx), -s2 * (uy - cy))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _scatter(F, ia, ib, ic, ux, uy, bx, by, cx, cy, gx, gy, w):
     """F += −w (∂h/∂r)ᵀ g for the triangle (ia, ib, ic) (see :func:`_jacobian_t_apply`)."""
     f1x, f1y, f2x, f2y = _jacobian_t_apply(ux, uy, bx, by, cx, cy, gx, gy)
@@ -145,7 +143,7 @@ def _scatter(F, ia, ib, ic, ux, uy, bx, by, cx, cy, gx, gy, w):
     F[ia, 1] -= w * (gy - f1y - f2y)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _symmetrise_degenerate(tri, nbr, opp, d, evec, eunit, ca, cp, F):
     """Co-circular quadrilaterals (a zero-length Voronoi edge: four cells meet at one vertex,
     as on a square lattice). E is not differentiable there: the two diagonals give two

@@ -12,8 +12,8 @@ A_i = ½ Σ_v d_v × d_{v+1},  P_i = Σ_v |d_{v+1} − d_v|  (lengths in √A0, 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.prefilter import (
     _circumcentre,
     circumcentres_inverted,
@@ -21,10 +21,15 @@ from spvmpi.engine.prefilter import (
     may_not_be_delaunay,
     voronoi_edge,
 )
-from spvmpi.engine.tessellation import corner_vectors, next_around, prev_corner, push_edge
+from spvmpi.engine.tessellation import (
+    corner_vectors,
+    next_around,
+    prev_corner,
+    push_edge,
+)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def circumcentres(x, L, tri, sh, d):
     """Fill ``d[t, a] = h_t − r_{t,a}`` (flat (6T,), :data:`spvmpi.engine.tessellation.FLAT`) for
     every triangle (h_t its circumcentre)."""
@@ -36,7 +41,7 @@ def circumcentres(x, L, tri, sh, d):
         _circumcentre(bx, by, cx, cy, d, t)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def circumcentres_of(x, L, tri, sh, d, touched, nt, dirty):
     """Recompute ``d`` for the ``nt`` triangles listed in ``touched`` and clear their marks."""
     x1 = x.reshape(-1)
@@ -49,7 +54,7 @@ def circumcentres_of(x, L, tri, sh, d, touched, nt, dirty):
         dirty[t] = False
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     """The Voronoi edge dual to the Delaunay edge opposite corner a of triangle t, seen from
     the cell j at corner a+2, for which it runs counter-clockwise from h_t to h_t'
@@ -69,7 +74,7 @@ def half_edge(tri1, nbr1, opp1, d, evec, eunit, t, a):
     return tri1[3 * t + a2], length, corner_cross(d, 6 * t + 2 * a2, ex, ey)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, check):
     """Areas, perimeters and the Voronoi edges of all cells from the half-edges in the order
     (t, a) (see :func:`half_edge`; each cell j gets one half-edge per triangle around it).
@@ -96,13 +101,13 @@ def _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, check):
     return nflag
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cell_shapes(tri, nbr, opp, d, area, perim, evec, eunit):
     """Areas, perimeters and the Voronoi edges of all cells (:func:`_shapes_pass`)."""
     _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, np.empty(0, dtype=np.int64), False)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark, cells, ring):
     """Update :func:`cell_shapes` after the circumcentres of the ``nt`` triangles in
     ``touched`` changed (by flips): their half-edges and the twins, then the area and
@@ -165,7 +170,7 @@ def cell_shapes_of(tri, nbr, opp, d, area, perim, evec, eunit, touched, nt, mark
         area[j] = aj
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim, evec, eunit,
                                  inv):
     """One pass after a move: the circumcentres (as :func:`circumcentres`), the cell shapes
@@ -179,7 +184,7 @@ def circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim,
     return _shapes_pass(tri, nbr, opp, d, area, perim, evec, eunit, stack, True), ninv
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def neighbor_counts(tri, n):
     """Number of Voronoi sides of each cell (= Delaunay triangles around it); Σ = 6N."""
     out = np.zeros(n, dtype=np.int64)

@@ -10,10 +10,10 @@ Units: length √A0, time 1/(μ K_A A0).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from spvmpi.engine.forces import tissue_forces
 from spvmpi.engine.geometry import cell_shapes, circumcentres
+from spvmpi.engine.jit import kernel
 
 # π/2 in three parts (33 significant bits in the first two, so k·part is exact for |k| < 2^20)
 _PIO2_1 = 1.5707963267341256
@@ -23,7 +23,7 @@ _PIO2_3 = 2.0222662487959506e-21
 _SINCOS_RANGE = 1.0e5
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sincos(theta):
     """(sin θ, cos θ) with one shared argument reduction, within 2 ulp of the library
     functions (tests/unit/test_engine_one_step.py): θ = kπ/2 + r with |r| ≤ π/4
@@ -52,7 +52,7 @@ def sincos(theta):
     return sin_t, cos_t
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def velocities(cells, mesh, w, prm, theta, v, pol, d_valid):
     """Geometry, forces and velocities v = v0 n + μ F at the current positions ``cells.x``
     and the angles ``theta`` (Eq. 2); ``pol`` receives n = (cos θ, sin θ). ``d_valid``: the
@@ -78,7 +78,7 @@ def velocities(cells, mesh, w, prm, theta, v, pol, d_valid):
         v[i, 1] = v0 * s + mu * F[i, 1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sin_misalignment(cos_t, sin_t, vx, vy):
     """sin(θ − φ) from (cos θ, sin θ) and v, φ = arg v, without evaluating φ; 0 when v = 0."""
     s = np.sqrt(vx * vx + vy * vy)
@@ -87,7 +87,7 @@ def sin_misalignment(cos_t, sin_t, vx, vy):
     return (sin_t * vx - cos_t * vy) / s
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _exact_relaxation(theta_i, vx, vy, decay):
     """θ after exact relaxation of ∂t ψ = −J sin ψ over one step (decay = e^{−J dt})."""
     if vx == 0.0 and vy == 0.0:
@@ -99,7 +99,7 @@ def _exact_relaxation(theta_i, vx, vy, decay):
     return theta_i + (new - psi)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def euler_polarity(theta, pol, v, noise, J, Dr, dt):
     """Explicit Euler θ update from the start-of-step velocities (Eq. 3), then the noise:
     θ += −J dt sin(θ − φ) + √(2 D_r dt) ξ."""
@@ -110,7 +110,7 @@ def euler_polarity(theta, pol, v, noise, J, Dr, dt):
             theta[i] += noise[i]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def exact_polarity(theta, v, noise, J, Dr, decay):
     """θ update by exact relaxation of ∂t ψ = −J sin ψ at frozen φ (decay = e^{−J dt}), then
     the noise (Lie splitting)."""
@@ -121,7 +121,7 @@ def exact_polarity(theta, v, noise, J, Dr, decay):
             theta[i] += noise[i]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def polarity_step(theta, pol, v, noise, J, Dr, dt, decay, code):
     """:func:`exact_polarity` for ``code`` 1 (``exact_align``), else :func:`euler_polarity`:
     the polarity update of the schemes by their registry code, for the single-cell reduced
@@ -132,7 +132,7 @@ def polarity_step(theta, pol, v, noise, J, Dr, dt, decay, code):
         euler_polarity(theta, pol, v, noise, J, Dr, dt)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _displacements(x, v, dt, xold, delta):
     """xold = x, delta = dt v; returns the largest squared displacement (nan as soon as one
     is nan, so that a diverged velocity cannot hide behind a finite maximum)."""
@@ -150,7 +150,7 @@ def _displacements(x, v, dt, xold, delta):
     return maxd2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _move(x, xold, delta):
     """x = xold + delta."""
     for i in range(x.shape[0]):

@@ -9,6 +9,7 @@ import numpy as np
 
 from spvmpi.engine.tessellation import Topology
 
+
 def morton_order(x: np.ndarray, L: float) -> np.ndarray:
     """Permutation that sorts points along a Z-order (Morton) curve over the box, so that
     cells close in space are close in memory (cache locality of the kernels)."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-
 #: stability limits of explicit stepping on the tissue forces, measured with the stability
 #: suite (docs/STABILITY.md): beyond μ K_A A0 dt or μ K_P dt of these the energy rises step
 #: after step, so ``Tissue.advance`` and the job-spec validation refuse such a dt up front

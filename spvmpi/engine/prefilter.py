@@ -6,16 +6,20 @@ move inverted) go on to the exact in-circle test of :mod:`spvmpi.engine.flips`. 
 """
 from __future__ import annotations
 
-from numba import njit
-
-from spvmpi.engine.tessellation import corner_vectors, prev_corner, push_edge, shared_corner
+from spvmpi.engine.jit import kernel
+from spvmpi.engine.tessellation import (
+    corner_vectors,
+    prev_corner,
+    push_edge,
+    shared_corner,
+)
 
 #: relative margin of the circumcentre pre-filter of the Delaunay test: an edge is handed to
 #: the exact in-circle test when the signed area of (r_j, h_t, h_t') is below this × |h_t − r_j|²
 PREFILTER_RTOL = 1e-6
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _circumcentre(bx, by, cx, cy, d, t):
     """Write ``d[t, a] = h_t − r_a`` (flat, :data:`FLAT`) from b = r1 − r0 and c = r2 − r0:
     h − r0 = (c_y|b|² − b_y|c|², b_x|c|² − c_x|b|²) / D, D = 2 (b × c)."""
@@ -33,7 +37,7 @@ def _circumcentre(bx, by, cx, cy, d, t):
     d[k + 5] = uy - cy
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def circumcentres_inverted(x, L, tri, sh, d, inv, max_listed):
     """Fill ``d`` with the circumcentres of all triangles and list the triangles that are not
     counter-clockwise (inverted by a move) in ``inv``; returns their number, stopping (with
@@ -54,7 +58,7 @@ def circumcentres_inverted(x, L, tri, sh, d, inv, max_listed):
     return ninv
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def corner_cross(d, m, ex, ey):
     """j × e for the corner vector j = (d[m], d[m+1]) (flat, :data:`FLAT`) and a Voronoi edge
     e: twice the edge's shoelace share of the cell's area, and the pre-filter's signed area.
@@ -62,7 +66,7 @@ def corner_cross(d, m, ex, ey):
     return d[m] * ey - d[m + 1] * ex
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def may_not_be_delaunay(cross, jx, jy):
     """Pre-filter of the Delaunay test of one edge from the circumcentres alone: j = h_t − r_j
     for the cell j on the edge's counter-clockwise side, e = h_t' − h_t its dual Voronoi edge,
@@ -71,7 +75,7 @@ def may_not_be_delaunay(cross, jx, jy):
     return cross < PREFILTER_RTOL * (jx * jx + jy * jy)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def voronoi_edge(nbr1, opp1, d, t, a):
     """The Voronoi edge h_t' − h_t dual to the Delaunay edge opposite corner a of triangle t
     (t' = nbr[t, a]), from the corner vectors ``d`` of the cell at corner a+1 (shared by both
@@ -80,7 +84,7 @@ def voronoi_edge(nbr1, opp1, d, t, a):
     return d[kn] - d[kt], d[kn + 1] - d[kt + 1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def circumcentres_checked(x, L, tri, sh, nbr, opp, d, stack, scratch):
     """Circumcentres of all triangles (as :func:`circumcentres`), then the Delaunay
     pre-filter (:func:`may_not_be_delaunay`) on each edge: returns −2 if a triangle is

@@ -5,9 +5,9 @@ carry it to x(s+1). Units: length √A0, time 1/(μ K_A A0), energy K_A A0².
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from spvmpi.engine.forces import energy
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.series import names as _series_names
 
 #: column of each series in the recorder array (registry order)
@@ -15,7 +15,7 @@ COLUMN = {name: j for j, name in enumerate(_series_names())}
 PHI, Q, ENERGY, SPEED, SPEED_SQ = (COLUMN[s] for s in ("phi", "q", "energy", "speed", "speed_sq"))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _polar_order(v):
     """Vicsek order parameter |Σ_i v_i/|v_i|| / N (cells at rest count as zero)."""
     sx = 0.0
@@ -28,7 +28,7 @@ def _polar_order(v):
     return np.sqrt(sx * sx + sy * sy) / v.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _mean_shape_index(area, perim):
     """q = ⟨P_i/√A_i⟩ (Methods)."""
     qs = 0.0
@@ -37,7 +37,7 @@ def _mean_shape_index(area, perim):
     return qs / area.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _mean_speed(v, squared):
     """⟨|v_i|⟩, or ⟨|v_i|²⟩ when ``squared``."""
     ss = 0.0
@@ -47,7 +47,7 @@ def _mean_speed(v, squared):
     return ss / v.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def record_series(row, flags, area, perim, v, prm):
     """Fill the flagged columns of one recorder row (the others stay untouched)."""
     if flags[PHI]:
@@ -62,7 +62,7 @@ def record_series(row, flags, area, perim, v, prm):
         row[SPEED_SQ] = _mean_speed(v, True)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def record_frame(f, cells, rec):
     """Frame ``f``: unwrapped positions x + L img and θ (kernel cell order)."""
     x, img, L = cells.x, cells.img, cells.L

@@ -17,19 +17,24 @@ Units: length √A0, time 1/(μ K_A A0).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.extending import overload
 
 from spvmpi.engine import schemes
-from spvmpi.engine.geometry import cell_shapes_of, circumcentres_of, circumcentres_shapes_checked
+from spvmpi.engine.flips import flip_flagged, move_and_repair
+from spvmpi.engine.geometry import (
+    cell_shapes_of,
+    circumcentres_of,
+    circumcentres_shapes_checked,
+)
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.kinematics import (
     _move,
-    sin_misalignment,
     euler_polarity,
     exact_polarity,
+    sin_misalignment,
     velocities,
 )
-from spvmpi.engine.flips import flip_flagged, move_and_repair
 from spvmpi.engine.substeps import local_substeps
 from spvmpi.engine.tessellation import STATUS_FLIP_FAILED, STATUS_INVERTED, STATUS_OK
 
@@ -67,14 +72,14 @@ def _scheme_step_impl(code, m, cells, mesh, w, prm, dt, counts):
 
 
 # ---------------------------------------------------------------------------------- pieces
-@njit(cache=True, error_model="numpy")
+@kernel
 def repair(cells, mesh, w, counts):
     """Move x = xold + delta with a full Lawson sweep (:func:`move_and_repair`)."""
     return move_and_repair(cells.x, w.xold, w.delta, cells.L, mesh.tri, mesh.sh, mesh.nbr,
                            mesh.opp, w.d, w.stack, w.dirty, w.touched, counts)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def split_positions(m, cells, mesh, w, prm, dt, counts):
     """Move the positions through m Euler sub-steps of dt/m, θ held at its start value; the
     first uses the velocities ``w.v`` already computed, the others re-evaluate them."""
@@ -100,7 +105,7 @@ def split_positions(m, cells, mesh, w, prm, dt, counts):
     return STATUS_OK
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def move_local(cells, mesh, w, counts):
     """x = xold + delta, then one fused pass computes the next step's circumcentres and cell
     shapes and flags the edges to test; flips and inverted triangles are repaired locally.
@@ -143,7 +148,7 @@ def move_local(cells, mesh, w, counts):
 
 # ---------------------------------------------------------------------------------- schemes
 @step_function("euler")
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def euler_step(m, cells, mesh, w, prm, dt, counts):
     """The paper's Euler–Maruyama scheme: r += dt v, θ += −J dt sin(θ − φ) + √(2 D_r dt) ξ."""
     if m > 1:
@@ -157,7 +162,7 @@ def euler_step(m, cells, mesh, w, prm, dt, counts):
 
 
 @step_function("exact_align")
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def exact_align_step(m, cells, mesh, w, prm, dt, counts):
     """Euler positions; the alignment ∂t ψ = −J sin ψ (ψ = θ − φ, φ frozen over the step)
     relaxed exactly, tan(ψ'/2) = tan(ψ/2) e^{−J dt}, then the noise (Lie splitting). Stable
@@ -174,7 +179,7 @@ def exact_align_step(m, cells, mesh, w, prm, dt, counts):
 
 
 @step_function("heun")
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def heun_step(m, cells, mesh, w, prm, dt, counts):
     """Stochastic Heun (predictor–corrector, trapezoidal) for the positions and the alignment
     drift, with the same Gaussian increments in both stages: weak order 2 in the drift for

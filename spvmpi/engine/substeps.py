@@ -6,12 +6,18 @@ triangle inverts and the positions reached are exactly the planned ones. Length 
 """
 from __future__ import annotations
 
-from numba import njit
-
 from spvmpi.engine.flips import flip_flagged
-from spvmpi.engine.tessellation import _mark, flat_views, next_around, oriented, push_edge
+from spvmpi.engine.jit import kernel
+from spvmpi.engine.tessellation import (
+    _mark,
+    flat_views,
+    next_around,
+    oriented,
+    push_edge,
+)
 
-@njit(cache=True, error_model="numpy")
+
+@kernel
 def _incident(tri, nbr, opp, vt, clist, nc, tlist):
     """List in ``tlist`` the triangles around the ``nc`` cells of ``clist`` (a triangle with
     several of them as corners is listed once for each), walking counter-clockwise around
@@ -39,7 +45,7 @@ def _incident(tri, nbr, opp, vt, clist, nc, tlist):
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _point_corners_to(tri, t, vt):
     """The cells at the corners of triangle t point to it (``vt``: a triangle at each cell)."""
     vt[tri[t, 0]] = t
@@ -47,14 +53,14 @@ def _point_corners_to(tri, t, vt):
     vt[tri[t, 2]] = t
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _update_vertex_triangles(tri, touched, nt, vt):
     """After flips: every cell at a corner of a changed triangle points to one of them."""
     for k in range(nt):
         _point_corners_to(tri, touched[k], vt)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _set_lagging(x, xold, delta, clist, nc, f):
     """Positions of the lagging cells at the fraction f of their move (exactly xold + delta
     for f = 1)."""
@@ -68,7 +74,7 @@ def _set_lagging(x, xold, delta, clist, nc, f):
             x[i, 1] = xold[i, 1] + f * delta[i, 1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv, dirty, touched,
                    cmark, clist, tlist, vt, counts):
     """Finish a move ``xold → x = xold + delta`` that inverted the ``ninv`` triangles listed

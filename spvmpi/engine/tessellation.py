@@ -27,7 +27,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from spvmpi.engine.jit import kernel
 
 #: relative tolerance of the in-circle test: an edge is flipped only when the opposite point
 #: lies inside the circumcircle by more than this (relative to the squared edge scale), so
@@ -86,7 +87,7 @@ class Topology:
 # --------------------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def corner_vectors(x1, L, tri1, sh1, t):
     """Vectors b = r1 − r0 and c = r2 − r0 from corner 0 to corners 1 and 2 of triangle t
     (in t's frame; ``sh[t, 0] == 0``), from the flat views ``x.reshape(-1)``,
@@ -101,26 +102,26 @@ def corner_vectors(x1, L, tri1, sh1, t):
     return bx, by, cx, cy
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def flat_views(x, tri, sh, nbr, opp):
     """Flat views of the positions and the topology arrays (:data:`FLAT`), made once per
     kernel: the per-element helpers take these."""
     return x.reshape(-1), tri.reshape(-1), sh.reshape(-1), nbr.reshape(-1), opp.reshape(-1)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def next_corner(a):
     """The corner after corner a of a triangle, counter-clockwise: (a + 1) mod 3."""
     return a + 1 if a < 2 else 0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def prev_corner(a):
     """The corner before corner a of a triangle, counter-clockwise: (a + 2) mod 3."""
     return a + 2 if a < 1 else a - 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def shared_corner(nbr1, opp1, t, a):
     """Flat offsets (6t + 2(a+1), 6t' + 2(b+2)) of the corner that triangle t and its
     neighbour t' = nbr[t, a] (b = opp[t, a]) share: corner a+1 of t is corner b+2 of t'.
@@ -130,7 +131,7 @@ def shared_corner(nbr1, opp1, t, a):
     return 6 * t + 2 * next_corner(a), 6 * tn + 2 * prev_corner(b)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def next_around(nbr, opp, t, c):
     """The next triangle counter-clockwise around the cell at corner c of triangle t, and
     that cell's corner in it: across the edge opposite corner c+1, where the cell sits at
@@ -140,7 +141,7 @@ def next_around(nbr, opp, t, c):
     return nbr[t, c1], (cn if cn < 3 else 0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _far_vertex(x1, L, tri1, sh1, nbr1, opp1, t, a):
     """Position of the vertex across edge (t, a), relative to corner 0 of t (t's frame).
     Flat views (:data:`FLAT`)."""
@@ -156,7 +157,7 @@ def _far_vertex(x1, L, tri1, sh1, nbr1, opp1, t, a):
     return x1[q] - x1[i0] + L * tx, x1[q + 1] - x1[i0 + 1] + L * ty
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _incircle_margin(px, py, bx, by, cx, cy):
     """In-circle determinant of the point p against the counter-clockwise triangle
     (0, b, c), minus the tolerance: > 0 when p lies strictly inside the circumcircle."""
@@ -174,7 +175,7 @@ def _incircle_margin(px, py, bx, by, cx, cy):
     return det - INCIRCLE_RTOL * scale * scale
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def incircle(x1, L, tri1, sh1, nbr1, opp1, t, a):
     """In-circle margin of edge (t, a): > 0 when the far vertex of the neighbour lies inside
     the circumcircle of t by more than the tolerance (the edge is not locally Delaunay).
@@ -184,7 +185,7 @@ def incircle(x1, L, tri1, sh1, nbr1, opp1, t, a):
     return _incircle_margin(px, py, bx, by, cx, cy)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def push_edge(stack, nflag, t, a):
     """Record edge (t, a) in the lower half of ``stack``; −1 when that half is full."""
     if nflag + 2 > stack.shape[0] // 2:
@@ -194,7 +195,7 @@ def push_edge(stack, nflag, t, a):
     return nflag + 2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def oriented(x1, L, tri1, sh1, t):
     """True when triangle t is counter-clockwise (not inverted) at the positions x (flat
     views, :data:`FLAT`)."""
@@ -202,7 +203,7 @@ def oriented(x1, L, tri1, sh1, t):
     return bx * cy - by * cx > 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _mark(k, marked, listed, n):
     """Mark item k and append it to ``listed`` (of length n) unless it is marked already;
     returns the new length."""
@@ -213,7 +214,7 @@ def _mark(k, marked, listed, n):
     return n
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def wrap_into_box(x, img, L, tri, sh):
     """Wrap positions into [0, L)² and carry the image counts into ``img`` (so that
     ``x + L*img`` is unchanged) and the triangle shifts (so that the geometry is unchanged).
@@ -250,7 +251,7 @@ def wrap_into_box(x, img, L, tri, sh):
             sh[t, a, 1] -= s0y
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def count_non_delaunay(x, L, tri, sh, nbr, opp):
     """Number of edges violating the empty-circumcircle test (beyond the tolerance) plus
     the number of clockwise triangles. Zero for a valid Delaunay triangulation."""

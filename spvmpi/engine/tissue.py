@@ -12,9 +12,17 @@ from typing import Iterable
 import numpy as np
 
 from spvmpi.engine import advance, delaunay, dynamics, ordering, tessellation
-from spvmpi.engine.queries import CellGeometry
 from spvmpi.engine.params import ModelParams
-from spvmpi.engine.structs import Cells, Clock, KernelParams, Mesh, Workspace, kernel_params, make_workspace
+from spvmpi.engine.queries import CellGeometry
+from spvmpi.engine.structs import (
+    Cells,
+    Clock,
+    KernelParams,
+    Mesh,
+    Workspace,
+    kernel_params,
+    make_workspace,
+)
 
 #: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
 #: density has cells touching their own images)

@@ -28,10 +28,7 @@ from spvmpi.engine.schemes import names as scheme_names
 from spvmpi.engine.series import names as series_names
 from spvmpi.observables import OBSERVABLES
 
-try:  # Python >= 3.11
-    import tomllib as _toml
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as _toml  # type: ignore[no-redef]
+import tomllib as _toml  # Python >= 3.11 (pyproject requires-python)
 
 __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
@@ -498,8 +495,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
     """
     if not isinstance(raw, Mapping):
         raise JobSpecError("job", "the job file must be a TOML table")
-    if "refine" in raw:  # a refine job: its own driver (spvmpi.ensemble.refine_run) builds the rounds
-        raise JobSpecError("refine", "a [refine] job runs with `spvmpi run JOB` (spvmpi.ensemble.refine_run)")
+    if "refine" in raw:  # a refine job: its own driver (spvmpi.refine.run) builds the rounds
+        raise JobSpecError("refine", "a [refine] job runs with `spvmpi run JOB` (spvmpi.refine.run)")
     for key in raw:
         if key not in _TOP_KEYS and key not in _SECTIONS:
             raise _unknown(key, _TOP_KEYS | set(_SECTIONS))

@@ -84,7 +84,7 @@ def _clean_temporaries(run_dir: Path) -> None:
 
 def job_record(spec: JobSpec, created: str | None = None) -> dict:
     """The content of job.json: format, spec hash, settings, the current grid, versions."""
-    from spvmpi import __version__
+    from spvmpi.version import __version__
 
     return {"format": jobspec.FOLDER_FORMAT, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
             "settings": jobspec.settings(spec), "spec": jobspec.canonical(spec),

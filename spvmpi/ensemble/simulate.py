@@ -61,7 +61,7 @@ def library_versions() -> dict[str, Any]:
     Python and library versions) as flat attributes (None: not written, see
     ``taskfile._set_attr``) plus ``provenance``, the same as JSON (None as null); the running
     spvmpi's own ``__version__`` as ``spvmpi_version``."""
-    from spvmpi import __version__
+    from spvmpi.version import __version__
     from spvmpi.provenance import provenance
 
     prov = {**provenance(), "spvmpi_version": __version__}

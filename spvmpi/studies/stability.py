@@ -497,7 +497,7 @@ def table(results: list[Result]) -> list[str]:
 
 
 def write_report(results, path: Path, command: str, runtime: float):
-    from spvmpi import __version__
+    from spvmpi.version import __version__
 
     L = ["# Stability suite\n",
          f"Produced by `{command}` (spvmpi {__version__}, total {runtime:.0f} s, load average "

@@ -61,16 +61,14 @@ def test_bad_jobs_one_line_exit_2_nothing_written(tmp_path, capsys, label, text,
     assert err.count("\n") == 1 and not (tmp_path / "out").exists()
 
 
-def test_scheme_beyond_its_stable_range_warns(tmp_path, capsys):
-    job = tmp_path / "job.toml"
-    job.write_text(JOB.replace("J = 0.0", "J = 300.0") + f'output = "{tmp_path / "out"}"\n')
+def test_scheme_beyond_its_stable_range_warns(tmp_path, capsys, job_file):
+    job = job_file(J=300.0, output=tmp_path / "out")
     rc, err = _run_cli(capsys, "run", "--dry-run", str(job))
     assert rc == 0 and "warning: scheme 'euler' is unstable for J·dt > 2" in err and "J·dt = 3" in err
 
 
-def test_bad_option_values(tmp_path, capsys):
-    job = tmp_path / "job.toml"
-    job.write_text(JOB + f'output = "{tmp_path / "out"}"\n')
+def test_bad_option_values(tmp_path, capsys, job_file):
+    job = job_file(output=tmp_path / "out")
     for bad in ("inf", "nan", "-1"):
         with pytest.raises(SystemExit) as exc:
             cli.main(["run", str(job), "--dry-run", "--rate", bad])
@@ -89,15 +87,14 @@ def test_tilde_expanded_and_terminal_escapes_sanitised(tmp_path, capsys, monkeyp
     assert "\x1b" not in out and "\x07" not in out and "evil?]0;owned??[31m" in out
 
 
-def test_internal_error_is_one_line_unless_debug(tmp_path, capsys, monkeypatch):
+def test_internal_error_is_one_line_unless_debug(tmp_path, capsys, monkeypatch, job_file):
     from spvmpi.ensemble import runner
 
     def bug(*a, **k):
         raise KeyError("a bug")
 
     monkeypatch.setattr(runner, "run_job", bug)
-    job = tmp_path / "job.toml"
-    job.write_text(JOB + f'output = "{tmp_path / "out"}"\n')
+    job = job_file(output=tmp_path / "out")
     rc, err = _run_cli(capsys, "run", str(job), "--no-mpi")
     assert rc == 70 and err.count("\n") == 1 and "internal error: KeyError: 'a bug'" in err
     rc, err = _run_cli(capsys, "--debug", "run", str(job), "--no-mpi")
@@ -112,15 +109,14 @@ def test_status_of_a_non_run_folder(tmp_path, capsys):
     assert rc == 2 and err.count("\n") == 1
 
 
-def test_launcher_without_working_mpi4py_stops(tmp_path):
+def test_launcher_without_working_mpi4py_stops(tmp_path, job_file):
     """Under mpirun (a PMI variable set) a broken mpi4py is an error, not N serial runs."""
     fake = tmp_path / "fake" / "mpi4py"
     fake.mkdir(parents=True)
     (fake / "__init__.py").write_text("raise ImportError('libmpi.so.12: cannot open shared object file')\n")
-    job = tmp_path / "job.toml"
-    job.write_text(JOB + f'output = "{tmp_path / "out"}"\n')
+    job = job_file(output=tmp_path / "out")
     env = dict(os.environ, PMI_RANK="0", PMI_SIZE="2",
-               PYTHONPATH=os.pathsep.join([str(fake.parent), str(ROOT), os.environ.get("PYTHONPATH", "")]))
+               PYTHONPATH=os.pathsep.join([str(fake.parent), os.environ.get("PYTHONPATH", "")]))
     p = subprocess.run([sys.executable, "-m", "spvmpi", "run", str(job), "--quiet"], env=env,
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2, p.stderr

@@ -261,10 +261,9 @@ def test_status_works_before_the_first_summary(tmp_path, capsys):
     assert "4 tasks: 0 done, 0 failed, 0 interrupted, 4 pending" in capsys.readouterr().out
 
 
-def test_second_concurrent_run_refused_and_stale_lock_ignored(tmp_path, capsys):
+def test_second_concurrent_run_refused_and_stale_lock_ignored(tmp_path, capsys, job_file):
     out = tmp_path / "run"
-    job = tmp_path / "job.toml"
-    job.write_text(f'output = "{out}"\nn_cells = [16]\np0 = 3.8\nJ = 0.0\nseed = 1\nproduction_steps = 20\n')
+    job = job_file(output=out)
     out.mkdir()
     holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
@@ -339,12 +338,11 @@ MPIEXEC = Path(sys.executable).parent / "mpiexec"
 
 @pytest.mark.skipif(not MPIEXEC.exists(), reason="no mpiexec beside Python")
 def test_real_full_disk_on_two_ranks_exits_3_without_a_crash(tmp_path, tiny_filesystem):
-    root = Path(__file__).resolve().parents[2]
     job = tmp_path / "job.toml"
     job.write_text(f'output = "{tiny_filesystem / "run"}"\nn_cells = [100, 64]\np0 = [3.8, 3.9]\n'
                    'J = 0.0\nseed = 1\nproduction_steps = 2000\nsegment_steps = 200\n'
                    'observables = ["msd"]\n[frames]\nevery = 20\n')
-    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ)
     argv = [sys.executable, "-m", "spvmpi", "run", str(job), "--quiet"]
     p = subprocess.run([str(MPIEXEC), "-n", "2", *argv, "--no-limits"], env=env, capture_output=True,
                        text=True, timeout=120)
@@ -358,16 +356,14 @@ def test_real_full_disk_on_two_ranks_exits_3_without_a_crash(tmp_path, tiny_file
     assert cli.main(["status", "--verify", str(tmp_path / "moved")]) == 0
 
 
-def test_read_only_output_is_refused_before_the_run(tmp_path, capsys):
+def test_read_only_output_is_refused_before_the_run(tmp_path, capsys, job_file):
     ro = tmp_path / "ro"
     ro.mkdir()
     if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)],
                       capture_output=True).returncode != 0:
         pytest.skip("cannot mount a read-only tmpfs here")
     try:
-        job = tmp_path / "job.toml"
-        job.write_text(f'output = "{ro / "run"}"\nn_cells = [16]\np0 = 3.8\nJ = 0.0\nseed = 1\n'
-                       'production_steps = 20\n')
+        job = job_file(output=ro / "run")
         assert cli.main(["run", str(job), "--no-mpi", "--quiet", "--no-limits"]) == 2
         err = capsys.readouterr().err
         assert err == f"error: output: cannot use '{ro / 'run'}' as the run folder: Read-only file system\n"

@@ -84,7 +84,6 @@ def needs_launch(test):
 
 def _pytest_on_two_ranks(path: Path, timeout: float) -> subprocess.CompletedProcess:
     env = dict(os.environ, **{UNDER_MPIEXEC: "1"})
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     env = {k: v for k, v in env.items() if not k.startswith(("SLURM_", "PMI_", "OMPI_"))}
     return subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, "-m", "pytest", "-q", "-x",
                            "-p", "no:cacheprovider", str(path)], cwd=ROOT, env=env,

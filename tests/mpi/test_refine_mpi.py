@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from spvmpi.ensemble import refine_run, taskfile
+from spvmpi.ensemble import taskfile
+from spvmpi.refine import run as refine_run
 from test_mpi_runs import MPIEXEC, ROOT, _env, compiled_engine, need_mpiexec  # noqa: F401 (autouse warm-up)
 
 JOB = """name = "refine_mpi"

@@ -5,7 +5,6 @@ standard error over independent particles (theory.validation.Check.passed). Two 
 0.01 and 0.1; at 0.1 the derived O(dt) bias must be resolved (|z_theory| large while the
 Euler-exact comparison stays within 4 se). Fixed seeds; each test takes a few seconds.
 """
-import numpy as np
 import pytest
 
 from spvmpi.theory import validation as V

@@ -11,7 +11,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def _run(script, *args):
-    env = dict(os.environ, PYTHONPATH=ROOT, MPLBACKEND="agg")
+    env = dict(os.environ, MPLBACKEND="agg")
     out = subprocess.run([sys.executable, os.path.join(ROOT, "examples", script), *map(str, args)],
                          env=env, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]

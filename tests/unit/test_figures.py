@@ -20,7 +20,7 @@ def test_import_keeps_backend_and_pyplot_unloaded():
             "import spvmpi.analysis.figures; "
             "assert matplotlib.get_backend() == b, (b, matplotlib.get_backend()); "
             "assert 'matplotlib.pyplot' not in sys.modules; print(b)")
-    env = dict(os.environ, MPLBACKEND="svg", PYTHONPATH=ROOT)
+    env = dict(os.environ, MPLBACKEND="svg")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          cwd=ROOT)
     assert out.returncode == 0, out.stderr

@@ -262,7 +262,7 @@ def _init_file(path, n=16, box=None, seed=5):
 
 def test_tasks_start_from_the_init_gsd_file(tmp_path, capsys):
     pytest.importorskip("gsd.hoomd")
-    from spvmpi import Tissue, cli
+    from spvmpi import Tissue
 
     path, t = _init_file(tmp_path / "init.gsd")
     spec = tiny(["phi", "msd", "msd_theta"], tmp_path, init=str(path), equilibration_steps=0, production_steps=20,

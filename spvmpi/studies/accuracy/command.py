@@ -30,7 +30,7 @@ def _timed(progress, label, fn, *args):
 
 def run(cfg: Config, progress=print) -> dict:
     """Every part of the study; returns the results the report is written from."""
-    from spvmpi import __version__
+    from spvmpi.version import __version__
 
     res = {"version": __version__,
            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),

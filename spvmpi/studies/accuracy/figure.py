@@ -52,15 +52,13 @@ def _spv_panel(ax, cfg, case, obs, label, colors):
 
 def make_figure(cfg, exact_cases, spv, path):
     """Write the figure to ``path`` (PNG): top row the exact cases, one row per SPV case."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the backend is left as it is
 
     colors = {s: f"C{i}" for i, s in enumerate(cfg.schemes)}
     ncol = max(len(exact_cases), len(OBSERVABLES))
     nrow = 1 + len(spv)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.0 * nrow), squeeze=False)
+    fig = Figure(figsize=(3.4 * ncol, 3.0 * nrow))
+    axes = fig.subplots(nrow, ncol, squeeze=False)
     for j, case in enumerate(exact_cases):
         _exact_panel(axes[0, j], case, cfg.schemes, colors)
     for j in range(len(exact_cases), ncol):
@@ -70,4 +68,3 @@ def make_figure(cfg, exact_cases, spv, path):
             _spv_panel(axes[i, j], cfg, case, obs, label, colors)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)

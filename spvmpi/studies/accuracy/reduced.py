@@ -12,18 +12,18 @@ import math
 import time
 
 import numpy as np
-from numba import njit
 
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.kinematics import polarity_step, sin_misalignment
-from spvmpi.theory.sde import tethered_common_paths
 from spvmpi.studies.accuracy import exact
 from spvmpi.studies.accuracy.config import Config, scheme_code, uses_heun_positions
+from spvmpi.theory.sde import tethered_common_paths
 
 #: kernel code of the engine's Heun scheme (the reduced model writes its corrector out)
 _HEUN = scheme_code("heun")
 
 
-@njit(cache=True)
+@kernel
 def _relax_path(psi0, J, dt, nsteps, scheme, heun_code, out):
     """ψ after each step of the reduced alignment model (φ = 0 frozen, D_r = 0), with the
     engine's polarity update. out[k] = ψ after k steps (out has nsteps + 1 entries)."""

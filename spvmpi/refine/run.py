@@ -1,16 +1,21 @@
-"""Adaptive phase lines, the run: rounds of grown job specs on one run folder (issue 15).
+"""Adaptive phase lines, the run: rounds of grown job specs on one run folder (docs/REFINE.md).
 
 Each round turns the points of every line into one job spec (:func:`round_spec`: the job's
 settings with explicit (p0, J) points) and runs it with :func:`spvmpi.ensemble.runner.run_job`
-on the same folder, every rank taking part. Finished
-tasks are reused bit for bit, so rerunning the same command after a kill re-derives every
-finished round from the task files on disk (no state file) and continues where it stopped.
-After each round rank 0 analyses the task files of the lines (per task
-:func:`spvmpi.analysis.pipeline.analyze_task`, replicas combined by
-:func:`spvmpi.analysis.stats.combine_replicas`) and broadcasts the point values; every rank
-then plans the next round from them alone (:func:`spvmpi.ensemble.refine.next_points`), so
-the run is the same on any number of ranks. ``refine.json`` in the run folder is a report,
-rewritten at the end; nothing reads it back.
+on the same folder, every rank taking part. Finished tasks are reused bit for bit, so rerunning
+the same command after a kill re-derives every finished round from the task files on disk and
+continues where it stopped. After each round rank 0 analyses the task files of the lines (per
+task :func:`spvmpi.analysis.pipeline.analyze_file` under :func:`analysis_settings`, replicas
+combined by :func:`spvmpi.analysis.stats.combine_replicas`) and broadcasts the point values;
+every rank then plans the next round from them alone (:func:`spvmpi.refine.plan.next_points`),
+so the run is the same on any number of ranks.
+
+Two files in the run folder: ``refine_analysis.json`` records the analysis settings the rounds
+are planned with (written once the first round has run); a resumed run whose settings differ
+(another code version's analysis defaults) is refused before it runs anything
+(:func:`check_analysis_settings`), since replanning from the same task files under other
+settings would silently mix two plans. ``refine.json`` is the report, rewritten at the end;
+nothing reads it back.
 """
 from __future__ import annotations
 
@@ -23,15 +28,26 @@ from typing import Any, Callable, Sequence
 
 from spvmpi.ensemble import jobspec
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
-from spvmpi.ensemble.refine import (Line, LineResult, RefineSpec, estimate_tasks, make_lines,
-                                    measure_line, next_points, parse_refine)
+from spvmpi.refine.plan import (
+    Line,
+    LineResult,
+    RefineSpec,
+    estimate_tasks,
+    make_lines,
+    measure_line,
+    next_points,
+    parse_refine,
+)
 
 __all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", "run_refine",
-           "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY"]
+           "analysis_settings", "check_analysis_settings", "record_analysis_settings",
+           "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY", "ANALYSIS_FILE"]
 
 #: the analysed scalar each kind of line follows
 QUANTITY = {"p_c": "d_self", "J_flock": "chi"}
 _NEEDS = {"p_c": "d_self", "J_flock": "chi_phi"}  # observable of the job that gives it
+#: the record of the analysis settings in the run folder
+ANALYSIS_FILE = "refine_analysis.json"
 
 
 # --------------------------------------------------------------------------------------------
@@ -217,18 +233,64 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
 # --------------------------------------------------------------------------------------------
 # Running and measuring on a run folder
 # --------------------------------------------------------------------------------------------
-class _Measure:
-    """Rank 0: each line's point values from its task files (analysed once per process)."""
+def analysis_settings() -> dict[str, Any]:
+    """The settings the rounds are measured and planned with: every field of the analysis
+    configuration that changes a value (:class:`spvmpi.analysis.pipeline.AnalysisConfig`,
+    figures off) and the scalar each kind of line follows."""
+    from spvmpi.analysis.pipeline import AnalysisConfig
 
-    def __init__(self, spec: JobSpec, run_dir: Path):
-        self.spec, self.run_dir, self.cache = spec, run_dir, {}
+    config = dataclasses.asdict(AnalysisConfig(make_figures=False))
+    for name in ("make_figures", "figure_formats"):  # figures only: no value depends on them
+        config.pop(name)
+    return {"analysis": config, "quantity": dict(QUANTITY)}
+
+
+def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
+    """JobSpecError when ``run_dir`` records other analysis settings than ``settings`` (the
+    earlier rounds were planned with them); nothing when it records none or the same."""
+    path = Path(run_dir) / ANALYSIS_FILE
+    if not path.exists():
+        return
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise JobSpecError("output", f"{path} is unreadable ({err}); it records the analysis "
+                                     "settings of the earlier rounds") from None
+    if old == json.loads(json.dumps(settings)):
+        return
+    diff = [f"{sect}.{k}: {old.get(sect, {}).get(k)!r} -> {settings[sect].get(k)!r}"
+            for sect in settings for k in sorted(set(old.get(sect, {})) | set(settings[sect]))
+            if old.get(sect, {}).get(k) != json.loads(json.dumps(settings[sect].get(k)))]
+    raise JobSpecError("output", f"the earlier rounds in {run_dir} were planned under other analysis "
+                                 f"settings ({'; '.join(diff) or 'other keys'}, {ANALYSIS_FILE}); "
+                                 "resume with the code that started the run or use a new output folder")
+
+
+def record_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
+    """Write ``run_dir/refine_analysis.json`` atomically unless it is already there."""
+    from spvmpi.io.atomic import atomic_write
+
+    path = Path(run_dir) / ANALYSIS_FILE
+    if path.exists():
+        return
+    with atomic_write(path) as tmp:
+        tmp.write_text(json.dumps(settings, indent=1, sort_keys=True) + "\n")
+
+
+class _Measure:
+    """Rank 0: each line's point values from its task files (analysed once per process), under
+    ``settings`` (:func:`analysis_settings`), which it records in the run folder first."""
+
+    def __init__(self, spec: JobSpec, run_dir: Path, settings: dict[str, Any]):
+        self.spec, self.run_dir, self.cache, self.settings = spec, run_dir, {}, settings
 
     def _scalars(self, task_id: str) -> dict:
         if task_id not in self.cache:
             from spvmpi.analysis.pipeline import AnalysisConfig, analyze_file
             from spvmpi.ensemble import taskfile
 
-            res = analyze_file(taskfile.task_path(self.run_dir, task_id), AnalysisConfig(make_figures=False))
+            config = AnalysisConfig(make_figures=False, **self.settings["analysis"])
+            res = analyze_file(taskfile.task_path(self.run_dir, task_id), config)
             self.cache[task_id] = res.get("scalars", {})  # a failed or unreadable task: a missing replica
         return self.cache[task_id]
 
@@ -242,6 +304,7 @@ class _Measure:
         return e.value, e.err
 
     def __call__(self, lines: Sequence[Line]) -> list[LineResult]:
+        record_analysis_settings(self.run_dir, self.settings)  # the round ran: the folder is ours
         return [measure_line(ln, {x: self.point(ln, x) for x in ln.points}) for ln in lines]
 
 
@@ -263,7 +326,9 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     run_dir = Path(spec.output).expanduser()
     comm = world(comm, use_mpi)
     rank0 = comm is None or comm.Get_rank() == 0
-    measure = _Measure(spec, run_dir)
+    settings = analysis_settings()
+    bcast_from_root(comm, lambda: check_analysis_settings(run_dir, settings))  # before any round
+    measure = _Measure(spec, run_dir, settings)
     last: dict[str, Any] = {}
 
     def run_round(lines: list[Line]) -> str:
@@ -288,7 +353,7 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
 # Command line (spvmpi run JOB with a [refine] table)
 # --------------------------------------------------------------------------------------------
 def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
-    """The a-priori cost of a refine job (:func:`spvmpi.ensemble.refine.estimate_tasks` per line)
+    """The a-priori cost of a refine job (:func:`spvmpi.refine.plan.estimate_tasks` per line)
     against the uniform grid of the same precision; checks the output folder, writes nothing."""
     from spvmpi.ensemble import runner
 
@@ -326,7 +391,7 @@ def price_table(paths: Sequence[str], rate: float, measured: Sequence[str] = ())
     (``refine.json`` reports) against their grid of the same precision."""
     from spvmpi.ensemble.progress import duration
 
-    out = [f"Generated by `python -m spvmpi.ensemble.refine_run --rate {rate:g} {' '.join(paths)}"
+    out = [f"Generated by `python -m spvmpi.refine.run --rate {rate:g} {' '.join(paths)}"
            + "".join(f" --measured {m}" for m in measured) + "`.", "",
            "| job | N | steps/task | lines | adaptive tasks | CPU | grid tasks (same precision) | CPU | ratio | budget CPU |",
            "|---|---|---|---|---|---|---|---|---|---|"]
@@ -350,12 +415,12 @@ def price_table(paths: Sequence[str], rate: float, measured: Sequence[str] = ())
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m spvmpi.ensemble.refine_run JOB... [--measured refine.json]``: the price table."""
+    """``python -m spvmpi.refine.run JOB... [--measured refine.json]``: the price table."""
     import argparse
 
     from spvmpi._argtypes import at_least
 
-    ap = argparse.ArgumentParser(prog="python -m spvmpi.ensemble.refine_run")
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.refine.run")
     ap.add_argument("jobs", nargs="+")
     ap.add_argument("--measured", action="append", default=[])
     ap.add_argument("--rate", type=at_least(float, 0.0, strict=True), default=jobspec.DEFAULT_RATE)

@@ -18,7 +18,7 @@ each with a number of replicas. Each round asks every running line for new point
 
 A line stops at its target (total error ≤ target, with at least ``crossing_replicas`` at the
 points that fix it), at the resolution (nothing left to add), or when the next round would
-exceed the budget (:mod:`spvmpi.ensemble.refine_run`). All new values are rounded to
+exceed the budget (:mod:`spvmpi.refine.run`). All new values are rounded to
 :data:`DIGITS` decimals, so task keys (and seeds) are stable. Units: p0 dimensionless, J in
 μ K_A A0 (the engine's rate unit), costs in cell-steps.
 """
