@@ -6,9 +6,10 @@ spvmpi.observables), ``schedule`` (frame schedules, pairing by lag), ``stats`` (
 replica combination, jackknife), ``vicsek`` (phi, chi_phi), ``motion`` (MSD, D_self, MSD_theta,
 alpha_2, Q, chi_4, tau_Q), ``structure`` (MSS_nn, tau_cage, displacement maps,
 C(x_par, x_perp)), ``phases`` (the one classification, transition lines with errors, phase
-diagram), ``figures`` (matplotlib, Agg), ``pipeline`` (``analyze_run``, ``main`` for
+diagram), ``figures`` (matplotlib figures, any backend), ``pipeline`` (``analyze_run``, ``main`` for
 ``spvmpi analyze``), ``report`` (``spvmpi report``), ``comparison`` (theory against
 simulation, the one fitted k), ``reproduction`` (the paper's claims from committed reduced
-data), ``synthetic`` (exact test processes and task files), ``memprobe``.
+data), ``paper_scale`` (the paper-scale reduction and report), ``synthetic`` (exact test
+processes and task files), ``memprobe``.
 Submodules are imported on demand, so ``import spvmpi.analysis`` does not load matplotlib.
 """

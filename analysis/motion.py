@@ -250,7 +250,8 @@ def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = N
     contiguous blocks (default: as many as blocks at least as long as the longest lag fit in
     the span of origins plus that lag, at least 2 and at most 8, so that windows of different
     blocks barely overlap) and D_self recomputed with each block's pairs left out (delete-one
-    jackknife), times the Student-t factor of n_blocks − 1 degrees of freedom. Unlike the scatter of sub-window slopes, this sees the slow fluctuations that
+    jackknife), times the Student-t factor of n_blocks − 1 degrees of freedom.
+    Unlike the scatter of sub-window slopes, this sees the slow fluctuations that
     make the MSDs of all lags from one stretch of the run move together. Needs the per-pair
     values :func:`msd` keeps in ``curve.meta``; NaN with fewer than 2 blocks of origins."""
     per_pair, origins = curve.meta.get("per_pair"), curve.meta.get("origin_steps")
@@ -299,7 +300,7 @@ def overlap_pairs(positions, steps, delta: float, box: float | None = None,
     pairs = _pairs(steps, pairs, max_lag)
     positions = np.asarray(positions, dtype=np.float64)
     if method == "particle":
-        fn = (lambda d, a, b: np.mean(np.sum(d * d, axis=-1) < delta * delta, axis=1))
+        fn = (lambda d, a, b: np.mean(np.sum(d * d, axis=-1) < delta * delta, axis=1))  # noqa: E731
     elif method == "lattice":
         if box is None:
             raise ValueError("box is required for the lattice overlap")

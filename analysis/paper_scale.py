@@ -364,7 +364,8 @@ def _cost_lines(runs: dict, main: dict | None) -> list[str]:
            "over each line's bracket with the same precision (spacing err·√6, the replicas the line "
            "needed at its crossing at every point; docs/REFINE.md), at the error reached and at the "
            "line's target.", "",
-           "| run | N | D_r | dt | lines | tasks | cell-steps | CPU | span | ranks | grid tasks (error reached) | ratio | grid tasks (target) | ratio |",
+           "| run | N | D_r | dt | lines | tasks | cell-steps | CPU | span | ranks |"
+           " grid tasks (error reached) | ratio | grid tasks (target) | ratio |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     tot = defaultdict(float)
     for name, r in sorted(runs.items()):
@@ -454,7 +455,7 @@ def _figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> list[
     if hist:
         fig = Figure(figsize=(5.5, 4.0))
         ax = fig.subplots()
-        for name, r in hist:
+        for _name, r in hist:
             ref = r["refine"]
             x = [h["tasks"] * ref["task_cell_steps"] for h in ref["history"]]
             for i, ln in enumerate(ref["lines"]):
@@ -484,7 +485,8 @@ def _line_table(lines) -> list[str]:
 def _disagreement_lines(rows: list[dict]) -> list[str]:
     bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive")) or r["verdict"] == "beyond its uncertainty"]
     n_inc = sum(1 for r in bad if r["verdict"].startswith("inconclusive"))
-    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails). Point errors: each replica's own time-series "
+    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails)."
+           " Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
            "(the replica scatter × Student t from 4 replicas on); line errors: those point errors propagated by "
            "resampling, plus the interpolation error between points, in quadrature (docs/ANALYSIS.md).", ""]

@@ -103,7 +103,7 @@ def claims(phase: dict, finite: dict | None, Dr: float = 0.5) -> list[dict]:
     # 1. flocking onset in the solid
     meas = []
     for src in [phase] + ([finite] if finite else []):
-        for key, d in sorted(src["diagrams"].items(), key=lambda kv: int(kv[0])):
+        for _key, d in sorted(src["diagrams"].items(), key=lambda kv: int(kv[0])):
             solid_p0 = _solid_at_J0(src, d["N"])
             for line in d["flocking_line"]:
                 if line["p0"] in solid_p0 and not line.get("at_edge"):

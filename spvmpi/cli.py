@@ -110,7 +110,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="threads per rank, >= 1 (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
     r.add_argument("--no-mpi", action="store_true", help="run serially without importing mpi4py")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
-    r.add_argument("--report", action="store_true", help="afterwards run `analyze` and `report` (rank 0); for a [refine] job: the report of its lines in RUN/report (analysis.paper_scale)")
+    r.add_argument("--report", action="store_true", help="afterwards run `analyze` and `report` (rank 0);"
+                   " for a [refine] job: the report of its lines in RUN/report (analysis.paper_scale)")
     s = sub.add_parser("status", help="progress of a run folder")
     s.add_argument("run_dir")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -104,7 +104,7 @@ def _transverse(checks) -> str:
         r_val = float(red.numeric(t=c.t, **p))
         sub = {S.t: c.t, S.k: p["k"], S.J: p["J"], S.vbar: p["vbar"], S.mu: 1, S.v0: 1, S.Dr: 0.5}
         si_val = float(SI_Y2_T.subs(sub))
-        z = lambda v: (c.sim - v) / c.se  # noqa: E731
+        z = lambda v: (c.sim - v) / c.se  # noqa: E731, B023 (called in this iteration)
         lines.append(f"| {p['vbar']:g} | {c.t:g} | {c.sim:.4g} ± {c.se:.1g} | {c.theory:.4g} "
                      f"({z(c.theory):+.1f}) | {r_val:.4g} ({z(r_val):+.1f}) | {si_val:.4g} "
                      f"({z(si_val):+.1f}) |")

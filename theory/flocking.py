@@ -213,7 +213,8 @@ def residuals() -> dict[str, sp.Expr]:
 def limit_checks() -> dict[str, sp.Expr]:
     """Residuals (all 0) of limits, for a stable flock: the exact stationary MSD starts at 0; the
     reduced stationary MSD tends to 2 <y^2> and the reduced MSD from 0 to <y^2>; the reduced rate
-    tends to J for k -> oo (theta relaxes onto the velocity direction) and equals J at vbar = v0; J -> 0 at fixed vbar = v0 the transverse variance diverges like 1/J (free
+    tends to J for k -> oo (theta relaxes onto the velocity direction) and equals J at vbar = v0;
+    J -> 0 at fixed vbar = v0 the transverse variance diverges like 1/J (free
     rotational diffusion: no restoring torque)."""
     at_v0 = {S.vbar: S.v0}
     return {

@@ -94,7 +94,7 @@ def _tethered_kernel(n, v0, Dr, mu_k, dt, n_burn, n_prod, lags, start_at_tether,
             # start from the cage position the free orientation would sustain, then burn in
             x = v0 * np.cos(th) / (mu_k + Dr)
             y = v0 * np.sin(th) / (mu_k + Dr)
-        for s in range(n_burn):
+        for _ in range(n_burn):
             vx, vy = _tethered_velocity(x, y, th, v0, mu_k)
             x += dt * vx
             y += dt * vy
@@ -191,7 +191,7 @@ def _flocking_linear_kernel(n, v0, Dr, mu_k, J, vbar, dt, n_burn, n_prod, lags, 
     for i in range(n):
         y = 0.0
         th = 0.0
-        for s in range(n_burn):
+        for _ in range(n_burn):
             ydot = v0 * th - mu_k * y
             thdot = -J * (th - ydot / vbar)
             y += dt * ydot

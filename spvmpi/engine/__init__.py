@@ -7,6 +7,8 @@ and ``substeps`` (keeping it Delaunay as cells move), ``ordering`` (space-fillin
 renumbering), ``geometry`` (Voronoi vertices, areas, perimeters), ``forces`` (energy and
 analytic forces), ``kinematics`` (velocities and polarity updates), ``steps`` (one step
 function per scheme), ``recorder`` (series and frames), ``dynamics`` (the fused step loop),
-``advance`` (argument checks and record buffers), ``tissue`` (the user-facing Tissue).
+``advance`` (argument checks and record buffers), ``tissue`` (the user-facing Tissue), ``jit``
+(the JIT flags of every kernel and the cache folder keyed on the engine's sources). Files are
+written at the edge, by :mod:`spvmpi.io`.
 Units: length √A0, time 1/(μ K_A A0).
 """

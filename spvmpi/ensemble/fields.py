@@ -81,7 +81,7 @@ def default_schemes() -> tuple[str, ...]:
 def _model_params() -> dict[str, float | None]:
     """Model parameters in grid order with their defaults, read from :class:`ModelParams` (the
     one declaration of their defaults and allowed ranges); None for :data:`REQUIRED_PARAMS`."""
-    return {f.name: (None if f.name in REQUIRED_PARAMS else float(f.default))
+    return {f.name: (None if f.name in REQUIRED_PARAMS else float(f.default))  # type: ignore[arg-type]
             for f in dataclasses.fields(ModelParams)}
 
 

@@ -56,8 +56,8 @@ def _plain(value: Any) -> Any:
 def _at_default(f: dataclasses.Field, value: Any) -> bool:
     if f.default is not dataclasses.MISSING:
         return value == f.default
-    if f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-        return value == f.default_factory()  # type: ignore[misc]
+    if f.default_factory is not dataclasses.MISSING:
+        return value == f.default_factory()
     return False
 
 

@@ -21,7 +21,7 @@ import hashlib
 import math
 import re
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -71,7 +71,7 @@ def _flatten(raw: Mapping[str, Any]) -> dict[str, Any]:
     return flat
 
 
-def _unknown(key: str, allowed: set[str], where: str = "") -> JobSpecError:
+def _unknown(key: str, allowed: Iterable[str], where: str = "") -> JobSpecError:
     close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
     hint = f"; did you mean '{close[0]}'?" if close else ""
     return JobSpecError(f"{where}{key}", f"unknown key{hint} (allowed: {', '.join(sorted(allowed))})")
@@ -157,7 +157,7 @@ def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
     for pname, default in MODEL_PARAMS.items():
         if pname not in raw:
             if default is None:
-                rule = param_problem(pname, -1.0).split(",")[0].removeprefix("must be ")
+                rule = str(param_problem(pname, -1.0)).split(",")[0].removeprefix("must be ")
                 raise JobSpecError(pname, f"required (a number {rule}, a list or a range)")
             grid[pname] = (default,)
             continue

@@ -15,7 +15,8 @@ from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "folder_job", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
+__all__ = ["check_output", "folder_job", "prepare", "pending_tasks",
+           "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -54,7 +55,7 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
                            f"{jobspec.FOLDER_FORMAT}: spec hash without production_steps and frames, "
                            "final states kept for extension) cannot check; run into a new folder")
     if have.get("spec_hash") != jobspec.spec_hash(spec):
-        theirs = have.get("settings") if isinstance(have.get("settings"), dict) else {}
+        theirs = s if isinstance(s := have.get("settings"), dict) else {}
         diff = jobspec.settings_diff(theirs, jobspec.settings(spec)) or ["unreadable settings"]
         raise JobSpecError("output", f"{run_dir} holds a different job (differs in: {', '.join(diff)}); "
                            "choose another output folder")
@@ -137,7 +138,7 @@ def finished_file(path: Path, task: Task, spec_hash: str) -> tuple[str | None, d
 
 def to_extend(data: dict | None, task: Task) -> bool:
     """True for the data of a done task file shorter than ``task`` (to be continued)."""
-    return bool(data) and data["attrs"].get("status") == "done" \
+    return data is not None and bool(data) and data["attrs"].get("status") == "done" \
         and data["attrs"].get("production_steps") < task.production_steps
 
 
@@ -164,7 +165,7 @@ def pending_tasks(tasks: Sequence[Task], run_dir: Path, spec_hash: str, retry_fa
         path = taskfile.task_path(run_dir, t.task_id)
         if path.exists():
             problem, data = finished_file(path, t, spec_hash)
-            if problem is None and not to_extend(data, t):
+            if problem is None and data is not None and not to_extend(data, t):
                 st = data["attrs"].get("status")
                 if st == "done" or (st == "failed" and not retry_failed):
                     if not dry_run:

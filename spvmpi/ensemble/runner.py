@@ -366,6 +366,7 @@ def _run(spec: JobSpec, run_dir: Path, pending: list[str], comm, rank: int, size
         if rank == 0:
             own = shard_of(tasks, shard)
             counts = _final_summary(spec, tasks, run_dir, gathered, {t.task_id for t in own})
+            assert duties is not None  # rank 0 has its duties
             _final_lines(prog, duties, gathered, len(queue_list), len(own), run_dir, counts, progress)
             result.update(_result(gathered, counts))
         if comm is not None:

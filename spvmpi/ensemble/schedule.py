@@ -46,9 +46,9 @@ def parse_shard(text: str) -> tuple[int, int]:
     """``"i/n"`` -> (i, n) with 0 <= i < n; ValueError naming the allowed form otherwise."""
     parts = str(text).split("/")
     try:
-        i, n = (int(p) for p in parts) if len(parts) == 2 else (None, None)
+        i, n = (int(p) for p in parts) if len(parts) == 2 else (-1, 0)
     except ValueError:
-        i = n = None
-    if i is None or not 0 <= i < n:
+        i, n = -1, 0
+    if not 0 <= i < n:
         raise ValueError(f"must be i/n with integers 0 <= i < n (e.g. 0/4), got {text!r}")
     return i, n

@@ -8,7 +8,8 @@ Steps: the tissue's own counter ``tissue.step`` is absolute (equilibration start
 task file stores *production* steps (0 = first production state), as ``docs/ARCHITECTURE.md``
 says. A record at step s describes the state at s (the engine records, in a call covering
 steps s0..s0+n-1, every s due in that range): series cover production steps 0..P-1 (those with
-absolute step % series_every == 0); frames may include P, the final state, taken here. Segment boundaries are absolute multiples of ``task.segment_steps``; a checkpoint is
+absolute step % series_every == 0); frames may include P, the final state, taken here.
+Segment boundaries are absolute multiples of ``task.segment_steps``; a checkpoint is
 written at each one, and at the chunk where a stop is requested. Chunking does not change the
 result: the engine's ``advance`` is bit-identical however the steps are split.
 """
@@ -343,7 +344,8 @@ def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _
     """The task file (done, or failed with ``reason``), its status row; the checkpoint goes."""
     tissue = run.tissue if run is not None else None
     series = frames = state = None
-    if not reason:
+    if not reason:  # a finished task: its run and tissue are there
+        assert run is not None and tissue is not None
         state = {**tissue.state(), "rng_state": _rng_json(run.rng)}
         acc = run.acc.arrays()
         if task.series:

@@ -32,7 +32,7 @@ def _summary(run_dir: Path) -> tuple[dict, list[dict], str]:
         return {}, [], ""
     if not isinstance(summ, dict) or not isinstance(summ.get("tasks"), list):
         return {}, [], "summary.json malformed"
-    info = summ.get("info") if isinstance(summ.get("info"), dict) else {}
+    info = i if isinstance(i := summ.get("info"), dict) else {}
     good = [r for r in summ["tasks"] if isinstance(r, dict) and isinstance(r.get("task_id"), str)]
     return info, good, "" if len(good) == len(summ["tasks"]) else "malformed summary rows skipped"
 
@@ -74,6 +74,6 @@ def verify(run_dir: Path) -> list[str]:
             if problem:
                 out.append(f"{path}: {problem}")
         ck = taskfile.checkpoint_path(run_dir, t.task_id)
-        _, notes = taskfile.load_checkpoint(ck, lambda c, t=t: integrity.checkpoint_problem(c, t, h))
+        _, notes = taskfile.load_checkpoint(ck, lambda c, t=t: integrity.checkpoint_problem(c, t, h))  # type: ignore[misc]
         out.extend(f"{ck.parent / n}" for n in notes)
     return out

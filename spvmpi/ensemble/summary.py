@@ -101,6 +101,7 @@ def _build_summary(spec: JobSpec, tasks: Sequence[Task], run_dir: Path, final: b
         if st not in ("done", "failed"):
             st = unfinished_status(run_dir, t)
             row = pending_row(t, st)
+        assert row is not None  # a done or failed task has its row, any other its pending row
         counts[st] += 1
         if count is None or t.task_id in count:
             mine[st] += 1

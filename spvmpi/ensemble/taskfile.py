@@ -322,7 +322,7 @@ def load_checkpoint(path: str | Path, problem: Callable[[dict], str | None] | No
     ``problem(ck)`` returns why a readable checkpoint must not be used (None: use it).
     """
     path = Path(path)
-    reasons = []
+    reasons: list[str] = []
     for p in (path, path.with_name(path.name + ".prev")):
         if not p.exists():
             continue
@@ -395,7 +395,7 @@ def read_rows(run_dir: str | Path) -> dict[str, dict[str, Any]]:
     return rows
 
 
-def write_summary(run_dir: str | Path, rows: list[Mapping[str, Any]], info: Mapping[str, Any]) -> None:
+def write_summary(run_dir: str | Path, rows: Sequence[Mapping[str, Any]], info: Mapping[str, Any]) -> None:
     """summary.json ({"info": ..., "tasks": [rows]}) and summary.csv (one line per task)."""
     run_dir = Path(run_dir)
     _write_text(run_dir / "summary.json", json.dumps({"info": dict(info), "tasks": list(rows)},

@@ -58,7 +58,7 @@ class WindowQueue:
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
         self.win = MPI.Win.Allocate(4 * 8 if self.rank == 0 else 0, 8, comm=comm)
         if self.rank == 0:
-            np.frombuffer(self.win.tomemory(), dtype=np.int64)[:] = 0
+            np.frombuffer(self.win.tomemory(), dtype=np.int64)[:] = 0  # type: ignore[call-overload]
         comm.Barrier()
         self.win.Lock_all()  # one passive-target epoch for the whole run
         self._one = np.ones(1, np.int64)
@@ -106,7 +106,7 @@ class WindowQueue:
         self.win.Unlock_all()
         self.comm.Barrier()
         self.win.Free()
-        self.win = None
+        self.win = None  # type: ignore[assignment]  # freed: any later use fails loudly
 
 
 def make_queue(comm, n: int):

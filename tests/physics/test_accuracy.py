@@ -78,7 +78,7 @@ def test_spv_report(quick):
         assert section in text
     assert (path.parent / "figures" / "accuracy_quick.png").stat().st_size > 1000
     for case in res["spv"]:
-        for obs, o in case["observables"].items():
+        for o in case["observables"].values():
             assert math.isfinite(o["ref"]) and o["ref_sigma"] >= 0
             for s in cfg.schemes:
                 assert np.all(np.isfinite(o["schemes"][s]["values"]))

@@ -18,7 +18,7 @@ def test_long_liquid_run_keeps_a_valid_tessellation():
     t = spvmpi.Tissue.random(N, seed=2024)
     rng = np.random.default_rng(2025)
     q_series = []
-    for seg in range(SEGMENTS):
+    for _ in range(SEGMENTS):
         rec = t.advance(p, SEGMENT_STEPS, dt=0.01, rng=rng, series_every=100,
                         series=("q", "energy", "speed", "phi"))
         msg = f"after {t.step} steps: counters {t.counters}"

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import spvmpi
+from spvmpi.engine import schemes as _registry
 
-SCHEMES = ["euler", "exact_align", "heun"]
+SCHEMES = list(_registry.SCHEMES)  # every registered scheme (spvmpi.engine.schemes)
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)

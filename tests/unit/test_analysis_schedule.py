@@ -28,7 +28,7 @@ def test_pairing_hand_made():
     p = pair_frames_by_lag(steps)
     # lags realised from frame 0: 1, 3, 10, 11, 13, 20
     assert p.lags.tolist() == [1, 3, 10, 11, 13, 20]
-    got = {int(l): sorted(zip(steps[a].tolist(), steps[b].tolist())) for l, a, b in p.items()}
+    got = {int(lag): sorted(zip(steps[a].tolist(), steps[b].tolist())) for lag, a, b in p.items()}
     assert got[1] == [(0, 1), (10, 11)]
     assert got[3] == [(0, 3), (10, 13)]
     assert got[10] == [(0, 10), (1, 11), (3, 13), (10, 20)]

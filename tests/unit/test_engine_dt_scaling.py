@@ -11,8 +11,9 @@ import pytest
 
 import spvmpi
 from spvmpi.engine.kinematics import _exact_relaxation, sin_misalignment
+from spvmpi.engine import schemes as _registry
 
-SCHEMES = ["euler", "exact_align", "heun"]
+SCHEMES = list(_registry.SCHEMES)  # every registered scheme (spvmpi.engine.schemes)
 
 
 def _wrap(a):

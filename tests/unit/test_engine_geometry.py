@@ -6,6 +6,7 @@ import pytest
 
 import engine_reference as ref
 import spvmpi
+from spvmpi.engine.schemes import SCHEMES
 from engine_invariants import canonical_triangles, check_invariants
 from spvmpi.engine import delaunay, substeps, tessellation
 from spvmpi.engine.flips import flip_flagged
@@ -17,7 +18,7 @@ def test_invariants_fresh(n, seed):
     check_invariants(spvmpi.Tissue.random(n, seed=seed), f"fresh N={n}")
 
 
-@pytest.mark.parametrize("scheme", ["euler", "exact_align", "heun"])
+@pytest.mark.parametrize("scheme", list(SCHEMES))  # every registered scheme
 def test_invariants_after_liquid_run(scheme):
     """1500 steps of a liquid (p0 = 3.8, J = 1), crossing the periodic re-wrap at step 1024.
     Prepared by 200 gradient-flow steps of dt = 1e-3 from random points."""

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import spvmpi
+from spvmpi.engine.schemes import SCHEMES
 
 P = spvmpi.ModelParams(p0=3.8, J=3.0, v0=0.9, Dr=0.0, mu=1.1)
 DT = 0.01
@@ -70,7 +71,7 @@ def test_heun_step():
     assert np.allclose(new.theta, th_exp, rtol=0, atol=1e-13)
 
 
-@pytest.mark.parametrize("scheme", ["euler", "exact_align", "heun"])
+@pytest.mark.parametrize("scheme", list(SCHEMES))  # every registered scheme
 def test_noise_increments_are_sqrt_2_Dr_dt_normals(scheme):
     """J = 0, Dr = 0.7: theta' - theta are sqrt(2 Dr dt) times the generator's next N standard
     normals (the engine may hand them to its cells in its own order, so the multisets are

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import spvmpi
+from spvmpi.engine.schemes import SCHEMES
 
 P = spvmpi.ModelParams(p0=3.8, J=1.0, v0=0.8, mu=1.3)
 
@@ -24,7 +25,7 @@ def test_velocities_are_propulsion_plus_mobility_times_force():
     assert np.allclose(v, P.v0 * n + P.mu * t.forces(P), rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("scheme", ["euler", "exact_align", "heun"])
+@pytest.mark.parametrize("scheme", list(SCHEMES))  # every registered scheme
 def test_series_and_frames_describe_the_labelled_step(scheme):
     t = _liquid()
     snaps = []

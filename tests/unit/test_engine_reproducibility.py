@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import spvmpi
+from spvmpi.engine import schemes as _registry
 
-SCHEMES = ["euler", "exact_align", "heun"]
+SCHEMES = list(_registry.SCHEMES)  # every registered scheme (spvmpi.engine.schemes)
 P = spvmpi.ModelParams(p0=3.8, J=1.0)
 STEPS = 1500  # crosses the periodic re-wrap at step 1024
 FRAMES = [0, 5, 699, 700, 701, 824, 1024, 1499]  # relative to the start of the run
@@ -186,7 +187,7 @@ def test_returned_arrays_are_copies():
     t = _liquid()
     ref = copy.deepcopy(t.state())
     st = t.state()
-    for k, v in st.items():
+    for v in st.values():
         if isinstance(v, np.ndarray) and v.ndim > 0:
             v[...] = 0
     t.positions[:] = 0.0

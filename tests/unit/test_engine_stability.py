@@ -9,8 +9,9 @@ import engine_reference as ref
 import spvmpi
 from spvmpi.engine import tessellation
 from spvmpi.engine.tissue import SimulationError
+from spvmpi.engine import schemes as _registry
 
-SCHEMES = ["euler", "exact_align", "heun"]
+SCHEMES = list(_registry.SCHEMES)  # every registered scheme (spvmpi.engine.schemes)
 P = spvmpi.ModelParams(p0=3.8, J=1.0)
 
 

@@ -233,7 +233,9 @@ def test_extended_run_equals_one_long_run(tmp_path):
     kw = dict(observables=["phi", "q", "msd"], frames={"every": 20, "max_lag": 30, "per_decade": 3},
               series_every=3, segment_steps=17)
     short, long_ = tiny(tmp_path=tmp_path, production_steps=40, **kw), tiny(tmp_path=tmp_path, production_steps=100, **kw)
-    run = lambda spec, **o: runner.run_job(spec, use_mpi=False, progress=False, install_signals=False, **o)
+    def run(spec, **o):
+        return runner.run_job(spec, use_mpi=False, progress=False, install_signals=False, **o)
+
     assert run(short)["status"] == "complete"
     t = jobspec.expand(long_)[0]
     path = taskfile.task_path(tmp_path / "run", t.task_id)
