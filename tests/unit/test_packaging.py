@@ -5,6 +5,8 @@ folder in the working directory cannot shadow the package's analysis.
 """
 from __future__ import annotations
 
+import importlib.util
+import os
 import subprocess
 import sys
 from importlib import metadata
@@ -15,16 +17,64 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
+def _source_packages() -> list[str]:
+    """Every package of the source tree under its installed name: spvmpi/ and its subfolders
+    with an __init__.py, theory/ and analysis/ (and their subfolders) inside spvmpi."""
+    out = []
+    for folder, name in (("spvmpi", "spvmpi"), ("theory", "spvmpi.theory"), ("analysis", "spvmpi.analysis")):
+        root = REPO / folder
+        out += [".".join([name, *p.parent.relative_to(root).parts]) for p in sorted(root.rglob("__init__.py"))]
+    return out
+
+
 def test_distribution_installs_no_top_level_theory_or_analysis():
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        pytest.skip("tomllib needs Python >= 3.11")
-    declared = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
-    assert all(name == "spvmpi" or name.startswith("spvmpi.") for name in declared), declared
     top_level = metadata.distribution("spvmpi").read_text("top_level.txt")
     if top_level is not None:  # the installed (or freshly built) metadata
         assert set(top_level.split()) == {"spvmpi"}
+
+
+def test_every_package_of_the_source_tree_is_discovered_and_importable():
+    """setup.py finds the packages (none listed by hand): each folder of the tree is there
+    under its installed name, spvmpi.studies.accuracy included."""
+    names = _source_packages()
+    assert {"spvmpi.studies.accuracy", "spvmpi.io", "spvmpi.refine", "spvmpi.theory"} <= set(names)
+    missing = [n for n in names if importlib.util.find_spec(n) is None]
+    assert not missing, missing
+
+
+def test_the_source_root_is_no_second_copy_of_the_package():
+    """No search-path addition makes the package importable twice (spvmpi.spvmpi.engine was)."""
+    import spvmpi
+
+    assert importlib.util.find_spec("spvmpi.spvmpi") is None
+    assert all(Path(p).resolve() != REPO for p in spvmpi.__path__)
+
+
+@pytest.mark.skipif(os.environ.get("SPVMPI_TEST_INSTALLED") != "1", reason="CI (.ci/run) tests the installed wheel")
+def test_the_suite_runs_against_the_installed_copy():
+    import spvmpi
+    import spvmpi.analysis
+    import spvmpi.theory
+
+    for mod in (spvmpi, spvmpi.theory, spvmpi.analysis):
+        assert REPO not in Path(mod.__file__).resolve().parents, (mod.__name__, mod.__file__)
+    assert all(Path(p or ".").resolve() != REPO for p in sys.path), "the source root is on sys.path"
+
+
+def test_readme_test_command_is_the_one_ci_runs():
+    readme = (REPO / "README.md").read_text()
+    command = "pip install '.[test]' && python -P -m pytest -q"
+    assert command in readme and command in (REPO / ".ci" / "run").read_text()
+
+
+def test_python_versions_claimed_are_those_tested():
+    """requires-python starts at 3.11 (CI's version; tomllib is in its standard library, so no
+    tomli fallback is needed nor declared)."""
+    import tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    assert project["requires-python"].startswith(">=3.11")
+    assert not any(d.startswith("tomli") for d in project["dependencies"])
 
 
 def test_subpackages_resolve_inside_the_namespace():

@@ -247,3 +247,39 @@ def test_max_rounds_reports_only_the_tasks_that_ran(tmp_path):
                                    _synthetic(lambda x: -3 + 2 * (x - 3.5)))
     assert rep["lines"][0]["status"] == "max rounds" and rep["rounds"] == 2
     assert rep["tasks"] == ran[-1] and len(ran) == 2
+
+
+# --------------------------------------------------------------------------------------------
+# The analysis settings the rounds are planned with: recorded, and a change refused on resume
+# --------------------------------------------------------------------------------------------
+def test_analysis_settings_are_recorded_and_a_change_is_named(tmp_path):
+    settings = refine_run.analysis_settings()
+    assert settings["quantity"] == refine_run.QUANTITY and "delta" in settings["analysis"]
+    assert "make_figures" not in settings["analysis"]  # figures change no value
+    refine_run.check_analysis_settings(tmp_path, settings)  # nothing recorded yet: fine
+    refine_run.record_analysis_settings(tmp_path, settings)
+    refine_run.check_analysis_settings(tmp_path, settings)  # the same settings: fine
+    changed = {**settings, "analysis": {**settings["analysis"], "delta": 0.5}}
+    with pytest.raises(JobSpecError, match=r"analysis\.delta: 0\.66 -> 0\.5.*refine_analysis\.json"):
+        refine_run.check_analysis_settings(tmp_path, changed)
+    refine_run.record_analysis_settings(tmp_path, changed)  # never overwrites the record
+    refine_run.check_analysis_settings(tmp_path, settings)
+
+
+def test_a_resumed_refine_under_other_analysis_settings_is_refused_before_it_runs(tmp_path, capsys, monkeypatch):
+    """A run folder whose earlier rounds were planned under another analysis (here: another
+    code version's default delta) is refused with one line, exit 2, nothing run or written."""
+    job = _job(tmp_path)
+    run = tmp_path / "run"
+    run.mkdir()
+    old = refine_run.analysis_settings()
+    old["analysis"]["delta"] = 0.5
+    refine_run.record_analysis_settings(run, old)
+    before = sorted(p.name for p in run.iterdir())
+    from spvmpi.ensemble import runner
+
+    monkeypatch.setattr(runner, "run_job", lambda *a, **k: pytest.fail("a round ran"))
+    assert cli.main(["run", str(job), "--no-mpi", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "other analysis settings (analysis.delta: 0.5 -> 0.66" in err
+    assert sorted(p.name for p in run.iterdir()) == before
