@@ -63,8 +63,8 @@ def _run(name, N=400, Dr=0.5, dt=0.01, seed=1, lines=(), points=()):
 
 
 def _claims(runs):
-    lines = paper_scale._lines({r["run"]: r for r in runs})
-    return lines, paper_scale._onset_rows(lines) + paper_scale._dr_rows(lines)
+    lines = paper_scale.lines_of({r["run"]: r for r in runs})
+    return lines, paper_scale.onset_rows(lines) + paper_scale.dr_rows(lines)
 
 
 def _one(rows, start):
@@ -108,8 +108,8 @@ def test_pairs_compare_like_with_like():
     b = _run("b", N=100, dt=0.005, seed=2, lines=[("p_c", 1.0, 3.45, 0.01)])
     c = _run("c", N=100, dt=0.01, seed=3, lines=[("p_c", 1.0, 3.41, 0.01)])
     d = _run("d", N=400, dt=0.01, seed=4, lines=[("p_c", 1.0, 3.60, 0.01)])
-    lines = paper_scale._lines({r["run"]: r for r in (a, b, c, d)})
-    rows = paper_scale._check_rows(lines)
+    lines = paper_scale.lines_of({r["run"]: r for r in (a, b, c, d)})
+    rows = paper_scale.check_rows(lines)
     dt_rows = [r for r in rows if r["claim"].startswith("time step")]
     seed_rows = [r for r in rows if r["claim"].startswith("independent")]
     assert len(dt_rows) == 2 and len(seed_rows) == 1          # b-a, b-c; c-a
@@ -123,8 +123,8 @@ def test_q_on_the_line_is_interpolated_at_the_crossing():
     pts = [{"p0": p0, "J": 2.0, "n_replicas": 4, "q": 3.8 + (p0 - 3.5), "q_err": 0.001, "phi": 0.9,
             "phi_err": 0.001, "solid": p0 < 3.55} for p0 in (3.4, 3.5, 3.6, 3.7)]
     run = _run("main", lines=[("p_c", 0.0, 3.3, 0.01), ("p_c", 2.0, 3.55, 0.01)], points=pts)
-    lines = paper_scale._lines({"main": run})
-    rows, mine = paper_scale._main_rows(paper_scale._main_run({"main": run}, lines), lines)
+    lines = paper_scale.lines_of({"main": run})
+    rows, mine = paper_scale.main_run_rows(paper_scale.main_run({"main": run}, lines), lines)
     q = _one(rows, "q on the solid–liquid line")
     assert q["measured"].startswith(f"{3.85:.4f} ±")
     err = float(q["measured"].split("±")[1])
