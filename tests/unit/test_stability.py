@@ -160,3 +160,17 @@ def test_a_registered_scheme_is_picked_up_by_both_studies(monkeypatch):
     value = {(r["scheme"], r["dt"]): r["value"] for r in rows}
     assert all(value[("toy_euler", dt)] == value[("euler", dt)] for dt in cfg.relax_dts)
     assert accuracy.expected_order("alignment", "toy_euler") == 1.0
+
+
+def test_each_cases_reading_travels_with_the_case():
+    """The prose of 'Reading the table' is attached to the cases (Case.reading), not matched to
+    them by a name prefix: renamed cases keep it, and every group's text appears once."""
+    import dataclasses
+
+    cs = stability.cases()
+    renamed = [dataclasses.replace(c, name=f"renamed {i}") for i, c in enumerate(cs)]
+    text = "\n".join(stability.findings([stability.Result(c, "refused", "constructor: x") for c in renamed]))
+    assert "No such case in this run" not in text
+    assert text.count("renamed ") == sum(c.reading is not None for c in cs)
+    readings = list(dict.fromkeys(c.reading for c in cs if c.reading is not None))
+    assert len(readings) == 7 and all(text.count(r.text) == 1 for r in readings)
