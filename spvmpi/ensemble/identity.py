@@ -58,8 +58,8 @@ def _plain(value: Any) -> Any:
 def _at_default(f: dataclasses.Field, value: Any) -> bool:
     if f.default is not dataclasses.MISSING:
         return value == f.default
-    if f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-        return value == f.default_factory()  # type: ignore[misc]
+    if f.default_factory is not dataclasses.MISSING:
+        return value == f.default_factory()
     return False
 
 
@@ -154,7 +154,7 @@ def canonical_value(x: float) -> float:
     2.9000000000000004 and a typed 2.9 are one point (one task id, one seed); any other value
     (as typed, or a genuine fraction such as linspace(3.4, 4.3, 31)'s 3.519354838709677) is
     kept exactly, so that no existing task id changes. The one rounding of grids, of their
-    growth and of the refine rounds (:func:`spvmpi.ensemble.refine.canon`)."""
+    growth and of the refine rounds (:func:`spvmpi.refine.plan.canon`)."""
     x = float(x)
     y = float(f"{x:.{VALUE_DIGITS}g}")
     return y if abs(x - y) <= VALUE_ULPS * math.ulp(x) else x

@@ -22,7 +22,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -42,10 +42,7 @@ from spvmpi.ensemble.identity import (  # noqa: F401 - re-exported
 )
 from spvmpi.observables import OBSERVABLES
 
-try:  # Python >= 3.11
-    import tomllib as _toml
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as _toml  # type: ignore[no-redef]
+import tomllib as _toml  # Python >= 3.11 (pyproject requires-python)
 
 __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
@@ -76,7 +73,7 @@ def _flatten(raw: Mapping[str, Any]) -> dict[str, Any]:
     return flat
 
 
-def _unknown(key: str, allowed: set[str], where: str = "") -> JobSpecError:
+def _unknown(key: str, allowed: Iterable[str], where: str = "") -> JobSpecError:
     close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
     hint = f"; did you mean '{close[0]}'?" if close else ""
     return JobSpecError(f"{where}{key}", f"unknown key{hint} (allowed: {', '.join(sorted(allowed))})")
@@ -167,7 +164,7 @@ def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
     for pname, default in MODEL_PARAMS.items():
         if pname not in raw:
             if default is None:
-                rule = param_problem(pname, -1.0).split(",")[0].removeprefix("must be ")
+                rule = str(param_problem(pname, -1.0)).split(",")[0].removeprefix("must be ")
                 raise JobSpecError(pname, f"required (a number {rule}, a list or a range)")
             grid[pname] = (default,)
             continue
@@ -283,10 +280,7 @@ def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -
         raise JobSpecError("init_frame", f"must be an integer (frame index, -1 = last), got {frame!r}")
     p = (Path(base or ".") / Path(path).expanduser()).resolve()
     digest = init_file_sha256(p)
-    conf = _init_configuration(p, frame)
-    problem = _init_frame_problem(conf)
-    if problem:
-        raise JobSpecError("init", f"{p} frame {frame}: {problem}")
+    conf = _init_configuration(p, frame)  # the GSD reader refuses non-finite or coincident centres, a 3D box
     n, L = conf["n_cells"], conf["box_size"]
     if tuple(n_cells) != (n,):
         raise JobSpecError("init", f"{p} frame {frame} holds N = {n} cells; the job's n_cells must be "
@@ -325,23 +319,9 @@ def init_file_sha256(p: Path) -> str:
         raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
 
 
-def _init_frame_problem(conf: Mapping[str, Any]) -> str | None:
-    """Centres and polarities every task can start from: finite, centres distinct in the box."""
-    x, th = np.asarray(conf["positions"], float), np.asarray(conf["theta"], float)
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(th))):
-        return "non-finite centres or orientations"
-    L = float(conf["box_size"])
-    if not (math.isfinite(L) and L > 0):
-        return f"box side {L!r} is not a positive number"
-    w = np.mod(x, L)
-    if len(np.unique(w, axis=0)) != len(w):
-        return "two cells share a centre (coincident points have no Voronoi cells)"
-    return None
-
-
 def _init_configuration(p: Path, frame: int) -> dict[str, Any]:
     try:
-        from spvmpi.trajectory import read_configuration
+        from spvmpi.io.gsd import read_configuration
 
         return read_configuration(p, frame)
     except ModuleNotFoundError as err:
@@ -362,8 +342,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
     """
     if not isinstance(raw, Mapping):
         raise JobSpecError("job", "the job file must be a TOML table")
-    if "refine" in raw:  # a refine job: its own driver (spvmpi.ensemble.refine_run) builds the rounds
-        raise JobSpecError("refine", "a [refine] job runs with `spvmpi run JOB` (spvmpi.ensemble.refine_run)")
+    if "refine" in raw:  # a refine job: its own driver (spvmpi.refine.run) builds the rounds
+        raise JobSpecError("refine", "a [refine] job runs with `spvmpi run JOB` (spvmpi.refine.run)")
     for key in raw:
         if key not in TOP_KEYS and key not in SECTIONS:
             raise _unknown(key, TOP_KEYS | set(SECTIONS))

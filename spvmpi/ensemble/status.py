@@ -32,7 +32,7 @@ def _summary(run_dir: Path) -> tuple[dict, list[dict], str]:
         return {}, [], ""
     if not isinstance(summ, dict) or not isinstance(summ.get("tasks"), list):
         return {}, [], "summary.json malformed"
-    info = summ.get("info") if isinstance(summ.get("info"), dict) else {}
+    info = i if isinstance(i := summ.get("info"), dict) else {}
     good = [r for r in summ["tasks"] if isinstance(r, dict) and isinstance(r.get("task_id"), str)]
     return info, good, "" if len(good) == len(summ["tasks"]) else "malformed summary rows skipped"
 
@@ -91,7 +91,7 @@ def verify(run_dir: Path) -> list[str]:
            if kind == "bad"]
     for t in held_tasks(run_dir) or []:
         ck = taskfile.checkpoint_path(run_dir, t.task_id)
-        _, notes = taskfile.load_checkpoint(ck, lambda c, t=t: integrity.checkpoint_problem(c, t, h))
+        _, notes = taskfile.load_checkpoint(ck, lambda c, t=t: integrity.checkpoint_problem(c, t, h))  # type: ignore[misc]
         if notes and not (ck.exists() or ck.with_name(ck.name + ".prev").exists()):
             continue  # removed while being read: the running job finished or moved it on
         out.extend(f"{ck.parent / n}" for n in notes)

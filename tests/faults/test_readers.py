@@ -54,7 +54,7 @@ def quiet_results(*a, **kw):
 # ---- break 1: the init GSD file replaced during a run -------------------------------------
 def _init_file(path, seed):
     from spvmpi import ModelParams, Tissue
-    from spvmpi.trajectory import tissue_to_gsd
+    from spvmpi.io.gsd import tissue_to_gsd
 
     t = Tissue.random(16, seed=seed)
     t.advance(ModelParams(p0=3.8, J=1.0), 3, dt=0.01, seed=1)
@@ -317,7 +317,7 @@ def test_9_bad_init_refused_up_front_one_line(tmp_path, kind, capsys):
             pos[3] = pos[4]
         with gsd.hoomd.open(init, "w") as f:
             f.append(frame)
-        want = "non-finite centres" if kind == "nan" else "two cells share a centre"
+        want = "is not finite" if kind == "nan" else "cells share the centre"
     elif kind == "fifo":
         init = tmp_path / "pipe.gsd"
         os.mkfifo(init)
@@ -359,7 +359,8 @@ def _refine_job(tmp_path, dt=None, **keys):
 
 
 def test_10_refine_round_of_failed_tasks_is_not_called_a_bad_bracket(tmp_path):
-    from spvmpi.ensemble import refine, refine_run
+    from spvmpi.refine import plan as refine
+    from spvmpi.refine import run as refine_run
 
     spec, rs = refine_run.load(str(_refine_job(tmp_path)))
 
@@ -396,7 +397,7 @@ print(res["status"], res["signal"])
 
 _SIGNAL_WHILE_MEASURING = """
 import os, signal
-from spvmpi.ensemble import refine_run
+from spvmpi.refine import run as refine_run
 real = refine_run._Measure.__call__
 def signalled(self, lines):  # SIGUSR1 while rank 0 measures round 0
     os.kill(os.getpid(), signal.SIGUSR1)

@@ -18,7 +18,7 @@ each with a number of replicas. Each round asks every running line for new point
 
 A line stops at its target (total error ≤ target, with at least ``crossing_replicas`` at the
 points that fix it), at the resolution (nothing left to add), or when the next round would
-exceed the budget (:mod:`spvmpi.ensemble.refine_run`). All new values are rounded to
+exceed the budget (:mod:`spvmpi.refine.run`). All new values are rounded to
 :data:`DIGITS` decimals, so task keys (and seeds) are stable. Units: p0 dimensionless, J in
 μ K_A A0 (the engine's rate unit), costs in cell-steps.
 """
@@ -216,7 +216,7 @@ def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot
     e = np.array([values[x][1] for x in xs])
     if line.kind == "p_c":
         r = phases.solid_liquid_line(xs, v, e, n_boot=n_boot, seed=0)
-        val, k = r["x_c"], phases._bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
+        val, k = r["x_c"], phases.first_bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
         fixing = () if k is None else (float(xs[k]), float(xs[k + 1]))
     else:
         r = phases.flocking_line(xs, v, e, n_boot=n_boot, seed=0)
