@@ -125,7 +125,7 @@ def test_2_points_keyed_by_every_model_parameter(tmp_path):
 
 
 def test_2_every_point_key_defines_a_point():
-    from spvmpi.analysis.pipeline import POINT_KEYS, group_results, point_name
+    from spvmpi.analysis.grouping import POINT_KEYS, group_results, point_name
     from spvmpi.analysis.stats import Estimate
 
     base = dict(task_id="t", N=16, p0=3.8, J=0.0, replica=0, dt=0.01, v0=1.0, Dr=0.5, KA=1.0, KP=1.0,
