@@ -44,7 +44,7 @@ from .paper_claims import (  # noqa: F401 - the claim rows, re-exported
 )
 from .paper_figures import write_figures
 from .paper_reduce import QUANTITIES, reduce_run  # noqa: F401 - re-exported
-from .reproduction import K_PAPER, k_claim
+from .reproduction import K_PAPER, claims_json, k_claim
 
 _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simulation details")
 
@@ -215,7 +215,7 @@ def render(out_dir) -> Path:
     doc: dict[str, Any] = {"claims": rows, "checks": checks}
     if "k" in theory["fits"]:
         doc["k_fit"] = {"k": theory["fits"]["k"][0], "k_err": theory["fits"]["k"][1], "paper": list(K_PAPER)}
-    (out_dir / "claims.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    (out_dir / "claims.json").write_text(claims_json(doc))
     return report
 
 
