@@ -16,6 +16,7 @@ import numpy as np
 
 from .motion import LagCurve, alpha2_theta, chi4 as chi4_curve, d0_free, d_self as d_self_fit
 from .motion import d_self_origin_jackknife
+from .moments import order_moments
 from .motion import msd as msd_curve, msd_theta as msd_theta_curve, overlap_pairs, tau_q
 from .schedule import pair_frames_by_lag, select_log_lags, thin_pairs
 from .stats import Estimate, time_average
@@ -54,6 +55,12 @@ class TaskData:
         return {k: np.asarray(v)[cut:] for k, v in ser.items()} if n - cut >= 2 else {}
 
     @cached_property
+    def requested(self) -> tuple:
+        """The observables the task's job asked for (task attribute ``observables``)."""
+        obs = self.handle.attrs.get("observables", ())
+        return (obs,) if isinstance(obs, str) else tuple(str(o) for o in obs)
+
+    @cached_property
     def frame_steps(self):
         return self.handle.frame_steps()
 
@@ -64,6 +71,8 @@ class TaskData:
     def has(self, obs) -> bool:
         """Whether this task holds the raw data ``obs`` needs (frames: at least one lag pair)."""
         if any(s not in self.series for s in obs.series):
+            return False
+        if obs.on_request and obs.name not in self.requested:
             return False
         if obs.frames and (self.pairs is None or any(f not in self.frame_names for f in obs.frames)):
             return False
@@ -144,6 +153,21 @@ def chi_phi(t: TaskData) -> dict:
     n_eff = time_average(t.series["phi"]).n_eff
     return {"chi": _est(v["chi"], v["chi_err"], n_eff, "block jackknife"),
             "chi_noN": _est(v["chi_noN"], v["chi_noN_err"], n_eff, "block jackknife")}
+
+
+def binder_phi(t: TaskData) -> dict:
+    """⟨φ²⟩, ⟨φ⁴⟩ and U_φ with block-jackknife errors sized by the slowest of φ's fluctuations
+    (:func:`analysis.moments.order_moments`)."""
+    mo = order_moments(t.series["phi"], t.N)
+    return {"phi2": mo["m2"], "phi4": mo["m4"], "binder_phi": mo["binder"]}
+
+
+def polarisation(t: TaskData) -> dict:
+    """⟨P⟩, ⟨P²⟩, ⟨P⁴⟩, χ_P and U_P of the polarisation series
+    (:func:`analysis.moments.order_moments`)."""
+    mo = order_moments(t.series["polarisation"], t.N)
+    return dict(zip(("P", "P2", "P4", "chi_P", "binder_P"), (mo[k] for k in
+                                                          ("mean", "m2", "m4", "chi", "binder"))))
 
 
 def msd(t: TaskData) -> dict:

@@ -49,6 +49,9 @@ class Observable:
     summary: Union[str, Callable] = "replicas"
     outputs: Optional[tuple[str, ...]] = None  # scalar outputs; None: just (name,)
     curves: tuple[str, ...] = ()  # lag-curve outputs
+    #: computed only for tasks whose job asked for it by name (its raw data also serves other
+    #: observables, so having the data does not mean the job wanted this one)
+    on_request: bool = False
 
     @property
     def scalars(self) -> tuple[str, ...]:
@@ -97,6 +100,12 @@ OBSERVABLES: dict[str, Observable] = _entries(
                frames=("positions",), compute=_M + "displacement_map", outputs=()),
     Observable("msd_theta", "rad²", "mean-square angular displacement of the polarity",
                frames=("theta",), compute=_M + "msd_theta", outputs=(), curves=("msd_theta",)),
+    Observable("binder_phi", "1", "moments ⟨φ²⟩, ⟨φ⁴⟩ and Binder cumulant U_φ = 1 − ⟨φ⁴⟩/(3⟨φ²⟩²)",
+               series=("phi",), compute=_M + "binder_phi", outputs=("phi2", "phi4", "binder_phi"),
+               on_request=True),
+    Observable("polarisation", "1", "polarisation P = |Σ n_i|/N (= |v_cm|/v0): ⟨P⟩, ⟨P²⟩, ⟨P⁴⟩, "
+               "χ_P = N(⟨P²⟩ − ⟨P⟩²), U_P = 1 − ⟨P⁴⟩/(3⟨P²⟩²)", series=("polarisation",),
+               compute=_M + "polarisation", outputs=("P", "P2", "P4", "chi_P", "binder_P")),
     Observable("mean_square_speed", "A0 (μ K_A A0)²", "time-averaged mean-square cell speed ⟨|v|²⟩",
                series=("speed_sq",), compute=_M + "mean_square_speed"),
 )

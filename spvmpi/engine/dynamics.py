@@ -86,7 +86,7 @@ def _step_loop(scheme, cells, mesh, prm, clock, rec, w, counts, rng):
         nf_k = nf
         if rec.series_every > 0 and s % rec.series_every == 0:
             rec.steps[ns] = s
-            record_series(rec.out[ns], rec.flags, w.area, w.perim, w.v, prm)
+            record_series(rec.out[ns], rec.flags, w.area, w.perim, w.v, cells.theta, prm)
             ns += 1
         if fptr < rec.frame_steps.shape[0] and rec.frame_steps[fptr] == s:
             record_frame(nf, cells, rec)

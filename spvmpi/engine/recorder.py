@@ -12,7 +12,8 @@ from spvmpi.engine.series import names as _series_names
 
 #: column of each series in the recorder array (registry order)
 COLUMN = {name: j for j, name in enumerate(_series_names())}
-PHI, Q, ENERGY, SPEED, SPEED_SQ = (COLUMN[s] for s in ("phi", "q", "energy", "speed", "speed_sq"))
+PHI, Q, ENERGY, SPEED, SPEED_SQ, POLARISATION = (
+    COLUMN[s] for s in ("phi", "q", "energy", "speed", "speed_sq", "polarisation"))
 
 
 @njit(cache=True, error_model="numpy")
@@ -26,6 +27,18 @@ def _polar_order(v):
             sx += v[i, 0] / sp
             sy += v[i, 1] / sp
     return np.sqrt(sx * sx + sy * sy) / v.shape[0]
+
+
+@njit(cache=True, error_model="numpy")
+def _polarisation(theta):
+    """P = |Σ_i (cos θ_i, sin θ_i)| / N: the polarity order parameter. Since the forces of Eq. 1
+    sum to zero, Σ_i v_i = v0 Σ_i n_i (Eq. 2), so P = |v_cm|/v0."""
+    sx = 0.0
+    sy = 0.0
+    for i in range(theta.shape[0]):
+        sx += np.cos(theta[i])
+        sy += np.sin(theta[i])
+    return np.sqrt(sx * sx + sy * sy) / theta.shape[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -48,7 +61,7 @@ def _mean_speed(v, squared):
 
 
 @njit(cache=True, error_model="numpy")
-def record_series(row, flags, area, perim, v, prm):
+def record_series(row, flags, area, perim, v, theta, prm):
     """Fill the flagged columns of one recorder row (the others stay untouched)."""
     if flags[PHI]:
         row[PHI] = _polar_order(v)
@@ -60,6 +73,8 @@ def record_series(row, flags, area, perim, v, prm):
         row[SPEED] = _mean_speed(v, False)
     if flags[SPEED_SQ]:
         row[SPEED_SQ] = _mean_speed(v, True)
+    if flags[POLARISATION]:
+        row[POLARISATION] = _polarisation(theta)
 
 
 @njit(cache=True, error_model="numpy")

@@ -24,6 +24,8 @@ SERIES: dict[str, Series] = {
         Series("energy", "K_A A0²", "total tissue energy Σ K_A(A−A0)² + K_P(P−P0)² (Eq. 1, no ½)"),
         Series("speed", "√A0 μ K_A A0", "mean cell speed ⟨|v_i|⟩"),
         Series("speed_sq", "(√A0 μ K_A A0)²", "mean-square cell speed ⟨|v_i|²⟩"),
+        Series("polarisation", "1", "polarisation P = |Σ_i n_i| / N of the polarities "
+               "n_i = (cos θ_i, sin θ_i) (Eq. 3); equals |v_cm|/v0 because the forces sum to zero"),
     )
 }
 

@@ -41,6 +41,8 @@ def test_series_and_frames_describe_the_labelled_step(scheme):
             energy=probe.energy(P),
             speed=sp.mean(),
             speed_sq=np.mean(sp ** 2),
+            polarisation=np.hypot(np.cos(probe.theta).sum(), np.sin(probe.theta).sum()) / probe.n_cells,
+            v_cm=np.hypot(*v.mean(axis=0)),
             pos=probe.unwrapped_positions,
             theta=probe.theta,
         ))
@@ -51,8 +53,10 @@ def test_series_and_frames_describe_the_labelled_step(scheme):
     assert r["series_step"].tolist() == [sn["step"] for sn in snaps]
     assert r["frame_step"].tolist() == [sn["step"] for sn in snaps]
     for k, snap in enumerate(snaps):
-        for key in ("phi", "q", "energy", "speed", "speed_sq"):
+        for key in ("phi", "q", "energy", "speed", "speed_sq", "polarisation"):
             assert r[key][k] == pytest.approx(snap[key], rel=1e-12, abs=1e-12), f"step {snap['step']}: {key}"
+        # the forces of Eq. 1 sum to zero, so P = |v_cm| / v0 (Eq. 2)
+        assert r["polarisation"][k] == pytest.approx(snap["v_cm"] / P.v0, rel=1e-9)
         assert np.array_equal(r["frame_positions"][k], snap["pos"])
         assert np.array_equal(r["frame_theta"][k], snap["theta"])
 
@@ -88,17 +92,18 @@ def test_zero_steps_changes_nothing():
     assert len(r["series_step"]) == 0 and len(r["frame_step"]) == 0
 
 
-def test_a_series_column_is_computed_only_when_requested_and_changes_no_other():
-    """speed_sq (or any column) recorded or not: the other series, frames and state are
-    bit-identical, and a series left out is not returned."""
+@pytest.mark.parametrize("extra", ["speed_sq", "polarisation"])
+def test_a_series_column_is_computed_only_when_requested_and_changes_no_other(extra):
+    """speed_sq, polarisation (or any column) recorded or not: the other series, frames and
+    state are bit-identical, and a series left out is not returned."""
     runs = []
-    for series in (("phi", "q", "energy", "speed"), ("phi", "q", "energy", "speed", "speed_sq")):
+    for series in (("phi", "q", "energy", "speed"), ("phi", "q", "energy", "speed", extra)):
         t = _liquid()
         r = t.advance(P, 40, dt=0.01, rng=np.random.default_rng(3), series_every=3, series=series,
                       frame_steps=[t.step + 5])
         runs.append((t, r))
     (a, ra), (b, rb) = runs
-    assert "speed_sq" not in ra and "speed_sq" in rb
+    assert extra not in ra and extra in rb
     for k in ra:
         assert np.array_equal(ra[k], rb[k]), k
     assert np.array_equal(a.unwrapped_positions, b.unwrapped_positions)
