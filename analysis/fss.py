@@ -144,26 +144,63 @@ def binder_crossing(x1, u1, e1, x2, u2, e2, *, n1: int = 0, n2: int = 0, n_boot:
 
 
 def _extrapolate(nbar, xc, w, theta):
-    """x_c of the weighted fit x_× = x_c + a N̄^{−θ}."""
+    """(x_c, a) of the weighted fit x_× = x_c + a N̄^{−θ}."""
     A = np.stack([np.ones_like(nbar), nbar ** (-theta)], axis=1) * w[:, None]
     sol, *_ = np.linalg.lstsq(A, xc * w, rcond=None)
-    return float(sol[0])
+    return float(sol[0]), float(sol[1])
 
 
-def onset(sizes: Sequence[int], xs, us, es, *, theta: float = 0.5, n_boot: int = 400,
-          seed: int = 0) -> dict:
+#: range of the drift exponent θ when it is fitted
+THETA_RANGE = (0.2, 3.0)
+
+
+def _drift_fit(nbar, xc, w, theta):
+    """x_c, a, θ of the drift law; θ fitted (bounded, THETA_RANGE) when ``theta`` is None."""
+    if theta is not None:
+        return (*_extrapolate(nbar, xc, w, theta), float(theta))
+
+    def cost(t):
+        x0, a = _extrapolate(nbar, xc, w, t)
+        return float(np.sum((w * (xc - x0 - a * nbar ** (-t))) ** 2))
+
+    r = optimize.minimize_scalar(cost, bounds=THETA_RANGE, method="bounded",
+                                 options=dict(xatol=1e-4))
+    return (*_extrapolate(nbar, xc, w, r.x), float(r.x))
+
+
+def _pair_crossings(xs, us, es, idx):
+    """The straight-line crossing of every pair (i, j) of curves in ``idx``."""
+    out = []
+    for i, j in idx:
+        xs_, a, b = _on_grid(xs[i], us[i], xs[j], us[j])
+        _, ea, eb = _on_grid(xs[i], es[i], xs[j], es[j])
+        out.append(_crossing_point(xs_, b - a, 1.0 / np.sqrt(ea**2 + eb**2), 2))
+    return np.array(out)
+
+
+def onset(sizes: Sequence[int], xs, us, es, *, theta: float | None = None,
+          theta_fixed: float = 0.5, n_boot: int = 400, seed: int = 0) -> dict:
     """Binder crossings of every pair of sizes and the infinite-size onset x_c(∞).
 
     Parameters
     ----------
     sizes : the N of each curve (distinct).
     xs, us, es : one array per size: control values (sorted), U, its standard error.
-    theta : exponent of the drift x_× − x_c ∝ N̄^{−θ} (default 1/ν̄ = 1/2, mean field).
+    theta : exponent of the drift x_× − x_c ∝ N̄^{−θ} (θ = 1/ν̄ + ω). None: fitted within
+        THETA_RANGE when there are at least 4 pairs, else ``theta_fixed`` (default 1/2).
+
+    x_c(∞) is the weighted fit x_× = x_c + a N̄^{−θ} over the pairs; ``err_stat`` is half the
+    16–84 % width of the fit repeated on jointly resampled curves (θ refitted each time);
+    ``err_sys`` is the shift of x_c when the pairs with the smallest size are left out (are the
+    small sizes asymptotic?), or, when that leaves fewer than 3 pairs, the largest shift for θ/2
+    and 2θ. With fewer than 3 pairs there is no extrapolation: x_c is the largest pair's crossing
+    and err_sys the spread of the others about it.
 
     Returns
     -------
-    dict: ``pairs`` (list of :class:`Crossing` as dicts), ``x_c``, ``err_stat``, ``err_sys``,
-    ``err`` (the two in quadrature), ``method`` (how x_c was obtained), ``theta``.
+    dict: ``pairs`` (list of :class:`Crossing` as dicts, each with ``residual_z``, its distance
+    from the fitted drift law in its own error), ``x_c``, ``err_stat``, ``err_sys``, ``err`` (the
+    two in quadrature), ``theta``, ``drift_a``, ``chi2_dof`` of the drift fit, ``method``.
     """
     order = np.argsort(sizes)
     sizes = [int(sizes[i]) for i in order]
@@ -174,10 +211,11 @@ def onset(sizes: Sequence[int], xs, us, es, *, theta: float = 0.5, n_boot: int =
                              n_boot=n_boot, seed=seed + 7919 * i + j)
              for i, j in itertools.combinations(range(len(sizes)), 2)]
     ok = [p for p in pairs if np.isfinite(p.x) and p.err > 0]
-    out = dict(pairs=[p._asdict() for p in pairs], theta=float(theta))
+    out = dict(pairs=[p._asdict() for p in pairs])
+    nan = dict(err_stat=math.nan, err_sys=math.nan, err=math.nan, theta=math.nan,
+               drift_a=math.nan, chi2_dof=math.nan)
     if not ok:
-        return {**out, "x_c": math.nan, "err_stat": math.nan, "err_sys": math.nan,
-                "err": math.nan, "method": "no crossing"}
+        return {**out, **nan, "x_c": math.nan, "method": "no crossing"}
     nbar = np.array([math.sqrt(p.n1 * p.n2) for p in ok])
     xc = np.array([p.x for p in ok])
     w = 1.0 / np.array([p.err for p in ok])
@@ -185,32 +223,41 @@ def onset(sizes: Sequence[int], xs, us, es, *, theta: float = 0.5, n_boot: int =
     if len(ok) < 3:
         value = largest.x
         sys = float(np.max(np.abs(xc - value))) if len(ok) > 1 else math.nan
-        return {**out, "x_c": value, "err_stat": largest.err_stat, "err_sys": sys,
+        return {**out, **nan, "x_c": value, "err_stat": largest.err_stat, "err_sys": sys,
                 "err": math.hypot(largest.err, sys) if np.isfinite(sys) else largest.err,
                 "method": f"largest pair N = {largest.n1}, {largest.n2} (fewer than 3 pairs: no "
                           "extrapolation; err_sys = spread of the other pairs)"}
-    value = _extrapolate(nbar, xc, w, theta)
-    sys = max(abs(_extrapolate(nbar, xc, w, f * theta) - value) for f in (0.5, 2.0))
+    free = theta is None and len(ok) >= 4
+    th0 = None if free else (theta if theta is not None else theta_fixed)
+    value, a, th = _drift_fit(nbar, xc, w, th0)
+    resid = w * (xc - value - a * nbar ** (-th))
+    dof = len(ok) - (3 if free else 2)
+    chi2_dof = float(np.sum(resid**2) / dof) if dof > 0 else math.nan
+    rz = {(p.n1, p.n2): float(r) for p, r in zip(ok, resid)}
+    for d in out["pairs"]:
+        d["residual_z"] = rz.get((d["n1"], d["n2"]), math.nan)
+    keep = np.array([p.n1 != sizes[0] for p in ok])
+    if keep.sum() >= 3:
+        sys = abs(_drift_fit(nbar[keep], xc[keep], w[keep], th)[0] - value)
+        how_sys = f"shift without N = {sizes[0]}"
+    else:
+        sys = max(abs(_extrapolate(nbar, xc, w, f * th)[0] - value) for f in (0.5, 2.0))
+        how_sys = "largest shift for θ/2 and 2θ"
     # joint resampling of every curve: the statistical error of the extrapolated x_c
     rng = np.random.default_rng(seed + 1)
-    draws = []
     idx = [(sizes.index(p.n1), sizes.index(p.n2)) for p in ok]
+    draws = []
     for _ in range(n_boot):
-        bu = [u + e * rng.standard_normal(u.size) for u, e in zip(us, es)]
-        bx = []
-        for i, j in idx:
-            xs_, a, b = _on_grid(xs[i], bu[i], xs[j], bu[j])
-            _, ea, eb = _on_grid(xs[i], es[i], xs[j], es[j])
-            bx.append(_crossing_point(xs_, b - a, 1.0 / np.sqrt(ea**2 + eb**2), 2))
-        bx = np.array(bx)
+        bx = _pair_crossings(xs, [u + e * rng.standard_normal(u.size) for u, e in zip(us, es)],
+                             es, idx)
         good = np.isfinite(bx)
-        draws.append(_extrapolate(nbar[good], bx[good], w[good], theta) if good.sum() >= 2
+        draws.append(_drift_fit(nbar[good], bx[good], w[good], th0)[0] if good.sum() >= 3
                      else math.nan)
     stat = _half_width(draws)
     return {**out, "x_c": value, "err_stat": stat, "err_sys": float(sys),
-            "err": math.hypot(stat, sys),
-            "method": f"fit x_× = x_c + a N̄^(−θ), θ = {theta:g}, {len(ok)} pairs; err_sys = largest "
-                      "shift for θ/2 and 2θ"}
+            "err": math.hypot(stat, sys), "theta": th, "drift_a": a, "chi2_dof": chi2_dof,
+            "method": f"fit x_× = x_c + a N̄^(−θ) over {len(ok)} pairs, θ = {th:.3g} "
+                      f"({'fitted' if free else 'fixed'}); err_sys = {how_sys}"}
 
 
 def susceptibility_peak(x, chi, err, *, n_top: int = 5, n_boot: int = 400, seed: int = 0) -> dict:
@@ -341,14 +388,13 @@ def analyse_points(points, *, control: str = "J", m: str = "P", binder: str = "b
     """The whole finite-size analysis of a list of analysis points (``spvmpi analyze``'s
     ``points``: dicts with ``N``, the control, and each output with ``_err``).
 
-    Returns a JSON-able dict: ``onset`` (:func:`onset`, θ = the collapse's 1/ν̄ unless given),
+    Returns a JSON-able dict: ``onset`` (:func:`onset`; θ fitted unless given),
     ``collapse`` (:func:`data_collapse` of ``m``, restricted to |x − x_×| ≤ ``collapse_window``
     when given), ``peaks`` (per size :func:`susceptibility_peak` of ``chi``), ``gamma_nu``
     (:func:`peak_exponent`), and ``bracket`` (:func:`peak_bracket` of ``chi`` and ``other_chi``)."""
     ub = _curves(points, control, binder)
     sizes = sorted(ub)
-    first = onset(sizes, *zip(*(ub[n] for n in sizes)), theta=theta or 0.5, n_boot=n_boot,
-                  seed=seed)
+    first = onset(sizes, *zip(*(ub[n] for n in sizes)), theta=theta, n_boot=n_boot, seed=seed)
     mc = _curves(points, control, m, sizes)
     if collapse_window is not None and np.isfinite(first["x_c"]):
         for n, (xx, yy, ee) in list(mc.items()):
@@ -357,8 +403,7 @@ def analyse_points(points, *, control: str = "J", m: str = "P", binder: str = "b
     col = data_collapse(sizes, *zip(*(mc[n] for n in sizes)),
                         start=(first["x_c"] if np.isfinite(first["x_c"]) else 0.0, 0.5, 0.25),
                         n_boot=max(n_boot // 10, 10), seed=seed)
-    on = first if theta is not None else onset(sizes, *zip(*(ub[n] for n in sizes)),
-                                                theta=col["inv_nu"], n_boot=n_boot, seed=seed)
+    on = first
     cc = _curves(points, control, chi, sizes)
     peaks = {n: susceptibility_peak(*cc[n], n_boot=n_boot, seed=seed + n) for n in cc}
     inner = [n for n in peaks if not peaks[n]["at_edge"]]

@@ -130,6 +130,7 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
 
     spec = jobspec.load(args.job)
     run_dir = Path(args.output or spec.output).expanduser()
+    spec = runner.for_folder(spec, run_dir)
     runner.check_output(spec, run_dir)
     for w in jobspec.warnings(spec):
         print(f"warning: {w}", file=sys.stderr)

@@ -15,7 +15,7 @@ import numpy as np
 
 from spvmpi.ensemble.fields import JobSpec
 from spvmpi.ensemble.frames import frame_steps
-from spvmpi.ensemble.identity import key_words, seed_sequence, task_id_of
+from spvmpi.ensemble.identity import DYNAMICS_SETTINGS, key_words, seed_key, seed_sequence, task_id_of
 
 __all__ = ["Task", "expand", "default_segment_steps", "DEFAULT_RATE", "CELLGPU_RATE",
            "SEGMENT_SECONDS"]
@@ -52,6 +52,8 @@ class Task:
     segment_steps: int = 0
     init: str | None = None  # GSD file of the initial configuration (None: random, from the seeds)
     init_frame: int = -1
+    seed_rule: int = 3  # the run folder's seed derivation (identity.SEED_RULES)
+    dynamics: tuple[tuple[str, Any], ...] = ()  # identity.DYNAMICS_SETTINGS as (name, value)
 
     @property
     def key(self) -> dict[str, Any]:
@@ -60,16 +62,22 @@ class Task:
                 "replica": self.replica}
 
     @property
+    def seed_key(self) -> dict[str, Any]:
+        """What the task's seeds derive from besides the root seed (:func:`identity.seed_key`):
+        its values, and under seed rule 4 the dynamics settings of its job."""
+        return seed_key(self.key, self.seed_rule, dict(self.dynamics))
+
+    @property
     def spawn_key(self) -> tuple[int, ...]:
-        """Four 32-bit words of the sha256 of :attr:`key`: the task's place among the root
-        seed's streams, from its parameter values alone (not from the grid it came from)."""
-        return key_words(self.key)
+        """Four 32-bit words of the sha256 of :attr:`seed_key`: the task's place among the root
+        seed's streams, from its own values (not from the grid it came from)."""
+        return key_words(self.seed_key)
 
     @property
     def seed_sequence(self) -> np.random.SeedSequence:
-        """Root of this task's random streams; depends only on the root seed and the task's
-        parameter values (so a grown grid keeps every existing task's streams)."""
-        return seed_sequence(self.seed_entropy, self.key)
+        """Root of this task's random streams; depends only on the root seed and
+        :attr:`seed_key` (so a grown grid keeps every existing task's streams)."""
+        return seed_sequence(self.seed_entropy, self.seed_key)
 
     def seeds(self) -> tuple[int, np.random.SeedSequence]:
         """(integer seed for the initial positions, SeedSequence for the dynamics rng)."""
@@ -121,6 +129,7 @@ def expand(spec: JobSpec) -> list[Task]:
     change when the grid grows.
     """
     fsteps = frame_steps(spec.frames, spec.production_steps) if spec.frame_fields else ()
+    dynamics = tuple((k, getattr(spec, k)) for k in DYNAMICS_SETTINGS)
     tasks = []
     for idx, n, params, rep in _grid_points(spec):
         tasks.append(Task(
@@ -131,6 +140,7 @@ def expand(spec: JobSpec) -> list[Task]:
             series_every=spec.series_every if spec.series else 0, series=spec.series,
             frame_fields=spec.frame_fields, frame_steps=fsteps, observables=spec.observables,
             segment_steps=spec.segment_steps or default_segment_steps(n),
-            init=spec.init, init_frame=spec.init_frame,
+            init=spec.init, init_frame=spec.init_frame, seed_rule=spec.seed_rule,
+            dynamics=dynamics,
         ))
     return tasks

@@ -216,6 +216,11 @@ FIELDS: tuple[JobField, ...] = (
              default=-1, allowed="a frame index of `init`", section="system"),
     JobField("", "init_sha256", "derived", HASH, "sha256 of the `init` file (set by the parser)",
              default=None),
+    JobField("", "seed_rule", "derived", HASH, "the seed derivation of the run folder (its format, "
+             "`identity.SEED_RULES`): 3, the task's values only (folders of format 3 keep it); 4, "
+             "also the settings that change the dynamics (`identity.DYNAMICS_SETTINGS`); set by the "
+             "parser to the current rule and to the folder's own by `runfolder.for_folder`",
+             default=3),
     JobField("", "points", "derived", GRID, "explicit (parameter values, replicas) points in place "
              "of the product of the grid (set by the refine mode; not a job-file key)", default=()),
 )
@@ -300,6 +305,8 @@ class JobSpec:
     init: str | None = default_of("init")  # absolute path (not a result)
     init_frame: int = default_of("init_frame")
     init_sha256: str | None = None  # the init file's content hash: part of the job's identity
+    #: seed derivation rule (= run-folder format): 3 = task values only, 4 = + dynamics settings
+    seed_rule: int = 3
     #: explicit parameter points instead of the product of ``grid``: each a tuple of model
     #: parameter values in MODEL_PARAMS order and its replica count (``grid`` then holds the
     #: sorted values of each parameter, ``replicas`` the largest count)

@@ -24,7 +24,8 @@ from spvmpi.ensemble.frames import frame_steps
 __all__ = [
     "NOT_RESULTS", "GRID_FIELDS", "EXTENDABLE", "FOLDER_FORMAT", "canonical", "from_canonical",
     "settings", "identity_settings", "spec_hash", "settings_diff", "growth_problem", "key_words",
-    "value_tag", "task_id_of", "seed_sequence",
+    "value_tag", "task_id_of", "seed_sequence", "seed_key", "READABLE_FORMATS", "SEED_RULES",
+    "DYNAMICS_SETTINGS", "RECORDING_SETTINGS",
 ]
 
 #: JobSpec attributes that do not change any result: left out of the canonical form
@@ -37,8 +38,23 @@ GRID_FIELDS = attrs_with_role(GRID)
 #: (:func:`growth_problem`); they are not part of :func:`spec_hash`
 EXTENDABLE = attrs_with_role(EXTEND)
 #: version of the run-folder layout; 2: tasks keyed and seeded by their parameter values;
-#: 3: the spec hash leaves out :data:`EXTENDABLE`, task files keep their final state
-FOLDER_FORMAT = 3
+#: 3: the spec hash leaves out :data:`EXTENDABLE`, task files keep their final state;
+#: 4: the seeds also derive from the settings that change the dynamics (:data:`SEED_RULES`)
+FOLDER_FORMAT = 4
+#: formats this version reads and grows; a folder keeps its own format and seed rule
+READABLE_FORMATS = (3, 4)
+#: seed derivation of each readable format (the JobSpec's ``seed_rule``)
+SEED_RULES = {
+    3: "the root seed and the task's own values (N, model parameters, replica)",
+    4: "the root seed, the task's own values and DYNAMICS_SETTINGS (dt, scheme, equilibration "
+       "steps, initial configuration)",
+}
+#: settings of role ``hash`` that change the trajectory of a task: under seed rule 4 they enter
+#: its seeds, so two jobs that differ in any of them draw independent streams. The other
+#: ``hash`` settings (RECORDING_SETTINGS) only choose what is recorded: the engine draws no random
+#: number for a record, so the same streams give the same trajectory whatever is recorded.
+DYNAMICS_SETTINGS = ("dt", "scheme", "equilibration_steps", "init_sha256", "init_frame")
+RECORDING_SETTINGS = ("seed", "series_every", "observables", "seed_rule")
 
 
 def _plain(value: Any) -> Any:
@@ -132,6 +148,18 @@ def key_words(key: Mapping[str, Any]) -> tuple[int, ...]:
     blob = json.dumps(dict(key), sort_keys=True, separators=(",", ":")).encode()
     d = hashlib.sha256(blob).digest()
     return tuple(int.from_bytes(d[4 * i:4 * i + 4], "little") for i in range(4))
+
+
+def seed_key(key: Mapping[str, Any], rule: int, dynamics: Mapping[str, Any]) -> dict[str, Any]:
+    """What a task's seeds derive from, besides the root seed: under rule 3 its own values
+    ``key``; under rule 4 also ``{"dynamics": {setting: value}}`` of :data:`DYNAMICS_SETTINGS`
+    (every one, at its default too, so the rule does not depend on what a job file spells
+    out)."""
+    if rule == 3:
+        return dict(key)
+    if rule == 4:
+        return {**key, "dynamics": {k: dynamics[k] for k in DYNAMICS_SETTINGS}}
+    raise ValueError(f"seed_rule must be one of {sorted(SEED_RULES)}, got {rule!r}")
 
 
 def seed_sequence(seed: int, key: Mapping[str, Any]) -> np.random.SeedSequence:

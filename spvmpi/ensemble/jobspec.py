@@ -318,7 +318,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
     run = _run_settings(raw, schemes)
     spec = JobSpec(grid=grid, n_cells=n_cells, replicas=replicas, dt=dt, frames=_frames(raw),
                    observables=_observables(raw), name=_string(raw, "name"), output=_string(raw, "output"),
-                   **_init(raw, n_cells, Path(base) if base is not None else None), **run)
+                   **_init(raw, n_cells, Path(base) if base is not None else None), **run,
+                   seed_rule=FOLDER_FORMAT)
     _check_records(spec)
     _check_meaningful(spec)
     return spec

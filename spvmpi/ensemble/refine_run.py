@@ -294,6 +294,7 @@ def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
 
     spec, rs = load(path)
     run_dir = Path(output or spec.output).expanduser()
+    spec = runner.for_folder(spec, run_dir)
     runner.check_output(spec, run_dir)
     task_cost = spec.n_cells[0] * spec.total_steps
     lines = [{"line": ln.name, **estimate_tasks(ln, rs)} for ln in make_lines(rs)]

@@ -4,13 +4,14 @@ Nothing here runs a task; :mod:`spvmpi.ensemble.taskfile` reads and writes the f
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
 from pathlib import Path
 from typing import Sequence
 
-from spvmpi.ensemble import integrity, jobspec, taskfile
+from spvmpi.ensemble import identity, integrity, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
@@ -34,6 +35,19 @@ def _leftovers_only(run_dir: Path) -> bool:
     return True
 
 
+def for_folder(spec: JobSpec, run_dir: Path) -> JobSpec:
+    """``spec`` with the seed rule of the run folder it goes to: an existing folder keeps its
+    own (its ``job.json`` format: 3 for folders written before seed rule 4, so their tasks keep
+    their seeds and can still be resumed and grown); a new folder takes ``spec``'s (the
+    parser's: the current :data:`identity.FOLDER_FORMAT`). An unreadable or foreign folder is
+    left to :func:`check_output` to refuse."""
+    have = taskfile.read_job_json(run_dir)
+    fmt = have.get("format") if have else None
+    if fmt in identity.READABLE_FORMATS and fmt != spec.seed_rule:
+        return dataclasses.replace(spec, seed_rule=int(fmt))
+    return spec
+
+
 def check_output(spec: JobSpec, run_dir: Path) -> None:
     """Refuse an output folder that holds another job (or unrelated files). Writes nothing.
 
@@ -48,11 +62,16 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
     if have.get("format") == "unreadable":
         raise JobSpecError("output", f"{run_dir / 'job.json'} is unreadable or not an spvmpi job record; "
                            "choose another output folder")
-    if have.get("format") != jobspec.FOLDER_FORMAT:
+    if have.get("format") not in identity.READABLE_FORMATS:
         raise JobSpecError("output", f"{run_dir} was written by an older spvmpi (run-folder format "
-                           f"{have.get('format', 1)}), whose task files this version (format "
-                           f"{jobspec.FOLDER_FORMAT}: spec hash without production_steps and frames, "
-                           "final states kept for extension) cannot check; run into a new folder")
+                           f"{have.get('format', 1)}), whose task files this version (formats "
+                           f"{', '.join(map(str, identity.READABLE_FORMATS))}: spec hash without "
+                           "production_steps and frames, final states kept for extension) cannot "
+                           "check; run into a new folder")
+    if have.get("format") != spec.seed_rule:
+        raise JobSpecError("output", f"{run_dir} is a run folder of format {have.get('format')}, "
+                           f"this job derives its seeds by rule {spec.seed_rule} "
+                           "(runfolder.for_folder adopts the folder's rule)")
     if have.get("spec_hash") != jobspec.spec_hash(spec):
         theirs = have.get("settings") if isinstance(have.get("settings"), dict) else {}
         diff = jobspec.settings_diff(theirs, jobspec.settings(spec)) or ["unreadable settings"]
@@ -67,7 +86,7 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
 def folder_job(run_dir: Path, have: dict | None = None) -> JobSpec | None:
     """The job recorded in ``run_dir/job.json`` (its latest grid and production), or None."""
     have = taskfile.read_job_json(run_dir) if have is None else have
-    if not have or have.get("format") != jobspec.FOLDER_FORMAT:
+    if not have or have.get("format") not in identity.READABLE_FORMATS:
         return None
     try:
         return jobspec.from_canonical(have["spec"], str(run_dir), str(have.get("name", "job")))
@@ -86,7 +105,7 @@ def job_record(spec: JobSpec, created: str | None = None) -> dict:
     """The content of job.json: format, spec hash, settings, the current grid, versions."""
     from spvmpi import __version__
 
-    return {"format": jobspec.FOLDER_FORMAT, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
+    return {"format": spec.seed_rule, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
             "settings": jobspec.settings(spec), "spec": jobspec.canonical(spec),
             "spvmpi_version": __version__, "init": spec.init,
             "created": created or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}

@@ -32,14 +32,14 @@ from spvmpi.ensemble import estimate, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import FolderLock, LockedError, live_locks
 from spvmpi.ensemble.progress import FinishedTasks, Progress
-from spvmpi.ensemble.runfolder import check_output, pending_tasks, prepare
+from spvmpi.ensemble.runfolder import check_output, for_folder, pending_tasks, prepare
 from spvmpi.ensemble.schedule import order_tasks, plan_schedule, shard_of
 from spvmpi.ensemble.signals import StopFlag, stop_signals
 from spvmpi.ensemble.summary import build_summary
 from spvmpi.ensemble.workqueue import make_queue
 from spvmpi.ensemble.world import bcast_from_root, staged_warmup, world
 
-__all__ = ["run_job", "cap_threads", "order_tasks", "plan_schedule", "prepare", "pending_tasks",
+__all__ = ["run_job", "cap_threads", "order_tasks", "plan_schedule", "prepare", "pending_tasks", "for_folder",
            "check_output", "build_summary"]
 
 _THREAD_VARS = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -96,6 +96,7 @@ class _Setup:
         spec = spec_or_path if isinstance(spec_or_path, JobSpec) else jobspec.load(spec_or_path)
         run_dir = Path(output if output is not None else spec.output).expanduser()
         with _path_errors(run_dir):
+            spec = for_folder(spec, run_dir)
             check_output(spec, run_dir)
             if limits:
                 problems = estimate.limit_problems(spec, run_dir, _ranks_per_node(size), jobspec.DEFAULT_RATE)

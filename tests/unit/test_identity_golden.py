@@ -5,10 +5,13 @@ Existing run folders depend on all of these (the hash is kept in ``job.json``, a
 is named by its id, its results come from its seeds): the literals were recorded with the code
 before the job fields were declared in ``spvmpi.ensemble.fields`` and jobspec was split
 (commit cf950e7), and no refactor may change them. A deliberate change of an identity rule must
-bump ``identity.FOLDER_FORMAT`` and re-record them.
+bump ``identity.FOLDER_FORMAT`` and re-record them. These are the values of seed rule 3, which
+run folders of format 3 keep (``runfolder.for_folder``); rule 4's are pinned in
+tests/unit/test_identity_seed_rule.py.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 
@@ -131,8 +134,10 @@ GOLDEN = {
 
 
 def _spec(rel: str) -> jobspec.JobSpec:
+    """The job as it runs into an existing run folder of format 3 (seed rule 3)."""
     path = str(ROOT / rel)
-    return refine_run.load(path)[0] if refine_run.is_refine_job(path) else jobspec.load(path)
+    spec = refine_run.load(path)[0] if refine_run.is_refine_job(path) else jobspec.load(path)
+    return dataclasses.replace(spec, seed_rule=3)
 
 
 def test_every_job_is_pinned():
@@ -144,7 +149,7 @@ def test_every_job_is_pinned():
 def test_identity_unchanged(rel):
     digest, n_tasks, (n_frames, frames_sha, segment, series_every), sample = GOLDEN[rel]
     spec = _spec(rel)
-    assert identity.FOLDER_FORMAT == 3
+    assert 3 in identity.READABLE_FORMATS
     assert jobspec.spec_hash(spec) == digest
     tasks = jobspec.expand(spec)
     assert len(tasks) == n_tasks

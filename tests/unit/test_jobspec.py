@@ -82,7 +82,7 @@ def test_seeds_depend_only_on_parameter_values():
     assert sa == sb
     assert len({tuple(v) for v in sa.values()}) == len(a)  # all distinct
     t = a[5]
-    ref = np.random.SeedSequence(entropy=7, spawn_key=jobspec.key_words(t.key)).generate_state(4)
+    ref = np.random.SeedSequence(entropy=7, spawn_key=jobspec.key_words(t.seed_key)).generate_state(4)
     assert np.array_equal(ref, t.seed_sequence.generate_state(4))
     s1, d1 = t.seeds()
     s2, d2 = t.seeds()
