@@ -98,10 +98,16 @@ def _root(x, d, w, deg):
     return float(r[np.argmin(np.abs(r - 0.5 * (x.min() + x.max())))])
 
 
+#: a sign change of ΔU counts as a crossing only if the slope of the straight line through its
+#: 2 + 2 points is this many standard errors from zero (curves equal within their errors on
+#: both sides do not cross; noise alone would give sign changes)
+MIN_SLOPE_Z = 2.0
+
+
 def _crossing_point(x, d, w, half: int):
     """The crossing of d(x) through 0 from the ``half`` + ``half`` points around the most
     significant sign change (largest |slope|/error of the straight line through its 2 + 2
-    points); NaN without a sign change."""
+    points, at least :data:`MIN_SLOPE_Z`); NaN without one."""
     s = np.sign(d)
     brackets = np.flatnonzero(s[:-1] * s[1:] < 0)
     if not brackets.size:
@@ -114,6 +120,8 @@ def _crossing_point(x, d, w, half: int):
         sig = abs(c[0]) / math.sqrt(max(cov[0, 0], 1e-300))
         if sig > score:
             best, score = b, sig
+    if score < MIN_SLOPE_Z:
+        return math.nan
     lo, hi = max(best + 1 - half, 0), min(best + 1 + half, x.size)
     return _root(x[lo:hi], d[lo:hi], w[lo:hi], 1 if half == 2 else 2)
 
@@ -192,8 +200,8 @@ def onset(sizes: Sequence[int], xs, us, es, *, theta: float | None = None,
     x_c(∞) is the weighted fit x_× = x_c + a N̄^{−θ} over the pairs; ``err_stat`` is half the
     16–84 % width of the fit repeated on jointly resampled curves (θ refitted each time);
     ``err_sys`` is the shift of x_c when the pairs with the smallest size are left out (are the
-    small sizes asymptotic?), or, when that leaves fewer than 3 pairs, the largest shift for θ/2
-    and 2θ. With fewer than 3 pairs there is no extrapolation: x_c is the largest pair's crossing
+    small sizes asymptotic?), or, when that leaves fewer than 3 pairs, the shift when θ is
+    doubled (θ = 1/ν̄ + ω with ω between 0 and 1/ν̄). With fewer than 3 pairs there is no extrapolation: x_c is the largest pair's crossing
     and err_sys the spread of the others about it.
 
     Returns
@@ -241,8 +249,8 @@ def onset(sizes: Sequence[int], xs, us, es, *, theta: float | None = None,
         sys = abs(_drift_fit(nbar[keep], xc[keep], w[keep], th)[0] - value)
         how_sys = f"shift without N = {sizes[0]}"
     else:
-        sys = max(abs(_extrapolate(nbar, xc, w, f * th)[0] - value) for f in (0.5, 2.0))
-        how_sys = "largest shift for θ/2 and 2θ"
+        sys = abs(_extrapolate(nbar, xc, w, 2.0 * th)[0] - value)
+        how_sys = "shift for 2θ (a correction exponent ω from 0 to θ)"
     # joint resampling of every curve: the statistical error of the extrapolated x_c
     rng = np.random.default_rng(seed + 1)
     idx = [(sizes.index(p.n1), sizes.index(p.n2)) for p in ok]

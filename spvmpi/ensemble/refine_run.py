@@ -383,7 +383,12 @@ def _print_lines(report: dict) -> None:
 def cli_run(args) -> int:
     """``spvmpi run JOB`` for a refine job: exit 0 done, 1 a line lost its bracket in a later round,
     2 bad input (or no bracket after round 0), 3 folder not writable, 128+signal interrupted
-    (rerun the same command to resume)."""
+    (rerun the same command to resume). An onset line (``refine.onset_p0``, several sizes) runs
+    in :mod:`spvmpi.ensemble.onset`."""
+    from spvmpi.ensemble import onset
+
+    if onset.is_onset_table(jobspec.read_toml(args.job).get("refine")):
+        return onset.cli_run(args)
     if args.dry_run:
         return dry_run(args.job, args.output, args.rate)
     report = run_refine(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
