@@ -98,30 +98,34 @@ def _root(x, d, w, deg):
     return float(r[np.argmin(np.abs(r - 0.5 * (x.min() + x.max())))])
 
 
-#: a sign change of ΔU counts as a crossing only if the slope of the straight line through its
-#: 2 + 2 points is this many standard errors from zero (curves equal within their errors on
-#: both sides do not cross; noise alone would give sign changes)
-MIN_SLOPE_Z = 2.0
+#: a sign change of ΔU counts as a crossing only if ΔU changes by this many standard errors
+#: across it (between the bracketing points, or between their outer neighbours): curves equal
+#: within their errors on both sides do not cross, and noise alone gives sign changes
+MIN_CHANGE_Z = 2.0
+
+
+def _change_z(d, s, b):
+    """Significance of the change of d across the sign change between b and b + 1."""
+    z = abs(d[b + 1] - d[b]) / math.hypot(s[b], s[b + 1])
+    if b >= 1 and b + 2 < d.size:
+        z = max(z, abs(d[b + 2] - d[b - 1]) / math.hypot(s[b - 1], s[b + 2]))
+    return z
 
 
 def _crossing_point(x, d, w, half: int):
     """The crossing of d(x) through 0 from the ``half`` + ``half`` points around the most
-    significant sign change (largest |slope|/error of the straight line through its 2 + 2
-    points, at least :data:`MIN_SLOPE_Z`); NaN without one."""
+    significant sign change (:func:`_change_z`, at least :data:`MIN_CHANGE_Z`; ``w`` = 1/σ);
+    NaN without one."""
     s = np.sign(d)
     brackets = np.flatnonzero(s[:-1] * s[1:] < 0)
     if not brackets.size:
         return math.nan
-    best, score = brackets[0], -1.0
-    for b in brackets:
-        lo, hi = max(b - 1, 0), min(b + 3, x.size)
-        c, cov = np.polyfit(x[lo:hi], d[lo:hi], 1, w=w[lo:hi], cov="unscaled") if hi - lo > 2 \
-            else (np.polyfit(x[lo:hi], d[lo:hi], 1), np.eye(2))
-        sig = abs(c[0]) / math.sqrt(max(cov[0, 0], 1e-300))
-        if sig > score:
-            best, score = b, sig
-    if score < MIN_SLOPE_Z:
+    sig = 1.0 / w
+    zs = [_change_z(d, sig, b) for b in brackets]
+    k = int(np.argmax(zs))
+    if zs[k] < MIN_CHANGE_Z:
         return math.nan
+    best = brackets[k]
     lo, hi = max(best + 1 - half, 0), min(best + 1 + half, x.size)
     return _root(x[lo:hi], d[lo:hi], w[lo:hi], 1 if half == 2 else 2)
 
@@ -158,24 +162,6 @@ def _extrapolate(nbar, xc, w, theta):
     return float(sol[0]), float(sol[1])
 
 
-#: range of the drift exponent θ when it is fitted
-THETA_RANGE = (0.2, 3.0)
-
-
-def _drift_fit(nbar, xc, w, theta):
-    """x_c, a, θ of the drift law; θ fitted (bounded, THETA_RANGE) when ``theta`` is None."""
-    if theta is not None:
-        return (*_extrapolate(nbar, xc, w, theta), float(theta))
-
-    def cost(t):
-        x0, a = _extrapolate(nbar, xc, w, t)
-        return float(np.sum((w * (xc - x0 - a * nbar ** (-t))) ** 2))
-
-    r = optimize.minimize_scalar(cost, bounds=THETA_RANGE, method="bounded",
-                                 options=dict(xatol=1e-4))
-    return (*_extrapolate(nbar, xc, w, r.x), float(r.x))
-
-
 def _pair_crossings(xs, us, es, idx):
     """The straight-line crossing of every pair (i, j) of curves in ``idx``."""
     out = []
@@ -186,29 +172,31 @@ def _pair_crossings(xs, us, es, idx):
     return np.array(out)
 
 
-def onset(sizes: Sequence[int], xs, us, es, *, theta: float | None = None,
-          theta_fixed: float = 0.5, n_boot: int = 400, seed: int = 0) -> dict:
+def onset(sizes: Sequence[int], xs, us, es, *, theta: float = 0.5, n_boot: int = 400,
+          seed: int = 0) -> dict:
     """Binder crossings of every pair of sizes and the infinite-size onset x_c(∞).
 
     Parameters
     ----------
     sizes : the N of each curve (distinct).
     xs, us, es : one array per size: control values (sorted), U, its standard error.
-    theta : exponent of the drift x_× − x_c ∝ N̄^{−θ} (θ = 1/ν̄ + ω). None: fitted within
-        THETA_RANGE when there are at least 4 pairs, else ``theta_fixed`` (default 1/2).
+    theta : exponent of the drift x_× − x_c ∝ N̄^{−θ}, θ = 1/ν̄ + ω; the default 1/2 is the
+        mean-field 1/ν̄ with ω = 0, the slowest drift (pass the collapse's 1/ν̄ when known).
 
-    x_c(∞) is the weighted fit x_× = x_c + a N̄^{−θ} over the pairs; ``err_stat`` is half the
-    16–84 % width of the fit repeated on jointly resampled curves (θ refitted each time);
-    ``err_sys`` is the shift of x_c when the pairs with the smallest size are left out (are the
-    small sizes asymptotic?), or, when that leaves fewer than 3 pairs, the shift when θ is
-    doubled (θ = 1/ν̄ + ω with ω between 0 and 1/ν̄). With fewer than 3 pairs there is no extrapolation: x_c is the largest pair's crossing
-    and err_sys the spread of the others about it.
+    x_c(∞) is the weighted fit x_× = x_c + a N̄^{−θ} over the pairs that cross; ``err_stat`` is
+    half the 16–84 % width of the same fit on jointly resampled curves (pairs that share a size
+    are correlated, so a fit error would be wrong); ``err_sys`` is the larger of the shift of x_c
+    when θ is doubled (ω from 0 to 1/ν̄) and, when at least 3 pairs remain, when the pairs with
+    the smallest size are left out (are the small sizes asymptotic?). With fewer than 3 pairs
+    there is no extrapolation: x_c is the largest pair's crossing and err_sys the spread of the
+    others about it (NaN for a single pair).
 
     Returns
     -------
     dict: ``pairs`` (list of :class:`Crossing` as dicts, each with ``residual_z``, its distance
     from the fitted drift law in its own error), ``x_c``, ``err_stat``, ``err_sys``, ``err`` (the
-    two in quadrature), ``theta``, ``drift_a``, ``chi2_dof`` of the drift fit, ``method``.
+    two in quadrature), ``theta``, ``drift_a``, ``chi2_dof`` of the drift fit (pairs treated as
+    independent: < 1 is expected from their correlations), ``method``.
     """
     order = np.argsort(sizes)
     sizes = [int(sizes[i]) for i in order]
@@ -219,8 +207,8 @@ def onset(sizes: Sequence[int], xs, us, es, *, theta: float | None = None,
                              n_boot=n_boot, seed=seed + 7919 * i + j)
              for i, j in itertools.combinations(range(len(sizes)), 2)]
     ok = [p for p in pairs if np.isfinite(p.x) and p.err > 0]
-    out = dict(pairs=[p._asdict() for p in pairs])
-    nan = dict(err_stat=math.nan, err_sys=math.nan, err=math.nan, theta=math.nan,
+    out = dict(pairs=[p._asdict() | {"residual_z": math.nan} for p in pairs])
+    nan = dict(err_stat=math.nan, err_sys=math.nan, err=math.nan, theta=float(theta),
                drift_a=math.nan, chi2_dof=math.nan)
     if not ok:
         return {**out, **nan, "x_c": math.nan, "method": "no crossing"}
@@ -235,22 +223,17 @@ def onset(sizes: Sequence[int], xs, us, es, *, theta: float | None = None,
                 "err": math.hypot(largest.err, sys) if np.isfinite(sys) else largest.err,
                 "method": f"largest pair N = {largest.n1}, {largest.n2} (fewer than 3 pairs: no "
                           "extrapolation; err_sys = spread of the other pairs)"}
-    free = theta is None and len(ok) >= 4
-    th0 = None if free else (theta if theta is not None else theta_fixed)
-    value, a, th = _drift_fit(nbar, xc, w, th0)
-    resid = w * (xc - value - a * nbar ** (-th))
-    dof = len(ok) - (3 if free else 2)
-    chi2_dof = float(np.sum(resid**2) / dof) if dof > 0 else math.nan
+    value, a = _extrapolate(nbar, xc, w, theta)
+    resid = w * (xc - value - a * nbar ** (-theta))
+    chi2_dof = float(np.sum(resid**2) / (len(ok) - 2)) if len(ok) > 2 else math.nan
     rz = {(p.n1, p.n2): float(r) for p, r in zip(ok, resid)}
     for d in out["pairs"]:
         d["residual_z"] = rz.get((d["n1"], d["n2"]), math.nan)
+    shifts = {"2θ": abs(_extrapolate(nbar, xc, w, 2.0 * theta)[0] - value)}
     keep = np.array([p.n1 != sizes[0] for p in ok])
     if keep.sum() >= 3:
-        sys = abs(_drift_fit(nbar[keep], xc[keep], w[keep], th)[0] - value)
-        how_sys = f"shift without N = {sizes[0]}"
-    else:
-        sys = abs(_extrapolate(nbar, xc, w, 2.0 * th)[0] - value)
-        how_sys = "shift for 2θ (a correction exponent ω from 0 to θ)"
+        shifts[f"without N = {sizes[0]}"] = abs(_extrapolate(nbar[keep], xc[keep], w[keep], theta)[0] - value)
+    how_sys, sys = max(shifts.items(), key=lambda kv: kv[1])
     # joint resampling of every curve: the statistical error of the extrapolated x_c
     rng = np.random.default_rng(seed + 1)
     idx = [(sizes.index(p.n1), sizes.index(p.n2)) for p in ok]
@@ -259,13 +242,13 @@ def onset(sizes: Sequence[int], xs, us, es, *, theta: float | None = None,
         bx = _pair_crossings(xs, [u + e * rng.standard_normal(u.size) for u, e in zip(us, es)],
                              es, idx)
         good = np.isfinite(bx)
-        draws.append(_drift_fit(nbar[good], bx[good], w[good], th0)[0] if good.sum() >= 3
+        draws.append(_extrapolate(nbar[good], bx[good], w[good], theta)[0] if good.sum() >= 2
                      else math.nan)
     stat = _half_width(draws)
     return {**out, "x_c": value, "err_stat": stat, "err_sys": float(sys),
-            "err": math.hypot(stat, sys), "theta": th, "drift_a": a, "chi2_dof": chi2_dof,
-            "method": f"fit x_× = x_c + a N̄^(−θ) over {len(ok)} pairs, θ = {th:.3g} "
-                      f"({'fitted' if free else 'fixed'}); err_sys = {how_sys}"}
+            "err": math.hypot(stat, sys), "theta": float(theta), "drift_a": a, "chi2_dof": chi2_dof,
+            "method": f"fit x_× = x_c + a N̄^(−θ) over {len(ok)} of {len(pairs)} pairs, θ = {theta:.3g}; "
+                      f"err_sys = the larger shift of x_c for {' and '.join(shifts)} ({how_sys})"}
 
 
 def susceptibility_peak(x, chi, err, *, n_top: int = 5, n_boot: int = 400, seed: int = 0) -> dict:
@@ -361,7 +344,7 @@ def data_collapse(sizes, xs, ms, es, *, start=(0.0, 0.5, 0.25), n_boot: int = 40
     best, s_min = fit(ms, np.asarray(start, np.float64))
     rng = np.random.default_rng(seed)
     draws = np.array([fit([m + e * rng.standard_normal(m.size) for m, e in zip(ms, es)], best)[0]
-                      for _ in range(n_boot)])
+                      for _ in range(n_boot)]).reshape(n_boot, 3)
     out = dict(S=s_min, n_boot=int(n_boot))
     for k, name in enumerate(("x_c", "inv_nu", "beta_nu")):
         out[name] = float(best[k])
@@ -396,22 +379,31 @@ def analyse_points(points, *, control: str = "J", m: str = "P", binder: str = "b
     """The whole finite-size analysis of a list of analysis points (``spvmpi analyze``'s
     ``points``: dicts with ``N``, the control, and each output with ``_err``).
 
-    Returns a JSON-able dict: ``onset`` (:func:`onset`; θ fitted unless given),
+    Returns a JSON-able dict: ``onset`` (:func:`onset`, θ = the collapse's 1/ν̄ unless given),
     ``collapse`` (:func:`data_collapse` of ``m``, restricted to |x − x_×| ≤ ``collapse_window``
-    when given), ``peaks`` (per size :func:`susceptibility_peak` of ``chi``), ``gamma_nu``
+    when given; with ≥ 3 sizes each parameter also has ``_sys``, its shift when the smallest size
+    is left out, the corrections to scaling the statistical errors do not see), ``peaks`` (per size :func:`susceptibility_peak` of ``chi``), ``gamma_nu``
     (:func:`peak_exponent`), and ``bracket`` (:func:`peak_bracket` of ``chi`` and ``other_chi``)."""
     ub = _curves(points, control, binder)
     sizes = sorted(ub)
-    first = onset(sizes, *zip(*(ub[n] for n in sizes)), theta=theta, n_boot=n_boot, seed=seed)
+    first = onset(sizes, *zip(*(ub[n] for n in sizes)), theta=theta or 0.5, n_boot=n_boot,
+                  seed=seed)
     mc = _curves(points, control, m, sizes)
     if collapse_window is not None and np.isfinite(first["x_c"]):
         for n, (xx, yy, ee) in list(mc.items()):
             k = np.abs(xx - first["x_c"]) <= collapse_window
             mc[n] = (xx[k], yy[k], ee[k])
-    col = data_collapse(sizes, *zip(*(mc[n] for n in sizes)),
-                        start=(first["x_c"] if np.isfinite(first["x_c"]) else 0.0, 0.5, 0.25),
+    start = (first["x_c"] if np.isfinite(first["x_c"]) else 0.0, 0.5, 0.25)
+    col = data_collapse(sizes, *zip(*(mc[n] for n in sizes)), start=start,
                         n_boot=max(n_boot // 10, 10), seed=seed)
-    on = first
+    if len(sizes) >= 3:  # corrections to scaling: the same collapse without the smallest size
+        rest = data_collapse(sizes[1:], *zip(*(mc[n] for n in sizes[1:])),
+                             start=(col["x_c"], col["inv_nu"], col["beta_nu"]), n_boot=0)
+        for k in ("x_c", "inv_nu", "beta_nu"):
+            col[k + "_sys"] = abs(rest[k] - col[k])
+        col["sys"] = f"shift without N = {sizes[0]}"
+    on = first if theta is not None else onset(sizes, *zip(*(ub[n] for n in sizes)),
+                                                theta=col["inv_nu"], n_boot=n_boot, seed=seed)
     cc = _curves(points, control, chi, sizes)
     peaks = {n: susceptibility_peak(*cc[n], n_boot=n_boot, seed=seed + n) for n in cc}
     inner = [n for n in peaks if not peaks[n]["at_edge"]]

@@ -75,7 +75,7 @@ def _grid(lo, hi, n):
 FULL = StudyConfig(sizes=(64, 128, 256, 512, 1024), K=_grid(0.85, 1.15, 11),
                    production_steps=16000, replicas=5, label="full")
 #: the CI-sized study of the physics test
-CI = StudyConfig(sizes=(32, 64, 128), K=_grid(0.7, 1.3, 9), production_steps=8000,
+CI = StudyConfig(sizes=(32, 64, 128, 256), K=_grid(0.8, 1.2, 9), production_steps=8000,
                  equilibration_steps=1000, replicas=5, n_boot=200, label="ci")
 
 
@@ -174,14 +174,25 @@ def _plain(x):
 
 def verdicts(result: dict) -> dict:
     """The checks of the known answer, computed from a study result: K_c(∞) against 2D in its
-    stated error, and every pair's crossing against 2D in its error (|z| ≤ 3)."""
+    stated error; every pair's crossing against 2D in its own error (``pair_z``, a finite-size
+    crossing may sit off K_c by its drift) and against the fitted drift law (``residual_z``:
+    the pairs are consistent when every |residual_z| ≤ 3); pairs without a significant
+    crossing are listed, not counted."""
     kc = result["K_c_exact"]
     on = result["fss"]["onset"]
     z = (on["x_c"] - kc) / on["err"]
-    pair_z = [(p["x"] - kc) / p["err"] for p in on["pairs"]]
+    crossed = [p for p in on["pairs"] if p["x"] is not None and math.isfinite(p["x"])]
+    pair_z = [(p["x"] - kc) / p["err"] for p in crossed]
+    resid = [p["residual_z"] for p in crossed if math.isfinite(p.get("residual_z", math.nan))]
     return dict(z=z, within_1sigma=bool(abs(z) <= 1), within_2sigma=bool(abs(z) <= 2),
-                pair_z=pair_z, pairs_consistent=bool(all(abs(v) <= 3 for v in pair_z)),
-                max_pair_z=float(max(abs(v) for v in pair_z)))
+                pair_z=pair_z, max_pair_z=float(max(map(abs, pair_z))) if pair_z else math.nan,
+                max_residual_z=float(max(map(abs, resid))) if resid else math.nan,
+                pairs_consistent=bool(resid) and all(abs(v) <= 3 for v in resid),
+                no_crossing=[(p["n1"], p["n2"]) for p in on["pairs"] if p not in crossed])
+
+
+def _sys(col, key, d):
+    return f" ± {col[key + '_sys']:.{d}f} (sys)" if key + "_sys" in col else ""
 
 
 def _f(v, e=None, d=4):
@@ -216,23 +227,31 @@ def render(result: dict) -> str:
         f"{_f(on['err_sys'])}; {on['method']}).",
         f"- Against the exact 2D = {result['K_c_exact']}: z = {v['z']:+.2f} "
         f"({'within' if v['within_2sigma'] else 'OUTSIDE'} 2σ).",
-        f"- Every size pair against 2D: largest |z| = {v['max_pair_z']:.2f} "
-        f"({'all' if v['pairs_consistent'] else 'NOT all'} within 3σ).",
+        f"- Every size pair against the fitted drift law: largest |residual z| = "
+        f"{v['max_residual_z']:.2f} ({'all' if v['pairs_consistent'] else 'NOT all'} within 3σ; "
+        f"χ²/dof = {_f(on['chi2_dof'], None, 2)} treating the pairs as independent, which they "
+        "are not: pairs sharing a size are correlated). Against 2D itself: largest |z| = "
+        f"{v['max_pair_z']:.2f}" + (f"; no significant crossing for {v['no_crossing']}" if v["no_crossing"] else "") + ".",
         "",
-        "| N1 | N2 | K_× | err | stat | model | z vs 2D |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| N1 | N2 | K_× | err | stat | model | z vs 2D | residual z |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for p, z in zip(on["pairs"], v["pair_z"]):
+    kc = result["K_c_exact"]
+    for p in on["pairs"]:
+        z = (p["x"] - kc) / p["err"] if p["x"] is not None and math.isfinite(p["x"]) else math.nan
         lines.append(f"| {p['n1']} | {p['n2']} | {_f(p['x'])} | {_f(p['err'])} | "
-                     f"{_f(p['err_stat'])} | {_f(p['err_model'])} | {z:+.2f} |")
+                     f"{_f(p['err_stat'])} | {_f(p['err_model'])} | {_f(z, None, 2)} | "
+                     f"{_f(p.get('residual_z'), None, 2)} |")
     lines += [
         "",
         "## Exponents (per N; mean field: 1/ν̄ = 1/2, β/ν̄ = 1/4, γ/ν̄ = 1/2)",
         "",
-        f"- Collapse of R N^(β/ν̄) against (K − K_c) N^(1/ν̄): K_c = {_f(col['x_c'], col['x_c_err'])}, "
-        f"1/ν̄ = {_f(col['inv_nu'], col['inv_nu_err'], 3)}, β/ν̄ = "
-        f"{_f(col['beta_nu'], col['beta_nu_err'], 3)}, quality S = {col['S']:.2f} "
-        f"(≈ 1 for a collapse within the errors; {col['n_boot']} refits for the errors).",
+        f"- Collapse of R N^(β/ν̄) against (K − K_c) N^(1/ν̄): K_c = {_f(col['x_c'], col['x_c_err'])}"
+        f"{_sys(col, 'x_c', 4)}, 1/ν̄ = {_f(col['inv_nu'], col['inv_nu_err'], 3)}{_sys(col, 'inv_nu', 3)}, "
+        f"β/ν̄ = {_f(col['beta_nu'], col['beta_nu_err'], 3)}{_sys(col, 'beta_nu', 3)}; quality "
+        f"S = {col['S']:.2f} (≈ 1 for a collapse within the errors). Statistical errors from "
+        f"{col['n_boot']} refits of resampled data" + (f"; ± sys = {col['sys']} (corrections to "
+        "scaling)" if "sys" in col else "") + ".",
     ]
     if "gamma_nu" in f:
         g = f["gamma_nu"]
@@ -252,9 +271,14 @@ def main(argv=None) -> int:
     ap.add_argument("--run-dir", help="where to write the task files (default OUT/run, "
                     "deleted afterwards unless given)")
     ap.add_argument("--scale", choices=("full", "ci"), default="full")
+    ap.add_argument("--render", action="store_true",
+                    help="only re-render OUT/KURAMOTO.md from OUT/kuramoto.json")
     a = ap.parse_args(argv)
     cfg = FULL if a.scale == "full" else CI
     out = Path(a.out)
+    if a.render:
+        (out / "KURAMOTO.md").write_text(render(json.loads((out / "kuramoto.json").read_text())))
+        return 0
     out.mkdir(parents=True, exist_ok=True)
     import shutil
     import tempfile
@@ -269,7 +293,8 @@ def main(argv=None) -> int:
     (out / "KURAMOTO.md").write_text(render(res))
     v = verdicts(res)
     print(f"K_c(inf) = {res['fss']['onset']['x_c']:.4f} ± {res['fss']['onset']['err']:.4f} "
-          f"(exact {res['K_c_exact']}, z = {v['z']:+.2f}); pairs consistent: {v['pairs_consistent']}")
+          f"(exact {res['K_c_exact']}, z = {v['z']:+.2f}); pairs consistent with the drift law: "
+          f"{v['pairs_consistent']}")
     return 0
 
 

@@ -303,6 +303,8 @@ def onset_rounds(spec: JobSpec, os_: OnsetSpec, run_round: Callable[[OnsetLine],
         plan = next_points(line, res)
         log(f"round {rnd}: {line.name} = {res.value:.5g} ± {res.err:.2g} (stat {res.err_stat:.2g}, "
             f"sys {res.err_sys:.2g}; spacing {res.spacing:.3g}) [{line.status}]")
+        if line.status == "running" and rnd + 1 == os_.max_rounds:
+            line.status = "max rounds"  # the last plan is not run: it stays out of the report
         if line.status != "running":
             return _report(spec, line, res, rnd + 1, "complete", history)
         before = dict(line.points)
@@ -311,8 +313,7 @@ def onset_rounds(spec: JobSpec, os_: OnsetSpec, run_round: Callable[[OnsetLine],
             line.points = before
             line.status = "budget"
             return _report(spec, line, res, rnd + 1, "complete", history)
-    line.status = "max rounds"
-    return _report(spec, line, res, os_.max_rounds, "complete", history)
+    return _report(spec, line, res, os_.max_rounds, "complete", history)  # max_rounds < 1: unreachable
 
 
 def _report(spec, line, res, rounds, status, history) -> dict[str, Any]:
@@ -339,7 +340,7 @@ class _Measure:
         self.spec, self.run_dir, self.cache = spec, run_dir, {}
 
     def _value(self, n: int, J: float, replicas: int) -> tuple[float, float]:
-        from spvmpi.analysis.pipeline import AnalysisConfig, analyze_file
+        from spvmpi.analysis.task_analysis import AnalysisConfig, analyze_file
         from spvmpi.analysis.stats import combine_replicas
         from spvmpi.ensemble import taskfile
 

@@ -144,3 +144,32 @@ def test_common_part_of_per_size_brackets_is_the_bracket(tmp_path):
     spec, os_ = onset.load(str(job))
     assert os_.bracket == (0.5, 3.0) and spec.n_cells == (16, 25)
     assert spec.grid["J"] == tuple(np.linspace(0.5, 3.0, 4).round(6))
+
+
+def test_tiny_real_run_end_to_end(tmp_path, monkeypatch, capsys):
+    """N = 16 and 25 on the real engine: round 0, then new J values placed at BOTH sizes, the
+    report written, and a rerun that reuses every task file and gives the same report. At this
+    size and run length U_P is too noisy for a significant crossing, so the test lowers the
+    significance threshold (the mechanics are under test here, the statistics above)."""
+    from spvmpi.analysis import fss
+
+    monkeypatch.setattr(fss, "MIN_CHANGE_Z", 0.0)
+    job = _job(tmp_path, prod=400, onset_J="[0.0, 1.5]", onset_target="0.2",
+               max_rounds="2", replicas="2")
+    assert cli.main(["run", str(job), "--no-mpi", "--quiet"]) == 0
+    rep = json.loads((tmp_path / "run" / "refine.json").read_text())
+    row = rep["lines"][0]
+    assert rep["rounds"] == 2 and len(rep["history"]) == 2
+    assert row["sizes"] == [16, 25] and len(row["points"]) > 4  # round 1 added J values
+    tasks = {p.stem for p in (tmp_path / "run" / "tasks").glob("*.h5")}
+    for J, reps in row["points"].items():
+        for n in (16, 25):
+            for r in range(reps):
+                tag = onset.jobspec.value_tag(float(J))
+                assert f"N{n}_p0=3.1_J={tag}_r{r}" in tasks
+    mtimes = {p: p.stat().st_mtime_ns for p in (tmp_path / "run" / "tasks").glob("*.h5")}
+    assert cli.main(["run", str(job), "--no-mpi", "--quiet"]) == 0
+    again = json.loads((tmp_path / "run" / "refine.json").read_text())
+    assert {k: v for k, v in again.items() if k != "run_dir"} == {k: v for k, v in rep.items() if k != "run_dir"}
+    assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
+    assert "J_c(inf; p0=3.1)" in capsys.readouterr().out
