@@ -14,16 +14,17 @@ bracket (:func:`peak_bracket`). The onset itself comes from the crossings of the
 U(x; N), whose value at x_c is size-independent up to corrections to scaling:
 
 * :func:`binder_crossing` — x_×(N1, N2) of two curves, from a local weighted polynomial fit of
-  ΔU = U(N2) − U(N1) around its sign change (straight line through the 2 + 2 points of the
-  bracket, and a parabola through 3 + 3 as the alternative model). Its error is the parametric
-  bootstrap over the point errors of BOTH curves (``err_stat``, half the 16–84 % width) ⊕ half
-  the difference of the two local models (``err_model``).
+  ΔU = U(N2) − U(N1) around its most significant sign change (a change of ΔU by at least
+  MIN_CHANGE_Z standard errors across it: noise alone also changes sign); a straight line
+  through the 2 + 2 points around it, and a parabola through 3 + 3 as the alternative model.
+  Its error is the parametric bootstrap over the point errors of BOTH curves (``err_stat``,
+  half the 16–84 % width) ⊕ half the difference of the two local models (``err_model``).
 * :func:`onset` — all pairs, and x_c(∞) from the extrapolation x_×(N1, N2) = x_c + a N̄^{−θ}
-  (N̄ = √(N1 N2), θ = 1/ν̄ by default: the leading drift of a crossing is N^{−(1/ν̄+ω)}, θ = 1/ν̄
-  is its slowest case ω = 0). ``err_stat`` comes from resampling every curve together (pairs that
-  share a size are correlated); ``err_sys`` is the largest change of x_c when θ is halved or
-  doubled (the unknown correction exponent), and, with fewer than three pairs (no
-  extrapolation), the spread of the crossings about the largest pair's.
+  (N̄ = √(N1 N2), θ = 1/ν̄ + ω; by default θ = 1/ν̄, the slowest drift ω = 0). ``err_stat``
+  comes from resampling every curve together (pairs that share a size are correlated);
+  ``err_sys`` is the larger shift of x_c when θ is doubled or when the pairs with the smallest
+  size are left out. With fewer than three pairs there is no extrapolation (the largest pair's
+  crossing, with the spread of the others as err_sys).
 * :func:`susceptibility_peak`, :func:`peak_exponent` — χ_max(N) from a weighted parabola through
   the top points, and γ/ν̄ from a weighted straight line in log χ_max against log N.
 * :func:`data_collapse` — (x_c, 1/ν̄, β/ν̄) that collapse m N^{β/ν̄} against (x − x_c) N^{1/ν̄},
