@@ -38,9 +38,7 @@ finished task, like the other refine lines (:mod:`spvmpi.ensemble.refine_run`). 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -237,6 +235,8 @@ def next_points(line: OnsetLine, res: OnsetResult) -> dict[float, int]:
 def load(path: str) -> tuple[JobSpec, OnsetSpec]:
     """The job's settings (a JobSpec over the round-0 points at every size) and the validated
     onset line. Raises :class:`JobSpecError` naming the field."""
+    from spvmpi.ensemble.refine_run import check_budget, check_line_job
+
     raw = dict(jobspec.read_toml(path))
     table = raw.pop("refine")
     for name in ("p0", "J"):
@@ -252,15 +252,10 @@ def load(path: str) -> tuple[JobSpec, OnsetSpec]:
     raw["p0"] = [os_.p0]
     raw["J"] = sorted(line.points)
     spec = jobspec.parse(raw, base=Path(path).parent)
-    for k, v in spec.grid.items():
-        if len(v) != 1 and k not in ("p0", "J"):
-            raise JobSpecError(k, f"an onset line takes one {k} value, got {list(v)}")
+    check_line_job(spec, "an onset line")
     if OBSERVABLE not in spec.observables:
         raise JobSpecError("observables", f"an onset line needs {OBSERVABLE!r} (the Binder cumulant U_P)")
-    first = plan_cost(spec, line)
-    if first > os_.budget:
-        raise JobSpecError("refine.budget_cell_steps", f"{os_.budget:.4g} cell-steps is less than the "
-                           f"first round's {first:.4g}")
+    check_budget(plan_cost(spec, line), os_.budget)
     return spec, os_
 
 
@@ -365,57 +360,32 @@ def run_onset(path: str, comm=None, *, output: str | None = None, use_mpi: bool 
               progress: bool = True, limits: bool = True) -> dict[str, Any]:
     """Run (or resume) the onset job at ``path`` on every rank of ``comm``; the report on every
     rank, written to ``RUN/refine.json`` by rank 0."""
-    from spvmpi.ensemble.runner import run_job
-    from spvmpi.ensemble.world import bcast_from_root, world
+    from spvmpi.ensemble.refine_run import RoundRunner
 
     spec, os_ = load(path)
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
-    comm = world(comm, use_mpi)
-    rank0 = comm is None or comm.Get_rank() == 0
+    rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
     meas = _Measure(spec, run_dir)
-    last: dict[str, Any] = {}
-
-    def run_round(line: OnsetLine) -> str:
-        res = run_job(round_spec(spec, line), comm, use_mpi=use_mpi, progress=progress, limits=limits)
-        last.clear()
-        last.update(res)
-        return res["status"] if res["status"] not in ("complete", "failed") else "complete"
-
-    def log(s: str) -> None:
-        if progress and rank0:
-            print(s, file=sys.stderr, flush=True)
-
-    report = onset_rounds(spec, os_, run_round, lambda line: bcast_from_root(comm, lambda: meas(line)),
-                          log=log)
-    report |= {"run_dir": str(run_dir), "signal": last.get("signal", 0), "error": last.get("error", "")}
-    if rank0 and report["status"] == "complete":
-        tmp = run_dir / ".refine.json.tmp"
-        tmp.write_text(json.dumps(report, indent=1, default=float))
-        tmp.replace(run_dir / "refine.json")
-    return report
+    report = onset_rounds(spec, os_, lambda line: rr.run(round_spec(spec, line)),
+                          lambda line: rr.on_root(lambda: meas(line)), log=rr.log)
+    return rr.finish(report, run_dir, report["status"] == "complete")
 
 
 def cli_run(args) -> int:
     """``spvmpi run JOB`` for an onset job: exit 0 done, 2 bad input (or no crossing after round
     0), 3 folder not writable, 128+signal interrupted (rerun the same command to resume)."""
+    from spvmpi.ensemble.refine_run import run_from_cli
+
     if args.dry_run:
         spec, os_ = load(args.job)
         print(f"onset line at p0 = {os_.p0:g}, N = {', '.join(map(str, spec.n_cells))}: round 0 "
               f"{os_.initial_points} J values in [{os_.bracket[0]:g}, {os_.bracket[1]:g}] at every size, "
               f"{plan_cost(spec, initial_line(os_)):.4g} cell-steps; budget {os_.budget:.4g}")
         return 0
-    report = run_onset(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
-                       limits=not args.no_limits)
-    rank0 = "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
-    if report["status"] == "stopped" and report["error"]:
-        if rank0:
-            print(f"error: {report['error']}; rerun the same command once fixed", file=sys.stderr)
-        return 3
-    if report["status"] == "interrupted":
-        if rank0:
-            print("interrupted; rerun the same command to resume", file=sys.stderr)
-        return 128 + int(report.get("signal") or 15)
+    report, rank0, code = run_from_cli(run_onset, args)
+    if code is not None:
+        return code
     if rank0:
         row = report["lines"][0]
         val = f"{row['value']:.5g} ± {row['err']:.2g}" if "value" in row else "not measured"

@@ -27,7 +27,8 @@ from spvmpi.ensemble.refine import (Line, LineResult, RefineSpec, estimate_tasks
                                     measure_line, next_points, parse_refine)
 
 __all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", "run_refine",
-           "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY"]
+           "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY", "RoundRunner",
+           "stopped_exit", "is_rank0", "run_from_cli"]
 
 #: the analysed scalar each kind of line follows
 QUANTITY = {"p_c": "d_self", "J_flock": "chi"}
@@ -58,19 +59,28 @@ def load(path: str) -> tuple[JobSpec, RefineSpec]:
     raw["p0"] = sorted({ln.params(x)["p0"] for ln in lines for x in ln.points})
     raw["J"] = sorted({ln.params(x)["J"] for ln in lines for x in ln.points})
     spec = jobspec.parse(raw)
-    for k, v in spec.grid.items():
-        if len(v) != 1 and k not in ("p0", "J"):
-            raise JobSpecError(k, f"a refine job takes one {k} value (a line per run folder), got {list(v)}")
+    check_line_job(spec, "a refine job", "(a line per run folder)")
     if len(spec.n_cells) != 1:
         raise JobSpecError("n_cells", f"a refine job locates lines at one system size, got {list(spec.n_cells)}")
     for ln in lines:
         if _NEEDS[ln.kind] not in spec.observables:
             raise JobSpecError("observables", f"the {ln.kind} lines need {_NEEDS[ln.kind]!r}")
-    first = plan_cost(spec, lines)
-    if first > rs.budget:
-        raise JobSpecError("refine.budget_cell_steps", f"{rs.budget:.4g} cell-steps is less than the first "
-                           f"round's {first:.4g} (the bracketing points of {len(lines)} line(s))")
+    check_budget(plan_cost(spec, lines), rs.budget, f" (the bracketing points of {len(lines)} line(s))")
     return spec, rs
+
+
+def check_line_job(spec: JobSpec, what: str, why: str = "") -> None:
+    """A line job holds one value of every model parameter but p0 and J (JobSpecError naming it)."""
+    for k, v in spec.grid.items():
+        if len(v) != 1 and k not in ("p0", "J"):
+            raise JobSpecError(k, f"{what} takes one {k} value{' ' + why if why else ''}, got {list(v)}")
+
+
+def check_budget(first: float, budget: float, detail: str = "") -> None:
+    """The first round must fit the budget (JobSpecError naming refine.budget_cell_steps)."""
+    if first > budget:
+        raise JobSpecError("refine.budget_cell_steps", f"{budget:.4g} cell-steps is less than the first "
+                           f"round's {first:.4g}{detail}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -252,36 +262,58 @@ def _write_report(run_dir: Path, report: dict) -> None:
     tmp.replace(run_dir / "refine.json")
 
 
+class RoundRunner:
+    """What the refine drivers share: ``run(spec)`` runs one round's job spec with
+    :func:`spvmpi.ensemble.runner.run_job` on every rank and returns "complete" (or the runner's
+    interruption status), keeping the runner's result in ``last``; ``log`` prints on rank 0."""
+
+    def __init__(self, comm, *, use_mpi: bool, progress: bool, limits: bool):
+        from spvmpi.ensemble.world import world
+
+        self.comm = world(comm, use_mpi)
+        self.rank0 = self.comm is None or self.comm.Get_rank() == 0
+        self.use_mpi, self.progress, self.limits = use_mpi, progress, limits
+        self.last: dict[str, Any] = {}
+
+    def run(self, spec: JobSpec) -> str:
+        from spvmpi.ensemble.runner import run_job
+
+        res = run_job(spec, self.comm, use_mpi=self.use_mpi, progress=self.progress, limits=self.limits)
+        self.last = dict(res)
+        return res["status"] if res["status"] not in ("complete", "failed") else "complete"
+
+    def log(self, line: str) -> None:
+        if self.progress and self.rank0:
+            print(line, file=sys.stderr, flush=True)
+
+    def on_root(self, fn: Callable[[], Any]) -> Any:
+        """``fn()`` on rank 0, broadcast to every rank."""
+        from spvmpi.ensemble.world import bcast_from_root
+
+        return bcast_from_root(self.comm, fn)
+
+    def finish(self, report: dict[str, Any], run_dir: Path, write: bool) -> dict[str, Any]:
+        """The report with the run folder and the last runner signal/error; ``refine.json``
+        written by rank 0 when ``write``."""
+        report |= {"run_dir": str(run_dir), "signal": self.last.get("signal", 0),
+                   "error": self.last.get("error", "")}
+        if self.rank0 and write:
+            _write_report(run_dir, report)
+        return report
+
+
 def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool = True,
                progress: bool = True, limits: bool = True, stop_after: int | None = None) -> dict[str, Any]:
     """Run (or resume) the refine job at ``path`` on every rank of ``comm``; the report on every rank."""
-    from spvmpi.ensemble.runner import run_job
-    from spvmpi.ensemble.world import bcast_from_root, world
-
     spec, rs = load(path)
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
-    comm = world(comm, use_mpi)
-    rank0 = comm is None or comm.Get_rank() == 0
+    rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
     measure = _Measure(spec, run_dir)
-    last: dict[str, Any] = {}
-
-    def run_round(lines: list[Line]) -> str:
-        res = run_job(round_spec(spec, lines), comm, use_mpi=use_mpi, progress=progress, limits=limits)
-        last.clear()
-        last.update(res)
-        return res["status"] if res["status"] not in ("complete", "failed") else "complete"
-
-    def log(line: str) -> None:
-        if progress and rank0:
-            print(line, file=sys.stderr, flush=True)
-
-    report = refine_rounds(spec, rs, run_round, lambda lines: bcast_from_root(comm, lambda: measure(lines)),
-                           stop_after=stop_after, log=log)
-    report |= {"run_dir": str(run_dir), "signal": last.get("signal", 0), "error": last.get("error", "")}
-    if rank0 and report["status"] in ("complete", "paused"):
-        _write_report(run_dir, report)
-    return report
+    report = refine_rounds(spec, rs, lambda lines: rr.run(round_spec(spec, lines)),
+                           lambda lines: rr.on_root(lambda: measure(lines)),
+                           stop_after=stop_after, log=rr.log)
+    return rr.finish(report, run_dir, report["status"] in ("complete", "paused"))
 
 
 # --------------------------------------------------------------------------------------------
@@ -380,6 +412,35 @@ def _print_lines(report: dict) -> None:
           f"report: {report['run_dir']}/refine.json")
 
 
+def is_rank0() -> bool:
+    """True on rank 0 of an MPI run, and in a serial one."""
+    return "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
+
+
+def run_from_cli(run_fn: Callable[..., dict[str, Any]], args) -> tuple[dict[str, Any], bool, int | None]:
+    """Run a refine driver (``run_refine``, ``onset.run_onset``) with the command line's options:
+    (report, rank 0?, the exit code of an unfinished run or None)."""
+    report = run_fn(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
+                    limits=not args.no_limits)
+    rank0 = is_rank0()
+    return report, rank0, stopped_exit(report, rank0)
+
+
+def stopped_exit(report: dict[str, Any], rank0: bool) -> int | None:
+    """The exit code of a refine run that did not finish (3: the folder could not be written,
+    128+signal: interrupted; rerun the same command), with its message on rank 0; None if it
+    finished."""
+    if report["status"] == "stopped" and report["error"]:
+        if rank0:
+            print(f"error: {report['error']}; rerun the same command once fixed", file=sys.stderr)
+        return 3
+    if report["status"] == "interrupted":
+        if rank0:
+            print("interrupted; rerun the same command to resume", file=sys.stderr)
+        return 128 + int(report.get("signal") or 15)
+    return None
+
+
 def cli_run(args) -> int:
     """``spvmpi run JOB`` for a refine job: exit 0 done, 1 a line lost its bracket in a later round,
     2 bad input (or no bracket after round 0), 3 folder not writable, 128+signal interrupted
@@ -391,17 +452,9 @@ def cli_run(args) -> int:
         return onset.cli_run(args)
     if args.dry_run:
         return dry_run(args.job, args.output, args.rate)
-    report = run_refine(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
-                        limits=not args.no_limits)
-    rank0 = "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
-    if report["status"] == "stopped" and report["error"]:
-        if rank0:
-            print(f"error: {report['error']}; rerun the same command once fixed", file=sys.stderr)
-        return 3
-    if report["status"] == "interrupted":
-        if rank0:
-            print("interrupted; rerun the same command to resume", file=sys.stderr)
-        return 128 + int(report.get("signal") or 15)
+    report, rank0, code = run_from_cli(run_refine, args)
+    if code is not None:
+        return code
     if rank0:
         _print_lines(report)
         if args.report:  # the lines' report: analysis.paper_scale on this folder
