@@ -11,13 +11,12 @@ OVITO, freud or gsd.hoomd open (and spvmpi continues bit for bit). Units: length
 import argparse
 from pathlib import Path
 
-import numpy as np
 
 import spvmpi
 from spvmpi.analysis.motion import msd
 from spvmpi.analysis.figures import draw_msd
 from spvmpi.analysis.schedule import frame_schedule
-from spvmpi.trajectory import tissue_to_gsd
+from spvmpi.io.gsd import tissue_to_gsd
 
 
 def main(argv=None):

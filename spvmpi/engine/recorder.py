@@ -5,9 +5,9 @@ carry it to x(s+1). Units: length √A0, time 1/(μ K_A A0), energy K_A A0².
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from spvmpi.engine.forces import energy
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.series import names as _series_names
 
 #: column of each series in the recorder array (registry order)
@@ -16,7 +16,7 @@ PHI, Q, ENERGY, SPEED, SPEED_SQ, POLARISATION = (
     COLUMN[s] for s in ("phi", "q", "energy", "speed", "speed_sq", "polarisation"))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _polar_order(v):
     """Vicsek order parameter |Σ_i v_i/|v_i|| / N (cells at rest count as zero)."""
     sx = 0.0
@@ -29,7 +29,7 @@ def _polar_order(v):
     return np.sqrt(sx * sx + sy * sy) / v.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _polarisation(theta):
     """P = |Σ_i (cos θ_i, sin θ_i)| / N: the polarity order parameter. Since the forces of Eq. 1
     sum to zero, Σ_i v_i = v0 Σ_i n_i (Eq. 2), so P = |v_cm|/v0."""
@@ -41,7 +41,7 @@ def _polarisation(theta):
     return np.sqrt(sx * sx + sy * sy) / theta.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _mean_shape_index(area, perim):
     """q = ⟨P_i/√A_i⟩ (Methods)."""
     qs = 0.0
@@ -50,7 +50,7 @@ def _mean_shape_index(area, perim):
     return qs / area.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _mean_speed(v, squared):
     """⟨|v_i|⟩, or ⟨|v_i|²⟩ when ``squared``."""
     ss = 0.0
@@ -60,7 +60,7 @@ def _mean_speed(v, squared):
     return ss / v.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def record_series(row, flags, area, perim, v, theta, prm):
     """Fill the flagged columns of one recorder row (the others stay untouched)."""
     if flags[PHI]:
@@ -77,7 +77,7 @@ def record_series(row, flags, area, perim, v, theta, prm):
         row[POLARISATION] = _polarisation(theta)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def record_frame(f, cells, rec):
     """Frame ``f``: unwrapped positions x + L img and θ (kernel cell order)."""
     x, img, L = cells.x, cells.img, cells.L

@@ -1,4 +1,4 @@
-"""The [refine] onset line over several sizes (spvmpi.ensemble.onset): the round logic on
+"""The [refine] onset line over several sizes (spvmpi.refine.onset): the round logic on
 synthetic Binder curves with a known J_c(∞), the stop rule (only when J_c(∞) reaches its target
 with the spacing the target needs), bad onset lines refused with exit 2, and a tiny real run."""
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from spvmpi import cli
-from spvmpi.ensemble import onset
+from spvmpi.refine import onset
 
 BASE = """name = "onset"
 n_cells = {sizes}

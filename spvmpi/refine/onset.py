@@ -32,7 +32,7 @@ An onset line runs alone in its job (no ``J`` or ``flock_p0`` lines beside it).
 
 The run is :func:`spvmpi.ensemble.runner.run_job` on one folder per round (explicit points at
 every size, :attr:`JobSpec.points`), so it is resumable, rank-independent and reuses every
-finished task, like the other refine lines (:mod:`spvmpi.ensemble.refine_run`). Units: J in
+finished task, like the other refine lines (:mod:`spvmpi.refine.run`). Units: J in
 μ K_A A0, costs in cell-steps.
 """
 from __future__ import annotations
@@ -47,7 +47,7 @@ import numpy as np
 
 from spvmpi.ensemble import jobspec
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
-from spvmpi.ensemble.refine import DIGITS, _bracket, _budget, _num, canon
+from spvmpi.refine.plan import DIGITS, _bracket, _budget, _num, canon
 
 __all__ = ["OnsetSpec", "OnsetLine", "OnsetResult", "is_onset_table", "parse_onset", "load",
            "next_points", "onset_rounds", "round_spec", "plan_cost", "run_onset", "cli_run",
@@ -235,7 +235,7 @@ def next_points(line: OnsetLine, res: OnsetResult) -> dict[float, int]:
 def load(path: str) -> tuple[JobSpec, OnsetSpec]:
     """The job's settings (a JobSpec over the round-0 points at every size) and the validated
     onset line. Raises :class:`JobSpecError` naming the field."""
-    from spvmpi.ensemble.refine_run import check_budget, check_line_job
+    from spvmpi.refine.run import check_budget, check_line_job
 
     raw = dict(jobspec.read_toml(path))
     table = raw.pop("refine")
@@ -329,10 +329,12 @@ def _report(spec, line, res, rounds, status, history) -> dict[str, Any]:
 # Running on a run folder
 # --------------------------------------------------------------------------------------------
 class _Measure:
-    """Rank 0: U_P at every (N, J) of the line from its task files (each analysed once)."""
+    """Rank 0: U_P at every (N, J) of the line from its task files (each analysed once), under
+    ``settings`` (:func:`spvmpi.refine.run.analysis_settings`), recorded in the run folder like
+    the other refine lines'."""
 
-    def __init__(self, spec: JobSpec, run_dir: Path):
-        self.spec, self.run_dir, self.cache = spec, run_dir, {}
+    def __init__(self, spec: JobSpec, run_dir: Path, settings: dict[str, Any]):
+        self.spec, self.run_dir, self.cache, self.settings = spec, run_dir, {}, settings
 
     def _value(self, n: int, J: float, replicas: int) -> tuple[float, float]:
         from spvmpi.analysis.task_analysis import AnalysisConfig, analyze_file
@@ -343,7 +345,8 @@ class _Measure:
         for rep in range(replicas):
             tid = jobspec.task_id_of(n, dict(zip(self.spec.grid, _point(self.spec, self._p0, J))), rep)
             if tid not in self.cache:
-                res = analyze_file(taskfile.task_path(self.run_dir, tid), AnalysisConfig(make_figures=False))
+                config = AnalysisConfig(make_figures=False, **self.settings["analysis"])
+                res = analyze_file(taskfile.task_path(self.run_dir, tid), config)
                 self.cache[tid] = res.get("scalars", {}).get(QUANTITY)
             if self.cache[tid] is not None:
                 ests.append(self.cache[tid])
@@ -351,6 +354,9 @@ class _Measure:
         return e.value, e.err
 
     def __call__(self, line: OnsetLine) -> OnsetResult:
+        from spvmpi.refine.run import record_analysis_settings
+
+        record_analysis_settings(self.run_dir, self.settings)  # the round ran: the folder is ours
         self._p0 = line.spec.p0
         vals = {(n, x): self._value(n, x, r) for n in self.spec.n_cells for x, r in line.points.items()}
         return measure(line, list(self.spec.n_cells), vals)
@@ -360,13 +366,15 @@ def run_onset(path: str, comm=None, *, output: str | None = None, use_mpi: bool 
               progress: bool = True, limits: bool = True) -> dict[str, Any]:
     """Run (or resume) the onset job at ``path`` on every rank of ``comm``; the report on every
     rank, written to ``RUN/refine.json`` by rank 0."""
-    from spvmpi.ensemble.refine_run import RoundRunner
+    from spvmpi.refine.run import RoundRunner, analysis_settings, check_analysis_settings
 
     spec, os_ = load(path)
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
     rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
-    meas = _Measure(spec, run_dir)
+    settings = analysis_settings()
+    rr.on_root(lambda: check_analysis_settings(run_dir, settings))  # before any round
+    meas = _Measure(spec, run_dir, settings)
     report = onset_rounds(spec, os_, lambda line: rr.run(round_spec(spec, line)),
                           lambda line: rr.on_root(lambda: meas(line)), log=rr.log)
     return rr.finish(report, run_dir, report["status"] == "complete")
@@ -375,7 +383,7 @@ def run_onset(path: str, comm=None, *, output: str | None = None, use_mpi: bool 
 def cli_run(args) -> int:
     """``spvmpi run JOB`` for an onset job: exit 0 done, 2 bad input (or no crossing after round
     0), 3 folder not writable, 128+signal interrupted (rerun the same command to resume)."""
-    from spvmpi.ensemble.refine_run import run_from_cli
+    from spvmpi.refine.run import run_from_cli
 
     if args.dry_run:
         spec, os_ = load(args.job)
