@@ -1,5 +1,5 @@
 """``paper_scale reduce``: a run folder of ``jobs/paper/`` (a refine run of
-:mod:`spvmpi.ensemble.refine_run` or a plain grid run) -> plain JSON (``OUT/reduced/<run>.json``):
+:mod:`spvmpi.refine.run` or a plain grid run) -> plain JSON (``OUT/reduced/<run>.json``):
 the job's settings, every (p0, J) point with its replicas combined
 (:func:`analysis.stats.combine_replicas`) and its phase call (:func:`analysis.phases.classify_point`),
 the refinement's report (``refine.json``) and the run's cost. Units: length √A0, time 1/(μ K_A A0).

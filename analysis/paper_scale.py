@@ -5,7 +5,7 @@ Two steps, so that the committed report can always be regenerated from committed
     python -m spvmpi.analysis.paper_scale reduce RUN [RUN ...] --out docs/reproduction/paper
     python -m spvmpi.analysis.paper_scale render docs/reproduction/paper
 
-``reduce`` reads each run folder (a refine run of :mod:`spvmpi.ensemble.refine_run` or a plain
+``reduce`` reads each run folder (a refine run of :mod:`spvmpi.refine.run` or a plain
 grid run) and writes ``OUT/reduced/<run>.json``: the job's settings, every (p0, J) point with
 its replicas combined (:func:`analysis.stats.combine_replicas`) and its phase call
 (:func:`analysis.phases.classify_point`), the refinement's report (``refine.json``: lines,

@@ -1,5 +1,5 @@
 """Known answer through the finite-size-scaling pipeline: the noisy mean-field Kuramoto model
-(analysis.kuramoto), K_c = 2D exactly. Task files -> `spvmpi analyze` -> analysis.fss, as for
+(studies.kuramoto), K_c = 2D exactly. Task files -> `spvmpi analyze` -> analysis.fss, as for
 the SPV runs. The committed study (docs/fss) is checked and re-rendered; a CI-sized study is
 run here and must recover K_c = 2D within its stated error, with an error small enough that a
 D wrong by 30 % either way would fail."""
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spvmpi.analysis import kuramoto as ku
+from spvmpi.studies import kuramoto as ku
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "fss"

@@ -17,7 +17,10 @@ def _binder(x, n, corr=0.0):
     return 1 / 3 + (1 / 6) * (1 + np.tanh(z / 2)) + corr * n**-0.5 * np.exp(-z * z)
 
 
-def _curves(rng, err=0.004, corr=0.0, x=np.linspace(0.8, 1.2, 17)):
+X_GRID = np.linspace(0.8, 1.2, 17)
+
+
+def _curves(rng, err=0.004, corr=0.0, x=X_GRID):
     us = [_binder(x, n, corr) + err * rng.standard_normal(x.size) for n in SIZES]
     return [x] * len(SIZES), us, [np.full(x.size, err)] * len(SIZES)
 

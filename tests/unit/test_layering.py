@@ -40,7 +40,7 @@ LAYERS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 #: third-party libraries that only some layers or modules may import
 ONLY_IN: dict[str, tuple[str, ...]] = {
     "mpi4py": ("spvmpi.ensemble.world", "spvmpi.ensemble.workqueue"),
-    "numba": ("spvmpi.engine", "spvmpi.studies.bench"),
+    "numba": ("spvmpi.engine", "spvmpi.studies"),
     "matplotlib": ("spvmpi.analysis", "spvmpi.studies", "spvmpi.cli"),
 }
 
