@@ -384,7 +384,8 @@ def analyse_points(points, *, control: str = "J", m: str = "P", binder: str = "b
     ``collapse`` (:func:`data_collapse` of ``m``, restricted to |x − x_×| ≤ ``collapse_window``
     when given; with ≥ 3 sizes each parameter also has ``_sys``, its shift when the smallest size
     is left out, the corrections to scaling the statistical errors do not see), ``peaks`` (per
-    size :func:`susceptibility_peak` of ``chi``), ``gamma_nu`` (:func:`peak_exponent`), and ``bracket`` (:func:`peak_bracket` of ``chi`` and ``other_chi``)."""
+    size :func:`susceptibility_peak` of ``chi``), ``gamma_nu`` (:func:`peak_exponent`), and
+    ``bracket`` (:func:`peak_bracket` of ``chi`` and ``other_chi``)."""
     ub = _curves(points, control, binder)
     sizes = sorted(ub)
     first = onset(sizes, *zip(*(ub[n] for n in sizes)), theta=theta or 0.5, n_boot=n_boot,
