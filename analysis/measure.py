@@ -109,8 +109,8 @@ class TaskData:
                              pairs=self.pairs, method=self.cfg.overlap_method)
 
 
-def _est(value, err=math.nan, n_eff=math.nan, method="") -> Estimate:
-    return Estimate(float(value), float(err), float(n_eff), method)
+def _est(value, err=math.nan, n_eff=math.nan, method="", dof=math.nan) -> Estimate:
+    return Estimate(float(value), float(err), float(n_eff), method, float(dof))
 
 
 def _series_mean(name):
@@ -142,8 +142,8 @@ def chi_phi(t: TaskData) -> dict:
     """χ_φ = N var(φ) (key ``chi``) and var(φ) (``chi_noN``), block-jackknife errors."""
     v = t.vicsek
     n_eff = time_average(t.series["phi"]).n_eff
-    return {"chi": _est(v["chi"], v["chi_err"], n_eff, "block jackknife"),
-            "chi_noN": _est(v["chi_noN"], v["chi_noN_err"], n_eff, "block jackknife")}
+    return {"chi": _est(v["chi"], v["chi_err"], n_eff, "block jackknife", v["chi_dof"]),
+            "chi_noN": _est(v["chi_noN"], v["chi_noN_err"], n_eff, "block jackknife", v["chi_dof"])}
 
 
 def msd(t: TaskData) -> dict:
@@ -163,9 +163,13 @@ def d_self(t: TaskData) -> dict:
     ds = d_self_fit(t.msd, t.D0)
     t.extra["d_self_window"] = ds["window"]
     t.extra["d_self_ratio_last"] = ds["ratio_last"]
-    jk = d_self_origin_jackknife(t.msd, t.D0)
+    jk, jk_dof = d_self_origin_jackknife(t.msd, t.D0, with_dof=True)
     err = float(np.nanmax([ds["d_self_err"], jk])) if np.isfinite([ds["d_self_err"], jk]).any() else math.nan
-    return {"d_self": _est(ds["d_self"], err, math.nan, "origin-block jackknife")}
+    # degrees of freedom of the error that was taken: the jackknife's n_blocks − 1, else the
+    # sub-window spread's n_sub − 1 or the fit's n_points − 2
+    dof = jk_dof if np.isfinite(jk) and jk >= np.nan_to_num(ds["d_self_err"]) else (
+        len(ds["sub"]) - 1 if ds["d_self_err"] == ds.get("d_self_sub_spread") else ds["n_points"] - 2)
+    return {"d_self": _est(ds["d_self"], err, math.nan, "origin-block jackknife", dof)}
 
 
 def mss_nn(t: TaskData) -> dict:

@@ -245,17 +245,20 @@ def d_self(curve: LagCurve, D0: float, window=None, n_sub: int = 3, min_pairs: i
                 n_points=int(tw.size), D0=float(D0))
 
 
-def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = None) -> float:
+def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = None,
+                            with_dof: bool = False):
     """Error of :func:`d_self` from the time origins: the origins are cut into ``n_blocks``
     contiguous blocks (default: as many as blocks at least as long as the longest lag fit in
     the span of origins plus that lag, at least 2 and at most 8, so that windows of different
     blocks barely overlap) and D_self recomputed with each block's pairs left out (delete-one
     jackknife), times the Student-t factor of n_blocks − 1 degrees of freedom. Unlike the scatter of sub-window slopes, this sees the slow fluctuations that
     make the MSDs of all lags from one stretch of the run move together. Needs the per-pair
-    values :func:`msd` keeps in ``curve.meta``; NaN with fewer than 2 blocks of origins."""
+    values :func:`msd` keeps in ``curve.meta``; NaN with fewer than 2 blocks of origins.
+    ``with_dof``: return (error, degrees of freedom n_blocks − 1) instead."""
     per_pair, origins = curve.meta.get("per_pair"), curve.meta.get("origin_steps")
+    nan = (np.nan, np.nan) if with_dof else np.nan
     if per_pair is None or not len(origins):
-        return np.nan
+        return nan
     all_o = np.unique(np.concatenate(origins))
     if n_blocks is None:
         span = float(all_o[-1] - all_o[0] + curve.lag_steps[-1])
@@ -264,7 +267,7 @@ def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = N
     blocks = [np.searchsorted(edges[1:-1], o, side="right") for o in origins]
     nb = len(edges) - 1
     if nb < 2:
-        return np.nan
+        return nan
 
     def without(b):
         v = np.array([vals[blk != b].mean() if np.any(blk != b) else np.nan
@@ -276,9 +279,10 @@ def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = N
     loo = np.array([without(b) for b in range(nb)])
     loo = loo[np.isfinite(loo)]
     if loo.size < 2:
-        return np.nan
+        return nan
     err = np.sqrt((loo.size - 1) / loo.size * np.sum((loo - loo.mean()) ** 2))
-    return float(err * student_t_factor(loo.size))
+    err = float(err * student_t_factor(loo.size))
+    return (err, float(loo.size - 1)) if with_dof else err
 
 
 def overlap_pairs(positions, steps, delta: float, box: float | None = None,

@@ -45,7 +45,7 @@ from spvmpi.ensemble import jobspec
 
 from .phases import Q_STAR, classify_point
 from .reproduction import K_PAPER, Q_RANDOM, _k_claim, _verdict, _z, value_at_crossing
-from .stats import combine_replicas
+from .stats import MIN_SCATTER_REPLICAS, combine_replicas, z_threshold
 
 QUANTITIES = ("phi", "chi", "q", "d_self")
 _SOLID_P0 = 3.1      # the solid of the paper's onset study (Fig. S1)
@@ -257,10 +257,11 @@ def _main_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
         steps = [(b["value"] - a["value"], math.hypot(a["err"], b["err"]), a, b) for a, b in zip(pc, pc[1:])]
         d, e, a, b = min(steps, key=lambda t: _z(t[0], t[1], 0.0))
         z = _z(d, e, 0.0)
+        zt = z_threshold(looks=len(steps))  # the worst of len(steps) pairs: Šidák look-elsewhere
         rows.append(_row("p_c(J) does not fall with J anywhere (largest fall between neighbouring J)", "≥ 0",
-                         f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}",
+                         f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}; worst of {len(steps)} pairs, |z| threshold {zt:.2f}",
                          f"p_c = {a['value']:.3f} → {b['value']:.3f}: {d:+.3f} ± {e:.2g}", z,
-                         "agrees" if z > -3 else "disagrees"))
+                         "agrees" if z > -zt else "disagrees"))
     for ln in pc:
         got = _q_at_crossing(main, ln)
         if got is None:
@@ -486,7 +487,7 @@ def _disagreement_lines(rows: list[dict]) -> list[str]:
     n_inc = sum(1 for r in bad if r["verdict"].startswith("inconclusive"))
     out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails). Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
-           "(the replica scatter × Student t from 4 replicas on); line errors: those point errors propagated by "
+           f"(the replica scatter × Student t from {MIN_SCATTER_REPLICAS} replicas on); line errors: those point errors propagated by "
            "resampling, plus the interpolation error between points, in quadrature (docs/ANALYSIS.md).", ""]
     why = {"flocking onset": "finite size: J_c(N) still moves with N (see the size fit), and the paper's "
                              "J_c = D_r is a statement about large N;",

@@ -170,6 +170,7 @@ def _summarise_scalars(pt: dict, rs: list) -> None:
         pt["replicas"][k] = [h.value for h in have]
         pt["replica_errors"][k] = [h.err for h in have]
         pt[k], pt[k + "_err"], pt[k + "_neff"], pt[k + "_method"] = e.value, e.err, e.n_eff, e.method
+        pt[k + "_dof"] = e.dof  # degrees of freedom of the error (NaN: unknown)
 
 
 def _summarise_maps(rs: list) -> dict | None:

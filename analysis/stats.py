@@ -31,7 +31,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy import stats as _st
 
-#: From this many replicas on, the replica scatter (with its Student-t factor) is the error.
+#: From this many replicas on, the replica scatter (with its Student-t factor) is the error:
+#: below it a scatter of n − 1 ≤ 3 degrees of freedom is itself uncertain by ≥ 41 %
+#: (1/√(2(n − 1))), while the within-replica errors carry their own, larger, degrees of freedom.
 MIN_SCATTER_REPLICAS = 5
 
 
@@ -43,10 +45,12 @@ class Estimate(NamedTuple):
     err: float
     n_eff: float = math.nan
     method: str = ""
+    dof: float = math.nan  # degrees of freedom of ``err`` (NaN: unknown, read as Gaussian)
 
 __all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
            "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "jackknife",
-           "jackknife_means"]
+           "jackknife_means", "fluctuation_tau", "satterthwaite_dof", "z_threshold", "verdict",
+           "Z_GAUSS"]
 
 
 def blocking(x, min_blocks: int = 32) -> dict:
@@ -126,13 +130,30 @@ def jackknife_means(rows, fn):
     return float(full), float(err)
 
 
+def fluctuation_tau(x) -> float:
+    """Integrated autocorrelation time (samples) that governs a *variance* of ``x``: the larger of
+    τ_int of x and of its squared fluctuations (x − x̄)². For a Gaussian process the second is
+    the smaller (ρ_{x²}(t) = ρ_x(t)²), but an order parameter that switches between a
+    disordered and an ordered regime has (x − x̄)² correlated far longer than x itself: blocks
+    sized by τ_int(x) then make the jackknife error of χ = N var(x) too small (issue 23)."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    if x.size < 4:
+        return math.nan
+    taus = []
+    for y in (x, (x - x.mean()) ** 2):
+        b = blocking(y)["tau_int"]
+        taus.append(max(autocorr_time(y), b if np.isfinite(b) else 0.5))
+    return float(max(taus))
+
+
 def block_jackknife(x, stat, n_blocks: int | None = None, tau_int: float | None = None):
     """Block jackknife for a statistic ``stat(x) -> float`` of an autocorrelated series.
 
     The series is cut into ``n_blocks`` contiguous blocks (default: blocks of about
-    20 tau_int samples, between 8 and 64 blocks; tau_int from :func:`blocking` if not given)
-    and the statistic is recomputed with each block left out.
-    Returns (stat(x), error, n_blocks).
+    20 tau_int samples, between 8 and 64 blocks; tau_int from :func:`blocking` if not given;
+    for a variance pass ``tau_int`` = :func:`fluctuation_tau`) and the statistic is recomputed
+    with each block left out. Returns (stat(x), error, n_blocks); the error has n_blocks − 1
+    degrees of freedom.
     """
     x = np.asarray(x, dtype=np.float64).ravel()
     n = x.size
@@ -212,7 +233,7 @@ def time_average(x, discard: int = 0) -> Estimate:
     n_eff = n / (2.0 * tau)
     var = float(x.var(ddof=0))
     sem = math.sqrt(var / n_eff * (n_eff / (n_eff - 1.0))) if n_eff > 1 else math.nan
-    return Estimate(float(b["mean"]), sem, float(n_eff), "autocorrelation time")
+    return Estimate(float(b["mean"]), sem, float(n_eff), "autocorrelation time", max(float(n_eff) - 1.0, 1.0))
 
 
 def student_t_factor(n: int, level: float = 0.682689492) -> float:
@@ -241,7 +262,43 @@ def combine_replicas(ests, min_scatter: int = MIN_SCATTER_REPLICAS) -> Estimate:
     mean = float(v.mean())
     scatter = float(v.std(ddof=1) / math.sqrt(n) * student_t_factor(n)) if n >= 2 else math.nan
     if n >= min_scatter or (not np.all(np.isfinite(s)) and n >= 2):
-        return Estimate(mean, scatter, n_eff, f"scatter of {n} replicas × t")
+        return Estimate(mean, scatter, n_eff, f"scatter of {n} replicas × t", float(n - 1))
     within = float(math.sqrt(np.sum(s**2)) / n) if np.all(np.isfinite(s)) else math.nan
     how = ok[0].method if n == 1 else f"within-replica ({n} replicas)"
-    return Estimate(mean, within, n_eff, how)
+    dof = satterthwaite_dof(s, [e.dof for e in ok])
+    return Estimate(mean, within, n_eff, how, dof)
+
+
+def satterthwaite_dof(errs, dofs) -> float:
+    """Welch–Satterthwaite degrees of freedom of sqrt(Σ σ_i²): (Σσ_i²)² / Σ(σ_i⁴/ν_i)
+    (B. L. Welch, Biometrika 34, 28 (1947)). A term with unknown ν (NaN) counts as exact
+    (ν = ∞); all unknown → NaN (unknown)."""
+    e2 = np.asarray(errs, dtype=np.float64) ** 2
+    nu = np.asarray(dofs, dtype=np.float64)
+    known = np.isfinite(nu) & (nu > 0)
+    if not known.any() or not np.all(np.isfinite(e2)):
+        return math.nan
+    den = float(np.sum(e2[known] ** 2 / nu[known]))
+    return float(e2.sum() ** 2 / den) if den > 0 else math.inf
+
+
+#: |z| beyond which a single Gaussian comparison "disagrees" (two-sided p = 0.0027)
+Z_GAUSS = 3.0
+
+
+def z_threshold(dof: float = math.inf, looks: int = 1, z_gauss: float = Z_GAUSS) -> float:
+    """The |z| threshold of a verdict: the two-sided tail probability p of a Gaussian beyond
+    ``z_gauss`` (0.0027 for 3σ), Šidák-corrected for the worst of ``looks`` comparisons,
+    p_1 = 1 − (1 − p)^(1/looks) (Z. Šidák, JASA 62, 626 (1967)), turned into the Student-t
+    quantile with ``dof`` degrees of freedom (an error known from ν samples is itself
+    uncertain, so a z of such an error has t tails). dof NaN or ∞: Gaussian."""
+    p = 2.0 * _st.norm.sf(z_gauss)
+    p1 = 1.0 - (1.0 - p) ** (1.0 / max(int(looks), 1))
+    if dof is None or not np.isfinite(dof) or dof <= 0:
+        return float(_st.norm.isf(p1 / 2.0))
+    return float(_st.t.isf(p1 / 2.0, dof))
+
+
+def verdict(z: float, dof: float = math.inf, looks: int = 1) -> str:
+    """"agrees" when |z| is within :func:`z_threshold` (dof, looks), else "disagrees"."""
+    return "agrees" if abs(z) <= z_threshold(dof, looks) else "disagrees"

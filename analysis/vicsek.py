@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .stats import block_jackknife, blocking
+from .stats import block_jackknife, blocking, fluctuation_tau
 
 __all__ = ["phi_random", "chi_random", "vicsek_stats", "chi_phi"]
 
@@ -63,7 +63,10 @@ def vicsek_stats(phi, n_cells: int, discard: int = 0) -> dict:
     Returns
     -------
     dict with ``phi`` and ``phi_err`` (blocking analysis, autocorrelation-aware), ``chi`` and
-    ``chi_err`` (with N, block jackknife), ``chi_noN`` and ``chi_noN_err`` (without N),
+    ``chi_err`` (with N, block jackknife, blocks of about 20 ``tau_chi`` samples, where
+    ``tau_chi`` = :func:`analysis.stats.fluctuation_tau`, the autocorrelation time of the
+    fluctuations (φ − ⟨φ⟩)² or of φ, the larger; ``chi_dof`` = n_blocks − 1 degrees of
+    freedom), ``chi_noN`` and ``chi_noN_err`` (without N),
     ``tau_int`` (integrated autocorrelation time of phi in samples), ``n_samples``,
     ``phi_random`` = sqrt(pi/(4N)), ``converged`` (blocking plateau found).
     """
@@ -71,8 +74,10 @@ def vicsek_stats(phi, n_cells: int, discard: int = 0) -> dict:
     if phi.size < 2:
         raise ValueError("need at least two phi samples")
     b = blocking(phi)
-    chi, chi_err, nb = block_jackknife(phi, lambda y: chi_phi(y, n_cells, True), tau_int=b["tau_int"])
+    tau_chi = fluctuation_tau(phi)
+    chi, chi_err, nb = block_jackknife(phi, lambda y: chi_phi(y, n_cells, True), tau_int=tau_chi)
     return dict(phi=b["mean"], phi_err=b["sem"], chi=chi, chi_err=chi_err,
                 chi_noN=chi / n_cells, chi_noN_err=chi_err / n_cells, tau_int=b["tau_int"],
-                n_samples=int(phi.size), n_blocks=nb, converged=bool(b["converged"]),
+                n_samples=int(phi.size), n_blocks=nb, chi_dof=float(nb - 1), tau_chi=tau_chi,
+                converged=bool(b["converged"]),
                 phi_random=float(phi_random(n_cells)))
