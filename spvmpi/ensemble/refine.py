@@ -33,13 +33,16 @@ import numpy as np
 from spvmpi.ensemble.jobspec import DEFAULT_RATE, JobSpecError, param_problem
 
 __all__ = ["RefineSpec", "Line", "LineResult", "parse_refine", "make_lines", "next_points",
-           "measure_line", "canon", "DIGITS", "estimate_tasks"]
+           "measure_line", "canon", "DIGITS", "estimate_tasks", "spacing_needed", "RULES"]
 
 #: decimals of every p0 or J value a refinement adds (task keys stay exactly representable)
 DIGITS = 6
 _KEYS = {"J", "p0", "target", "budget_cell_steps", "budget_core_hours", "replicas",
          "crossing_replicas", "max_replicas", "initial_points", "resolution", "max_rounds",
-         "flock_p0", "flock_J", "flock_target", "flock_resolution", "flock_initial_points"}
+         "flock_p0", "flock_J", "flock_target", "flock_resolution", "flock_initial_points", "rules"}
+#: the stopping and locating rules: 1 = issue 15's (kept so that folders refined under them
+#: replay the same rounds), 2 = issue 23's (spacing, five-point peak models, confirmation)
+RULES = (1, 2)
 
 
 def canon(x: float) -> float:
@@ -66,6 +69,7 @@ class RefineSpec:
     flock_target: float = 0.0
     flock_resolution: float = 1e-3
     flock_initial_points: int = 3        # round-0 points of the J_flock lines
+    rules: int = 2                       # RULES: 1 (issue 15) or 2 (issue 23)
 
     def initial(self, kind: str) -> int:
         """Round-0 points of a line of ``kind`` ("p_c" or "J_flock")."""
@@ -125,6 +129,14 @@ def _budget(table: Mapping) -> float:
     return v if given[0] == "budget_cell_steps" else v * 3600.0 * DEFAULT_RATE
 
 
+def _rules(table: Mapping) -> int:
+    v = table.get("rules", RULES[-1])
+    if isinstance(v, bool) or v not in RULES:
+        raise JobSpecError("refine.rules", f"must be one of {', '.join(map(str, RULES))} "
+                           f"(1: issue 15's stopping rules, 2: issue 23's), got {v!r}")
+    return int(v)
+
+
 def parse_refine(table: Any) -> RefineSpec:
     """Validate a ``[refine]`` table; :class:`JobSpecError` names the field and the allowed range."""
     if not isinstance(table, Mapping):
@@ -148,7 +160,8 @@ def parse_refine(table: Any) -> RefineSpec:
         flock_p0=_values(table, "flock_p0", "p0", False),
         flock_J=_bracket(table, "flock_J", "J") if "flock_p0" in table else None,
         flock_target=_num(table, "flock_target", target, 0.0, True),
-        flock_resolution=_num(table, "flock_resolution", 1e-3, 10.0 ** -DIGITS, False))
+        flock_resolution=_num(table, "flock_resolution", 1e-3, 10.0 ** -DIGITS, False),
+        rules=_rules(table))
     if "flock_J" in table and not rs.flock_p0:
         raise JobSpecError("refine.flock_J", "given without refine.flock_p0 (the p0 of the flocking lines)")
     return rs
@@ -168,6 +181,9 @@ class Line:
     resolution: float
     points: dict[float, int] = field(default_factory=dict)  # value on the axis -> replicas
     status: str = "running"  # running | target | resolution | budget | no bracket | max rounds
+    rules: int = 1           # RULES
+    confirmed: bool = False  # rules 2: the last round was the confirmation round at the target
+    stopped_confirmed: bool = False  # rules 2: stopped at the target after a confirmation round
 
     @property
     def name(self) -> str:
@@ -192,12 +208,16 @@ class LineResult:
     err_resample: float
     err_interpolation: float
     fixing: tuple[float, ...]
+    err_model: float = 0.0        # rules 2, peaks: the spread of the local models
+    n_local: int = 0              # rules 2, peaks: points around the maximum (up to 5)
+    spacing: float = math.nan     # largest gap between neighbouring fixing points
+    x_max: float = math.nan       # peaks: the grid maximum
 
 
 def make_lines(rs: RefineSpec) -> list[Line]:
     """Every line of the refinement, p_c lines first, with their round-0 points."""
-    lines = [Line("p_c", J, rs.p0, rs.target, rs.resolution) for J in rs.J]
-    lines += [Line("J_flock", p0, rs.flock_J, rs.flock_target, rs.flock_resolution)  # type: ignore[arg-type]
+    lines = [Line("p_c", J, rs.p0, rs.target, rs.resolution, rules=rs.rules) for J in rs.J]
+    lines += [Line("J_flock", p0, rs.flock_J, rs.flock_target, rs.flock_resolution, rules=rs.rules)  # type: ignore[arg-type]
               for p0 in rs.flock_p0]
     for ln in lines:
         lo, hi = ln.bracket
@@ -207,8 +227,10 @@ def make_lines(rs: RefineSpec) -> list[Line]:
 
 def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot: int = 300) -> LineResult:
     """The line's estimate from ``values`` (axis value -> (point value, point error): D_self for
-    p_c lines, χ_φ for J_flock lines), by the analysis' own line functions."""
-    from spvmpi.analysis import phases
+    p_c lines, χ_φ for J_flock lines), by the analysis' own line functions: under rules 2 a
+    peak is read by :func:`spvmpi.analysis.peak_models.peak_line` (five local models, their
+    spread the model error; no separate interpolation term)."""
+    from spvmpi.analysis import peak_models, phases
 
     xs = np.array(sorted(values))
     v = np.array([values[x][0] for x in xs])
@@ -217,13 +239,23 @@ def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot
         r = phases.solid_liquid_line(xs, v, e, n_boot=n_boot, seed=0)
         val, k = r["x_c"], phases._bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
         fixing = () if k is None else (float(xs[k]), float(xs[k + 1]))
+    elif line.rules >= 2:
+        r = peak_models.peak_line(xs, v, e, n_boot=n_boot, seed=0)
+        val = np.nan if r["at_edge"] else r["x_peak"]
+        r["err_interpolation"] = 0.0
     else:
         r = phases.flocking_line(xs, v, e, n_boot=n_boot, seed=0)
         val = np.nan if r["at_edge"] else r["J_c"]
+    x_max = math.nan
+    if line.kind != "p_c":
         k = int(np.nanargmax(v)) if np.isfinite(v).any() else 0
-        fixing = tuple(float(x) for x in xs[max(k - 1, 0):k + 2])  # at an edge: the edge and its neighbour
+        x_max = float(xs[k])
+        w = 2 if line.rules >= 2 and not r["at_edge"] else 1  # rules 2: the five local points
+        fixing = tuple(float(x) for x in xs[max(k - w, 0):k + w + 1])  # at an edge: the edge and its neighbour
+    gaps = np.diff(fixing) if len(fixing) >= 2 else np.array([np.nan])
     return LineResult(float(val), float(r["err"]), float(np.nan_to_num(r["err_resample"])),
-                      float(np.nan_to_num(r["err_interpolation"])), fixing)
+                      float(np.nan_to_num(r["err_interpolation"])), fixing,
+                      float(r.get("err_model", 0.0)), int(r.get("n_local", 0)), float(np.max(gaps)), x_max)
 
 
 def _new_abscissae(line: Line, res: LineResult) -> list[float]:
@@ -235,7 +267,10 @@ def _new_abscissae(line: Line, res: LineResult) -> list[float]:
         h = b - a
         cands = [min(max(res.value, a + h / 4), b - h / 4)]
     else:
-        k = xs.index(res.fixing[1]) if len(res.fixing) == 3 else xs.index(res.fixing[0])
+        if np.isfinite(res.x_max):
+            k = xs.index(res.x_max)
+        else:
+            k = xs.index(res.fixing[1]) if len(res.fixing) == 3 else xs.index(res.fixing[0])
         cands = [0.5 * (xs[i] + xs[i + 1]) for i in (k - 1, k) if 0 <= i < len(xs) - 1]
     out = []
     for c in map(canon, cands):
@@ -251,9 +286,18 @@ def _raised(line: Line, xs, rs: RefineSpec, at_least: int) -> dict[float, int]:
     return {x: r for x, r in want.items() if r > line.points[x]}
 
 
+def spacing_needed(line: Line) -> float:
+    """The widest spacing of the fixing points that the target allows: h_t = target·√6, whose
+    interpolation error h/√12 is target/√2 (the pricing's own rule, :func:`estimate_tasks`)."""
+    return max(line.target * math.sqrt(6.0), line.resolution)
+
+
 def next_points(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
     """The points (value -> total replicas) the next round adds or raises for ``line``; sets
-    ``line.status`` when the line is finished. Depends only on ``line`` and ``res``."""
+    ``line.status`` when the line is finished. Depends only on ``line``, ``res`` and, under
+    rules 2, whether the last round confirmed (``line.confirmed``)."""
+    if line.rules >= 2:
+        return _next_points_2(line, res, rs)
     if not np.isfinite(res.value):  # lost its bracket to noise (a peak now at an edge): more replicas there
         more = _raised(line, res.fixing, rs, 1)
         if not more:
@@ -276,6 +320,46 @@ def next_points(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]
     return raised
 
 
+def _next_points_2(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
+    """Issue 23's rules. A line may stop at its target only when (i) its error is at most the
+    target with ≥ ``crossing_replicas`` at the fixing points, (ii) the fixing points are no
+    wider apart than :func:`spacing_needed` (an error that happens to be small on a coarse
+    bracket does not count) and (iii) a peak has five local points; and then only after a
+    *confirmation round*: fresh replicas at the fixing points (their replicas doubled) and the
+    conditions met again on the grown data, so that the first noisy dip of the error below the
+    target (optional stopping) does not end the line. At ``max_replicas`` no fresh replicas
+    exist and the line stops unconfirmed."""
+    if not np.isfinite(res.value):
+        line.confirmed = False
+        more = _raised(line, res.fixing, rs, 1)
+        if not more:
+            line.status = "no bracket"
+        return more
+    low_reps = [x for x in res.fixing if line.points[x] < rs.crossing_replicas]
+    coarse = not res.spacing <= spacing_needed(line) * (1.0 + 1e-9)
+    few = line.kind == "J_flock" and res.n_local < 5
+    if res.err <= line.target and not (low_reps or coarse or few):
+        fresh = {} if line.confirmed else _raised(line, res.fixing, rs, rs.crossing_replicas)
+        if not fresh:
+            line.status, line.stopped_confirmed = "target", line.confirmed
+        line.confirmed = bool(fresh)
+        return fresh
+    line.confirmed = False
+    shape = res.err_interpolation + res.err_model >= res.err_resample
+    if coarse or few or shape:
+        new = _new_abscissae(line, res)
+        if new:
+            return {x: rs.replicas for x in new}
+    raised = _raised(line, res.fixing, rs, rs.crossing_replicas)
+    if not raised:
+        # at max_replicas: a finer spacing only helps when the shape, not the noise, limits
+        new = _new_abscissae(line, res) if shape else []
+        if new:
+            return {x: rs.replicas for x in new}
+        line.status = "resolution"
+    return raised
+
+
 # --------------------------------------------------------------------------------------------
 # A-priori cost (for --dry-run)
 # --------------------------------------------------------------------------------------------
@@ -285,7 +369,7 @@ def estimate_tasks(line: Line, rs: RefineSpec) -> dict[str, float]:
     Adaptive: the round-0 points, one bisection point per halving of the bracket spacing down to
     h_t = target·√6 (an interpolation error h/√12 of target/√2, half the error budget in
     quadrature), then ``crossing_replicas`` at the points that fix the line (2 for a crossing,
-    3 for a peak). Grid: spacing h_t over the bracket, each point with ``crossing_replicas``
+    3 for a peak), and under rules 2 the confirmation round (as many again at those points). Grid: spacing h_t over the bracket, each point with ``crossing_replicas``
     (a grid does not know beforehand which points will fix the line).
     """
     lo, hi = line.bracket
@@ -296,6 +380,8 @@ def estimate_tasks(line: Line, rs: RefineSpec) -> dict[str, float]:
     n_fix = 2 if line.kind == "p_c" else 3
     per = 1 if line.kind == "p_c" else 2
     adaptive = (n0 + per * steps) * rs.replicas + n_fix * (rs.crossing_replicas - rs.replicas)
+    if rs.rules >= 2:
+        adaptive += n_fix * min(rs.crossing_replicas, rs.max_replicas - rs.crossing_replicas)
     grid_points = math.ceil((hi - lo) / h_t) + 1
     return {"adaptive": adaptive, "grid": grid_points * rs.crossing_replicas, "grid_points": grid_points,
             "rounds": 1 + steps + 1}

@@ -203,6 +203,9 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
             row |= {"value": r.value, "err": r.err, "err_resample": r.err_resample,
                     "err_interpolation": r.err_interpolation, "fixing": list(r.fixing),
                     "grid_equivalent": _grid_equivalent(spec, rs, ln, r)}
+            if rs.rules >= 2:  # rules 1 reports stay as they were
+                row |= {"rules": rs.rules, "err_model": r.err_model, "n_local": r.n_local,
+                        "spacing": r.spacing, "confirmed": ln.stopped_confirmed}
         rows.append(row)
     used = len(_task_keys(spec, lines))
     grid = sum(row.get("grid_equivalent", {}).get("tasks", math.nan) for row in rows)
