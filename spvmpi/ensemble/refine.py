@@ -228,19 +228,24 @@ def make_lines(rs: RefineSpec) -> list[Line]:
 def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot: int = 300) -> LineResult:
     """The line's estimate from ``values`` (axis value -> (point value, point error): D_self for
     p_c lines, χ_φ for J_flock lines), by the analysis' own line functions: under rules 2 a
-    peak is read by :func:`spvmpi.analysis.peak_models.peak_line` (five local models, their
+    peak is read by :func:`spvmpi.analysis.local_models.peak_line` (five local models, their
     spread the model error; no separate interpolation term)."""
-    from spvmpi.analysis import peak_models, phases
+    from spvmpi.analysis import local_models, phases
 
     xs = np.array(sorted(values))
     v = np.array([values[x][0] for x in xs])
     e = np.array([values[x][1] for x in xs])
-    if line.kind == "p_c":
+    if line.kind == "p_c" and line.rules >= 2:
+        r = local_models.crossing_line(xs, v, e, phases.D_SOLID, n_boot=n_boot, seed=0)
+        val, k = r["x_c"], r["k"]
+        r["err_interpolation"] = 0.0
+        fixing = () if k < 0 else (float(xs[k]), float(xs[k + 1]))
+    elif line.kind == "p_c":
         r = phases.solid_liquid_line(xs, v, e, n_boot=n_boot, seed=0)
         val, k = r["x_c"], phases._bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
         fixing = () if k is None else (float(xs[k]), float(xs[k + 1]))
     elif line.rules >= 2:
-        r = peak_models.peak_line(xs, v, e, n_boot=n_boot, seed=0)
+        r = local_models.peak_line(xs, v, e, n_boot=n_boot, seed=0)
         val = np.nan if r["at_edge"] else r["x_peak"]
         r["err_interpolation"] = 0.0
     else:

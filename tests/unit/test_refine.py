@@ -82,8 +82,11 @@ def test_rounds_converge_on_a_known_crossing(tmp_path, log_d, p_c):
 
 
 def test_rounds_locate_a_chi_peak():
+    # issue 15's rules: a broad peak (width 0.6) is fixed by three points far apart; under
+    # rules 2 the spacing must come down to target·√6 = 0.049, where a peak this broad cannot
+    # be read to 0.02 from points with 2 % errors (test_rules2_* below)
     rs = _rs(J=(), flock_p0=(3.1,), flock_J=(0.0, 4.0), flock_target=0.02, flock_resolution=1e-3,
-             initial_points=5)
+             initial_points=5, rules=1)
     measure = _synthetic(None, peak=lambda J: math.exp(-(J - 1.37) ** 2 / (2 * 0.6 ** 2)))
     rep = refine_run.refine_rounds(_fake_spec(), rs, lambda lines: "complete", measure)
     (row,) = rep["lines"]
@@ -153,12 +156,16 @@ def test_a_round_is_one_spec_of_every_line_s_points(tmp_path):
     assert back == rs
 
 
-def test_estimate_is_cheaper_than_the_grid_of_the_same_precision():
-    e = refine.estimate_tasks(refine.make_lines(_rs())[0], _rs())
+@pytest.mark.parametrize("rules, confirmation", [(1, 0), (2, 2 * 4)])
+def test_estimate_is_cheaper_than_the_grid_of_the_same_precision(rules, confirmation):
+    rs = _rs(rules=rules)
+    e = refine.estimate_tasks(refine.make_lines(rs)[0], rs)
     # spacing target·√6 = 0.0122 over 1.2: 100 grid points, 4 replicas each
     assert e["grid_points"] == math.ceil(1.2 / (0.005 * math.sqrt(6))) + 1
     assert e["grid"] == 4 * e["grid_points"]
-    assert e["adaptive"] == 3 + math.ceil(math.log2(0.6 / (0.005 * math.sqrt(6)))) + 2 * 3
+    # rules 2 add the confirmation round: 4 more replicas at the 2 fixing points
+    assert e["adaptive"] == 3 + math.ceil(math.log2(0.6 / (0.005 * math.sqrt(6)))) + 2 * 3 + confirmation
+    assert e["adaptive"] < e["grid"]
 
 
 @pytest.mark.parametrize("over, field", [
@@ -171,6 +178,8 @@ def test_estimate_is_cheaper_than_the_grid_of_the_same_precision():
     ({"budget_cell_steps": None}, "refine.budget_cell_steps"),
     ({"replicas": "0"}, "refine.replicas"),
     ({"colour": "1"}, "refine.colour"),
+    ({"rules": "3"}, "refine.rules"),
+    ({"rules": "true"}, "refine.rules"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, over, field):
     job = _job(tmp_path, **over)
@@ -247,3 +256,55 @@ def test_max_rounds_reports_only_the_tasks_that_ran(tmp_path):
                                    _synthetic(lambda x: -3 + 2 * (x - 3.5)))
     assert rep["lines"][0]["status"] == "max rounds" and rep["rounds"] == 2
     assert rep["tasks"] == ran[-1] and len(ran) == 2
+
+
+# ---- issue 23's rules (rules = 2) ------------------------------------------------------------
+def _loglinear(x):
+    return -3 + 4.0 * (x - 3.81)
+
+
+@pytest.mark.parametrize("rules", [1, 2])
+def test_rules2_do_not_stop_while_the_fixing_points_are_wider_apart_than_the_target_needs(tmp_path, rules):
+    # a log-linear D_self: the secant is exact, so the error is the point error alone and
+    # rules 1 stop on a bracket far wider than target·√6; rules 2 go on bisecting
+    rs = _rs(rules=rules, target=0.01)
+    rep = refine_run.refine_rounds(_spec(tmp_path), rs, lambda lines: "complete", _synthetic(_loglinear, rel_err=0.01))
+    (row,) = rep["lines"]
+    a, b = row["fixing"]
+    assert row["status"] == "target"
+    if rules == 1:
+        assert b - a > 0.01 * math.sqrt(6)      # the defect: stopped on a coarse bracket
+    else:
+        assert b - a <= 0.01 * math.sqrt(6) * (1 + 1e-9)
+        assert row["spacing"] == pytest.approx(b - a) and row["confirmed"]
+        assert abs(row["value"] - 3.81) <= 3 * row["err"]
+
+
+def test_rules2_confirm_with_fresh_replicas_before_stopping():
+    rs = _rs(rules=2, target=0.01)
+    (ln,) = refine.make_lines(rs)
+    ln.points = {3.6: 1, 3.80: 4, 3.82: 4, 4.2: 1}
+    good = refine.LineResult(3.81, 0.005, 0.005, 0.0, (3.80, 3.82), spacing=0.02)
+    first = refine.next_points(ln, good, rs)
+    assert first == {3.80: 8, 3.82: 8} and ln.status == "running" and ln.confirmed
+    ln.points.update(first)
+    # the target still met on the grown data: stop, confirmed
+    assert refine.next_points(ln, good, rs) == {} and ln.status == "target" and ln.stopped_confirmed
+    # not met after the confirmation round: the line goes on (and confirms again later)
+    ln.status, ln.confirmed = "running", True
+    bad = refine.LineResult(3.81, 0.02, 0.02, 0.0, (3.80, 3.82), spacing=0.02)
+    assert refine.next_points(ln, bad, rs) and ln.status == "running" and not ln.confirmed
+
+
+def test_rules2_a_peak_needs_five_local_points():
+    rs = _rs(J=(), flock_p0=(3.1,), flock_J=(0.0, 1.0), flock_target=0.05, rules=2)
+    (ln,) = refine.make_lines(rs)
+    ln.points = {0.0: 4, 0.4: 4, 0.5: 4, 0.6: 4, 1.0: 4}
+    vals = {x: (1 - (x - 0.5) ** 2, 1e-4) for x in ln.points}
+    res = refine.measure_line(ln, vals)
+    assert res.n_local == 5 and res.value == pytest.approx(0.5, abs=1e-3)
+    ln.points = {0.0: 4, 0.45: 4, 0.5: 4, 0.55: 4}
+    res = refine.measure_line(ln, {x: (1 - (x - 0.5) ** 2, 1e-4) for x in ln.points})
+    assert res.n_local == 4
+    plan = refine.next_points(ln, res, rs)
+    assert set(plan) == {0.475, 0.525} and ln.status == "running"  # bisect beside the maximum
