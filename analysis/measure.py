@@ -22,6 +22,7 @@ from .stats import Estimate, time_average
 from .structure import correlation_parallel_perp, mss_nn as mss_nn_curve, tau_cage
 from .structure import time_averaged_map
 from .vicsek import vicsek_stats
+from . import melting as _melting
 
 
 class TaskData:
@@ -91,7 +92,7 @@ class TaskData:
 
     def release(self) -> None:
         """Drop the cached frames (the pipeline calls this before the next task is opened)."""
-        for k in ("positions", "theta", "msd", "overlap_values"):
+        for k in ("positions", "theta", "msd", "mss", "overlap_values"):
             self.__dict__.pop(k, None)
 
     # ---- shared intermediates -------------------------------------------------------------
@@ -102,6 +103,10 @@ class TaskData:
     @cached_property
     def msd(self) -> LagCurve:
         return msd_curve(self.positions, self.frame_steps, self.dt, pairs=self.pairs)
+
+    @cached_property
+    def mss(self) -> LagCurve:
+        return mss_nn_curve(self.positions, self.frame_steps, self.dt, self.box, pairs=self.pairs)
 
     @cached_property
     def overlap_values(self):
@@ -174,10 +179,24 @@ def d_self(t: TaskData) -> dict:
 
 def mss_nn(t: TaskData) -> dict:
     """MSS_nn curve and the cage lifetime τ_cage, τ*_cage = τ_cage − a/v0 and 1/τ_cage."""
-    m = mss_nn_curve(t.positions, t.frame_steps, t.dt, t.box, pairs=t.pairs)
+    m = t.mss
     tc = tau_cage(m.t, m.value, tau_free=t.cfg.a / t.v0)
     return {"mss_nn": m, "tau_cage": _est(tc["tau_cage"]),
             "tau_cage_star": _est(tc["tau_cage_star"]), "inv_tau_cage": _est(tc["inv_tau_cage"])}
+
+
+def melting(t: TaskData) -> dict:
+    """The neighbour-relative melting criterion D_nn and D_self's aging and fit-window checks
+    (:mod:`analysis.melting`)."""
+    nn = _melting.neighbour_diffusion(t.mss, t.D0)
+    ag = _melting.aging_halves(t.positions, t.frame_steps, t.dt, t.D0, t.cfg.max_lag_fraction)
+    ew = _melting.early_window(t.msd, t.D0)
+    t.extra["d_self_early_window_range"] = ew["window"]
+    return {"d_nn": _est(nn["d_nn"], nn["d_nn_err"], math.nan, "MSS_nn slope/(8 D0)"),
+            "d_self_first_half": _est(*ag["first"], math.nan, "first half of the frames"),
+            "d_self_second_half": _est(*ag["second"], math.nan, "second half of the frames"),
+            "d_self_aging_z": _est(ag["z"], math.nan, math.nan, "(second - first)/error"),
+            "d_self_early_window": _est(ew["d_self"], ew["d_self_err"], math.nan, "lags [t_max/100, t_max/10]")}
 
 
 def overlap(t: TaskData) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
-    "abp_frames", "abp_msd_discrete", "abp_msd", "brownian_frames", "caged_frames",
+    "abp_frames", "abp_msd_discrete", "abp_msd", "brownian_frames", "caged_frames", "domain_frames",
     "brownian_angles", "random_phi_series", "switching_phi_series", "write_task_file", "write_synthetic_run",
 ]
 
@@ -88,6 +88,27 @@ def brownian_frames(n_cells: int, frame_steps, dt: float, D: float, rng, box: fl
     inc = rng.standard_normal((frame_steps.size, n_cells, 2)) * np.sqrt(2 * D * dts)[:, None, None]
     inc += np.asarray(drift)[None, None, :] * dts[:, None, None]
     return r0[None] + np.cumsum(inc, axis=0)
+
+
+def domain_frames(n_side: int, frame_steps, dt: float, D_block: float, jitter: float, rng,
+                  rigid: bool = False):
+    """A square lattice of n_side² cells (spacing 1, box n_side) whose cells never leave their
+    lattice sites relative to their neighbours: each frame's position is the site plus an
+    independent Gaussian jitter (sd ``jitter`` per component) plus a block displacement along x.
+    ``rigid``: every cell moves by the same Brownian path X(t) (diffusivity ``D_block``), a
+    translation of the whole lattice; otherwise the lower half (y < n_side/2) moves by +X/2 and
+    the upper half by −X/2, a polar domain sliding against the rest with the centre of mass at
+    rest (each cell's CM-frame MSD grows as 2 (D_block/4) t i.e. MSD = 4 (D_block/4) t).
+    Returns unwrapped positions (n_f, N, 2)."""
+    frame_steps = np.asarray(frame_steps, dtype=np.int64)
+    g = np.arange(n_side) + 0.5
+    sites = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    dts = np.diff(np.concatenate([[0], frame_steps])) * dt
+    X = np.cumsum(rng.standard_normal(frame_steps.size) * np.sqrt(2 * D_block * dts))
+    sign = np.ones(sites.shape[0]) if rigid else np.where(sites[:, 1] < n_side / 2, 0.5, -0.5)
+    pos = sites[None] + jitter * rng.standard_normal((frame_steps.size,) + sites.shape)
+    pos[:, :, 0] += X[:, None] * sign[None, :]
+    return pos
 
 
 def caged_frames(n_cells: int, frame_steps, dt: float, k: float, T: float, rng,

@@ -87,6 +87,10 @@ OBSERVABLES: dict[str, Observable] = _entries(
     Observable("mss_nn", "A0", "mean-square separation of initial nearest neighbours",
                frames=("positions",), compute=_M + "mss_nn",
                outputs=("tau_cage", "tau_cage_star", "inv_tau_cage"), curves=("mss_nn",)),
+    Observable("melting", "1", "neighbour-relative melting D_nn (MSS_nn slope/8D_0) and D_self's "
+               "aging (first vs second half) and fit-window checks", frames=("positions",),
+               compute=_M + "melting", outputs=("d_nn", "d_self_first_half", "d_self_second_half",
+                                                 "d_self_aging_z", "d_self_early_window")),
     Observable("overlap", "1", "self-overlap Q(t) and its relaxation time", frames=("positions",),
                compute=_M + "overlap", outputs=("tau_Q",), curves=("Q",)),
     Observable("alpha2", "1", "non-Gaussian parameter of the angular displacements",
