@@ -1,0 +1,205 @@
+"""Point errors at real state points (issue 23): are the stated errors of φ, χ_φ and D_self the
+scatter they claim?
+
+``python -m spvmpi.studies.point_errors --out docs/point_errors [--segments 8 --runs 3 --steps 64000]``
+writes ``point_errors.json`` and ``point_errors.md`` (rendered from the JSON by :func:`render`):
+
+1. **Replica scatter against the within-replica errors**, from the committed reduced data of
+   the reduced reproduction (docs/reproduction/reduced/phase.json: 110 points of 2 replicas;
+   finite_size.json: 36 points of 3), every point with ≥ 2 replicas: with fewer than
+   :data:`~spvmpi.analysis.stats.MIN_SCATTER_REPLICAS` replicas the point error is the
+   within-replica errors propagated, err = √(Σσ_i²)/n, so with equal σ_i each replica's error
+   is σ = err·√n, and χ² = Σ_points Σ_i (x_i − x̄)²/σ² has Σ(n − 1) degrees of freedom if the
+   errors are right. Reported: χ²/dof with its 1σ band √(2/dof), per observable and file. (The
+   files do not keep the σ_i themselves; equal σ_i is the approximation, and the paper-scale
+   reduced data keep no per-replica values at all, so their ≥ 4-replica points cannot be used.)
+2. **Segment protocol**: a few long engine runs at one small liquid point (N = 16, p0 = 3.9,
+   J = 0.5, as tests/physics/test_analysis_calibration.py) are cut into independent segments
+   (a gap of one segment's 1/8 dropped between them), each analysed alone by the pipeline's own
+   compute functions (:mod:`spvmpi.analysis.measure`: ``phi``, ``chi_phi``, ``d_self``); the
+   pulls (x_s − x̄_run)/σ_s·√(n/(n − 1)) should have rms 1 (its sd ≈ 1/√(2 n_pulls)).
+
+Units: φ, χ_φ, D_self dimensionless; steps of dt = 0.01 (time 1/(μ K_A A0)).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = ["replica_chi2", "segment_pulls", "render", "main", "REDUCED"]
+
+ROOT = Path(__file__).resolve().parents[2]
+REDUCED = ("docs/reproduction/reduced/phase.json", "docs/reproduction/reduced/finite_size.json")
+OBS = ("phi", "chi", "d_self")
+
+
+def replica_chi2(paths: Sequence[str] = REDUCED, root: Path = ROOT) -> list[dict[str, Any]]:
+    """Pooled χ² of the replica scatter against the within-replica errors (module docstring, 1)."""
+    rows = []
+    for rel in paths:
+        pts = json.loads((Path(root) / rel).read_text())["points"]
+        for k in OBS:
+            chi2, dof, n_pts = 0.0, 0, 0
+            for p in pts:
+                vals = [v for v in (p.get("replicas") or {}).get(k, []) if v is not None]
+                err, method = p.get(k + "_err"), str(p.get(k + "_method", ""))
+                if len(vals) < 2 or not err or not method.startswith("within"):
+                    continue
+                v = np.asarray(vals, dtype=np.float64)
+                sigma = err * math.sqrt(v.size)
+                chi2 += float(np.sum((v - v.mean()) ** 2) / sigma**2)
+                dof += v.size - 1
+                n_pts += 1
+            if dof:
+                rows.append({"file": rel, "observable": k, "points": n_pts, "dof": dof, "chi2": chi2,
+                             "chi2_dof": chi2 / dof, "band": math.sqrt(2.0 / dof)})
+    return rows
+
+
+JOB = """
+name = "segments"
+n_cells = [16]
+p0 = [3.9]
+J = [0.5]
+replicas = {runs}
+seed = 2023
+dt = 0.01
+equilibration_steps = 1000
+production_steps = {steps}
+series_every = 4
+observables = ["phi", "chi_phi", "msd", "d_self"]
+output = "{out}"
+
+[frames]
+origin_every = 500
+max_lag = {max_lag}
+per_decade = 6
+"""
+
+
+class _Segment:
+    """A piece of one task's series and frames, shaped like :class:`spvmpi.analysis.load.TaskHandle`
+    so that :class:`spvmpi.analysis.measure.TaskData` analyses it as a task of its own."""
+
+    def __init__(self, handle, lo: int, hi: int, series: dict, steps, positions):
+        self.attrs = dict(handle.attrs)
+        self.path, self.task_id = handle.path, f"{handle.task_id}[{lo}:{hi}]"
+        s = series["step"]
+        keep = (s >= lo) & (s < hi)
+        self._series = {k: np.asarray(v)[keep] for k, v in series.items()}
+        f = (steps >= lo) & (steps < hi)
+        self._steps, self._pos = steps[f] - lo, positions[f]
+
+    def series(self, names=None):
+        return self._series
+
+    def frame_steps(self):
+        return self._steps
+
+    def contents(self):
+        return {"series": list(self._series), "frames": ["positions"]}
+
+    def frames(self, which=("positions",)):
+        return {"positions": self._pos}
+
+
+def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=None) -> dict[str, Any]:
+    """Run ``runs`` engine tasks of ``steps`` production steps, cut each into ``segments``
+    segments, analyse each alone, and return the pulls' rms per observable (module docstring, 2)."""
+    from spvmpi import cli
+    from spvmpi.analysis import measure
+    from spvmpi.analysis.load import iter_tasks
+    from spvmpi.analysis.task_analysis import AnalysisConfig
+
+    seg_len = steps // segments
+    gap = seg_len // 8
+    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
+        job = Path(tmp) / "job.toml"
+        job.write_text(JOB.format(runs=runs, steps=steps, out=Path(tmp) / "run", max_lag=(seg_len - gap) // 2))
+        if cli.main(["run", str(job), "--no-mpi", "--quiet"]) != 0:
+            raise RuntimeError("the segment runs failed")
+        cfg = AnalysisConfig(make_figures=False)
+        pulls: dict[str, list[float]] = {k: [] for k in OBS}
+        per_run = []
+        for h in iter_tasks(Path(tmp) / "run"):
+            ser = h.series()
+            st, pos = h.frame_steps(), h.frames(("positions",))["positions"]
+            t0 = int(st[0])
+            est: dict[str, list] = {k: [] for k in OBS}
+            for s in range(segments):
+                lo = t0 + s * seg_len + gap
+                td = measure.TaskData(_Segment(h, lo, t0 + (s + 1) * seg_len, ser, st, pos), cfg)
+                est["phi"].append(measure.phi(td)["phi"])
+                est["chi"].append(measure.chi_phi(td)["chi"])
+                est["d_self"].append(measure.d_self(td)["d_self"])
+            for k in OBS:
+                v = np.array([e.value for e in est[k]])
+                e = np.array([e.err for e in est[k]])
+                ok = np.isfinite(v) & np.isfinite(e) & (e > 0)
+                n = int(ok.sum())
+                if n >= 2:
+                    pulls[k] += list((v[ok] - v[ok].mean()) / e[ok] * math.sqrt(n / (n - 1)))
+            per_run.append({k: [[e.value, e.err] for e in est[k]] for k in OBS})
+    out = {"runs": runs, "steps": steps, "segments": segments, "segment_steps": seg_len - gap,
+           "observables": {}}
+    for k in OBS:
+        p = np.array(pulls[k])
+        out["observables"][k] = {"pulls": int(p.size), "rms_pull": float(np.sqrt(np.mean(p**2))) if p.size else math.nan,
+                                 "rms_sd": float(1.0 / math.sqrt(2.0 * p.size)) if p.size else math.nan,
+                                 "within_1": float(np.mean(np.abs(p) <= 1)) if p.size else math.nan}
+    out["per_run"] = per_run
+    return out
+
+
+def render(data: dict) -> str:
+    """The Markdown report of :func:`main`'s JSON."""
+    L = ["# Point errors at real state points", "",
+         f"Generated by `{data['command']}` (module docstring of `spvmpi.studies.point_errors`).", "",
+         "## Replica scatter against the within-replica errors (committed reduced data)", "",
+         "χ² = Σ_points Σ_i (x_i − x̄)²/σ², σ = err·√n (equal within-replica errors assumed; the files "
+         "keep the replica values, not their errors). Calibrated errors give χ²/dof = 1 ± √(2/dof).", "",
+         "| file | observable | points | dof | χ²/dof | 1σ band |", "|---|---|---|---|---|---|"]
+    for r in data["replica_chi2"]:
+        L.append(f"| {r['file']} | {r['observable']} | {r['points']} | {r['dof']} | {r['chi2_dof']:.2f} | ± {r['band']:.2f} |")
+    s = data["segments"]
+    L += ["", "## Segment protocol", "",
+          f"{s['runs']} engine runs of N = 16, p0 = 3.9, J = 0.5 (dt = 0.01), {s['steps']} production steps each, cut "
+          f"into {s['segments']} segments of {s['segment_steps']} steps (gaps dropped between them), each analysed "
+          "alone by the pipeline's compute functions. Calibrated errors give rms pull 1 ± 1/√(2 n).", "",
+          "| observable | pulls | rms pull | sd of rms | within ±1 |", "|---|---|---|---|---|"]
+    for k, o in s["observables"].items():
+        L.append(f"| {k} | {o['pulls']} | {o['rms_pull']:.2f} | {o['rms_sd']:.2f} | {100 * o['within_1']:.0f} % |")
+    return "\n".join(L) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.point_errors", description=__doc__.split("\n")[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=64000)
+    ap.add_argument("--segments", type=int, default=8)
+    a = ap.parse_args(argv)
+    for name, v, lo in (("--runs", a.runs, 1), ("--segments", a.segments, 2), ("--steps", a.steps, 1000 * a.segments)):
+        if v < lo:
+            print(f"{ap.prog}: error: {name} must be >= {lo}, got {v}", file=sys.stderr)
+            return 2
+    data = {"command": f"python -m spvmpi.studies.point_errors --out {a.out} --runs {a.runs} --steps {a.steps} "
+                       f"--segments {a.segments}",
+            "replica_chi2": replica_chi2(), "segments": segment_pulls(a.runs, a.steps, a.segments)}
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "point_errors.json").write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    (out / "point_errors.md").write_text(render(data))
+    print(out / "point_errors.md")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
