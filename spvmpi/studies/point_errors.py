@@ -174,7 +174,8 @@ def render(data: dict) -> str:
           f"into {s['segments']} segments of {s['segment_steps']} steps (gaps dropped between them), each analysed "
           "alone by the pipeline's compute functions. Calibrated errors give rms pull 1 ± 1/√(2 n).", "",
           "| observable | pulls | rms pull | sd of rms | within ±1 |", "|---|---|---|---|---|"]
-    for k, o in s["observables"].items():
+    for k in (k for k in OBS if k in s["observables"]):
+        o = s["observables"][k]
         L.append(f"| {k} | {o['pulls']} | {o['rms_pull']:.2f} | {o['rms_sd']:.2f} | {100 * o['within_1']:.0f} % |")
     return "\n".join(L) + "\n"
 
