@@ -127,6 +127,7 @@ def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=
             raise RuntimeError("the segment runs failed")
         cfg = AnalysisConfig(make_figures=False)
         pulls: dict[str, list[float]] = {k: [] for k in OBS}
+        dofs: dict[str, list[float]] = {k: [] for k in OBS}
         per_run = []
         for h in iter_tasks(Path(tmp) / "run"):
             ser = h.series()
@@ -146,12 +147,21 @@ def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=
                 n = int(ok.sum())
                 if n >= 2:
                     pulls[k] += list((v[ok] - v[ok].mean()) / e[ok] * math.sqrt(n / (n - 1)))
+                    dofs[k] += [x.dof for x, good in zip(est[k], ok) if good]
             per_run.append({k: [[e.value, e.err] for e in est[k]] for k in OBS})
     out = {"runs": runs, "steps": steps, "segments": segments, "segment_steps": seg_len - gap,
            "observables": {}}
+    from scipy import stats as st
+
     for k in OBS:
         p = np.array(pulls[k])
+        nu = np.array(dofs[k], dtype=np.float64)
+        # a calibrated error with ν degrees of freedom gives t_ν pulls: P(|t_ν| ≤ 1), and an
+        # rms of √(ν/(ν − 2)) (infinite for ν ≤ 2)
+        p1 = np.where(np.isfinite(nu), 2 * st.t.cdf(1.0, np.where(np.isfinite(nu), nu, 1.0)) - 1, 0.682689)
         out["observables"][k] = {"pulls": int(p.size), "rms_pull": float(np.sqrt(np.mean(p**2))) if p.size else math.nan,
+                                 "dof_median": float(np.median(nu)) if nu.size else math.nan,
+                                 "expected_within_1": float(np.mean(p1)) if p.size else math.nan,
                                  "rms_sd": float(1.0 / math.sqrt(2.0 * p.size)) if p.size else math.nan,
                                  "within_1": float(np.mean(np.abs(p) <= 1)) if p.size else math.nan}
     out["per_run"] = per_run
@@ -172,11 +182,16 @@ def render(data: dict) -> str:
     L += ["", "## Segment protocol", "",
           f"{s['runs']} engine runs of N = 16, p0 = 3.9, J = 0.5 (dt = 0.01), {s['steps']} production steps each, cut "
           f"into {s['segments']} segments of {s['segment_steps']} steps (gaps dropped between them), each analysed "
-          "alone by the pipeline's compute functions. Calibrated errors give rms pull 1 ± 1/√(2 n).", "",
-          "| observable | pulls | rms pull | sd of rms | within ±1 |", "|---|---|---|---|---|"]
+          "alone by the pipeline's compute functions. Errors calibrated and known exactly give rms pull "
+          "1 ± 1/√(2 n); an error with ν degrees of freedom gives t_ν pulls, rms √(ν/(ν − 2)) (none for ν ≤ 2), "
+          "so the fraction within ±1 is compared with its expectation P(|t_ν| ≤ 1) (binomial sd shown).", "",
+          "| observable | pulls | rms pull | sd of rms | median dof | within ±1 | expected within ±1 |",
+          "|---|---|---|---|---|---|---|"]
     for k in (k for k in OBS if k in s["observables"]):
         o = s["observables"][k]
-        L.append(f"| {k} | {o['pulls']} | {o['rms_pull']:.2f} | {o['rms_sd']:.2f} | {100 * o['within_1']:.0f} % |")
+        sd = math.sqrt(o["expected_within_1"] * (1 - o["expected_within_1"]) / o["pulls"])
+        L.append(f"| {k} | {o['pulls']} | {o['rms_pull']:.2f} | {o['rms_sd']:.2f} | {o['dof_median']:.0f} | "
+                 f"{100 * o['within_1']:.0f} % | {100 * o['expected_within_1']:.0f} ± {100 * sd:.0f} % |")
     return "\n".join(L) + "\n"
 
 
