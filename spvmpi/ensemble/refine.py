@@ -228,8 +228,9 @@ def make_lines(rs: RefineSpec) -> list[Line]:
 def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot: int = 300) -> LineResult:
     """The line's estimate from ``values`` (axis value -> (point value, point error): D_self for
     p_c lines, χ_φ for J_flock lines), by the analysis' own line functions: under rules 2 a
-    peak is read by :func:`spvmpi.analysis.local_models.peak_line` (five local models, their
-    spread the model error; no separate interpolation term)."""
+    peak by :func:`spvmpi.analysis.local_models.peak_line` and a crossing by
+    :func:`~spvmpi.analysis.local_models.crossing_line` (local models, their spread the model
+    error; no separate interpolation term)."""
     from spvmpi.analysis import local_models, phases
 
     xs = np.array(sorted(values))
@@ -272,7 +273,7 @@ def _new_abscissae(line: Line, res: LineResult) -> list[float]:
         h = b - a
         cands = [min(max(res.value, a + h / 4), b - h / 4)]
     else:
-        if np.isfinite(res.x_max):
+        if line.rules >= 2 and np.isfinite(res.x_max):  # rules 1 keep their own choice
             k = xs.index(res.x_max)
         else:
             k = xs.index(res.fixing[1]) if len(res.fixing) == 3 else xs.index(res.fixing[0])
