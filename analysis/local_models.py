@@ -209,9 +209,10 @@ def crossing_roots(x, Y, W, threshold: float = 1e-3, floor: float = 1e-6):
             lin = np.where(q[:, 1] != 0, -q[:, 0] / q[:, 1], np.nan)
             r_a = np.where(np.abs(q[:, 2]) > 1e-12, (-q[:, 1] + sq) / (2 * q[:, 2]), lin)
             r_b = np.where(np.abs(q[:, 2]) > 1e-12, (-q[:, 1] - sq) / (2 * q[:, 2]), lin)
-        inside = lambda r: np.isfinite(r) & (r >= u[0]) & (r <= u[-1])  # noqa: E731
-        da = np.where(inside(r_a), np.abs(r_a - sec), np.inf)
-        db = np.where(inside(r_b), np.abs(r_b - sec), np.inf)
+        in_a = np.isfinite(r_a) & (r_a >= u[0]) & (r_a <= u[-1])
+        in_b = np.isfinite(r_b) & (r_b >= u[0]) & (r_b <= u[-1])
+        da = np.where(in_a, np.abs(r_a - sec), np.inf)
+        db = np.where(in_b, np.abs(r_b - sec), np.inf)
         r2 = np.where(da <= db, r_a, r_b)
         R[rows, 2] = np.where(np.isfinite(np.minimum(da, db)), r2 + x[kk], np.nan)
     return R, k

@@ -44,7 +44,7 @@ from .paper_claims import (  # noqa: F401 - the claim rows, re-exported
 )
 from .paper_figures import write_figures
 from .paper_reduce import QUANTITIES, reduce_run  # noqa: F401 - re-exported
-from .reproduction import K_PAPER, _k_claim
+from .reproduction import K_PAPER, k_claim
 from .stats import MIN_SCATTER_REPLICAS
 
 _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simulation details")
@@ -62,7 +62,8 @@ def _cost_lines(runs: dict, main: dict | None) -> list[str]:
            "over each line's bracket with the same precision (spacing err·√6, the replicas the line "
            "needed at its crossing at every point; docs/REFINE.md), at the error reached and at the "
            "line's target.", "",
-           "| run | N | D_r | dt | lines | tasks | cell-steps | CPU | span | ranks | grid tasks (error reached) | ratio | grid tasks (target) | ratio |",
+           "| run | N | D_r | dt | lines | tasks | cell-steps | CPU | span | ranks |"
+           " grid tasks (error reached) | ratio | grid tasks (target) | ratio |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     tot = defaultdict(float)
     for name, r in sorted(runs.items()):
@@ -109,7 +110,8 @@ def _line_table(lines) -> list[str]:
 def _disagreement_lines(rows: list[dict]) -> list[str]:
     bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive")) or r["verdict"] == "beyond its uncertainty"]
     n_inc = sum(1 for r in bad if r["verdict"].startswith("inconclusive"))
-    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails). Point errors: each replica's own time-series "
+    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails)."
+           " Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
            f"(the replica scatter × Student t from {MIN_SCATTER_REPLICAS} replicas on); line errors: those point errors propagated by "
            "resampling, plus the interpolation error between points, in quadrature (docs/ANALYSIS.md).", ""]
@@ -178,7 +180,7 @@ def render(out_dir) -> Path:
     rows += main_rows + gas_rows(runs)
     theory = write_theory(theory_rows(main, mine), out_dir / "theory",
                           **({"Dr": main["settings"]["Dr"]} if main else {}))
-    k_row = _k_claim(theory)
+    k_row = k_claim(theory)
     if k_row and main:
         k_row["where"] = f"N={main['settings']['N']} ({main['run']}); " + k_row["where"]
         fit = theory["fits"].get("k_from_pc")

@@ -21,16 +21,16 @@ import io
 import json
 import os
 import shutil
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from spvmpi.ensemble.integrity import checksums
+from spvmpi.io.atomic import atomic_write
 
 __all__ = [
-    "atomic_write", "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
+    "write_task", "read_task", "read_attrs", "read_group", "contents", "task_files",
     "attr_value", "GROUPS", "STATE", "read_state", "FIELDS", "dataset_meta", "task_status", "save_checkpoint", "load_checkpoint",
     "remove_checkpoint", "write_row", "read_row", "read_rows", "write_summary", "read_summary", "SUMMARY_FIELDS",
     "HEADLINE_FIELDS",
@@ -44,26 +44,6 @@ def task_path(run_dir: str | Path, task_id: str) -> Path:
 
 def checkpoint_path(run_dir: str | Path, task_id: str) -> Path:
     return Path(run_dir) / "checkpoints" / f"{task_id}.h5"
-
-
-@contextmanager
-def atomic_write(path: str | Path, keep_previous: bool = False) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; on success rename it onto ``path``.
-
-    With ``keep_previous`` an existing ``path`` is first renamed to ``path.prev``. On an
-    exception the temporary file is removed and ``path`` is left as it was.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        yield tmp
-        if keep_previous and path.exists():
-            os.replace(path, path.with_name(path.name + ".prev"))
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 #: room kept free beyond an HDF5 file's arrays (metadata, attributes), bytes
@@ -342,7 +322,7 @@ def load_checkpoint(path: str | Path, problem: Callable[[dict], str | None] | No
     ``problem(ck)`` returns why a readable checkpoint must not be used (None: use it).
     """
     path = Path(path)
-    reasons = []
+    reasons: list[str] = []
     for p in (path, path.with_name(path.name + ".prev")):
         if not p.exists():
             continue
@@ -415,7 +395,7 @@ def read_rows(run_dir: str | Path) -> dict[str, dict[str, Any]]:
     return rows
 
 
-def write_summary(run_dir: str | Path, rows: list[Mapping[str, Any]], info: Mapping[str, Any]) -> None:
+def write_summary(run_dir: str | Path, rows: Sequence[Mapping[str, Any]], info: Mapping[str, Any]) -> None:
     """summary.json ({"info": ..., "tasks": [rows]}) and summary.csv (one line per task)."""
     run_dir = Path(run_dir)
     _write_text(run_dir / "summary.json", json.dumps({"info": dict(info), "tasks": list(rows)},

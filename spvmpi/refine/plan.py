@@ -18,7 +18,7 @@ each with a number of replicas. Each round asks every running line for new point
 
 A line stops at its target (total error ≤ target, with at least ``crossing_replicas`` at the
 points that fix it), at the resolution (nothing left to add), or when the next round would
-exceed the budget (:mod:`spvmpi.ensemble.refine_run`). All new values are rounded to
+exceed the budget (:mod:`spvmpi.refine.run`). All new values are rounded to
 :data:`DIGITS` decimals, so task keys (and seeds) are stable. Units: p0 dimensionless, J in
 μ K_A A0 (the engine's rate unit), costs in cell-steps.
 """
@@ -243,7 +243,7 @@ def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot
         fixing = () if k < 0 else (float(xs[k]), float(xs[k + 1]))
     elif line.kind == "p_c":
         r = phases.solid_liquid_line(xs, v, e, n_boot=n_boot, seed=0)
-        val, k = r["x_c"], phases._bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
+        val, k = r["x_c"], phases.first_bracket(xs, v, phases.D_SOLID, 1e-6, "up")[2]
         fixing = () if k is None else (float(xs[k]), float(xs[k + 1]))
     elif line.rules >= 2:
         r = local_models.peak_line(xs, v, e, n_boot=n_boot, seed=0)
@@ -375,8 +375,9 @@ def estimate_tasks(line: Line, rs: RefineSpec) -> dict[str, float]:
     Adaptive: the round-0 points, one bisection point per halving of the bracket spacing down to
     h_t = target·√6 (an interpolation error h/√12 of target/√2, half the error budget in
     quadrature), then ``crossing_replicas`` at the points that fix the line (2 for a crossing,
-    3 for a peak), and under rules 2 the confirmation round (as many again at those points). Grid: spacing h_t over the bracket, each point with ``crossing_replicas``
-    (a grid does not know beforehand which points will fix the line).
+    3 for a peak), and under rules 2 the confirmation round (as many again at those points).
+    Grid: spacing h_t over the bracket, each point with ``crossing_replicas`` (a grid does not
+    know beforehand which points will fix the line).
     """
     lo, hi = line.bracket
     h_t = max(line.target * math.sqrt(6.0), line.resolution)
