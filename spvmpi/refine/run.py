@@ -236,16 +236,21 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
 # --------------------------------------------------------------------------------------------
 # Running and measuring on a run folder
 # --------------------------------------------------------------------------------------------
-def analysis_settings() -> dict[str, Any]:
+def analysis_settings(rules: int = 1) -> dict[str, Any]:
     """The settings the rounds are measured and planned with: every field of the analysis
     configuration that changes a value (:class:`spvmpi.analysis.pipeline.AnalysisConfig`,
-    figures off) and the scalar each kind of line follows."""
+    figures off), the scalar each kind of line follows and, from rules 2 on, the planner's
+    ``refine.rules`` (a folder recorded without it was planned under rules 1, the only ones
+    then, so it records the same settings as a rules-1 job and is refused to a rules-2 job)."""
     from spvmpi.analysis.pipeline import AnalysisConfig
 
     config = dataclasses.asdict(AnalysisConfig(make_figures=False))
     for name in ("make_figures", "figure_formats"):  # figures only: no value depends on them
         config.pop(name)
-    return {"analysis": config, "quantity": dict(QUANTITY)}
+    out: dict[str, Any] = {"analysis": config, "quantity": dict(QUANTITY)}
+    if rules >= 2:
+        out["planner"] = {"rules": rules}
+    return out
 
 
 def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
@@ -329,7 +334,7 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     run_dir = Path(spec.output).expanduser()
     comm = world(comm, use_mpi)
     rank0 = comm is None or comm.Get_rank() == 0
-    settings = analysis_settings()
+    settings = analysis_settings(rs.rules)
     bcast_from_root(comm, lambda: check_analysis_settings(run_dir, settings))  # before any round
     measure = _Measure(spec, run_dir, settings)
     last: dict[str, Any] = {}

@@ -344,3 +344,14 @@ def test_a_resumed_refine_under_other_analysis_settings_is_refused_before_it_run
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "other analysis settings (analysis.delta: 0.5 -> 0.66" in err
     assert sorted(p.name for p in run.iterdir()) == before
+
+
+def test_the_planner_rules_are_recorded_and_a_folder_of_rules_1_is_refused_to_rules_2(tmp_path):
+    # a folder refined before refine.rules existed records no planner section: the same as a
+    # rules-1 job, so that job resumes it; a rules-2 job is refused, naming the field
+    old = refine_run.analysis_settings(1)
+    assert "planner" not in old
+    refine_run.record_analysis_settings(tmp_path, old)
+    refine_run.check_analysis_settings(tmp_path, refine_run.analysis_settings(1))
+    with pytest.raises(JobSpecError, match=r"planner\.rules: None -> 2"):
+        refine_run.check_analysis_settings(tmp_path, refine_run.analysis_settings(2))
