@@ -194,7 +194,7 @@ def render(out_dir) -> Path:
           "data in `reduced/`, made by `python -m spvmpi.analysis.paper_scale reduce RUN ... --out "
           "docs/reproduction/paper` from the runs of the job files in `jobs/paper/` named in the tables "
           "(`spvmpi run jobs/paper/<run>.toml`). z is (measured − paper)/(combined uncertainty); verdicts "
-          "use |z| ≤ 3. Units: length √A0, time 1/(μ K_A A0).", ""]
+          "use |z| ≤ 3, or the Šidák threshold a worst-of-k row states. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
     md += ["## The paper's claims", "", "| claim | paper | where | measured | z | verdict |", "|---|---|---|---|---|---|"]
     md += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |" for r in rows]

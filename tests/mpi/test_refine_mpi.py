@@ -84,7 +84,8 @@ def test_refine_serial_equals_two_ranks_and_resumes(tmp_path):
     _run(serial, None)
     assert len(_lines(tmp_path / "serial")[0]["points"]) > 3  # it refined beyond round 0
     recorded = json.loads((tmp_path / "serial" / refine_run.ANALYSIS_FILE).read_text())
-    assert recorded == json.loads(json.dumps(refine_run.analysis_settings()))  # what it planned with
+    rules = refine_run.load(str(_job(tmp_path, "settings")))[1].rules  # the job's (default) planner rules
+    assert recorded == json.loads(json.dumps(refine_run.analysis_settings(rules)))  # what it planned with
     _run(mpi, 2)
     _same(tmp_path / "serial", tmp_path / "mpi")
     # an interruption between rounds 1 and 2, then the same command again
