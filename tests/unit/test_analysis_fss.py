@@ -1,6 +1,7 @@
 """Finite-size scaling (analysis.fss) on synthetic curves built from a known scaling function:
 U(x; N) = f((x − x_c) N^{1/ν̄}) (+ a correction to scaling), m = N^{−β/ν̄} F(z), plus Gaussian noise
 of the stated size. The estimators must recover x_c and the exponents within their errors."""
+import json
 import math
 
 import numpy as np
@@ -40,6 +41,15 @@ def test_crossing_of_two_noisy_lines_is_calibrated():
     # sd of 120 unit normals: 1 ± 0.065; the model term adds a little
     assert 0.8 < pulls.std() < 1.2, pulls.std()
     assert abs(pulls.mean()) < 3 / math.sqrt(120)
+
+
+def test_adjacent_sizes_within_their_errors_do_not_cross():
+    """N = 64 and 128 with errors of 0.004 at a spacing of 0.025: ΔU changes by ~1σ across its
+    sign change, so no crossing is claimed (noise alone gives sign changes)."""
+    rng = np.random.default_rng(13)
+    xs, us, es = _curves(rng)
+    c = fss.binder_crossing(xs[0], us[0], es[0], xs[1], us[1], es[1], n_boot=50)
+    assert math.isnan(c.x)
 
 
 def test_crossing_needs_a_sign_change():
@@ -83,8 +93,8 @@ def test_onset_extrapolates_a_drifting_crossing():
 def test_onset_with_two_sizes_reports_the_pair():
     rng = np.random.default_rng(13)
     xs, us, es = _curves(rng)
-    r = fss.onset(SIZES[:2], xs[:2], us[:2], es[:2], n_boot=100)
-    assert r["x_c"] == r["pairs"][0]["x"] and math.isnan(r["err_sys"])
+    r = fss.onset(SIZES[::4], xs[::4], us[::4], es[::4], n_boot=100)  # N = 64, 1024
+    assert np.isfinite(r["x_c"]) and r["x_c"] == r["pairs"][0]["x"] and math.isnan(r["err_sys"])
     assert "fewer than 3 pairs" in r["method"]
 
 
@@ -93,7 +103,7 @@ def test_onset_is_reproducible():
     c = _curves(rng)
     a = fss.onset(SIZES, *c, n_boot=50, seed=3)
     b = fss.onset(SIZES, *c, n_boot=50, seed=3)
-    assert a == b
+    assert json.dumps(a) == json.dumps(b)  # NaN-safe comparison, bit for bit
 
 
 def test_peak_exponent_recovers_gamma_over_nu():

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spvmpi.ensemble import fields, identity, jobspec, refine_run, runfolder
+from spvmpi.ensemble import fields, identity, jobspec, runfolder
+from spvmpi.refine import run as refine_run
 from spvmpi.ensemble.fields import JobSpecError
 
 ROOT = Path(__file__).resolve().parents[2]
