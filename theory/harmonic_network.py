@@ -1,0 +1,206 @@
+"""The harmonic-network model: the linearised elastic dynamics of a relaxed tissue with the full
+nonlinear alignment rule on every polarity. No Voronoi tessellation, no T1 events.
+
+Model (paper eq. 2 with the SPV force linearised about a mechanical equilibrium R*, and the
+paper's alignment rule, eq. 3, kept exactly):
+    du_i/dt = v_i,          v = v0 n - mu H u,           n_i = (cos theta_i, sin theta_i),
+    dtheta_i = -J sin(theta_i - phi_i) dt + sqrt(2 Dr) dW_i,   phi_i = arg v_i,
+with u = R - R* (2N components, cell i at [2i, 2i + 1]) and H the Hessian of the SPV energy at
+R* (units K_A A0; theory.normal_modes.hessian). It isolates what linear elasticity alone
+predicts for the flocking onset. Variant `alignment="linear"`: torque -J (|v_i|/v0)
+sin(theta_i - phi_i) = -(J/v0) (v_i x n_i)_z; in the rigid limit (H -> oo on the non-translation
+modes) v_i = v_cm = (v0/N) sum_j n_j for every cell and this variant is exactly the Kuramoto
+model with coupling K = J (mean-field threshold K_c = 2 Dr; theory.onset.kuramoto_threshold).
+
+Integrator: the engine's Euler-Maruyama scheme (spvmpi.engine, docs/ARCHITECTURE.md), same
+order of updates: v from the current state, then u += dt v and
+theta += -J dt sin(theta - phi) + sqrt(2 Dr dt) xi, so the harmonic network at the engine's dt is
+compared like for like with the SPV runs. H is applied as a sparse (CSR) matrix; one chain costs
+O(nnz(H)) per step. Stability of the elastic part needs mu lambda_max dt < 2.
+
+Recorded every `sample_every` steps: the Vicsek order parameter phi = |sum_i v_i/|v_i|| / N
+(the engine's phi, analysis.vicsek) and the polar order |sum_i n_i| / N.
+Random numbers: numba's generator seeded with each chain's seed (bit-identical per seed).
+Units: length sqrt(A0), time 1/(mu K_A A0).
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+ALIGNMENTS = {"nonlinear": 0, "linear": 1}
+
+
+def sparse_hessian(H: np.ndarray, rel_tol: float = 1e-12):
+    """CSR arrays (indptr, indices, data) of the dense Hessian H, dropping entries with
+    |H_ab| <= rel_tol max|H| (the finite-difference noise of entries between distant cells)."""
+    import scipy.sparse as sps
+    H = np.asarray(H, dtype=float)
+    keep = np.abs(H) > rel_tol * np.max(np.abs(H))
+    m = sps.csr_matrix(np.where(keep, H, 0.0))
+    m.sort_indices()
+    return m.indptr.astype(np.int64), m.indices.astype(np.int64), m.data.astype(np.float64)
+
+
+@numba.njit(cache=True)
+def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_every, seed,
+           alignment, phi_out, polar_out):
+    """One chain: advance (u, theta) in place by n_steps Euler steps, writing phi and the polar
+    order every sample_every steps (after the step) into phi_out / polar_out."""
+    np.random.seed(seed)
+    n = theta.size
+    f = np.empty(2 * n)
+    noise = math.sqrt(2.0 * Dr * dt)
+    k = 0
+    for step in range(n_steps):
+        for a in range(2 * n):  # f = H u
+            s = 0.0
+            for p in range(indptr[a], indptr[a + 1]):
+                s += data[p] * u[indices[p]]
+            f[a] = s
+        sx = 0.0
+        sy = 0.0
+        nx = 0.0
+        ny = 0.0
+        for i in range(n):
+            c = math.cos(theta[i])
+            si = math.sin(theta[i])
+            vx = v0 * c - mu * f[2 * i]
+            vy = v0 * si - mu * f[2 * i + 1]
+            speed = math.sqrt(vx * vx + vy * vy)
+            cross = si * vx - c * vy  # |v| sin(theta - phi)
+            if alignment == 0:
+                torque = cross / speed if speed > 0.0 else 0.0
+            else:
+                torque = cross / v0
+            u[2 * i] += dt * vx
+            u[2 * i + 1] += dt * vy
+            theta[i] += -J * dt * torque + noise * np.random.standard_normal()
+            if speed > 0.0:
+                sx += vx / speed
+                sy += vy / speed
+            nx += c
+            ny += si
+        if (step + 1) % sample_every == 0:
+            phi_out[k] = math.sqrt(sx * sx + sy * sy) / n
+            polar_out[k] = math.sqrt(nx * nx + ny * ny) / n
+            k += 1
+
+
+def run(hessian_csr, n_cells: int, J: float, seed: int, v0: float = 1.0, Dr: float = 0.5,
+        mu: float = 1.0, dt: float = 0.01, t_equil: float = 100.0, t_prod: float = 400.0,
+        sample_dt: float = 0.5, alignment: str = "nonlinear", stiffness: float = 1.0) -> dict:
+    """One trajectory of the harmonic network from u = 0 and uniform polarities drawn from
+    numpy.random.default_rng(seed). hessian_csr: (indptr, indices, data) of H (sparse_hessian);
+    stiffness multiplies H (the rigid limit is stiffness -> oo). Returns {"phi", "polar"}: the
+    series over the production (equilibration discarded), one sample every sample_dt."""
+    if alignment not in ALIGNMENTS:
+        raise ValueError(f"alignment must be one of {sorted(ALIGNMENTS)}, got {alignment!r}")
+    indptr, indices, data = hessian_csr
+    every = max(1, int(round(sample_dt / dt)))
+    n_eq = int(round(t_equil / dt))
+    n_prod = int(round(t_prod / dt)) // every * every
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-np.pi, np.pi, n_cells)
+    u = np.zeros(2 * n_cells)
+    d = np.ascontiguousarray(data * stiffness)
+    code = ALIGNMENTS[alignment]
+    scratch = np.empty(max(1, n_eq // every) + 1)
+    _chain(indptr, indices, d, u, theta, v0, Dr, mu, J, dt, n_eq, every, seed, code,
+           scratch, scratch.copy())
+    phi = np.empty(n_prod // every)
+    polar = np.empty_like(phi)
+    _chain(indptr, indices, d, u, theta, v0, Dr, mu, J, dt, n_prod, every, seed + 1_000_003,
+           code, phi, polar)
+    return {"phi": phi, "polar": polar}
+
+
+@numba.njit(cache=True)
+def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sample_every, seed,
+                 w2_out, inv_w_out, w4_out, u2_out):
+    """J = 0 chain recording the caged velocity w_i = v_i - v_cm: per sample the cell means of
+    |w|^2, 1/|w|, |w|^4, and |u_i - u_cm|^2."""
+    np.random.seed(seed)
+    n = theta.size
+    f = np.empty(2 * n)
+    vx = np.empty(n)
+    vy = np.empty(n)
+    noise = math.sqrt(2.0 * Dr * dt)
+    k = 0
+    for step in range(n_steps):
+        for a in range(2 * n):
+            s = 0.0
+            for p in range(indptr[a], indptr[a + 1]):
+                s += data[p] * u[indices[p]]
+            f[a] = s
+        mx = 0.0
+        my = 0.0
+        for i in range(n):
+            vx[i] = v0 * math.cos(theta[i]) - mu * f[2 * i]
+            vy[i] = v0 * math.sin(theta[i]) - mu * f[2 * i + 1]
+            mx += vx[i]
+            my += vy[i]
+        mx /= n
+        my /= n
+        if (step + 1) % sample_every == 0:
+            a2 = 0.0
+            ai = 0.0
+            a4 = 0.0
+            ux = 0.0
+            uy = 0.0
+            for i in range(n):
+                ux += u[2 * i]
+                uy += u[2 * i + 1]
+            ux /= n
+            uy /= n
+            b2 = 0.0
+            for i in range(n):
+                w2 = (vx[i] - mx) ** 2 + (vy[i] - my) ** 2
+                a2 += w2
+                a4 += w2 * w2
+                ai += 1.0 / math.sqrt(w2)
+                b2 += (u[2 * i] - ux) ** 2 + (u[2 * i + 1] - uy) ** 2
+            w2_out[k] = a2 / n
+            inv_w_out[k] = ai / n
+            w4_out[k] = a4 / n
+            u2_out[k] = b2 / n
+            k += 1
+        for i in range(n):
+            u[2 * i] += dt * vx[i]
+            u[2 * i + 1] += dt * vy[i]
+            theta[i] += noise * np.random.standard_normal()
+
+
+def caged_velocity(hessian_csr, n_cells: int, seed: int, v0: float = 1.0, Dr: float = 0.5,
+                   mu: float = 1.0, dt: float = 0.01, t_equil: float = 50.0,
+                   t_prod: float = 200.0, sample_dt: float = 0.5,
+                   stiffness: float = 1.0) -> dict:
+    """Statistics of the caged velocity w_i = v_i - v_cm at J = 0 (one trajectory): time means of
+    the per-cell <|w|^2>, <1/|w|>, <|w|^4> and <|u_i - u_cm|^2>, and the non-Gaussian parameter
+    alpha2 = <|w|^4>/(2 <|w|^2>^2) - 1 (2D). Returns a dict of floats."""
+    indptr, indices, data = hessian_csr
+    every = max(1, int(round(sample_dt / dt)))
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-np.pi, np.pi, n_cells)
+    u = np.zeros(2 * n_cells)
+    d = np.ascontiguousarray(data * stiffness)
+    n_eq = int(round(t_equil / dt)) // every * every
+    n_prod = int(round(t_prod / dt)) // every * every
+    bufs = [np.empty(n_eq // every) for _ in range(4)]
+    _caged_chain(indptr, indices, d, u, theta, v0, Dr, mu, dt, n_eq, every, seed, *bufs)
+    bufs = [np.empty(n_prod // every) for _ in range(4)]
+    _caged_chain(indptr, indices, d, u, theta, v0, Dr, mu, dt, n_prod, every, seed + 1_000_003,
+                 *bufs)
+    w2, inv_w, w4, u2 = (float(b.mean()) for b in bufs)
+    return {"w2": w2, "inv_w": inv_w, "w4": w4, "u2": u2, "alpha2": w4 / (2 * w2**2) - 1.0,
+            "n_samples": int(bufs[0].size)}
+
+
+def binder(series: np.ndarray) -> float:
+    """Binder cumulant U = 2 - <phi^4>/<phi^2>^2 of pooled samples of the modulus of a
+    two-component order parameter: U -> 0 for a Gaussian (disordered) vector, 1 when ordered."""
+    x = np.asarray(series, dtype=float)
+    m2, m4 = np.mean(x**2), np.mean(x**4)
+    return float(2.0 - m4 / m2**2)
