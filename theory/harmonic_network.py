@@ -204,3 +204,30 @@ def binder(series: np.ndarray) -> float:
     x = np.asarray(series, dtype=float)
     m2, m4 = np.mean(x**2), np.mean(x**4)
     return float(2.0 - m4 / m2**2)
+
+
+def mode_speed_euler(rate, v0: float, Dr: float, dt: float):
+    """Stationary <w_n^2> of one Cartesian mode velocity w = v0 N - g a of the Euler scheme
+    a_{k+1} = c a_k + dt v0 N_k, c = 1 - g dt, g = mu lambda_n, with <N_k N_j> =
+    (1/2) rho^|k-j|, rho = exp(-Dr dt) (Gaussian angle increments):
+        <a N> = (dt v0/2) rho/(1 - c rho),  <a^2> = (dt^2 v0^2/2)(1 + c rho)/((1 - c^2)(1 - c rho)),
+        <w^2> = v0^2/2 - 2 g v0 <a N> + g^2 <a^2>;
+    -> v0^2 Dr/(2 (Dr + g)) (theory.tethered.mean_square_speed/2) as dt -> 0."""
+    g = np.asarray(rate, dtype=float)
+    c, rho = 1.0 - g * dt, math.exp(-Dr * dt)
+    aN = 0.5 * dt * v0 * rho / (1.0 - c * rho)
+    a2 = 0.5 * dt**2 * v0**2 * (1.0 + c * rho) / ((1.0 - c**2) * (1.0 - c * rho))
+    return 0.5 * v0**2 - 2.0 * g * v0 * aN + g**2 * a2
+
+
+def caged_speed_sum(eigenvalues, n_cells: int, v0: float, Dr: float, mu: float,
+                    dt: float | None = None) -> float:
+    """sigma_w^2 = <|w_i|^2> per cell = (1/N) sum_n <w_n^2> over the non-translation modes:
+    continuous time (dt None, v0^2 Dr/(2 (Dr + mu lambda_n)) per mode) or the exact value of
+    the Euler scheme of step dt (mode_speed_euler)."""
+    lam = np.asarray(eigenvalues, dtype=float)
+    if dt is None:
+        per_mode = 0.5 * v0**2 * Dr / (Dr + mu * lam)
+    else:
+        per_mode = mode_speed_euler(mu * lam, v0, Dr, dt)
+    return float(np.sum(per_mode) / n_cells)

@@ -1,0 +1,254 @@
+"""The flocking onset predicted from the tissue's own elasticity, three ways, at the (p0, D_r) points
+of the paper-scale runs; writes docs/theory_data/onset_predictions.json.
+
+For each p0 and N: `configs` Poisson configurations (seeds 1..configs) relaxed at p0
+(spvmpi.studies.relaxed_tissue), their Hessians (local_hessian) and spectra. Then, per D_r:
+1. first correction to the rigid limit (theory.onset): J_c = 4 D_r sigma_w/(sqrt(pi) v0) with
+   sigma_w^2 the mode sum of the caged velocity (harmonic_network.caged_speed_sum, continuous
+   time), and J_c = 4 D_r/(v0 <1/|w|>) with <1/|w|> measured in the harmonic network at J = 0
+   (harmonic_network.caged_velocity; the Gaussian assumption tested by it);
+2. mean field: the self-consistent Fokker-Planck onset of one caged cell
+   (theory.selfconsistent.J_onset) at the cage rate whose caged velocity variance is the mode
+   sum, mu k_v = D_r (v0^2/sigma_w^2 - 1), and at the rate with the same MSD plateau,
+   mu k_eff (theory.normal_modes.mu_k_effective): one cage cannot match both the variance and
+   the correlation time of the mode sums; their spread is the error of that reduction;
+3. harmonic network (theory.harmonic_network, engine's Euler scheme, dt = 0.01): for each J of
+   a grid, one trajectory per configuration (seed = configuration seed), phi(t) sampled every
+   0.5; per trajectory <phi>, chi = N var(phi) (analysis.vicsek.chi_phi) and the Binder
+   cumulant U = 2 - <m^4>/<m^2>^2 of the polar order m = |sum_i n_i|/N (Gaussian, U = 0, for
+   independent polarities; phi is not: the cells share v_cm even at J = 0, so its Binder
+   cumulant is recorded as U_phi but not used). J_c(oo) from the crossing of U between the two sizes
+   (linear interpolation), the chi peak per N (parabola through the largest chi and its
+   neighbours); errors: bootstrap over the configurations (they carry both the
+   configuration-to-configuration spread and the statistical error).
+Checks: the linear-alignment network at 4x stiffness (Kuramoto limit, K_c = 2 D_r), the nonlinear
+network at 4x stiffness against the first correction (its rigid limit). The SPV onsets measured
+(chi_phi peaks per N, docs/reproduction/paper/reduced) are set beside the predictions at the
+same N with z = (measured - predicted)/combined error.
+Run:  python -m spvmpi.studies.onset --out docs/theory_data/onset_predictions.json
+Units: length sqrt(A0), time 1/(mu K_A A0).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from spvmpi.engine.params import ModelParams
+from spvmpi.studies import relaxed_tissue as rt
+from spvmpi.theory import harmonic_network as hn
+from spvmpi.theory import normal_modes as nm
+from spvmpi.theory import onset
+from spvmpi.theory import selfconsistent as sc
+
+#: the onsets the paper-scale runs measure: (p0, D_r)
+POINTS = ((2.9, 0.5), (3.0, 0.5), (3.1, 0.5), (3.1, 0.25), (3.1, 1.0))
+#: harmonic-network J grid in units of D_r (one grid for every point)
+J_OVER_DR = (0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.25, 1.5, 2.0)
+#: linear-alignment (Kuramoto-limit) check grid, units of D_r (K_c = 2 D_r)
+J_OVER_DR_KURAMOTO = (1.4, 1.7, 2.0, 2.3, 2.6)
+SPV_REDUCED = "docs/reproduction/paper/reduced"
+Z_AGREE = 3.0
+FP_GRID = sc.Grid(24, 32)
+
+
+def configuration(n_cells: int, p0: float, seed: int) -> dict:
+    """Relaxed tissue, its sparse Hessian and spectrum."""
+    tissue = rt.relaxed(n_cells, p0, seed)
+    H, acc = rt.local_hessian(tissue, ModelParams(p0=p0))
+    lam = np.linalg.eigvalsh(H)
+    if lam[2] <= 1e-8 * lam[-1]:
+        raise ValueError(f"N = {n_cells}, p0 = {p0}, seed {seed}: not a rigid solid "
+                         f"(third eigenvalue {lam[2]:.3g})")
+    return {"csr": hn.sparse_hessian(H), "eigenvalues": lam[2:], "accuracy": acc,
+            "lambda_min": float(lam[2]), "lambda_max": float(lam[-1]), "seed": seed}
+
+
+def mode_statistics(cfg: dict, n_cells: int, Dr: float, v0: float = 1.0, mu: float = 1.0) -> dict:
+    lam = cfg["eigenvalues"]
+    s2 = hn.caged_speed_sum(lam, n_cells, v0, Dr, mu)
+    sums = nm.mode_sums(lam, n_cells, v0, Dr, mu)
+    return {"sigma_w2": s2, "sigma_w2_euler": hn.caged_speed_sum(lam, n_cells, v0, Dr, mu, 0.01),
+            "mu_k_v": Dr * (v0**2 / s2 - 1.0),
+            "mu_k_eff": nm.mu_k_effective(sums["plateau"], v0, Dr, mu),
+            "J_c_first_gaussian": onset.jc_first_correction(math.sqrt(s2), v0, Dr)}
+
+
+def _trajectory_stats(series: dict, n_cells: int) -> dict:
+    """<phi>, chi = N var(phi), the Binder cumulant of the polar order |sum n_i|/N (U_polar: 0 for
+    independent polarities, the Gaussian limit, 1 when ordered) and of phi (U_phi)."""
+    phi, polar = series["phi"], series["polar"]
+    return {"phi": float(phi.mean()), "chi": float(n_cells * phi.var()),
+            "polar": float(polar.mean()), "U": hn.binder(polar), "U_phi": hn.binder(phi)}
+
+
+def scan(cfgs: list, n_cells: int, Dr: float, Js, t_equil: float, t_prod: float,
+         alignment: str = "nonlinear", stiffness: float = 1.0, dt: float = 0.01) -> list:
+    """Per J: per-configuration (phi, chi, U) lists."""
+    rows = []
+    for J in Js:
+        per = [_trajectory_stats(hn.run(c["csr"], n_cells, J, c["seed"], Dr=Dr, dt=dt,
+                                        t_equil=t_equil, t_prod=t_prod, alignment=alignment,
+                                        stiffness=stiffness), n_cells) for c in cfgs]
+        rows.append({"J": float(J), **{k: [p[k] for p in per] for k in per[0]}})
+    return rows
+
+
+def crossing(Js, U_small, U_large) -> float | None:
+    """J where U_large - U_small changes sign from - to + (linear interpolation; the first such
+    change), None if it does not."""
+    d = np.asarray(U_large) - np.asarray(U_small)
+    for i in range(len(d) - 1):
+        if d[i] < 0 <= d[i + 1]:
+            return float(Js[i] - d[i] * (Js[i + 1] - Js[i]) / (d[i + 1] - d[i]))
+    return None
+
+
+def chi_peak(Js, chi) -> float:
+    """Vertex of the parabola through the largest chi and its two neighbours (the grid end if
+    the largest is at an end)."""
+    chi = np.asarray(chi)
+    i = int(np.argmax(chi))
+    if i == 0 or i == len(chi) - 1:
+        return float(Js[i])
+    x, y = np.asarray(Js[i - 1:i + 2]), chi[i - 1:i + 2]
+    a, b, _ = np.polyfit(x, y, 2)
+    return float(np.clip(-b / (2 * a), x[0], x[2])) if a < 0 else float(Js[i])
+
+
+def _bootstrap(fn, arrays: list, n_boot: int = 400, seed: int = 7) -> tuple:
+    """fn on the configuration means and its bootstrap standard error (configurations resampled
+    with replacement, independently for each array). arrays: lists of (J, configs) arrays."""
+    rng = np.random.default_rng(seed)
+    est = fn(*[a.mean(axis=1) for a in arrays])
+    boots = []
+    for _ in range(n_boot):
+        res = fn(*[a[:, rng.integers(0, a.shape[1], a.shape[1])].mean(axis=1) for a in arrays])
+        if res is not None:
+            boots.append(res)
+    err = float(np.std(boots, ddof=1)) if len(boots) > 1 else math.nan
+    return est, err, len(boots) / n_boot
+
+
+def fss(rows_small: list, rows_large: list) -> dict:
+    Js = [r["J"] for r in rows_small]
+    Us, Ul = (np.array([r["U"] for r in rows]) for rows in (rows_small, rows_large))
+    cs, cl = (np.array([r["chi"] for r in rows]) for rows in (rows_small, rows_large))
+    jx, jx_err, frac = _bootstrap(lambda a, b: crossing(Js, a, b), [Us, Ul])
+    ps, ps_err, _ = _bootstrap(lambda a: chi_peak(Js, a), [cs])
+    pl, pl_err, _ = _bootstrap(lambda a: chi_peak(Js, a), [cl])
+    return {"J_cross": jx, "J_cross_err": jx_err, "crossing_fraction": frac,
+            "chi_peak_small": ps, "chi_peak_small_err": ps_err,
+            "chi_peak_large": pl, "chi_peak_large_err": pl_err}
+
+
+def spv_onsets(reduced_dir: str = SPV_REDUCED) -> list:
+    """The measured chi_phi-peak onsets J_flock(p0) of the paper-scale runs (per run: N, D_r)."""
+    out = []
+    if not os.path.isdir(reduced_dir):
+        return out
+    for name in sorted(os.listdir(reduced_dir)):
+        with open(os.path.join(reduced_dir, name)) as fh:
+            d = json.load(fh)
+        s = d.get("settings", {})
+        for line in d.get("refine", {}).get("lines", []):
+            if line.get("kind") == "J_flock" and line.get("value") is not None:
+                out.append({"N": s["N"], "Dr": s["Dr"], "dt": s["dt"], "p0": line["fixed"],
+                            "J_c": line["value"], "error": line["err"],
+                            "source": f"{reduced_dir}/{name}"})
+    return out
+
+
+def _fp_onset(mu_k: float, Dr: float) -> float | None:
+    try:
+        return sc.J_onset(1.0, Dr, mu_k, grid=FP_GRID)
+    except sc.NoFlockingSolution:
+        return None
+
+
+def _mean_se(x) -> tuple:
+    x = np.asarray(x, dtype=float)
+    return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan
+
+
+def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 50.0,
+          t_prod: float = 250.0, checks: bool = True, check_sizes=(64, 256),
+          progress: str | None = None) -> dict:
+    t0 = time.time()
+    p0s = sorted({p for p, _ in points})
+    tissues = {(n, p0): [configuration(n, p0, s) for s in range(1, configs + 1)]
+               for n in sizes for p0 in p0s}
+    records = []
+    for p0, Dr in points:
+        rec = {"p0": p0, "Dr": Dr, "sizes": {}}
+        rows = {}
+        for n in sizes:
+            cfgs = tissues[(n, p0)]
+            ms = [mode_statistics(c, n, Dr) for c in cfgs]
+            cv = [hn.caged_velocity(c["csr"], n, c["seed"], Dr=Dr) for c in cfgs]
+            stats = {k: _mean_se([m[k] for m in ms]) for k in ms[0]}
+            stats.update({f"hn_{k}": _mean_se([c[k] for c in cv]) for k in ("w2", "inv_w", "alpha2")})
+            stats["J_c_first_measured"] = _mean_se(
+                [onset.jc_from_inverse_speed(c["inv_w"], 1.0, Dr) for c in cv])
+            stats["fp_onset_mu_k_v"] = _fp_onset(stats["mu_k_v"][0], Dr)
+            stats["fp_onset_mu_k_eff"] = _fp_onset(stats["mu_k_eff"][0], Dr)
+            stats["lambda_min"] = _mean_se([c["lambda_min"] for c in cfgs])
+            stats["hessian_asymmetry_max"] = max(c["accuracy"]["asymmetry"] for c in cfgs)
+            rows[n] = scan(cfgs, n, Dr, [j * Dr for j in J_OVER_DR], t_equil, t_prod)
+            rec["sizes"][str(n)] = {"modes": stats, "scan": rows[n]}
+        rec["fss"] = fss(rows[sizes[0]], rows[sizes[-1]])
+        records.append(rec)
+        print(f"p0 = {p0}, Dr = {Dr}: {rec['fss']}", flush=True)
+        _dump(progress, {"points": records})
+    check = {}
+    if checks:
+        p0, Dr = 3.1, 0.5
+        ctis = {n: [configuration(n, p0, s) for s in range(1, configs + 1)] for n in check_sizes}
+        for name, alignment, grid in (("kuramoto", "linear", J_OVER_DR_KURAMOTO),
+                                      ("rigid", "nonlinear", J_OVER_DR)):
+            rows = {n: scan(ctis[n], n, Dr, [j * Dr for j in grid], t_equil, t_prod,
+                            alignment=alignment, stiffness=4.0, dt=0.005) for n in check_sizes}
+            stiff = [mode_statistics({"eigenvalues": 4.0 * c["eigenvalues"]}, n, Dr)
+                     for n in check_sizes[-1:] for c in ctis[n]]
+            check[name] = {"p0": p0, "Dr": Dr, "stiffness": 4.0, "dt": 0.005,
+                           "sizes": list(check_sizes), "alignment": alignment,
+                           "fss": fss(rows[check_sizes[0]], rows[check_sizes[-1]]),
+                           "J_c_first_gaussian": _mean_se([s["J_c_first_gaussian"] for s in stiff]),
+                           "scan": {str(n): rows[n] for n in check_sizes}}
+            print(name, check[name]["fss"], flush=True)
+            _dump(progress, {"points": records, "checks": check})
+    prov = {"command": "python -m spvmpi.studies.onset --out docs/theory_data/onset_predictions.json",
+            "sizes": list(sizes), "configs": configs, "t_equil": t_equil, "t_prod": t_prod,
+            "dt": 0.01, "sample_dt": 0.5, "J_over_Dr": list(J_OVER_DR), "v0": 1.0, "mu": 1.0,
+            "wall_s": round(time.time() - t0, 1), "date": time.strftime("%Y-%m-%d", time.gmtime())}
+    return {"provenance": prov, "points": records, "checks": check, "spv": spv_onsets()}
+
+
+def _dump(path, data) -> None:
+    if path:
+        with open(path, "w") as fh:
+            json.dump(data, fh, indent=1)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.onset")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--configs", type=int, default=3)
+    ap.add_argument("--sizes", type=int, nargs=2, default=[100, 400])
+    ap.add_argument("--no-checks", action="store_true")
+    args = ap.parse_args(argv)
+    data = study(sizes=tuple(args.sizes), configs=args.configs, checks=not args.no_checks,
+                 progress=args.out + ".partial")
+    tmp = args.out + ".tmp"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=1)
+    os.replace(tmp, args.out)  # a failed study leaves the previous file untouched
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
