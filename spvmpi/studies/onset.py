@@ -1,5 +1,6 @@
 """The flocking onset predicted from the tissue's own elasticity, three ways, at the (p0, D_r) points
-of the paper-scale runs; writes docs/theory_data/onset_predictions.json.
+of the paper-scale runs; writes docs/theory_data/onset_study.json (theory.onset_report reduces it to
+ onset_predictions.json).
 
 For each p0 and N: `configs` Poisson configurations (seeds 1..configs) relaxed at p0
 (spvmpi.studies.relaxed_tissue), their Hessians (local_hessian) and spectra. Then, per D_r:
@@ -24,8 +25,9 @@ For each p0 and N: `configs` Poisson configurations (seeds 1..configs) relaxed a
 Checks: the linear-alignment network at 4x stiffness (Kuramoto limit, K_c = 2 D_r), the nonlinear
 network at 4x stiffness against the first correction (its rigid limit). The SPV onsets measured
 (chi_phi peaks per N, docs/reproduction/paper/reduced) are set beside the predictions at the
-same N with z = (measured - predicted)/combined error.
-Run:  python -m spvmpi.studies.onset --out docs/theory_data/onset_predictions.json
+same N with z = (measured - predicted)/combined error (theory.onset_report, which also writes
+docs/theory_data/onset_predictions.json).
+Run:  python -m spvmpi.studies.onset --out docs/theory_data/onset_study.json [--cache DIR]
 Units: length sqrt(A0), time 1/(mu K_A A0).
 """
 from __future__ import annotations
@@ -48,18 +50,29 @@ from spvmpi.theory import selfconsistent as sc
 #: the onsets the paper-scale runs measure: (p0, D_r)
 POINTS = ((2.9, 0.5), (3.0, 0.5), (3.1, 0.5), (3.1, 0.25), (3.1, 1.0))
 #: harmonic-network J grid in units of D_r (one grid for every point)
-J_OVER_DR = (0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.25, 1.5, 2.0)
+J_OVER_DR = (0.4, 0.6, 0.8, 1.0, 1.25, 1.6, 2.0)
 #: linear-alignment (Kuramoto-limit) check grid, units of D_r (K_c = 2 D_r)
 J_OVER_DR_KURAMOTO = (1.4, 1.7, 2.0, 2.3, 2.6)
+#: nonlinear network at 4x stiffness (first correction ~ half the 1x value), units of D_r
+J_OVER_DR_RIGID = (0.1, 0.2, 0.3, 0.45, 0.6, 0.8)
 SPV_REDUCED = "docs/reproduction/paper/reduced"
 Z_AGREE = 3.0
-FP_GRID = sc.Grid(24, 32)
+FP_GRID = sc.Grid(16, 24)
 
 
-def configuration(n_cells: int, p0: float, seed: int) -> dict:
-    """Relaxed tissue, its sparse Hessian and spectrum."""
-    tissue = rt.relaxed(n_cells, p0, seed)
-    H, acc = rt.local_hessian(tissue, ModelParams(p0=p0))
+def configuration(n_cells: int, p0: float, seed: int, cache: str | None = None) -> dict:
+    """Relaxed tissue, its sparse Hessian and spectrum (the dense Hessian is kept in `cache`, a
+    folder, if given: a rerun reuses it)."""
+    path = cache and os.path.join(cache, f"H_N{n_cells}_p{p0:g}_s{seed}.npz")
+    if path and os.path.exists(path):
+        z = np.load(path)
+        H, acc = z["H"], {k: float(z[k]) for k in ("asymmetry", "force_evaluations", "reach", "h")}
+    else:
+        tissue = rt.relaxed(n_cells, p0, seed)
+        H, acc = rt.local_hessian(tissue, ModelParams(p0=p0))
+        if path:
+            os.makedirs(cache, exist_ok=True)
+            np.savez(path, H=H, **acc)
     lam = np.linalg.eigvalsh(H)
     if lam[2] <= 1e-8 * lam[-1]:
         raise ValueError(f"N = {n_cells}, p0 = {p0}, seed {seed}: not a rigid solid "
@@ -175,12 +188,12 @@ def _mean_se(x) -> tuple:
     return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan
 
 
-def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 50.0,
-          t_prod: float = 250.0, checks: bool = True, check_sizes=(64, 256),
-          progress: str | None = None) -> dict:
+def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 30.0,
+          t_prod: float = 150.0, checks: bool = True, check_sizes=(64, 144),
+          progress: str | None = None, cache: str | None = None) -> dict:
     t0 = time.time()
     p0s = sorted({p for p, _ in points})
-    tissues = {(n, p0): [configuration(n, p0, s) for s in range(1, configs + 1)]
+    tissues = {(n, p0): [configuration(n, p0, s, cache) for s in range(1, configs + 1)]
                for n in sizes for p0 in p0s}
     records = []
     for p0, Dr in points:
@@ -189,7 +202,8 @@ def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 50
         for n in sizes:
             cfgs = tissues[(n, p0)]
             ms = [mode_statistics(c, n, Dr) for c in cfgs]
-            cv = [hn.caged_velocity(c["csr"], n, c["seed"], Dr=Dr) for c in cfgs]
+            cv = [hn.caged_velocity(c["csr"], n, c["seed"], Dr=Dr, t_equil=20.0, t_prod=100.0)
+                  for c in cfgs]
             stats = {k: _mean_se([m[k] for m in ms]) for k in ms[0]}
             stats.update({f"hn_{k}": _mean_se([c[k] for c in cv]) for k in ("w2", "inv_w", "alpha2")})
             stats["J_c_first_measured"] = _mean_se(
@@ -207,9 +221,10 @@ def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 50
     check = {}
     if checks:
         p0, Dr = 3.1, 0.5
-        ctis = {n: [configuration(n, p0, s) for s in range(1, configs + 1)] for n in check_sizes}
+        ctis = {n: [configuration(n, p0, s, cache) for s in range(1, configs + 1)]
+                for n in check_sizes}
         for name, alignment, grid in (("kuramoto", "linear", J_OVER_DR_KURAMOTO),
-                                      ("rigid", "nonlinear", J_OVER_DR)):
+                                      ("rigid", "nonlinear", J_OVER_DR_RIGID)):
             rows = {n: scan(ctis[n], n, Dr, [j * Dr for j in grid], t_equil, t_prod,
                             alignment=alignment, stiffness=4.0, dt=0.005) for n in check_sizes}
             stiff = [mode_statistics({"eigenvalues": 4.0 * c["eigenvalues"]}, n, Dr)
@@ -221,11 +236,37 @@ def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 50
                            "scan": {str(n): rows[n] for n in check_sizes}}
             print(name, check[name]["fss"], flush=True)
             _dump(progress, {"points": records, "checks": check})
-    prov = {"command": "python -m spvmpi.studies.onset --out docs/theory_data/onset_predictions.json",
+    prov = {"command": "python -m spvmpi.studies.onset --out docs/theory_data/onset_study.json",
             "sizes": list(sizes), "configs": configs, "t_equil": t_equil, "t_prod": t_prod,
             "dt": 0.01, "sample_dt": 0.5, "J_over_Dr": list(J_OVER_DR), "v0": 1.0, "mu": 1.0,
             "wall_s": round(time.time() - t0, 1), "date": time.strftime("%Y-%m-%d", time.gmtime())}
     return {"provenance": prov, "points": records, "checks": check, "spv": spv_onsets()}
+
+
+def pc_form_stiffness(lines_file: str = f"{SPV_REDUCED}/lines_N400.json", Js=(2.0, 4.0),
+                      sizes=(100, 400), configs: int = 3) -> dict:
+    """mu k_eff (MSD-plateau match, theory.normal_modes) and sigma_w of tissues relaxed at the
+    measured p_c(J) of `lines_file` (the p0 at which the paper's form p_c(J) = p0* - T_eff^f
+    must hold), per N: the input of the controlled test of that form (theory.onset_report)."""
+    with open(lines_file) as fh:
+        d = json.load(fh)
+    Dr = d["settings"]["Dr"]
+    lines = {ln["fixed"]: ln for ln in d["refine"]["lines"] if ln["kind"] == "p_c"}
+    rows = []
+    for J in Js:
+        ln = lines[J]
+        p0 = round(ln["value"], 3)
+        for n in sizes:
+            cfgs = [configuration(n, p0, s) for s in range(1, configs + 1)]
+            ms = [mode_statistics(c, n, Dr) for c in cfgs]
+            rows.append({"J": J, "p_c_measured": ln["value"], "p_c_err": ln["err"], "p0": p0,
+                         "N": n, "Dr": Dr, "mu_k_eff": _mean_se([m["mu_k_eff"] for m in ms]),
+                         "mu_k_v": _mean_se([m["mu_k_v"] for m in ms])})
+            print(rows[-1], flush=True)
+    return {"provenance": {"command": "python -m spvmpi.studies.onset --pc-form "
+                           "docs/theory_data/pc_form.json", "lines": lines_file,
+                           "configs": configs, "date": time.strftime("%Y-%m-%d", time.gmtime())},
+            "rows": rows}
 
 
 def _dump(path, data) -> None:
@@ -236,13 +277,20 @@ def _dump(path, data) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.onset")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out")
+    ap.add_argument("--pc-form", metavar="PATH", help="write the p_c(J) form's stiffness data")
     ap.add_argument("--configs", type=int, default=3)
     ap.add_argument("--sizes", type=int, nargs=2, default=[100, 400])
     ap.add_argument("--no-checks", action="store_true")
+    ap.add_argument("--cache", help="folder keeping the Hessians between reruns")
     args = ap.parse_args(argv)
+    if args.pc_form:
+        _dump(args.pc_form, pc_form_stiffness(configs=args.configs))
+        return 0
+    if not args.out:
+        ap.error("--out is required (or --pc-form)")
     data = study(sizes=tuple(args.sizes), configs=args.configs, checks=not args.no_checks,
-                 progress=args.out + ".partial")
+                 progress=args.out + ".partial", cache=args.cache)
     tmp = args.out + ".tmp"
     with open(tmp, "w") as fh:
         json.dump(data, fh, indent=1)
@@ -252,3 +300,4 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(main())
+
