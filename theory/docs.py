@@ -10,7 +10,7 @@ import argparse
 import time
 
 
-from spvmpi.theory import predictions, render, results, validation
+from spvmpi.theory import onset_report, predictions, render, results, validation
 
 #: committed data of the predictions table (theory.predictions), relative to the repository root
 DATA_DIR = "docs/theory_data"
@@ -25,7 +25,7 @@ The same table without the simulations is printed by `spvmpi theory --format mar
 Units: length sqrt(A0), time 1/(mu K_A A0); paper values v0 = 1, Dr = 0.5, mu = 1, p0* = 3.81.
 Every expression is derived by sympy from the stated stochastic equations (`theory/abp.py`,
 `tethered.py`, `flocking.py`, `temperature.py`, `transitions.py`, `polygon.py`, `euler.py`,
-`cage.py`, `selfconsistent.py`, `normal_modes.py`); the
+`cage.py`, `selfconsistent.py`, `normal_modes.py`, `onset.py`); the
 printed forms are transcriptions used only for the verdicts, computed by simplifying
 printed - derived and printed/derived. "differs in form" means the ratio depends on time.
 
@@ -36,10 +36,13 @@ as the flock speed vbar. Per-component equipartition (d = 2 for the isotropic ca
 one transverse component of the flock) halves T_eff^s/T_eff^f against the paper's total-variance
 reading; both readings are printed wherever a T_eff enters a comparison (theory.findings).
 
-The last section, "Predictions against simulations", is the table of `python -m
+The section "Predictions against simulations" is the table of `python -m
 spvmpi.theory.predictions` made from the committed data in docs/theory_data (each file states the
 command that made it: `spvmpi.theory.normal_modes_study`, `spvmpi.theory.flock_study`,
-`spvmpi.theory.predictions --collect`).
+`spvmpi.theory.predictions --collect`). The last section, "Flocking onset from the tissue's
+elasticity", is `python -m spvmpi.theory.onset_report` of docs/theory_data/onset_predictions.json
+(from `spvmpi.studies.onset`: rigid limit and first correction, Fokker-Planck mean field,
+harmonic-network finite-size scaling).
 """
 
 
@@ -140,6 +143,16 @@ def _findings() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _onset_section() -> str:
+    import json
+    import os
+    path = os.path.join(DATA_DIR, "onset_predictions.json")
+    if not os.path.exists(path):
+        return ""
+    with open(path) as fh:
+        return onset_report.markdown(json.load(fh))
+
+
 def generate(fast: bool = False) -> str:
     t0 = time.time()
     table = render.render("markdown")
@@ -151,7 +164,7 @@ def generate(fast: bool = False) -> str:
     t_num = time.time() - t0 - t_sym
     parts = [INTRO, _findings(), "## Derived results\n" + table.replace("\n## ", "\n### "),
              _summary(), _checks_table(checks), _transverse(checks), _nonlinear(nl),
-             predictions.table(DATA_DIR),
+             predictions.table(DATA_DIR), _onset_section(),
              f"\n_Generation took {t_sym:.0f} s (sympy) + {t_num:.0f} s (simulations)"
              f"{' in fast mode' if fast else ''}._\n"]
     return "\n".join(parts)

@@ -92,17 +92,6 @@ def _normal_mode_rows(d) -> list[str]:
     return rows
 
 
-def _flock_rows(d) -> list[str]:
-    rows = []
-    for c in d["configurations"]:
-        for r in c["rows"]:
-            sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, J = {r['J']:g}, v0 = 1, {c['replicas']} replicas"
-            rows.append(_row(f"phi(J), FP at mu k_eff = {c['mu_k_eff']:.2f}", sim, r["phi_measured"],
-                             r["phi_err"], r.get("pred_phi"), r.get("pred_grid_error") or 0.0,
-                             fmt=".3f"))
-    return rows
-
-
 def k_comparison(nm_data, claims_path) -> list[str]:
     """k_eff of the spectra against the k fitted to p_c(J) (both T_eff readings)."""
     lines = []
@@ -136,8 +125,7 @@ def table(data_dir: str, claims_path: str = "docs/reproduction/claims.json") -> 
             "| --- | --- | --- | --- | --- | --- |"]
     rows = []
     load = lambda name: json.load(open(os.path.join(data_dir, name)))  # noqa: E731
-    files = {"reduced.json": _reduced_rows, "normal_modes.json": _normal_mode_rows,
-             "flock.json": _flock_rows}
+    files = {"reduced.json": _reduced_rows, "normal_modes.json": _normal_mode_rows}
     for name, fn in files.items():
         if os.path.exists(os.path.join(data_dir, name)):
             rows += fn(load(name))
@@ -145,41 +133,11 @@ def table(data_dir: str, claims_path: str = "docs/reproduction/claims.json") -> 
     if os.path.exists(os.path.join(data_dir, "normal_modes.json")):
         tail = ["", "### Cage stiffness from the spectrum vs the fitted k", ""] + \
             k_comparison(load("normal_modes.json"), claims_path)
-    if os.path.exists(os.path.join(data_dir, "flock.json")):
-        rows += _onset_rows(load("flock.json"), claims_path)
+    tail += ["", "The N = oo mean-field phi(J) and onset of flock.json are not set against finite-N "
+             "SPV phi or onsets here (not like for like); the mean-field onsets are compared with "
+             "the harmonic network's own J_c(oo) in the section \"Flocking onset from the tissue's "
+             "elasticity\"."]
     return "\n".join(head + rows + tail) + "\n"
-
-
-def _measured_onsets(claims_path) -> dict:
-    """{(N, p0): (J_c, err)} of the reproduction's "flocking onset in the solid" claims."""
-    if not os.path.exists(claims_path):
-        return {}
-    with open(claims_path) as fh:
-        claims = json.load(fh)["claims"]
-    out = {}
-    for c in claims:
-        if not c["claim"].startswith("flocking onset in the solid"):
-            continue
-        where = dict(part.split("=") for part in c["where"].replace(" ", "").split(","))
-        value, err = (float(x) for x in c["measured"].split("±"))
-        out[(int(where["N"]), float(where["p0"]))] = (value, err)
-    return out
-
-
-def _onset_rows(d, claims_path) -> list[str]:
-    """Mean-field onset J (slope of v0<cos theta> at vbar -> 0 equal to 1) at mu k_eff against
-    the measured onset of the reproduction (claims file) and the paper's J_flock = Dr."""
-    measured = _measured_onsets(claims_path)
-    rows = []
-    for c in d["configurations"]:
-        m = measured.get((c["N"], float(c["p0"])))
-        if m is None:
-            continue
-        sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, v0 = 1 (reproduction, {claims_path})"
-        rows.append(_row(f"J_flock, FP onset at mu k_eff = {c['mu_k_eff']:.2f}", sim, *m,
-                         c["J_onset_predicted"], fmt=".3f"))
-        rows.append(_row("J_flock = Dr (paper, postulate)", sim, *m, c["Dr"], fmt=".3f"))
-    return rows
 
 
 def main(argv=None) -> int:

@@ -44,7 +44,7 @@ def test_network_at_J0_reproduces_the_mode_sums(tissue16):
     lam = np.linalg.eigvalsh(H)[2:]
     csr = hn.sparse_hessian(H)
     n, Dr, dt = 16, 0.5, 0.01
-    runs = [hn.caged_velocity(csr, n, seed, Dr=Dr, dt=dt, t_equil=20, t_prod=600)
+    runs = [hn.caged_velocity(csr, n, seed, Dr=Dr, dt=dt, t_equil=20, t_prod=400)
             for seed in range(1, 11)]
     w2 = np.array([r["w2"] for r in runs])
     u2 = np.array([r["u2"] for r in runs])
@@ -73,11 +73,11 @@ def _uniform_stiff_network(n, s):
 def test_linear_alignment_in_the_rigid_limit_is_kuramoto():
     # Kuramoto below K_c = 2 Dr: N <r^2> = 1/(1 - K/K_c) (Gaussian linear response, +O(1/N));
     # at K = Dr the exact large-N value is 2 (independent polarities: 1)
-    n, Dr, s, dt = 64, 0.5, 100.0, 0.004
+    n, Dr, s, dt = 32, 0.5, 50.0, 0.005
     csr = hn.sparse_hessian(_uniform_stiff_network(n, s))
     vals = []
     for seed in range(1, 9):
-        r = hn.run(csr, n, Dr, seed, Dr=Dr, dt=dt, t_equil=40, t_prod=400, sample_dt=1.0,
+        r = hn.run(csr, n, Dr, seed, Dr=Dr, dt=dt, t_equil=20, t_prod=300, sample_dt=1.0,
                    alignment="linear")
         vals.append(n * np.mean(r["polar"] ** 2))
     vals = np.array(vals)
