@@ -147,8 +147,9 @@ def declare():
     model = ("polarity alignment on v_i = v_cm + w_i (paper eq. 3), mean field N -> oo; w_i the "
              "caged velocity, isotropic, fast, independent of theta_i")
     checks = ("onset.limit_checks (sigma -> 0, Kuramoto, stiff-cage slope, FP residual)",
-              "tests/unit/test_theory_onset.py (symbolic limits; harmonic network at J = 0 vs "
-              "mode sums; Kuramoto K_c = 2 Dr)",
+              "tests/unit/test_theory_onset.py (symbolic limits, Monte Carlo of the averages)",
+              "tests/unit/test_harmonic_network.py (network at J = 0 vs mode sums; Kuramoto "
+              "limit N<r^2> = 1/(1 - K/K_c))",
               "docs/theory_data/onset_predictions.json (harmonic-network J_c(oo), SPV onsets)")
     common = dict(defaults=P.DEFAULTS, checks=checks)
     return (
