@@ -45,6 +45,16 @@ def sparse_hessian(H: np.ndarray, rel_tol: float = 1e-12):
 
 
 @numba.njit(cache=True)
+def _matvec(indptr, indices, data, u, f):
+    """f = H u for H in CSR form."""
+    for a in range(f.size):
+        s = 0.0
+        for p in range(indptr[a], indptr[a + 1]):
+            s += data[p] * u[indices[p]]
+        f[a] = s
+
+
+@numba.njit(cache=True)
 def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_every, seed,
            alignment, phi_out, polar_out):
     """One chain: advance (u, theta) in place by n_steps Euler steps, writing phi and the polar
@@ -55,11 +65,7 @@ def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_e
     noise = math.sqrt(2.0 * Dr * dt)
     k = 0
     for step in range(n_steps):
-        for a in range(2 * n):  # f = H u
-            s = 0.0
-            for p in range(indptr[a], indptr[a + 1]):
-                s += data[p] * u[indices[p]]
-            f[a] = s
+        _matvec(indptr, indices, data, u, f)  # f = H u
         sx = 0.0
         sy = 0.0
         nx = 0.0
@@ -119,9 +125,9 @@ def run(hessian_csr, n_cells: int, J: float, seed: int, v0: float = 1.0, Dr: flo
 
 @numba.njit(cache=True)
 def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sample_every, seed,
-                 w2_out, inv_w_out, w4_out, u2_out):
+                 w2_out, inv_w_out, w4_out, u2_out, frames):
     """J = 0 chain recording the caged velocity w_i = v_i - v_cm: per sample the cell means of
-    |w|^2, 1/|w|, |w|^4, and |u_i - u_cm|^2."""
+    |w|^2, 1/|w|, |w|^4, and |u_i - u_cm|^2; u itself into frames[k] if frames has rows."""
     np.random.seed(seed)
     n = theta.size
     f = np.empty(2 * n)
@@ -130,11 +136,7 @@ def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sampl
     noise = math.sqrt(2.0 * Dr * dt)
     k = 0
     for step in range(n_steps):
-        for a in range(2 * n):
-            s = 0.0
-            for p in range(indptr[a], indptr[a + 1]):
-                s += data[p] * u[indices[p]]
-            f[a] = s
+        _matvec(indptr, indices, data, u, f)
         mx = 0.0
         my = 0.0
         for i in range(n):
@@ -163,6 +165,8 @@ def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sampl
                 ai += 1.0 / math.sqrt(w2)
                 b2 += (u[2 * i] - ux) ** 2 + (u[2 * i + 1] - uy) ** 2
             w2_out[k] = a2 / n
+            if frames.shape[0] > 0:
+                frames[k, :] = u
             inv_w_out[k] = ai / n
             w4_out[k] = a4 / n
             u2_out[k] = b2 / n
@@ -176,10 +180,12 @@ def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sampl
 def caged_velocity(hessian_csr, n_cells: int, seed: int, v0: float = 1.0, Dr: float = 0.5,
                    mu: float = 1.0, dt: float = 0.01, t_equil: float = 50.0,
                    t_prod: float = 200.0, sample_dt: float = 0.5,
-                   stiffness: float = 1.0) -> dict:
+                   stiffness: float = 1.0, lags=()) -> dict:
     """Statistics of the caged velocity w_i = v_i - v_cm at J = 0 (one trajectory): time means of
     the per-cell <|w|^2>, <1/|w|>, <|w|^4> and <|u_i - u_cm|^2>, and the non-Gaussian parameter
-    alpha2 = <|w|^4>/(2 <|w|^2>^2) - 1 (2D). Returns a dict of floats."""
+    alpha2 = <|w|^4>/(2 <|w|^2>^2) - 1 (2D). With `lags` (times, multiples of sample_dt), also
+    "msd" and "alpha2_lag": the centre-of-mass-frame MSD and 2D alpha2 of the displacements
+    over each lag, all time origins (as analysis.motion measures the SPV runs)."""
     indptr, indices, data = hessian_csr
     every = max(1, int(round(sample_dt / dt)))
     rng = np.random.default_rng(seed)
@@ -189,13 +195,26 @@ def caged_velocity(hessian_csr, n_cells: int, seed: int, v0: float = 1.0, Dr: fl
     n_eq = int(round(t_equil / dt)) // every * every
     n_prod = int(round(t_prod / dt)) // every * every
     bufs = [np.empty(n_eq // every) for _ in range(4)]
-    _caged_chain(indptr, indices, d, u, theta, v0, Dr, mu, dt, n_eq, every, seed, *bufs)
+    _caged_chain(indptr, indices, d, u, theta, v0, Dr, mu, dt, n_eq, every, seed, *bufs,
+                 np.empty((0, 2 * n_cells)))
     bufs = [np.empty(n_prod // every) for _ in range(4)]
+    frames = np.empty((n_prod // every if len(lags) else 0, 2 * n_cells))
     _caged_chain(indptr, indices, d, u, theta, v0, Dr, mu, dt, n_prod, every, seed + 1_000_003,
-                 *bufs)
+                 *bufs, frames)
     w2, inv_w, w4, u2 = (float(b.mean()) for b in bufs)
-    return {"w2": w2, "inv_w": inv_w, "w4": w4, "u2": u2, "alpha2": w4 / (2 * w2**2) - 1.0,
-            "n_samples": int(bufs[0].size)}
+    out = {"w2": w2, "inv_w": inv_w, "w4": w4, "u2": u2, "alpha2": w4 / (2 * w2**2) - 1.0,
+           "n_samples": int(bufs[0].size)}
+    if len(lags):
+        X = frames.reshape(len(frames), n_cells, 2)
+        X = X - X.mean(axis=1, keepdims=True)
+        msd, a2 = [], []
+        for lag in lags:
+            m = int(round(lag / sample_dt))
+            d2 = np.sum((X[m:] - X[:-m]) ** 2, axis=2)
+            msd.append(float(d2.mean()))
+            a2.append(float(np.mean(d2**2) / (2 * d2.mean() ** 2) - 1.0))
+        out.update(lags=list(lags), msd=msd, alpha2_lag=a2)
+    return out
 
 
 def binder(series: np.ndarray) -> float:

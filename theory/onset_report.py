@@ -156,6 +156,31 @@ def dependence(study: dict, ents: list[dict]) -> list[str]:
     return lines
 
 
+def summary(ents: list[dict]) -> list[str]:
+    """Per method: at which (p0, D_r, N) it agrees with its like-for-like reference, and how its
+    J_c moves between the smallest and largest N (all computed from the entries)."""
+    out = []
+    for m in dict.fromkeys(e["method"] for e in ents):
+        rows = [e for e in ents if e["method"] == m]
+        judged = [e for e in rows if e.get("verdict") in ("agrees", "disagrees")]
+        if judged:
+            ok = [e for e in judged if e["verdict"] == "agrees"]
+            what = judged[0]["measured_what"].split(" (")[0]
+            out.append(f"{m}: agrees with {what} at {len(ok)} of {len(judged)} points"
+                       + (" (" + "; ".join(f"p0 = {e['p0']:g}, D_r = {e['Dr']:g}, N = {e['N']}: "
+                                            f"z = {e['z']:+.1f}" for e in judged) + ")"))
+        ns = sorted({e["N"] for e in rows if e["N"] != "inf"})
+        if len(ns) > 1:
+            parts = []
+            for p0, Dr in dict.fromkeys((e["p0"], e["Dr"]) for e in rows):
+                a = [e for e in rows if (e["p0"], e["Dr"], e["N"]) == (p0, Dr, ns[0])]
+                b = [e for e in rows if (e["p0"], e["Dr"], e["N"]) == (p0, Dr, ns[-1])]
+                if a and b:
+                    parts.append(f"{a[0]['J_c']:.3f} -> {b[0]['J_c']:.3f} (p0 = {p0:g}, D_r = {Dr:g})")
+            out.append(f"{m}, N = {ns[0]} -> {ns[-1]}: " + "; ".join(parts))
+    return out
+
+
 def build(data_dir: str = "docs/theory_data") -> dict:
     with open(os.path.join(data_dir, "onset_study.json")) as fh:
         study = json.load(fh)
@@ -164,7 +189,8 @@ def build(data_dir: str = "docs/theory_data") -> dict:
                           "from": ["docs/theory_data/onset_study.json",
                                    "docs/theory_data/pc_form.json"],
                           "study": study["provenance"], "z_agree": Z_AGREE},
-           "entries": ents, "checks": checks(study), "dependence": dependence(study, ents)}
+           "entries": ents, "checks": checks(study), "dependence": dependence(study, ents),
+           "summary": summary(ents)}
     pc_path = os.path.join(data_dir, "pc_form.json")
     if os.path.exists(pc_path):
         with open(pc_path) as fh:
@@ -208,6 +234,7 @@ def markdown(pred: dict) -> str:
                  f"{_fmt(c['J_c_network'], c['error'])} | {_fmt(c['predicted'], c['predicted_error'])} "
                  f"({c['predicted_what']}) | {z} | {c['verdict']} |")
     L += ["", "### D_r dependence at p0 = 3.1", ""] + [f"- {s}" for s in pred["dependence"]]
+    L += ["", "### Verdicts and N dependence per method", ""] + [f"- {s}" for s in pred["summary"]]
     if "pc_form" in pred:
         L += ["", "### The paper's p_c(J) form at the Hessian's mu k_eff", "",
               "p_c(J) = p0* - D_r v0^2/(d mu^2 k J) (transitions.pc_flocking, p0* = 3.81, kappa = 1) "

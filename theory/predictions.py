@@ -75,7 +75,20 @@ def _reduced_rows(d) -> list[str]:
     return rows
 
 
-def _normal_mode_rows(d) -> list[str]:
+def _network_alpha2(data_dir) -> dict:
+    """{(N, p0): (alpha2 at lag 50, error)} of the harmonic network at J = 0 (network_alpha2.json,
+    spvmpi.studies.onset --alpha2), or {} if absent."""
+    path = os.path.join(data_dir, "network_alpha2.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as fh:
+        rows = json.load(fh)["rows"]
+    return {(r["N"], float(r["p0"])): (r["alpha2"][r["lags"].index(50.0)],
+                                       r["alpha2_err"][r["lags"].index(50.0)]) for r in rows}
+
+
+def _normal_mode_rows(d, network_a2=None) -> list[str]:
+    network_a2 = network_a2 or {}
     rows = []
     for c in d["configurations"]:
         for r in c["runs"]:
@@ -89,6 +102,10 @@ def _normal_mode_rows(d) -> list[str]:
             a2 = _num("cage.displacement_alpha2_plateau", k=c["mu_k_eff"], Dr=c["Dr"])
             rows.append(_row("alpha2 (lag 50), single cell at mu k_eff", sim, r["alpha2_measured"][i],
                              r["alpha2_err"][i], a2, fmt=".3f"))
+            net = network_a2.get((c["N"], float(c["p0"])))
+            if net is not None:
+                rows.append(_row("alpha2 (lag 50), harmonic network (all modes, same configuration)",
+                                 sim, r["alpha2_measured"][i], r["alpha2_err"][i], *net, fmt=".3f"))
     return rows
 
 
@@ -125,7 +142,9 @@ def table(data_dir: str, claims_path: str = "docs/reproduction/claims.json") -> 
             "| --- | --- | --- | --- | --- | --- |"]
     rows = []
     load = lambda name: json.load(open(os.path.join(data_dir, name)))  # noqa: E731
-    files = {"reduced.json": _reduced_rows, "normal_modes.json": _normal_mode_rows}
+    net_a2 = _network_alpha2(data_dir)
+    files = {"reduced.json": _reduced_rows,
+             "normal_modes.json": lambda d: _normal_mode_rows(d, net_a2)}
     for name, fn in files.items():
         if os.path.exists(os.path.join(data_dir, name)):
             rows += fn(load(name))

@@ -269,6 +269,31 @@ def pc_form_stiffness(lines_file: str = f"{SPV_REDUCED}/lines_N400.json", Js=(2.
             "rows": rows}
 
 
+def network_alpha2(points=((100, 3.0), (100, 3.1), (100, 3.2)), seeds: int = 8,
+                   lags=(10.0, 50.0), cache: str | None = None) -> dict:
+    """The harmonic network at J = 0 on the relaxed configurations of
+    theory.normal_modes_study (Poisson seed 1, Dr = 0.5, dt = 0.01, t_equil = 20, t_prod = 400,
+    frames every 0.5): centre-of-mass-frame MSD and alpha2 at `lags`, mean and standard error
+    over `seeds` noise seeds. alpha2 is independent of v0 in the linear model (every
+    displacement scales with v0); v0 = 1."""
+    rows = []
+    for n, p0 in points:
+        c = configuration(n, p0, 1, cache)
+        runs = [hn.caged_velocity(c["csr"], n, s, Dr=0.5, t_equil=20.0, t_prod=400.0, lags=lags)
+                for s in range(1, seeds + 1)]
+        a2 = np.array([r["alpha2_lag"] for r in runs])
+        msd = np.array([r["msd"] for r in runs])
+        rows.append({"N": n, "p0": p0, "lags": list(lags), "seeds": seeds,
+                     "alpha2": a2.mean(axis=0).tolist(),
+                     "alpha2_err": (a2.std(axis=0, ddof=1) / math.sqrt(seeds)).tolist(),
+                     "msd": msd.mean(axis=0).tolist(),
+                     "msd_err": (msd.std(axis=0, ddof=1) / math.sqrt(seeds)).tolist()})
+        print(rows[-1], flush=True)
+    return {"provenance": {"command": "python -m spvmpi.studies.onset --alpha2 "
+                           "docs/theory_data/network_alpha2.json",
+                           "date": time.strftime("%Y-%m-%d", time.gmtime())}, "rows": rows}
+
+
 def _dump(path, data) -> None:
     if path:
         with open(path, "w") as fh:
@@ -279,11 +304,15 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.onset")
     ap.add_argument("--out")
     ap.add_argument("--pc-form", metavar="PATH", help="write the p_c(J) form's stiffness data")
+    ap.add_argument("--alpha2", metavar="PATH", help="write the network's J = 0 alpha2 data")
     ap.add_argument("--configs", type=int, default=3)
     ap.add_argument("--sizes", type=int, nargs=2, default=[100, 400])
     ap.add_argument("--no-checks", action="store_true")
     ap.add_argument("--cache", help="folder keeping the Hessians between reruns")
     args = ap.parse_args(argv)
+    if args.alpha2:
+        _dump(args.alpha2, network_alpha2(cache=args.cache))
+        return 0
     if args.pc_form:
         _dump(args.pc_form, pc_form_stiffness(configs=args.configs))
         return 0

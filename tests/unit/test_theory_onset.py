@@ -58,17 +58,13 @@ def test_crossing_and_peak_estimators_recover_known_answers():
 
 @pytest.mark.skipif(not os.path.exists(os.path.join(DATA, "onset_study.json")),
                     reason="no committed onset study")
-def test_predictions_and_section_are_regenerated_from_committed_data():
-    cwd = os.getcwd()
-    os.chdir(ROOT)
-    try:
-        built = onset_report.build("docs/theory_data")
-        with open("docs/theory_data/onset_predictions.json") as fh:
-            committed = json.load(fh)
-        with open("docs/THEORY.md") as fh:
-            doc = fh.read()
-    finally:
-        os.chdir(cwd)
+def test_predictions_and_section_are_regenerated_from_committed_data(monkeypatch):
+    monkeypatch.chdir(ROOT)  # the data files name each other relative to the repository root
+    built = onset_report.build("docs/theory_data")
+    with open("docs/theory_data/onset_predictions.json") as fh:
+        committed = json.load(fh)
+    with open("docs/THEORY.md") as fh:
+        doc = fh.read()
     assert json.loads(json.dumps(built)) == committed
     assert onset_report.markdown(committed) in doc
     for e in committed["entries"]:  # one entry per (p0, Dr, N, method) with J_c and error
