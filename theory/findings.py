@@ -65,6 +65,11 @@ def symbolic() -> list[str]:
         "J_flock = 1/tau*_cage + Dr is a postulate restated, not derived; its 'agreement' is by "
         "construction and is not evidence.",
         "D0 is not defined in the paper; the free-ABP derivation gives D0 = v0^2/(2 Dr).",
+        "Flocking onset of a solid (theory.onset): a rigid tissue flocks at any J > 0 (J_c = 0); "
+        f"to first order in the rms caged velocity sigma_w, J_c = {_tex(g('onset.first_correction').expr)} "
+        f"(paper: J_flock = Dr; {g('onset.first_correction').verdict.text()}), rising faster than "
+        "Dr because sigma_w^2 grows with Dr; with a torque proportional to |v| the rigid tissue is "
+        f"the Kuramoto model, J_c = {_tex(g('onset.kuramoto').expr)}.",
     ]
     return out
 

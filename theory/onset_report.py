@@ -218,6 +218,14 @@ def markdown(pred: dict) -> str:
          "alignment, Euler dt = 0.01 as the SPV runs) with its chi_phi peak per N and J_c(oo) from "
          "the crossing of the polar-order Binder cumulant. Errors: over relaxed configurations "
          f"(bootstrap for the network). z = (measured - J_c)/combined error; agrees if |z| < {Z_AGREE:g}.",
+         "", "The error of the first correction and of the mean field is that of their inputs (the "
+         "spread over configurations; for the mean field also the two cage reductions); a large |z| "
+         "against the network's J_c(oo) is the error of the approximation itself. What each leaves "
+         "out: the first correction, the correlation of w_i with the cell's own polarity and the "
+         "finite correlation time of w_i (both of relative order sigma_w/v0), and finite N; the "
+         "Fokker-Planck cage, every mode but one; the harmonic network, T1 events and the "
+         "nonlinearity of the SPV energy (it is the exact answer of linear elasticity with the "
+         "paper's alignment rule).",
          "", "| p0 | D_r | N | method | J_c | reference (like for like) | z | verdict |",
          "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for e in pred["entries"]:
