@@ -166,7 +166,9 @@ def summary(ents: list[dict]) -> list[str]:
         if judged:
             ok = [e for e in judged if e["verdict"] == "agrees"]
             what = judged[0]["measured_what"].split(" (")[0]
-            out.append(f"{m}: agrees with {what} at {len(ok)} of {len(judged)} points"
+            mean_z = sum(e["z"] for e in judged) / len(judged)
+            out.append(f"{m}: agrees with {what} at {len(ok)} of {len(judged)} points, mean z = "
+                       f"{mean_z:+.1f} (a mean z far from 0 is a bias of the method)"
                        + (" (" + "; ".join(f"p0 = {e['p0']:g}, D_r = {e['Dr']:g}, N = {e['N']}: "
                                             f"z = {e['z']:+.1f}" for e in judged) + ")"))
         ns = sorted({e["N"] for e in rows if e["N"] != "inf"})

@@ -112,10 +112,12 @@ def scan(cfgs: list, n_cells: int, Dr: float, Js, t_equil: float, t_prod: float,
 
 
 def crossing(Js, U_small, U_large) -> float | None:
-    """J where U_large - U_small changes sign from - to + (linear interpolation; the first such
-    change), None if it does not."""
+    """J where U_large - U_small changes sign from - to + for the last time on the grid (linear
+    interpolation), so that U_large >= U_small at every larger J, as in the ordered phase; far
+    below the onset both cumulants are near 0 and their difference is noise, which can cross
+    too. None if there is no such change."""
     d = np.asarray(U_large) - np.asarray(U_small)
-    for i in range(len(d) - 1):
+    for i in range(len(d) - 2, -1, -1):
         if d[i] < 0 <= d[i + 1]:
             return float(Js[i] - d[i] * (Js[i + 1] - Js[i]) / (d[i + 1] - d[i]))
     return None
@@ -294,6 +296,21 @@ def network_alpha2(points=((100, 3.0), (100, 3.1), (100, 3.2)), seeds: int = 8,
                            "date": time.strftime("%Y-%m-%d", time.gmtime())}, "rows": rows}
 
 
+def refit(data: dict) -> dict:
+    """Recompute every "fss" block of a study file from its stored scans (the estimators above;
+    no simulation)."""
+    for rec in data["points"]:
+        ns = sorted(rec["sizes"], key=int)
+        rec["fss"] = fss(rec["sizes"][ns[0]]["scan"], rec["sizes"][ns[-1]]["scan"])
+    for c in data.get("checks", {}).values():
+        ns = sorted(c["scan"], key=int)
+        c["fss"] = fss(c["scan"][ns[0]], c["scan"][ns[-1]])
+    data["provenance"]["fss_refit"] = {
+        "command": "python -m spvmpi.studies.onset --refit docs/theory_data/onset_study.json",
+        "date": time.strftime("%Y-%m-%d", time.gmtime())}
+    return data
+
+
 def _dump(path, data) -> None:
     if path:
         with open(path, "w") as fh:
@@ -305,11 +322,16 @@ def main(argv=None) -> int:
     ap.add_argument("--out")
     ap.add_argument("--pc-form", metavar="PATH", help="write the p_c(J) form's stiffness data")
     ap.add_argument("--alpha2", metavar="PATH", help="write the network's J = 0 alpha2 data")
+    ap.add_argument("--refit", metavar="PATH", help="recompute the FSS of a study file in place")
     ap.add_argument("--configs", type=int, default=3)
     ap.add_argument("--sizes", type=int, nargs=2, default=[100, 400])
     ap.add_argument("--no-checks", action="store_true")
     ap.add_argument("--cache", help="folder keeping the Hessians between reruns")
     args = ap.parse_args(argv)
+    if args.refit:
+        with open(args.refit) as fh:
+            _dump(args.refit, refit(json.load(fh)))
+        return 0
     if args.alpha2:
         _dump(args.alpha2, network_alpha2(cache=args.cache))
         return 0
