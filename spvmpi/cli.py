@@ -110,7 +110,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="threads per rank, >= 1 (default 1, or the NUMBA/OMP_NUM_THREADS you set)")
     r.add_argument("--no-mpi", action="store_true", help="run serially without importing mpi4py")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
-    r.add_argument("--report", action="store_true", help="afterwards run `analyze` and `report` (rank 0); for a [refine] job: the report of its lines in RUN/report (analysis.paper_scale)")
+    r.add_argument("--report", action="store_true", help="afterwards run `analyze` and `report` (rank 0);"
+                   " for a [refine] job: the report of its lines in RUN/report (analysis.paper_scale)")
     s = sub.add_parser("status", help="progress of a run folder")
     s.add_argument("run_dir")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -130,6 +131,7 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
 
     spec = jobspec.load(args.job)
     run_dir = Path(args.output or spec.output).expanduser()
+    spec = runner.for_folder(spec, run_dir)
     runner.check_output(spec, run_dir)
     for w in jobspec.warnings(spec):
         print(f"warning: {w}", file=sys.stderr)
@@ -165,7 +167,7 @@ def _run(args) -> int:
     from spvmpi.ensemble import jobspec, runner
 
     runner.cap_threads(args.threads)
-    from spvmpi.ensemble import refine_run
+    from spvmpi.refine import run as refine_run
 
     if refine_run.is_refine_job(args.job):  # a [refine] table: rounds of grown jobs (docs/REFINE.md)
         if args.shard:

@@ -20,15 +20,17 @@ O(nnz(H)) per step. Stability of the elastic part needs mu lambda_max dt < 2.
 
 Recorded every `sample_every` steps: the Vicsek order parameter phi = |sum_i v_i/|v_i|| / N
 (the engine's phi, analysis.vicsek) and the polar order |sum_i n_i| / N.
-Random numbers: numba's generator seeded with each chain's seed (bit-identical per seed).
+Kernels: spvmpi.engine.jit.kernel (the engine's flags and cache). Random numbers: numba's
+generator seeded with each chain's seed (bit-identical per seed).
 Units: length sqrt(A0), time 1/(mu K_A A0).
 """
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from spvmpi.engine.jit import kernel
 
 ALIGNMENTS = {"nonlinear": 0, "linear": 1}
 
@@ -44,7 +46,7 @@ def sparse_hessian(H: np.ndarray, rel_tol: float = 1e-12):
     return m.indptr.astype(np.int64), m.indices.astype(np.int64), m.data.astype(np.float64)
 
 
-@numba.njit(cache=True)
+@kernel
 def _matvec(indptr, indices, data, u, f):
     """f = H u for H in CSR form."""
     for a in range(f.size):
@@ -54,7 +56,7 @@ def _matvec(indptr, indices, data, u, f):
         f[a] = s
 
 
-@numba.njit(cache=True)
+@kernel
 def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_every, seed,
            alignment, phi_out, polar_out):
     """One chain: advance (u, theta) in place by n_steps Euler steps, writing phi and the polar
@@ -123,7 +125,7 @@ def run(hessian_csr, n_cells: int, J: float, seed: int, v0: float = 1.0, Dr: flo
     return {"phi": phi, "polar": polar}
 
 
-@numba.njit(cache=True)
+@kernel
 def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sample_every, seed,
                  w2_out, inv_w_out, w4_out, u2_out, frames):
     """J = 0 chain recording the caged velocity w_i = v_i - v_cm: per sample the cell means of

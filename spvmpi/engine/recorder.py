@@ -5,17 +5,18 @@ carry it to x(s+1). Units: length √A0, time 1/(μ K_A A0), energy K_A A0².
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from spvmpi.engine.forces import energy
+from spvmpi.engine.jit import kernel
 from spvmpi.engine.series import names as _series_names
 
 #: column of each series in the recorder array (registry order)
 COLUMN = {name: j for j, name in enumerate(_series_names())}
-PHI, Q, ENERGY, SPEED, SPEED_SQ = (COLUMN[s] for s in ("phi", "q", "energy", "speed", "speed_sq"))
+PHI, Q, ENERGY, SPEED, SPEED_SQ, POLARISATION = (
+    COLUMN[s] for s in ("phi", "q", "energy", "speed", "speed_sq", "polarisation"))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _polar_order(v):
     """Vicsek order parameter |Σ_i v_i/|v_i|| / N (cells at rest count as zero)."""
     sx = 0.0
@@ -28,7 +29,19 @@ def _polar_order(v):
     return np.sqrt(sx * sx + sy * sy) / v.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
+def _polarisation(theta):
+    """P = |Σ_i (cos θ_i, sin θ_i)| / N: the polarity order parameter. Since the forces of Eq. 1
+    sum to zero, Σ_i v_i = v0 Σ_i n_i (Eq. 2), so P = |v_cm|/v0."""
+    sx = 0.0
+    sy = 0.0
+    for i in range(theta.shape[0]):
+        sx += np.cos(theta[i])
+        sy += np.sin(theta[i])
+    return np.sqrt(sx * sx + sy * sy) / theta.shape[0]
+
+
+@kernel
 def _mean_shape_index(area, perim):
     """q = ⟨P_i/√A_i⟩ (Methods)."""
     qs = 0.0
@@ -37,7 +50,7 @@ def _mean_shape_index(area, perim):
     return qs / area.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _mean_speed(v, squared):
     """⟨|v_i|⟩, or ⟨|v_i|²⟩ when ``squared``."""
     ss = 0.0
@@ -47,8 +60,8 @@ def _mean_speed(v, squared):
     return ss / v.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
-def record_series(row, flags, area, perim, v, prm):
+@kernel
+def record_series(row, flags, area, perim, v, theta, prm):
     """Fill the flagged columns of one recorder row (the others stay untouched)."""
     if flags[PHI]:
         row[PHI] = _polar_order(v)
@@ -60,9 +73,11 @@ def record_series(row, flags, area, perim, v, prm):
         row[SPEED] = _mean_speed(v, False)
     if flags[SPEED_SQ]:
         row[SPEED_SQ] = _mean_speed(v, True)
+    if flags[POLARISATION]:
+        row[POLARISATION] = _polarisation(theta)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def record_frame(f, cells, rec):
     """Frame ``f``: unwrapped positions x + L img and θ (kernel cell order)."""
     x, img, L = cells.x, cells.img, cells.L

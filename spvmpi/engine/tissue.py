@@ -12,9 +12,17 @@ from typing import Iterable
 import numpy as np
 
 from spvmpi.engine import advance, delaunay, dynamics, ordering, tessellation
-from spvmpi.engine.queries import CellGeometry
 from spvmpi.engine.params import ModelParams
-from spvmpi.engine.structs import Cells, Clock, KernelParams, Mesh, Workspace, kernel_params, make_workspace
+from spvmpi.engine.queries import CellGeometry
+from spvmpi.engine.structs import (
+    Cells,
+    Clock,
+    KernelParams,
+    Mesh,
+    Workspace,
+    kernel_params,
+    make_workspace,
+)
 
 #: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
 #: density has cells touching their own images)
@@ -196,20 +204,6 @@ class Tissue(CellGeometry):
             "counters": np.array([self.counters[k] for k in COUNTERS],
                                  dtype=np.int64),
         }
-
-    def to_gsd(self, path):
-        """Write this tissue as a one-frame HOOMD GSD file that :meth:`from_gsd` continues bit for
-        bit (:func:`spvmpi.trajectory.tissue_to_gsd`); returns the path."""
-        from spvmpi.trajectory import tissue_to_gsd
-
-        return tissue_to_gsd(self, path)
-
-    @classmethod
-    def from_gsd(cls, path, frame: int = -1) -> "Tissue":
-        """The tissue of one frame of a GSD file (:func:`spvmpi.trajectory.tissue_from_gsd`)."""
-        from spvmpi.trajectory import tissue_from_gsd
-
-        return tissue_from_gsd(path, frame)
 
     @classmethod
     def from_state(cls, state: dict) -> "Tissue":

@@ -21,7 +21,7 @@ import hashlib
 import math
 import re
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -40,10 +40,7 @@ from spvmpi.ensemble.identity import (  # noqa: F401 - re-exported
 )
 from spvmpi.observables import OBSERVABLES
 
-try:  # Python >= 3.11
-    import tomllib as _toml
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as _toml  # type: ignore[no-redef]
+import tomllib as _toml  # Python >= 3.11 (pyproject requires-python)
 
 __all__ = [
     "JobSpecError", "JobSpec", "Task", "FrameSchedule", "OBSERVABLES", "MODEL_PARAMS",
@@ -74,7 +71,7 @@ def _flatten(raw: Mapping[str, Any]) -> dict[str, Any]:
     return flat
 
 
-def _unknown(key: str, allowed: set[str], where: str = "") -> JobSpecError:
+def _unknown(key: str, allowed: Iterable[str], where: str = "") -> JobSpecError:
     close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
     hint = f"; did you mean '{close[0]}'?" if close else ""
     return JobSpecError(f"{where}{key}", f"unknown key{hint} (allowed: {', '.join(sorted(allowed))})")
@@ -160,7 +157,7 @@ def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
     for pname, default in MODEL_PARAMS.items():
         if pname not in raw:
             if default is None:
-                rule = param_problem(pname, -1.0).split(",")[0].removeprefix("must be ")
+                rule = str(param_problem(pname, -1.0)).split(",")[0].removeprefix("must be ")
                 raise JobSpecError(pname, f"required (a number {rule}, a list or a range)")
             grid[pname] = (default,)
             continue
@@ -284,7 +281,7 @@ def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -
 
 def _init_configuration(p: Path, frame: int) -> dict[str, Any]:
     try:
-        from spvmpi.trajectory import read_configuration
+        from spvmpi.io.gsd import read_configuration
 
         return read_configuration(p, frame)
     except ModuleNotFoundError as err:
@@ -305,8 +302,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
     """
     if not isinstance(raw, Mapping):
         raise JobSpecError("job", "the job file must be a TOML table")
-    if "refine" in raw:  # a refine job: its own driver (spvmpi.ensemble.refine_run) builds the rounds
-        raise JobSpecError("refine", "a [refine] job runs with `spvmpi run JOB` (spvmpi.ensemble.refine_run)")
+    if "refine" in raw:  # a refine job: its own driver (spvmpi.refine.run) builds the rounds
+        raise JobSpecError("refine", "a [refine] job runs with `spvmpi run JOB` (spvmpi.refine.run)")
     for key in raw:
         if key not in TOP_KEYS and key not in SECTIONS:
             raise _unknown(key, TOP_KEYS | set(SECTIONS))
@@ -318,7 +315,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
     run = _run_settings(raw, schemes)
     spec = JobSpec(grid=grid, n_cells=n_cells, replicas=replicas, dt=dt, frames=_frames(raw),
                    observables=_observables(raw), name=_string(raw, "name"), output=_string(raw, "output"),
-                   **_init(raw, n_cells, Path(base) if base is not None else None), **run)
+                   **_init(raw, n_cells, Path(base) if base is not None else None), **run,
+                   seed_rule=FOLDER_FORMAT)
     _check_records(spec)
     _check_meaningful(spec)
     return spec

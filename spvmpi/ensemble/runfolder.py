@@ -4,18 +4,20 @@ Nothing here runs a task; :mod:`spvmpi.ensemble.taskfile` reads and writes the f
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
 from pathlib import Path
 from typing import Sequence
 
-from spvmpi.ensemble import integrity, jobspec, taskfile
+from spvmpi.ensemble import identity, integrity, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "folder_job", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
+__all__ = ["check_output", "folder_job", "prepare", "pending_tasks",
+           "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -34,6 +36,19 @@ def _leftovers_only(run_dir: Path) -> bool:
     return True
 
 
+def for_folder(spec: JobSpec, run_dir: Path) -> JobSpec:
+    """``spec`` with the seed rule of the run folder it goes to: an existing folder keeps its
+    own (its ``job.json`` format: 3 for folders written before seed rule 4, so their tasks keep
+    their seeds and can still be resumed and grown); a new folder takes ``spec``'s (the
+    parser's: the current :data:`identity.FOLDER_FORMAT`). An unreadable or foreign folder is
+    left to :func:`check_output` to refuse."""
+    have = taskfile.read_job_json(run_dir)
+    fmt = have.get("format") if have else None
+    if fmt in identity.READABLE_FORMATS and fmt != spec.seed_rule:
+        return dataclasses.replace(spec, seed_rule=int(fmt))
+    return spec
+
+
 def check_output(spec: JobSpec, run_dir: Path) -> None:
     """Refuse an output folder that holds another job (or unrelated files). Writes nothing.
 
@@ -48,13 +63,18 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
     if have.get("format") == "unreadable":
         raise JobSpecError("output", f"{run_dir / 'job.json'} is unreadable or not an spvmpi job record; "
                            "choose another output folder")
-    if have.get("format") != jobspec.FOLDER_FORMAT:
+    if have.get("format") not in identity.READABLE_FORMATS:
         raise JobSpecError("output", f"{run_dir} was written by an older spvmpi (run-folder format "
-                           f"{have.get('format', 1)}), whose task files this version (format "
-                           f"{jobspec.FOLDER_FORMAT}: spec hash without production_steps and frames, "
-                           "final states kept for extension) cannot check; run into a new folder")
+                           f"{have.get('format', 1)}), whose task files this version (formats "
+                           f"{', '.join(map(str, identity.READABLE_FORMATS))}: spec hash without "
+                           "production_steps and frames, final states kept for extension) cannot "
+                           "check; run into a new folder")
+    if have.get("format") != spec.seed_rule:
+        raise JobSpecError("output", f"{run_dir} is a run folder of format {have.get('format')}, "
+                           f"this job derives its seeds by rule {spec.seed_rule} "
+                           "(runfolder.for_folder adopts the folder's rule)")
     if have.get("spec_hash") != jobspec.spec_hash(spec):
-        theirs = have.get("settings") if isinstance(have.get("settings"), dict) else {}
+        theirs = s if isinstance(s := have.get("settings"), dict) else {}
         diff = jobspec.settings_diff(theirs, jobspec.settings(spec)) or ["unreadable settings"]
         raise JobSpecError("output", f"{run_dir} holds a different job (differs in: {', '.join(diff)}); "
                            "choose another output folder")
@@ -67,7 +87,7 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
 def folder_job(run_dir: Path, have: dict | None = None) -> JobSpec | None:
     """The job recorded in ``run_dir/job.json`` (its latest grid and production), or None."""
     have = taskfile.read_job_json(run_dir) if have is None else have
-    if not have or have.get("format") != jobspec.FOLDER_FORMAT:
+    if not have or have.get("format") not in identity.READABLE_FORMATS:
         return None
     try:
         return jobspec.from_canonical(have["spec"], str(run_dir), str(have.get("name", "job")))
@@ -84,9 +104,9 @@ def _clean_temporaries(run_dir: Path) -> None:
 
 def job_record(spec: JobSpec, created: str | None = None) -> dict:
     """The content of job.json: format, spec hash, settings, the current grid, versions."""
-    from spvmpi import __version__
+    from spvmpi.version import __version__
 
-    return {"format": jobspec.FOLDER_FORMAT, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
+    return {"format": spec.seed_rule, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
             "settings": jobspec.settings(spec), "spec": jobspec.canonical(spec),
             "spvmpi_version": __version__, "init": spec.init,
             "created": created or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
@@ -137,7 +157,7 @@ def finished_file(path: Path, task: Task, spec_hash: str) -> tuple[str | None, d
 
 def to_extend(data: dict | None, task: Task) -> bool:
     """True for the data of a done task file shorter than ``task`` (to be continued)."""
-    return bool(data) and data["attrs"].get("status") == "done" \
+    return data is not None and bool(data) and data["attrs"].get("status") == "done" \
         and data["attrs"].get("production_steps") < task.production_steps
 
 
@@ -164,7 +184,7 @@ def pending_tasks(tasks: Sequence[Task], run_dir: Path, spec_hash: str, retry_fa
         path = taskfile.task_path(run_dir, t.task_id)
         if path.exists():
             problem, data = finished_file(path, t, spec_hash)
-            if problem is None and not to_extend(data, t):
+            if problem is None and data is not None and not to_extend(data, t):
                 st = data["attrs"].get("status")
                 if st == "done" or (st == "failed" and not retry_failed):
                     if not dry_run:

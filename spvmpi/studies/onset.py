@@ -274,7 +274,7 @@ def pc_form_stiffness(lines_file: str = f"{SPV_REDUCED}/lines_N400.json", Js=(2.
 def network_alpha2(points=((100, 3.0), (100, 3.1), (100, 3.2)), seeds: int = 8,
                    lags=(10.0, 50.0), cache: str | None = None) -> dict:
     """The harmonic network at J = 0 on the relaxed configurations of
-    theory.normal_modes_study (Poisson seed 1, Dr = 0.5, dt = 0.01, t_equil = 20, t_prod = 400,
+    spvmpi.studies.normal_modes_study (Poisson seed 1, Dr = 0.5, dt = 0.01, t_equil = 20, t_prod = 400,
     frames every 0.5): centre-of-mass-frame MSD and alpha2 at `lags`, mean and standard error
     over `seeds` noise seeds. alpha2 is independent of v0 in the linear model (every
     displacement scales with v0); v0 = 1."""

@@ -1,7 +1,7 @@
 """A relaxed SPV tissue and its Hessian for the harmonic-network studies (engine-driven).
 
 `relaxed(n_cells, p0, seed)`: a Poisson configuration (Tissue.random, seed) relaxed by gradient
-descent (theory.normal_modes.relax) to max |F| < 1e-9.
+descent (spvmpi.studies.normal_modes.relax) to max |F| < 1e-9.
 
 `local_hessian`: the central-difference Hessian H[:, j] = -(F(R + h e_j) - F(R - h e_j))/(2h) of
 the SPV energy (paper eq. 1) built by displacing many cells at once. The force on cell i depends
@@ -11,7 +11,7 @@ at least 2 reach apart (minimum image), and the force change at cell i is assign
 displaced cell within `reach` of it. Cost: about 2 * 2 * L^2/(2 reach)^2 * (packing factor)
 force evaluations instead of 4N; `tests/unit/test_harmonic_network.py` checks it against the
 column-by-column Hessian. Units: K_A A0 (energy per area). Pure numerics of theory.normal_modes
-otherwise; the engine is used only here.
+otherwise; the engine is used only here and in spvmpi.studies.normal_modes.
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from spvmpi.engine.params import ModelParams
 from spvmpi.engine.tissue import Tissue
-from spvmpi.theory import normal_modes as nm
+from spvmpi.studies import normal_modes as nm
 
 #: distance (sqrt(A0)) beyond which a cell's displacement leaves another cell's force unchanged
 REACH = 4.5

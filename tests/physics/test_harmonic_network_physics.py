@@ -11,6 +11,7 @@ import pytest
 
 from spvmpi.engine.params import ModelParams
 from spvmpi.theory import harmonic_network as hn
+from spvmpi.studies import normal_modes as study_nm
 from spvmpi.theory import normal_modes as nm
 
 pytestmark = pytest.mark.slow
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.slow
 def tissue16():
     from spvmpi.studies import relaxed_tissue as rt
     t = rt.relaxed(16, 3.1, 3)
-    H, _ = nm.hessian(t, ModelParams(p0=3.1))
+    H, _ = study_nm.hessian(t, ModelParams(p0=3.1))
     return H
 
 
@@ -79,7 +80,7 @@ def test_grouped_hessian_equals_column_by_column():
     t = rt.relaxed(196, 3.1, 2)
     p = ModelParams(p0=3.1)
     H, acc = rt.local_hessian(t, p)
-    H0, _ = nm.hessian(t, p)
+    H0, _ = study_nm.hessian(t, p)
     assert acc["force_evaluations"] < 4 * 196  # fewer than one pair per coordinate
     assert np.linalg.norm(H - H0) / np.linalg.norm(H0) < 1e-9
     # too short a reach mixes the responses of cells displaced together: caught
