@@ -31,7 +31,8 @@ from spvmpi.ensemble import taskfile as taskfile
 from spvmpi.ensemble.jobspec import SERIES_NAMES, Task
 from spvmpi.ensemble.taskfile import HEADLINE_FIELDS
 
-__all__ = ["run_task", "Outcome", "StorageError", "InitChanged", "NonFiniteState", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
+__all__ = ["run_task", "Outcome", "StorageError", "InitChanged", "NonFiniteState", "warmup", "task_attrs",
+           "headline", "library_versions", "row_from_file"]
 
 
 class NonFiniteState(FloatingPointError):
