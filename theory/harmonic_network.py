@@ -61,7 +61,7 @@ def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_e
            alignment, phi_out, polar_out):
     """One chain: advance (u, theta) in place by n_steps Euler steps, writing phi and the polar
     order every sample_every steps (after the step) into phi_out / polar_out."""
-    np.random.seed(seed)  # noqa: NPY002 - Numba's jitted RNG state: the legacy API is what it has
+    np.random.seed(seed)
     n = theta.size
     f = np.empty(2 * n)
     noise = math.sqrt(2.0 * Dr * dt)
@@ -85,7 +85,7 @@ def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_e
                 torque = cross / v0
             u[2 * i] += dt * vx
             u[2 * i + 1] += dt * vy
-            theta[i] += -J * dt * torque + noise * np.random.standard_normal()  # noqa: NPY002 - Numba RNG
+            theta[i] += -J * dt * torque + noise * np.random.standard_normal()
             if speed > 0.0:
                 sx += vx / speed
                 sy += vy / speed

@@ -71,8 +71,8 @@ def _usable_problem(path: Path, task: Task | None, spec_hash: str) -> tuple[tupl
     if task is None:
         return ("not a task of this folder's job (no such task in job.json)", "bad"), None
     problem, data = finished_file(path, task, spec_hash)
-    if problem:
-        return (problem, "bad"), None
+    if problem or data is None:
+        return (problem or "unreadable", "bad"), None
     attrs = data["attrs"]
     if attrs.get("status") != "done":
         return (str(attrs.get("reason", "")), "failed"), None

@@ -259,7 +259,7 @@ def _check_init_hash(task: Task) -> None:
     """Raise :class:`InitChanged` unless the init file still hashes to ``task.init_sha256``."""
     from spvmpi.ensemble.jobspec import JobSpecError, init_file_sha256
 
-    if task.init_sha256 is None:
+    if task.init_sha256 is None or task.init is None:
         return
     try:
         have = init_file_sha256(Path(task.init))

@@ -62,7 +62,7 @@ def _summary_row(run_dir: Path, row: dict[str, Any] | None, task: Task) -> dict[
     """A task's row of the last summary, unless it no longer holds (a done row of a shorter
     production, or a done row whose task file is now shorter than the folder's job: an
     extension under way or killed); then the task's pending or interrupted row."""
-    if row_status(row, task) is not None and not (row.get("status") == "done" and _file_short(run_dir, task)):
+    if row is not None and row_status(row, task) is not None and not (row.get("status") == "done" and _file_short(run_dir, task)):
         return row
     return pending_row(task, unfinished_status(run_dir, task))
 
