@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from spvmpi.ensemble import identity, jobspec
+from spvmpi.refine import onset
 from spvmpi.refine import run as refine_run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -55,6 +56,36 @@ GOLDEN = {
         ("N100_p0=3.1_J=0_r0", 4977564180663224491, 1853566176),
         ("N400_p0=3.1_J=0_r0", 18018687556096970804, 106640325),
         ("N900_p0=3.7_J=4_r3", 13650225370193052471, 3810375222),
+    )),
+    "jobs/paper/fss_liquid_p3p7_Dr0p5.toml": ("74c6db46cd2e4061c995aa488cd6923839b5172b2d46c800a68a7ea440a53429", 21, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=3.7_J=0.3_r0", 9634582468147446479, 538034655),
+        ("N400_p0=3.7_J=1.65_r0", 17241180265207909507, 687414390),
+        ("N900_p0=3.7_J=3_r0", 1462753003681749717, 3398493520),
+    )),
+    "jobs/paper/fss_solid_p2p9_Dr0p5.toml": ("b410af716d551d41716620c034a3195881f022075d7ab534b546dc324f69d910", 21, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=2.9_J=0.2_r0", 17653521577953566300, 1268483853),
+        ("N400_p0=2.9_J=0.7_r0", 9465651925193283266, 4193281762),
+        ("N900_p0=2.9_J=1.2_r0", 12117879907678271464, 3094340287),
+    )),
+    "jobs/paper/fss_solid_p3p0_Dr0p5.toml": ("b3af3eac4e676aa376a27cc4f464e62bc9d1ed7c4c1aa05c876379747cf4c290", 21, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=3_J=0.2_r0", 1272723372271505372, 397668200),
+        ("N400_p0=3_J=0.7_r0", 360130021953601625, 2065647268),
+        ("N900_p0=3_J=1.2_r0", 1371423590579852570, 3215292658),
+    )),
+    "jobs/paper/fss_solid_p3p1_Dr0p25.toml": ("6abfbcb27e349640c7fc7aa824777c1ef20e28856d06320ef4149de7b371e37b", 21, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=3.1_J=0_Dr=0.25_r0", 15501813495627425860, 3458211185),
+        ("N400_p0=3.1_J=0.4_Dr=0.25_r0", 6092775729424143193, 3813006219),
+        ("N900_p0=3.1_J=0.8_Dr=0.25_r0", 17580959283836531665, 1821474195),
+    )),
+    "jobs/paper/fss_solid_p3p1_Dr0p5.toml": ("5b8017bbf4d8dc6a015b0b548241de764588a0f30a781cdf4939ec9277b26418", 42, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=3.1_J=0.2_r0", 4679134520064771727, 4235868924),
+        ("N900_p0=3.1_J=0.2_r0", 16251619832435860027, 3110744726),
+        ("N4900_p0=3.1_J=1.2_r0", 634562763472428786, 273311119),
+    )),
+    "jobs/paper/fss_solid_p3p1_Dr1p0.toml": ("14a1b68a8456b80484e672894cc0e3fd141cb1e6fcf43866ed4277c3adee9e8b", 21, (298, "3c0c4a2e476d5a6e", 1920000, 32), (
+        ("N100_p0=3.1_J=0.5_Dr=1_r0", 9791876909103490705, 58250058),
+        ("N400_p0=3.1_J=1.75_Dr=1_r0", 472937089703287906, 1062367468),
+        ("N900_p0=3.1_J=3_Dr=1_r0", 7476122551314867457, 3418976665),
     )),
     "jobs/paper/gas_N400.toml": ("84c5c7a476aaf9378a3b5258e3178189ba25bbdc26147e1cc8d89667b38efe76", 12, (0, "e3b0c44298fc1c14", 480000, 32), (
         ("N400_p0=4.2_J=0_r0", 11459942113383723147, 2053472009),
@@ -137,7 +168,12 @@ GOLDEN = {
 def _spec(rel: str) -> jobspec.JobSpec:
     """The job as it runs into an existing run folder of format 3 (seed rule 3)."""
     path = str(ROOT / rel)
-    spec = refine_run.load(path)[0] if refine_run.is_refine_job(path) else jobspec.load(path)
+    if not refine_run.is_refine_job(path):
+        spec = jobspec.load(path)
+    elif onset.is_onset_table(jobspec.read_toml(path)["refine"]):
+        spec = onset.load(path)[0]
+    else:
+        spec = refine_run.load(path)[0]
     return dataclasses.replace(spec, seed_rule=3)
 
 
