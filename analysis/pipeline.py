@@ -7,15 +7,21 @@ observable (:data:`spvmpi.observables.OBSERVABLES`) whose raw data the file hold
 MSD, D_self, MSD_theta, alpha_2, MSS_nn, tau_cage, Q, chi_4, tau_Q and the displacement
 correlation C(x_par, x_perp). Only small per-task results are kept (curves on the lag grid,
 scalars, summed correlation maps); the frames of a task are released before the next file is
-opened. Tasks are then grouped by (N, D_r, p0, J) and each output summarised by its observable's
-rule (:func:`analysis.stats.combine_replicas`: value, error, n_eff), a phase diagram per N
+opened (only files that pass :mod:`spvmpi.ensemble.reader`'s checks; the others are named).
+Tasks are then grouped by their state point (N and every model parameter, dt and scheme:
+:data:`analysis.grouping.POINT_KEYS`) and each output summarised by its observable's
+rule (:func:`analysis.stats.combine_replicas`: value, error, n_eff), a phase diagram per slice
+of the parameters other than (p0, J)
 (:func:`analysis.phases.phase_diagram`) and the figures of :mod:`analysis.figures`.
 
 Outputs (``out_dir``, default ``RUN_DIR/analysis``):
 
 * ``analysis.json``: configuration, per-point scalars with errors and labels, transition lines,
   notes (skipped data, failed tasks, criterion disagreements), list of figures;
-* ``curves.h5``: every grouped curve, ``/<N>_<p0>_<J>/<name>/{t, value, sem, n_pairs}``;
+* ``curves.h5``: every grouped curve, ``/<point name>/<name>/{t, value, sem, n_pairs}``
+  (:func:`analysis.grouping.point_name`; the group's attributes hold every point key), written
+  atomically; ``analysis.json`` records the task files it read (``inputs``), so that tables
+  know when it is stale;
 * ``analysis.md``: a Markdown summary; figures as PNG and PDF.
 """
 
@@ -34,14 +40,14 @@ import numpy as np
 from spvmpi._argtypes import at_least
 
 from . import figures as figs
-from .grouping import group_results
-from .load import RunError, completeness_warnings, open_run
+from .grouping import POINT_KEYS, group_results, slice_key, slice_name
+from .load import RunError, open_run
 from .outputs import jsonable, markdown, write_curves, write_figures
 from .phases import phase_diagram
 from .task_analysis import CURVES, SCALARS, AnalysisConfig, analyze_file, analyze_task
 
 __all__ = ["AnalysisConfig", "analyze_task", "analyze_file", "group_results", "analyze_run", "main", "SCALARS",
-           "CURVES"]
+           "CURVES", "POINT_KEYS", "inputs_of"]
 
 
 def _analysed_tasks(run, cfg: AnalysisConfig, jobs: int, progress):
@@ -93,6 +99,57 @@ def _clock(seconds: float) -> str:
     return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
+def _diagrams(points: list, cfg: AnalysisConfig, notes: list) -> tuple[dict, list]:
+    """A phase diagram per slice (N and every point key but p0, J; :func:`slice_key`), keyed
+    by :func:`slice_name`, each point labelled from its own slice; and the points the figures
+    show: per N its slice with the most points (notes name the others)."""
+    slices: dict = {}
+    for p in points:
+        slices.setdefault(slice_key(p), []).append(p)
+    per_N: dict = {}
+    for key, pts in slices.items():
+        per_N.setdefault(pts[0]["N"], []).append(key)
+    best = {N: max(sorted(keys), key=lambda k: len(slices[k])) for N, keys in per_N.items()}
+    diagrams, fig_points = {}, []
+    for key in sorted(slices):
+        pts = slices[key]
+        N = pts[0]["N"]
+        name = slice_name(pts[0], alone=len(per_N[N]) == 1)
+        dg = phase_diagram(pts, n_cells=N, phi_factor=cfg.phi_factor, n_boot=cfg.n_boot)
+        dg["slice"] = {k: pts[0][k] for k in POINT_KEYS if k not in ("p0", "J")}
+        for p in pts:
+            iJ = int(np.searchsorted(dg["J"], p["J"]))
+            ip = int(np.searchsorted(dg["p0"], p["p0"]))
+            p["phase"] = dg["label"][iJ, ip] or None
+            p["solid"] = dg["solid"][iJ, ip]
+            p["flocking"] = dg["flocking"][iJ, ip]
+        shown = key == best[N]
+        if shown:
+            fig_points += pts
+        diagrams[name] = (dg, shown)
+    for N, keys in per_N.items():
+        if len(keys) > 1:
+            notes.append(f"N = {N}: {len(keys)} slices of other parameters (phase diagrams "
+                         f"{', '.join(sorted(slice_name(slices[k][0], False) for k in keys))}); "
+                         "the curve figures show the one with the most points")
+    return diagrams, fig_points
+
+
+def inputs_of(run_dir) -> dict:
+    """{task file name: [size, mtime_ns]} of the files an analysis used and left out: what
+    :func:`spvmpi.tables.results` compares to know whether the analysis is stale."""
+    from spvmpi.ensemble.taskfile import task_files
+
+    out = {}
+    for p in task_files(run_dir):
+        try:
+            st = p.stat()
+        except OSError:
+            continue
+        out[p.name] = [st.st_size, st.st_mtime_ns]
+    return out
+
+
 def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, jobs: int = 1,
                 progress=None) -> dict:
     """Analyse a run folder end to end (see module docstring). Returns the result dict that is
@@ -103,6 +160,7 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, 
     Raises :class:`analysis.load.RunError` for a missing folder or no task files.
     """
     cfg = config or AnalysisConfig()
+    inputs = inputs_of(run_dir)  # before reading: a file written meanwhile makes the analysis stale
     run = open_run(run_dir)
     out_dir = Path(out_dir) if out_dir is not None else run.path / "analysis"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -120,31 +178,23 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, 
     notes = sorted(set(notes))
     points = group_results(task_results)
     del task_results
-    diagrams = {}
-    for N in sorted({p["N"] for p in points}):
-        dg = phase_diagram(points, n_cells=N, phi_factor=cfg.phi_factor, n_boot=cfg.n_boot)
-        diagrams[N] = dg
-        for p in points:
-            if p["N"] != N:
-                continue
-            iJ = int(np.searchsorted(dg["J"], p["J"]))
-            ip = int(np.searchsorted(dg["p0"], p["p0"]))
-            p["phase"] = dg["label"][iJ, ip] or None
-            p["solid"] = dg["solid"][iJ, ip]
-            p["flocking"] = dg["flocking"][iJ, ip]
+    diagrams, fig_points = _diagrams(points, cfg, notes)
     written = []
     if cfg.make_figures:
         saved = figs.FORMATS
         figs.FORMATS = tuple(cfg.figure_formats)
         try:
-            written = write_figures(points, diagrams, out_dir, cfg, notes)
+            written = write_figures(fig_points, {k: dg for k, (dg, _) in diagrams.items()}, out_dir, cfg, notes)
         finally:
             figs.FORMATS = saved
-    res = dict(run_dir=str(run.path), out_dir=str(out_dir), n_tasks=len(run), n_failed=n_failed,
-               config=asdict(cfg), summary=run.summary, notes=notes,
-               warnings=completeness_warnings(run.path),
+    diagrams = {k: dg for k, (dg, _) in diagrams.items()}
+    left_out = run.left_out_lines()
+    res = dict(run_dir=str(run.path), out_dir=str(out_dir), n_tasks=run.n_files,
+               n_failed=n_failed + run.n_files - len(run),
+               config=asdict(cfg), summary=run.summary, notes=notes + left_out,
+               warnings=left_out, inputs=inputs,
                figures=[str(f) for f in written],
-               diagrams={str(N): dict(N=dg["N"], p0=dg["p0"], J=dg["J"], label=dg["label"],
+               diagrams={str(N): dict(N=dg["N"], slice=dg["slice"], p0=dg["p0"], J=dg["J"], label=dg["label"],
                                       solid=dg["solid"], flocking=dg["flocking"],
                                       solid_liquid=dg["solid_liquid"],
                                       solid_liquid_J=dg["solid_liquid_J"],

@@ -19,6 +19,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -35,7 +36,8 @@ from spvmpi.ensemble.fields import (  # noqa: F401 - re-exported
 )
 from spvmpi.ensemble.frames import frame_steps  # noqa: F401 - re-exported
 from spvmpi.ensemble.identity import (  # noqa: F401 - re-exported
-    EXTENDABLE, FOLDER_FORMAT, GRID_FIELDS, NOT_RESULTS, canonical, from_canonical, growth_problem,
+    EXTENDABLE, FOLDER_FORMAT, GRID_FIELDS, NOT_RESULTS, canonical, canonical_value,
+    from_canonical, growth_problem,
     identity_settings, key_words, settings, settings_diff, spec_hash, task_id_of, value_tag,
 )
 from spvmpi.observables import OBSERVABLES
@@ -113,7 +115,12 @@ def _int(raw: Mapping, key: str, where: str = "") -> int:
 
 
 def _values(name: str, v: Any) -> tuple[float, ...]:
-    """Scalar, list, {start, stop, num} or {start, stop, step} -> tuple of floats."""
+    """Scalar, list, {start, stop, num} or {start, stop, step} -> tuple of floats, each
+    :func:`canonical_value` (12 significant digits)."""
+    return tuple(canonical_value(x) for x in _raw_values(name, v))
+
+
+def _raw_values(name: str, v: Any) -> tuple[float, ...]:
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         _number(name, v)
         return (float(v),)
@@ -167,7 +174,8 @@ def _grid(raw: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
             if problem:
                 raise JobSpecError(pname, problem)
         if len(set(vals)) != len(vals):
-            raise JobSpecError(pname, "values must be distinct")
+            raise JobSpecError(pname, "values must be distinct (a value a few ulps from a short decimal counts as "
+                                      "that decimal: identity.canonical_value)")
         grid[pname] = vals
     return grid
 
@@ -246,9 +254,16 @@ def _run_settings(raw: Mapping[str, Any], schemes: tuple[str, ...] | None) -> di
         raise JobSpecError("production_steps", "the job integrates no steps (need eq + prod >= 1)")
     seg = _int(raw, "segment_steps")
     # series_every's default is derived (declared as FIELD["series_every"].default_doc)
-    every = _int(raw, "series_every") if "series_every" in raw else min(100, max(prod, 1))
+    every = _int(raw, "series_every") if "series_every" in raw else default_series_every(prod)
     return {"seed": seed, "scheme": scheme, "equilibration_steps": eq, "production_steps": prod,
             "segment_steps": seg, "series_every": every}
+
+
+def default_series_every(production_steps: int) -> int:
+    """``series_every`` when the job file leaves it out: every 100 steps, or once for a shorter
+    production (it enters the spec hash: :func:`spvmpi.ensemble.runfolder.with_folder_defaults`
+    keeps a folder's own default when a longer production extends it)."""
+    return min(100, max(production_steps, 1))
 
 
 def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -> dict[str, Any]:
@@ -264,11 +279,8 @@ def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -
     if not _is_int(frame):
         raise JobSpecError("init_frame", f"must be an integer (frame index, -1 = last), got {frame!r}")
     p = (Path(base or ".") / Path(path).expanduser()).resolve()
-    try:
-        blob = p.read_bytes()
-    except OSError as err:
-        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
-    conf = _init_configuration(p, frame)
+    digest = init_file_sha256(p)
+    conf = _init_configuration(p, frame)  # the GSD reader refuses non-finite or coincident centres, a 3D box
     n, L = conf["n_cells"], conf["box_size"]
     if tuple(n_cells) != (n,):
         raise JobSpecError("init", f"{p} frame {frame} holds N = {n} cells; the job's n_cells must be "
@@ -276,7 +288,35 @@ def _init(raw: Mapping[str, Any], n_cells: tuple[int, ...], base: Path | None) -
     if not math.isclose(L, math.sqrt(n), rel_tol=1e-6):
         raise JobSpecError("init", f"{p} frame {frame} has a box of side {L:g}; the tasks' box for "
                                    f"N = {n} has side sqrt(N) = {math.sqrt(n):g} (mean cell area 1)")
-    return {"init": str(p), "init_frame": int(frame), "init_sha256": hashlib.sha256(blob).hexdigest()}
+    return {"init": str(p), "init_frame": int(frame), "init_sha256": digest}
+
+
+#: largest init GSD file accepted, bytes (one frame of N = 10^6 cells takes ~30 MB)
+MAX_INIT_BYTES = 1 << 31
+
+
+def init_file_sha256(p: Path) -> str:
+    """sha256 of an ``init`` file, read in chunks; :class:`JobSpecError` ("init") for anything
+    but a readable regular file of at most :data:`MAX_INIT_BYTES` (a named pipe would block, a
+    device such as /dev/zero never ends). Used at parse time and before each task starts."""
+    import stat
+
+    try:
+        st = os.stat(p)
+    except OSError as err:
+        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a named pipe" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "not a file")
+        raise JobSpecError("init", f"{p} is {kind}: init must be a regular GSD file")
+    if st.st_size > MAX_INIT_BYTES:
+        raise JobSpecError("init", f"{p} has {st.st_size} bytes, more than the {MAX_INIT_BYTES} an init "
+                                   "GSD file may have (keep only the frame to start from)")
+    try:
+        with open(p, "rb") as fh:
+            return hashlib.file_digest(fh, "sha256").hexdigest()
+    except OSError as err:
+        raise JobSpecError("init", f"cannot read {p}: {err.strerror or err}") from None
 
 
 def _init_configuration(p: Path, frame: int) -> dict[str, Any]:
@@ -315,7 +355,8 @@ def parse(raw: Mapping[str, Any], *, schemes: tuple[str, ...] | None = None,
     run = _run_settings(raw, schemes)
     spec = JobSpec(grid=grid, n_cells=n_cells, replicas=replicas, dt=dt, frames=_frames(raw),
                    observables=_observables(raw), name=_string(raw, "name"), output=_string(raw, "output"),
-                   **_init(raw, n_cells, Path(base) if base is not None else None), **run)
+                   **_init(raw, n_cells, Path(base) if base is not None else None), **run,
+                   seed_rule=FOLDER_FORMAT)
     _check_records(spec)
     _check_meaningful(spec)
     return spec

@@ -98,7 +98,7 @@ def test_analyze_run_end_to_end(tmp_path):
     md = (out / "analysis.md").read_text()
     assert "flocking liquid" in md and "Transition lines" in md
     with h5py.File(out / "curves.h5") as h:
-        g = h["N36_p04_J0"]
+        g = h["N36_p0=4_J=0"]  # analysis.pipeline.point_name
         assert set(g) >= {"msd", "msd_theta", "alpha2", "mss_nn", "Q", "chi4"}
         assert g["mss_nn/lag_steps"][0] == 0
     # CPU time (wall time is inflated when other jobs share the 2 cores): about 4 s measured,
