@@ -14,6 +14,7 @@ never ``p0-3.7``). Units: length √A0, time 1/(μ K_A A0).
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -22,14 +23,51 @@ from matplotlib.figure import Figure
 
 log = logging.getLogger(__name__)
 
-__all__ = ["save", "stem", "title_of",
+__all__ = ["PHASES", "PhaseStyle", "phase_name", "draw_phase_points", "legend_outside",
+           "save", "stem", "title_of",
            "draw_phase_diagram", "draw_msd", "draw_vicsek", "draw_cage", "draw_overlap_alpha2",
            "draw_msd_theta_chi4", "draw_maps",
            "plot_phase_diagram", "plot_msd", "plot_vicsek", "plot_cage",
            "plot_overlap_alpha2", "plot_maps", "plot_msd_theta_chi4"]
 
-PHASE_COLOURS = {"stationary solid": "#4c72b0", "stationary liquid": "#dd8452",
-                 "flocking solid": "#55a868", "flocking liquid": "#c44e52"}
+
+@dataclass(frozen=True)
+class PhaseStyle:
+    """How a phase is drawn in every phase diagram and snapshot of the package."""
+
+    colour: str
+    marker: str
+
+
+#: the one colour and marker of each phase (Fig. 3a's four regions), used by every figure
+PHASES = {"stationary solid": PhaseStyle("#4c72b0", "s"),
+          "stationary liquid": PhaseStyle("#dd8452", "o"),
+          "flocking solid": PhaseStyle("#55a868", "^"),
+          "flocking liquid": PhaseStyle("#c44e52", "D")}
+PHASE_COLOURS = {name: s.colour for name, s in PHASES.items()}
+
+
+def phase_name(solid: bool, flocking: bool) -> str:
+    """The phase of a state point: ``flocking solid``, ``stationary liquid``, ..."""
+    return f"{'flocking' if flocking else 'stationary'} {'solid' if solid else 'liquid'}"
+
+
+def draw_phase_points(ax, p0, J, phase, s: float = 40, alpha: float = 0.8) -> None:
+    """Scatter state points (p0, J) in their phase's colour and marker (:data:`PHASES`), one
+    legend entry per phase present; ``phase``: the phase name of each point."""
+    p0, J, phase = np.asarray(p0, float), np.asarray(J, float), np.asarray(phase)
+    for name, style in PHASES.items():
+        m = phase == name
+        if m.any():
+            ax.scatter(p0[m], J[m], s=s, marker=style.marker, color=style.colour, label=name,
+                       alpha=alpha)
+
+
+def legend_outside(ax, **kw) -> None:
+    """The legend to the right of the axes, outside the data (only when something is
+    labelled)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kw)
 
 FORMATS = ("png", "pdf")
 
@@ -95,8 +133,7 @@ def _nonempty(curves: list) -> list:
 
 
 def _legend_if_labelled(ax) -> None:
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend()
+    legend_outside(ax)
 
 
 def _err(values, n):
@@ -125,15 +162,14 @@ def _plot_curves(ax, curves: list, positive: bool = False) -> None:
 # ------------------------------------------------------------------------------------ figures
 def draw_phase_diagram(diagram: dict | None, ax=None):
     """Four regions of the (p0, J) plane (Fig. 3a) with the measured transition lines:
-    solid-liquid p0_c(J) (D_self = 1e-3) and flocking J_c(p0) (chi_phi peak), with error bars."""
+    solid-liquid p0_c(J) (D_self = 1e-3) and flocking J_c(p0) (chi_phi peak), with error bars.
+    Each state point in its phase's colour and marker (:data:`PHASES`); legend outside."""
     if not diagram or np.asarray(diagram["label"]).size == 0 or not np.any(np.asarray(diagram["label"]) != ""):
         return None
     p0, J, lab = np.asarray(diagram["p0"]), np.asarray(diagram["J"]), np.asarray(diagram["label"])
-    fig, (ax,) = _axes(ax, 1, (5.5, 4.5))
-    for name, col in PHASE_COLOURS.items():
-        iJ, ip = np.nonzero(lab == name)
-        if iJ.size:
-            ax.scatter(p0[ip], J[iJ], s=60, marker="s", color=col, label=name, alpha=0.8)
+    fig, (ax,) = _axes(ax, 1, (7.5, 4.5))
+    iJ, ip = np.nonzero(lab != "")
+    draw_phase_points(ax, p0[ip], J[iJ], lab[iJ, ip], s=60)
     sl = [r for r in diagram["solid_liquid"] if r["p0_c"] is not None and np.isfinite(r["p0_c"])]
     if sl:
         ax.errorbar([r["p0_c"] for r in sl], [r["J"] for r in sl],
@@ -148,7 +184,7 @@ def draw_phase_diagram(diagram: dict | None, ax=None):
     ax.set_xlabel(r"$p_0$")
     ax.set_ylabel(r"$J$ [$\mu K_A A_0$]")
     ax.set_title(title_of("phase diagram", N=diagram.get("N")))
-    ax.legend(loc="best")
+    legend_outside(ax)
     return fig
 
 
@@ -173,7 +209,7 @@ def draw_msd(curves: list, D0: float | None = None, title: str = "", ax=None, N=
     ax.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
     ax.set_ylabel(r"MSD [$A_0$]")
     ax.set_title(title or title_of("MSD", N=N, J=J))
-    ax.legend(ncol=2)
+    legend_outside(ax)
     return fig
 
 
@@ -185,10 +221,11 @@ def draw_vicsek(series: list, ax=None, title: str = ""):
     if not series:
         return None
     fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
-    for s, col in zip(series, _colours(len(series))):
+    for k, (s, col) in enumerate(zip(series, _colours(len(series)))):
         a1.errorbar(s["J"], s["phi"], yerr=np.nan_to_num(np.asarray(s["phi_err"], float)),
                     fmt="o-", ms=3, color=col, label=s["label"])
-        a1.axhline(np.sqrt(np.pi / (4 * s["N"])), color=col, ls=":", lw=0.8)
+        a1.axhline(np.sqrt(np.pi / (4 * s["N"])), color=col, ls=":", lw=0.8,
+                   label=r"disordered $\sqrt{\pi/4N}$" if k == 0 else None)
         a2.errorbar(s["J"], s["chi"], yerr=np.nan_to_num(np.asarray(s["chi_err"], float)),
                     fmt="o-", ms=3, color=col, label=s["label"])
     a1.set_xlabel(r"$J$ [$\mu K_A A_0$]")
@@ -197,21 +234,25 @@ def draw_vicsek(series: list, ax=None, title: str = ""):
     a2.set_ylabel(r"$\chi_\varphi = N\langle(\varphi-\langle\varphi\rangle)^2\rangle$")
     Ns = sorted({int(s["N"]) for s in series})
     a1.set_title(title or title_of("order parameter", N=", ".join(map(str, Ns))))
-    a1.legend()
+    a2.set_title(title_of("susceptibility", N=", ".join(map(str, Ns))))
+    handles, labels = a1.get_legend_handles_labels()
+    a2.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     return fig
 
 
 def draw_cage(mss_curves: list, p0, inv_tau, inv_tau_err=None, tau_free: float = 1.0,
               ax=None, N=None, J=None):
-    """MSS_nn(t) curves with ±sem bands and 1/tau_cage against p0 with error bars (Fig. 4).
-    ``mss_curves``: list of dict(label, t, value[, sem]); ``p0``/``inv_tau`` arrays (NaN
-    skipped). Two panels."""
+    """MSS_nn(t) curves with ±sem bands on log-log axes (the cage plateau) and 1/tau_cage
+    against p0 with error bars (Fig. 4), the J = 0 rigidity point p0* = 3.813 (Bi et al. 2015,
+    cited in Sec. Results) and 1/tau_free marked. ``mss_curves``: list of dict(label, t,
+    value[, sem]); ``p0``/``inv_tau`` arrays (NaN skipped). Two panels."""
     mss_curves = _nonempty(mss_curves)
     if not mss_curves:
         return None
     fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
     _plot_curves(a1, mss_curves, positive=True)
     a1.set_xscale("log")
+    a1.set_yscale("log")
     a1.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
     a1.set_ylabel(r"$MSS_{nn}$ [$A_0$]")
     a1.set_title(title_of("cage", N=N, J=J))
@@ -220,12 +261,13 @@ def draw_cage(mss_curves: list, p0, inv_tau, inv_tau_err=None, tau_free: float =
     ok = np.isfinite(inv_tau)
     if ok.any():
         yerr = None if inv_tau_err is None else np.nan_to_num(np.asarray(inv_tau_err, float)[ok])
-        a2.errorbar(p0[ok], inv_tau[ok], yerr=yerr, fmt="s-")
+        a2.errorbar(p0[ok], inv_tau[ok], yerr=yerr, fmt="s-", label="measured")
     a2.axhline(1.0 / tau_free, ls=":", color="k", label=r"$1/\tau_{free}$")
-    a2.axvline(3.813, ls="--", color="gray", lw=0.8)
+    a2.axvline(3.813, ls="--", color="gray", lw=0.8, label=r"$p_0^* = 3.813$ (J = 0)")
     a2.set_xlabel("$p_0$")
     a2.set_ylabel(r"$1/\tau_{cage}$ [$\mu K_A A_0$]")
-    a2.legend()
+    a2.set_title(title_of("cage lifetime", N=N, J=J))
+    legend_outside(a2)
     return fig
 
 
@@ -243,8 +285,9 @@ def draw_overlap_alpha2(q_curves: list, a2_curves: list, ax=None, N=None, J=None
         a.set_xscale("log")
         a.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
         a.set_ylabel(yl)
-        _legend_if_labelled(a)
+    _legend_if_labelled(a2 if a2_curves else a1)
     a1.set_title(title_of("overlap", N=N, J=J))
+    a2.set_title(title_of(r"non-Gaussian $\alpha_2$", N=N, J=J))
     return fig
 
 
@@ -257,10 +300,10 @@ def draw_msd_theta_chi4(mt_curves: list, chi4_curves: list, ax=None, N=None, J=N
         return None
     fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
     _plot_curves(a1, mt_curves, positive=True)
-    for c in mt_curves:
-        if c.get("Dr"):
-            t = np.asarray(c["t"])
-            a1.plot(t[t > 0], 2 * c["Dr"] * t[t > 0], "k:", lw=0.6)
+    for Dr in sorted({c["Dr"] for c in mt_curves if c.get("Dr")}):
+        t = np.concatenate([np.asarray(c["t"], float) for c in mt_curves])
+        t = np.geomspace(t[t > 0].min(), t.max(), 20)
+        a1.plot(t, 2 * Dr * t, "k:", lw=0.8, label=f"free $2D_rt$, $D_r = {Dr:g}$")
     _plot_curves(a2, chi4_curves)
     a1.set_xscale("log")
     a1.set_yscale("log")
@@ -269,8 +312,9 @@ def draw_msd_theta_chi4(mt_curves: list, chi4_curves: list, ax=None, N=None, J=N
     a2.set_ylabel(r"$\chi_4(t)$")
     for a in (a1, a2):
         a.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
-        _legend_if_labelled(a)
-    a1.set_title(title_of("polarity", N=N, J=J))
+    _legend_if_labelled(a2 if chi4_curves else a1)
+    a1.set_title(title_of(r"$MSD_\theta$", N=N, J=J))
+    a2.set_title(title_of(r"$\chi_4$", N=N, J=J))
     return fig
 
 
@@ -291,14 +335,15 @@ def draw_maps(field, h, x, C, title: str = "", ax=None):
     hx = 0.5 * (x[1] - x[0]) if len(x) > 1 else 0.5
     im = axs[1].imshow(C.T, origin="lower", extent=[x[0] - hx, x[-1] + hx, x[0] - hx, x[-1] + hx],
                        cmap="RdBu_r", vmin=-1, vmax=1)
-    fig.colorbar(im, ax=axs[1])
+    fig.colorbar(im, ax=axs[1], label=r"$C(x_\parallel, x_\perp)$")
     axs[1].set_xlabel(r"$x_\parallel$ [$\sqrt{A_0}$]")
     axs[1].set_ylabel(r"$x_\perp$ [$\sqrt{A_0}$]")
     i0 = int(np.argmin(np.abs(x)))
     axs[2].plot(x[i0:], C[i0:, i0], "^-", color="red", label=r"$C(x_\parallel,0)$")
     axs[2].plot(x[i0:], C[i0, i0:], "o-", color="blue", label=r"$C(0,x_\perp)$")
     axs[2].set_xlabel(r"distance [$\sqrt{A_0}$]")
-    axs[2].legend()
+    axs[2].set_ylabel("correlation")
+    legend_outside(axs[2])
     return fig
 
 

@@ -1,4 +1,4 @@
-"""Command line: ``spvmpi run | status | analyze | theory | report | bench | accuracy | stability``.
+"""Command line: ``spvmpi run | status | analyze | theory | report | render | export | bench | accuracy | stability``.
 
 ``run`` and ``status`` live here; the others are thin delegations to entry points elsewhere,
 imported only when called (one small function each, listed in :data:`DELEGATES`). Exit status: 0 success, 1 some
@@ -58,6 +58,11 @@ def _export(argv):
     return main(argv)
 
 
+def _render(argv):
+    from spvmpi.analysis.render import main
+    return main(argv)
+
+
 #: subcommand -> (entry point taking the remaining argv and returning the exit status, help)
 DELEGATES: dict[str, tuple] = {
     "analyze": (_analyze, "observables, errors, phases and figures of a run folder"),
@@ -67,6 +72,7 @@ DELEGATES: dict[str, tuple] = {
     "accuracy": (_accuracy, "time-step accuracy of every scheme"),
     "stability": (_stability, "stiff and extreme cases for every scheme"),
     "export": (_export, "write each task's frames as a GSD trajectory"),
+    "render": (_render, "pictures and movies of the tissue (Voronoi cells, polarities)"),
 }
 
 

@@ -42,6 +42,25 @@ class CellGeometry:
         """Number of neighbours (polygon sides) of each cell; Σ = 6N."""
         return self._user(_neighbor_counts(self._topo.tri, self.n_cells))
 
+    def cell_polygons(self) -> list[np.ndarray]:
+        """The Voronoi polygon of every cell (user order): its vertices counter-clockwise,
+        (k_i, 2), each the cell's centre in [0, L)² plus d = h_t − r_i, the vector to the
+        circumcentre h_t of a Delaunay triangle at the cell (the same vectors the areas and
+        forces are summed from; :mod:`spvmpi.engine.geometry`). Polygons of cells near an edge
+        reach beyond the box; their shoelace areas are :meth:`areas`. Units √A0."""
+        d = self._geometry()[0].reshape(-1, 2)
+        cell = self._topo.tri.reshape(-1).astype(np.int64)
+        # a cell's centre lies inside its (convex) Voronoi polygon: sorting the vectors by
+        # angle orders the vertices counter-clockwise
+        order = np.lexsort((np.arctan2(d[:, 1], d[:, 0]), cell))
+        centre = np.mod(self._x, self._L)
+        verts = centre[cell[order]] + d[order]
+        polys = np.split(verts, np.cumsum(np.bincount(cell, minlength=self.n_cells))[:-1])
+        out: list = [None] * self.n_cells
+        for k, poly in enumerate(polys):
+            out[self._perm[k]] = poly
+        return out
+
     def shape_index(self) -> float:
         """Mean cell shape index q = ⟨P_i/√A_i⟩ (Methods)."""
         _, a, p, _ = self._geometry()
