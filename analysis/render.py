@@ -181,10 +181,10 @@ def _progress(k: int, n: int, stream) -> None:
 
 
 def write_movie(snaps: list, path, color_by: str = "shape_index", arrows: str = "polarity",
-                fps: int = 8, fmt: str = "mp4", progress=sys.stderr) -> Path:
+                fps: int = 8, fmt: str = "mp4", progress: bool = True) -> Path:
     """One movie frame per snapshot (one colour scale over all), written to ``path`` with the
     extension of the writer used (:func:`movie_writer`); returns the file. ``progress``: a
-    stream for the progress bar, or None."""
+    progress bar on stderr."""
     from matplotlib.figure import Figure
 
     if not snaps:
@@ -192,7 +192,8 @@ def write_movie(snaps: list, path, color_by: str = "shape_index", arrows: str = 
     if snaps[0].theta is None and (arrows != "none" or color_by != "shape_index"):
         color_by, arrows = "shape_index", "none"  # the frames hold no θ
     writer, ext = movie_writer(fps, fmt)
-    path = Path(path).with_suffix(ext)
+    path = Path(path)
+    path = path.parent / (path.name + ext)  # names hold dots (p0=3.7): never with_suffix
     path.parent.mkdir(parents=True, exist_ok=True)
     clim = S._limits(color_by, [s.quantity(color_by) for s in snaps])
     fig = Figure(figsize=(5.6, 4.6), layout="constrained")
@@ -205,8 +206,8 @@ def write_movie(snaps: list, path, color_by: str = "shape_index", arrows: str = 
             ax.clear()
             S.draw_tissue(snap, color_by, arrows, ax=ax, clim=clim, colorbar=False)
             writer.grab_frame()
-            if progress is not None:
-                _progress(k + 1, len(snaps), progress)
+            if progress:
+                _progress(k + 1, len(snaps), sys.stderr)
     return path
 
 
