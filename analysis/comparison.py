@@ -355,23 +355,18 @@ def _validity(pc, jc, fits, model, p, J_min) -> tuple[list, list]:
 
 
 def _figures(st, pc, jc, jf, fits, model, p, out_dir) -> dict:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    from .figures import draw_phase_points, legend_outside, phase_name, title_of
 
     JcR = results.get("transitions.Jc")
     k_best = fits["k"][0] if "k" in fits else None
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig = Figure(figsize=(8.4, 4.8))
+    ax = fig.subplots()
     if st:
-        p0s, Js = _arr(st, "p0"), _arr(st, "J")
-        solid = np.array([bool(r["solid"]) for r in st])
-        flock = np.array([bool(r["flocking"]) for r in st])
-        for mask, mk, lab in ((solid & flock, "s", "flocking solid"),
-                              (solid & ~flock, "o", "solid"),
-                              (~solid & flock, "^", "flocking liquid"),
-                              (~solid & ~flock, "v", "liquid")):
-            if mask.any():
-                ax.scatter(p0s[mask], Js[mask], marker=mk, s=18, alpha=0.5, label=lab)
+        draw_phase_points(ax, _arr(st, "p0"), _arr(st, "J"),
+                          [phase_name(bool(r["solid"]), bool(r["flocking"])) for r in st],
+                          s=18, alpha=0.5)
     if pc:
         ax.errorbar(_arr(pc, "p0"), _arr(pc, "J"), xerr=_arr(pc, "p0_err"), fmt="o", color="red",
                     label="measured p_c")
@@ -393,27 +388,28 @@ def _figures(st, pc, jc, jf, fits, model, p, out_dir) -> dict:
         ax.plot([float(pc0.numeric(k=k_best, **_kw(pc0, model)))], [0.0], "b*", ms=12,
                 label="theory p_c(J=0)")
     ax.hlines(p["Dr"], 2.9, p["p0_star"], colors="k", linestyles=":", label="theory J_flock = Dr")
-    ax.set_xlabel("p0")
-    ax.set_ylabel("J")
+    Ns = sorted({int(r["N"]) for r in st + pc + jc + jf if r.get("N") is not None})
+    ax.set_xlabel("$p_0$")
+    ax.set_ylabel(r"$J$ [$\mu K_A A_0$]")
     ax.set_ylim(0, max(8.0, *(_arr(st, "J") if st else [0.0])))
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
+    ax.set_title(title_of("phase diagram against theory", N=", ".join(map(str, Ns)) or None,
+                          D_r=p["Dr"]))
+    legend_outside(ax, fontsize=7)
     pd_path = os.path.join(out_dir, "phase_diagram.png")
-    fig.savefig(pd_path, dpi=120)
-    plt.close(fig)
+    fig.savefig(pd_path, dpi=120, bbox_inches="tight", metadata={"Software": None})
     paths = {"phase_diagram": pd_path}
     if fits.get("Jc_collapse"):
         col = fits["Jc_collapse"]
-        fig, ax = plt.subplots(figsize=(5, 3.5))
-        ax.errorbar(col["p0"], col["values"], yerr=col["errors"], fmt="o")
+        fig = Figure(figsize=(5, 3.5), layout="constrained")
+        ax = fig.subplots()
+        ax.errorbar(col["p0"], col["values"], yerr=col["errors"], fmt="o", label="measured")
         ax.axhline(col["mean"], color="k", ls="--", label="weighted mean")
-        ax.set_xlabel("p0")
-        ax.set_ylabel(f"J_c (p0* - p0), p0* = {col['p0_star']:.3f} (fitted)")
-        ax.legend()
-        fig.tight_layout()
+        ax.set_xlabel("$p_0$")
+        ax.set_ylabel(f"$J_c\\,(p_0^* - p_0)$, $p_0^*$ = {col['p0_star']:.3f} (fitted)")
+        ax.set_title(title_of("collapse of J_c", N=", ".join(map(str, Ns)) or None))
+        legend_outside(ax)
         paths["Jc_collapse"] = os.path.join(out_dir, "Jc_collapse.png")
-        fig.savefig(paths["Jc_collapse"], dpi=120)
-        plt.close(fig)
+        fig.savefig(paths["Jc_collapse"], dpi=120, bbox_inches="tight", metadata={"Software": None})
 
     return paths
 

@@ -27,7 +27,8 @@ import numpy as np
 from . import snapshots as S
 from .figures import PHASES, save
 
-__all__ = ["task_snapshot", "task_movie_frames", "phase_representatives", "render_phases",
+__all__ = ["task_snapshot", "task_movie_frames", "phase_representatives", "phase_snapshots",
+           "render_phases",
            "write_movie", "movie_writer", "main"]
 
 _PARAMS = ("p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu")
@@ -135,17 +136,21 @@ def phase_representatives(run_dir) -> dict[str, Path]:
             if (key := (int(p["N"]), float(p["p0"]), float(p["J"]))) in files}
 
 
-def render_phases(run_dir, path=None, color_by: str = "velocity_cos",
-                  arrows: str = "polarity") -> list:
-    """The four-phase panel of a run (:func:`phase_representatives`, final states) written to
+def phase_snapshots(run_dir) -> dict[str, S.Snapshot]:
+    """The final-state snapshot of each phase's representative (:func:`phase_representatives`)."""
+    return {k: task_snapshot(v) for k, v in phase_representatives(run_dir).items()}
+
+
+def render_phases(run_dir, path=None, color_by: str = "velocity_cos", arrows: str = "polarity",
+                  snaps: dict | None = None) -> list:
+    """The four-phase panel of a run (``snaps``, default :func:`phase_snapshots`) written to
     ``path`` (default ``RUN/render/phases``, .png and .pdf); returns the files ([] when the
     analysis labelled no point)."""
     run_dir = Path(run_dir)
-    reps = phase_representatives(run_dir)
-    if not reps:
+    snaps = phase_snapshots(run_dir) if snaps is None else snaps
+    if not snaps:
         return []
-    fig = S.draw_phase_snapshots({k: task_snapshot(v) for k, v in reps.items()},
-                                 color_by=color_by, arrows=arrows)
+    fig = S.draw_phase_snapshots(snaps, color_by=color_by, arrows=arrows)
     return save(fig, path or run_dir / "render" / "phases")
 
 

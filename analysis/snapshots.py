@@ -9,8 +9,8 @@ where it crosses an edge, and the pieces tile the box. Drawing follows
 ``Figure``) and return the Figure; pyplot is never used.
 
 Per-cell quantities (:data:`QUANTITIES`): the shape index p_i = P_i/√A_i (Methods), the speed
-|v_i| of Eq. 2, the polarity angle θ_i, the local polar order |Σ n_j|/(k_i + 1) over the cell
-and its k_i Voronoi neighbours, and cos φ_i of the instantaneous velocity direction (the
+``|v_i|`` of Eq. 2, the polarity angle θ_i, the local polar order ``|Σ n_j|/(k_i + 1)`` over
+the cell and its k_i Voronoi neighbours, and cos φ_i of the instantaneous velocity direction (the
 colour of the paper's Fig. 1). Units: length √A0, time 1/(μ K_A A0).
 """
 from __future__ import annotations

@@ -1,19 +1,23 @@
 """Many-cell linear theory of the J = 0 active solid, with no fitted cage stiffness.
 
 At a mechanical equilibrium R* of the SPV energy E (paper eq. 1), the equations of motion
-(paper eq. 2) linearised in the displacements u = R - R* (2N components) are
+(paper eq. 2) linearised in the displacements u = R - R* (2N components) are::
+
     du/dt = v0 N(t) - mu H u,      H = d^2 E / dR dR  (the Hessian, 2N x 2N),
+
 with N = (cos theta_1, sin theta_1, ...) the polarities, theta_i independent rotational
 diffusions at J = 0, so <N_a(t) N_b(s)> = (1/2) delta_ab exp(-Dr |t - s|) for the Cartesian
 components. In the eigenbasis H e_n = lambda_n e_n the mode amplitudes a_n = e_n . u are
 independent one-dimensional active Ornstein-Uhlenbeck processes with relaxation rate
 gamma_n = mu lambda_n and a drive of intensity v0^2/2 and correlation time 1/Dr: each is one
 Cartesian component of the tethered cell of theory.tethered with mu k -> mu lambda_n. So, per
-cell, with the two translation modes (lambda = 0) removed (centre-of-mass frame):
+cell, with the two translation modes (lambda = 0) removed (centre-of-mass frame)::
+
     <|u_i|^2>        = (1/N) sum_n (1/2) V(lambda_n),      V = theory.tethered.variance,
     MSD_cm(t)        = (1/N) sum_n (1/2) M(lambda_n, t),   M = theory.tethered.msd_stationary,
     MSD_cm(oo)       = 2 <|u_i|^2>,
     <|v_i|^2>_cm     = (1/N) sum_n (1/2) W(lambda_n),      W = theory.tethered.mean_square_speed,
+
 and in the lab frame <|v_i|^2> adds v0^2/N (the free translation modes).
 k_eff: the cage stiffness for which the single-cell picture (theory.tethered) has the same
 stationary MSD plateau, i.e. the root of 2 V(k_eff) = MSD_cm(oo); no parameter is fitted.
