@@ -142,16 +142,16 @@ def phase_snapshots(run_dir) -> dict[str, S.Snapshot]:
 
 
 def render_phases(run_dir, path=None, color_by: str = "velocity_cos", arrows: str = "polarity",
-                  snaps: dict | None = None) -> list:
+                  snaps: dict | None = None, formats=None) -> list:
     """The four-phase panel of a run (``snaps``, default :func:`phase_snapshots`) written to
-    ``path`` (default ``RUN/render/phases``, .png and .pdf); returns the files ([] when the
-    analysis labelled no point)."""
+    ``path`` (default ``RUN/render/phases``, .png and .pdf, or ``formats``); returns the files
+    ([] when the analysis labelled no point)."""
     run_dir = Path(run_dir)
     snaps = phase_snapshots(run_dir) if snaps is None else snaps
     if not snaps:
         return []
     fig = S.draw_phase_snapshots(snaps, color_by=color_by, arrows=arrows)
-    return save(fig, path or run_dir / "render" / "phases")
+    return save(fig, path or run_dir / "render" / "phases", formats)
 
 
 # ------------------------------------------------------------------------------- movies

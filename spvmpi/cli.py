@@ -155,7 +155,9 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
         tasks = shard_of(jobspec.expand(spec), shard)
         if shard is not None:
             print(f"shard {shard[0]}/{shard[1]}: {len(tasks)} of {est['tasks']} tasks, "
-                  f"{duration(sum(t.cost for t in tasks) / args.rate)} CPU")
+                  f"{duration(sum(t.cost for t in tasks) / args.rate)} CPU:")
+            for t in tasks:
+                print(f"  {t.task_id}  ({duration(t.cost / args.rate)} CPU)")
         plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
@@ -229,20 +231,19 @@ def _status(args) -> int:
     from spvmpi.ensemble.progress import printable
 
     run_dir = Path(args.run_dir).expanduser()
-    if args.verify:
+    if args.verify:  # the progress line, then every file checked
         problems = status.verify(run_dir)
+        print(printable(_progress_line(*status.rows(run_dir))))
         for line in problems:
             print(printable(line))
-        print(f"{run_dir}: {'no problem found' if not problems else f'{len(problems)} problem(s)'}")
+        print(f"{run_dir}: {'no problem found' if not problems else f'{len(problems)} problem(s)'}"
+              " (checksums, identity and consistency of every task file and checkpoint)")
         return 1 if problems else 0
     info, rows_l = status.rows(run_dir)
     if args.json:
         print(json.dumps({"info": info, "tasks": rows_l}, indent=1))
         return 0
-    counts = {k: sum(1 for r in rows_l if r.get("status") == k) for k in ("done", "failed", "interrupted", "pending")}
-    print(printable(f"{info.get('name', '?')}: {len(rows_l)} tasks: " +
-                    ", ".join(f"{v} {k}" for k, v in counts.items()) +
-                    (f" ({info['note']})" if info.get("note") else "")))
+    print(printable(_progress_line(info, rows_l)))
     cols = ("task_id", "status", "n_cells", "p0", "J", "replica", "wall_time_s", "mean_phi", "chi_phi",
             "mean_q", "reason")
     table = [cols] + [tuple(printable(_fmt(r.get(c))) for c in cols) for r in rows_l]
@@ -250,6 +251,13 @@ def _status(args) -> int:
     for row in table:
         print("  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip())
     return 0
+
+
+def _progress_line(info: dict, rows_l: list) -> str:
+    """``demo: 32 tasks: 30 done, 0 failed, 0 interrupted, 2 pending``."""
+    counts = {k: sum(1 for r in rows_l if r.get("status") == k) for k in ("done", "failed", "interrupted", "pending")}
+    return (f"{info.get('name', '?')}: {len(rows_l)} tasks: " + ", ".join(f"{v} {k}" for k, v in counts.items())
+            + (f" ({info['note']})" if info.get("note") else ""))
 
 
 def _fmt(v) -> str:

@@ -24,6 +24,9 @@ PARAMETERS = ("N", "p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu", "dt")
 #: name of the analysis output written by `spvmpi analyze`
 _ANALYSIS_JSON = "analysis.json"
 _CURVE_COLUMNS = ("lag_steps", "t", "value", "sem", "n_pairs")
+#: table column of each curve field: the standard error is ``value_err``, like the ``<obs>_err``
+#: columns of :func:`results` (and not ``sem``, which is ``DataFrame.sem`` to attribute access)
+_COLUMN_OF = {"sem": "value_err"}
 
 
 def _run_dirs(run_dirs) -> list[Path]:
@@ -124,7 +127,8 @@ def results(run_dirs, per: str = "task"):
 def _curve_rows(keys: dict, c: dict) -> list[dict]:
     n = len(c["t"])
     cols = {k: np.asarray(c[k]) for k in _CURVE_COLUMNS if k in c}
-    return [dict(keys, **{k: v[i].item() for k, v in cols.items()}) for i in range(n)]
+    return [dict(keys, **{_COLUMN_OF.get(k, k): v[i].item() for k, v in cols.items()})
+            for i in range(n)]
 
 
 def _point_curves(run_dir: Path, observable: str) -> list[dict]:
@@ -151,8 +155,8 @@ def _point_curves(run_dir: Path, observable: str) -> list[dict]:
 def curves(run_dirs, observable: str = "msd", per: str = "point"):
     """Long-form DataFrame of a lag curve (``msd``, ``msd_theta``, ``alpha2``, ``mss_nn``,
     ``Q``, ``chi4``; :data:`spvmpi.analysis.pipeline.CURVES`): one row per (run, N, p0, J[,
-    task_id, replica], lag) with ``lag_steps``, ``t`` (= lag·dt), ``value``, ``sem`` and
-    ``n_pairs``. ``per="point"`` reads ``analysis/curves.h5`` (replica means; computed when
+    task_id, replica], lag) with ``lag_steps``, ``t`` (= lag·dt), ``value``, ``value_err`` (its
+    standard error) and ``n_pairs``. ``per="point"`` reads ``analysis/curves.h5`` (replica means; computed when
     absent), ``per="task"`` computes each task's own curve."""
     from spvmpi.analysis.pipeline import CURVES
 
@@ -171,8 +175,8 @@ def curves(run_dirs, observable: str = "msd", per: str = "point"):
                 keys = {"run_dir": str(rd), "task_id": m["task_id"], "N": m["N"], "p0": m["p0"],
                         "J": m["J"], "replica": m["replica"]}
                 rows += _curve_rows(keys, r["curves"][observable])
-    return _pd().DataFrame(rows, columns=None if rows else ["run_dir", "N", "p0", "J",
-                                                             *_CURVE_COLUMNS])
+    return _pd().DataFrame(rows, columns=None if rows else [
+        "run_dir", "N", "p0", "J", *(_COLUMN_OF.get(k, k) for k in _CURVE_COLUMNS)])
 
 
 def to_xarray(curve_table):
@@ -183,5 +187,5 @@ def to_xarray(curve_table):
     except ImportError as err:
         raise ImportError("to_xarray needs xarray (pip install xarray)") from err
     dims = [d for d in ("N", "p0", "J", "replica", "lag_steps") if d in curve_table.columns]
-    cols = [c for c in ("t", "value", "sem", "n_pairs") if c in curve_table.columns]
+    cols = [c for c in ("t", "value", "value_err", "n_pairs") if c in curve_table.columns]
     return curve_table.set_index(dims)[cols].to_xarray()

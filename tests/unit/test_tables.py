@@ -47,7 +47,8 @@ def test_per_point_from_analysis_json_and_fallback_agree(run, tmp_path):
 
 def test_curves_long_form(run):
     c = spvmpi.curves(run, "msd", per="task")
-    assert set(c.columns) >= {"task_id", "N", "p0", "J", "replica", "lag_steps", "t", "value", "sem"}
+    assert set(c.columns) >= {"task_id", "N", "p0", "J", "replica", "lag_steps", "t", "value", "value_err"}
+    assert not callable(c.value_err) and (c.value_err == c["value_err"]).all()  # the column
     assert c["task_id"].nunique() == 4
     assert np.allclose(c["t"], c["lag_steps"] * 0.01)
     assert (c["value"] > 0).all()
@@ -60,11 +61,12 @@ def test_curves_long_form(run):
 
 
 def test_to_xarray_dims(run):
-    pytest.importorskip("xarray")
+    # xarray is in the test extra: this test runs (no skip)
     from spvmpi.tables import to_xarray
 
     ds = to_xarray(spvmpi.curves(run, "msd", per="task"))
     assert set(ds["value"].dims) == {"N", "p0", "J", "replica", "lag_steps"}
+    assert set(ds["value_err"].dims) == set(ds["value"].dims)
 
 
 def test_half_finished_run_warns_about_missing_and_failed_tasks(run, tmp_path, capsys):
