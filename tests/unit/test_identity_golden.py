@@ -22,7 +22,9 @@ ROOT = Path(__file__).resolve().parents[2]
 #: steps, its segment_steps, its series_every), ((task id, initial-position seed, first word of
 #: the dynamics stream) of the first, middle and last task))
 GOLDEN = {
-    "jobs/demo.toml": ("fbd7e3ba4e4e088faa967f1da5e6d7f07dfe569cbcf4ecf98d6213ce277bf81b", 32, (143, "229d45659d6fd381", 32768, 32), (
+    # the demo job itself changed (issue 26: it asks for msd_theta and alpha2, so it stores the θ
+    # frames its figures, export and pictures need): a new hash, the same ids, seeds and frames
+    "jobs/demo.toml": ("f0f8f6cdd978bc288556addc9a5f78cac88ea30920ff5096b0b71d71b1913f64", 32, (143, "229d45659d6fd381", 32768, 32), (
         ("N100_p0=3.2_J=0_r0", 14484325740363139180, 2653157282),
         ("N100_p0=3.8_J=0_r0", 15074277177665046497, 739088415),
         ("N100_p0=4.1_J=4_r1", 9035974006271028466, 3202072596),
