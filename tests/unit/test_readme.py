@@ -32,8 +32,10 @@ NOT_RUN = {
 }
 
 #: (pattern, replacement) applied to the commands: serial instead of mpirun (tests/mpi checks
-#: that ranks do not change results), and a growth that stays short
-SUBSTITUTE = [(r"^mpirun -n 2 ", ""), (r"production_steps = 131072", "production_steps = 4096")]
+#: that ranks do not change results), a growth that stays short, and the theory without its
+#: slowest statement (the Fokker-Planck check, ~20 s of CPU; tests/unit/test_theory_*.py)
+SUBSTITUTE = [(r"^mpirun -n 2 ", ""), (r"production_steps = 131072", "production_steps = 4096"),
+              (r"^spvmpi theory$", "spvmpi theory --fast")]
 
 
 def _shorten_demo(text: str) -> str:
@@ -125,7 +127,7 @@ def test_the_readme_runs_top_to_bottom(scratch):
     shard = said["spvmpi run jobs/demo.toml --shard 3/8 --dry-run --output runs/demo_shards"]
     assert shard.count("  N100_") == 4
     assert "exported 32 task(s)" in said["spvmpi export runs/demo --format gsd"]
-    assert "python -m theory" not in said["spvmpi theory"]
+    assert "python -m theory" not in said["spvmpi theory --fast"]
     assert (scratch / "runs" / "demo" / "report" / "phases.png").exists()
     assert (scratch / "runs" / "demo" / "render" / "phases.png").exists()
     assert list((scratch / "runs" / "demo" / "render").glob("N100_p0=3.8_J=1.5_r0.*"))
