@@ -37,8 +37,8 @@ import math
 import os
 
 import numpy as np
-
 from spvmpi.theory import compare, results
+
 from spvmpi._format import fmt
 
 

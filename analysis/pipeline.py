@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from spvmpi._argtypes import at_least
+from spvmpi._argtypes import at_least, print_error
 
 from . import figures as figs
 from .grouping import group_results
@@ -40,8 +40,16 @@ from .outputs import jsonable, markdown, write_curves, write_figures
 from .phases import phase_diagram
 from .task_analysis import CURVES, SCALARS, AnalysisConfig, analyze_file, analyze_task
 
-__all__ = ["AnalysisConfig", "analyze_task", "analyze_file", "group_results", "analyze_run", "main", "SCALARS",
-           "CURVES"]
+__all__ = [
+    "CURVES",
+    "SCALARS",
+    "AnalysisConfig",
+    "analyze_file",
+    "analyze_run",
+    "analyze_task",
+    "group_results",
+    "main",
+]
 
 
 def _analysed_tasks(run, cfg: AnalysisConfig, jobs: int, progress):
@@ -192,11 +200,11 @@ def main(argv=None) -> int:
         res = analyze_run(args.run_dir, args.out, cfg, jobs=args.jobs,
                           progress=None if args.quiet else _Progress())
     except RunError as e:
-        print(f"spvmpi analyze: error: {e}", file=sys.stderr)
+        print_error(str(e))
         return 2
     except OSError as e:  # an output folder that cannot be made or written
-        print(f"spvmpi analyze: error: cannot write the analysis: {e.strerror or e}"
-              f"{f' ({e.filename})' if e.filename else ''}", file=sys.stderr)
+        print_error(f"cannot write the analysis: {e.strerror or e}"
+                    f"{f' ({e.filename})' if e.filename else ''}")
         return 2
     for w in res.get("warnings", []):
         print(f"spvmpi analyze: warning: {w}", file=sys.stderr)

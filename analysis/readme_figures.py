@@ -16,6 +16,8 @@ import json
 import sys
 from pathlib import Path
 
+from spvmpi._argtypes import print_error
+
 from .figures import draw_phase_diagram, save
 
 #: file name -> what it shows
@@ -47,7 +49,7 @@ def main(argv=None) -> int:
     try:
         files = write(args.run_dir, args.out)
     except (OSError, ValueError) as e:
-        print(f"readme_figures: error: {e}", file=sys.stderr)
+        print_error(str(e))
         return 2
     for f in files:
         print(f"wrote {f}")

@@ -11,7 +11,7 @@
 Snapshots are drawn by :mod:`spvmpi.analysis.snapshots` from the engine's own tessellation.
 Frames hold positions, and θ when the job asked for an observable that needs θ frames
 (``msd_theta``, ``alpha2``); without θ the cells are drawn without arrows, coloured by their
-shape index. Bad input exits 2 with one line ``spvmpi render: error: ...`` and writes nothing.
+shape index. Bad input exits 2 with one line ``error: ...`` and writes nothing.
 Units: length √A0, time 1/(μ K_A A0).
 """
 from __future__ import annotations
@@ -24,12 +24,21 @@ from pathlib import Path
 
 import numpy as np
 
+from spvmpi._argtypes import print_error
+
 from . import snapshots as S
 from .figures import PHASES, save
 
-__all__ = ["task_snapshot", "task_movie_frames", "phase_representatives", "phase_snapshots",
-           "render_phases",
-           "write_movie", "movie_writer", "main"]
+__all__ = [
+    "main",
+    "movie_writer",
+    "phase_representatives",
+    "phase_snapshots",
+    "render_phases",
+    "task_movie_frames",
+    "task_snapshot",
+    "write_movie",
+]
 
 _PARAMS = ("p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu")
 
@@ -259,7 +268,7 @@ def main(argv=None) -> int:
                 tag = "final" if args.frame is None else f"frame={args.frame}"
                 files = save(S.draw_tissue(snap, color, args.arrows), out / f"{args.task}_{tag}")
     except (RenderError, ValueError) as e:
-        print(f"spvmpi render: error: {e}", file=sys.stderr)
+        print_error(str(e))
         return 2
     for f in files:
         print(f"wrote {f}")

@@ -13,6 +13,8 @@ import math
 import sys
 from pathlib import Path
 
+from spvmpi._argtypes import print_error
+
 
 def _finite(x) -> bool:
     return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
@@ -121,7 +123,7 @@ def main(argv=None) -> int:
     try:
         res = write(args.run_dir, args.out)
     except FileNotFoundError as e:
-        print(f"spvmpi report: error: {e}", file=sys.stderr)
+        print_error(str(e))
         return 2
     print(f"report -> {res['paths']['markdown']}")
     for line in res.get("disagreements", []):

@@ -25,8 +25,18 @@ from matplotlib.transforms import Bbox
 
 from .figures import PHASES, _axes, title_of
 
-__all__ = ["Quantity", "QUANTITIES", "ARROWS", "Snapshot", "snapshot", "snapshot_of_tissue",
-           "box_pieces", "polygon_area", "draw_tissue", "draw_phase_snapshots"]
+__all__ = [
+    "ARROWS",
+    "QUANTITIES",
+    "Quantity",
+    "Snapshot",
+    "box_pieces",
+    "draw_phase_snapshots",
+    "draw_tissue",
+    "polygon_area",
+    "snapshot",
+    "snapshot_of_tissue",
+]
 
 
 @dataclass(frozen=True)
@@ -35,7 +45,7 @@ class Quantity:
 
     label: str
     cmap: str
-    limits: Optional[tuple] = None
+    limits: tuple | None = None
 
 
 QUANTITIES = {
@@ -67,8 +77,8 @@ class Snapshot:
     polygons: list
     areas: np.ndarray
     perimeters: np.ndarray
-    theta: Optional[np.ndarray]
-    velocity: Optional[np.ndarray]
+    theta: np.ndarray | None
+    velocity: np.ndarray | None
     neighbours: np.ndarray
     description: str = ""
 

@@ -1,4 +1,5 @@
-"""argparse ``type`` helpers shared by the command line and the studies (no other imports).
+"""Command-line helpers shared by the subcommands and the studies (no other imports): argparse
+``type`` checks and the one form of an error line.
 
 Kept out of :mod:`spvmpi.cli` so that library modules (e.g. :mod:`spvmpi.studies.bench`) can
 validate their options without depending on the command line.
@@ -25,3 +26,11 @@ def at_least(kind, lowest, strict: bool = False):
             raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
         return value
     return parse
+
+
+def print_error(message: str) -> None:
+    """The one form of a user-facing failure of every subcommand: ``error: <message>`` on one
+    line of stderr (the caller returns exit status 2 or 3; spvmpi.cli)."""
+    import sys
+
+    print(f"error: {' '.join(str(message).split())}", file=sys.stderr)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Sequence
 
 from spvmpi import __version__
-from spvmpi._argtypes import at_least
+from spvmpi._argtypes import at_least, print_error
 
 # Subcommands that live elsewhere. Each is a function that imports its entry point when called
 # (so that `spvmpi run` never loads matplotlib or sympy, and `--help` never loads Numba); the
@@ -77,7 +77,7 @@ DELEGATES: dict[str, tuple] = {
 
 
 def _err(msg: str) -> None:
-    print(f"error: {msg}", file=sys.stderr)
+    print_error(msg)
 
 
 def _delegate(entry, argv: list[str]) -> int:

@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from spvmpi._argtypes import print_error
+
 __all__ = ["export_run", "main"]
 
 FORMATS = ("gsd",)
@@ -54,12 +56,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     run_dir = Path(args.run_dir)
     if args.format not in FORMATS:
-        print(f"spvmpi export: error: --format must be one of {list(FORMATS)}, got {args.format!r}",
-              file=sys.stderr)
+        print_error(f"--format must be one of {list(FORMATS)}, got {args.format!r}")
         return 2
     if not _task_files(run_dir):
-        print(f"spvmpi export: error: RUN_DIR {run_dir} has no task files (tasks/*.h5)",
-              file=sys.stderr)
+        print_error(f"RUN_DIR {run_dir} has no task files (tasks/*.h5)")
         return 2
     res = export_run(run_dir, args.out, args.format)
     for tid, why in res["skipped"]:

@@ -3,11 +3,11 @@ state and stored frames, and a movie with one frame per stored frame (MP4 and GI
 import numpy as np
 import pytest
 from PIL import Image
-
 from spvmpi.analysis import render as R
 from spvmpi.analysis.pipeline import AnalysisConfig, analyze_run
-from spvmpi.ensemble.taskfile import read_task
 from toolchain_run import make_tiny_run
+
+from spvmpi.ensemble.taskfile import read_task
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(run, tmp_path, capsy
     argv = [a.format(tid=_task(run).stem) for a in argv]
     assert R.main([str(run), *argv, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("spvmpi render: error:") and msg in err[0]
+    assert len(err) == 1 and err[0].startswith("error: ") and msg in err[0]
     assert not (tmp_path / "out").exists()
 
 

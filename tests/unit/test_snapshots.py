@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
+from spvmpi.analysis import snapshots as S
 
 import spvmpi
-from spvmpi.analysis import snapshots as S
 
 
 @pytest.fixture(scope="module")
@@ -92,8 +92,8 @@ def test_phase_panel_order_colours_and_shared_scale(tissue):
     titled = [a for a in fig.axes if a.get_title()]
     assert [a.get_title().splitlines()[0] for a in titled] == [
         "flocking solid", "flocking liquid", "stationary liquid"]  # the paper's order
-    from spvmpi.analysis.figures import PHASES
     from matplotlib.colors import to_hex
+    from spvmpi.analysis.figures import PHASES
     for a in titled:
         assert to_hex(a.title.get_color()) == PHASES[a.get_title().splitlines()[0]].colour
         coll = [c for c in a.collections if isinstance(c, PolyCollection)][0]
