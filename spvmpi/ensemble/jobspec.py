@@ -106,6 +106,8 @@ def _int(raw: Mapping, key: str, where: str = "") -> int:
             raise JobSpecError(name, "required (an integer >= %d)" % lo)
         return decl.default
     v = raw[key]
+    if isinstance(v, float) and math.isfinite(v) and v.is_integer():
+        v = int(v)  # production_steps = 1e5 is the integer 100000 (and hashes as one)
     if not _is_int(v):
         raise JobSpecError(name, f"must be an integer >= {lo}, got {v!r} ({type(v).__name__})")
     if v < lo:

@@ -312,3 +312,13 @@ def test_a_folder_another_shard_is_just_creating_is_accepted(tmp_path):
     (out / "stray.txt").write_text("x")
     with pytest.raises(jobspec.JobSpecError, match="not an spvmpi run folder"):
         runfolder.check_output(spec, out)
+
+
+def test_integral_float_step_counts_are_integers_with_the_same_hash():
+    base = {"n_cells": [16], "p0": 3.8, "J": 0.0, "seed": 1, "output": "/tmp/x"}
+    a = jobspec.parse({**base, "production_steps": 1e5})
+    b = jobspec.parse({**base, "production_steps": 100000})
+    assert a.production_steps == 100000 and isinstance(a.production_steps, int)
+    assert jobspec.spec_hash(a) == jobspec.spec_hash(b)
+    with pytest.raises(jobspec.JobSpecError, match="production_steps: must be an integer"):
+        jobspec.parse({**base, "production_steps": 100.5})
