@@ -60,8 +60,14 @@ class Progress:
         el = now - self.t0
         rate = cells / el if el > 0 else 0.0
         eta = (self.cost - cells) / rate if rate > 0 else float("inf")
-        msg = (f"[{self.n_prev + done}/{self.n_total} tasks] {rate:.3g} cell-steps/s, "
-               f"elapsed {hms(el)}, ETA {hms(max(eta, 0.0))}{note}")
+        if self.cost <= 0:  # a finished run run again: nothing to do, nothing to time
+            msg = f"[{self.n_prev + done}/{self.n_total} tasks] nothing left to run{note}"
+        elif cells <= 0:  # no segment finished yet: no rate to show
+            msg = (f"[{self.n_prev + done}/{self.n_total} tasks] starting, "
+                   f"elapsed {hms(el)}{note}")
+        else:
+            msg = (f"[{self.n_prev + done}/{self.n_total} tasks] {rate:.3g} cell-steps/s, "
+                   f"elapsed {hms(el)}, ETA {hms(max(eta, 0.0))}{note}")
         if self.tty:
             print("\r" + msg + "\033[K", end="" if not force else "\n", file=sys.stderr, flush=True)
         else:
@@ -69,17 +75,29 @@ class Progress:
 
 
 class FinishedTasks:
-    """Rows of the tasks finished since the last look (reads only new status files)."""
+    """Rows of the tasks finished since the last look (reads only new status files). A watched
+    task whose row already said done or failed when the run began (a finished task being
+    extended, or run again) is reported only once its row changes, not at the first look."""
 
     def __init__(self, run_dir: Path, read_row: Callable[[Path, str], dict], watch: set[str]):
         self.run_dir, self.read_row, self.watch = run_dir, read_row, watch
         self.rows: dict[str, dict[str, Any]] = {}
+        self.before: dict[str, dict[str, Any]] = {}
+        for tid in watch:
+            try:
+                row = read_row(run_dir, tid)
+            except (OSError, ValueError):
+                continue
+            if row.get("status") in ("done", "failed"):
+                self.before[tid] = row
 
     def fresh(self) -> list[dict[str, Any]]:
         out = []
         for name in sorted(os.listdir(self.run_dir / "status")):
             tid = name[:-5]
-            if not name.endswith(".json") or name.startswith(".") or tid in self.rows:
+            if not name.endswith(".json") or name.startswith("."):
+                continue
+            if tid in self.rows and tid not in self.before:
                 continue
             try:
                 row = self.read_row(self.run_dir, tid)
@@ -87,6 +105,9 @@ class FinishedTasks:
                 continue
             if row.get("status") in ("done", "failed"):
                 self.rows[tid] = row
+                if self.before.get(tid) == row:
+                    continue  # the row of before the run: this task has not finished again yet
+                self.before.pop(tid, None)
                 out.append(row)
         return out
 
