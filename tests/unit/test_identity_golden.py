@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from spvmpi.ensemble import identity, jobspec, refine_run
+from spvmpi.ensemble import identity, jobspec
+from spvmpi.refine import run as refine_run
 
 ROOT = Path(__file__).resolve().parents[2]
 
