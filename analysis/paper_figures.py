@@ -81,7 +81,7 @@ def write_figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> 
         colours = matplotlib.colormaps["tab10"]
         styles = {"p_c": "-", "J_flock": "--"}
         kinds = set()
-        for k, (name, r) in enumerate(hist):
+        for k, (_name, r) in enumerate(hist):
             ref = r["refine"]
             x = [h["tasks"] * ref["task_cell_steps"] for h in ref["history"]]
             for i, ln in enumerate(ref["lines"]):

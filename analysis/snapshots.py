@@ -16,7 +16,6 @@ colour of the paper's Fig. 1). Units: length √A0, time 1/(μ K_A A0).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 from matplotlib.collections import PolyCollection

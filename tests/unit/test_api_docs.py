@@ -16,6 +16,6 @@ def test_api_reference_builds_without_warnings(tmp_path):
     for page, names in {"engine": ["Tissue.advance", "Tissue.cell_polygons", "ModelParams"],
                         "analysis": ["draw_tissue", "draw_phase_diagram", "write_movie"],
                         "tables": ["results", "curves"],
-                        "theory": ["normal_modes.predict"]}.items():
+                        "theory": ["normal_modes.predict", "mode_sums"]}.items():
         for name in names:
             assert name in html[page], (page, name)

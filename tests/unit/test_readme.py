@@ -69,9 +69,9 @@ def test_two_set_up_commands_are_the_ci_and_the_demo():
     assert len(setup) == 2, setup
     demo, tests = setup
     assert "pip install" in demo and demo.endswith("spvmpi run jobs/demo.toml --report")
-    ci = (ROOT / ".ci" / "run").read_text()
-    assert "pip install -q '.[test]' && python -m pytest -q" in ci
-    assert tests.endswith("pip install '.[test]' && python -m pytest")
+    ci = [ln for ln in (ROOT / ".ci" / "run").read_text().splitlines()
+          if "pip install '.[test]'" in ln and not ln.startswith("#")]
+    assert len(ci) == 1 and tests.endswith(ci[0].strip())
 
 
 def test_every_picture_is_drawn_by_a_command():
@@ -114,7 +114,7 @@ def test_the_readme_runs_top_to_bottom(scratch):
             continue
         for pattern, repl in SUBSTITUTE:
             cmd = re.sub(pattern, repl, cmd)
-        if cmd.startswith("python ") or cmd.startswith("python3 "):
+        if cmd.startswith(("python ", "python3 ")):
             cmd = shlex.quote(sys.executable) + cmd[cmd.index(" "):]
         out = subprocess.run(cmd, shell=True, cwd=scratch, env=_env(), capture_output=True,
                              text=True, timeout=900)
