@@ -121,11 +121,16 @@ def dr_rows(lines) -> list[dict]:
 
 
 def main_run(runs: dict, lines: list) -> dict | None:
-    """The run with the most p_c lines at N = 400, D_r = 0.5, dt = 0.01 (jobs/paper/lines_N400.toml)."""
-    counts = defaultdict(int)
-    for ln in select_lines(lines, "p_c", N=400, Dr=0.5, dt=0.01):
-        counts[ln["run"]] += 1
-    return runs[max(counts, key=counts.get)] if counts else None
+    """The run with the most p_c lines at N = 400, D_r = 0.5, dt = 0.01 (jobs/paper/lines_N400.toml);
+    without one (a smaller refine job), the run with the most p_c lines at any N, so that its
+    located lines still reach the theory."""
+    for sel in ({"N": 400, "Dr": 0.5, "dt": 0.01}, {}):
+        counts: dict = defaultdict(int)
+        for ln in select_lines(lines, "p_c", **sel):
+            counts[ln["run"]] += 1
+        if counts:
+            return runs[max(counts, key=counts.get)]
+    return None
 
 
 def _q_at_crossing(run, ln):

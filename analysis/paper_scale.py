@@ -54,10 +54,11 @@ def _hours(s: float) -> str:
 
 
 def _cost_lines(runs: dict, main: dict | None) -> list[str]:
+    shared = " (several runs shared the 2-core machine at once)" if len(runs) > 1 else ""
     out = ["## Cost", "",
            "Cell-steps are counted from the task files; CPU is the sum of the tasks' own wall times "
-           "(one thread each); span is the time from the first task's start to the last task's end "
-           "(several runs shared the 2-core machine at once). The grid columns are the uniform grid "
+           "(one thread each); span is the time from the first task's start to the last task's end"
+           f"{shared}. The grid columns are the uniform grid "
            "over each line's bracket with the same precision (spacing err·√6, the replicas the line "
            "needed at its crossing at every point; docs/REFINE.md), at the error reached and at the "
            "line's target.", "",
@@ -82,7 +83,7 @@ def _cost_lines(runs: dict, main: dict | None) -> list[str]:
         out.append(f"All refinements together: {tot['cells']:.3g} cell-steps against {tot['grid']:.3g} for the grids "
                    f"of the same precision (ratio {tot['grid'] / tot['cells']:.3g}) and {tot['grid_t']:.3g} for grids "
                    f"that stop at the targets (ratio {tot['grid_t'] / tot['cells']:.3g}); {_hours(tot['cpu'])} CPU in all.")
-    if main and main.get("refine"):
+    if main and main.get("refine") and main["settings"]["N"] >= PAPER_N:
         ref = main["refine"]
         reps = sorted(ln["grid_equivalent"]["replicas"] for ln in ref["lines"] if ln.get("grid_equivalent", {}).get("replicas"))
         r_min, r_med = (reps[0], reps[len(reps) // 2]) if reps else (1, 1)
@@ -98,6 +99,8 @@ def _cost_lines(runs: dict, main: dict | None) -> list[str]:
 
 
 def _line_table(lines) -> list[str]:
+    if not lines:
+        return []
     out = ["## The located lines", "", "| run | N | D_r | dt | line | value ± error | stopped at | tasks |",
            "|---|---|---|---|---|---|---|---|"]
     for ln in sorted(lines, key=lambda ln: (ln["run"], ln["kind"] != "p_c", ln["fixed"])):
@@ -163,9 +166,40 @@ def _drift_lines(runs: dict) -> list[str]:
             "(flock_initial_points), and the peak may be pulled towards J = 0 where D_r is small.", ""]
 
 
-def render(out_dir) -> Path:
+#: the paper's system size for its phase diagram (SI, "Model simulation details")
+PAPER_N = 400
+
+#: how the committed report is made (the default provenance of :func:`render`)
+DOCS_PROVENANCE = (
+    "Rendered by `python -m spvmpi.analysis.paper_scale render docs/reproduction/paper` from the reduced "
+    "data in `reduced/`, made by `python -m spvmpi.analysis.paper_scale reduce RUN ... --out "
+    "docs/reproduction/paper` from the runs of the job files in `jobs/paper/` named in the tables "
+    "(`spvmpi run jobs/paper/<run>.toml`).")
+
+
+def _heading(runs: dict, main: dict | None) -> str:
+    """The title, from what the runs hold: the paper's scale only when the main run is at the
+    paper's N."""
+    if main is not None and main["settings"]["N"] >= PAPER_N:
+        return "# Giavazzi et al. 2018 at the paper's scale"
+    Ns = sorted({r["settings"]["N"] for r in runs.values()})
+    return (f"# Adaptive phase lines of {', '.join(sorted(runs))} (N = {', '.join(map(str, Ns))}, "
+            f"below the paper's N = {PAPER_N})")
+
+
+def _table(title: str, intro: list[str], header: list[str], rows: list[dict]) -> list[str]:
+    """A claims-style section, or nothing when it has no rows."""
+    if not rows:
+        return []
+    return ["", title, "", *intro, *header] + [
+        f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |"
+        for r in rows]
+
+
+def render(out_dir, provenance: str | None = None) -> Path:
     """REPORT.md, claims.json, theory/theory_report.md and the figures of ``out_dir`` from
-    ``out_dir/reduced/*.json``."""
+    ``out_dir/reduced/*.json``; headings, provenance and sections follow what the runs hold
+    (``provenance``: how this report was made, default :data:`DOCS_PROVENANCE`)."""
     from .comparison import write_report as write_theory
 
     out_dir = Path(out_dir)
@@ -188,28 +222,30 @@ def render(out_dir) -> Path:
         rows.append(k_row)
     checks = check_rows(lines)
     figs = write_figures(runs, lines, main, out_dir / "figures")
-    md = ["# Giavazzi et al. 2018 at the paper's scale", "",
-          "Rendered by `python -m spvmpi.analysis.paper_scale render docs/reproduction/paper` from the reduced "
-          "data in `reduced/`, made by `python -m spvmpi.analysis.paper_scale reduce RUN ... --out "
-          "docs/reproduction/paper` from the runs of the job files in `jobs/paper/` named in the tables "
-          "(`spvmpi run jobs/paper/<run>.toml`). z is (measured − paper)/(combined uncertainty); verdicts "
+    md = [_heading(runs, main), "",
+          (provenance or DOCS_PROVENANCE) + " z is (measured − paper)/(combined uncertainty); verdicts "
           "use |z| ≤ 3. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
-    md += ["## The paper's claims", "", "| claim | paper | where | measured | z | verdict |", "|---|---|---|---|---|---|"]
-    md += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |" for r in rows]
-    md += ["", "## Checks of the method", "",
-           "The time step's effect on the lines, and lines located twice by independent runs (other seeds).", "",
-           "| check | expected | where | measured | z | verdict |", "|---|---|---|---|---|---|"]
-    md += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |" for r in checks]
-    md += ["", "## Where simulation and paper disagree, and why that might be", ""]
-    md += _disagreement_lines(rows + checks)
+    md += _table("## The paper's claims", [], ["| claim | paper | where | measured | z | verdict |",
+                                               "|---|---|---|---|---|---|"], rows)[1:]
+    md += _table("## Checks of the method", [
+        "The time step's effect on the lines, and lines located twice by independent runs (other seeds).", ""],
+        ["| check | expected | where | measured | z | verdict |", "|---|---|---|---|---|---|"], checks)
+    if rows or checks:
+        md += ["", "## Where simulation and paper disagree, and why that might be", ""]
+        md += _disagreement_lines(rows + checks)
+    else:
+        md += [""]
     md += _drift_lines(runs)
     md += _line_table(lines)
-    md += ["## Theory against the N = 400 lines", "",
-           "The full table is in [theory/theory_report.md](theory/theory_report.md). "
-           f"Disagreements it lists: {len(theory['disagreements'])}.", ""]
-    md += [f"- {d}" for d in theory["disagreements"]]
-    md += ["", "## Figures", ""] + [f"![{Path(n).stem}](figures/{n})\n" for n in figs]
+    if main is not None:
+        md += [f"## Theory against the N = {main['settings']['N']} lines of {main['run']}"
+               if main["settings"]["N"] != PAPER_N else "## Theory against the N = 400 lines", "",
+               "The full table is in [theory/theory_report.md](theory/theory_report.md). "
+               f"Disagreements it lists: {len(theory['disagreements'])}.", ""]
+        md += [f"- {d}" for d in theory["disagreements"]]
+    if figs:
+        md += ["", "## Figures", ""] + [f"![{Path(n).stem}](figures/{n})\n" for n in figs]
     report = out_dir / "REPORT.md"
     report.write_text("\n".join(md) + "\n")
     doc: dict[str, Any] = {"claims": rows, "checks": checks}
@@ -227,6 +263,9 @@ def main(argv=None) -> int:
     r.add_argument("--out", default="docs/reproduction/paper")
     g = sub.add_parser("render", help="OUT/reduced -> OUT/REPORT.md, claims.json, figures")
     g.add_argument("out")
+    for q in (r, g):
+        q.add_argument("--provenance", default=None,
+                       help="the report's sentence on how it was made (default: the committed report's)")
     args = ap.parse_args(argv)
     if args.cmd == "reduce":
         red = Path(args.out) / "reduced"
@@ -235,7 +274,7 @@ def main(argv=None) -> int:
             data = reduce_run(run)
             (red / f"{data['run']}.json").write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
             print(f"reduced {run} -> {red / (data['run'] + '.json')} ({data['cost']['tasks']} tasks)")
-    print(f"report -> {render(args.out)}")
+    print(f"report -> {render(args.out, args.provenance)}")
     return 0
 
 

@@ -466,7 +466,9 @@ def cli_run(args) -> int:
         if args.report:  # the lines' report: analysis.paper_scale on this folder
             from spvmpi.analysis import paper_scale
 
-            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report")])
+            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report"),
+                              "--provenance", f"Made by `spvmpi run --report {args.job}` from the run folder "
+                              f"`{report['run_dir']}` (its reduced data in `report/reduced/`)."])
     lost = [row["line"] for row in report["lines"] if row["status"] == "no bracket"]
     if lost and rank0:
         print(f"error: {', '.join(lost)}: the line left its bracket in a later round (noise at the edge "
