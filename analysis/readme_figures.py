@@ -16,9 +16,8 @@ import json
 import sys
 from pathlib import Path
 
-from spvmpi._argtypes import print_error
-
 from .figures import draw_phase_diagram, save
+from .render import files_or_error, render_phases
 
 #: file name -> what it shows
 FIGURES = {"demo_phase_diagram.png": "the (p0, J) phase diagram of the demo run",
@@ -27,8 +26,6 @@ FIGURES = {"demo_phase_diagram.png": "the (p0, J) phase diagram of the demo run"
 
 def write(run_dir, out_dir="docs/figures") -> list[Path]:
     """Draw :data:`FIGURES` from ``run_dir`` into ``out_dir``; returns the files written."""
-    from .render import render_phases
-
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     analysis = json.loads((run_dir / "analysis" / "analysis.json").read_text())
     diagrams = analysis.get("diagrams", {})
@@ -46,14 +43,7 @@ def main(argv=None) -> int:
     ap.add_argument("run_dir")
     ap.add_argument("--out", default="docs/figures")
     args = ap.parse_args(argv)
-    try:
-        files = write(args.run_dir, args.out)
-    except (OSError, ValueError) as e:
-        print_error(str(e))
-        return 2
-    for f in files:
-        print(f"wrote {f}")
-    return 0
+    return files_or_error(lambda: write(args.run_dir, args.out), (OSError, ValueError))
 
 
 if __name__ == "__main__":  # pragma: no cover

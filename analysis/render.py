@@ -226,6 +226,19 @@ def write_movie(snaps: list, path, color_by: str = "shape_index", arrows: str = 
 
 
 # ---------------------------------------------------------------------------------- CLI
+def files_or_error(make, errors=(RenderError, ValueError)) -> int:
+    """Run ``make()`` (returning the files it wrote), print each file, return 0; on ``errors``
+    print the one error line and return 2 (nothing more is written)."""
+    try:
+        files = make()
+    except errors as e:
+        print_error(str(e))
+        return 2
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="spvmpi render", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", help="run folder (with tasks/*.h5)")
@@ -242,37 +255,31 @@ def main(argv=None) -> int:
     ap.add_argument("--fps", type=int, default=8, help="movie frames per second (>= 1)")
     ap.add_argument("--out", default=None, help="output folder (default RUN/render)")
     args = ap.parse_args(argv)
+    return files_or_error(lambda: _render(args))
+
+
+def _render(args) -> list:
     run_dir = Path(args.run_dir)
     out = Path(args.out) if args.out else run_dir / "render"
-    try:
-        if not (run_dir / "tasks").is_dir():
-            raise RenderError(f"RUN_DIR {run_dir} is not a run folder (no tasks/ inside)")
-        if args.fps < 1:
-            raise RenderError(f"--fps must be >= 1, got {args.fps}")
-        if (args.movie or args.frame is not None) and args.task is None:
-            raise RenderError("--movie and --frame need --task ID (the ids: ls RUN/tasks)")
-        if args.task is None:
-            files = render_phases(run_dir, out / "phases", args.color_by or "velocity_cos",
-                                  args.arrows)
-            if not files:
-                raise RenderError(f"the analysis of {run_dir} labelled no state point")
-        else:
-            task = run_dir / "tasks" / f"{args.task}.h5"
-            color = args.color_by or "shape_index"
-            if args.movie:
-                snaps = task_movie_frames(task)
-                files = [write_movie(snaps, out / args.task, color, args.arrows, args.fps,
-                                     args.format)]
-            else:
-                snap = task_snapshot(task, args.frame)
-                tag = "final" if args.frame is None else f"frame={args.frame}"
-                files = save(S.draw_tissue(snap, color, args.arrows), out / f"{args.task}_{tag}")
-    except (RenderError, ValueError) as e:
-        print_error(str(e))
-        return 2
-    for f in files:
-        print(f"wrote {f}")
-    return 0
+    if not (run_dir / "tasks").is_dir():
+        raise RenderError(f"RUN_DIR {run_dir} is not a run folder (no tasks/ inside)")
+    if args.fps < 1:
+        raise RenderError(f"--fps must be >= 1, got {args.fps}")
+    if (args.movie or args.frame is not None) and args.task is None:
+        raise RenderError("--movie and --frame need --task ID (the ids: ls RUN/tasks)")
+    if args.task is None:
+        files = render_phases(run_dir, out / "phases", args.color_by or "velocity_cos", args.arrows)
+        if not files:
+            raise RenderError(f"the analysis of {run_dir} labelled no state point")
+        return files
+    task = run_dir / "tasks" / f"{args.task}.h5"
+    color = args.color_by or "shape_index"
+    if args.movie:
+        return [write_movie(task_movie_frames(task), out / args.task, color, args.arrows, args.fps,
+                            args.format)]
+    snap = task_snapshot(task, args.frame)
+    tag = "final" if args.frame is None else f"frame={args.frame}"
+    return save(S.draw_tissue(snap, color, args.arrows), out / f"{args.task}_{tag}")
 
 
 if __name__ == "__main__":  # pragma: no cover
