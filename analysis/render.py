@@ -35,9 +35,12 @@ __all__ = [
     "phase_representatives",
     "phase_snapshots",
     "render_phases",
+    "report_main",
+    "snapshot_section",
     "task_movie_frames",
     "task_snapshot",
     "write_movie",
+    "write_report",
 ]
 
 _PARAMS = ("p0", "J", "v0", "Dr", "KA", "KP", "A0", "mu")
@@ -223,6 +226,49 @@ def write_movie(snaps: list, path, color_by: str = "shape_index", arrows: str = 
             if progress:
                 _progress(k + 1, len(snaps), sys.stderr)
     return path
+
+
+# ------------------------------------------------------------------- the run's report
+def snapshot_section(run_dir: Path, out: Path) -> list[str]:
+    """The report's section with one snapshot per phase the analysis found, its caption naming
+    the state points and times drawn; [] when no point is labelled."""
+    try:
+        snaps = phase_snapshots(run_dir)
+    except RenderError:
+        return []
+    if not render_phases(run_dir, out / "phases", snaps=snaps):
+        return []
+    drawn = [f"{name}: {snaps[name].description}" for name in S.PANEL_ORDER if name in snaps]
+    return ["", "## The tissue in each phase", "",
+            "![one snapshot per phase](phases.png)", "",
+            f"Final states of replica 0 of one state point per phase found ({len(snaps)} of 4), "
+            "the point deepest in its phase's corner of the (p0, J) plane: " + "; ".join(drawn)
+            + " (t in 1/(μ K_A A0) since the start of production). Colour: cos φ of each cell's "
+            "velocity direction (as the paper's Fig. 1); arrows: the polarities. `spvmpi render "
+            + Path(run_dir).as_posix() + "` draws the same panel (and `--task ID --movie` a "
+            "task's movie).", ""]
+
+
+def write_report(run_dir, out_dir=None, analysis_dir=None) -> dict:
+    """:func:`spvmpi.analysis.report.write` (theory against simulation) with the section of the
+    tissue's pictures (:func:`snapshot_section`) appended to its Markdown."""
+    from .report import write
+
+    res = write(run_dir, out_dir, analysis_dir)
+    run_dir = Path(run_dir)
+    section = snapshot_section(run_dir, Path(out_dir) if out_dir else run_dir / "report")
+    if section:
+        md = Path(res["paths"]["markdown"])
+        md.write_text(md.read_text() + "\n".join(section) + "\n")
+        res["paths"]["phases"] = md.parent / "phases.png"
+    return res
+
+
+def report_main(argv=None) -> int:
+    """``spvmpi report``, pictures included (:func:`write_report`)."""
+    from .report import main as report
+
+    return report(argv, write_fn=write_report)
 
 
 # ---------------------------------------------------------------------------------- CLI

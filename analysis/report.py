@@ -85,43 +85,18 @@ def write(run_dir, out_dir=None, analysis_dir=None) -> dict:
         raise FileNotFoundError(f"{run_dir} is not a run folder (no tasks/ inside)")
     analysis = load_analysis(run_dir, Path(analysis_dir) if analysis_dir else None)
     out = Path(out_dir) if out_dir else run_dir / "report"
-    res = write_report(theory_rows(analysis), out)
-    section = _snapshot_section(run_dir, out)
-    if section:
-        md = Path(res["paths"]["markdown"])
-        md.write_text(md.read_text() + "\n".join(section) + "\n")
-        res["paths"]["phases"] = out / "phases.png"
-    return res
+    return write_report(theory_rows(analysis), out)
 
 
-def _snapshot_section(run_dir: Path, out: Path) -> list[str]:
-    """The section with one snapshot per phase the analysis found (:mod:`.render`), its
-    caption naming the state points and times drawn; [] when no point is labelled."""
-    from . import render
-
-    try:
-        snaps = render.phase_snapshots(run_dir)
-    except render.RenderError:
-        return []
-    if not render.render_phases(run_dir, out / "phases", snaps=snaps):
-        return []
-    drawn = [f"{name}: {snaps[name].description}" for name in render.S.PANEL_ORDER if name in snaps]
-    return ["", "## The tissue in each phase", "",
-            "![one snapshot per phase](phases.png)", "",
-            f"Final states of replica 0 of one state point per phase found ({len(snaps)} of 4), "
-            "the point deepest in its phase's corner of the (p0, J) plane: " + "; ".join(drawn)
-            + ". Colour: cos φ of each cell's velocity direction (as the paper's Fig. 1); arrows: "
-            "the polarities. `spvmpi render " + run_dir.as_posix() + "` draws the same panel "
-            "(and `--task ID --movie` a task's movie).", ""]
-
-
-def main(argv=None) -> int:
+def main(argv=None, write_fn=None) -> int:
+    """``spvmpi report``; ``write_fn`` (default :func:`write`) writes the report (the command
+    line passes :func:`spvmpi.analysis.render.write_report`, which adds the tissue's pictures)."""
     ap = argparse.ArgumentParser(prog="spvmpi report", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", help="run folder (with tasks/*.h5)")
     ap.add_argument("--out", default=None, help="output folder (default RUN_DIR/report)")
     args = ap.parse_args(argv)
     try:
-        res = write(args.run_dir, args.out)
+        res = (write_fn or write)(args.run_dir, args.out)
     except FileNotFoundError as e:
         print_error(str(e))
         return 2

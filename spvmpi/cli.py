@@ -34,8 +34,8 @@ def _theory(argv):
 
 
 def _report(argv):
-    from spvmpi.analysis.report import main
-    return main(argv)
+    from spvmpi.analysis.render import report_main  # the report with the tissue's pictures
+    return report_main(argv)
 
 
 def _bench(argv):

@@ -73,3 +73,13 @@ def test_movie_has_one_frame_per_stored_frame(run, tmp_path, capsys, fmt):
     else:
         assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == n
     assert f"{n}/{n} frames" in capsys.readouterr().err  # the progress bar reached the end
+
+
+def test_the_runs_report_shows_one_snapshot_per_phase(run, tmp_path, capsys):
+    assert R.report_main([str(run), "--out", str(tmp_path)]) == 0
+    md = (tmp_path / "theory_report.md").read_text()
+    assert "## The tissue in each phase" in md and (tmp_path / "phases.png").exists()
+    phases = R.phase_representatives(run)
+    assert f"({len(phases)} of 4)" in md
+    for name in phases:  # the caption names what was drawn, from the run
+        assert f"{name}: N = 16, p0 = " in md
