@@ -86,7 +86,8 @@ def test_every_picture_is_drawn_by_a_command():
 
 
 def test_the_suite_duration_is_stated():
-    assert re.search(r"The whole test suite took \d+ min", README)
+    n = re.search(r"the suite has (\d+) tests", README)
+    assert n and re.search(r"first \d+ tests .{0,120}took \d+ min", README, flags=re.DOTALL)
 
 
 @pytest.fixture(scope="module")
