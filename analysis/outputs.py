@@ -13,6 +13,7 @@ import numpy as np
 from spvmpi._format import fmt
 
 from . import figures as figs
+from .grouping import POINT_KEYS, point_name
 from .motion import d0_free
 from .task_analysis import AnalysisConfig
 
@@ -129,24 +130,33 @@ def write_figures(points, diagrams, out_dir: Path, cfg: AnalysisConfig, notes: l
 
 
 def write_curves(points, path: Path):
+    """curves.h5, written to a temporary file renamed into place (a kill leaves the old file or
+    none, never half of one); one group per point, named by :func:`analysis.grouping.point_name`."""
     import h5py
 
-    with h5py.File(path, "w") as h:
+    from spvmpi.io.atomic import atomic_write
+
+    with atomic_write(path) as tmp, h5py.File(tmp, "w") as h:
         for p in points:
-            g = h.create_group(f"N{p['N']}_p0{p['p0']:g}_J{p['J']:g}")
-            for k in ("N", "p0", "J", "n_replicas"):
-                g.attrs[k] = p[k]
-            for name, c in p["curves"].items():
-                gc = g.create_group(name)
-                for k in ("lag_steps", "t", "value", "sem", "n_pairs"):
-                    arr = np.asarray(c[k])
-                    gc.create_dataset(k, data=arr, dtype=arr.dtype)
-            if "maps" in p:
-                gm = g.create_group("C_par_perp")
-                gm.create_dataset("x", data=np.asarray(p["maps"]["x"], np.float64), dtype=np.float64)
-                gm.create_dataset("C", data=np.asarray(p["maps"]["C"], np.float64), dtype=np.float64)
-                gm.attrs["n_maps"] = p["maps"]["n"]
-                gm.attrs["tau"] = p["maps"]["tau"]
+            _curve_group(h, p)
+
+
+def _curve_group(h, p: dict) -> None:
+    """One point's group of curves.h5: its key attributes, curves and correlation map."""
+    g = h.create_group(point_name(p))
+    for k in (*POINT_KEYS, "n_replicas"):
+        g.attrs[k] = p[k]
+    for name, c in p["curves"].items():
+        gc = g.create_group(name)
+        for k in ("lag_steps", "t", "value", "sem", "n_pairs"):
+            arr = np.asarray(c[k])
+            gc.create_dataset(k, data=arr, dtype=arr.dtype)
+    if "maps" in p:
+        gm = g.create_group("C_par_perp")
+        gm.create_dataset("x", data=np.asarray(p["maps"]["x"], np.float64), dtype=np.float64)
+        gm.create_dataset("C", data=np.asarray(p["maps"]["C"], np.float64), dtype=np.float64)
+        gm.attrs["n_maps"] = p["maps"]["n"]
+        gm.attrs["tau"] = p["maps"]["tau"]
 
 
 def markdown(res: dict) -> str:

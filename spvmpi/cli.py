@@ -131,20 +131,22 @@ def _parser() -> argparse.ArgumentParser:
 
 def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     from spvmpi.ensemble import estimate, jobspec, runner
-    from spvmpi.ensemble.schedule import shard_of
+    from spvmpi.ensemble.schedule import plan_groups, shard_of
     from spvmpi.ensemble.progress import duration
     from spvmpi.ensemble.estimate import human_bytes
 
     spec = jobspec.load(args.job)
     run_dir = Path(args.output or spec.output).expanduser()
+    spec = runner.with_folder_defaults(runner.for_folder(spec, run_dir), run_dir)
     runner.check_output(spec, run_dir)
     for w in jobspec.warnings(spec):
         print(f"warning: {w}", file=sys.stderr)
     ranks = args.ranks or int(os.environ.get("SLURM_NTASKS", "1") or 1)
     est = estimate.estimate(spec, args.rate)
     print(f"job {spec.name}: {est['tasks']} tasks, {est['cell_steps']:.4g} cell-steps")
-    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core "
-          f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE)} at the cellGPU CPU rate "
+    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core and "
+          f"{estimate.TASK_OVERHEAD_S:g} s per task "
+          f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE + est['overhead_s'])} at the cellGPU CPU rate "
           f"{jobspec.CELLGPU_RATE:.3g})")
     print(f"memory: {human_bytes(est['task_memory'])} for the largest task (per rank); "
           f"disk: {human_bytes(est['disk'])} of task files + {human_bytes(est['checkpoint'])} of "
@@ -153,19 +155,21 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     for p in problems:
         print(f"limit: {p}")
     if est["tasks"] <= estimate.MAX_TASKS:
-        tasks = shard_of(jobspec.expand(spec), shard)
+        groups = estimate.cost_groups(spec, shard)  # priced without expanding the tasks
+        n_own = sum(k for _, k in groups)
         if shard is not None:
-            print(f"shard {shard[0]}/{shard[1]}: {len(tasks)} of {est['tasks']} tasks, "
-                  f"{duration(sum(t.cost for t in tasks) / args.rate)} CPU:")
-            for t in tasks:
-                print(f"  {t.task_id}  ({duration(t.cost / args.rate)} CPU)")
-        plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
+            print(f"shard {shard[0]}/{shard[1]}: {n_own} of {est['tasks']} tasks, "
+                  f"{duration(sum((c / args.rate + estimate.TASK_OVERHEAD_S) * k for c, k in groups))} CPU:")
+            for t in shard_of(jobspec.expand(spec), shard):  # the tasks this shard runs
+                print(f"  {t.task_id}  ({duration(t.cost / args.rate + estimate.TASK_OVERHEAD_S)} CPU)")
+        plan = plan_groups([(c / args.rate + estimate.TASK_OVERHEAD_S, k) for c, k in groups], ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
         if (run_dir / "job.json").exists():  # same job settings (check_output passed): what is left
+            tasks = shard_of(jobspec.expand(spec), shard)
             left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
             print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
-                  f"{duration(sum(t.cost for t in left) / args.rate)} CPU")
+                  f"{duration(sum(t.cost / args.rate + estimate.TASK_OVERHEAD_S for t in left))} CPU")
     print(f"output: {run_dir}  (observables: {', '.join(spec.observables)})")
     return 2 if problems and not args.no_limits else 0
 

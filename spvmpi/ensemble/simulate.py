@@ -31,7 +31,8 @@ from spvmpi.ensemble import taskfile as taskfile
 from spvmpi.ensemble.jobspec import SERIES_NAMES, Task
 from spvmpi.ensemble.taskfile import HEADLINE_FIELDS
 
-__all__ = ["run_task", "Outcome", "StorageError", "NonFiniteState", "warmup", "task_attrs", "headline", "library_versions", "row_from_file"]
+__all__ = ["run_task", "Outcome", "StorageError", "InitChanged", "NonFiniteState", "warmup", "task_attrs",
+           "headline", "library_versions", "row_from_file"]
 
 
 class NonFiniteState(FloatingPointError):
@@ -188,6 +189,12 @@ class StorageError(OSError):
     of the task, so the runner stops the job (which stays resumable) instead of failing tasks."""
 
 
+class InitChanged(StorageError):
+    """The job's ``init`` GSD file no longer has the sha256 taken when the job was parsed (it
+    was replaced or damaged during the run): an error of the run, not of the task, so the job
+    stops (exit 3, resumable once the original file is back) and no task starts from it."""
+
+
 @contextmanager
 def _storage(what: Path) -> Iterator[None]:
     try:
@@ -243,8 +250,25 @@ def _initial_tissue(task: Task):
         return Tissue.random(task.n_cells, seed=task.seeds()[0])
     from spvmpi.io.gsd import read_configuration
 
+    _check_init_hash(task)
     conf = read_configuration(task.init, task.init_frame)  # jobspec checked N and the box
     return Tissue(conf["positions"], math.sqrt(task.n_cells), theta=conf["theta"])
+
+
+def _check_init_hash(task: Task) -> None:
+    """Raise :class:`InitChanged` unless the init file still hashes to ``task.init_sha256``."""
+    from spvmpi.ensemble.jobspec import JobSpecError, init_file_sha256
+
+    if task.init_sha256 is None or task.init is None:
+        return
+    try:
+        have = init_file_sha256(Path(task.init))
+    except JobSpecError as err:
+        raise InitChanged(0, f"{err}; put the job's init file back") from err
+    if have != task.init_sha256:
+        raise InitChanged(0, f"init: {task.init} changed during the run (sha256 {have[:12]}, the job "
+                             f"was parsed with {task.init_sha256[:12]}); no task starts from it: put "
+                             "the original back")
 
 
 def _finished_to_extend(task: Task, ckpt_path: Path, spec_hash: str) -> dict[str, Any] | None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from spvmpi import cli
-from spvmpi.ensemble import jobspec
+from spvmpi.ensemble import estimate, jobspec
 from spvmpi.ensemble.jobspec import JobSpecError
 
 BASE = """
@@ -81,7 +81,7 @@ def test_seeds_depend_only_on_parameter_values():
     assert sa == sb
     assert len({tuple(v) for v in sa.values()}) == len(a)  # all distinct
     t = a[5]
-    ref = np.random.SeedSequence(entropy=7, spawn_key=jobspec.key_words(t.key)).generate_state(4)
+    ref = np.random.SeedSequence(entropy=7, spawn_key=jobspec.key_words(t.seed_key)).generate_state(4)
     assert np.array_equal(ref, t.seed_sequence.generate_state(4))
     s1, d1 = t.seeds()
     s2, d2 = t.seeds()
@@ -236,7 +236,7 @@ def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "24 tasks" in out and "at 1e+03 cell-steps/s" in out and "cellGPU" in out
     cs = 12 * (16 + 36) * 100
-    assert f"estimated CPU time: {cs / 1e3:.3g} s" in out
+    assert f"estimated CPU time: {cs / 1e3 + 24 * estimate.TASK_OVERHEAD_S:.3g} s" in out
     assert "on 4 rank(s)" in out and "memory: " in out and "disk: " in out
     assert not (tmp_path / "out").exists()
 
