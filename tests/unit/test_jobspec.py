@@ -164,7 +164,8 @@ BAD = [
     ("dt <= 0", GOOD + "dt = 0.0\n", "dt: must be a number > 0"),
     ("n_cells too small", GOOD.replace("n_cells = [16, 36]", "n_cells = [9]"), "n_cells: must be integers >= 16"),
     ("replicas 0", GOOD.replace("replicas = 2", "replicas = 0"), "replicas: must be an integer >= 1"),
-    ("float steps", GOOD.replace("production_steps = 100", "production_steps = 1e3"),
+    # 1e3 is the integer 1000 (test_integral_float_step_counts_are_integers_with_the_same_hash)
+    ("non-integral steps", GOOD.replace("production_steps = 100", "production_steps = 100.5"),
      "production_steps: must be an integer >= 0"),
     ("negative steps", GOOD + "equilibration_steps = -5\n", "equilibration_steps: must be an integer >= 0"),
     ("empty grid", GOOD.replace("J = [0.0, 2.0]", "J = []"), "J: empty list: the grid would be empty"),
