@@ -15,6 +15,7 @@ import numpy as np
 
 from .phases import Q_STAR
 from .reproduction import Q_RANDOM, value_at_crossing, verdict_of, z_score
+from .stats import z_threshold
 
 SOLID_P0 = 3.1      # the solid of the paper's onset study (Fig. S1)
 LIQUID_P0 = 3.7
@@ -121,11 +122,16 @@ def dr_rows(lines) -> list[dict]:
 
 
 def main_run(runs: dict, lines: list) -> dict | None:
-    """The run with the most p_c lines at N = 400, D_r = 0.5, dt = 0.01 (jobs/paper/lines_N400.toml)."""
-    counts = defaultdict(int)
-    for ln in select_lines(lines, "p_c", N=400, Dr=0.5, dt=0.01):
-        counts[ln["run"]] += 1
-    return runs[max(counts, key=counts.get)] if counts else None
+    """The run with the most p_c lines at N = 400, D_r = 0.5, dt = 0.01 (jobs/paper/lines_N400.toml);
+    without one (a smaller refine job), the run with the most p_c lines at any N, so that its
+    located lines still reach the theory."""
+    for sel in ({"N": 400, "Dr": 0.5, "dt": 0.01}, {}):
+        counts: dict = defaultdict(int)
+        for ln in select_lines(lines, "p_c", **sel):
+            counts[ln["run"]] += 1
+        if counts:
+            return runs[max(counts, key=counts.get)]
+    return None
 
 
 def _q_at_crossing(run, ln):
@@ -155,10 +161,11 @@ def main_run_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
         steps = [(b["value"] - a["value"], math.hypot(a["err"], b["err"]), a, b) for a, b in zip(pc, pc[1:])]
         d, e, a, b = min(steps, key=lambda t: z_score(t[0], t[1], 0.0))
         z = z_score(d, e, 0.0)
+        zt = z_threshold(looks=len(steps))  # the worst of len(steps) pairs: Šidák look-elsewhere
         rows.append(_row("p_c(J) does not fall with J anywhere (largest fall between neighbouring J)", "≥ 0",
-                         f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}",
+                         f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}; worst of {len(steps)} pairs, |z| threshold {zt:.2f}",
                          f"p_c = {a['value']:.3f} → {b['value']:.3f}: {d:+.3f} ± {e:.2g}", z,
-                         "agrees" if z > -3 else "disagrees"))
+                         "agrees" if z > -zt else "disagrees"))
     for ln in pc:
         got = _q_at_crossing(main, ln)
         if got is None:

@@ -16,6 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
+from spvmpi._argtypes import print_error
 from spvmpi.ensemble.taskfile import read_task
 from spvmpi.io import gsd as G
 
@@ -93,18 +94,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     run_dir = Path(args.run_dir)
     if args.format not in FORMATS:
-        print(f"spvmpi export: error: --format must be one of {list(FORMATS)}, got {args.format!r}",
-              file=sys.stderr)
+        print_error(f"--format must be one of {list(FORMATS)}, got {args.format!r}")
         return 2
     if not _task_files(run_dir):
-        print(f"spvmpi export: error: RUN_DIR {run_dir} has no task files (tasks/*.h5)",
-              file=sys.stderr)
+        print_error(f"RUN_DIR {run_dir} has no task files (tasks/*.h5)")
         return 2
     try:
         res = export_run(run_dir, args.out, args.format)
     except OSError as err:  # an output folder that cannot be made or written, a full disk
-        print(f"spvmpi export: error: cannot write the export: {err.strerror or err}"
-              f"{f' ({err.filename})' if err.filename else ''}", file=sys.stderr)
+        print_error(f"cannot write the export: {err.strerror or err}"
+                    f"{f' ({err.filename})' if err.filename else ''}")
         return 3 if getattr(err, "errno", None) in (28, 122) else 2
     for tid, why in res["skipped"]:
         print(f"skipped {tid}: {why}", file=sys.stderr)

@@ -236,6 +236,9 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
             row |= {"value": r.value, "err": r.err, "err_resample": r.err_resample,
                     "err_interpolation": r.err_interpolation, "fixing": list(r.fixing),
                     "grid_equivalent": _grid_equivalent(spec, rs, ln, r)}
+            if rs.rules >= 2:  # rules 1 reports stay as they were
+                row |= {"rules": rs.rules, "err_model": r.err_model, "n_local": r.n_local,
+                        "spacing": r.spacing, "confirmed": ln.stopped_confirmed}
         rows.append(row)
     used = len(_task_keys(spec, lines))
     grid = sum(row.get("grid_equivalent", {}).get("tasks", math.nan) for row in rows)
@@ -250,16 +253,21 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
 # --------------------------------------------------------------------------------------------
 # Running and measuring on a run folder
 # --------------------------------------------------------------------------------------------
-def analysis_settings() -> dict[str, Any]:
+def analysis_settings(rules: int = 1) -> dict[str, Any]:
     """The settings the rounds are measured and planned with: every field of the analysis
     configuration that changes a value (:class:`spvmpi.analysis.pipeline.AnalysisConfig`,
-    figures off) and the scalar each kind of line follows."""
+    figures off), the scalar each kind of line follows and, from rules 2 on, the planner's
+    ``refine.rules`` (a folder recorded without it was planned under rules 1, the only ones
+    then, so it records the same settings as a rules-1 job and is refused to a rules-2 job)."""
     from spvmpi.analysis.pipeline import AnalysisConfig
 
     config = dataclasses.asdict(AnalysisConfig(make_figures=False))
     for name in ("make_figures", "figure_formats"):  # figures only: no value depends on them
         config.pop(name)
-    return {"analysis": config, "quantity": dict(QUANTITY)}
+    out: dict[str, Any] = {"analysis": config, "quantity": dict(QUANTITY)}
+    if rules >= 2:
+        out["planner"] = {"rules": rules}
+    return out
 
 
 def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
@@ -396,7 +404,7 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
     rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
-    settings = analysis_settings()
+    settings = analysis_settings(rs.rules)
     rr.on_root(lambda: check_analysis_settings(run_dir, settings))  # before any round
     measure = _Measure(spec, run_dir, settings)
     with rr.stop_signals(install_signals):  # one stop flag over the rounds and the measuring between them
@@ -563,7 +571,9 @@ def cli_run(args) -> int:
         if args.report:  # the lines' report: analysis.paper_scale on this folder
             from spvmpi.analysis import paper_scale
 
-            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report")])
+            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report"),
+                              "--provenance", f"Made by `spvmpi run --report {args.job}` from the run folder "
+                              f"`{report['run_dir']}` (its reduced data in `report/reduced/`)."])
     lost = [row["line"] for row in report["lines"] if row["status"] == "no bracket"]
     if lost and rank0:
         print(f"error: {', '.join(lost)}: the line left its bracket in a later round (noise at the edge "
