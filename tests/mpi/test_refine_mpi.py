@@ -19,7 +19,7 @@ from test_mpi_runs import MPIEXEC, ROOT, _env, compiled_engine, need_mpiexec  # 
 
 JOB = """name = "refine_mpi"
 n_cells = 16
-seed = 7
+seed = 9
 equilibration_steps = 200
 production_steps = 800
 series_every = 10
