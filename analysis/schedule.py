@@ -1,7 +1,8 @@
 """Frame schedules: build them, and pair frames by lag for multi-origin averages.
 
 A frame schedule is a sorted array of integer production steps at which the engine stores
-unwrapped positions and angles (docs/ARCHITECTURE.md, ``frame_steps``). Time of step ``s`` is
+unwrapped positions and angles (docs/ARCHITECTURE.md, ``frame_steps``); it is built by the
+runner's own rule, :func:`spvmpi.ensemble.frames.frame_steps`. Time of step ``s`` is
 ``s * dt`` in units of 1/(mu K_A A0). Two-time quantities (MSD, MSD_theta, MSS_nn, Q, alpha_2,
 chi_4) are averaged over every pair (origin, origin + lag) present in the schedule, so a schedule
 made of linearly spaced origins, each followed by log-spaced lags, gives many time origins per lag
@@ -14,31 +15,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from spvmpi.ensemble import frames as _frames
+from spvmpi.ensemble.fields import FrameSchedule
+
 __all__ = ["frame_schedule", "log_lags", "LagPairs", "pair_frames_by_lag", "thin_pairs",
            "select_log_lags"]
 
 
 def log_lags(max_lag: int, per_decade: int) -> np.ndarray:
-    """Distinct integer lags 1 <= l <= max_lag, log-spaced with ``per_decade`` points per decade.
-
-    The lags are round(10**(k/per_decade)) for k = 0, 1, ..., deduplicated, plus ``max_lag``
-    itself, so the set always starts at 1 and ends at ``max_lag``.
-    """
+    """Distinct integer lags 1 <= l <= max_lag, log-spaced with at least ``per_decade`` per
+    decade, starting at 1 and ending at ``max_lag``: the lags the runner stores after each time
+    origin (:func:`spvmpi.ensemble.frames.log_lags`, the one definition), as int64."""
     max_lag = int(max_lag)
     per_decade = int(per_decade)
     if max_lag < 1:
         raise ValueError(f"max_lag must be >= 1, got {max_lag}")
     if per_decade < 1:
         raise ValueError(f"per_decade must be >= 1, got {per_decade}")
-    kmax = int(np.floor(np.log10(max_lag) * per_decade + 1e-9))
-    lags = np.rint(10.0 ** (np.arange(kmax + 1) / per_decade)).astype(np.int64)
-    lags = np.unique(np.append(lags[lags <= max_lag], max_lag))
-    return lags
+    return np.array(_frames.log_lags(max_lag, per_decade), dtype=np.int64)
 
 
 def frame_schedule(total_steps: int, origin_every: int, max_lag: int, per_decade: int,
                    linear_every: int | None = None) -> np.ndarray:
-    """Build a frame schedule (sorted unique int64 production steps in [0, total_steps]).
+    """The frame schedule a task of the runner stores (sorted unique int64 production steps in
+    [0, total_steps]): :func:`spvmpi.ensemble.frames.frame_steps` of the job table
+    ``[frames] origin_every, max_lag, per_decade, every = linear_every``, as an array.
 
     Frames are stored at:
 
@@ -59,16 +60,12 @@ def frame_schedule(total_steps: int, origin_every: int, max_lag: int, per_decade
         raise ValueError(f"total_steps must be >= 0, got {total_steps}")
     if origin_every < 1:
         raise ValueError(f"origin_every must be >= 1, got {origin_every}")
-    lags = log_lags(max_lag, per_decade)
-    origins = np.arange(0, total_steps + 1, origin_every, dtype=np.int64)
-    frames = (origins[:, None] + np.concatenate(([0], lags))[None, :]).ravel()
-    parts = [frames[frames <= total_steps]]
-    if linear_every is not None:
-        linear_every = int(linear_every)
-        if linear_every < 1:
-            raise ValueError(f"linear_every must be >= 1, got {linear_every}")
-        parts.append(np.arange(0, total_steps + 1, linear_every, dtype=np.int64))
-    return np.unique(np.concatenate(parts)).astype(np.int64)
+    log_lags(max_lag, per_decade)  # the bounds, with their messages
+    if linear_every is not None and int(linear_every) < 1:
+        raise ValueError(f"linear_every must be >= 1, got {linear_every}")
+    sched = FrameSchedule(every=int(linear_every or 0), origin_every=origin_every,
+                          max_lag=int(max_lag), per_decade=int(per_decade))
+    return np.array(_frames.frame_steps(sched, total_steps), dtype=np.int64)
 
 
 @dataclass(frozen=True)

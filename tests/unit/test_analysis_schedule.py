@@ -7,8 +7,11 @@ from spvmpi.analysis.schedule import frame_schedule, log_lags, pair_frames_by_la
 
 
 def test_log_lags_hand():
-    # 10**(k/2) for k = 0..4 -> 1, 3.16, 10, 31.6, 100 -> rounded 1, 3, 10, 32, 100; plus max_lag 150
-    assert log_lags(150, 2).tolist() == [1, 3, 10, 32, 100, 150]
+    # the runner's lags: n = ceil(2 log10 150) + 1 = 6 points 150**(k/5), k = 0..5
+    # -> 1, 2.72, 7.42, 20.2, 55.1, 150 -> rounded 1, 3, 7, 20, 55, 150
+    assert log_lags(150, 2).tolist() == [1, 3, 7, 20, 55, 150]
+    # a whole number of decades: 10**(k/2) -> 1, 3.16, 10, 31.6, 100
+    assert log_lags(100, 2).tolist() == [1, 3, 10, 32, 100]
     assert log_lags(1, 5).tolist() == [1]
     with pytest.raises(ValueError):
         log_lags(0, 3)
@@ -90,3 +93,45 @@ def test_select_log_lags():
     assert n[100] == max(v for k, v in n.items() if 100 <= k < 316)
     # lag 3 (bin [1, 3.16)) has as many pairs as lag 1: the tie goes to the smaller lag
     assert n[1] == n[3]
+
+
+#: (production steps, origin_every, max_lag, per_decade, linear every or None): the demo's
+#: table, the paper jobs' shapes and small hand cases
+RUNNER_SHAPES = [(65536, 16384, 32768, 8, None), (20000, 2000, 2000, 5, None), (4000, 1000, 1000, 4, None),
+                 (120, 50, 150, 2, None), (1000, 100, 100, 4, 30), (7, 3, 5, 3, 2)]
+
+
+@pytest.mark.parametrize("shape", RUNNER_SHAPES)
+def test_analysis_schedule_is_the_runners(shape):
+    """frame_schedule gives exactly the frames a task of a job with that [frames] table stores."""
+    from spvmpi.ensemble import jobspec
+
+    prod, origin_every, max_lag, per_decade, every = shape
+    frames = {"origin_every": origin_every, "max_lag": max_lag, "per_decade": per_decade}
+    if every:
+        frames["every"] = every
+    spec = jobspec.parse({"n_cells": [16], "p0": 3.8, "J": 1.0, "seed": 1, "production_steps": prod,
+                          "series_every": 1, "output": "x", "observables": ["msd"], "frames": frames})
+    runner = jobspec.expand(spec)[0].frame_steps
+    assert frame_schedule(prod, origin_every, max_lag, per_decade, linear_every=every).tolist() == list(runner)
+
+
+@pytest.mark.parametrize("shape", RUNNER_SHAPES[1:4])
+def test_synthetic_task_files_hold_the_runners_frames(tmp_path, shape):
+    """The synthetic writer's task files hold the frames the runner's would (default and given)."""
+    from spvmpi.analysis.load import open_run
+    from spvmpi.analysis.synthetic import write_synthetic_run
+    from spvmpi.ensemble import jobspec
+    from spvmpi.ensemble.fields import FrameSchedule
+
+    prod, origin_every, max_lag, per_decade, _ = shape
+    want = jobspec.frame_steps(FrameSchedule(origin_every=origin_every, max_lag=max_lag,
+                                             per_decade=per_decade), prod)
+    default = shape == (20000, 2000, 2000, 5, None)  # the writer's default schedule
+    write_synthetic_run(tmp_path, p0s=(3.6,), Js=(0.0,), n_cells=16, replicas=1, n_series=50,
+                        frame_steps=None if default else frame_schedule(prod, origin_every, max_lag, per_decade))
+    run = open_run(tmp_path)
+    import h5py
+
+    with h5py.File(run.task_paths[0], "r") as h:
+        assert h["frames/step"][()].tolist() == list(want)
