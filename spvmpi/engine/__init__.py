@@ -7,6 +7,7 @@ and ``substeps`` (keeping it Delaunay as cells move), ``ordering`` (space-fillin
 renumbering), ``geometry`` (Voronoi vertices, areas, perimeters), ``forces`` (energy and
 analytic forces), ``kinematics`` (velocities and polarity updates), ``steps`` (one step
 function per scheme), ``recorder`` (series and frames), ``dynamics`` (the fused step loop),
-``advance`` (argument checks and record buffers), ``tissue`` (the user-facing Tissue).
+``advance`` (argument checks and record buffers), ``tissue`` (the user-facing Tissue),
+``invariants`` (the one checker of a state's invariants, one tolerance rule).
 Units: length √A0, time 1/(μ K_A A0).
 """

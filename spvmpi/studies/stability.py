@@ -6,12 +6,11 @@ Every case either runs with all its invariants holding or is refused with a clea
 time 1/(μ K_A A0) (at K_A = 1); at K_A = 100 the area relaxation is 100 times faster, so an
 explicit step needs dt ~100 times smaller.
 
-Invariants checked after every run that was not refused (tolerances are module constants):
+Invariants checked after every run that was not refused: those of every tissue state, by the
+engine's one checker :func:`spvmpi.engine.invariants.check_invariants` with its one tolerance
+rule (finite state, positions in the box, Σ_i A_i = L² and A_i > 0, Σ_i F_i = 0, Σ z_i = 6N, a
+valid periodic Delaunay triangulation), and two of the dynamics:
 
-- finite positions, polarities and energy;
-- Σ_i A_i = L²  (|ΣA − L²| ≤ AREA_RTOL · L²);
-- Σ_i F_i = 0   (|ΣF| ≤ FORCE_RTOL · N · max(1, max_i |F_i|)), Newton's third law of −∇E;
-- a valid periodic Delaunay triangulation, ``count_non_delaunay(...) == 0``;
 - for v0 = 0 (so D_r cannot move anything) energy non-increasing at every step:
   E_{k+1} − E_k ≤ ENERGY_RTOL · max(E_0, 1) (the exact gradient flow has dE/dt = −μ|∇E|² ≤ 0;
   a stable explicit step keeps it);
@@ -33,14 +32,13 @@ import numpy as np
 
 from spvmpi import ModelParams, Tissue
 from spvmpi.engine.params import stiffness_numbers
-from spvmpi.engine.tessellation import count_non_delaunay
+from spvmpi.engine import invariants as _invariants
 from spvmpi.engine.tissue import SimulationError
 from spvmpi.studies.stability_cases import (  # noqa: F401 - re-exported
     Case, Reading, angular_diffusion, cases, hexagonal_lattice, note_text, square_lattice,
 )
 
-AREA_RTOL = 1e-9
-FORCE_RTOL = 1e-9
+RTOL = _invariants.RTOL
 ENERGY_RTOL = 1e-10
 REST_TOL = 1e-9
 
@@ -101,26 +99,9 @@ def findings(results) -> list[str]:
 # running and checking
 # ======================================================================================
 def check_invariants(t: Tissue, p: ModelParams) -> dict:
-    """The invariants of a tissue state (see the module docstring): name → (ok, value)."""
-    xt = t.topology_positions
-    out = {}
-    out["finite"] = (bool(np.all(np.isfinite(xt)) and np.all(np.isfinite(t.theta))), None)
-    if not out["finite"][0]:
-        return out
-    A = t.areas()
-    L2 = t.box_size ** 2
-    err_a = abs(float(A.sum()) - L2) / L2
-    out["ΣA=L²"] = (err_a <= AREA_RTOL and bool(np.all(A > 0)), err_a)
-    F = t.forces(p)
-    fs = float(np.linalg.norm(F.sum(axis=0)))
-    scale = t.n_cells * max(1.0, float(np.abs(F).max()))
-    out["ΣF=0"] = (bool(np.isfinite(fs)) and fs <= FORCE_RTOL * scale, fs)
-    topo = t.topology
-    bad = int(count_non_delaunay(xt, t.box_size, topo.tri, topo.sh, topo.nbr, topo.opp))
-    out["Delaunay"] = (bad == 0, bad)
-    e = t.energy(p)
-    out["E finite"] = (bool(np.isfinite(e)), e)
-    return out
+    """The invariants of a tissue state: name → (ok, value), by the engine's one checker
+    (:func:`spvmpi.engine.invariants.check_invariants`, its tolerance rule :data:`RTOL`)."""
+    return _invariants.check_invariants(t, p)
 
 
 @dataclass
@@ -240,8 +221,9 @@ def write_report(results, path: Path, command: str, runtime: float):
          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; the machine is shared, so wall times "
          "are indicative). Module: `spvmpi/studies/stability.py`. Units: length √A0, "
          "time 1/(μ K_A A0) at K_A = 1.\n",
-         "Invariants checked after each run that was not refused: finite state; "
-         f"|ΣA − L²| ≤ {AREA_RTOL:g}·L²; |ΣF| ≤ {FORCE_RTOL:g}·N·max(1, max|F|); "
+         "Invariants checked after each run that was not refused (`spvmpi.engine.invariants`, one "
+         f"tolerance RTOL = {RTOL:g}): finite state, positions in the box; "
+         f"|ΣA − L²| ≤ {RTOL:g}·L², every A > 0; max|ΣF| ≤ {RTOL:g}·√N·max(1, max|F|); Σz = 6N; "
          "`count_non_delaunay == 0`; for v0 = 0 energy non-increasing at every step, "
          f"E_(k+1) − E_k ≤ {ENERGY_RTOL:g}·max(E_0, 1) (value shown: largest rise); for lattices at "
          f"rest max displacement ≤ {REST_TOL:g}. A refused case is refused by the engine "

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import engine_reference as ref
+from engine_invariants import check_invariants
 import spvmpi
-from spvmpi.engine import tessellation
 from spvmpi.engine.tissue import SimulationError
 
 SCHEMES = ["euler", "exact_align", "heun"]
@@ -15,16 +15,8 @@ P = spvmpi.ModelParams(p0=3.8, J=1.0)
 
 
 def _valid(t, label):
-    L = t.box_size
-    topo = t.topology
-    assert np.all(np.isfinite(t.positions)) and np.all(np.isfinite(t.unwrapped_positions)), label
-    assert np.all(np.isfinite(t.theta)), label
-    a = t.areas()
-    assert np.all(np.isfinite(a)) and np.all(np.isfinite(t.perimeters())), label
-    assert np.all(np.isfinite(t.forces(P))), label
-    assert abs(a.sum() - L * L) <= 1e-9 * L * L, label
-    bad = tessellation.count_non_delaunay(t.topology_positions, L, topo.tri, topo.sh, topo.nbr, topo.opp)
-    assert bad == 0, f"{label}: {bad} non-Delaunay edges (counters {t.counters})"
+    assert np.all(np.isfinite(t.unwrapped_positions)), label
+    check_invariants(t, label, P, compare_fresh=False)
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
