@@ -31,6 +31,8 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
+from spvmpi.engine.state import TissueState
+
 __all__ = ["frame_arrays", "write_gsd", "task_to_gsd", "tissue_to_gsd", "tissue_from_gsd",
            "read_frames", "read_configuration", "rng_from_gsd"]
 
@@ -146,16 +148,18 @@ def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
     if state is not None and at.get("status") == "done":
         state = dict(state)
         rng = str(state.pop("rng_state"))
+        st = TissueState.from_arrays(state).validate(int(at["n_cells"]))
         last = {**_state_log(state), RNG: np.frombuffer(rng.encode(), dtype=np.uint8)}
-        if int(state["step"]) != steps[-1]:  # the schedule ends before the final state
-            u, t = _user_order(state)
-            steps, pos, th = np.append(steps, int(state["step"])), np.concatenate([pos, u[None]]), \
+        if int(st.step) != steps[-1]:  # the schedule ends before the final state
+            u, t = _user_order(st)
+            steps, pos, th = np.append(steps, int(st.step)), np.concatenate([pos, u[None]]), \
                 np.concatenate([th, t[None]])
     return write_gsd(out_path, steps, pos, th, box, log, last)
 
 
 def _state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """An engine state as GSD log entries (1- or 2-dimensional arrays, shapes beside them)."""
+    """An engine state's arrays (:meth:`TissueState.arrays`) as GSD log entries (1- or
+    2-dimensional arrays, shapes beside them)."""
     log = {}
     for k, v in state.items():
         v = np.asarray(v)
@@ -164,19 +168,19 @@ def _state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return log
 
 
-def _user_order(state: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+def _user_order(state: TissueState) -> tuple[np.ndarray, np.ndarray]:
     """Unwrapped centres and θ of an engine state in the user's cell order."""
-    u = np.asarray(state["x"]) + float(state["box_size"]) * np.asarray(state["img"])
-    order = np.empty_like(np.asarray(state["perm"]))
-    order[state["perm"]] = np.arange(order.size)  # internal index of each user cell
-    return u[order], np.asarray(state["theta"])[order]
+    u = state.x + float(state.box_size) * state.img
+    order = np.empty_like(state.perm)
+    order[state.perm] = np.arange(order.size)  # internal index of each user cell
+    return u[order], state.theta[order]
 
 
 def tissue_to_gsd(tissue, path: str | Path, rng: np.random.Generator | None = None) -> Path:
     """One-frame GSD file of a :class:`~spvmpi.Tissue`, with its full engine state in the log
     (``spvmpi/state/...``) so that :func:`tissue_from_gsd` continues it bit for bit; with
     ``rng``, also its random stream (:func:`rng_from_gsd`)."""
-    log = _state_log(tissue.state())
+    log = _state_log(tissue.state().arrays())
     if rng is not None:
         log[RNG] = np.frombuffer(json.dumps(rng.bit_generator.state).encode(), dtype=np.uint8)
     return write_gsd(path, [tissue.step], tissue.unwrapped_positions[None], tissue.theta[None],
@@ -262,16 +266,18 @@ def read_configuration(path: str | Path, frame: int = -1) -> dict[str, Any]:
             "positions": u, "theta": th}
 
 
-def _state_of(f) -> dict | None:
+def _state_of(f) -> TissueState | None:
     """The engine state stored in a frame's log, or None when absent or when the frame's
-    particles no longer match it (edited in another program: the particles win)."""
+    particles no longer match it (edited in another program: the particles win); ValueError
+    for a stored state that is not a valid :class:`TissueState`."""
     log = f.log or {}
     if STATE + "x" not in log or np.size(log[STATE + "x"]) == 0:  # empty: another frame's state
         return None
-    state = {k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
-             for k, v in log.items() if k.startswith(STATE)}
+    state = TissueState.from_arrays({
+        k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
+        for k, v in log.items() if k.startswith(STATE)}).validate(int(f.particles.N))
     u, th = _user_order(state)
-    return state if _matches(f, u, th, float(state["box_size"])) else None
+    return state if _matches(f, u, th, float(state.box_size)) else None
 
 
 def tissue_from_gsd(path: str | Path, frame: int = -1):

@@ -8,6 +8,7 @@ renumbering), ``geometry`` (Voronoi vertices, areas, perimeters), ``forces`` (en
 analytic forces), ``kinematics`` (velocities and polarity updates), ``steps`` (one step
 function per scheme), ``recorder`` (series and frames), ``dynamics`` (the fused step loop),
 ``advance`` (argument checks and record buffers), ``tissue`` (the user-facing Tissue),
-``invariants`` (the one checker of a state's invariants, one tolerance rule).
+``invariants`` (the one checker of a state's invariants, one tolerance rule), ``state``
+(TissueState, the one schema of an engine state).
 Units: length √A0, time 1/(μ K_A A0).
 """

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Iterable
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
 from spvmpi.engine import advance, delaunay, dynamics, ordering, tessellation
 from spvmpi.engine.queries import CellGeometry
 from spvmpi.engine.params import ModelParams
+from spvmpi.engine.state import COUNTERS, TissueState
 from spvmpi.engine.structs import Cells, Clock, KernelParams, Mesh, Workspace, kernel_params, make_workspace
 
 #: smallest number of cells accepted (a periodic Voronoi tessellation of fewer cells at unit
@@ -27,7 +28,6 @@ RESORT_EVERY = 8192
 #: topology and integration counters kept by every tissue: Lawson edge flips, topological
 #: sub-steps (a move split so that no triangle inverts), full rebuilds from scipy, and
 #: split steps (a stiff step integrated as shorter Euler sub-steps, see spvmpi.engine.dynamics)
-COUNTERS = ("flips", "substeps", "rebuilds", "split_steps")
 
 
 class SimulationError(RuntimeError):
@@ -185,17 +185,17 @@ class Tissue(CellGeometry):
         """The positions (user order) that the shifts of :attr:`topology` refer to."""
         return self._user(self._x)
 
-    def state(self) -> dict:
-        """Everything needed for a bit-identical continuation (see :meth:`from_state`)."""
+    def state(self) -> TissueState:
+        """Everything needed for a bit-identical continuation (see :meth:`from_state`), as a
+        :class:`~spvmpi.engine.state.TissueState` (copies of the engine's arrays)."""
         t = self._topo
-        return {
-            "x": self._x.copy(), "img": self._img.copy(), "theta": self._theta.copy(),
-            "box_size": np.float64(self._L), "step": np.int64(self.step),
-            "tri": t.tri.copy(), "sh": t.sh.copy(), "nbr": t.nbr.copy(), "opp": t.opp.copy(),
-            "perm": self._perm.copy(), "sorted_at": np.int64(self._sorted_at),
-            "counters": np.array([self.counters[k] for k in COUNTERS],
-                                 dtype=np.int64),
-        }
+        return TissueState(
+            x=self._x.copy(), img=self._img.copy(), theta=self._theta.copy(),
+            box_size=np.float64(self._L), step=np.int64(self.step),
+            tri=t.tri.copy(), sh=t.sh.copy(), nbr=t.nbr.copy(), opp=t.opp.copy(),
+            perm=self._perm.copy(), sorted_at=np.int64(self._sorted_at),
+            counters=np.array([self.counters[k] for k in COUNTERS], dtype=np.int64),
+        )
 
     def to_gsd(self, path):
         """Write this tissue as a one-frame HOOMD GSD file that :meth:`from_gsd` continues bit for
@@ -212,21 +212,23 @@ class Tissue(CellGeometry):
         return tissue_from_gsd(path, frame)
 
     @classmethod
-    def from_state(cls, state: dict) -> "Tissue":
+    def from_state(cls, state: "TissueState | Mapping[str, Any]") -> "Tissue":
+        """The tissue of a :class:`~spvmpi.engine.state.TissueState` (or of its stored arrays,
+        :meth:`TissueState.arrays`), continuing bit for bit; ValueError for an invalid state."""
+        st = state if isinstance(state, TissueState) else TissueState.from_arrays(state)
+        st.validate()
         self = cls.__new__(cls)
-        self._x = np.array(state["x"], dtype=np.float64, order="C", copy=True)
-        self._img = np.array(state["img"], dtype=np.int64, order="C", copy=True)
-        self._theta = np.array(state["theta"], dtype=np.float64, copy=True)
-        self._L = float(state["box_size"])
+        self._x = np.array(st.x, dtype=np.float64, order="C", copy=True)
+        self._img = np.array(st.img, dtype=np.int64, order="C", copy=True)
+        self._theta = np.array(st.theta, dtype=np.float64, copy=True)
+        self._L = float(st.box_size)
         self._topo = tessellation.Topology(
-            *(np.array(state[k], order="C", copy=True)
-              for k in ("tri", "sh", "nbr", "opp"))
+            *(np.array(getattr(st, k), order="C", copy=True) for k in ("tri", "sh", "nbr", "opp"))
         )
-        self.step = int(state["step"])
-        self._perm = np.array(state["perm"], dtype=np.int64, copy=True)
-        self._sorted_at = int(state["sorted_at"])
-        c = np.asarray(state["counters"], dtype=np.int64)
-        self.counters = {k: int(v) for k, v in zip(COUNTERS, c)}
+        self.step = int(st.step)
+        self._perm = np.array(st.perm, dtype=np.int64, copy=True)
+        self._sorted_at = int(st.sorted_at)
+        self.counters = {k: int(v) for k, v in zip(COUNTERS, st.counters)}
         return self
 
     # ------------------------------------------------------------------ dynamics

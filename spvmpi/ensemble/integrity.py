@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from typing import Any, Mapping
 
 import numpy as np
 
+from spvmpi.engine.state import TissueState
 from spvmpi.ensemble.jobspec import Task
 
 __all__ = ["digest", "checksums", "checksum_problem", "identity_problem", "expected_series_steps",
@@ -118,26 +118,13 @@ def task_data_problem(attrs: Mapping[str, Any], series, frames, task: Task) -> s
 
 
 def _state_problem(state: Mapping[str, Any], task: Task, step: int) -> str | None:
-    n = task.n_cells
-    x, theta, tri = (np.asarray(state.get(k, [])) for k in ("x", "theta", "tri"))
-    if x.shape != (n, 2) or theta.shape != (n,):
-        return f"state arrays of shape {x.shape}, {theta.shape} for N = {n}"
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(theta))):
-        return "non-finite positions or angles"
-    if tri.ndim != 2 or tri.shape[1] != 3 or not np.all((tri >= 0) & (tri < n)):
-        return "triangulation indices outside the cells"
-    nbr = np.asarray(state.get("nbr", []))
-    if nbr.shape != tri.shape or not np.all((nbr >= 0) & (nbr < len(tri))):
-        return "neighbour table inconsistent with the triangulation"
-    perm = np.asarray(state.get("perm", []))
-    if perm.shape != (n,) or not np.array_equal(np.sort(perm), np.arange(n)):
-        return "cell order is not a permutation"
-    if int(state.get("step", -1)) != step:
-        return f"state step {state.get('step')} != checkpoint step {step}"
-    box = float(state.get("box_size", float("nan")))
-    if not (math.isfinite(box) and box > 0):
-        return "bad box size"
-    return None
+    """The stored engine state against its task: the :class:`~spvmpi.engine.state.TissueState`
+    schema's own check, for the task's N at the checkpoint's step."""
+    try:
+        st = TissueState.from_arrays(state)
+    except (ValueError, TypeError) as err:
+        return str(err)
+    return st.problem(task.n_cells, step)
 
 
 def checkpoint_problem(ck: Mapping[str, Any], task: Task, spec_hash: str) -> str | None:

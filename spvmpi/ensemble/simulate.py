@@ -302,7 +302,7 @@ def _integrate(run: _Progressing, task: Task, ckpt_path: Path, spec_hash: str, t
                     "step": int(run.tissue.step), "rng_state": _rng_json(run.rng),
                     "wall_time_s": run.wall_before + time.perf_counter() - t_start}
             with _storage(ckpt_path):
-                taskfile.save_checkpoint(ckpt_path, run.tissue.state(), run.acc.arrays(), meta)
+                taskfile.save_checkpoint(ckpt_path, run.tissue.state().arrays(), run.acc.arrays(), meta)
         if stop and end < total:
             return True, done_now
 
@@ -344,7 +344,7 @@ def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _
     tissue = run.tissue if run is not None else None
     series = frames = state = None
     if not reason:
-        state = {**tissue.state(), "rng_state": _rng_json(run.rng)}
+        state = {**tissue.state().arrays(), "rng_state": _rng_json(run.rng)}
         acc = run.acc.arrays()
         if task.series:
             series = {"step": acc["series_step"], **{s: acc[f"series_{s}"] for s in task.series}}

@@ -1,6 +1,7 @@
 """Reproducibility: same seed, bit-identical; a run cut in two through state()/from_state() and
 a saved generator state equals the unbroken run bit for bit; zero rates change nothing else."""
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -207,12 +208,9 @@ def test_returned_arrays_are_copies():
 def test_split_run_across_the_spatial_resort(scheme, cut):
     """The engine renumbers its cells along a space-filling curve every 8192 steps. A run from
     step 8000 to 8400, cut exactly at the re-sort step (or one after), equals the unbroken run.
-    The start state is a liquid whose step counter is set to 8000 in its state dict."""
+    The start state is a liquid whose step counter is set to 8000 in its TissueState."""
     base = _liquid()
-    st = copy.deepcopy(base.state())
-    st["step"] = np.int64(8000)
-    if "sorted_at" in st:
-        st["sorted_at"] = np.int64(8000)
+    st = dataclasses.replace(copy.deepcopy(base.state()), step=np.int64(8000), sorted_at=np.int64(8000))
     kw = dict(dt=0.01, scheme=scheme, series_every=10, frame_steps=[8100, 8191, 8192, 8193, 8399])
     whole = spvmpi.Tissue.from_state(copy.deepcopy(st))
     rw = whole.advance(P, 400, rng=np.random.default_rng(4), **kw)
