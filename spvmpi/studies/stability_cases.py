@@ -146,15 +146,15 @@ def _alignment_cases() -> list[Case]:
     """Stiff alignment, J·dt = 10, for every registered scheme."""
     reading = Reading(
         "**J·dt = 10.** Alignment only changes θ, so the geometric invariants cannot see "
-     "it. The misbehaviour of explicit Euler is in the polarity: each step it moves θ by up to "
-     "J·dt rad (the map ψ → ψ − J dt sin ψ overshoots for J·dt > 1 and is unstable for J·dt > 2), "
-     "so θ jumps around and its angular diffusion D_θ = ⟨Δθ²⟩/(2t) grows far beyond that of "
-     "`exact_align`, which relaxes ψ exactly at frozen φ (tests/unit/test_stability.py checks both "
-     "and that exact_align's D_θ converges with dt). Heun's trapezoidal alignment has amplification "
-     "1 − h + h²/2 (h = J dt times the alignment gain), which exceeds 1 for h > 2. In a tissue the "
-     "effective gain is J(1 − ∂φ/∂θ) < J, because φ follows θ through v = v0 n + μF; a "
-     "misalignment at the end of a step is therefore not a reliable symptom, the jumps of θ are. "
-     "Use `exact_align` whenever J·dt is not small (see docs/ACCURACY.md).")
+        "it. The misbehaviour of explicit Euler is in the polarity: each step it moves θ by up to "
+        "J·dt rad (the map ψ → ψ − J dt sin ψ overshoots for J·dt > 1 and is unstable for J·dt > 2), "
+        "so θ jumps around and its angular diffusion D_θ = ⟨Δθ²⟩/(2t) grows far beyond that of "
+        "`exact_align`, which relaxes ψ exactly at frozen φ (tests/unit/test_stability.py checks both "
+        "and that exact_align's D_θ converges with dt). Heun's trapezoidal alignment has amplification "
+        "1 − h + h²/2 (h = J dt times the alignment gain), which exceeds 1 for h > 2. In a tissue the "
+        "effective gain is J(1 − ∂φ/∂θ) < J, because φ follows θ through v = v0 n + μF; a "
+        "misalignment at the end of a step is therefore not a reliable symptom, the jumps of θ are. "
+        "Use `exact_align` whenever J·dt is not small (see docs/ACCURACY.md).")
     C = []
     for s in _schemes.names():
         C.append(Case(f"J·dt = 10 ({s})", lambda: (_random(100, 2), _p(J=1000.0)),
@@ -167,19 +167,19 @@ def _stiffness_cases() -> list[Case]:
     """Stiff areas and perimeters at v0 = 0, around the guard's limits."""
     area = Reading(
         "**Stiff areas, K_A = 100.** Explicit Euler on a gradient flow is stable "
-     "only while dt times the largest curvature of the energy is below 2; beyond it a run stays "
-     "finite, because the split steps bound every displacement, and the geometry stays valid, but "
-     "the energy rises step after step: silent garbage that only the energy check exposes (the row "
-     "'guard off' is run to show it).", stiffness=True)
+        "only while dt times the largest curvature of the energy is below 2; beyond it a run stays "
+        "finite, because the split steps bound every displacement, and the geometry stays valid, but "
+        "the energy rises step after step: silent garbage that only the energy check exposes (the row "
+        "'guard off' is run to show it).", stiffness=True)
     perimeter = Reading(
         "**Stiff perimeters, K_P = 100.** The perimeter Hessian grows like K_P/ℓ_min with "
-     "the shortest Voronoi edge ℓ_min, so no dt is safe for every configuration. "
-     "`Tissue.advance` therefore refuses up front any dt with μ K_A A0 dt > "
-     f"{STIFFNESS_LIMITS['KA']:g} or μ K_P dt > {STIFFNESS_LIMITS['KP']:g} "
-     "(`spvmpi.engine.params.STIFFNESS_LIMITS`), naming the product and the largest dt allowed; "
-     "`check_stiffness=False` lifts the guard for experiments. The bounds are margins set from "
-     "runs like these, not a proof: a very short Voronoi edge can still destabilise a step below "
-     "them, which the energy trace at v0 = 0 would show.", stiffness=True)
+        "the shortest Voronoi edge ℓ_min, so no dt is safe for every configuration. "
+        "`Tissue.advance` therefore refuses up front any dt with μ K_A A0 dt > "
+        f"{STIFFNESS_LIMITS['KA']:g} or μ K_P dt > {STIFFNESS_LIMITS['KP']:g} "
+        "(`spvmpi.engine.params.STIFFNESS_LIMITS`), naming the product and the largest dt allowed; "
+        "`check_stiffness=False` lifts the guard for experiments. The bounds are margins set from "
+        "runs like these, not a proof: a very short Voronoi edge can still destabilise a step below "
+        "them, which the energy trace at v0 = 0 would show.", stiffness=True)
     C = []
     for dt in (0.01, 0.005, 0.003, 0.001, 0.0003):
         C.append(Case(f"K_A = 100, v0 = 0, dt = {dt:g}",
@@ -224,23 +224,23 @@ def _geometry_cases() -> list[Case]:
     """Degenerate geometries: lattices, collinear and (near-)coincident centres, crossing cells."""
     hexagonal = Reading(
         "**Hexagonal lattice.** A square periodic box cannot hold an exactly regular "
-     "triangular lattice (the row ratio would have to be 2/√3, irrational), and a rotated one "
-     "cannot fit either (a triangular lattice has no lattice vector perpendicular to another of the "
-     "same length). `hexagonal_lattice()` uses the Bravais lattice spanned by (L/26, 0) and "
-     "(L/52, L/30), N = 780, strain 0.07 %: every cell is a centre of inversion symmetry, so every "
-     "force vanishes up to roundoff and the lattice must stay at rest.")
+        "triangular lattice (the row ratio would have to be 2/√3, irrational), and a rotated one "
+        "cannot fit either (a triangular lattice has no lattice vector perpendicular to another of the "
+        "same length). `hexagonal_lattice()` uses the Bravais lattice spanned by (L/26, 0) and "
+        "(L/52, L/30), N = 780, strain 0.07 %: every cell is a centre of inversion symmetry, so every "
+        "force vanishes up to roundoff and the lattice must stay at rest.")
     square = Reading(
         "**Square lattice.** Every Delaunay quadrilateral is co-circular: the "
-     "tolerance of the in-circle test keeps the tie-broken triangulation from flipping back and "
-     "forth, and the force at a co-circular quad is the mean over its two diagonals, so by symmetry "
-     "every force vanishes and with v0 = 0 the lattice must stay at rest (an equilibrium, though at "
-     "p0 = 3.8 < 4 not the ground state); with v0 = 1 it moves and rearranges.")
+        "tolerance of the in-circle test keeps the tie-broken triangulation from flipping back and "
+        "forth, and the force at a co-circular quad is the mean over its two diagonals, so by symmetry "
+        "every force vanishes and with v0 = 0 the lattice must stay at rest (an equilibrium, though at "
+        "p0 = 3.8 < 4 not the ground state); with v0 = 1 it moves and rearranges.")
     coincident = Reading(
         "**Near-coincident centres.** The force between two centres a distance d "
-     "apart grows like 1/d. A step that would move a cell further than split_displacement = "
-     "0.5 √A0 is split into Euler sub-steps (counted in split_steps); one that would need more "
-     "than 1024 of them is refused by `Tissue.advance` with a SimulationError. Centres closer "
-     "than 1e-9 L/√N are refused by the constructor.")
+        "apart grows like 1/d. A step that would move a cell further than split_displacement = "
+        "0.5 √A0 is split into Euler sub-steps (counted in split_steps); one that would need more "
+        "than 1024 of them is refused by `Tissue.advance` with a SimulationError. Centres closer "
+        "than 1e-9 L/√N are refused by the constructor.")
     C = []
     C.append(Case("hexagonal lattice at rest", lambda: (_lattice_tissue(hexagonal_lattice), _p(p0=3.6, v0=0.0, Dr=0.0)),
                   "26×30 Bravais (strain 0.07 %), N = 780, p0 = 3.6, v0 = 0, D_r = 0", 500, at_rest=True,
@@ -268,10 +268,10 @@ def _huge_dt_cases() -> list[Case]:
     """Huge time steps, with and without the stiffness guard."""
     reading = Reading(
         "**Huge dt.** With the paper's stiffness the guard refuses a large dt up front, with "
-     "the largest dt allowed in the message. With the guard off, a large dt is integrated as split "
-     "steps (each step cut into 2^k Euler sub-steps of ≤ split_displacement, forces re-evaluated, "
-     "θ held), and the engine says so in `split_steps`; a step that would need more than 1024 "
-     "sub-steps is refused with the message shown.")
+        "the largest dt allowed in the message. With the guard off, a large dt is integrated as split "
+        "steps (each step cut into 2^k Euler sub-steps of ≤ split_displacement, forces re-evaluated, "
+        "θ held), and the engine says so in `split_steps`; a step that would need more than 1024 "
+        "sub-steps is refused with the message shown.")
     C = []
     C.append(Case("dt = 2 (moves 2 √A0)", lambda: (_random(100, 14), _p()),
                   "dt = 2, v0 = 1, N = 100: refused up front by the stiffness guard", 20,
