@@ -36,10 +36,10 @@ def _combine_curves(curves: list) -> dict:
 def _summarise_scalars(pt: dict, rs: list) -> None:
     """Each scalar output across the replicas of a point, by its observable's summary rule:
     value, ``_err``, ``_neff`` (effective independent samples), ``_method`` and the replicas."""
-    names = sorted({k for r in rs for k in r["scalars"]})
+    names = sorted({k for r in rs for k in r.scalars})
     for k in names:
-        have = [r["scalars"][k] for r in rs if k in r["scalars"]]
-        rule = next(r["summaries"][k] for r in rs if k in r["scalars"])
+        have = [r.scalars[k] for r in rs if k in r.scalars]
+        rule = next(r.summaries[k] for r in rs if k in r.scalars)
         e = combine_replicas(have) if rule == "replicas" else rule(have)
         pt["replicas"][k] = [h.value for h in have]
         pt["replica_errors"][k] = [h.err for h in have]
@@ -47,7 +47,7 @@ def _summarise_scalars(pt: dict, rs: list) -> None:
 
 
 def _summarise_maps(rs: list) -> dict | None:
-    maps = [r["maps"] for r in rs if r.get("maps")]
+    maps = [r.maps for r in rs if r.maps]
     if not maps:
         return None
     n = sum(mp["n"] for mp in maps)
@@ -56,26 +56,27 @@ def _summarise_maps(rs: list) -> dict | None:
 
 
 def group_results(task_results: list) -> list:
-    """Group per-task results by (N, D_r, p0, J) into points (replica summaries, replica lists)."""
+    """Group per-task results (:class:`analysis.task_analysis.TaskResult`) by (N, D_r, p0, J)
+    into points (replica summaries, replica lists)."""
     groups: dict = {}
     for r in task_results:
-        m = r["meta"]
+        m = r.meta
         groups.setdefault((m["N"], m["Dr"], m["p0"], m["J"]), []).append(r)
     points = []
     for (N, Dr, p0, J), rs in sorted(groups.items()):
         pt = dict(N=N, p0=p0, J=J, Dr=Dr, n_replicas=len(rs),
-                  task_ids=[r["meta"]["task_id"] for r in rs], replicas={}, replica_errors={},
+                  task_ids=[r.meta["task_id"] for r in rs], replicas={}, replica_errors={},
                   curves={})
         _summarise_scalars(pt, rs)
-        for k in sorted({k for r in rs for k in r["curves"]}):
-            pt["curves"][k] = _combine_curves([r["curves"][k] for r in rs if k in r["curves"]])
+        for k in sorted({k for r in rs for k in r.curves}):
+            pt["curves"][k] = _combine_curves([r.curves[k] for r in rs if k in r.curves])
         maps = _summarise_maps(rs)
         if maps:
             pt["maps"] = maps
-        windows = [r["extra"]["d_self_window"] for r in rs if "d_self_window" in r["extra"]]
+        windows = [r.extra["d_self_window"] for r in rs if "d_self_window" in r.extra]
         if windows:
             pt["d_self_window"] = windows[0]
-        if any(r["extra"].get("tau_Q_truncated") for r in rs):
+        if any(r.extra.get("tau_Q_truncated") for r in rs):
             pt["tau_Q_truncated"] = True
         points.append(pt)
     return points

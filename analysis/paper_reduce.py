@@ -36,7 +36,7 @@ def reduce_run(run_dir) -> dict[str, Any]:
     """The reduced data of one run folder (see the module docstring)."""
     from spvmpi.ensemble import taskfile
 
-    from .pipeline import AnalysisConfig, analyze_file
+    from .task_analysis import AnalysisConfig, TaskError, analyze_file
 
     run_dir = Path(run_dir)
     job = taskfile.read_job_json(run_dir)
@@ -49,11 +49,11 @@ def reduce_run(run_dir) -> dict[str, Any]:
     starts, ends = [], []
     for path in taskfile.task_files(run_dir):
         res = analyze_file(path, cfg)
-        if "error" in res:  # a failed or unreadable task: neither a replica nor a cost
+        if isinstance(res, TaskError):  # a failed or unreadable task: neither a replica nor a cost
             continue
         attrs = taskfile.read_attrs(path)
-        by_point[(float(attrs["p0"]), float(attrs["J"]))].append({k: res["scalars"][k] for k in QUANTITIES
-                                                                  if k in res["scalars"]})
+        by_point[(float(attrs["p0"]), float(attrs["J"]))].append({k: res.scalars[k] for k in QUANTITIES
+                                                                  if k in res.scalars})
         wall = float(attrs.get("wall_time_s", 0.0))
         cost["tasks"] += 1
         cost["cell_steps"] += int(attrs["n_cells"]) * (int(attrs["equilibration_steps"]) + int(attrs["production_steps"]))

@@ -38,9 +38,9 @@ from .grouping import group_results
 from .load import RunError, completeness_warnings, open_run
 from .outputs import jsonable, markdown, write_curves, write_figures
 from .phases import phase_diagram
-from .task_analysis import CURVES, SCALARS, AnalysisConfig, analyze_file, analyze_task
+from .task_analysis import CURVES, SCALARS, AnalysisConfig, TaskError, TaskResult, analyze_file, analyze_task
 
-__all__ = ["AnalysisConfig", "analyze_task", "analyze_file", "group_results", "analyze_run", "main", "SCALARS",
+__all__ = ["AnalysisConfig", "TaskResult", "TaskError", "analyze_task", "analyze_file", "group_results", "analyze_run", "main", "SCALARS",
            "CURVES"]
 
 
@@ -108,11 +108,11 @@ def analyze_run(run_dir, out_dir=None, config: AnalysisConfig | None = None, *, 
     out_dir.mkdir(parents=True, exist_ok=True)
     task_results, notes, n_failed = [], [], 0
     for r in _analysed_tasks(run, cfg, jobs, progress):
-        if "error" in r:
+        if isinstance(r, TaskError):
             n_failed += 1
-            notes.append(r["error"])
+            notes.append(r.error)
             continue
-        notes += r.pop("notes")
+        notes += r.notes
         task_results.append(r)
     if not task_results:
         raise RunError(f"no analysable task files in {run.path} ({n_failed} failed or unreadable)")

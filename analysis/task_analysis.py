@@ -9,7 +9,7 @@ length √A0.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from spvmpi.observables import FRAME_FIELDS, OBSERVABLES, curve_names, scalar_names
@@ -19,7 +19,7 @@ from .measure import TaskData
 from .motion import LagCurve
 from .stats import Estimate
 
-__all__ = ["AnalysisConfig", "analyze_task", "analyze_file", "SCALARS", "CURVES"]
+__all__ = ["AnalysisConfig", "TaskResult", "TaskError", "analyze_task", "analyze_file", "SCALARS", "CURVES"]
 
 #: Scalar and curve outputs of the built-in observables (spvmpi.observables.scalar_names() and
 #: curve_names() also see observables registered later).
@@ -62,18 +62,46 @@ class AnalysisConfig:
     figure_formats: tuple = ("png", "pdf")
 
 
+@dataclass
+class TaskResult:
+    """One task file's analysis (:func:`analyze_task`).
+
+    ``meta``: task id, N, p0, J, replica, dt, box, v0, Dr; ``scalars``: output name ->
+    :class:`analysis.stats.Estimate`; ``curves``: output name -> dict of arrays on the lag grid
+    (``lag_steps``, ``t`` in 1/(μ K_A A0), ``value``, ``sem``, ``n_pairs``); ``maps``: summed
+    displacement correlation (``C_sum``, count ``n``, example field) or None; ``summaries``:
+    output name -> the summary rule of its observable; ``notes``: what was skipped;
+    ``extra``: small per-task facts the grouping keeps (``d_self_window``, ``tau_Q_truncated``).
+    """
+
+    meta: dict
+    scalars: dict = field(default_factory=dict)
+    curves: dict = field(default_factory=dict)
+    maps: dict | None = None
+    summaries: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TaskError:
+    """A task file that was not analysed (failed, unreadable, or its analysis raised): why."""
+
+    error: str
+
+
 def _lag_curve_summary(c: LagCurve) -> dict:
     return dict(lag_steps=c.lag_steps, t=c.t, value=c.value, sem=c.sem, n_pairs=c.n_pairs)
 
 
-def _store(out: dict, obs, name: str, value) -> None:
+def _store(out: TaskResult, obs, name: str, value) -> None:
     """File one compute output under scalars, curves or maps, as its observable declares."""
     if isinstance(value, Estimate) and name in obs.scalars:
-        out["scalars"][name] = value
+        out.scalars[name] = value
     elif isinstance(value, LagCurve) and name in obs.curves:
-        out["curves"][name] = _lag_curve_summary(value)
+        out.curves[name] = _lag_curve_summary(value)
     elif name == "maps":
-        out["maps"] = value
+        out.maps = value
     else:
         raise TypeError(f"observable {obs.name!r} returned undeclared output {name!r} "
                         f"({type(value).__name__})")
@@ -90,40 +118,33 @@ def _missing_notes(task: TaskData) -> list:
     return [f"{tid}: no /frames/{f}" for f in FRAME_FIELDS if f not in task.frame_names]
 
 
-def analyze_task(handle, cfg: AnalysisConfig | None = None) -> dict:
+def analyze_task(handle, cfg: AnalysisConfig | None = None) -> TaskResult:
     """All registered observables (:data:`spvmpi.observables.OBSERVABLES`) whose raw data one
-    task file (a :class:`analysis.load.TaskHandle`) holds.
-
-    Returns a dict with keys ``meta`` (task id, N, p0, J, replica, dt, box, v0, Dr),
-    ``scalars`` (name -> :class:`analysis.stats.Estimate`), ``curves`` (name -> dict of arrays),
-    ``maps`` (summed C, count, example field), ``summaries`` (output name -> the summary rule of
-    its observable), ``extra`` and ``notes``.
-    """
+    task file (a :class:`analysis.load.TaskHandle`) holds, as a :class:`TaskResult`."""
     task = TaskData(handle, cfg or AnalysisConfig())
-    out = dict(meta=task.meta, scalars={}, curves={}, maps=None, summaries={},
-               notes=_missing_notes(task), extra=task.extra)
+    out = TaskResult(meta=task.meta, notes=_missing_notes(task), extra=task.extra)
     for obs in OBSERVABLES.values():
         if not task.has(obs):
             continue
         for name, value in obs.compute_fn()(task).items():
             _store(out, obs, name, value)
-            out["summaries"][name] = obs.summary
+            out.summaries[name] = obs.summary
     task.release()
     return out
 
 
-def analyze_file(path, cfg: AnalysisConfig) -> dict:
-    """One task file: its analysis, or ``{"error": reason}`` (failed or unreadable task)."""
+def analyze_file(path, cfg: AnalysisConfig) -> TaskResult | TaskError:
+    """One task file: its analysis, or a :class:`TaskError` (failed or unreadable task)."""
     from .load import TaskHandle, read_attrs
 
     try:
         h = TaskHandle(Path(path), read_attrs(path))
     except RunError as e:
-        return {"error": f"{Path(path).stem}: unreadable, skipped ({e})"}
+        return TaskError(f"{Path(path).stem}: unreadable, skipped ({e})")
     if not h.ok:
-        return {"error": f"{h.task_id}: status {h.attrs.get('status')!r} "
-                         f"({h.attrs.get('reason', '')}), skipped"}
+        return TaskError(f"{h.task_id}: status {h.attrs.get('status')!r} "
+                         f"({h.attrs.get('reason', '')}), skipped")
     try:
         return analyze_task(h, cfg)
     except (KeyError, ValueError, OSError) as e:
-        return {"error": f"{h.task_id}: could not be analysed ({type(e).__name__}: {e})"}
+        return TaskError(f"{h.task_id}: could not be analysed ({type(e).__name__}: {e})")

@@ -49,11 +49,11 @@ def _task_results(run_dir: Path, cfg=None) -> Iterable[tuple[dict, dict]]:
 
 
 def _task_row(run_dir: Path, attrs: dict, res: dict) -> dict:
-    m = res["meta"]
+    m = res.meta
     row = {"run_dir": str(run_dir), "task_id": m["task_id"], "N": m["N"], "p0": m["p0"],
            "J": m["J"], "replica": m["replica"]}
     row.update({k: attrs[k] for k in PARAMETERS[3:] if k in attrs})
-    for name, est in res["scalars"].items():
+    for name, est in res.scalars.items():
         row[name], row[name + "_err"] = float(est.value), float(est.err)
         row[name + "_neff"] = float(est.n_eff)
     return row
@@ -166,11 +166,11 @@ def curves(run_dirs, observable: str = "msd", per: str = "point"):
             rows += _point_curves(rd, observable)
             continue
         for _, r in _task_results(rd):
-            if observable in r["curves"]:
-                m = r["meta"]
+            if observable in r.curves:
+                m = r.meta
                 keys = {"run_dir": str(rd), "task_id": m["task_id"], "N": m["N"], "p0": m["p0"],
                         "J": m["J"], "replica": m["replica"]}
-                rows += _curve_rows(keys, r["curves"][observable])
+                rows += _curve_rows(keys, r.curves[observable])
     return _pd().DataFrame(rows, columns=None if rows else ["run_dir", "N", "p0", "J",
                                                              *_CURVE_COLUMNS])
 

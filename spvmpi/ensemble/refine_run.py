@@ -229,7 +229,7 @@ class _Measure:
             from spvmpi.ensemble import taskfile
 
             res = analyze_file(taskfile.task_path(self.run_dir, task_id), AnalysisConfig(make_figures=False))
-            self.cache[task_id] = res.get("scalars", {})  # a failed or unreadable task: a missing replica
+            self.cache[task_id] = getattr(res, "scalars", {})  # a TaskError (failed, unreadable): a missing replica
         return self.cache[task_id]
 
     def point(self, line: Line, x: float) -> tuple[float, float]:

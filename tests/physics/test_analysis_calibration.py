@@ -55,7 +55,7 @@ def per_replica(tmp_path_factory):
     cfg = AnalysisConfig(make_figures=False)
     out = {"phi": [], "q": [], "d_self": []}
     for h in iter_tasks(root / "run"):
-        sc = analyze_task(h, cfg)["scalars"]
+        sc = analyze_task(h, cfg).scalars
         for k in out:
             out[k].append((sc[k].value, sc[k].err))
     return {k: np.array(v) for k, v in out.items()}
