@@ -13,10 +13,7 @@ __all__ = ["write_figures"]
 
 
 def write_figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the backend is left as it is
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     names = []
@@ -24,12 +21,12 @@ def write_figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> 
     def save(fig, name):
         fig.tight_layout()
         fig.savefig(fig_dir / name, dpi=110, metadata={"Software": None})
-        plt.close(fig)
         names.append(name)
 
     if main is not None:
         mine = [ln for ln in lines if ln["run"] == main["run"]]
-        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        fig = Figure(figsize=(5.5, 4.2))
+        ax = fig.subplots()
         pc = sorted((ln for ln in mine if ln["kind"] == "p_c"), key=lambda ln: ln["fixed"])
         jf = sorted((ln for ln in mine if ln["kind"] == "J_flock"), key=lambda ln: ln["fixed"])
         ax.errorbar([ln["value"] for ln in pc], [ln["fixed"] for ln in pc], xerr=[ln["err"] for ln in pc],
@@ -43,7 +40,8 @@ def write_figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> 
         save(fig, "phase_lines.png")
     onset = best_by(select_lines(lines, "J_flock", SOLID_P0, dt=0.01, Dr=0.5), "N")
     if onset:
-        fig, ax = plt.subplots(figsize=(4.8, 3.6))
+        fig = Figure(figsize=(4.8, 3.6))
+        ax = fig.subplots()
         ax.errorbar(list(onset), [ln["value"] for ln in onset.values()], yerr=[ln["err"] for ln in onset.values()],
                     fmt="o", capsize=3)
         ax.axhline(0.5, ls="--", c="k", lw=1, label="D_r")
@@ -54,7 +52,8 @@ def write_figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> 
         save(fig, "onset_vs_N.png")
     dr = {p0: best_by(select_lines(lines, "J_flock", p0, dt=0.01, N=400), "Dr") for p0 in (SOLID_P0, LIQUID_P0)}
     if any(len(v) >= 2 for v in dr.values()):
-        fig, ax = plt.subplots(figsize=(4.8, 3.6))
+        fig = Figure(figsize=(4.8, 3.6))
+        ax = fig.subplots()
         for p0, best in dr.items():
             ax.errorbar(list(best), [ln["value"] for ln in best.values()], yerr=[ln["err"] for ln in best.values()],
                         fmt="o-", capsize=3, label=f"p0 = {p0:g}")
@@ -66,8 +65,9 @@ def write_figures(runs: dict, lines: list, main: dict | None, fig_dir: Path) -> 
         save(fig, "Jflock_vs_Dr.png")
     hist = [(name, r) for name, r in sorted(runs.items()) if (r.get("refine") or {}).get("history")]
     if hist:
-        fig, ax = plt.subplots(figsize=(5.5, 4.0))
-        for name, r in hist:
+        fig = Figure(figsize=(5.5, 4.0))
+        ax = fig.subplots()
+        for _name, r in hist:
             ref = r["refine"]
             x = [h["tasks"] * ref["task_cell_steps"] for h in ref["history"]]
             for i, ln in enumerate(ref["lines"]):

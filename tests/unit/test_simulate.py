@@ -233,7 +233,9 @@ def test_extended_run_equals_one_long_run(tmp_path):
     kw = dict(observables=["phi", "q", "msd"], frames={"every": 20, "max_lag": 30, "per_decade": 3},
               series_every=3, segment_steps=17)
     short, long_ = tiny(tmp_path=tmp_path, production_steps=40, **kw), tiny(tmp_path=tmp_path, production_steps=100, **kw)
-    run = lambda spec, **o: runner.run_job(spec, use_mpi=False, progress=False, install_signals=False, **o)
+    def run(spec, **o):
+        return runner.run_job(spec, use_mpi=False, progress=False, install_signals=False, **o)
+
     assert run(short)["status"] == "complete"
     t = jobspec.expand(long_)[0]
     path = taskfile.task_path(tmp_path / "run", t.task_id)
@@ -253,7 +255,7 @@ def test_extended_run_equals_one_long_run(tmp_path):
 
 def _init_file(path, n=16, box=None, seed=5):
     from spvmpi import ModelParams, Tissue
-    from spvmpi.trajectory import tissue_to_gsd
+    from spvmpi.io.gsd import tissue_to_gsd
 
     t = Tissue.random(n, seed=seed, box_size=box)
     t.advance(ModelParams(p0=3.8, J=1.0), 7, dt=0.01, seed=1)  # unwrapped centres, step 7
@@ -262,7 +264,7 @@ def _init_file(path, n=16, box=None, seed=5):
 
 def test_tasks_start_from_the_init_gsd_file(tmp_path, capsys):
     pytest.importorskip("gsd.hoomd")
-    from spvmpi import Tissue, cli
+    from spvmpi import Tissue
 
     path, t = _init_file(tmp_path / "init.gsd")
     spec = tiny(["phi", "msd", "msd_theta"], tmp_path, init=str(path), equilibration_steps=0, production_steps=20,
