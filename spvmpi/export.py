@@ -14,7 +14,6 @@ from typing import Sequence
 
 import numpy as np
 
-from spvmpi.engine.state import TissueState
 from spvmpi.ensemble.taskfile import read_task, task_status
 from spvmpi.io import gsd as G
 
@@ -48,7 +47,7 @@ def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
     if state is not None and at.get("status") == "done":
         state = dict(state)
         rng = str(state.pop("rng_state"))
-        st = TissueState.from_arrays(state).validate(int(at["n_cells"]))
+        st = G.engine_state(state, int(at["n_cells"]))
         last = {**G.state_log(state), G.RNG: np.frombuffer(rng.encode(), dtype=np.uint8)}
         if int(st.step) != steps[-1]:  # the schedule ends before the final state
             u, t = G.user_order(st)

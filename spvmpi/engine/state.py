@@ -5,7 +5,7 @@ A state is everything a bit-identical continuation needs (``Tissue.state()`` ->
 the step, the periodic Delaunay triangulation, the engine's cell order and its counters. The
 task files' ``/state`` group and checkpoints (``spvmpi.ensemble.taskfile``), their integrity
 checks (``spvmpi.ensemble.integrity``) and the engine-state log of a GSD frame
-(``spvmpi.trajectory``) all read and write it through this record: :meth:`TissueState.arrays`
+(``spvmpi.io.gsd``) all read and write it through this record: :meth:`TissueState.arrays`
 gives the named arrays they store (names, dtypes and shapes as below), :meth:`from_arrays` reads
 them back and :meth:`problem`/:meth:`validate` check them.
 

@@ -35,7 +35,7 @@ from spvmpi.engine.state import TissueState
 from spvmpi.io.atomic import atomic_write
 
 __all__ = ["frame_arrays", "write_frames", "tissue_to_gsd", "tissue_from_gsd", "read_frames",
-           "read_configuration", "rng_from_gsd", "state_log", "user_order", "RNG"]
+           "read_configuration", "rng_from_gsd", "state_log", "user_order", "engine_state", "RNG"]
 
 POS64 = "particles/spvmpi/unwrapped_position"
 THETA64 = "particles/spvmpi/theta"
@@ -133,6 +133,12 @@ def state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
         log[STATE + k] = v.reshape(v.shape[0], -1) if v.ndim > 2 else v
         log[STATE_SHAPE + k] = np.array(v.shape, dtype=np.int64)
     return log
+
+
+def engine_state(arrays: Mapping[str, Any], n_cells: int | None = None) -> TissueState:
+    """Stored engine-state arrays (a task file's /state, a GSD frame's log) as a validated
+    :class:`~spvmpi.engine.state.TissueState` (ValueError naming what is wrong)."""
+    return TissueState.from_arrays(arrays).validate(n_cells)
 
 
 def user_order(state: TissueState) -> tuple[np.ndarray, np.ndarray]:
@@ -284,9 +290,9 @@ def _state_of(f) -> TissueState | None:
     log = f.log or {}
     if STATE + "x" not in log or np.size(log[STATE + "x"]) == 0:  # empty: another frame's state
         return None
-    state = TissueState.from_arrays({
+    state = engine_state({
         k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
-        for k, v in log.items() if k.startswith(STATE)}).validate(int(f.particles.N))
+        for k, v in log.items() if k.startswith(STATE)}, int(f.particles.N))
     u, th = user_order(state)
     return state if _matches(f, u, th, float(state.box_size)) else None
 
