@@ -5,7 +5,7 @@ Two steps, so that the committed report can always be regenerated from committed
     python -m spvmpi.analysis.paper_scale reduce RUN [RUN ...] --out docs/reproduction/paper
     python -m spvmpi.analysis.paper_scale render docs/reproduction/paper
 
-``reduce`` reads each run folder (a refine run of :mod:`spvmpi.ensemble.refine_run` or a plain
+``reduce`` reads each run folder (a refine run of :mod:`spvmpi.refine.run` or a plain
 grid run) and writes ``OUT/reduced/<run>.json``: the job's settings, every (p0, J) point with
 its replicas combined (:func:`analysis.stats.combine_replicas`) and its phase call
 (:func:`analysis.phases.classify_point`), the refinement's report (``refine.json``: lines,
@@ -44,7 +44,8 @@ from .paper_claims import (  # noqa: F401 - the claim rows, re-exported
 )
 from .paper_figures import write_figures
 from .paper_reduce import QUANTITIES, reduce_run  # noqa: F401 - re-exported
-from .reproduction import K_PAPER, k_claim
+from .reproduction import K_PAPER, claims_json, k_claim
+from .stats import MIN_SCATTER_REPLICAS
 
 _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simulation details")
 
@@ -112,7 +113,7 @@ def _disagreement_lines(rows: list[dict]) -> list[str]:
     out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails)."
            " Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
-           "(the replica scatter × Student t from 4 replicas on); line errors: those point errors propagated by "
+           f"(the replica scatter × Student t from {MIN_SCATTER_REPLICAS} replicas on); line errors: those point errors propagated by "
            "resampling, plus the interpolation error between points, in quadrature (docs/ANALYSIS.md).", ""]
     why = {"flocking onset": "finite size: J_c(N) still moves with N (see the size fit), and the paper's "
                              "J_c = D_r is a statement about large N;",
@@ -193,7 +194,7 @@ def render(out_dir) -> Path:
           "data in `reduced/`, made by `python -m spvmpi.analysis.paper_scale reduce RUN ... --out "
           "docs/reproduction/paper` from the runs of the job files in `jobs/paper/` named in the tables "
           "(`spvmpi run jobs/paper/<run>.toml`). z is (measured − paper)/(combined uncertainty); verdicts "
-          "use |z| ≤ 3. Units: length √A0, time 1/(μ K_A A0).", ""]
+          "use |z| ≤ 3, or the Šidák threshold a worst-of-k row states. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
     md += ["## The paper's claims", "", "| claim | paper | where | measured | z | verdict |", "|---|---|---|---|---|---|"]
     md += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |" for r in rows]
@@ -215,7 +216,7 @@ def render(out_dir) -> Path:
     doc: dict[str, Any] = {"claims": rows, "checks": checks}
     if "k" in theory["fits"]:
         doc["k_fit"] = {"k": theory["fits"]["k"][0], "k_err": theory["fits"]["k"][1], "paper": list(K_PAPER)}
-    (out_dir / "claims.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    (out_dir / "claims.json").write_text(claims_json(doc))
     return report
 
 
