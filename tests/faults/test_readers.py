@@ -127,14 +127,15 @@ def test_2_points_keyed_by_every_model_parameter(tmp_path):
 def test_2_every_point_key_defines_a_point():
     from spvmpi.analysis.grouping import POINT_KEYS, group_results, point_name
     from spvmpi.analysis.stats import Estimate
+    from spvmpi.analysis.task_analysis import TaskResult
 
     base = dict(task_id="t", N=16, p0=3.8, J=0.0, replica=0, dt=0.01, v0=1.0, Dr=0.5, KA=1.0, KP=1.0,
                 A0=1.0, mu=1.0, scheme="euler")
     other = {"N": 25, "p0": 3.9, "J": 1.0, "v0": 0.5, "Dr": 0.25, "KA": 2.0, "KP": 0.5, "A0": 1.5, "mu": 2.0,
              "dt": 0.005, "scheme": "exact_align"}
     assert set(other) == set(POINT_KEYS)
-    rs = [dict(meta=dict(base, **({k: other[k]} if k else {})), scalars={"phi": Estimate(0.1, 0.01, 5.0)},
-               curves={}, maps=None, summaries={"phi": "replicas"}, extra={}) for k in [None, *POINT_KEYS]]
+    rs = [TaskResult(meta=dict(base, **({k: other[k]} if k else {})), scalars={"phi": Estimate(0.1, 0.01, 5.0)},
+                     summaries={"phi": "replicas"}) for k in [None, *POINT_KEYS]]
     pts = group_results(rs)
     assert len(pts) == 1 + len(POINT_KEYS) and all(p["n_replicas"] == 1 for p in pts)
     assert len({point_name(p) for p in pts}) == len(pts)
