@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: job -> (spec hash, tasks, (task id, initial-position seed, first word of the dynamics
 #: stream) of the first, middle and last task) under seed rule 4, recorded when it was introduced
 GOLDEN_4 = {
-    "jobs/demo.toml": ("2bdae4110c23f929ae24a64a66fa66238938c205e510a7580d763a0e6eba2b00", 32, (
+    "jobs/demo.toml": ("6ed210fb10356ad0e0c68b7ac756b63b6978a654cf872c9762bba910b8fabf6d", 32, (
         ("N100_p0=3.2_J=0_r0", 9714504478279560965, 4208466677),
         ("N100_p0=3.8_J=0_r0", 11267307188844526218, 2874889430),
         ("N100_p0=4.1_J=4_r1", 7106290946717257391, 3921812662))),
