@@ -81,9 +81,12 @@ def entries(study: dict) -> list[dict]:
             out.append(_entry(p0, Dr, n, "harmonic network chi_phi peak", f[f"chi_peak_{key}"],
                               f[f"chi_peak_{key}_err"],
                               None if ref is None else (ref[0], ref[1], f"SPV chi_phi peak ({ref[2]})")))
-        if f["J_cross"] is not None:
-            out.append(_entry(p0, Dr, "inf", f"harmonic network J_c(oo), U crossing N = {sizes[0]}, "
-                              f"{sizes[-1]}", f["J_cross"], f["J_cross_err"]))
+        e = _entry(p0, Dr, "inf", f"harmonic network J_c(oo), U crossing N = {sizes[0]}, "
+                   f"{sizes[-1]}", f["J_cross"], f["J_cross_err"] if f["J_cross"] is not None else None)
+        if f["J_cross"] is None:
+            e["verdict"] = ("no significant Binder crossing (spvmpi.analysis.fss.binder_crossing; "
+                            f"{f['crossing_failed_draws']} of its 400 draws without one)")
+        out.append(e)
     return out
 
 
@@ -101,6 +104,8 @@ def checks(study: dict) -> list[dict]:
             pred, perr = c["J_c_first_gaussian"]
             what = "first correction at 4x stiffness (mode-sum sigma_w)"
         z, verdict = _z(f["J_cross"], f["J_cross_err"], pred, perr)
+        if f["J_cross"] is None:
+            verdict = "no significant Binder crossing"
         rows.append({"check": name, "alignment": c["alignment"], "stiffness": c["stiffness"],
                      "sizes": c["sizes"], "J_c_network": f["J_cross"], "error": f["J_cross_err"],
                      "predicted": pred, "predicted_error": perr, "predicted_what": what,
@@ -218,8 +223,10 @@ def markdown(pred: dict) -> str:
          "mode-sum velocity variance (mu k_v) and the one with the mode-sum MSD plateau (mu k_eff); "
          "the harmonic network (theory.harmonic_network: du/dt = v0 n - mu H u with the nonlinear "
          "alignment, Euler dt = 0.01 as the SPV runs) with its chi_phi peak per N and J_c(oo) from "
-         "the crossing of the polar-order Binder cumulant. Errors: over relaxed configurations "
-         f"(bootstrap for the network). z = (measured - J_c)/combined error; agrees if |z| < {Z_AGREE:g}.",
+         "the crossing of the polar-order Binder cumulant (spvmpi.analysis.fss.binder_crossing and "
+         "susceptibility_peak on the mean and standard error over relaxed configurations per J; "
+         "with two sizes J_c(oo) is the one pair's crossing, not an extrapolation). "
+         f"z = (measured - J_c)/combined error; agrees if |z| < {Z_AGREE:g}.",
          "", "The error of the first correction and of the mean field is that of their inputs (the "
          "spread over configurations; for the mean field also the two cage reductions); a large |z| "
          "against the network's J_c(oo) is the error of the approximation itself. What each leaves "
@@ -231,10 +238,11 @@ def markdown(pred: dict) -> str:
          "", "| p0 | D_r | N | method | J_c | reference (like for like) | z | verdict |",
          "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for e in pred["entries"]:
+        jc = _fmt(e["J_c"], e["error"])
         ref = "—" if "measured" not in e else f"{_fmt(e['measured'], e['measured_error'])} ({e['measured_what']})"
         z = "—" if e.get("z") is None else f"{e['z']:+.1f}"
         L.append(f"| {e['p0']:g} | {e['Dr']:g} | {e['N']} | {e['method']} | "
-                 f"{_fmt(e['J_c'], e['error'])} | {ref} | {z} | {e.get('verdict', 'no reference')} |")
+                 f"{jc} | {ref} | {z} | {e.get('verdict', 'no reference')} |")
     L += ["", "### Limits checked against the harmonic network (p0 = 3.1, 4x stiffness, dt = 0.005)", "",
           "| check | alignment | sizes | network J_c(oo) | predicted | z | verdict |",
           "| --- | --- | --- | --- | --- | --- | --- |"]

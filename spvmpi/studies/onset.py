@@ -18,10 +18,11 @@ For each p0 and N: `configs` Poisson configurations (seeds 1..configs) relaxed a
    0.5; per trajectory <phi>, chi = N var(phi) (analysis.vicsek.chi_phi) and the Binder
    cumulant U = 2 - <m^4>/<m^2>^2 of the polar order m = |sum_i n_i|/N (Gaussian, U = 0, for
    independent polarities; phi is not: the cells share v_cm even at J = 0, so its Binder
-   cumulant is recorded as U_phi but not used). J_c(oo) from the crossing of U between the two sizes
-   (linear interpolation), the chi peak per N (parabola through the largest chi and its
-   neighbours); errors: bootstrap over the configurations (they carry both the
-   configuration-to-configuration spread and the statistical error).
+   cumulant is recorded as U_phi but not used). J_c(oo) from the crossing of U between the two
+   sizes and the chi peak per N, both by spvmpi.analysis.fss (binder_crossing,
+   susceptibility_peak) from the mean and standard error over configurations at each J (the
+   error carries the configuration-to-configuration spread and the statistical error); with two
+   sizes there is no extrapolation in N: J_c(oo) is the one pair's crossing.
 Checks: the linear-alignment network at 4x stiffness (Kuramoto limit, K_c = 2 D_r), the nonlinear
 network at 4x stiffness against the first correction (its rigid limit). The SPV onsets measured
 (chi_phi peaks per N, docs/reproduction/paper/reduced) are set beside the predictions at the
@@ -111,54 +112,28 @@ def scan(cfgs: list, n_cells: int, Dr: float, Js, t_equil: float, t_prod: float,
     return rows
 
 
-def crossing(Js, U_small, U_large) -> float | None:
-    """J where U_large - U_small changes sign from - to + for the last time on the grid (linear
-    interpolation), so that U_large >= U_small at every larger J, as in the ordered phase; far
-    below the onset both cumulants are near 0 and their difference is noise, which can cross
-    too. None if there is no such change."""
-    d = np.asarray(U_large) - np.asarray(U_small)
-    for i in range(len(d) - 2, -1, -1):
-        if d[i] < 0 <= d[i + 1]:
-            return float(Js[i] - d[i] * (Js[i + 1] - Js[i]) / (d[i + 1] - d[i]))
-    return None
+def _mean_se_per_J(rows: list, key: str) -> tuple:
+    """Mean over configurations and its standard error, per J of a scan."""
+    a = np.array([r[key] for r in rows], dtype=float)
+    return a.mean(axis=1), a.std(axis=1, ddof=1) / math.sqrt(a.shape[1])
 
 
-def chi_peak(Js, chi) -> float:
-    """Vertex of the parabola through the largest chi and its two neighbours (the grid end if
-    the largest is at an end)."""
-    chi = np.asarray(chi)
-    i = int(np.argmax(chi))
-    if i == 0 or i == len(chi) - 1:
-        return float(Js[i])
-    x, y = np.asarray(Js[i - 1:i + 2]), chi[i - 1:i + 2]
-    a, b, _ = np.polyfit(x, y, 2)
-    return float(np.clip(-b / (2 * a), x[0], x[2])) if a < 0 else float(Js[i])
-
-
-def _bootstrap(fn, arrays: list, n_boot: int = 400, seed: int = 7) -> tuple:
-    """fn on the configuration means and its bootstrap standard error (configurations resampled
-    with replacement, independently for each array). arrays: lists of (J, configs) arrays."""
-    rng = np.random.default_rng(seed)
-    est = fn(*[a.mean(axis=1) for a in arrays])
-    boots = []
-    for _ in range(n_boot):
-        res = fn(*[a[:, rng.integers(0, a.shape[1], a.shape[1])].mean(axis=1) for a in arrays])
-        if res is not None:
-            boots.append(res)
-    err = float(np.std(boots, ddof=1)) if len(boots) > 1 else math.nan
-    return est, err, len(boots) / n_boot
-
-
-def fss(rows_small: list, rows_large: list) -> dict:
-    Js = [r["J"] for r in rows_small]
-    Us, Ul = (np.array([r["U"] for r in rows]) for rows in (rows_small, rows_large))
-    cs, cl = (np.array([r["chi"] for r in rows]) for rows in (rows_small, rows_large))
-    jx, jx_err, frac = _bootstrap(lambda a, b: crossing(Js, a, b), [Us, Ul])
-    ps, ps_err, _ = _bootstrap(lambda a: chi_peak(Js, a), [cs])
-    pl, pl_err, _ = _bootstrap(lambda a: chi_peak(Js, a), [cl])
-    return {"J_cross": jx, "J_cross_err": jx_err, "crossing_fraction": frac,
-            "chi_peak_small": ps, "chi_peak_small_err": ps_err,
-            "chi_peak_large": pl, "chi_peak_large_err": pl_err}
+def fss(rows_small: list, rows_large: list, n_small: int, n_large: int) -> dict:
+    """Binder crossing of the two sizes and the chi_phi peak of each (spvmpi.analysis.fss:
+    binder_crossing, susceptibility_peak through the 3 points around the largest chi), from the
+    configuration means and standard errors per J."""
+    from spvmpi.analysis import fss as F
+    Js = np.array([r["J"] for r in rows_small])
+    c = F.binder_crossing(Js, *_mean_se_per_J(rows_small, "U"), Js, *_mean_se_per_J(rows_large, "U"),
+                          n1=n_small, n2=n_large)
+    out = {"J_cross": None if not np.isfinite(c.x) else float(c.x),
+           "J_cross_err": float(c.err), "J_cross_err_stat": float(c.err_stat),
+           "J_cross_err_model": float(c.err_model), "crossing_failed_draws": int(c.n_failed)}
+    for key, rows in (("small", rows_small), ("large", rows_large)):
+        pk = F.susceptibility_peak(Js, *_mean_se_per_J(rows, "chi"), n_top=3)
+        out.update({f"chi_peak_{key}": pk["x"], f"chi_peak_{key}_err": pk["x_err"],
+                    f"chi_peak_{key}_at_edge": pk["at_edge"]})
+    return out
 
 
 def spv_onsets(reduced_dir: str = SPV_REDUCED) -> list:
@@ -192,7 +167,8 @@ def _mean_se(x) -> tuple:
 
 def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 30.0,
           t_prod: float = 150.0, checks: bool = True, check_sizes=(64, 144),
-          progress: str | None = None, cache: str | None = None) -> dict:
+          progress: str | None = None, cache: str | None = None,
+          check_configs: int | None = None) -> dict:
     t0 = time.time()
     p0s = sorted({p for p, _ in points})
     tissues = {(n, p0): [configuration(n, p0, s, cache) for s in range(1, configs + 1)]
@@ -216,14 +192,14 @@ def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 30
             stats["hessian_asymmetry_max"] = max(c["accuracy"]["asymmetry"] for c in cfgs)
             rows[n] = scan(cfgs, n, Dr, [j * Dr for j in J_OVER_DR], t_equil, t_prod)
             rec["sizes"][str(n)] = {"modes": stats, "scan": rows[n]}
-        rec["fss"] = fss(rows[sizes[0]], rows[sizes[-1]])
+        rec["fss"] = fss(rows[sizes[0]], rows[sizes[-1]], sizes[0], sizes[-1])
         records.append(rec)
         print(f"p0 = {p0}, Dr = {Dr}: {rec['fss']}", flush=True)
         _dump(progress, {"points": records})
     check = {}
     if checks:
         p0, Dr = 3.1, 0.5
-        ctis = {n: [configuration(n, p0, s, cache) for s in range(1, configs + 1)]
+        ctis = {n: [configuration(n, p0, s, cache) for s in range(1, (check_configs or configs) + 1)]
                 for n in check_sizes}
         for name, alignment, grid in (("kuramoto", "linear", J_OVER_DR_KURAMOTO),
                                       ("rigid", "nonlinear", J_OVER_DR_RIGID)):
@@ -232,8 +208,10 @@ def study(points=POINTS, sizes=(100, 400), configs: int = 3, t_equil: float = 30
             stiff = [mode_statistics({"eigenvalues": 4.0 * c["eigenvalues"]}, n, Dr)
                      for n in check_sizes[-1:] for c in ctis[n]]
             check[name] = {"p0": p0, "Dr": Dr, "stiffness": 4.0, "dt": 0.005,
+                           "configs": check_configs or configs,
                            "sizes": list(check_sizes), "alignment": alignment,
-                           "fss": fss(rows[check_sizes[0]], rows[check_sizes[-1]]),
+                           "fss": fss(rows[check_sizes[0]], rows[check_sizes[-1]],
+                                      check_sizes[0], check_sizes[-1]),
                            "J_c_first_gaussian": _mean_se([s["J_c_first_gaussian"] for s in stiff]),
                            "scan": {str(n): rows[n] for n in check_sizes}}
             print(name, check[name]["fss"], flush=True)
@@ -301,10 +279,11 @@ def refit(data: dict) -> dict:
     no simulation)."""
     for rec in data["points"]:
         ns = sorted(rec["sizes"], key=int)
-        rec["fss"] = fss(rec["sizes"][ns[0]]["scan"], rec["sizes"][ns[-1]]["scan"])
+        rec["fss"] = fss(rec["sizes"][ns[0]]["scan"], rec["sizes"][ns[-1]]["scan"], int(ns[0]),
+                         int(ns[-1]))
     for c in data.get("checks", {}).values():
         ns = sorted(c["scan"], key=int)
-        c["fss"] = fss(c["scan"][ns[0]], c["scan"][ns[-1]])
+        c["fss"] = fss(c["scan"][ns[0]], c["scan"][ns[-1]], int(ns[0]), int(ns[-1]))
     data["provenance"]["fss_refit"] = {
         "command": "python -m spvmpi.studies.onset --refit docs/theory_data/onset_study.json",
         "date": time.strftime("%Y-%m-%d", time.gmtime())}
@@ -327,6 +306,9 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", type=int, nargs=2, default=[100, 400])
     ap.add_argument("--no-checks", action="store_true")
     ap.add_argument("--cache", help="folder keeping the Hessians between reruns")
+    ap.add_argument("--checks-only", type=int, metavar="CONFIGS",
+                    help="rerun only the two limit checks with CONFIGS configurations and "
+                         "replace the checks of the --out file")
     args = ap.parse_args(argv)
     if args.refit:
         with open(args.refit) as fh:
@@ -340,6 +322,16 @@ def main(argv=None) -> int:
         return 0
     if not args.out:
         ap.error("--out is required (or --pc-form)")
+    if args.checks_only:
+        with open(args.out) as fh:
+            data = json.load(fh)
+        part = study(points=(), checks=True, cache=args.cache, check_configs=args.checks_only)
+        data["checks"] = part["checks"]
+        data["provenance"]["checks_rerun"] = {
+            "command": f"python -m spvmpi.studies.onset --out {args.out} --checks-only "
+                       f"{args.checks_only}", "date": part["provenance"]["date"]}
+        _dump(args.out, data)
+        return 0
     data = study(sizes=tuple(args.sizes), configs=args.configs, checks=not args.no_checks,
                  progress=args.out + ".partial", cache=args.cache)
     tmp = args.out + ".tmp"

@@ -46,16 +46,6 @@ def test_first_correction_numbers():
         onset.jc_first_correction(0.3, 1.0, 0.5))
 
 
-def test_crossing_and_peak_estimators_recover_known_answers():
-    from spvmpi.studies import onset as study
-    Js = np.linspace(0.2, 1.0, 9)
-    small, large = np.tanh(3 * (Js - 0.55)), np.tanh(6 * (Js - 0.55))  # cross at 0.55
-    assert study.crossing(Js, small, large) == pytest.approx(0.55, abs=0.01)
-    assert study.crossing(Js, large, small) is None
-    chi = 5 - 20 * (Js - 0.63) ** 2
-    assert study.chi_peak(Js, chi) == pytest.approx(0.63, abs=1e-9)
-
-
 @pytest.mark.skipif(not os.path.exists(os.path.join(DATA, "onset_study.json")),
                     reason="no committed onset study")
 def test_predictions_and_section_are_regenerated_from_committed_data(monkeypatch):
