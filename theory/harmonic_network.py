@@ -61,7 +61,7 @@ def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_e
            alignment, phi_out, polar_out):
     """One chain: advance (u, theta) in place by n_steps Euler steps, writing phi and the polar
     order every sample_every steps (after the step) into phi_out / polar_out."""
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 (numba's per-thread generator, seeded per chain)
     n = theta.size
     f = np.empty(2 * n)
     noise = math.sqrt(2.0 * Dr * dt)
@@ -85,7 +85,7 @@ def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_e
                 torque = cross / v0
             u[2 * i] += dt * vx
             u[2 * i + 1] += dt * vy
-            theta[i] += -J * dt * torque + noise * np.random.standard_normal()
+            theta[i] += -J * dt * torque + noise * np.random.standard_normal()  # noqa: NPY002
             if speed > 0.0:
                 sx += vx / speed
                 sy += vy / speed
@@ -130,7 +130,7 @@ def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sampl
                  w2_out, inv_w_out, w4_out, u2_out, frames):
     """J = 0 chain recording the caged velocity w_i = v_i - v_cm: per sample the cell means of
     |w|^2, 1/|w|, |w|^4, and |u_i - u_cm|^2; u itself into frames[k] if frames has rows."""
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 (numba's per-thread generator, seeded per chain)
     n = theta.size
     f = np.empty(2 * n)
     vx = np.empty(n)
@@ -176,7 +176,7 @@ def _caged_chain(indptr, indices, data, u, theta, v0, Dr, mu, dt, n_steps, sampl
         for i in range(n):
             u[2 * i] += dt * vx[i]
             u[2 * i + 1] += dt * vy[i]
-            theta[i] += noise * np.random.standard_normal()
+            theta[i] += noise * np.random.standard_normal()  # noqa: NPY002
 
 
 def caged_velocity(hessian_csr, n_cells: int, seed: int, v0: float = 1.0, Dr: float = 0.5,

@@ -149,7 +149,7 @@ def dependence(study: dict, ents: list[dict]) -> list[str]:
             slope = math.log(b["J_c"] / a["J_c"]) / math.log(4.0)
             err = math.hypot(a["error"] / a["J_c"], b["error"] / b["J_c"]) / math.log(4.0)
             lines.append(f"{m} (N = {big}): J_c/D_r = " + ", ".join(
-                f"{v[D]['J_c'] / D:.2f}" for D in sorted(v)) + f" at D_r = "
+                f"{v[D]['J_c'] / D:.2f}" for D in sorted(v)) + " at D_r = "
                 + ", ".join(f"{D:g}" for D in sorted(v)) + f"; d ln J_c/d ln D_r = {slope:.2f} ± {err:.2f}")
     spv = {D: _spv(study, big, 3.1, D) for D in (0.25, 0.5, 1.0)}
     if all(spv.values()):
