@@ -23,6 +23,7 @@ from .stats import Estimate, time_average
 from .structure import correlation_parallel_perp, mss_nn as mss_nn_curve, tau_cage
 from .structure import time_averaged_map
 from .vicsek import vicsek_stats
+from . import melting as _melting
 
 
 class TaskData:
@@ -43,7 +44,10 @@ class TaskData:
         at = self.handle.attrs
         return dict(task_id=self.handle.task_id, path=str(self.handle.path), N=self.N,
                     p0=float(at["p0"]), J=float(at["J"]), replica=int(at.get("replica", 0)),
-                    dt=self.dt, box=self.box, v0=self.v0, Dr=self.Dr, D0=self.D0)
+                    dt=self.dt, box=self.box, v0=self.v0, Dr=self.Dr, D0=self.D0,
+                    KA=float(at.get("KA", 1.0)), KP=float(at.get("KP", 1.0)),
+                    A0=float(at.get("A0", 1.0)), mu=float(at.get("mu", 1.0)),
+                    scheme=str(at.get("scheme", "euler")))
 
     # ---- raw data -------------------------------------------------------------------------
     @cached_property
@@ -100,7 +104,7 @@ class TaskData:
 
     def release(self) -> None:
         """Drop the cached frames (the pipeline calls this before the next task is opened)."""
-        for k in ("positions", "theta", "msd", "overlap_values"):
+        for k in ("positions", "theta", "msd", "mss", "overlap_values"):
             self.__dict__.pop(k, None)
 
     # ---- shared intermediates -------------------------------------------------------------
@@ -113,13 +117,17 @@ class TaskData:
         return msd_curve(self.positions, self.frame_steps, self.dt, pairs=self.pairs)
 
     @cached_property
+    def mss(self) -> LagCurve:
+        return mss_nn_curve(self.positions, self.frame_steps, self.dt, self.box, pairs=self.pairs)
+
+    @cached_property
     def overlap_values(self):
         return overlap_pairs(self.positions, self.frame_steps, self.cfg.delta, self.box,
                              pairs=self.pairs, method=self.cfg.overlap_method)
 
 
-def _est(value, err=math.nan, n_eff=math.nan, method="") -> Estimate:
-    return Estimate(float(value), float(err), float(n_eff), method)
+def _est(value, err=math.nan, n_eff=math.nan, method="", dof=math.nan) -> Estimate:
+    return Estimate(float(value), float(err), float(n_eff), method, float(dof))
 
 
 def _series_mean(name):
@@ -151,8 +159,8 @@ def chi_phi(t: TaskData) -> dict:
     """χ_φ = N var(φ) (key ``chi``) and var(φ) (``chi_noN``), block-jackknife errors."""
     v = t.vicsek
     n_eff = time_average(t.series["phi"]).n_eff
-    return {"chi": _est(v["chi"], v["chi_err"], n_eff, "block jackknife"),
-            "chi_noN": _est(v["chi_noN"], v["chi_noN_err"], n_eff, "block jackknife")}
+    return {"chi": _est(v["chi"], v["chi_err"], n_eff, "block jackknife", v["chi_dof"]),
+            "chi_noN": _est(v["chi_noN"], v["chi_noN_err"], n_eff, "block jackknife", v["chi_dof"])}
 
 
 def binder_phi(t: TaskData) -> dict:
@@ -187,17 +195,35 @@ def d_self(t: TaskData) -> dict:
     ds = d_self_fit(t.msd, t.D0)
     t.extra["d_self_window"] = ds["window"]
     t.extra["d_self_ratio_last"] = ds["ratio_last"]
-    jk = d_self_origin_jackknife(t.msd, t.D0)
+    jk, jk_dof = d_self_origin_jackknife(t.msd, t.D0, with_dof=True)
     err = float(np.nanmax([ds["d_self_err"], jk])) if np.isfinite([ds["d_self_err"], jk]).any() else math.nan
-    return {"d_self": _est(ds["d_self"], err, math.nan, "origin-block jackknife")}
+    # degrees of freedom of the error that was taken: the jackknife's n_blocks − 1, else the
+    # sub-window spread's n_sub − 1 or the fit's n_points − 2
+    dof = jk_dof if np.isfinite(jk) and jk >= np.nan_to_num(ds["d_self_err"]) else (
+        len(ds["sub"]) - 1 if ds["d_self_err"] == ds.get("d_self_sub_spread") else ds["n_points"] - 2)
+    return {"d_self": _est(ds["d_self"], err, math.nan, "origin-block jackknife", dof)}
 
 
 def mss_nn(t: TaskData) -> dict:
     """MSS_nn curve and the cage lifetime τ_cage, τ*_cage = τ_cage − a/v0 and 1/τ_cage."""
-    m = mss_nn_curve(t.positions, t.frame_steps, t.dt, t.box, pairs=t.pairs)
+    m = t.mss
     tc = tau_cage(m.t, m.value, tau_free=t.cfg.a / t.v0)
     return {"mss_nn": m, "tau_cage": _est(tc["tau_cage"]),
             "tau_cage_star": _est(tc["tau_cage_star"]), "inv_tau_cage": _est(tc["inv_tau_cage"])}
+
+
+def melting(t: TaskData) -> dict:
+    """The neighbour-relative melting criterion D_nn and D_self's aging and fit-window checks
+    (:mod:`analysis.melting`)."""
+    nn = _melting.neighbour_diffusion(t.mss, t.D0)
+    ag = _melting.aging_halves(t.positions, t.frame_steps, t.dt, t.D0, t.cfg.max_lag_fraction)
+    ew = _melting.early_window(t.msd, t.D0)
+    t.extra["d_self_early_window_range"] = ew["window"]
+    return {"d_nn": _est(nn["d_nn"], nn["d_nn_err"], math.nan, "MSS_nn slope/(8 D0)"),
+            "d_self_first_half": _est(*ag["first"], math.nan, "first half of the frames"),
+            "d_self_second_half": _est(*ag["second"], math.nan, "second half of the frames"),
+            "d_self_aging_z": _est(ag["z"], math.nan, math.nan, "(second - first)/error"),
+            "d_self_early_window": _est(ew["d_self"], ew["d_self_err"], math.nan, "lags [t_max/100, t_max/10]")}
 
 
 def overlap(t: TaskData) -> dict:

@@ -52,6 +52,7 @@ class Task:
     segment_steps: int = 0
     init: str | None = None  # GSD file of the initial configuration (None: random, from the seeds)
     init_frame: int = -1
+    init_sha256: str | None = None  # the init file's hash at parse time: checked before each task reads it
     seed_rule: int = 3  # the run folder's seed derivation (identity.SEED_RULES)
     dynamics: tuple[tuple[str, Any], ...] = ()  # identity.DYNAMICS_SETTINGS as (name, value)
 
@@ -140,7 +141,7 @@ def expand(spec: JobSpec) -> list[Task]:
             series_every=spec.series_every if spec.series else 0, series=spec.series,
             frame_fields=spec.frame_fields, frame_steps=fsteps, observables=spec.observables,
             segment_steps=spec.segment_steps or default_segment_steps(n),
-            init=spec.init, init_frame=spec.init_frame, seed_rule=spec.seed_rule,
-            dynamics=dynamics,
+            init=spec.init, init_frame=spec.init_frame, init_sha256=spec.init_sha256,
+            seed_rule=spec.seed_rule, dynamics=dynamics,
         ))
     return tasks

@@ -16,8 +16,9 @@ from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import LOCK_NAME
 from spvmpi.ensemble.schedule import order_tasks
 
-__all__ = ["check_output", "folder_job", "prepare", "pending_tasks",
-           "finished_file_problem", "finished_file", "to_extend", "reject", "job_record", "SUBFOLDERS"]
+__all__ = ["check_output", "with_folder_defaults", "folder_job", "held_tasks", "shard_version_problem",
+           "recorded_grids", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend",
+           "reject", "job_record", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -79,9 +80,52 @@ def check_output(spec: JobSpec, run_dir: Path) -> None:
         raise JobSpecError("output", f"{run_dir} holds a different job (differs in: {', '.join(diff)}); "
                            "choose another output folder")
     old = folder_job(run_dir, have)
+    if old is not None and spec.production_steps < old.production_steps:
+        old = _held_production(run_dir, old, spec)
     problem = jobspec.growth_problem(old, spec) if old is not None else None
     if problem is not None:
         raise problem
+
+
+def _held_production(run_dir: Path, old: JobSpec, spec: JobSpec) -> JobSpec:
+    """A job of a shorter production than job.json's: allowed when no task file holds more
+    production steps than it asks for (an extension started but none of its tasks extended:
+    the folder returns to the shorter job); else refused naming the task files that do."""
+    made = []
+    for p in taskfile.task_files(run_dir):
+        try:
+            n = taskfile.read_attrs(p).get("production_steps")
+        except OSError:
+            continue
+        if isinstance(n, int):
+            made.append(n)
+    longer = [n for n in made if n > spec.production_steps]
+    if longer:
+        raise JobSpecError("production_steps", f"may only grow on an existing run folder: {len(longer)} of "
+                           f"its task files hold {max(longer)} production steps (an extension to "
+                           f"{old.production_steps} was started), this job asks for {spec.production_steps}; "
+                           f"rerun with production_steps = {old.production_steps} to finish it, or use "
+                           "another output folder")
+    return dataclasses.replace(old, production_steps=max(made, default=spec.production_steps))
+
+
+def with_folder_defaults(spec: JobSpec, run_dir: Path) -> JobSpec:
+    """``spec`` with the folder's ``series_every`` when both are the parser's default for their
+    production (:func:`jobspec.default_series_every`) and it is the only setting that differs:
+    a longer production left at the default would otherwise change the spec hash and be refused
+    (a production of 60 samples every 60 steps, one of 120 every 100). Says so on stderr."""
+    old = folder_job(run_dir)
+    if old is None or old.series_every == spec.series_every \
+            or spec.series_every != jobspec.default_series_every(spec.production_steps) \
+            or old.series_every != jobspec.default_series_every(old.production_steps):
+        return spec
+    kept = dataclasses.replace(spec, series_every=old.series_every)
+    if jobspec.spec_hash(kept) != jobspec.spec_hash(old):
+        return spec  # other settings differ too: check_output names them
+    print(f"warning: series_every: kept at the run folder's {old.series_every} (the default for its "
+          f"{old.production_steps} production steps), not {spec.series_every}; give series_every to "
+          "choose", file=sys.stderr, flush=True)
+    return kept
 
 
 def folder_job(run_dir: Path, have: dict | None = None) -> JobSpec | None:
@@ -95,6 +139,65 @@ def folder_job(run_dir: Path, have: dict | None = None) -> JobSpec | None:
         return None
 
 
+def _grid_part(canon: dict) -> dict:
+    return {k: canon[k] for k in jobspec.GRID_FIELDS if k in canon}
+
+
+def recorded_grids(have: dict | None, spec: JobSpec | None = None) -> list[dict]:
+    """The grids (:data:`jobspec.GRID_FIELDS` of the canonical form) of every job that wrote to
+    the folder, oldest first, plus ``spec``'s: the record in job.json that never shrinks. A
+    folder written before this record existed starts it with its job.json ``spec``."""
+    grids = [g for g in (have or {}).get("grids", []) if isinstance(g, dict)]
+    if not grids and have and isinstance(have.get("spec"), dict):
+        grids = [_grid_part(have["spec"])]
+    if spec is not None and _grid_part(jobspec.canonical(spec)) not in grids:
+        grids.append(_grid_part(jobspec.canonical(spec)))
+    return grids
+
+
+def held_tasks(run_dir: Path, have: dict | None = None) -> list[Task] | None:
+    """Every task any job run on this folder had: the union over job.json's :func:`recorded_grids`,
+    each with the folder's latest settings (its production and frames: production only grows),
+    the latest job's tasks first. None without a readable job.json."""
+    have = taskfile.read_job_json(run_dir) if have is None else have
+    spec = folder_job(run_dir, have)
+    if spec is None:
+        return None
+    base = {k: v for k, v in jobspec.canonical(spec).items() if k not in jobspec.GRID_FIELDS}
+    out = {t.task_id: t for t in jobspec.expand(spec)}
+    for g in recorded_grids(have):
+        try:
+            old = jobspec.from_canonical({**base, **g}, spec.output, spec.name)
+        except (KeyError, TypeError, ValueError):
+            continue
+        for t in jobspec.expand(old):
+            out.setdefault(t.task_id, t)
+    return list(out.values())
+
+
+def shard_version_problem(spec: JobSpec, run_dir: Path) -> JobSpecError | None:
+    """Why a shard (``--shard i/n``) of ``spec`` may not run on ``run_dir`` now, or None: a
+    shard may change the folder's job (another grid or production than job.json's) only once
+    every task of the recorded job is finished, or shards of two versions of a job file would
+    each run their share of a different task list and leave tasks of both unrun."""
+    old = folder_job(run_dir)
+    if old is None or jobspec.canonical(old) == jobspec.canonical(spec):
+        return None
+    open_ = []
+    for t in jobspec.expand(old):
+        path = taskfile.task_path(run_dir, t.task_id)
+        st = taskfile.task_status(path)
+        if st not in ("done", "failed") or (st == "done" and taskfile.read_attrs(path).get(
+                "production_steps") != t.production_steps):
+            open_.append(t.task_id)
+    if not open_:
+        return None
+    return JobSpecError("shard", f"{run_dir} holds an unfinished run of another version of the job "
+                        f"(job.json's grid or production differ from this job file's; {len(open_)} of its "
+                        f"tasks are unfinished, e.g. {open_[0]}): run every shard with the same job file, "
+                        "or finish that job first")
+
+
 def _clean_temporaries(run_dir: Path) -> None:
     """Remove temporary files of a killed run (the folder lock says nobody writes them now)."""
     for sub in ("", *SUBFOLDERS):
@@ -102,26 +205,30 @@ def _clean_temporaries(run_dir: Path) -> None:
             tmp.unlink(missing_ok=True)
 
 
-def job_record(spec: JobSpec, created: str | None = None) -> dict:
-    """The content of job.json: format, spec hash, settings, the current grid, versions."""
+def job_record(spec: JobSpec, created: str | None = None, grids: list[dict] | None = None) -> dict:
+    """The content of job.json: format, spec hash, settings, the current grid, the grids of
+    every job run on the folder (:func:`recorded_grids`), versions."""
     from spvmpi.version import __version__
 
     return {"format": spec.seed_rule, "spec_hash": jobspec.spec_hash(spec), "name": spec.name,
             "settings": jobspec.settings(spec), "spec": jobspec.canonical(spec),
+            "grids": grids if grids is not None else recorded_grids(None, spec),
             "spvmpi_version": __version__, "init": spec.init,
             "created": created or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 
 def prepare(spec: JobSpec, run_dir: Path, clean: bool = True) -> None:
     """Write job.json (atomically, before anything else: a kill leaves no half folder), then the
-    subfolders; a grown grid updates job.json's ``spec`` (after :func:`check_output`).
+    subfolders; another grid updates job.json's ``spec`` (after :func:`check_output`) and adds
+    to its ``grids``, which never lose an entry (:func:`held_tasks`).
     ``clean``: remove temporary files of killed runs (not while other shards write theirs)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     if clean:
         _clean_temporaries(run_dir)
     have = taskfile.read_job_json(run_dir)
-    if have is None or have.get("spec") != jobspec.canonical(spec):
-        taskfile.write_job_json(run_dir, job_record(spec, have.get("created") if have else None))
+    grids = recorded_grids(have, spec)
+    if have is None or have.get("spec") != jobspec.canonical(spec) or have.get("grids") != grids:
+        taskfile.write_job_json(run_dir, job_record(spec, have.get("created") if have else None, grids))
     for sub in SUBFOLDERS:
         (run_dir / sub).mkdir(exist_ok=True)
 

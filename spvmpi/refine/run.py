@@ -23,8 +23,9 @@ import dataclasses
 import json
 import math
 import sys
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from spvmpi.ensemble import jobspec
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
@@ -152,8 +153,13 @@ def _grow(spec: JobSpec, rs: RefineSpec, lines: Sequence[Line], plans: dict[int,
             ln.status = "budget"
 
 
-def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult]) -> None:
+def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult], status: str = "complete") -> None:
     bad = [ln for ln, r in zip(lines, results) if not math.isfinite(r.value)]
+    if bad and status == "failed":  # failed tasks, not the bracket, may have left the line unmeasured
+        ln = bad[0]
+        raise JobSpecError("refine", f"{ln.name} could not be measured after round 0: tasks of the round "
+                           "failed (RUN_DIR/summary.csv names them and why): fix their cause and run again "
+                           f"into a new output folder; {len(bad)} line(s) unmeasured")
     if bad:
         ln = bad[0]
         field = "refine.p0" if ln.kind == "p_c" else "refine.flock_J"
@@ -184,7 +190,7 @@ def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]
         history.append({"round": rnd, "tasks": len(_task_keys(spec, lines)),
                          "lines": [[r.value, r.err] for r in results]})
         if rnd == 0:
-            _check_brackets(lines, results)
+            _check_brackets(lines, results, status)
         plans = {i: next_points(ln, r, rs) for i, (ln, r) in enumerate(zip(lines, results))
                  if ln.status == "running"}
         log(f"round {rnd}: " + "; ".join(f"{ln.name} = {r.value:.5g} ± {r.err:.2g} [{ln.status}]"
@@ -230,6 +236,9 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
             row |= {"value": r.value, "err": r.err, "err_resample": r.err_resample,
                     "err_interpolation": r.err_interpolation, "fixing": list(r.fixing),
                     "grid_equivalent": _grid_equivalent(spec, rs, ln, r)}
+            if rs.rules >= 2:  # rules 1 reports stay as they were
+                row |= {"rules": rs.rules, "err_model": r.err_model, "n_local": r.n_local,
+                        "spacing": r.spacing, "confirmed": ln.stopped_confirmed}
         rows.append(row)
     used = len(_task_keys(spec, lines))
     grid = sum(row.get("grid_equivalent", {}).get("tasks", math.nan) for row in rows)
@@ -244,16 +253,21 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
 # --------------------------------------------------------------------------------------------
 # Running and measuring on a run folder
 # --------------------------------------------------------------------------------------------
-def analysis_settings() -> dict[str, Any]:
+def analysis_settings(rules: int = 1) -> dict[str, Any]:
     """The settings the rounds are measured and planned with: every field of the analysis
     configuration that changes a value (:class:`spvmpi.analysis.pipeline.AnalysisConfig`,
-    figures off) and the scalar each kind of line follows."""
+    figures off), the scalar each kind of line follows and, from rules 2 on, the planner's
+    ``refine.rules`` (a folder recorded without it was planned under rules 1, the only ones
+    then, so it records the same settings as a rules-1 job and is refused to a rules-2 job)."""
     from spvmpi.analysis.pipeline import AnalysisConfig
 
     config = dataclasses.asdict(AnalysisConfig(make_figures=False))
     for name in ("make_figures", "figure_formats"):  # figures only: no value depends on them
         config.pop(name)
-    return {"analysis": config, "quantity": dict(QUANTITY)}
+    out: dict[str, Any] = {"analysis": config, "quantity": dict(QUANTITY)}
+    if rules >= 2:
+        out["planner"] = {"rules": rules}
+    return out
 
 
 def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
@@ -338,11 +352,27 @@ class RoundRunner:
         self.rank0 = self.comm is None or self.comm.Get_rank() == 0
         self.use_mpi, self.progress, self.limits = use_mpi, progress, limits
         self.last: dict[str, Any] = {}
+        self.stop = None  # the stop flag of :meth:`stop_signals`, while it holds them
+
+    @contextmanager
+    def stop_signals(self, install: bool = True) -> Iterator[Any]:
+        """Hold the stop signals over every round and the measuring between them: a signal while
+        rank 0 measures stops the next round at its start (exit 128 + signal, resumable)
+        instead of killing the job; each round's :func:`run_job` uses this flag."""
+        from spvmpi.ensemble.signals import stop_signals
+
+        with stop_signals(install) as flag:
+            self.stop = flag
+            try:
+                yield flag
+            finally:
+                self.stop = None
 
     def run(self, spec: JobSpec) -> str:
         from spvmpi.ensemble.runner import run_job
 
-        res = run_job(spec, self.comm, use_mpi=self.use_mpi, progress=self.progress, limits=self.limits)
+        res = run_job(spec, self.comm, use_mpi=self.use_mpi, progress=self.progress, limits=self.limits,
+                      stop=self.stop)
         self.last = dict(res)
         return res["status"] if res["status"] not in ("complete", "failed") else "complete"
 
@@ -367,18 +397,20 @@ class RoundRunner:
 
 
 def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool = True,
-               progress: bool = True, limits: bool = True, stop_after: int | None = None) -> dict[str, Any]:
+               progress: bool = True, limits: bool = True, stop_after: int | None = None,
+               install_signals: bool = True) -> dict[str, Any]:
     """Run (or resume) the refine job at ``path`` on every rank of ``comm``; the report on every rank."""
     spec, rs = load(path)
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
     rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
-    settings = analysis_settings()
+    settings = analysis_settings(rs.rules)
     rr.on_root(lambda: check_analysis_settings(run_dir, settings))  # before any round
     measure = _Measure(spec, run_dir, settings)
-    report = refine_rounds(spec, rs, lambda lines: rr.run(round_spec(spec, lines)),
-                           lambda lines: rr.on_root(lambda: measure(lines)),
-                           stop_after=stop_after, log=rr.log)
+    with rr.stop_signals(install_signals):  # one stop flag over the rounds and the measuring between them
+        report = refine_rounds(spec, rs, lambda lines: rr.run(round_spec(spec, lines)),
+                               lambda lines: rr.on_root(lambda: measure(lines)),
+                               stop_after=stop_after, log=rr.log)
     return rr.finish(report, run_dir, report["status"] in ("complete", "paused"))
 
 
@@ -478,6 +510,17 @@ def _print_lines(report: dict) -> None:
           f"report: {report['run_dir']}/refine.json")
 
 
+def _stability_warnings(path: str) -> None:
+    """The grid job's warnings (:func:`jobspec.warnings`: a scheme beyond its stable J·dt) for
+    the J values of the refinement's round 0, which span every line's bracket."""
+    try:
+        spec, _ = load(path)
+    except JobSpecError:
+        return  # reported by the run, with its exit status
+    for w in jobspec.warnings(spec):
+        print(f"warning: {w}", file=sys.stderr)
+
+
 def is_rank0() -> bool:
     """True on rank 0 of an MPI run, and in a serial one."""
     return "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
@@ -516,6 +559,8 @@ def cli_run(args) -> int:
 
     if onset.is_onset_table(jobspec.read_toml(args.job).get("refine")):
         return onset.cli_run(args)
+    if is_rank0():
+        _stability_warnings(args.job)
     if args.dry_run:
         return dry_run(args.job, args.output, args.rate)
     report, rank0, code = run_from_cli(run_refine, args)
@@ -526,7 +571,9 @@ def cli_run(args) -> int:
         if args.report:  # the lines' report: analysis.paper_scale on this folder
             from spvmpi.analysis import paper_scale
 
-            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report")])
+            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report"),
+                              "--provenance", f"Made by `spvmpi run --report {args.job}` from the run folder "
+                              f"`{report['run_dir']}` (its reduced data in `report/reduced/`)."])
     lost = [row["line"] for row in report["lines"] if row["status"] == "no bracket"]
     if lost and rank0:
         print(f"error: {', '.join(lost)}: the line left its bracket in a later round (noise at the edge "

@@ -15,28 +15,8 @@ import numpy as np
 
 from spvmpi.ensemble import taskfile
 from spvmpi.refine import run as refine_run
+from refine_jobs import BRACKETED_JOB as JOB  # noqa: E402
 from test_mpi_runs import MPIEXEC, ROOT, _env, compiled_engine, need_mpiexec  # noqa: F401 (autouse warm-up)
-
-JOB = """name = "refine_mpi"
-n_cells = 16
-seed = 7
-equilibration_steps = 200
-production_steps = 800
-series_every = 10
-observables = ["phi", "chi_phi", "msd", "d_self"]
-output = "{out}"
-[frames]
-every = 50
-[refine]
-J = [0.0]
-p0 = [2.4, 4.2]
-target = 0.01
-budget_cell_steps = 1e6
-crossing_replicas = 2
-max_replicas = 2
-max_rounds = 4
-resolution = 0.01
-"""
 
 
 def _cmd(job: Path, ranks: int | None) -> list[str]:
@@ -84,7 +64,8 @@ def test_refine_serial_equals_two_ranks_and_resumes(tmp_path):
     _run(serial, None)
     assert len(_lines(tmp_path / "serial")[0]["points"]) > 3  # it refined beyond round 0
     recorded = json.loads((tmp_path / "serial" / refine_run.ANALYSIS_FILE).read_text())
-    assert recorded == json.loads(json.dumps(refine_run.analysis_settings()))  # what it planned with
+    rules = refine_run.load(str(_job(tmp_path, "settings")))[1].rules  # the job's (default) planner rules
+    assert recorded == json.loads(json.dumps(refine_run.analysis_settings(rules)))  # what it planned with
     _run(mpi, 2)
     _same(tmp_path / "serial", tmp_path / "mpi")
     # an interruption between rounds 1 and 2, then the same command again
