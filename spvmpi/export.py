@@ -1,8 +1,10 @@
 """``spvmpi export RUN_DIR --format gsd [--out DIR]``: one trajectory file per task.
 
 Each finished task with frames (positions and θ) becomes ``DIR/<task_id>.gsd`` (default
-``RUN_DIR/gsd``), in the conventions of :mod:`spvmpi.io.gsd` (:func:`task_to_gsd`). Tasks without frames or
-that failed are listed and skipped. A bad run folder exits 2 with one line and writes nothing.
+``RUN_DIR/gsd``), in the conventions of :mod:`spvmpi.io.gsd` (:func:`task_to_gsd`). Only task files that pass
+the one reader's checks are exported (:mod:`spvmpi.ensemble.reader`); the others, and tasks
+without frames, are listed and skipped. A bad run folder exits 2 with one line and writes
+nothing; an output that cannot be written exits 2 (3 for a full disk) with one line.
 """
 from __future__ import annotations
 
@@ -14,7 +16,8 @@ from typing import Sequence
 
 import numpy as np
 
-from spvmpi.ensemble.taskfile import read_task, task_status
+from spvmpi._argtypes import print_error
+from spvmpi.ensemble.taskfile import read_task
 from spvmpi.io import gsd as G
 
 __all__ = ["task_to_gsd", "export_run", "main"]
@@ -23,7 +26,9 @@ FORMATS = ("gsd",)
 
 
 def _task_files(run_dir: Path) -> list[Path]:
-    return sorted((run_dir / "tasks").glob("*.h5"))
+    from spvmpi.ensemble.taskfile import task_files
+
+    return task_files(run_dir)
 
 
 def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
@@ -47,10 +52,11 @@ def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
     if state is not None and at.get("status") == "done":
         state = dict(state)
         rng = str(state.pop("rng_state"))
+        st = G.engine_state(state, int(at["n_cells"]))
         last = {**G.state_log(state), G.RNG: np.frombuffer(rng.encode(), dtype=np.uint8)}
-        if int(state["step"]) != steps[-1]:  # the schedule ends before the final state
-            u, t = G.user_order(state)
-            steps, pos, th = np.append(steps, int(state["step"])), np.concatenate([pos, u[None]]), \
+        if int(st.step) != steps[-1]:  # the schedule ends before the final state
+            u, t = G.user_order(st)
+            steps, pos, th = np.append(steps, int(st.step)), np.concatenate([pos, u[None]]), \
                 np.concatenate([th, t[None]])
     return G.write_frames(out_path, steps, pos, th, box, log, last)
 
@@ -58,18 +64,20 @@ def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
 
 def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
                fmt: str = "gsd") -> dict[str, list]:
-    """Write one file per task of ``run_dir``; returns {"written": [paths], "skipped":
-    [(task_id, why)]}."""
+    """Write one file per task of ``run_dir`` that passes the reader's checks
+    (:func:`spvmpi.ensemble.reader.check_folder`); returns {"written": [paths], "skipped":
+    [(task_id, why)]}: failed, shorter, damaged or foreign files and tasks without frames."""
+    from spvmpi.ensemble.reader import check_folder
+
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {list(FORMATS)}, got {fmt!r}")
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir / fmt
-    written, skipped = [], []
-    for p in _task_files(run_dir):
-        status = task_status(p)
-        if status != "done":
-            skipped.append((p.stem, f"status {status!r}"))
-            continue
+    check = check_folder(run_dir)
+    skipped = [(Path(name).stem, why if kind == "bad" else f"{kind}: {why}")
+               for name, why, kind in check.left_out]
+    written = []
+    for p, _ in check.usable:
         path = task_to_gsd(p, out / f"{p.stem}.gsd")
         if path is None:
             skipped.append((p.stem, "no frames with positions and theta"))
@@ -87,14 +95,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     run_dir = Path(args.run_dir)
     if args.format not in FORMATS:
-        print(f"spvmpi export: error: --format must be one of {list(FORMATS)}, got {args.format!r}",
-              file=sys.stderr)
+        print_error(f"--format must be one of {list(FORMATS)}, got {args.format!r}")
         return 2
     if not _task_files(run_dir):
-        print(f"spvmpi export: error: RUN_DIR {run_dir} has no task files (tasks/*.h5)",
-              file=sys.stderr)
+        print_error(f"RUN_DIR {run_dir} has no task files (tasks/*.h5)")
         return 2
-    res = export_run(run_dir, args.out, args.format)
+    try:
+        res = export_run(run_dir, args.out, args.format)
+    except OSError as err:  # an output folder that cannot be made or written, a full disk
+        print_error(f"cannot write the export: {err.strerror or err}"
+                    f"{f' ({err.filename})' if err.filename else ''}")
+        return 3 if getattr(err, "errno", None) in (28, 122) else 2
     for tid, why in res["skipped"]:
         print(f"skipped {tid}: {why}", file=sys.stderr)
     out = Path(args.out) if args.out else run_dir / args.format

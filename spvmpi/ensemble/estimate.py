@@ -29,11 +29,33 @@ BYTES_PER_CELL_STATE = 4096
 RANK_OVERHEAD_BYTES = 300 * 2**20
 
 
+#: CPU seconds of a task beyond its engine steps (set-up, HDF5 writes and checksums, status row,
+#: its share of the summaries): 0.036-0.038 s measured on the 2-core development VM on
+#: 2026-12-21 with 40 tasks of N = 16 and 10 steps through ``runner.run_job`` (CPU time of
+#: the run less its JIT warm-up, over 40); wall time was 0.17-0.20 s per task there while
+#: five other sessions shared the two cores. Tiny tasks cost this, not cell-steps / rate.
+TASK_OVERHEAD_S = 0.04
+
+
 def count_tasks(spec: JobSpec) -> int:
     """Number of tasks (exact integer, without expanding the grid)."""
     if spec.points:
         return sum(r for _, r in spec.points) * len(spec.n_cells)
     return math.prod(len(v) for v in spec.grid.values()) * len(spec.n_cells) * spec.replicas
+
+
+def cost_groups(spec: JobSpec, shard: tuple[int, int] | None = None) -> list[tuple[int, int]]:
+    """(cost in cell-steps, number of tasks) of the job's tasks (or a shard's share) in the
+    runner's order, largest first, without expanding the grid: every task of one N costs
+    N x total steps (:attr:`Task.cost`)."""
+    from spvmpi.ensemble.schedule import shard_count
+
+    per_n = count_tasks(spec) // max(len(spec.n_cells), 1)
+    out, start = [], 0
+    for n in sorted(spec.n_cells, reverse=True):
+        out.append((n * spec.total_steps, shard_count(start, per_n, shard)))
+        start += per_n
+    return out
 
 
 def count_frames(spec: JobSpec) -> int:
@@ -67,14 +89,16 @@ def task_bytes(spec: JobSpec, n_cells: int) -> dict[str, int]:
 
 
 def estimate(spec: JobSpec, rate: float) -> dict[str, Any]:
-    """Totals of the job: tasks, cell-steps, CPU seconds at ``rate`` cell-steps/s, memory of the
+    """Totals of the job: tasks, cell-steps, CPU seconds at ``rate`` cell-steps/s plus
+    :data:`TASK_OVERHEAD_S` per task (``overhead_s`` of them), memory of the
     largest task, disk of all task files plus the checkpoints of ``ranks`` running tasks."""
     n_tasks = count_tasks(spec)
     per_n = len(spec.n_cells) and n_tasks // len(spec.n_cells)
     cell_steps = sum(per_n * n for n in spec.n_cells) * (spec.equilibration_steps + spec.production_steps)
     big = task_bytes(spec, max(spec.n_cells))
     disk = sum(per_n * task_bytes(spec, n)["file"] for n in spec.n_cells)
-    return {"tasks": n_tasks, "cell_steps": float(cell_steps), "cpu_s": cell_steps / rate,
+    return {"tasks": n_tasks, "cell_steps": float(cell_steps), "cpu_s": cell_steps / rate + n_tasks * TASK_OVERHEAD_S,
+            "overhead_s": n_tasks * TASK_OVERHEAD_S,
             "task_memory": big["memory"], "disk": disk, "checkpoint": big["checkpoint"]}
 
 
@@ -84,6 +108,17 @@ def machine_memory() -> int | None:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):
         return None
+
+
+def _written_bytes(run_dir: Path) -> int:
+    """Bytes of the task files already in ``run_dir`` (0 for a new folder)."""
+    total = 0
+    for p in Path(run_dir).expanduser().glob("tasks/*.h5"):
+        try:
+            total += p.stat().st_size
+        except OSError:
+            continue
+    return total
 
 
 def _free_disk(path: Path) -> int | None:
@@ -108,9 +143,13 @@ def limit_problems(spec: JobSpec, run_dir: Path, ranks_per_node: int, rate: floa
         out.append(f"{ranks_per_node} rank(s) of the largest task need ~{human_bytes(need)} of memory, "
                    f"this machine has {human_bytes(mem)} (fewer frames or cells, or fewer ranks per node)")
     free = _free_disk(run_dir)
-    disk = est["disk"] + ranks_per_node * est["checkpoint"]
+    written = _written_bytes(run_dir)
+    # task files already in the folder are not charged again; each running task may hold its
+    # checkpoint and a new task file beside the old one (an extension renames it into place)
+    disk = max(0, est["disk"] - written) + ranks_per_node * (est["checkpoint"] + task_bytes(
+        spec, max(spec.n_cells))["file"] * (written > 0))
     if free is not None and disk > free:
-        out.append(f"the run needs ~{human_bytes(disk)} of disk, {human_bytes(free)} are free at {run_dir}")
+        out.append(f"the run needs ~{human_bytes(disk)} more of disk, {human_bytes(free)} are free at {run_dir}")
     return out
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from spvmpi import cli
-from spvmpi.ensemble import jobspec
+from spvmpi.ensemble import estimate, jobspec
 from spvmpi.ensemble.jobspec import JobSpecError
 
 BASE = """
@@ -164,7 +164,8 @@ BAD = [
     ("dt <= 0", GOOD + "dt = 0.0\n", "dt: must be a number > 0"),
     ("n_cells too small", GOOD.replace("n_cells = [16, 36]", "n_cells = [9]"), "n_cells: must be integers >= 16"),
     ("replicas 0", GOOD.replace("replicas = 2", "replicas = 0"), "replicas: must be an integer >= 1"),
-    ("float steps", GOOD.replace("production_steps = 100", "production_steps = 1e3"),
+    # 1e3 is the integer 1000 (test_integral_float_step_counts_are_integers_with_the_same_hash)
+    ("non-integral steps", GOOD.replace("production_steps = 100", "production_steps = 100.5"),
      "production_steps: must be an integer >= 0"),
     ("negative steps", GOOD + "equilibration_steps = -5\n", "equilibration_steps: must be an integer >= 0"),
     ("empty grid", GOOD.replace("J = [0.0, 2.0]", "J = []"), "J: empty list: the grid would be empty"),
@@ -236,7 +237,7 @@ def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "24 tasks" in out and "at 1e+03 cell-steps/s" in out and "cellGPU" in out
     cs = 12 * (16 + 36) * 100
-    assert f"estimated CPU time: {cs / 1e3:.3g} s" in out
+    assert f"estimated CPU time: {cs / 1e3 + 24 * estimate.TASK_OVERHEAD_S:.3g} s" in out
     assert "on 4 rank(s)" in out and "memory: " in out and "disk: " in out
     assert not (tmp_path / "out").exists()
 
@@ -311,3 +312,13 @@ def test_a_folder_another_shard_is_just_creating_is_accepted(tmp_path):
     (out / "stray.txt").write_text("x")
     with pytest.raises(jobspec.JobSpecError, match="not an spvmpi run folder"):
         runfolder.check_output(spec, out)
+
+
+def test_integral_float_step_counts_are_integers_with_the_same_hash():
+    base = {"n_cells": [16], "p0": 3.8, "J": 0.0, "seed": 1, "output": "/tmp/x"}
+    a = jobspec.parse({**base, "production_steps": 1e5})
+    b = jobspec.parse({**base, "production_steps": 100000})
+    assert a.production_steps == 100000 and isinstance(a.production_steps, int)
+    assert jobspec.spec_hash(a) == jobspec.spec_hash(b)
+    with pytest.raises(jobspec.JobSpecError, match="production_steps: must be an integer"):
+        jobspec.parse({**base, "production_steps": 100.5})
