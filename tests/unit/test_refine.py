@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from spvmpi import cli
+from spvmpi.ensemble import jobspec
+from spvmpi.refine import onset
 from spvmpi.refine import plan as refine, run as refine_run
 from spvmpi.ensemble.jobspec import JobSpecError
 from refine_jobs import BASE, GOOD  # noqa: E402
@@ -202,7 +204,12 @@ def test_dry_run_prices_adaptive_against_grid_and_writes_nothing(tmp_path, capsy
 def test_shipped_refine_jobs_are_valid_and_cheaper_than_their_grid():
     root = Path(__file__).resolve().parents[2] / "jobs"
     files = [f for f in sorted(root.rglob("*.toml")) if refine_run.is_refine_job(str(f))]
+    onsets = [f for f in files if onset.is_onset_table(jobspec.read_toml(str(f))["refine"])]
+    files = [f for f in files if f not in onsets]
     assert root / "paper" / "lines_N400.toml" in files
+    for f in onsets:  # onset lines across sizes (priced by their own planner): valid, round 0 in budget
+        spec, os_ = onset.load(str(f))
+        assert len(spec.n_cells) >= 2 and onset.plan_cost(spec, onset.initial_line(os_)) < os_.budget, f
     for f in files:
         pr = refine_run.price(str(f), 3.2e6, output="/nonexistent/refine-price")
         assert pr["grid_tasks"] > pr["adaptive_tasks"] and pr["budget"] > pr["adaptive_cell_steps"], f
