@@ -343,7 +343,7 @@ def test_9_export_to_an_unwritable_place_is_one_line(tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     assert cli.main(["export", str(out), "--out", str(tmp_path / "file" / "gsd")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("spvmpi export: error: cannot write the export: "), err
+    assert len(err) == 1 and err[0].startswith("error: cannot write the export: "), err
 
 
 # ---- break 10: refine's messages when tasks fail; its stability warning ---------------------
