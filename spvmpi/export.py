@@ -52,10 +52,11 @@ def task_to_gsd(task_path: str | Path, out_path: str | Path) -> Path | None:
     if state is not None and at.get("status") == "done":
         state = dict(state)
         rng = str(state.pop("rng_state"))
+        st = G.engine_state(state, int(at["n_cells"]))
         last = {**G.state_log(state), G.RNG: np.frombuffer(rng.encode(), dtype=np.uint8)}
-        if int(state["step"]) != steps[-1]:  # the schedule ends before the final state
-            u, t = G.user_order(state)
-            steps, pos, th = np.append(steps, int(state["step"])), np.concatenate([pos, u[None]]), \
+        if int(st.step) != steps[-1]:  # the schedule ends before the final state
+            u, t = G.user_order(st)
+            steps, pos, th = np.append(steps, int(st.step)), np.concatenate([pos, u[None]]), \
                 np.concatenate([th, t[None]])
     return G.write_frames(out_path, steps, pos, th, box, log, last)
 

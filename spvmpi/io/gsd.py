@@ -31,10 +31,11 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
+from spvmpi.engine.state import TissueState
 from spvmpi.io.atomic import atomic_write
 
 __all__ = ["frame_arrays", "write_frames", "tissue_to_gsd", "tissue_from_gsd", "read_frames",
-           "read_configuration", "rng_from_gsd", "state_log", "user_order", "RNG"]
+           "read_configuration", "rng_from_gsd", "state_log", "user_order", "engine_state", "RNG"]
 
 POS64 = "particles/spvmpi/unwrapped_position"
 THETA64 = "particles/spvmpi/theta"
@@ -124,7 +125,8 @@ def write_frames(path: str | Path, steps: Iterable[int], positions: np.ndarray, 
 
 
 def state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """An engine state as GSD log entries (1- or 2-dimensional arrays, shapes beside them)."""
+    """An engine state's arrays (:meth:`TissueState.arrays`) as GSD log entries (1- or
+    2-dimensional arrays, shapes beside them)."""
     log = {}
     for k, v in state.items():
         v = np.asarray(v)
@@ -133,19 +135,25 @@ def state_log(state: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return log
 
 
-def user_order(state: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+def engine_state(arrays: Mapping[str, Any], n_cells: int | None = None) -> TissueState:
+    """Stored engine-state arrays (a task file's /state, a GSD frame's log) as a validated
+    :class:`~spvmpi.engine.state.TissueState` (ValueError naming what is wrong)."""
+    return TissueState.from_arrays(arrays).validate(n_cells)
+
+
+def user_order(state: TissueState) -> tuple[np.ndarray, np.ndarray]:
     """Unwrapped centres and θ of an engine state in the user's cell order."""
-    u = np.asarray(state["x"]) + float(state["box_size"]) * np.asarray(state["img"])
-    order = np.empty_like(np.asarray(state["perm"]))
-    order[state["perm"]] = np.arange(order.size)  # internal index of each user cell
-    return u[order], np.asarray(state["theta"])[order]
+    u = state.x + float(state.box_size) * state.img
+    order = np.empty_like(state.perm)
+    order[state.perm] = np.arange(order.size)  # internal index of each user cell
+    return u[order], state.theta[order]
 
 
 def tissue_to_gsd(tissue, path: str | Path, rng: np.random.Generator | None = None) -> Path:
     """One-frame GSD file of a :class:`~spvmpi.Tissue`, with its full engine state in the log
     (``spvmpi/state/...``) so that :func:`tissue_from_gsd` continues it bit for bit; with
     ``rng``, also its random stream (:func:`rng_from_gsd`)."""
-    log = state_log(tissue.state())
+    log = state_log(tissue.state().arrays())
     if rng is not None:
         log[RNG] = np.frombuffer(json.dumps(rng.bit_generator.state).encode(), dtype=np.uint8)
     return write_frames(path, [tissue.step], tissue.unwrapped_positions[None], tissue.theta[None],
@@ -275,16 +283,18 @@ def read_configuration(path: str | Path, frame: int = -1, theta_seed: int | None
             "positions": u, "theta": th}
 
 
-def _state_of(f) -> dict | None:
+def _state_of(f) -> TissueState | None:
     """The engine state stored in a frame's log, or None when absent or when the frame's
-    particles no longer match it (edited in another program: the particles win)."""
+    particles no longer match it (edited in another program: the particles win); ValueError
+    for a stored state that is not a valid :class:`TissueState`."""
     log = f.log or {}
     if STATE + "x" not in log or np.size(log[STATE + "x"]) == 0:  # empty: another frame's state
         return None
-    state = {k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
-             for k, v in log.items() if k.startswith(STATE)}
+    state = engine_state({
+        k[len(STATE):]: np.asarray(v).reshape(np.asarray(log[STATE_SHAPE + k[len(STATE):]]))
+        for k, v in log.items() if k.startswith(STATE)}, int(f.particles.N))
     u, th = user_order(state)
-    return state if _matches(f, u, th, float(state["box_size"])) else None
+    return state if _matches(f, u, th, float(state.box_size)) else None
 
 
 def tissue_from_gsd(path: str | Path, frame: int = -1, theta_seed: int | None = None):
