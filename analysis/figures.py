@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PHASES", "PhaseStyle", "phase_name", "draw_phase_points", "legend_outside",
+__all__ = ["PHASES", "cell_edges", "PhaseStyle", "phase_name", "draw_phase_points", "legend_outside",
            "save", "stem", "title_of",
            "draw_phase_diagram", "draw_msd", "draw_vicsek", "draw_cage", "draw_overlap_alpha2",
            "draw_msd_theta_chi4", "draw_maps",
@@ -63,11 +63,29 @@ def draw_phase_points(ax, p0, J, phase, s: float = 40, alpha: float = 0.8) -> No
                        alpha=alpha)
 
 
-def legend_outside(ax, **kw) -> None:
-    """The legend to the right of the axes, outside the data (only when something is
-    labelled)."""
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kw)
+def cell_edges(centres) -> np.ndarray:
+    """Cell edges of a map over sorted, possibly non-uniform grid values (for ``pcolormesh``
+    with ``shading="flat"``): the midpoints between neighbours, and the first and last values
+    themselves, so that no cell reaches beyond the sampled range (an outer cell is half as
+    wide as its spacing, never stretched). One value gives a cell of width 1 around it."""
+    c = np.asarray(centres, dtype=np.float64)
+    if c.ndim != 1 or c.size == 0 or np.any(np.diff(c) <= 0):
+        raise ValueError("centres must be a non-empty, strictly increasing 1-d sequence")
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    return np.concatenate([[c[0]], 0.5 * (c[1:] + c[:-1]), [c[-1]]])
+
+
+def legend_outside(ax, *more, **kw) -> None:
+    """The legend to the right of ``ax``, outside the data, with the labelled artists of ``ax``
+    and of the axes ``more`` (each label once; nothing when nothing is labelled)."""
+    seen: dict = {}
+    for a in (ax, *more):
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    if seen:
+        ax.legend(list(seen.values()), list(seen), loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                  borderaxespad=0.0, **kw)
 
 FORMATS = ("png", "pdf")
 
@@ -235,8 +253,7 @@ def draw_vicsek(series: list, ax=None, title: str = ""):
     Ns = sorted({int(s["N"]) for s in series})
     a1.set_title(title or title_of("order parameter", N=", ".join(map(str, Ns))))
     a2.set_title(title_of("susceptibility", N=", ".join(map(str, Ns))))
-    handles, labels = a1.get_legend_handles_labels()
-    a2.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    legend_outside(a2, a1)
     return fig
 
 
@@ -285,7 +302,7 @@ def draw_overlap_alpha2(q_curves: list, a2_curves: list, ax=None, N=None, J=None
         a.set_xscale("log")
         a.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
         a.set_ylabel(yl)
-    _legend_if_labelled(a2 if a2_curves else a1)
+    legend_outside(a2, a1)
     a1.set_title(title_of("overlap", N=N, J=J))
     a2.set_title(title_of(r"non-Gaussian $\alpha_2$", N=N, J=J))
     return fig
@@ -312,7 +329,7 @@ def draw_msd_theta_chi4(mt_curves: list, chi4_curves: list, ax=None, N=None, J=N
     a2.set_ylabel(r"$\chi_4(t)$")
     for a in (a1, a2):
         a.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
-    _legend_if_labelled(a2 if chi4_curves else a1)
+    legend_outside(a2, a1)
     a1.set_title(title_of(r"$MSD_\theta$", N=N, J=J))
     a2.set_title(title_of(r"$\chi_4$", N=N, J=J))
     return fig

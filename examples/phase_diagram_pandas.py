@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import spvmpi
+from spvmpi.analysis.figures import cell_edges, legend_outside
 
 
 def main(argv=None):
@@ -31,19 +32,24 @@ def main(argv=None):
 
     fig = Figure(figsize=(9, 3.8), layout="constrained")
     a1, a2 = fig.subplots(1, 2)
-    im = a1.pcolormesh(phi.columns, phi.index, phi.values, shading="nearest", vmin=0, vmax=1)
+    # cells bounded by the midpoints of the (non-uniform) grid, none beyond the sampled range;
+    # the state points themselves marked
+    im = a1.pcolormesh(cell_edges(phi.columns), cell_edges(phi.index), phi.values, shading="flat",
+                       vmin=0, vmax=1)
+    P0, JJ = np.meshgrid(phi.columns, phi.index)
+    a1.plot(P0.ravel(), JJ.ravel(), "k.", ms=3)
     fig.colorbar(im, ax=a1, label=r"$\varphi$")
     a1.set_xlabel("$p_0$")
-    a1.set_ylabel("$J$")
-    a1.set_title(f"order parameter, N = {N}")
+    a1.set_ylabel(r"$J$ [$\mu K_A A_0$]")
+    a1.set_title(f"order parameter, N = {N} (dots: state points)")
     for p0, g in pts.groupby("p0"):
         g = g.sort_values("J")
         a2.errorbar(g["J"], g["phi"], yerr=g["phi_err"], fmt="o-", ms=3, label=f"p0 = {p0:g}")
     a2.axhline(np.sqrt(np.pi / (4 * N)), ls=":", color="k", label=r"$\sqrt{\pi/4N}$")
-    a2.set_xlabel("$J$")
+    a2.set_xlabel(r"$J$ [$\mu K_A A_0$]")
     a2.set_ylabel(r"$\varphi$")
     a2.set_title(f"N = {N}")
-    a2.legend()
+    legend_outside(a2)
     fig.savefig(out / "phase_diagram.png", dpi=100)
     points.to_csv(out / "points.csv", index=False)
     print(f"wrote {out / 'phase_diagram.png'} and {out / 'points.csv'} ({len(points)} points)")

@@ -104,3 +104,42 @@ def test_file_names_cannot_be_misread(tmp_path):
     w = F.plot_msd(_curves(), tmp_path / F.stem("msd", N=100, J=2.0), N=100, J=2.0)
     assert [p.name for p in w] == ["msd_N=100_J=2.png", "msd_N=100_J=2.pdf"]
     assert F.plot_vicsek([], tmp_path / "none") == []
+
+
+def test_map_cells_on_a_non_uniform_grid_end_at_the_sampled_range():
+    J = np.array([0.0, 0.5, 1.5, 4.0])  # the demo's J grid
+    e = F.cell_edges(J)
+    np.testing.assert_allclose(e, [0.0, 0.25, 1.0, 2.75, 4.0])
+    assert np.all((e[:-1] <= J) & (J <= e[1:]))  # every value inside its own cell
+    assert e[-1] - e[-2] == (J[-1] - J[-2]) / 2  # the last row is not stretched
+    np.testing.assert_allclose(F.cell_edges([3.8]), [3.3, 4.3])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        F.cell_edges([1.0, 1.0])
+
+
+def test_one_phase_scheme_for_every_phase_diagram():
+    from matplotlib.colors import to_hex
+
+    fig = F.draw_phase_diagram(_diagram())
+    ax = fig.axes[0]
+    got = {c.get_label(): (to_hex(c.get_facecolor()[0]), c.get_paths()[0]) for c in ax.collections
+           if c.get_label() in F.PHASES}
+    assert set(got) == set(F.PHASES)
+    markers = {name: s.marker for name, s in F.PHASES.items()}
+    assert len(set(markers.values())) == 4 and len({s.colour for s in F.PHASES.values()}) == 4
+    for name, (colour, _) in got.items():
+        assert colour == F.PHASES[name].colour
+    leg = ax.get_legend()  # outside the data: anchored right of the axes
+    assert leg is not None and leg.get_bbox_to_anchor().x0 >= ax.get_window_extent().x1 - 1
+
+
+def test_cage_plateau_on_log_axes_and_every_line_labelled():
+    fig = F.draw_cage(_curves(), [3.5, 3.6, 3.7], [0.1, 0.5, 1.0], N=100, J=0.0)
+    a1, a2 = fig.axes
+    assert a1.get_xscale() == a1.get_yscale() == "log"  # the MSS_nn plateau
+    labels = a2.get_legend_handles_labels()[1]
+    assert any("tau_{free}" in s for s in labels) and any("p_0^*" in s for s in labels)
+    assert "J = 0" in a2.get_title() and "N = 100" in a2.get_title()
+    fig = F.draw_msd_theta_chi4(_curves(), _curves(), N=100, J=2.0)
+    shown = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]  # one legend, both panels
+    assert any("2D_rt" in s for s in shown) and any(s.startswith("p0=") for s in shown)
