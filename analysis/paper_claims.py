@@ -15,6 +15,7 @@ import numpy as np
 
 from .phases import Q_STAR
 from .reproduction import Q_RANDOM, value_at_crossing, verdict_of, z_score
+from .stats import z_threshold
 
 SOLID_P0 = 3.1      # the solid of the paper's onset study (Fig. S1)
 LIQUID_P0 = 3.7
@@ -160,10 +161,11 @@ def main_run_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
         steps = [(b["value"] - a["value"], math.hypot(a["err"], b["err"]), a, b) for a, b in zip(pc, pc[1:])]
         d, e, a, b = min(steps, key=lambda t: z_score(t[0], t[1], 0.0))
         z = z_score(d, e, 0.0)
+        zt = z_threshold(looks=len(steps))  # the worst of len(steps) pairs: Šidák look-elsewhere
         rows.append(_row("p_c(J) does not fall with J anywhere (largest fall between neighbouring J)", "≥ 0",
-                         f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}",
+                         f"N={N}, J = {a['fixed']:g} → {b['fixed']:g}; worst of {len(steps)} pairs, |z| threshold {zt:.2f}",
                          f"p_c = {a['value']:.3f} → {b['value']:.3f}: {d:+.3f} ± {e:.2g}", z,
-                         "agrees" if z > -3 else "disagrees"))
+                         "agrees" if z > -zt else "disagrees"))
     for ln in pc:
         got = _q_at_crossing(main, ln)
         if got is None:

@@ -45,6 +45,7 @@ from .paper_claims import (  # noqa: F401 - the claim rows, re-exported
 from .paper_figures import write_figures
 from .paper_reduce import QUANTITIES, reduce_run  # noqa: F401 - re-exported
 from .reproduction import K_PAPER, claims_json, k_claim
+from .stats import MIN_SCATTER_REPLICAS
 
 _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simulation details")
 
@@ -115,7 +116,7 @@ def _disagreement_lines(rows: list[dict]) -> list[str]:
     out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails)."
            " Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
-           "(the replica scatter × Student t from 4 replicas on); line errors: those point errors propagated by "
+           f"(the replica scatter × Student t from {MIN_SCATTER_REPLICAS} replicas on); line errors: those point errors propagated by "
            "resampling, plus the interpolation error between points, in quadrature (docs/ANALYSIS.md).", ""]
     why = {"flocking onset": "finite size: J_c(N) still moves with N (see the size fit), and the paper's "
                              "J_c = D_r is a statement about large N;",
@@ -224,7 +225,7 @@ def render(out_dir, provenance: str | None = None) -> Path:
     figs = write_figures(runs, lines, main, out_dir / "figures")
     md = [_heading(runs, main), "",
           (provenance or DOCS_PROVENANCE) + " z is (measured − paper)/(combined uncertainty); verdicts "
-          "use |z| ≤ 3. Units: length √A0, time 1/(μ K_A A0).", ""]
+          "use |z| ≤ 3, or the Šidák threshold a worst-of-k row states. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
     md += _table("## The paper's claims", [], ["| claim | paper | where | measured | z | verdict |",
                                                "|---|---|---|---|---|---|"], rows)[1:]
