@@ -10,7 +10,7 @@
   itself, for ``engine_invariants.py`` and ``toolchain_run.py`` (test helpers, not the package).
 * Each test gets the marker of its tier from its folder (``unit``, ``physics``, ``mpi``,
   ``faults``, ``validation``): ``pytest -m unit`` runs the fast tier alone.
-* ``job_file``: the shared factory of the little TOML jobs the tests write.
+* ``job_file``: the shared factory of the little TOML jobs the tests write (``jobfiles.py``).
 """
 from __future__ import annotations
 
@@ -26,6 +26,8 @@ for _p in (_TESTS / "validation", _TESTS):
         sys.path.insert(0, str(_p))
 os.environ.setdefault("PYTHONSAFEPATH", "1")
 
+from jobfiles import SMALL_JOB, write_job  # noqa: E402  (tests/, just put on the path)
+
 #: the test tiers: one folder and one marker each (registered in pyproject.toml)
 TIERS = ("unit", "physics", "mpi", "faults", "validation")
 
@@ -37,30 +39,6 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(getattr(pytest.mark, tier))
 
 
-#: the smallest valid job (tests/unit/test_jobspec.py has the full rules)
-SMALL_JOB = {"n_cells": [16], "p0": 3.8, "J": 0.0, "seed": 1, "production_steps": 20}
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, (str, os.PathLike)):
-        return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"no TOML form for {v!r}")
-
-
-def toml_text(fields: dict) -> str:
-    """TOML of a job: top-level keys first, then one ``[table]`` per dict value."""
-    top = [f"{k} = {_toml_value(v)}" for k, v in fields.items() if not isinstance(v, dict)]
-    tables = [f"\n[{k}]\n" + "\n".join(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items())
-              for k, v in fields.items() if isinstance(v, dict)]
-    return "\n".join(top) + "\n" + "".join(t + "\n" for t in tables)
-
-
 @pytest.fixture
 def job_file(tmp_path):
     """``job_file(name="job.toml", base=SMALL_JOB, extra="", **fields) -> Path``: write a TOML
@@ -68,8 +46,6 @@ def job_file(tmp_path):
     ``output`` ``tmp_path/"run"`` unless given, then the raw text ``extra`` (for bad TOML)."""
     def make(name: str = "job.toml", base: dict | None = None, extra: str = "", **fields) -> Path:
         spec = {**(SMALL_JOB if base is None else base), "output": tmp_path / "run", **fields}
-        path = tmp_path / name
-        path.write_text(toml_text({k: v for k, v in spec.items() if v is not None}) + extra)
-        return path
+        return write_job(tmp_path / name, spec, extra)
 
     return make

@@ -15,28 +15,13 @@ import numpy as np
 
 from spvmpi.ensemble import taskfile
 from spvmpi.refine import run as refine_run
+from jobfiles import write_job
 from test_mpi_runs import MPIEXEC, ROOT, _env, compiled_engine, need_mpiexec  # noqa: F401 (autouse warm-up)
 
-JOB = """name = "refine_mpi"
-n_cells = 16
-seed = 7
-equilibration_steps = 200
-production_steps = 800
-series_every = 10
-observables = ["phi", "chi_phi", "msd", "d_self"]
-output = "{out}"
-[frames]
-every = 50
-[refine]
-J = [0.0]
-p0 = [2.4, 4.2]
-target = 0.01
-budget_cell_steps = 1e6
-crossing_replicas = 2
-max_replicas = 2
-max_rounds = 4
-resolution = 0.01
-"""
+JOB = {"name": "refine_mpi", "n_cells": 16, "seed": 7, "equilibration_steps": 200, "production_steps": 800,
+       "series_every": 10, "observables": ["phi", "chi_phi", "msd", "d_self"], "frames": {"every": 50},
+       "refine": {"J": [0.0], "p0": [2.4, 4.2], "target": 0.01, "budget_cell_steps": 1e6,
+                  "crossing_replicas": 2, "max_replicas": 2, "max_rounds": 4, "resolution": 0.01}}
 
 
 def _cmd(job: Path, ranks: int | None) -> list[str]:
@@ -45,9 +30,7 @@ def _cmd(job: Path, ranks: int | None) -> list[str]:
 
 
 def _job(tmp_path: Path, name: str) -> Path:
-    p = tmp_path / f"{name}.toml"
-    p.write_text(JOB.format(out=tmp_path / name))
-    return p
+    return write_job(tmp_path / f"{name}.toml", {**JOB, "output": tmp_path / name})
 
 
 def _run(job: Path, ranks: int | None) -> None:

@@ -15,30 +15,16 @@ import math
 import numpy as np
 import pytest
 
+from jobfiles import write_job
 from spvmpi import cli
 from spvmpi.analysis.load import iter_tasks
 from spvmpi.analysis.pipeline import AnalysisConfig, analyze_task
 
 N_REP = 24
-JOB = f"""
-name = "calibration"
-n_cells = [16]
-p0 = [3.9]
-J = [0.5]
-replicas = {N_REP}
-seed = 314
-dt = 0.01
-equilibration_steps = 1000
-production_steps = 8000
-series_every = 4
-observables = ["phi", "q", "msd", "d_self"]
-output = "{{out}}"
-
-[frames]
-origin_every = 500
-max_lag = 2000
-per_decade = 6
-"""
+JOB = {"name": "calibration", "n_cells": [16], "p0": [3.9], "J": [0.5], "replicas": N_REP, "seed": 314,
+       "dt": 0.01, "equilibration_steps": 1000, "production_steps": 8000, "series_every": 4,
+       "observables": ["phi", "q", "msd", "d_self"],
+       "frames": {"origin_every": 500, "max_lag": 2000, "per_decade": 6}}
 
 
 def _band(n, p):
@@ -49,8 +35,7 @@ def _band(n, p):
 @pytest.fixture(scope="module")
 def per_replica(tmp_path_factory):
     root = tmp_path_factory.mktemp("calibration")
-    spec = root / "job.toml"
-    spec.write_text(JOB.format(out=root / "run"))
+    spec = write_job(root / "job.toml", {**JOB, "output": root / "run"})
     assert cli.main(["run", str(spec), "--no-mpi", "--quiet"]) == 0
     cfg = AnalysisConfig(make_figures=False)
     out = {"phi": [], "q": [], "d_self": []}
