@@ -18,7 +18,7 @@ from numba import literally, typeof, types
 from spvmpi.engine import schemes as _schemes
 from spvmpi.engine import series as _series
 from spvmpi.engine.jit import kernel
-from spvmpi.engine.kinematics import _displacements, velocities
+from spvmpi.engine.kinematics import step_displacements, velocities
 from spvmpi.engine.recorder import record_frame, record_series
 from spvmpi.engine.steps import (  # noqa: F401
     STATUS_NONFINITE,
@@ -96,7 +96,7 @@ def _step_loop(scheme, cells, mesh, prm, clock, rec, w, counts, rng):
             fptr += 1
         if prm.Dr > 0.0 and not (k == 0 and clock.reuse_noise):
             _draw_noise(w.noise, noise_amp, rng)
-        maxd2 = _displacements(cells.x, w.v, dt, w.xold, w.delta)
+        maxd2 = step_displacements(cells.x, w.v, dt, w.xold, w.delta)
         if not np.isfinite(maxd2):
             return STATUS_NONFINITE, k, ns_k, nf_k
         m = _split_factor(maxd2, clock.split_disp)

@@ -13,7 +13,7 @@ from spvmpi.engine.tessellation import (
     STATUS_FLIP_FAILED,
     STATUS_INVERTED,
     STATUS_OK,
-    _mark,
+    mark_once,
     flat_views,
     incircle,
     next_corner,
@@ -121,8 +121,8 @@ def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt):
         if not _flip(tri, sh, nbr, opp, t, a):
             return -1, nt
         flips += 1
-        nt = _mark(t, dirty, touched, nt)
-        nt = _mark(tn, dirty, touched, nt)
+        nt = mark_once(t, dirty, touched, nt)
+        nt = mark_once(tn, dirty, touched, nt)
         top = base
         stack[top] = t
         stack[top + 1] = tn
@@ -136,8 +136,8 @@ def flip_flagged(x, L, tri, sh, nbr, opp, stack, nflag, dirty, touched, nt):
                     if not _flip(tri, sh, nbr, opp, u, e):
                         return -1, nt
                     flips += 1
-                    nt = _mark(u, dirty, touched, nt)
-                    nt = _mark(un, dirty, touched, nt)
+                    nt = mark_once(u, dirty, touched, nt)
+                    nt = mark_once(un, dirty, touched, nt)
                     if top + 2 > stack.shape[0]:
                         return -1, nt
                     stack[top] = u

@@ -15,7 +15,7 @@ import numpy as np
 
 from spvmpi.engine.jit import kernel
 from spvmpi.engine.prefilter import (
-    _circumcentre,
+    circumcentre_offsets,
     circumcentres_inverted,
     corner_cross,
     may_not_be_delaunay,
@@ -38,7 +38,7 @@ def circumcentres(x, L, tri, sh, d):
     sh1 = sh.reshape(-1)
     for t in range(tri.shape[0]):
         bx, by, cx, cy = corner_vectors(x1, L, tri1, sh1, t)
-        _circumcentre(bx, by, cx, cy, d, t)
+        circumcentre_offsets(bx, by, cx, cy, d, t)
 
 
 @kernel
@@ -50,7 +50,7 @@ def circumcentres_of(x, L, tri, sh, d, touched, nt, dirty):
     for j in range(nt):
         t = touched[j]
         bx, by, cx, cy = corner_vectors(x1, L, tri1, sh1, t)
-        _circumcentre(bx, by, cx, cy, d, t)
+        circumcentre_offsets(bx, by, cx, cy, d, t)
         dirty[t] = False
 
 

@@ -133,7 +133,7 @@ def polarity_step(theta, pol, v, noise, J, Dr, dt, decay, code):
 
 
 @kernel
-def _displacements(x, v, dt, xold, delta):
+def step_displacements(x, v, dt, xold, delta):
     """xold = x, delta = dt v; returns the largest squared displacement (nan as soon as one
     is nan, so that a diverged velocity cannot hide behind a finite maximum)."""
     maxd2 = 0.0
@@ -151,7 +151,7 @@ def _displacements(x, v, dt, xold, delta):
 
 
 @kernel
-def _move(x, xold, delta):
+def move_by(x, xold, delta):
     """x = xold + delta."""
     for i in range(x.shape[0]):
         x[i, 0] = xold[i, 0] + delta[i, 0]

@@ -20,7 +20,7 @@ PREFILTER_RTOL = 1e-6
 
 
 @kernel
-def _circumcentre(bx, by, cx, cy, d, t):
+def circumcentre_offsets(bx, by, cx, cy, d, t):
     """Write ``d[t, a] = h_t − r_a`` (flat, :data:`FLAT`) from b = r1 − r0 and c = r2 − r0:
     h − r0 = (c_y|b|² − b_y|c|², b_x|c|² − c_x|b|²) / D, D = 2 (b × c)."""
     B = bx * bx + by * by
@@ -54,7 +54,7 @@ def circumcentres_inverted(x, L, tri, sh, d, inv, max_listed):
             ninv += 1
             if ninv >= max_listed:
                 return ninv
-        _circumcentre(bx, by, cx, cy, d, t)
+        circumcentre_offsets(bx, by, cx, cy, d, t)
     return ninv
 
 

@@ -29,7 +29,7 @@ from spvmpi.engine.geometry import (
 )
 from spvmpi.engine.jit import kernel
 from spvmpi.engine.kinematics import (
-    _move,
+    move_by,
     euler_polarity,
     exact_polarity,
     sin_misalignment,
@@ -115,7 +115,7 @@ def move_local(cells, mesh, w, counts):
     area, perim, evec, eunit, inverted = w.area, w.perim, w.evec, w.eunit, w.inverted
     cell_marks, cell_list, ring = w.cell_marks, w.cell_list, w.ring
     lag_cells, lag_tris, vertex_tri = w.lag_cells, w.lag_tris, w.vertex_tri
-    _move(x, xold, delta)
+    move_by(x, xold, delta)
     nflag, ninv = circumcentres_shapes_checked(x, L, tri, sh, nbr, opp, d, stack, area, perim,
                                                evec, eunit, inverted)
     if nflag < 0:  # the pre-filter's stack is full: back, and move with a full sweep

@@ -9,7 +9,7 @@ from __future__ import annotations
 from spvmpi.engine.flips import flip_flagged
 from spvmpi.engine.jit import kernel
 from spvmpi.engine.tessellation import (
-    _mark,
+    mark_once,
     flat_views,
     next_around,
     oriented,
@@ -98,7 +98,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
     nc = 0
     for k in range(ninv):
         for a in range(3):
-            nc = _mark(tri[inv[k], a], cmark, clist, nc)
+            nc = mark_once(tri[inv[k], a], cmark, clist, nc)
     _set_lagging(x, xold, delta, clist, nc, 0.0)
     grown = True
     m = 0
@@ -113,7 +113,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
                 for a in range(3):
                     i = tri[t, a]
                     if not cmark[i]:
-                        nc = _mark(i, cmark, clist, nc)
+                        nc = mark_once(i, cmark, clist, nc)
                         x[i, 0] = xold[i, 0]
                         x[i, 1] = xold[i, 1]
                         grown = True
@@ -128,7 +128,7 @@ def local_substeps(x, xold, delta, L, tri, sh, nbr, opp, stack, nflag, inv, ninv
         # the triangles around the lagging cells changed: test their edges, flip (Lawson)
         for k in range(m):
             t = tlist[k]
-            nt = _mark(t, dirty, touched, nt)
+            nt = mark_once(t, dirty, touched, nt)
             for a in range(3):
                 nflag = push_edge(stack, nflag, t, a)
                 if nflag < 0:

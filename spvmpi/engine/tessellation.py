@@ -204,7 +204,7 @@ def oriented(x1, L, tri1, sh1, t):
 
 
 @kernel
-def _mark(k, marked, listed, n):
+def mark_once(k, marked, listed, n):
     """Mark item k and append it to ``listed`` (of length n) unless it is marked already;
     returns the new length."""
     if not marked[k]:

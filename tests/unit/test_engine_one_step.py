@@ -113,10 +113,10 @@ def test_sincos_matches_the_library_within_two_ulp():
 def test_a_diverged_velocity_is_detected_before_the_move(bad):
     """The largest squared displacement of a step must not be finite when one velocity is
     nan or infinite wherever it sits among finite ones (nan fails every comparison)."""
-    from spvmpi.engine.kinematics import _displacements
+    from spvmpi.engine.kinematics import step_displacements
 
     for where in range(5):
         x = np.zeros((5, 2))
         v = np.ones((5, 2))
         v[where, where % 2] = bad
-        assert not np.isfinite(_displacements(x, v, 0.01, np.empty_like(x), np.empty_like(x)))
+        assert not np.isfinite(step_displacements(x, v, 0.01, np.empty_like(x), np.empty_like(x)))

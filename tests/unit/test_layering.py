@@ -192,6 +192,44 @@ def test_a_planted_import_in_a_copy_of_a_real_module_fails_the_scan(tmp_path):
     assert len(bad) == 1 and "layer engine may not import layer analysis" in bad[0]
 
 
+def private_uses(source: str, module: str, is_package: bool = False) -> list[str]:
+    """Every use of another module's private name (``from spvmpi.x import _f``, ``x._f`` for a
+    module ``x`` of ours bound by an import)."""
+    tree = ast.parse(source)
+    bound, out = {}, []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = [(t, line) for t, line, _ in imports_of(ast.unparse(node), module, is_package)]
+            for a, (target, _) in zip(node.names, base):
+                if target.split(".")[0] != "spvmpi":
+                    continue
+                if target.endswith("." + a.name) and _is_module(target):
+                    bound[a.asname or a.name] = target
+                elif a.name.startswith("_") and not a.name.startswith("__"):
+                    out.append(f"{module}:{node.lineno} imports the private {target}.{a.name}")
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.startswith("spvmpi") and a.asname:
+                    bound[a.asname] = a.name
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in bound \
+                and node.attr.startswith("_") and not node.attr.startswith("__"):
+            out.append(f"{module}:{node.lineno} uses the private {bound[node.value.id]}.{node.attr}")
+    return out
+
+
+def test_no_module_uses_another_modules_private_names():
+    bad = [v for name, (p, pkg) in package_modules().items() for v in private_uses(p.read_text(), name, pkg)]
+    assert not bad, "make these public (or keep them inside their module):\n" + "\n".join(bad)
+
+
+def test_a_planted_private_use_is_caught():
+    src = "from spvmpi.engine import kinematics\nfrom spvmpi.analysis.phases import _hidden\nkinematics._x()\n"
+    assert private_uses(src, "spvmpi.studies.bench") == [
+        "spvmpi.studies.bench:2 imports the private spvmpi.analysis.phases._hidden",
+        "spvmpi.studies.bench:3 uses the private spvmpi.engine.kinematics._x"]
+
+
 @pytest.mark.skipif(not DOC.exists(), reason="docs/ARCHITECTURE.md not beside the tests")
 def test_architecture_doc_states_the_table_word_for_word():
     text = DOC.read_text()
