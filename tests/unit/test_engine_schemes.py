@@ -33,8 +33,10 @@ def toy_step(m, cells, mesh, w, prm, dt, counts):
 
 @pytest.fixture
 def toy_scheme(monkeypatch):
-    # the registry code is a compile-time constant of the cached step loop: derive it from the
-    # toy's source, so that an edited toy never meets a loop compiled for an older one
+    # the registry code is a compile-time constant of the cached step loop. spvmpi.engine.jit
+    # recompiles the loop when an engine source changes, but this toy lives outside the engine:
+    # derive its code from the toy's own source, so that an edited toy never meets a loop
+    # compiled for an older one
     code = 1000 + zlib.crc32(inspect.getsource(toy_step.py_func).encode()) % 1_000_000
     monkeypatch.setitem(schemes.SCHEMES, "toy_euler",
                         schemes.Scheme("toy_euler", code, "euler assembled from its pieces", 1, 2.0))
