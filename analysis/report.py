@@ -13,6 +13,8 @@ import math
 import sys
 from pathlib import Path
 
+from spvmpi._argtypes import print_error
+
 
 def _finite(x) -> bool:
     return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
@@ -86,15 +88,17 @@ def write(run_dir, out_dir=None, analysis_dir=None) -> dict:
     return write_report(theory_rows(analysis), out)
 
 
-def main(argv=None) -> int:
+def main(argv=None, write_fn=None) -> int:
+    """``spvmpi report``; ``write_fn`` (default :func:`write`) writes the report (the command
+    line passes :func:`spvmpi.analysis.render.write_report`, which adds the tissue's pictures)."""
     ap = argparse.ArgumentParser(prog="spvmpi report", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", help="run folder (with tasks/*.h5)")
     ap.add_argument("--out", default=None, help="output folder (default RUN_DIR/report)")
     args = ap.parse_args(argv)
     try:
-        res = write(args.run_dir, args.out)
+        res = (write_fn or write)(args.run_dir, args.out)
     except FileNotFoundError as e:
-        print(f"spvmpi report: error: {e}", file=sys.stderr)
+        print_error(str(e))
         return 2
     print(f"report -> {res['paths']['markdown']}")
     for line in res.get("disagreements", []):

@@ -1,4 +1,4 @@
-"""Command line: ``spvmpi run | status | analyze | theory | report | bench | accuracy | stability``.
+"""Command line: ``spvmpi run | status | analyze | theory | report | render | export | bench | accuracy | stability``.
 
 ``run`` and ``status`` live here; the others are thin delegations to entry points elsewhere,
 imported only when called (one small function each, listed in :data:`DELEGATES`). Exit status: 0 success, 1 some
@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Sequence
 
 from spvmpi import __version__
-from spvmpi._argtypes import at_least
+from spvmpi._argtypes import at_least, print_error
 
 # Subcommands that live elsewhere. Each is a function that imports its entry point when called
 # (so that `spvmpi run` never loads matplotlib or sympy, and `--help` never loads Numba); the
@@ -34,8 +34,8 @@ def _theory(argv):
 
 
 def _report(argv):
-    from spvmpi.analysis.report import main
-    return main(argv)
+    from spvmpi.analysis.render import report_main  # the report with the tissue's pictures
+    return report_main(argv)
 
 
 def _bench(argv):
@@ -58,6 +58,11 @@ def _export(argv):
     return main(argv)
 
 
+def _render(argv):
+    from spvmpi.analysis.render import main
+    return main(argv)
+
+
 #: subcommand -> (entry point taking the remaining argv and returning the exit status, help)
 DELEGATES: dict[str, tuple] = {
     "analyze": (_analyze, "observables, errors, phases and figures of a run folder"),
@@ -67,11 +72,12 @@ DELEGATES: dict[str, tuple] = {
     "accuracy": (_accuracy, "time-step accuracy of every scheme"),
     "stability": (_stability, "stiff and extreme cases for every scheme"),
     "export": (_export, "write each task's frames as a GSD trajectory"),
+    "render": (_render, "pictures and movies of the tissue (Voronoi cells, polarities)"),
 }
 
 
 def _err(msg: str) -> None:
-    print(f"error: {msg}", file=sys.stderr)
+    print_error(msg)
 
 
 def _delegate(entry, argv: list[str]) -> int:
@@ -125,20 +131,22 @@ def _parser() -> argparse.ArgumentParser:
 
 def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     from spvmpi.ensemble import estimate, jobspec, runner
-    from spvmpi.ensemble.schedule import shard_of
+    from spvmpi.ensemble.schedule import plan_groups, shard_of
     from spvmpi.ensemble.progress import duration
     from spvmpi.ensemble.estimate import human_bytes
 
     spec = jobspec.load(args.job)
     run_dir = Path(args.output or spec.output).expanduser()
+    spec = runner.with_folder_defaults(runner.for_folder(spec, run_dir), run_dir)
     runner.check_output(spec, run_dir)
     for w in jobspec.warnings(spec):
         print(f"warning: {w}", file=sys.stderr)
     ranks = args.ranks or int(os.environ.get("SLURM_NTASKS", "1") or 1)
     est = estimate.estimate(spec, args.rate)
     print(f"job {spec.name}: {est['tasks']} tasks, {est['cell_steps']:.4g} cell-steps")
-    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core "
-          f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE)} at the cellGPU CPU rate "
+    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core and "
+          f"{estimate.TASK_OVERHEAD_S:g} s per task "
+          f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE + est['overhead_s'])} at the cellGPU CPU rate "
           f"{jobspec.CELLGPU_RATE:.3g})")
     print(f"memory: {human_bytes(est['task_memory'])} for the largest task (per rank); "
           f"disk: {human_bytes(est['disk'])} of task files + {human_bytes(est['checkpoint'])} of "
@@ -147,17 +155,21 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     for p in problems:
         print(f"limit: {p}")
     if est["tasks"] <= estimate.MAX_TASKS:
-        tasks = shard_of(jobspec.expand(spec), shard)
+        groups = estimate.cost_groups(spec, shard)  # priced without expanding the tasks
+        n_own = sum(k for _, k in groups)
         if shard is not None:
-            print(f"shard {shard[0]}/{shard[1]}: {len(tasks)} of {est['tasks']} tasks, "
-                  f"{duration(sum(t.cost for t in tasks) / args.rate)} CPU")
-        plan = runner.plan_schedule([t.cost / args.rate for t in runner.order_tasks(tasks)], ranks)
+            print(f"shard {shard[0]}/{shard[1]}: {n_own} of {est['tasks']} tasks, "
+                  f"{duration(sum((c / args.rate + estimate.TASK_OVERHEAD_S) * k for c, k in groups))} CPU:")
+            for t in shard_of(jobspec.expand(spec), shard):  # the tasks this shard runs
+                print(f"  {t.task_id}  ({duration(t.cost / args.rate + estimate.TASK_OVERHEAD_S)} CPU)")
+        plan = plan_groups([(c / args.rate + estimate.TASK_OVERHEAD_S, k) for c, k in groups], ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
         if (run_dir / "job.json").exists():  # same job settings (check_output passed): what is left
+            tasks = shard_of(jobspec.expand(spec), shard)
             left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
             print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
-                  f"{duration(sum(t.cost for t in left) / args.rate)} CPU")
+                  f"{duration(sum(t.cost / args.rate + estimate.TASK_OVERHEAD_S for t in left))} CPU")
     print(f"output: {run_dir}  (observables: {', '.join(spec.observables)})")
     return 2 if problems and not args.no_limits else 0
 
@@ -224,20 +236,19 @@ def _status(args) -> int:
     from spvmpi.ensemble.progress import printable
 
     run_dir = Path(args.run_dir).expanduser()
-    if args.verify:
+    if args.verify:  # the progress line, then every file checked
         problems = status.verify(run_dir)
+        print(printable(_progress_line(*status.rows(run_dir))))
         for line in problems:
             print(printable(line))
-        print(f"{run_dir}: {'no problem found' if not problems else f'{len(problems)} problem(s)'}")
+        print(f"{run_dir}: {'no problem found' if not problems else f'{len(problems)} problem(s)'}"
+              " (checksums, identity and consistency of every task file and checkpoint)")
         return 1 if problems else 0
     info, rows_l = status.rows(run_dir)
     if args.json:
         print(json.dumps({"info": info, "tasks": rows_l}, indent=1))
         return 0
-    counts = {k: sum(1 for r in rows_l if r.get("status") == k) for k in ("done", "failed", "interrupted", "pending")}
-    print(printable(f"{info.get('name', '?')}: {len(rows_l)} tasks: " +
-                    ", ".join(f"{v} {k}" for k, v in counts.items()) +
-                    (f" ({info['note']})" if info.get("note") else "")))
+    print(printable(_progress_line(info, rows_l)))
     cols = ("task_id", "status", "n_cells", "p0", "J", "replica", "wall_time_s", "mean_phi", "chi_phi",
             "mean_q", "reason")
     table = [cols] + [tuple(printable(_fmt(r.get(c))) for c in cols) for r in rows_l]
@@ -245,6 +256,13 @@ def _status(args) -> int:
     for row in table:
         print("  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip())
     return 0
+
+
+def _progress_line(info: dict, rows_l: list) -> str:
+    """``demo: 32 tasks: 30 done, 0 failed, 0 interrupted, 2 pending``."""
+    counts = {k: sum(1 for r in rows_l if r.get("status") == k) for k in ("done", "failed", "interrupted", "pending")}
+    return (f"{info.get('name', '?')}: {len(rows_l)} tasks: " + ", ".join(f"{v} {k}" for k, v in counts.items())
+            + (f" ({info['note']})" if info.get("note") else ""))
 
 
 def _fmt(v) -> str:

@@ -75,7 +75,20 @@ def _reduced_rows(d) -> list[str]:
     return rows
 
 
-def _normal_mode_rows(d) -> list[str]:
+def _network_alpha2(data_dir) -> dict:
+    """{(N, p0): (alpha2 at lag 50, error)} of the harmonic network at J = 0 (network_alpha2.json,
+    spvmpi.studies.onset --alpha2), or {} if absent."""
+    path = os.path.join(data_dir, "network_alpha2.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as fh:
+        rows = json.load(fh)["rows"]
+    return {(r["N"], float(r["p0"])): (r["alpha2"][r["lags"].index(50.0)],
+                                       r["alpha2_err"][r["lags"].index(50.0)]) for r in rows}
+
+
+def _normal_mode_rows(d, network_a2=None) -> list[str]:
+    network_a2 = network_a2 or {}
     rows = []
     for c in d["configurations"]:
         for r in c["runs"]:
@@ -89,17 +102,10 @@ def _normal_mode_rows(d) -> list[str]:
             a2 = _num("cage.displacement_alpha2_plateau", k=c["mu_k_eff"], Dr=c["Dr"])
             rows.append(_row("alpha2 (lag 50), single cell at mu k_eff", sim, r["alpha2_measured"][i],
                              r["alpha2_err"][i], a2, fmt=".3f"))
-    return rows
-
-
-def _flock_rows(d) -> list[str]:
-    rows = []
-    for c in d["configurations"]:
-        for r in c["rows"]:
-            sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, J = {r['J']:g}, v0 = 1, {c['replicas']} replicas"
-            rows.append(_row(f"phi(J), FP at mu k_eff = {c['mu_k_eff']:.2f}", sim, r["phi_measured"],
-                             r["phi_err"], r.get("pred_phi"), r.get("pred_grid_error") or 0.0,
-                             fmt=".3f"))
+            net = network_a2.get((c["N"], float(c["p0"])))
+            if net is not None:
+                rows.append(_row("alpha2 (lag 50), harmonic network (all modes, same configuration)",
+                                 sim, r["alpha2_measured"][i], r["alpha2_err"][i], *net, fmt=".3f"))
     return rows
 
 
@@ -136,8 +142,9 @@ def table(data_dir: str, claims_path: str = "docs/reproduction/claims.json") -> 
             "| --- | --- | --- | --- | --- | --- |"]
     rows = []
     load = lambda name: json.load(open(os.path.join(data_dir, name)))  # noqa: E731
-    files = {"reduced.json": _reduced_rows, "normal_modes.json": _normal_mode_rows,
-             "flock.json": _flock_rows}
+    net_a2 = _network_alpha2(data_dir)
+    files = {"reduced.json": _reduced_rows,
+             "normal_modes.json": lambda d: _normal_mode_rows(d, net_a2)}
     for name, fn in files.items():
         if os.path.exists(os.path.join(data_dir, name)):
             rows += fn(load(name))
@@ -145,41 +152,11 @@ def table(data_dir: str, claims_path: str = "docs/reproduction/claims.json") -> 
     if os.path.exists(os.path.join(data_dir, "normal_modes.json")):
         tail = ["", "### Cage stiffness from the spectrum vs the fitted k", ""] + \
             k_comparison(load("normal_modes.json"), claims_path)
-    if os.path.exists(os.path.join(data_dir, "flock.json")):
-        rows += _onset_rows(load("flock.json"), claims_path)
+    tail += ["", "The N = oo mean-field phi(J) and onset of flock.json are not set against finite-N "
+             "SPV phi or onsets here (not like for like); the mean-field onsets are compared with "
+             "the harmonic network's own J_c(oo) in the section \"Flocking onset from the tissue's "
+             "elasticity\"."]
     return "\n".join(head + rows + tail) + "\n"
-
-
-def _measured_onsets(claims_path) -> dict:
-    """{(N, p0): (J_c, err)} of the reproduction's "flocking onset in the solid" claims."""
-    if not os.path.exists(claims_path):
-        return {}
-    with open(claims_path) as fh:
-        claims = json.load(fh)["claims"]
-    out = {}
-    for c in claims:
-        if not c["claim"].startswith("flocking onset in the solid"):
-            continue
-        where = dict(part.split("=") for part in c["where"].replace(" ", "").split(","))
-        value, err = (float(x) for x in c["measured"].split("±"))
-        out[(int(where["N"]), float(where["p0"]))] = (value, err)
-    return out
-
-
-def _onset_rows(d, claims_path) -> list[str]:
-    """Mean-field onset J (slope of v0<cos theta> at vbar -> 0 equal to 1) at mu k_eff against
-    the measured onset of the reproduction (claims file) and the paper's J_flock = Dr."""
-    measured = _measured_onsets(claims_path)
-    rows = []
-    for c in d["configurations"]:
-        m = measured.get((c["N"], float(c["p0"])))
-        if m is None:
-            continue
-        sim = f"SPV N = {c['N']}, p0 = {c['p0']:g}, v0 = 1 (reproduction, {claims_path})"
-        rows.append(_row(f"J_flock, FP onset at mu k_eff = {c['mu_k_eff']:.2f}", sim, *m,
-                         c["J_onset_predicted"], fmt=".3f"))
-        rows.append(_row("J_flock = Dr (paper, postulate)", sim, *m, c["Dr"], fmt=".3f"))
-    return rows
 
 
 def main(argv=None) -> int:

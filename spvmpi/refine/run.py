@@ -23,8 +23,9 @@ import dataclasses
 import json
 import math
 import sys
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from spvmpi.ensemble import jobspec
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
@@ -41,7 +42,9 @@ from spvmpi.refine.plan import (
 
 __all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", "run_refine",
            "analysis_settings", "check_analysis_settings", "record_analysis_settings",
-           "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY", "ANALYSIS_FILE"]
+           "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY", "ANALYSIS_FILE",
+           "RoundRunner", "stopped_exit", "is_rank0", "run_from_cli", "check_line_job",
+           "check_budget"]
 
 #: the analysed scalar each kind of line follows
 QUANTITY = {"p_c": "d_self", "J_flock": "chi"}
@@ -74,19 +77,28 @@ def load(path: str) -> tuple[JobSpec, RefineSpec]:
     raw["p0"] = sorted({ln.params(x)["p0"] for ln in lines for x in ln.points})
     raw["J"] = sorted({ln.params(x)["J"] for ln in lines for x in ln.points})
     spec = jobspec.parse(raw)
-    for k, v in spec.grid.items():
-        if len(v) != 1 and k not in ("p0", "J"):
-            raise JobSpecError(k, f"a refine job takes one {k} value (a line per run folder), got {list(v)}")
+    check_line_job(spec, "a refine job", "(a line per run folder)")
     if len(spec.n_cells) != 1:
         raise JobSpecError("n_cells", f"a refine job locates lines at one system size, got {list(spec.n_cells)}")
     for ln in lines:
         if _NEEDS[ln.kind] not in spec.observables:
             raise JobSpecError("observables", f"the {ln.kind} lines need {_NEEDS[ln.kind]!r}")
-    first = plan_cost(spec, lines)
-    if first > rs.budget:
-        raise JobSpecError("refine.budget_cell_steps", f"{rs.budget:.4g} cell-steps is less than the first "
-                           f"round's {first:.4g} (the bracketing points of {len(lines)} line(s))")
+    check_budget(plan_cost(spec, lines), rs.budget, f" (the bracketing points of {len(lines)} line(s))")
     return spec, rs
+
+
+def check_line_job(spec: JobSpec, what: str, why: str = "") -> None:
+    """A line job holds one value of every model parameter but p0 and J (JobSpecError naming it)."""
+    for k, v in spec.grid.items():
+        if len(v) != 1 and k not in ("p0", "J"):
+            raise JobSpecError(k, f"{what} takes one {k} value{' ' + why if why else ''}, got {list(v)}")
+
+
+def check_budget(first: float, budget: float, detail: str = "") -> None:
+    """The first round must fit the budget (JobSpecError naming refine.budget_cell_steps)."""
+    if first > budget:
+        raise JobSpecError("refine.budget_cell_steps", f"{budget:.4g} cell-steps is less than the first "
+                           f"round's {first:.4g}{detail}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -141,8 +153,13 @@ def _grow(spec: JobSpec, rs: RefineSpec, lines: Sequence[Line], plans: dict[int,
             ln.status = "budget"
 
 
-def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult]) -> None:
+def _check_brackets(lines: Sequence[Line], results: Sequence[LineResult], status: str = "complete") -> None:
     bad = [ln for ln, r in zip(lines, results) if not math.isfinite(r.value)]
+    if bad and status == "failed":  # failed tasks, not the bracket, may have left the line unmeasured
+        ln = bad[0]
+        raise JobSpecError("refine", f"{ln.name} could not be measured after round 0: tasks of the round "
+                           "failed (RUN_DIR/summary.csv names them and why): fix their cause and run again "
+                           f"into a new output folder; {len(bad)} line(s) unmeasured")
     if bad:
         ln = bad[0]
         field = "refine.p0" if ln.kind == "p_c" else "refine.flock_J"
@@ -173,7 +190,7 @@ def refine_rounds(spec: JobSpec, rs: RefineSpec, run_round: Callable[[list[Line]
         history.append({"round": rnd, "tasks": len(_task_keys(spec, lines)),
                          "lines": [[r.value, r.err] for r in results]})
         if rnd == 0:
-            _check_brackets(lines, results)
+            _check_brackets(lines, results, status)
         plans = {i: next_points(ln, r, rs) for i, (ln, r) in enumerate(zip(lines, results))
                  if ln.status == "running"}
         log(f"round {rnd}: " + "; ".join(f"{ln.name} = {r.value:.5g} ± {r.err:.2g} [{ln.status}]"
@@ -219,6 +236,9 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
             row |= {"value": r.value, "err": r.err, "err_resample": r.err_resample,
                     "err_interpolation": r.err_interpolation, "fixing": list(r.fixing),
                     "grid_equivalent": _grid_equivalent(spec, rs, ln, r)}
+            if rs.rules >= 2:  # rules 1 reports stay as they were
+                row |= {"rules": rs.rules, "err_model": r.err_model, "n_local": r.n_local,
+                        "spacing": r.spacing, "confirmed": ln.stopped_confirmed}
         rows.append(row)
     used = len(_task_keys(spec, lines))
     grid = sum(row.get("grid_equivalent", {}).get("tasks", math.nan) for row in rows)
@@ -233,16 +253,21 @@ def _report(spec, rs, lines, results, rounds, status, history=()) -> dict[str, A
 # --------------------------------------------------------------------------------------------
 # Running and measuring on a run folder
 # --------------------------------------------------------------------------------------------
-def analysis_settings() -> dict[str, Any]:
+def analysis_settings(rules: int = 1) -> dict[str, Any]:
     """The settings the rounds are measured and planned with: every field of the analysis
     configuration that changes a value (:class:`spvmpi.analysis.pipeline.AnalysisConfig`,
-    figures off) and the scalar each kind of line follows."""
+    figures off), the scalar each kind of line follows and, from rules 2 on, the planner's
+    ``refine.rules`` (a folder recorded without it was planned under rules 1, the only ones
+    then, so it records the same settings as a rules-1 job and is refused to a rules-2 job)."""
     from spvmpi.analysis.pipeline import AnalysisConfig
 
     config = dataclasses.asdict(AnalysisConfig(make_figures=False))
     for name in ("make_figures", "figure_formats"):  # figures only: no value depends on them
         config.pop(name)
-    return {"analysis": config, "quantity": dict(QUANTITY)}
+    out: dict[str, Any] = {"analysis": config, "quantity": dict(QUANTITY)}
+    if rules >= 2:
+        out["planner"] = {"rules": rules}
+    return out
 
 
 def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
@@ -315,38 +340,78 @@ def _write_report(run_dir: Path, report: dict) -> None:
     tmp.replace(run_dir / "refine.json")
 
 
-def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool = True,
-               progress: bool = True, limits: bool = True, stop_after: int | None = None) -> dict[str, Any]:
-    """Run (or resume) the refine job at ``path`` on every rank of ``comm``; the report on every rank."""
-    from spvmpi.ensemble.runner import run_job
-    from spvmpi.ensemble.world import bcast_from_root, world
+class RoundRunner:
+    """What the refine drivers share: ``run(spec)`` runs one round's job spec with
+    :func:`spvmpi.ensemble.runner.run_job` on every rank and returns "complete" (or the runner's
+    interruption status), keeping the runner's result in ``last``; ``log`` prints on rank 0."""
 
+    def __init__(self, comm, *, use_mpi: bool, progress: bool, limits: bool):
+        from spvmpi.ensemble.world import world
+
+        self.comm = world(comm, use_mpi)
+        self.rank0 = self.comm is None or self.comm.Get_rank() == 0
+        self.use_mpi, self.progress, self.limits = use_mpi, progress, limits
+        self.last: dict[str, Any] = {}
+        self.stop = None  # the stop flag of :meth:`stop_signals`, while it holds them
+
+    @contextmanager
+    def stop_signals(self, install: bool = True) -> Iterator[Any]:
+        """Hold the stop signals over every round and the measuring between them: a signal while
+        rank 0 measures stops the next round at its start (exit 128 + signal, resumable)
+        instead of killing the job; each round's :func:`run_job` uses this flag."""
+        from spvmpi.ensemble.signals import stop_signals
+
+        with stop_signals(install) as flag:
+            self.stop = flag
+            try:
+                yield flag
+            finally:
+                self.stop = None
+
+    def run(self, spec: JobSpec) -> str:
+        from spvmpi.ensemble.runner import run_job
+
+        res = run_job(spec, self.comm, use_mpi=self.use_mpi, progress=self.progress, limits=self.limits,
+                      stop=self.stop)
+        self.last = dict(res)
+        return res["status"] if res["status"] not in ("complete", "failed") else "complete"
+
+    def log(self, line: str) -> None:
+        if self.progress and self.rank0:
+            print(line, file=sys.stderr, flush=True)
+
+    def on_root(self, fn: Callable[[], Any]) -> Any:
+        """``fn()`` on rank 0, broadcast to every rank."""
+        from spvmpi.ensemble.world import bcast_from_root
+
+        return bcast_from_root(self.comm, fn)
+
+    def finish(self, report: dict[str, Any], run_dir: Path, write: bool) -> dict[str, Any]:
+        """The report with the run folder and the last runner signal/error; ``refine.json``
+        written by rank 0 when ``write``."""
+        report |= {"run_dir": str(run_dir), "signal": self.last.get("signal", 0),
+                   "error": self.last.get("error", "")}
+        if self.rank0 and write:
+            _write_report(run_dir, report)
+        return report
+
+
+def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool = True,
+               progress: bool = True, limits: bool = True, stop_after: int | None = None,
+               install_signals: bool = True) -> dict[str, Any]:
+    """Run (or resume) the refine job at ``path`` on every rank of ``comm``; the report on every rank."""
     spec, rs = load(path)
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
-    comm = world(comm, use_mpi)
-    rank0 = comm is None or comm.Get_rank() == 0
-    settings = analysis_settings()
-    bcast_from_root(comm, lambda: check_analysis_settings(run_dir, settings))  # before any round
+    rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
+    settings = analysis_settings(rs.rules)
+    rr.on_root(lambda: check_analysis_settings(run_dir, settings))  # before any round
     measure = _Measure(spec, run_dir, settings)
-    last: dict[str, Any] = {}
-
-    def run_round(lines: list[Line]) -> str:
-        res = run_job(round_spec(spec, lines), comm, use_mpi=use_mpi, progress=progress, limits=limits)
-        last.clear()
-        last.update(res)
-        return res["status"] if res["status"] not in ("complete", "failed") else "complete"
-
-    def log(line: str) -> None:
-        if progress and rank0:
-            print(line, file=sys.stderr, flush=True)
-
-    report = refine_rounds(spec, rs, run_round, lambda lines: bcast_from_root(comm, lambda: measure(lines)),
-                           stop_after=stop_after, log=log)
-    report |= {"run_dir": str(run_dir), "signal": last.get("signal", 0), "error": last.get("error", "")}
-    if rank0 and report["status"] in ("complete", "paused"):
-        _write_report(run_dir, report)
-    return report
+    with rr.stop_signals(install_signals):  # one stop flag over the rounds and the measuring between them
+        report = refine_rounds(spec, rs, lambda lines: rr.run(round_spec(spec, lines)),
+                               lambda lines: rr.on_root(lambda: measure(lines)),
+                               stop_after=stop_after, log=rr.log)
+    return rr.finish(report, run_dir, report["status"] in ("complete", "paused"))
 
 
 # --------------------------------------------------------------------------------------------
@@ -359,6 +424,7 @@ def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
 
     spec, rs = load(path)
     run_dir = Path(output or spec.output).expanduser()
+    spec = runner.for_folder(spec, run_dir)
     runner.check_output(spec, run_dir)
     task_cost = spec.n_cells[0] * spec.total_steps
     lines = [{"line": ln.name, **estimate_tasks(ln, rs)} for ln in make_lines(rs)]
@@ -444,15 +510,35 @@ def _print_lines(report: dict) -> None:
           f"report: {report['run_dir']}/refine.json")
 
 
-def cli_run(args) -> int:
-    """``spvmpi run JOB`` for a refine job: exit 0 done, 1 a line lost its bracket in a later round,
-    2 bad input (or no bracket after round 0), 3 folder not writable, 128+signal interrupted
-    (rerun the same command to resume)."""
-    if args.dry_run:
-        return dry_run(args.job, args.output, args.rate)
-    report = run_refine(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
-                        limits=not args.no_limits)
-    rank0 = "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
+def _stability_warnings(path: str) -> None:
+    """The grid job's warnings (:func:`jobspec.warnings`: a scheme beyond its stable J·dt) for
+    the J values of the refinement's round 0, which span every line's bracket."""
+    try:
+        spec, _ = load(path)
+    except JobSpecError:
+        return  # reported by the run, with its exit status
+    for w in jobspec.warnings(spec):
+        print(f"warning: {w}", file=sys.stderr)
+
+
+def is_rank0() -> bool:
+    """True on rank 0 of an MPI run, and in a serial one."""
+    return "mpi4py.MPI" not in sys.modules or sys.modules["mpi4py.MPI"].COMM_WORLD.Get_rank() == 0
+
+
+def run_from_cli(run_fn: Callable[..., dict[str, Any]], args) -> tuple[dict[str, Any], bool, int | None]:
+    """Run a refine driver (``run_refine``, ``onset.run_onset``) with the command line's options:
+    (report, rank 0?, the exit code of an unfinished run or None)."""
+    report = run_fn(args.job, output=args.output, use_mpi=not args.no_mpi, progress=not args.quiet,
+                    limits=not args.no_limits)
+    rank0 = is_rank0()
+    return report, rank0, stopped_exit(report, rank0)
+
+
+def stopped_exit(report: dict[str, Any], rank0: bool) -> int | None:
+    """The exit code of a refine run that did not finish (3: the folder could not be written,
+    128+signal: interrupted; rerun the same command), with its message on rank 0; None if it
+    finished."""
     if report["status"] == "stopped" and report["error"]:
         if rank0:
             print(f"error: {report['error']}; rerun the same command once fixed", file=sys.stderr)
@@ -461,12 +547,33 @@ def cli_run(args) -> int:
         if rank0:
             print("interrupted; rerun the same command to resume", file=sys.stderr)
         return 128 + int(report.get("signal") or 15)
+    return None
+
+
+def cli_run(args) -> int:
+    """``spvmpi run JOB`` for a refine job: exit 0 done, 1 a line lost its bracket in a later round,
+    2 bad input (or no bracket after round 0), 3 folder not writable, 128+signal interrupted
+    (rerun the same command to resume). An onset line (``refine.onset_p0``, several sizes) runs
+    in :mod:`spvmpi.refine.onset`."""
+    from spvmpi.refine import onset
+
+    if onset.is_onset_table(jobspec.read_toml(args.job).get("refine")):
+        return onset.cli_run(args)
+    if is_rank0():
+        _stability_warnings(args.job)
+    if args.dry_run:
+        return dry_run(args.job, args.output, args.rate)
+    report, rank0, code = run_from_cli(run_refine, args)
+    if code is not None:
+        return code
     if rank0:
         _print_lines(report)
         if args.report:  # the lines' report: analysis.paper_scale on this folder
             from spvmpi.analysis import paper_scale
 
-            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report")])
+            paper_scale.main(["reduce", report["run_dir"], "--out", str(Path(report["run_dir"]) / "report"),
+                              "--provenance", f"Made by `spvmpi run --report {args.job}` from the run folder "
+                              f"`{report['run_dir']}` (its reduced data in `report/reduced/`)."])
     lost = [row["line"] for row in report["lines"] if row["status"] == "no bracket"]
     if lost and rank0:
         print(f"error: {', '.join(lost)}: the line left its bracket in a later round (noise at the edge "

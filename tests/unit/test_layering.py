@@ -28,10 +28,13 @@ LAYERS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                                         "helpers")),
     "analysis": (("spvmpi.analysis",), ("ensemble", "io", "observables", "stats", "theory",
                                         "helpers")),
+    "pictures": (("spvmpi.analysis.snapshots", "spvmpi.analysis.render",
+                  "spvmpi.analysis.readme_figures"), ("engine", "ensemble", "analysis", "io",
+                                                     "helpers")),
     "refine": (("spvmpi.refine",), ("ensemble", "analysis", "io", "stats", "helpers")),
     "studies": (("spvmpi.studies",), ("package", "engine", "jit", "theory", "analysis",
                                       "ensemble", "io", "stats", "helpers")),
-    "export": (("spvmpi.export",), ("ensemble", "io")),
+    "export": (("spvmpi.export",), ("ensemble", "io", "helpers")),
     "tables": (("spvmpi.tables",), ("analysis", "ensemble")),
     "package": (("spvmpi",), ("engine", "io", "tables", "helpers")),
     "cli": (("spvmpi.cli", "spvmpi.__main__"), ("*",)),
@@ -40,7 +43,7 @@ LAYERS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 #: third-party libraries that only some layers or modules may import
 ONLY_IN: dict[str, tuple[str, ...]] = {
     "mpi4py": ("spvmpi.ensemble.world", "spvmpi.ensemble.workqueue"),
-    "numba": ("spvmpi.engine", "spvmpi.studies.bench"),
+    "numba": ("spvmpi.engine", "spvmpi.studies"),
     "matplotlib": ("spvmpi.analysis", "spvmpi.studies", "spvmpi.cli"),
 }
 
