@@ -110,7 +110,7 @@ def _saved(fig, path, what: str) -> list:
     return save(fig, path)
 
 
-def _axes(ax, n: int, figsize):
+def new_axes(ax, n: int, figsize):
     """(Figure, [n Axes]): the given axes, or a new Figure with n panels side by side."""
     if ax is None:
         fig = Figure(figsize=figsize, layout="constrained")
@@ -167,7 +167,7 @@ def draw_phase_diagram(diagram: dict | None, ax=None):
     if not diagram or np.asarray(diagram["label"]).size == 0 or not np.any(np.asarray(diagram["label"]) != ""):
         return None
     p0, J, lab = np.asarray(diagram["p0"]), np.asarray(diagram["J"]), np.asarray(diagram["label"])
-    fig, (ax,) = _axes(ax, 1, (7.5, 4.5))
+    fig, (ax,) = new_axes(ax, 1, (7.5, 4.5))
     iJ, ip = np.nonzero(lab != "")
     draw_phase_points(ax, p0[ip], J[iJ], lab[iJ, ip], s=60)
     sl = [r for r in diagram["solid_liquid"] if r["p0_c"] is not None and np.isfinite(r["p0_c"])]
@@ -198,7 +198,7 @@ def draw_msd(curves: list, D0: float | None = None, title: str = "", ax=None, N=
     curves = _nonempty(curves)
     if not curves:
         return None
-    fig, (ax,) = _axes(ax, 1, (5, 4))
+    fig, (ax,) = new_axes(ax, 1, (5, 4))
     _plot_curves(ax, curves, positive=True)
     if D0:
         t = np.geomspace(min(np.min(np.asarray(c["t"])[np.asarray(c["t"]) > 0]) for c in curves),
@@ -220,7 +220,7 @@ def draw_vicsek(series: list, ax=None, title: str = ""):
     series = [s for s in series if s is not None and len(s["J"])]
     if not series:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     for k, (s, col) in enumerate(zip(series, _colours(len(series)))):
         a1.errorbar(s["J"], s["phi"], yerr=np.nan_to_num(np.asarray(s["phi_err"], float)),
                     fmt="o-", ms=3, color=col, label=s["label"])
@@ -249,7 +249,7 @@ def draw_cage(mss_curves: list, p0, inv_tau, inv_tau_err=None, tau_free: float =
     mss_curves = _nonempty(mss_curves)
     if not mss_curves:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     _plot_curves(a1, mss_curves, positive=True)
     a1.set_xscale("log")
     a1.set_yscale("log")
@@ -278,7 +278,7 @@ def draw_overlap_alpha2(q_curves: list, a2_curves: list, ax=None, N=None, J=None
     a2_curves = _nonempty(a2_curves)
     if not q_curves and not a2_curves:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     _plot_curves(a1, q_curves)
     _plot_curves(a2, a2_curves)
     for a, yl in ((a1, "$Q(t)$"), (a2, r"$\alpha_2(t)$ of $\Delta\theta$")):
@@ -298,7 +298,7 @@ def draw_msd_theta_chi4(mt_curves: list, chi4_curves: list, ax=None, N=None, J=N
     chi4_curves = _nonempty(chi4_curves)
     if not mt_curves and not chi4_curves:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     _plot_curves(a1, mt_curves, positive=True)
     for Dr in sorted({c["Dr"] for c in mt_curves if c.get("Dr")}):
         t = np.concatenate([np.asarray(c["t"], float) for c in mt_curves])
@@ -328,7 +328,7 @@ def draw_maps(field, h, x, C, title: str = "", ax=None):
     nb = field.shape[0]
     g = (np.arange(nb) + 0.5) * h
     X, Y = np.meshgrid(g, g, indexing="ij")
-    fig, axs = _axes(ax, 3, (13, 4))
+    fig, axs = new_axes(ax, 3, (13, 4))
     axs[0].quiver(X, Y, field[..., 0], field[..., 1], angles="xy", scale_units="xy", scale=None)
     axs[0].set_aspect("equal")
     axs[0].set_title(title or "displacement map")

@@ -212,7 +212,7 @@ def write_movie(snaps: list, path, color_by: str = "shape_index", arrows: str = 
     path = Path(path)
     path = path.parent / (path.name + ext)  # names hold dots (p0=3.7): never with_suffix
     path.parent.mkdir(parents=True, exist_ok=True)
-    clim = S._limits(color_by, [s.quantity(color_by) for s in snaps])
+    clim = S.colour_limits(color_by, [s.quantity(color_by) for s in snaps])
     fig = Figure(figsize=(5.6, 4.6), layout="constrained")
     ax = fig.subplots()
     S.draw_tissue(snaps[0], color_by, arrows, ax=ax, clim=clim)

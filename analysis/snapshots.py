@@ -22,7 +22,7 @@ from matplotlib.collections import PolyCollection
 from matplotlib.path import Path
 from matplotlib.transforms import Bbox
 
-from .figures import PHASES, _axes, title_of
+from .figures import PHASES, new_axes, title_of
 
 __all__ = [
     "ARROWS",
@@ -174,7 +174,7 @@ def box_pieces(polygons: list, box_size: float) -> tuple[np.ndarray, list]:
 
 
 # ------------------------------------------------------------------------------ drawing
-def _limits(name: str, values: list) -> tuple:
+def colour_limits(name: str, values: list) -> tuple:
     q = QUANTITIES[name]
     if q.limits is not None:
         return q.limits
@@ -217,8 +217,8 @@ def draw_tissue(snap: Snapshot, color_by: str = "shape_index", arrows: str = "po
     (:data:`QUANTITIES`), with ``arrows`` (:data:`ARROWS`) at the centres. The first
     collection of the axes holds the pieces of :func:`box_pieces` in order. ``clim``: the
     colour range (default the quantity's fixed range, else the data's)."""
-    fig, (ax,) = _axes(ax, 1, (5.2, 4.4))
-    clim = clim or _limits(color_by, [snap.quantity(color_by)])
+    fig, (ax,) = new_axes(ax, 1, (5.2, 4.4))
+    clim = clim or colour_limits(color_by, [snap.quantity(color_by)])
     pc = _draw_cells(ax, snap, color_by, arrows, clim)
     if colorbar:
         fig.colorbar(pc, ax=ax, label=QUANTITIES[color_by].label, shrink=0.85)
@@ -254,8 +254,8 @@ def draw_phase_snapshots(snaps: dict, color_by: str = "velocity_cos", arrows: st
             a.set_axis_off()
         axs = axs[:len(names)]
     else:
-        fig, axs = _axes(ax, len(names), None)
-    clim = _limits(color_by, [snaps[p].quantity(color_by) for p in names])
+        fig, axs = new_axes(ax, len(names), None)
+    clim = colour_limits(color_by, [snaps[p].quantity(color_by) for p in names])
     pc = None
     for a, name in zip(axs, names):
         pc = _draw_cells(a, snaps[name], color_by, arrows, clim)

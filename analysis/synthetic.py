@@ -212,7 +212,7 @@ def write_task_file(path, attrs: dict, series: dict | None = None, frames: dict 
                                  dtype=np.float64)
 
 
-def _attrs(task_id, idx, p0, J, n, replica, dt, prod, obs):
+def synthetic_attrs(task_id, idx, p0, J, n, replica, dt, prod, obs):
     return dict(task_id=task_id, grid_index=np.asarray(idx, np.int64), p0=float(p0), J=float(J),
                 v0=1.0, Dr=0.5, KA=1.0, KP=1.0, A0=1.0, mu=1.0, n_cells=int(n),
                 box_size=float(np.sqrt(n)), dt=float(dt), scheme="euler", equilibration_steps=0,
@@ -269,7 +269,7 @@ def write_synthetic_run(run_dir, p0s=(3.6, 3.9), Js=(0.0, 2.0), n_cells=64, repl
                 path = run_dir / "tasks" / f"{name}.h5"
                 obs = ["phi", "q", "energy", "speed"] + (["msd", "msd_theta", "mss_nn", "overlap"]
                                                         if with_frames else [])
-                write_task_file(path, _attrs(name, (ip, iJ), p0, J, n_cells, rep, dt,
+                write_task_file(path, synthetic_attrs(name, (ip, iJ), p0, J, n_cells, rep, dt,
                                              int(frame_steps[-1]), obs), series, frames)
                 paths.append(path)
                 tid += 1

@@ -47,7 +47,7 @@ import numpy as np
 
 from spvmpi.ensemble import jobspec
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
-from spvmpi.refine.plan import DIGITS, _bracket, _budget, _num, canon
+from spvmpi.refine.plan import DIGITS, bracket_of, budget_of, number_of, canon
 
 __all__ = ["OnsetSpec", "OnsetLine", "OnsetResult", "is_onset_table", "parse_onset", "load",
            "next_points", "onset_rounds", "round_spec", "plan_cost", "run_onset", "cli_run",
@@ -91,12 +91,12 @@ def _onset_bracket(table: Mapping, sizes: Sequence[int]) -> tuple[float, float]:
     the line's bracket; sizes without a common part cannot share one J grid: refused."""
     v = table.get("onset_J")
     if not isinstance(v, Mapping):
-        return _bracket(table, "onset_J", "J")
+        return bracket_of(table, "onset_J", "J")
     keys = {str(n) for n in sizes}
     if set(v) != keys:
         raise JobSpecError("refine.onset_J", f"a table of brackets needs exactly the sizes of n_cells "
                            f"as keys ({', '.join(sorted(keys, key=int))}), got {', '.join(sorted(v))}")
-    br = {k: _bracket({"onset_J": b}, "onset_J", "J") for k, b in v.items()}
+    br = {k: bracket_of({"onset_J": b}, "onset_J", "J") for k, b in v.items()}
     lo, hi = max(b[0] for b in br.values()), min(b[1] for b in br.values())
     if not lo < hi:
         raise JobSpecError("refine.onset_J", "the sizes have no common J range ("
@@ -121,16 +121,16 @@ def parse_onset(table: Any, sizes: Sequence[int]) -> OnsetSpec:
     problem = jobspec.param_problem("p0", float(p0v))
     if problem:
         raise JobSpecError("refine.onset_p0", f"p0 {problem}")
-    reps = _num(table, "replicas", 1, 1, False, True)
-    cross = _num(table, "crossing_replicas", max(4, reps), reps, False, True)
+    reps = number_of(table, "replicas", 1, 1, False, True)
+    cross = number_of(table, "crossing_replicas", max(4, reps), reps, False, True)
     os_ = OnsetSpec(
         p0=canon(p0v), bracket=_onset_bracket(table, sizes),
-        target=_num(table, "onset_target", None, 0.0, True), budget=_budget(table),
-        initial_points=_num(table, "onset_initial_points", 5, 4, False, True),
-        resolution=_num(table, "onset_resolution", 1e-3, 10.0 ** -DIGITS, False),
+        target=number_of(table, "onset_target", None, 0.0, True), budget=budget_of(table),
+        initial_points=number_of(table, "onset_initial_points", 5, 4, False, True),
+        resolution=number_of(table, "onset_resolution", 1e-3, 10.0 ** -DIGITS, False),
         replicas=reps, crossing_replicas=cross,
-        max_replicas=_num(table, "max_replicas", max(16, cross), cross, False, True),
-        max_rounds=_num(table, "max_rounds", 40, 1, False, True))
+        max_replicas=number_of(table, "max_replicas", max(16, cross), cross, False, True),
+        max_rounds=number_of(table, "max_rounds", 40, 1, False, True))
     if os_.h_target < os_.resolution:
         raise JobSpecError("refine.onset_target", f"{os_.target:g} needs a J spacing target·√6 = "
                            f"{os_.h_target:.3g} below refine.onset_resolution = {os_.resolution:g}: "

@@ -80,7 +80,7 @@ class RefineSpec:
 # --------------------------------------------------------------------------------------------
 # Parsing
 # --------------------------------------------------------------------------------------------
-def _num(table: Mapping, key: str, default: Any, lo: float, strict: bool, integer: bool = False) -> Any:
+def number_of(table: Mapping, key: str, default: Any, lo: float, strict: bool, integer: bool = False) -> Any:
     name = f"refine.{key}"
     v = table.get(key, default)
     kind = "an integer" if integer else "a number"
@@ -110,7 +110,7 @@ def _values(table: Mapping, key: str, param: str, required: bool) -> tuple[float
     return vals
 
 
-def _bracket(table: Mapping, key: str, param: str) -> tuple[float, float]:
+def bracket_of(table: Mapping, key: str, param: str) -> tuple[float, float]:
     name = f"refine.{key}"
     v = table.get(key)
     if not isinstance(v, list) or len(v) != 2:
@@ -121,12 +121,12 @@ def _bracket(table: Mapping, key: str, param: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _budget(table: Mapping) -> float:
+def budget_of(table: Mapping) -> float:
     given = [k for k in ("budget_cell_steps", "budget_core_hours") if k in table]
     if len(given) != 1:
         raise JobSpecError("refine.budget_cell_steps", "give exactly one of budget_cell_steps and "
                            f"budget_core_hours (got {', '.join(given) or 'none'})")
-    v = _num(table, given[0], None, 0.0, True)
+    v = number_of(table, given[0], None, 0.0, True)
     return v if given[0] == "budget_cell_steps" else v * 3600.0 * DEFAULT_RATE
 
 
@@ -145,23 +145,23 @@ def parse_refine(table: Any) -> RefineSpec:
     for k in table:
         if k not in _KEYS:
             raise JobSpecError(f"refine.{k}", f"unknown key (allowed: {', '.join(sorted(_KEYS))})")
-    reps = _num(table, "replicas", 1, 1, False, True)
-    cross = _num(table, "crossing_replicas", max(4, reps), reps, False, True)
+    reps = number_of(table, "replicas", 1, 1, False, True)
+    cross = number_of(table, "crossing_replicas", max(4, reps), reps, False, True)
     only_flock = "J" not in table and "flock_p0" in table  # then target may be given as flock_target
-    target = _num(table, "target", table.get("flock_target") if only_flock else None, 0.0, True)
+    target = number_of(table, "target", table.get("flock_target") if only_flock else None, 0.0, True)
     rs = RefineSpec(
         J=_values(table, "J", "J", "flock_p0" not in table),
-        p0=_bracket(table, "p0", "p0") if "J" in table else (0.0, 0.0), target=target,
-        budget=_budget(table), replicas=reps, crossing_replicas=cross,
-        max_replicas=_num(table, "max_replicas", max(16, cross), cross, False, True),
-        initial_points=_num(table, "initial_points", 3, 2, False, True),
-        flock_initial_points=_num(table, "flock_initial_points", table.get("initial_points", 3), 2, False, True),
-        resolution=_num(table, "resolution", 1e-4, 10.0 ** -DIGITS, False),
-        max_rounds=_num(table, "max_rounds", 40, 1, False, True),
+        p0=bracket_of(table, "p0", "p0") if "J" in table else (0.0, 0.0), target=target,
+        budget=budget_of(table), replicas=reps, crossing_replicas=cross,
+        max_replicas=number_of(table, "max_replicas", max(16, cross), cross, False, True),
+        initial_points=number_of(table, "initial_points", 3, 2, False, True),
+        flock_initial_points=number_of(table, "flock_initial_points", table.get("initial_points", 3), 2, False, True),
+        resolution=number_of(table, "resolution", 1e-4, 10.0 ** -DIGITS, False),
+        max_rounds=number_of(table, "max_rounds", 40, 1, False, True),
         flock_p0=_values(table, "flock_p0", "p0", False),
-        flock_J=_bracket(table, "flock_J", "J") if "flock_p0" in table else None,
-        flock_target=_num(table, "flock_target", target, 0.0, True),
-        flock_resolution=_num(table, "flock_resolution", 1e-3, 10.0 ** -DIGITS, False),
+        flock_J=bracket_of(table, "flock_J", "J") if "flock_p0" in table else None,
+        flock_target=number_of(table, "flock_target", target, 0.0, True),
+        flock_resolution=number_of(table, "flock_resolution", 1e-3, 10.0 ** -DIGITS, False),
         rules=_rules(table))
     if "flock_J" in table and not rs.flock_p0:
         raise JobSpecError("refine.flock_J", "given without refine.flock_p0 (the p0 of the flocking lines)")

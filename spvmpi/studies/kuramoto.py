@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from spvmpi.analysis import fss
-from spvmpi.analysis.synthetic import _attrs, write_task_file
+from spvmpi.analysis.synthetic import synthetic_attrs, write_task_file
 
 __all__ = ["StudyConfig", "CI", "FULL", "simulate", "write_run", "study", "render", "main"]
 
@@ -134,7 +134,7 @@ def write_run(run_dir, cfg: StudyConfig) -> list[Path]:
                 R = simulate(n, K, cfg.D, cfg.dt, cfg.production_steps, cfg.series_every,
                              _task_rng(cfg, n, K, rep), cfg.equilibration_steps)
                 name = f"kuramoto_N{n}_K{iK:02d}_r{rep}"
-                at = _attrs(name, (0, iK), 0.0, K, n, rep, cfg.dt, cfg.production_steps,
+                at = synthetic_attrs(name, (0, iK), 0.0, K, n, rep, cfg.dt, cfg.production_steps,
                             ["polarisation"])
                 at.update(Dr=float(cfg.D), v0=0.0, equilibration_steps=cfg.equilibration_steps,
                           series_every=cfg.series_every, seed_entropy=cfg.seed,

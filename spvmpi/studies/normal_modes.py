@@ -38,7 +38,7 @@ def relax(tissue: Tissue, params: ModelParams, dt: float = 0.05, chunk: int = 20
         steps += chunk
 
 
-def _forces_at(positions: np.ndarray, L: float, params: ModelParams) -> np.ndarray:
+def forces_at(positions: np.ndarray, L: float, params: ModelParams) -> np.ndarray:
     return Tissue(positions, L, theta=np.zeros(len(positions))).forces(params).ravel()
 
 
@@ -56,7 +56,7 @@ def hessian(tissue: Tissue, params: ModelParams, h: float = 1e-5) -> tuple[np.nd
             xp, xm = x0.copy(), x0.copy()
             xp.flat[j] += step
             xm.flat[j] -= step
-            H[:, j] = -(_forces_at(xp, L, params) - _forces_at(xm, L, params)) / (2 * step)
+            H[:, j] = -(forces_at(xp, L, params) - forces_at(xm, L, params)) / (2 * step)
         return H
     H = build(h)
     H2 = build(2 * h)

@@ -113,9 +113,9 @@ class _Segment:
 def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=None) -> dict[str, Any]:
     """Run ``runs`` engine tasks of ``steps`` production steps, cut each into ``segments``
     segments, analyse each alone, and return the pulls' rms per observable (module docstring, 2)."""
-    from spvmpi import cli
     from spvmpi.analysis import measure
     from spvmpi.analysis.load import iter_tasks
+    from spvmpi.ensemble.runner import run_job  # the ensemble, not the command line
     from spvmpi.analysis.task_analysis import AnalysisConfig
 
     seg_len = steps // segments
@@ -123,7 +123,7 @@ def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         job = Path(tmp) / "job.toml"
         job.write_text(JOB.format(runs=runs, steps=steps, out=Path(tmp) / "run", max_lag=(seg_len - gap) // 2))
-        if cli.main(["run", str(job), "--no-mpi", "--quiet"]) != 0:
+        if run_job(str(job), use_mpi=False, progress=False)["status"] != "complete":
             raise RuntimeError("the segment runs failed")
         cfg = AnalysisConfig(make_figures=False)
         pulls: dict[str, list[float]] = {k: [] for k in OBS}

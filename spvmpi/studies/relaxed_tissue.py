@@ -76,7 +76,7 @@ def local_hessian(tissue: Tissue, params: ModelParams, h: float = 1e-5,
             xp, xm = x0.copy(), x0.copy()
             xp[group, c] += h
             xm[group, c] -= h
-            dF = -(nm._forces_at(xp, L, params) - nm._forces_at(xm, L, params)) / (2 * h)
+            dF = -(nm.forces_at(xp, L, params) - nm.forces_at(xm, L, params)) / (2 * h)
             evals += 2
             dF = dF.reshape(n, 2)
             hit = owner >= 0

@@ -81,7 +81,7 @@ def test_short_series_gives_nan_not_an_error():
 
 
 def _run(tmp_path, obs, seed=0):
-    from spvmpi.analysis.synthetic import _attrs, write_task_file
+    from spvmpi.analysis.synthetic import synthetic_attrs, write_task_file
 
     rng = np.random.default_rng(seed)
     series = []
@@ -90,7 +90,7 @@ def _run(tmp_path, obs, seed=0):
         phi = _rotors(rng, 16, 3000, 0.3)
         s = dict(step=np.arange(3000) * 10, phi=phi, polarisation=P)
         write_task_file(tmp_path / "run" / "tasks" / f"t{rep}.h5",
-                        _attrs(f"t{rep}", (0, 0), 3.8, 0.0, 16, rep, 0.01, 30000, obs), s)
+                        synthetic_attrs(f"t{rep}", (0, 0), 3.8, 0.0, 16, rep, 0.01, 30000, obs), s)
         series.append(s)
     return series
 

@@ -33,7 +33,7 @@ LAYERS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                                                      "helpers")),
     "refine": (("spvmpi.refine",), ("ensemble", "analysis", "io", "stats", "helpers")),
     "studies": (("spvmpi.studies",), ("package", "engine", "jit", "theory", "analysis",
-                                      "ensemble", "io", "stats", "helpers")),
+                                      "ensemble", "refine", "io", "stats", "helpers")),
     "export": (("spvmpi.export",), ("ensemble", "io", "helpers")),
     "tables": (("spvmpi.tables",), ("analysis", "ensemble")),
     "package": (("spvmpi",), ("engine", "io", "tables", "helpers")),

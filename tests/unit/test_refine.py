@@ -201,7 +201,11 @@ def test_dry_run_prices_adaptive_against_grid_and_writes_nothing(tmp_path, capsy
 
 def test_shipped_refine_jobs_are_valid_and_cheaper_than_their_grid():
     root = Path(__file__).resolve().parents[2] / "jobs"
-    files = [f for f in sorted(root.rglob("*.toml")) if refine_run.is_refine_job(str(f))]
+    from spvmpi.ensemble.jobspec import read_toml
+    from spvmpi.refine import onset
+
+    files = [f for f in sorted(root.rglob("*.toml")) if refine_run.is_refine_job(str(f))
+             and not onset.is_onset_table(read_toml(str(f)).get("refine"))]  # onset lines: test_onset_refine.py
     assert root / "paper" / "lines_N400.toml" in files
     for f in files:
         pr = refine_run.price(str(f), 3.2e6, output="/nonexistent/refine-price")
