@@ -347,7 +347,7 @@ class _Measure:
             if tid not in self.cache:
                 config = AnalysisConfig(make_figures=False, **self.settings["analysis"])
                 res = analyze_file(taskfile.task_path(self.run_dir, tid), config)
-                self.cache[tid] = res.get("scalars", {}).get(QUANTITY)
+                self.cache[tid] = getattr(res, "scalars", {}).get(QUANTITY)  # a TaskError: a missing replica
             if self.cache[tid] is not None:
                 ests.append(self.cache[tid])
         e = combine_replicas(ests)
