@@ -115,8 +115,8 @@ def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=
     segments, analyse each alone, and return the pulls' rms per observable (module docstring, 2)."""
     from spvmpi.analysis import measure
     from spvmpi.analysis.load import iter_tasks
+    from spvmpi.ensemble.runner import run_job  # the ensemble, not the command line
     from spvmpi.analysis.task_analysis import AnalysisConfig
-    from spvmpi.ensemble.runner import run_job
 
     seg_len = steps // segments
     gap = seg_len // 8
