@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PHASES", "PhaseStyle", "phase_name", "draw_phase_points", "legend_outside",
+__all__ = ["PHASES", "cell_edges", "PhaseStyle", "phase_name", "draw_phase_points", "legend_outside",
            "save", "stem", "title_of",
            "draw_phase_diagram", "draw_msd", "draw_vicsek", "draw_cage", "draw_overlap_alpha2",
            "draw_msd_theta_chi4", "draw_maps",
@@ -63,11 +63,29 @@ def draw_phase_points(ax, p0, J, phase, s: float = 40, alpha: float = 0.8) -> No
                        alpha=alpha)
 
 
-def legend_outside(ax, **kw) -> None:
-    """The legend to the right of the axes, outside the data (only when something is
-    labelled)."""
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kw)
+def cell_edges(centres) -> np.ndarray:
+    """Cell edges of a map over sorted, possibly non-uniform grid values (for ``pcolormesh``
+    with ``shading="flat"``): the midpoints between neighbours, and the first and last values
+    themselves, so that no cell reaches beyond the sampled range (an outer cell is half as
+    wide as its spacing, never stretched). One value gives a cell of width 1 around it."""
+    c = np.asarray(centres, dtype=np.float64)
+    if c.ndim != 1 or c.size == 0 or np.any(np.diff(c) <= 0):
+        raise ValueError("centres must be a non-empty, strictly increasing 1-d sequence")
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    return np.concatenate([[c[0]], 0.5 * (c[1:] + c[:-1]), [c[-1]]])
+
+
+def legend_outside(ax, *more, **kw) -> None:
+    """The legend to the right of ``ax``, outside the data, with the labelled artists of ``ax``
+    and of the axes ``more`` (each label once; nothing when nothing is labelled)."""
+    seen: dict = {}
+    for a in (ax, *more):
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    if seen:
+        ax.legend(list(seen.values()), list(seen), loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                  borderaxespad=0.0, **kw)
 
 FORMATS = ("png", "pdf")
 
@@ -110,7 +128,7 @@ def _saved(fig, path, what: str) -> list:
     return save(fig, path)
 
 
-def _axes(ax, n: int, figsize):
+def new_axes(ax, n: int, figsize):
     """(Figure, [n Axes]): the given axes, or a new Figure with n panels side by side."""
     if ax is None:
         fig = Figure(figsize=figsize, layout="constrained")
@@ -167,7 +185,7 @@ def draw_phase_diagram(diagram: dict | None, ax=None):
     if not diagram or np.asarray(diagram["label"]).size == 0 or not np.any(np.asarray(diagram["label"]) != ""):
         return None
     p0, J, lab = np.asarray(diagram["p0"]), np.asarray(diagram["J"]), np.asarray(diagram["label"])
-    fig, (ax,) = _axes(ax, 1, (7.5, 4.5))
+    fig, (ax,) = new_axes(ax, 1, (7.5, 4.5))
     iJ, ip = np.nonzero(lab != "")
     draw_phase_points(ax, p0[ip], J[iJ], lab[iJ, ip], s=60)
     sl = [r for r in diagram["solid_liquid"] if r["p0_c"] is not None and np.isfinite(r["p0_c"])]
@@ -198,7 +216,7 @@ def draw_msd(curves: list, D0: float | None = None, title: str = "", ax=None, N=
     curves = _nonempty(curves)
     if not curves:
         return None
-    fig, (ax,) = _axes(ax, 1, (5, 4))
+    fig, (ax,) = new_axes(ax, 1, (5, 4))
     _plot_curves(ax, curves, positive=True)
     if D0:
         t = np.geomspace(min(np.min(np.asarray(c["t"])[np.asarray(c["t"]) > 0]) for c in curves),
@@ -220,7 +238,7 @@ def draw_vicsek(series: list, ax=None, title: str = ""):
     series = [s for s in series if s is not None and len(s["J"])]
     if not series:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     for k, (s, col) in enumerate(zip(series, _colours(len(series)))):
         a1.errorbar(s["J"], s["phi"], yerr=np.nan_to_num(np.asarray(s["phi_err"], float)),
                     fmt="o-", ms=3, color=col, label=s["label"])
@@ -235,8 +253,7 @@ def draw_vicsek(series: list, ax=None, title: str = ""):
     Ns = sorted({int(s["N"]) for s in series})
     a1.set_title(title or title_of("order parameter", N=", ".join(map(str, Ns))))
     a2.set_title(title_of("susceptibility", N=", ".join(map(str, Ns))))
-    handles, labels = a1.get_legend_handles_labels()
-    a2.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    legend_outside(a2, a1)
     return fig
 
 
@@ -249,7 +266,7 @@ def draw_cage(mss_curves: list, p0, inv_tau, inv_tau_err=None, tau_free: float =
     mss_curves = _nonempty(mss_curves)
     if not mss_curves:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     _plot_curves(a1, mss_curves, positive=True)
     a1.set_xscale("log")
     a1.set_yscale("log")
@@ -278,14 +295,14 @@ def draw_overlap_alpha2(q_curves: list, a2_curves: list, ax=None, N=None, J=None
     a2_curves = _nonempty(a2_curves)
     if not q_curves and not a2_curves:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     _plot_curves(a1, q_curves)
     _plot_curves(a2, a2_curves)
     for a, yl in ((a1, "$Q(t)$"), (a2, r"$\alpha_2(t)$ of $\Delta\theta$")):
         a.set_xscale("log")
         a.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
         a.set_ylabel(yl)
-    _legend_if_labelled(a2 if a2_curves else a1)
+    legend_outside(a2, a1)
     a1.set_title(title_of("overlap", N=N, J=J))
     a2.set_title(title_of(r"non-Gaussian $\alpha_2$", N=N, J=J))
     return fig
@@ -298,7 +315,7 @@ def draw_msd_theta_chi4(mt_curves: list, chi4_curves: list, ax=None, N=None, J=N
     chi4_curves = _nonempty(chi4_curves)
     if not mt_curves and not chi4_curves:
         return None
-    fig, (a1, a2) = _axes(ax, 2, (9, 3.8))
+    fig, (a1, a2) = new_axes(ax, 2, (9, 3.8))
     _plot_curves(a1, mt_curves, positive=True)
     for Dr in sorted({c["Dr"] for c in mt_curves if c.get("Dr")}):
         t = np.concatenate([np.asarray(c["t"], float) for c in mt_curves])
@@ -312,7 +329,7 @@ def draw_msd_theta_chi4(mt_curves: list, chi4_curves: list, ax=None, N=None, J=N
     a2.set_ylabel(r"$\chi_4(t)$")
     for a in (a1, a2):
         a.set_xlabel(r"$t$ [$1/(\mu K_A A_0)$]")
-    _legend_if_labelled(a2 if chi4_curves else a1)
+    legend_outside(a2, a1)
     a1.set_title(title_of(r"$MSD_\theta$", N=N, J=J))
     a2.set_title(title_of(r"$\chi_4$", N=N, J=J))
     return fig
@@ -328,7 +345,7 @@ def draw_maps(field, h, x, C, title: str = "", ax=None):
     nb = field.shape[0]
     g = (np.arange(nb) + 0.5) * h
     X, Y = np.meshgrid(g, g, indexing="ij")
-    fig, axs = _axes(ax, 3, (13, 4))
+    fig, axs = new_axes(ax, 3, (13, 4))
     axs[0].quiver(X, Y, field[..., 0], field[..., 1], angles="xy", scale_units="xy", scale=None)
     axs[0].set_aspect("equal")
     axs[0].set_title(title or "displacement map")

@@ -327,7 +327,7 @@ def _integrate(run: _Progressing, task: Task, ckpt_path: Path, spec_hash: str, t
                     "step": int(run.tissue.step), "rng_state": _rng_json(run.rng),
                     "wall_time_s": run.wall_before + time.perf_counter() - t_start}
             with _storage(ckpt_path):
-                taskfile.save_checkpoint(ckpt_path, run.tissue.state(), run.acc.arrays(), meta)
+                taskfile.save_checkpoint(ckpt_path, run.tissue.state().arrays(), run.acc.arrays(), meta)
         if stop and end < total:
             return True, done_now
 
@@ -370,7 +370,7 @@ def _write_result(task: Task, run_dir: Path, spec_hash: str, wall: float, run: _
     series = frames = state = None
     if not reason:  # a finished task: its run and tissue are there
         assert run is not None and tissue is not None
-        state = {**tissue.state(), "rng_state": _rng_json(run.rng)}
+        state = {**tissue.state().arrays(), "rng_state": _rng_json(run.rng)}
         acc = run.acc.arrays()
         if task.series:
             series = {"step": acc["series_step"], **{s: acc[f"series_{s}"] for s in task.series}}

@@ -40,7 +40,7 @@ def test_d_nn_tells_solid_from_liquid_like_d_self(tmp_path):
     cfg = AnalysisConfig(make_figures=False)
     seen = 0
     for h in iter_tasks(tmp_path / "run"):
-        sc = analyze_task(h, cfg)["scalars"]
+        sc = analyze_task(h, cfg).scalars
         for k in ("d_self_first_half", "d_self_second_half", "d_self_aging_z", "d_self_early_window"):
             assert k in sc
         ds, nn = sc["d_self"], sc["d_nn"]
