@@ -101,7 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("job", help="job file (TOML)")
     r.add_argument("--dry-run", action="store_true", help="print task count and cost; write nothing")
     r.add_argument("--rate", type=at_least(float, 0.0, strict=True), default=DEFAULT_RATE,
-                   help=f"engine speed for estimates, cell-steps/s per core (default {DEFAULT_RATE:g}; "
+                   help=f"engine speed for estimates, cell-steps/s per core at N = 400 (default {DEFAULT_RATE:g}; "
                         f"cellGPU CPU: {CELLGPU_RATE:g})")
     r.add_argument("--output", help="run folder (default: the job's `output`)")
     r.add_argument("--ranks", type=at_least(int, 1), default=None,
@@ -144,8 +144,8 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     ranks = args.ranks or int(os.environ.get("SLURM_NTASKS", "1") or 1)
     est = estimate.estimate(spec, args.rate)
     print(f"job {spec.name}: {est['tasks']} tasks, {est['cell_steps']:.4g} cell-steps")
-    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core and "
-          f"{estimate.TASK_OVERHEAD_S:g} s per task "
+    print(f"estimated CPU time: {duration(est['cpu_s'])} at {args.rate:.3g} cell-steps/s per core at N = 400 "
+          f"(other N by the measured rate table) and {estimate.TASK_OVERHEAD_S:g} s per task "
           f"({duration(est['cell_steps'] / jobspec.CELLGPU_RATE + est['overhead_s'])} at the cellGPU CPU rate "
           f"{jobspec.CELLGPU_RATE:.3g})")
     print(f"memory: {human_bytes(est['task_memory'])} for the largest task (per rank); "
@@ -155,21 +155,21 @@ def _dry_run(args, shard: tuple[int, int] | None = None) -> int:
     for p in problems:
         print(f"limit: {p}")
     if est["tasks"] <= estimate.MAX_TASKS:
-        groups = estimate.cost_groups(spec, shard)  # priced without expanding the tasks
+        groups = estimate.group_cpu_s(spec, args.rate, shard)  # priced without expanding the tasks
         n_own = sum(k for _, k in groups)
         if shard is not None:
             print(f"shard {shard[0]}/{shard[1]}: {n_own} of {est['tasks']} tasks, "
-                  f"{duration(sum((c / args.rate + estimate.TASK_OVERHEAD_S) * k for c, k in groups))} CPU:")
+                  f"{duration(sum(s * k for s, k in groups))} CPU:")
             for t in shard_of(jobspec.expand(spec), shard):  # the tasks this shard runs
-                print(f"  {t.task_id}  ({duration(t.cost / args.rate + estimate.TASK_OVERHEAD_S)} CPU)")
-        plan = plan_groups([(c / args.rate + estimate.TASK_OVERHEAD_S, k) for c, k in groups], ranks)
+                print(f"  {t.task_id}  ({duration(estimate.task_cpu_s(t.n_cells, t.cost, args.rate))} CPU)")
+        plan = plan_groups(groups, ranks)
         print(f"estimated wall time on {ranks} rank(s): {duration(plan['makespan'])} "
               f"(ideal {duration(plan['ideal'])})")
         if (run_dir / "job.json").exists():  # same job settings (check_output passed): what is left
             tasks = shard_of(jobspec.expand(spec), shard)
             left = runner.pending_tasks(tasks, run_dir, jobspec.spec_hash(spec), dry_run=True)
             print(f"resume: {len(tasks) - len(left)} of {len(tasks)} tasks finished; {len(left)} left, "
-                  f"{duration(sum(t.cost / args.rate + estimate.TASK_OVERHEAD_S for t in left))} CPU")
+                  f"{duration(sum(estimate.task_cpu_s(t.n_cells, t.cost, args.rate) for t in left))} CPU")
     print(f"output: {run_dir}  (observables: {', '.join(spec.observables)})")
     return 2 if problems and not args.no_limits else 0
 

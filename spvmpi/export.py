@@ -10,15 +10,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
 from spvmpi._argtypes import print_error
 from spvmpi.ensemble.taskfile import read_task
 from spvmpi.io import gsd as G
+from spvmpi.io.atomic import remove_stale_temporaries
 
 __all__ = ["task_to_gsd", "export_run", "main"]
 
@@ -74,6 +77,8 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir / fmt
     check = check_folder(run_dir)
+    if out.is_dir():  # a killed export's half-written files (spvmpi.io.atomic's naming)
+        remove_stale_temporaries(out, f".{fmt}")
     skipped = [(Path(name).stem, why if kind == "bad" else f"{kind}: {why}")
                for name, why, kind in check.left_out]
     written = []
@@ -84,6 +89,27 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
         else:
             written.append(path)
     return {"written": written, "skipped": skipped}
+
+
+class _Terminated(Exception):
+    """SIGTERM during an export (raised so that the temporary file being written is removed)."""
+
+
+@contextmanager
+def _terminate_as_exit() -> Iterator[None]:
+    """SIGTERM raises :class:`_Terminated` inside the block (main thread only)."""
+    def handler(signum, frame):
+        raise _Terminated
+
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave the signal alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -101,7 +127,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print_error(f"RUN_DIR {run_dir} has no task files (tasks/*.h5)")
         return 2
     try:
-        res = export_run(run_dir, args.out, args.format)
+        with _terminate_as_exit():
+            res = export_run(run_dir, args.out, args.format)
+    except _Terminated:
+        print_error("export stopped by SIGTERM: the files written are complete, none half-written; "
+                    "run it again to finish")
+        return 128 + signal.SIGTERM
     except OSError as err:  # an output folder that cannot be made or written, a full disk
         print_error(f"cannot write the export: {err.strerror or err}"
                     f"{f' ({err.filename})' if err.filename else ''}")

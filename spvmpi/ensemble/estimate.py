@@ -8,6 +8,8 @@ the output's file system. Units: bytes, seconds, cell-steps.
 """
 from __future__ import annotations
 
+import functools
+import json
 import math
 import os
 import shutil
@@ -16,7 +18,8 @@ from typing import Any
 
 from spvmpi.ensemble.jobspec import JobSpec
 
-__all__ = ["MAX_TASKS", "count_tasks", "count_frames", "count_series", "task_bytes", "estimate",
+__all__ = ["MAX_TASKS", "RATE_TABLE", "relative_rate", "engine_rate", "task_cpu_s", "group_cpu_s",
+           "count_tasks", "count_frames", "count_series", "task_bytes", "estimate",
            "limit_problems", "machine_memory", "BYTES_PER_CELL_STATE"]
 
 #: most tasks one job may have (one task file, status row and summary line each)
@@ -35,6 +38,46 @@ RANK_OVERHEAD_BYTES = 300 * 2**20
 #: the run less its JIT warm-up, over 40); wall time was 0.17-0.20 s per task there while
 #: five other sessions shared the two cores. Tiny tasks cost this, not cell-steps / rate.
 TASK_OVERHEAD_S = 0.04
+
+
+#: the engine's measured rate over N (``spvmpi bench``; command, date and machine inside)
+RATE_TABLE = Path(__file__).with_name("rate_table.json")
+
+
+@functools.lru_cache(maxsize=1)
+def _rate_table() -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(log N, log r(N)/r(N_ref)) of :data:`RATE_TABLE`, sorted by N."""
+    table = json.loads(RATE_TABLE.read_text())
+    ref = table["reference_n"]
+    rates = dict(zip(table["n_cells"], table["cpu_rate"]))
+    ns = sorted(rates)
+    return tuple(math.log(n) for n in ns), tuple(math.log(rates[n] / rates[ref]) for n in ns)
+
+
+def relative_rate(n_cells: int) -> float:
+    """The engine's rate at N cells over its rate at N = 400 (the table's ``reference_n``):
+    log-log interpolation of :data:`RATE_TABLE`, constant beyond its smallest and largest N."""
+    import numpy as np
+
+    log_n, log_r = _rate_table()
+    return float(np.exp(np.interp(math.log(n_cells), log_n, log_r)))
+
+
+def engine_rate(n_cells: int, rate: float) -> float:
+    """Cell-steps/s per core at N cells when ``rate`` is the rate at N = 400."""
+    return rate * relative_rate(n_cells)
+
+
+def task_cpu_s(n_cells: int, cell_steps: float, rate: float) -> float:
+    """CPU seconds of one task of ``cell_steps`` at N cells (``rate``: cell-steps/s at
+    N = 400), its engine steps at :func:`engine_rate` plus :data:`TASK_OVERHEAD_S`."""
+    return cell_steps / engine_rate(n_cells, rate) + TASK_OVERHEAD_S
+
+
+def group_cpu_s(spec: JobSpec, rate: float, shard: tuple[int, int] | None = None) -> list[tuple[float, int]]:
+    """(CPU seconds of a task, number of tasks) of :func:`cost_groups`, priced by :func:`task_cpu_s`."""
+    ns = sorted(spec.n_cells, reverse=True)
+    return [(task_cpu_s(n, c, rate), k) for n, (c, k) in zip(ns, cost_groups(spec, shard))]
 
 
 def count_tasks(spec: JobSpec) -> int:
@@ -89,15 +132,18 @@ def task_bytes(spec: JobSpec, n_cells: int) -> dict[str, int]:
 
 
 def estimate(spec: JobSpec, rate: float) -> dict[str, Any]:
-    """Totals of the job: tasks, cell-steps, CPU seconds at ``rate`` cell-steps/s plus
-    :data:`TASK_OVERHEAD_S` per task (``overhead_s`` of them), memory of the
+    """Totals of the job: tasks, cell-steps, CPU seconds (``rate``: cell-steps/s at N = 400,
+    each N at :func:`engine_rate`) plus :data:`TASK_OVERHEAD_S` per task (``overhead_s`` of
+    them), memory of the
     largest task, disk of all task files plus the checkpoints of ``ranks`` running tasks."""
     n_tasks = count_tasks(spec)
     per_n = len(spec.n_cells) and n_tasks // len(spec.n_cells)
-    cell_steps = sum(per_n * n for n in spec.n_cells) * (spec.equilibration_steps + spec.production_steps)
+    steps = spec.equilibration_steps + spec.production_steps
+    cell_steps = sum(per_n * n for n in spec.n_cells) * steps
+    engine_s = sum(per_n * n * steps / engine_rate(n, rate) for n in spec.n_cells)
     big = task_bytes(spec, max(spec.n_cells))
     disk = sum(per_n * task_bytes(spec, n)["file"] for n in spec.n_cells)
-    return {"tasks": n_tasks, "cell_steps": float(cell_steps), "cpu_s": cell_steps / rate + n_tasks * TASK_OVERHEAD_S,
+    return {"tasks": n_tasks, "cell_steps": float(cell_steps), "cpu_s": engine_s + n_tasks * TASK_OVERHEAD_S,
             "overhead_s": n_tasks * TASK_OVERHEAD_S,
             "task_memory": big["memory"], "disk": disk, "checkpoint": big["checkpoint"]}
 

@@ -8,7 +8,39 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["atomic_write"]
+__all__ = ["atomic_write", "temporary_name", "remove_stale_temporaries"]
+
+
+def temporary_name(path: Path, pid: int | None = None) -> Path:
+    """The temporary file :func:`atomic_write` writes for ``path``: ``.<name>.tmp<pid>`` beside it."""
+    return path.with_name(f".{path.name}.tmp{os.getpid() if pid is None else pid}")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def remove_stale_temporaries(folder: str | Path, suffix: str) -> list[Path]:
+    """Remove the temporary files :func:`atomic_write` left in ``folder`` for targets ending in
+    ``suffix`` when killed (``.<name><suffix>.tmp<pid>`` of a process no longer running on this
+    host, or of this process); returns the paths removed."""
+    removed = []
+    for p in Path(folder).glob(f".*{suffix}.tmp*"):
+        pid = p.name.rpartition(".tmp")[2]
+        if not pid.isdigit() or (int(pid) != os.getpid() and _alive(int(pid))):
+            continue
+        try:
+            p.unlink()
+        except FileNotFoundError:
+            continue
+        removed.append(p)
+    return removed
 
 
 @contextmanager
@@ -20,7 +52,7 @@ def atomic_write(path: str | Path, keep_previous: bool = False) -> Iterator[Path
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp = temporary_name(path)
     try:
         yield tmp
         if keep_previous and path.exists():

@@ -421,19 +421,21 @@ def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
     """The a-priori cost of a refine job (:func:`spvmpi.refine.plan.estimate_tasks` per line)
     against the uniform grid of the same precision; checks the output folder, writes nothing."""
     from spvmpi.ensemble import runner
+    from spvmpi.ensemble.estimate import engine_rate
 
     spec, rs = load(path)
     run_dir = Path(output or spec.output).expanduser()
     spec = runner.for_folder(spec, run_dir)
     runner.check_output(spec, run_dir)
     task_cost = spec.n_cells[0] * spec.total_steps
+    rate_n = engine_rate(spec.n_cells[0], rate)  # ``rate`` is the rate at N = 400
     lines = [{"line": ln.name, **estimate_tasks(ln, rs)} for ln in make_lines(rs)]
     ad, gr = (sum(ln[k] for ln in lines) for k in ("adaptive", "grid"))
     return {"job": path, "name": spec.name, "N": spec.n_cells[0], "steps": spec.total_steps, "lines": lines,
             "replicas": rs.crossing_replicas, "adaptive_tasks": ad, "grid_tasks": gr,
-            "adaptive_cpu_s": ad * task_cost / rate, "grid_cpu_s": gr * task_cost / rate,
+            "adaptive_cpu_s": ad * task_cost / rate_n, "grid_cpu_s": gr * task_cost / rate_n,
             "adaptive_cell_steps": ad * task_cost, "grid_cell_steps": gr * task_cost,
-            "budget": rs.budget, "budget_cpu_s": rs.budget / rate, "rate": rate, "run_dir": str(run_dir)}
+            "budget": rs.budget, "budget_cpu_s": rs.budget / rate_n, "rate": rate, "run_dir": str(run_dir)}
 
 
 def dry_run(path: str, output: str | None, rate: float) -> int:
@@ -446,7 +448,8 @@ def dry_run(path: str, output: str | None, rate: float) -> int:
               f"precision {ln['grid_points']} points x {pr['replicas']} replicas = {ln['grid']} tasks")
     print(f"refine job {pr['name']} (N = {pr['N']}, {pr['steps']} steps per task): about {pr['adaptive_tasks']} "
           f"tasks, {pr['adaptive_cell_steps']:.4g} cell-steps, {duration(pr['adaptive_cpu_s'])} CPU at {rate:.3g} "
-          f"cell-steps/s; full grid of the same precision: {pr['grid_tasks']} tasks, {pr['grid_cell_steps']:.4g} "
+          f"cell-steps/s at N = 400 (N = {pr['N']} by the measured rate table); "
+          f"full grid of the same precision: {pr['grid_tasks']} tasks, {pr['grid_cell_steps']:.4g} "
           f"cell-steps, {duration(pr['grid_cpu_s'])} CPU; ratio {pr['grid_tasks'] / pr['adaptive_tasks']:.3g}")
     print(f"budget: {pr['budget']:.4g} cell-steps ({duration(pr['budget_cpu_s'])} CPU); output: {pr['run_dir']}")
     return 0

@@ -597,3 +597,132 @@ def test_11_the_dry_run_prices_many_tiny_tasks_within_a_factor_4(tmp_path, capsy
     measured = time.process_time() - t0 - res["warmup_s"]
     assert res["status"] == "complete"
     assert predicted / 4 < measured < 4 * predicted, (predicted, measured)  # cell-steps alone: 2 ms
+
+
+# ---- the last of break 11: an N-dependent rate, killed exports, finished shards' locks -------
+def _rate_table():
+    from pathlib import Path
+
+    from spvmpi.ensemble import estimate
+
+    return json.loads(Path(estimate.__file__).with_name("rate_table.json").read_text())  # spvmpi bench data
+
+
+def test_11_the_dry_run_prices_n_100000_by_the_measured_rate(tmp_path, capsys):
+    from spvmpi.ensemble import estimate
+    from spvmpi.ensemble.progress import duration
+
+    table = _rate_table()
+    rates = dict(zip(table["n_cells"], table["cpu_rate"]))
+    slower = rates[400] / rates[100000]
+    assert table["reference_n"] == 400 and slower > 1.1, rates  # the measured slowdown at 10^5
+    per, cpu = {}, {}
+    for n in (400, 100000):
+        spec = tiny(tmp_path / f"r{n}", n_cells=[n], production_steps=3000, series_every=100)
+        e = estimate.estimate(spec, jobspec.DEFAULT_RATE)
+        per[n], cpu[n] = (e["cpu_s"] - e["overhead_s"]) / e["cell_steps"], e["cpu_s"]
+    assert per[400] == pytest.approx(1 / jobspec.DEFAULT_RATE, rel=1e-12)  # --rate is the rate at N = 400
+    assert per[100000] / per[400] == pytest.approx(slower, rel=1e-9)  # was 1: one flat rate
+    job = tmp_path / "big.toml"
+    job.write_text("\n".join(['n_cells = [100000]', 'p0 = [3.8]', 'J = [0.0]', 'replicas = 2', 'seed = 5',
+                              'equilibration_steps = 0', 'production_steps = 3000', 'series_every = 100',
+                              f'output = "{tmp_path / "r100000"}"']))
+    assert cli.main(["run", "--no-mpi", "--dry-run", str(job)]) == 0
+    out = capsys.readouterr().out
+    assert f"estimated CPU time: {duration(cpu[100000])} at " in out, out
+    assert duration(cpu[100000]) != duration(2 * 3000 * 100000 / jobspec.DEFAULT_RATE + 2 * estimate.TASK_OVERHEAD_S)
+
+
+def test_11_the_rate_is_interpolated_log_log_and_constant_beyond_the_table():
+    from spvmpi.ensemble import estimate
+
+    table = _rate_table()
+    ns, rates = table["n_cells"], dict(zip(table["n_cells"], table["cpu_rate"]))
+    for a, b in zip(ns, ns[1:]):
+        assert estimate.relative_rate(a) == pytest.approx(rates[a] / rates[400], rel=1e-12)
+        mid = math.sqrt(a * b)  # the geometric midpoint: the geometric mean of the two rates
+        assert estimate.relative_rate(mid) == pytest.approx(math.sqrt(rates[a] * rates[b]) / rates[400], rel=1e-9)
+    assert estimate.relative_rate(16) == estimate.relative_rate(min(ns))
+    assert estimate.relative_rate(10**7) == estimate.relative_rate(max(ns))
+    assert estimate.relative_rate(400) == 1.0
+
+
+_SIGTERM_IN_EXPORT = """
+import os, signal, sys
+from spvmpi import cli
+from spvmpi.io import gsd as G
+
+frame = G._frame
+
+def signalled(*a, **k):  # SIGTERM in the middle of writing a GSD file
+    os.kill(os.getpid(), signal.SIGTERM)
+    return frame(*a, **k)
+
+G._frame = signalled
+sys.exit(cli.main(["export", {run!r}]))
+"""
+
+
+def _frames_run(out):
+    run(tiny(out, observables=["phi", "msd", "msd_theta"], frames={"every": 20}))
+    return out
+
+
+def test_11_a_killed_export_leaves_no_temporary_files(tmp_path):
+    import os
+
+    out = _frames_run(tmp_path / "run")
+    p = _python(_SIGTERM_IN_EXPORT.format(run=str(out)), tmp_path)
+    assert p.returncode == 143, (p.returncode, p.stderr[-500:])  # was killed, -15, with a .tmp left
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: export stopped by SIGTERM"), err
+    assert not [f for f in os.listdir(out / "gsd") if ".tmp" in f]
+    assert cli.main(["export", str(out)]) == 0 and len(list((out / "gsd").glob("*.gsd"))) == 2
+
+
+def test_11_an_export_removes_the_temporary_files_of_a_killed_one(tmp_path):
+    import os
+
+    out = _frames_run(tmp_path / "run")
+    (out / "gsd").mkdir()
+    tid = taskfile.task_files(out)[0].stem
+    dead = out / "gsd" / f".{tid}.gsd.tmp{2**31 - 2}"  # no such process: a killed export's file
+    live = out / "gsd" / f".{tid}.gsd.tmp{os.getppid()}"  # a running export's: left alone
+    other = out / "gsd" / ".notes.txt.tmp1"  # not an export's file
+    for f in (dead, live, other):
+        f.write_bytes(b"half a file")
+    assert cli.main(["export", str(out)]) == 0
+    assert not dead.exists() and live.exists() and other.exists()  # was: the dead one stayed
+
+
+def test_11_an_export_failing_mid_write_leaves_no_temporary_file(tmp_path, monkeypatch, capsys):
+    import errno
+    import os
+
+    from spvmpi.io import gsd as G
+
+    out = _frames_run(tmp_path / "run")
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(G, "_frame", full)
+    assert cli.main(["export", str(out)]) == 3
+    assert capsys.readouterr().err.startswith("error: cannot write the export: No space left on device")
+    assert not [f for f in os.listdir(out / "gsd") if ".tmp" in f]
+
+
+def test_11_a_finished_shard_removes_its_lock(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    job = tmp_path / "job.toml"
+    job.write_text("\n".join(['n_cells = [16]', 'p0 = 3.8', 'J = 0.0', 'replicas = 4', 'seed = 5',
+                              'production_steps = 60', 'series_every = 4', f'output = "{out}"']))
+    for i in (0, 1):
+        p = subprocess.run([sys.executable, "-m", "spvmpi", "run", "--no-mpi", "--shard", f"{i}/2", str(job)],
+                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-500:]
+        assert not list(out.glob(".lock*")), list(out.glob(".lock*"))
+    assert len(taskfile.task_files(out)) == 4
