@@ -237,7 +237,9 @@ def test_dry_run_prints_cost_and_writes_nothing(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "24 tasks" in out and "at 1e+03 cell-steps/s" in out and "cellGPU" in out
     cs = 12 * (16 + 36) * 100
-    assert f"estimated CPU time: {cs / 1e3 + 24 * estimate.TASK_OVERHEAD_S:.3g} s" in out
+    slow = estimate.relative_rate(100)  # N = 16 and 36 lie below the rate table: its N = 100 value
+    assert 0.5 < slow < 1.5 and estimate.relative_rate(16) == estimate.relative_rate(36) == slow
+    assert f"estimated CPU time: {cs / (1e3 * slow) + 24 * estimate.TASK_OVERHEAD_S:.3g} s" in out
     assert "on 4 rank(s)" in out and "memory: " in out and "disk: " in out
     assert not (tmp_path / "out").exists()
 
