@@ -35,13 +35,15 @@ import numpy as np
 
 __all__ = ["replica_chi2", "segment_pulls", "render", "main", "REDUCED"]
 
-ROOT = Path(__file__).resolve().parents[2]
 REDUCED = ("docs/reproduction/reduced/phase.json", "docs/reproduction/reduced/finite_size.json")
 OBS = ("phi", "chi", "d_self")
 
 
-def replica_chi2(paths: Sequence[str] = REDUCED, root: Path = ROOT) -> list[dict[str, Any]]:
-    """Pooled χ² of the replica scatter against the within-replica errors (module docstring, 1)."""
+def replica_chi2(paths: Sequence[str] = REDUCED, root: Path | None = None) -> list[dict[str, Any]]:
+    """Pooled χ² of the replica scatter against the within-replica errors (module docstring, 1);
+    ``paths`` relative to ``root``, the repository checkout (default: the current directory, where
+    the command runs)."""
+    root = Path.cwd() if root is None else root
     rows = []
     for rel in paths:
         pts = json.loads((Path(root) / rel).read_text())["points"]

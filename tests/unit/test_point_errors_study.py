@@ -10,7 +10,8 @@ import pytest
 
 from spvmpi.studies import point_errors as pe
 
-DOCS = Path(__file__).resolve().parents[2] / "docs" / "point_errors"
+REPO = Path(__file__).resolve().parents[2]
+DOCS = REPO / "docs" / "point_errors"
 
 
 def test_committed_report_renders_from_its_json():
@@ -20,7 +21,7 @@ def test_committed_report_renders_from_its_json():
 
 def test_replica_chi2_is_what_the_committed_reduced_data_give():
     data = json.loads((DOCS / "point_errors.json").read_text())
-    assert json.loads(json.dumps(pe.replica_chi2())) == data["replica_chi2"]
+    assert json.loads(json.dumps(pe.replica_chi2(root=REPO))) == data["replica_chi2"]
 
 
 def test_replica_chi2_of_exact_errors_is_one(tmp_path):
