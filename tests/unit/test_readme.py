@@ -86,8 +86,14 @@ def test_every_picture_is_drawn_by_a_command():
 
 
 def test_the_suite_duration_is_stated():
-    n = re.search(r"the suite has (\d+) tests", README)
-    assert n and re.search(r"first \d+ tests .{0,120}took \d+ min", README, flags=re.DOTALL)
+    """The README states what `.ci/run` took and for how many tests; the count is at least the
+    number of test functions and at most four times it (parametrised cases count once among the
+    ``def test_`` lines, so the collected count is larger)."""
+    m = re.search(r"`bash \.ci/run`.{0,300}?took (\d+) min.{0,300}?the suite itself, (\d+)\s+tests.{0,200}?took "
+                  r"\d+ min", README, flags=re.DOTALL)
+    assert m, "the README must state how long .ci/run and the suite took"
+    defs = sum(p.read_text().count("\ndef test_") for p in (ROOT / "tests").rglob("test_*.py"))
+    assert defs <= int(m.group(2)) <= 4 * defs
 
 
 @pytest.fixture(scope="module")
