@@ -38,13 +38,15 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from spvmpi._format import document_json
+
 from .paper_claims import (  # noqa: F401 - the claim rows, re-exported
     LIQUID_P0, SOLID_P0, check_rows, dr_rows, fit_verdict, gas_rows, line_name, lines_of, main_run,
     main_run_rows, onset_rows, theory_rows,
 )
 from .paper_figures import write_figures
 from .paper_reduce import QUANTITIES, reduce_run  # noqa: F401 - re-exported
-from .reproduction import K_PAPER, claims_json, k_claim
+from .reproduction import K_PAPER, k_claim
 from .stats import MIN_SCATTER_REPLICAS
 
 _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simulation details")
@@ -252,7 +254,7 @@ def render(out_dir, provenance: str | None = None) -> Path:
     doc: dict[str, Any] = {"claims": rows, "checks": checks}
     if "k" in theory["fits"]:
         doc["k_fit"] = {"k": theory["fits"]["k"][0], "k_err": theory["fits"]["k"][1], "paper": list(K_PAPER)}
-    (out_dir / "claims.json").write_text(claims_json(doc))
+    (out_dir / "claims.json").write_text(document_json(doc))
     return report
 
 

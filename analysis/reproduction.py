@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spvmpi._format import document_json
 from spvmpi.theory import compare
 
 from .phases import Q_STAR
@@ -43,22 +44,6 @@ K_PAPER = (0.85, 0.03)
 def z_score(measured, err, expected, expected_err=0.0):
     s = math.hypot(err or 0.0, expected_err or 0.0)
     return (measured - expected) / s if s > 0 else float("inf")
-
-
-def claims_json(doc: dict, digits: int = 10) -> str:
-    """``doc`` as the JSON text of a committed claims file, every float to ``digits`` significant
-    digits: the last bits of a least-squares fit differ between NumPy/BLAS builds, and a committed
-    document must re-render byte for byte wherever its test runs."""
-    def rounded(x):
-        if isinstance(x, float) and math.isfinite(x):
-            return float(f"{x:.{digits}g}")
-        if isinstance(x, dict):
-            return {k: rounded(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [rounded(v) for v in x]
-        return x
-
-    return json.dumps(rounded(doc), indent=1, default=float) + "\n"
 
 
 def verdict_of(z, tol=3.0):
@@ -282,7 +267,7 @@ def render(out_dir) -> Path:
         doc["k_fit"] = {"k": k, "k_err": k_err, "p0_star": compare.P0_STAR,
                         "fits": {n: {"k": f.k, "k_err_scaled": f.k_err_scaled, "chi2_dof": f.chi2_dof}
                                  for n, f in theory["fits"].items() if n.startswith("k_from")}}
-    (out_dir / "claims.json").write_text(claims_json(doc))
+    (out_dir / "claims.json").write_text(document_json(doc))
     return out
 
 

@@ -5,6 +5,7 @@ a placeholder for a missing or non-finite value, so that a table never shows ``n
 """
 from __future__ import annotations
 
+import json
 import math
 
 
@@ -29,3 +30,19 @@ def fmt(x, err=None, digits: int = 3, err_digits: int = 2, missing: str = "—")
 def pm(x, err, digits: int = 4, err_digits: int = 2, missing: str = "—") -> str:
     """``x ± err`` with both always written (a missing part as ``missing``)."""
     return f"{fmt(x, digits=digits, missing=missing)} ± {fmt(err, digits=err_digits, missing=missing)}"
+
+
+def document_json(doc, digits: int = 10) -> str:
+    """``doc`` as the JSON text of a committed document, every finite float to ``digits``
+    significant digits: the last bits of a least-squares fit differ between NumPy/BLAS builds,
+    and a committed document must re-render byte for byte wherever its test runs."""
+    def rounded(x):
+        if isinstance(x, float) and math.isfinite(x):
+            return float(f"{x:.{digits}g}")
+        if isinstance(x, dict):
+            return {k: rounded(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [rounded(v) for v in x]
+        return x
+
+    return json.dumps(rounded(doc), indent=1, default=float) + "\n"

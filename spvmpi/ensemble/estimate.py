@@ -75,9 +75,9 @@ def task_cpu_s(n_cells: int, cell_steps: float, rate: float) -> float:
 
 
 def group_cpu_s(spec: JobSpec, rate: float, shard: tuple[int, int] | None = None) -> list[tuple[float, int]]:
-    """(CPU seconds of a task, number of tasks) of :func:`cost_groups`, priced by :func:`task_cpu_s`."""
-    ns = sorted(spec.n_cells, reverse=True)
-    return [(task_cpu_s(n, c, rate), k) for n, (c, k) in zip(ns, cost_groups(spec, shard))]
+    """(CPU seconds of a task, number of tasks) of :func:`cost_groups`, priced by :func:`task_cpu_s`
+    at the N of each group (its cost over the steps of a task)."""
+    return [(task_cpu_s(c // spec.total_steps, c, rate), k) for c, k in cost_groups(spec, shard)]
 
 
 def count_tasks(spec: JobSpec) -> int:
