@@ -42,7 +42,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MODELS", "LOCATORS", "local_vertices", "peak_location", "peak_line",
+__all__ = ["MODELS", "LOCATORS", "local_vertices", "peak_location", "peak_line", "peak_window_fit",
+           "crossing_window_fit", "window_line", "birge_ratio", "PEAK_WINDOW_FRACTION", "CROSSING_WINDOW_DECADES",
            "CROSSING_MODELS", "crossing_roots", "crossing_location", "crossing_line"]
 
 MODELS = ("parabola3", "parabola5", "gauss5", "cubic5", "logcubic5")
@@ -254,3 +255,209 @@ def crossing_line(xs, y, y_err, threshold: float = 1e-3, n_boot: int = 300, seed
     total = float(np.hypot(np.nan_to_num(err_res), err_model)) if np.isfinite(est) else np.nan
     return dict(x_c=est, err=total, err_resample=err_res, err_model=err_model, k=int(k[0]),
                 models={mname: float(v) for mname, v in zip(CROSSING_MODELS, R[0])}, nan_fraction=fail)
+
+
+# --------------------------------------------------------------------------------------------
+# Rules 3: window fits over the points of the whole peak top / crossing region
+# --------------------------------------------------------------------------------------------
+#: rules 3, peaks: the fit window is the contiguous run of points around the maximum whose values
+#: are at least this fraction of it (the top 30 % of the peak; docs/REFINE.md, "Rules 3", gives
+#: the noise-free bias of the quartic over windows from 50 % to 80 %)
+PEAK_WINDOW_FRACTION = 0.7
+#: rules 3, peaks: the degree of the polynomial in log y (a quartic follows the skewness and the
+#: flattening of a peak's top; a cubic is biased by 3.5× more on the skewed synthetic peak)
+PEAK_DEGREE = 4
+#: rules 3, crossings: the fit window is the contiguous run of points around the crossing whose
+#: log10 D_self lies within this many decades of the threshold (one decade in all)
+CROSSING_WINDOW_DECADES = 0.5
+_MIN_PEAK_WINDOW = PEAK_DEGREE + 2  # one degree of freedom left
+
+
+def _contiguous(ok, k):
+    """Per row, the (first, last) index of the run of True in ``ok`` (m, n) that contains
+    index k (m,) (k itself always counts)."""
+    m, n = ok.shape
+    idx = np.arange(n)[None, :]
+    bad = ~ok
+    kk = k[:, None]
+    left = np.where(bad & (idx < kk), idx, -1).max(axis=1) + 1
+    right = np.where(bad & (idx > kk), idx, n).min(axis=1) - 1
+    return left, right
+
+
+def _widen(left, right, n, size):
+    """Widen the index ranges [left, right] to at least ``size`` points inside [0, n − 1]."""
+    need = np.maximum(size - (right - left + 1), 0)
+    left = left - (need + 1) // 2
+    right = right + need // 2
+    shift = np.maximum(-left, 0)
+    left, right = left + shift, right + shift
+    shift = np.maximum(right - (n - 1), 0)
+    return np.maximum(left - shift, 0), right - shift
+
+
+def _wpoly(U, L, W, mask, deg):
+    """Per row, the weighted least-squares polynomial (coefficients in increasing powers, (m,
+    deg + 1)) of ``L`` against ``U`` (both (m, n)) with weights ``W`` on ``mask``; NaN rows where
+    the window holds fewer than deg + 1 points or the normal matrix is singular."""
+    m = L.shape[0]
+    A = np.stack([U ** p for p in range(deg + 1)], axis=-1)          # (m, n, p)
+    Wm = np.where(mask, W, 0.0)
+    M = np.einsum("mn,mnp,mnq->mpq", Wm, A, A)
+    b = np.einsum("mn,mnp,mn->mp", Wm, A, np.where(mask, L, 0.0))
+    C = np.full((m, deg + 1), np.nan)
+    ok = mask.sum(axis=1) >= deg + 1
+    ok[ok] = np.linalg.cond(M[ok]) < 1e14
+    if ok.any():
+        C[ok] = np.linalg.solve(M[ok], b[ok][..., None])[..., 0]
+    return C
+
+
+def _chi2(U, L, W, mask, C):
+    """Per row, the weighted χ² of the polynomial ``C`` over ``mask`` and its degrees of freedom."""
+    F = sum(C[:, [p]] * U ** p for p in range(C.shape[1]))
+    r2 = np.where(mask, W * (np.where(mask, L, 0.0) - F) ** 2, 0.0)
+    return r2.sum(axis=1), mask.sum(axis=1) - C.shape[1]
+
+
+def _log_weights(Y, E, log):
+    """log(Y) corrected for the bias of the log of a noisy value, log Y + (E/Y)²/(2 ln b) (the
+    second-order term of E[log Ŷ] = log Y − σ²/(2Y²) + …; NaN where Y ≤ 0), and the weights
+    1/σ_log² of the points, σ_log = E/(Y ln b), for the logarithm ``log`` (np.log or np.log10,
+    base b); a point without an error weighs as one known to 10⁻⁶."""
+    scale = 1.0 if log is np.log else np.log(10.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(Y > 0, np.nan_to_num(E, nan=0.0) / np.abs(Y), np.inf)
+        # log of an unbiased but noisy value is biased low by rel²/2 (second-order delta method)
+        L = log(np.where(Y > 0, Y, np.nan)) + 0.5 * np.minimum(rel, 1.0) ** 2 / scale
+        s = rel / scale
+    W = np.where(np.isfinite(L), 1.0 / np.maximum(s, 1e-6) ** 2, 0.0)
+    return L, W
+
+
+def peak_window_fit(x, Y, E, fraction: float = PEAK_WINDOW_FRACTION, deg: int = PEAK_DEGREE):
+    """Rules 3: the peak of y(x) for each row of ``Y`` (m, n), from the weighted least-squares
+    polynomial of degree ``deg`` (a quartic) in log y over the *window*: the contiguous points
+    around the maximum whose values are at least ``fraction`` of it (widened to deg + 2 points). The window is chosen twice: first
+    around the grid maximum, then around the point nearest the first fit's vertex and relative
+    to the fitted maximum, so that one noisy point sets neither the window nor its anchor. The
+    polynomial's maximum is searched over the window's span. Weights 1/σ_log², σ_log = E/Y
+    (``E`` (n,) or (m, n)). Returns (location (m,), first and last window index (m,), at_edge
+    (m,): the anchor is an end point of the grid, χ² of the fit and its degrees of freedom
+    (m,) each). Units of x."""
+    x = np.asarray(x, dtype=np.float64)
+    Y = np.atleast_2d(np.asarray(Y, dtype=np.float64))
+    m, n = Y.shape
+    E = np.broadcast_to(np.asarray(E, dtype=np.float64), Y.shape)
+    L, W = _log_weights(Y, E, np.log)
+    k = np.argmax(np.where(np.isfinite(Y), Y, -np.inf), axis=1)
+    ref = Y[np.arange(m), k]
+    rows = np.arange(m)
+    idx = np.arange(n)[None, :]
+    fine = np.linspace(0.0, 1.0, _FINE)
+    loc = np.full(m, np.nan)
+    for _ in range(2):
+        left, right = _contiguous(Y >= fraction * ref[:, None], k)
+        left, right = _widen(np.minimum(left, np.maximum(k - 1, 0)), np.maximum(right, np.minimum(k + 1, n - 1)),
+                             n, _MIN_PEAK_WINDOW)
+        mask = (idx >= left[:, None]) & (idx <= right[:, None]) & (W > 0)
+        x0 = x[k]
+        U = x[None, :] - x0[:, None]  # measured from the anchor: a well-scaled normal matrix
+        Lz = np.where(np.isfinite(L), L, 0.0)
+        C = _wpoly(U, Lz, W, mask, deg)
+        lo, hi = x[left] - x0, x[right] - x0
+        G = lo[:, None] + (hi - lo)[:, None] * fine[None, :]
+        F = sum(C[:, [p]] * G ** p for p in range(deg + 1))
+        good = np.all(np.isfinite(C), axis=1)
+        j = np.argmax(np.where(np.isfinite(F), F, -np.inf), axis=1)
+        loc = np.where(good, G[rows, j] + x0, np.nan)
+        k = np.where(good, np.argmin(np.abs(x[None, :] - loc[:, None]), axis=1), k)
+        ref = np.where(good, np.exp(F[rows, j]), ref)
+    at_edge = (k == 0) | (k == n - 1)
+    chi2, dof = _chi2(U, Lz, W, mask, C)
+    return loc, left, right, at_edge, chi2, dof
+
+
+def crossing_window_fit(x, Y, E, threshold: float = 1e-3, decades: float = CROSSING_WINDOW_DECADES,
+                        floor: float = 1e-6):
+    """Rules 3: the first up-crossing of y(x) through ``threshold`` for each row of ``Y`` (m, n),
+    from the weighted least-squares line in log10 y over the *window*: the contiguous points
+    around the first bracketing pair whose log10 y lies within ``decades`` of log10 threshold
+    (the pair itself always in). Values below ``floor`` are clipped (as in
+    :func:`spvmpi.analysis.phases.log_crossing`); weights 1/σ_log², σ_log = E/(y ln 10). The
+    root is kept inside the grid (not the window: a root clipped to the window's end would
+    resample to a point mass there). Returns (location (m,), first and last window index (m,),
+    χ² of the line and its degrees of freedom (m,) each; −1 and NaN without a crossing or
+    without a rising fit)."""
+    x = np.asarray(x, dtype=np.float64)
+    Y = np.atleast_2d(np.asarray(Y, dtype=np.float64))
+    m, n = Y.shape
+    E = np.broadcast_to(np.asarray(E, dtype=np.float64), Y.shape)
+    L, W = _log_weights(np.maximum(Y, floor), E, np.log10)
+    lt = np.log10(threshold)
+    k = _first_up(L, lt)
+    has = k >= 0
+    kk = np.maximum(k, 0)
+    near = np.abs(L - lt) <= decades
+    left = _contiguous(near, kk)[0]
+    right = _contiguous(near, np.minimum(kk + 1, n - 1))[1]
+    idx = np.arange(n)[None, :]
+    mask = (idx >= left[:, None]) & (idx <= right[:, None]) & (W > 0) & has[:, None]
+    x0 = x[kk]
+    U = x[None, :] - x0[:, None]
+    Lz = np.where(np.isfinite(L), L - lt, 0.0)
+    C = _wpoly(U, Lz, W, mask, 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(C[:, 1] > 0, -C[:, 0] / C[:, 1], np.nan)
+    loc = np.where(has, np.clip(r + x0, x[0], x[-1]), np.nan)
+    chi2, dof = _chi2(U, Lz, W, mask, C)
+    return loc, np.where(has, left, -1), np.where(has, right, -1), chi2, dof
+
+
+def window_line(kind: str, xs, y, y_err, threshold: float = 1e-3, n_boot: int = 300, seed: int = 0) -> dict:
+    """Rules 3: a peak (``kind`` "peak", :func:`peak_window_fit`) or a crossing ("crossing",
+    :func:`crossing_window_fit`) with its error from resampling the whole location: each of
+    ``n_boot`` resamples draws every point from N(y, y_err) and reruns the full locator (window
+    choice, anchor and fit), so the error sees the choice of the window as well as the noise;
+    ``err`` is half the central 68.3 % range of the resampled locations times the fit's
+    :func:`birge_ratio` on the measured points (no separate model or interpolation term). Returns ``value`` (NaN without one; a peak anchored at an edge of the
+    grid is NaN), ``err``, ``err_resample`` (= ``err``), ``window`` (first, last index, sorted
+    x), ``n_local`` (points in the window), ``at_edge`` and ``nan_fraction``."""
+    xs = np.asarray(xs, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    e = np.nan_to_num(np.asarray(y_err, dtype=np.float64), nan=0.0)
+    o = np.argsort(xs)
+    xs, y, e = xs[o], y[o], e[o]
+
+    def locate(Y):
+        if kind == "peak":
+            loc, lo, hi, edge, chi2, dof = peak_window_fit(xs, Y, e)
+            return np.where(edge, np.nan, loc), lo, hi, edge, chi2, dof
+        loc, lo, hi, chi2, dof = crossing_window_fit(xs, Y, e, threshold)
+        return loc, lo, hi, np.zeros(loc.shape, dtype=bool), chi2, dof
+
+    loc, lo, hi, edge, chi2, dof = locate(y[None, :])
+    est = float(loc[0])
+    err, fail = np.nan, 0.0
+    scale = birge_ratio(float(chi2[0]), int(dof[0]))
+    if np.isfinite(est) and np.any(e > 0):
+        rng = np.random.default_rng(seed)
+        S = locate(y[None, :] + e[None, :] * rng.standard_normal((n_boot, y.size)))[0]
+        good = np.isfinite(S)
+        fail = float(1.0 - good.mean())
+        err = _spread(S[good])
+    return dict(value=est, err=float(err * scale) if np.isfinite(est) else np.nan, err_resample=float(err),
+                scale=scale, chi2=float(chi2[0]), dof=int(dof[0]),
+                window=(int(lo[0]), int(hi[0])), n_local=int(hi[0] - lo[0] + 1) if lo[0] >= 0 else 0,
+                at_edge=bool(edge[0]), nan_fraction=fail)
+
+
+def birge_ratio(chi2: float, dof: int) -> float:
+    """The factor max(1, √(χ²/dof)) by which a fit's error is enlarged when its points scatter
+    more than their stated errors allow (R. T. Birge, Phys. Rev. 40, 207 (1932); the Particle
+    Data Group's scale factor S, Review of Particle Physics, "Introduction": errors stated too
+    small by a common factor, estimated from the fit's own residuals); 1 without degrees of
+    freedom."""
+    if dof <= 0 or not np.isfinite(chi2):
+        return 1.0
+    return float(max(1.0, np.sqrt(chi2 / dof)))

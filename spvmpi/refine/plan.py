@@ -41,8 +41,11 @@ _KEYS = {"J", "p0", "target", "budget_cell_steps", "budget_core_hours", "replica
          "crossing_replicas", "max_replicas", "initial_points", "resolution", "max_rounds",
          "flock_p0", "flock_J", "flock_target", "flock_resolution", "flock_initial_points", "rules"}
 #: the stopping and locating rules: 1 = issue 15's (kept so that folders refined under them
-#: replay the same rounds), 2 = issue 23's (spacing, five-point peak models, confirmation)
-RULES = (1, 2)
+#: replay the same rounds), 2 = issue 23's (spacing, five-point peak models, confirmation),
+#: 3 = window fits over the whole peak top / crossing region with the whole location resampled
+#: (docs/REFINE.md, "Rules 3"); a job without ``rules`` gets the newest, or on resume the
+#: rules its folder records (:func:`spvmpi.refine.run.recorded_rules`)
+RULES = (1, 2, 3)
 
 
 def canon(x: float) -> float:
@@ -70,7 +73,8 @@ class RefineSpec:
     flock_target: float = 0.0
     flock_resolution: float = 1e-3
     flock_initial_points: int = 3        # round-0 points of the J_flock lines
-    rules: int = 2                       # RULES: 1 (issue 15) or 2 (issue 23)
+    rules: int = 3                       # RULES: 1 (issue 15), 2 or 3 (issue 23)
+    rules_stated: bool = True            # False: the job left ``rules`` out (a resumed folder keeps its own)
 
     def initial(self, kind: str) -> int:
         """Round-0 points of a line of ``kind`` ("p_c" or "J_flock")."""
@@ -134,7 +138,7 @@ def _rules(table: Mapping) -> int:
     v = table.get("rules", RULES[-1])
     if isinstance(v, bool) or v not in RULES:
         raise JobSpecError("refine.rules", f"must be one of {', '.join(map(str, RULES))} "
-                           f"(1: issue 15's stopping rules, 2: issue 23's), got {v!r}")
+                           f"(1: issue 15's stopping rules, 2 and 3: issue 23's), got {v!r}")
     return int(v)
 
 
@@ -162,7 +166,7 @@ def parse_refine(table: Any) -> RefineSpec:
         flock_J=bracket_of(table, "flock_J", "J") if "flock_p0" in table else None,
         flock_target=number_of(table, "flock_target", target, 0.0, True),
         flock_resolution=number_of(table, "flock_resolution", 1e-3, 10.0 ** -DIGITS, False),
-        rules=_rules(table))
+        rules=_rules(table), rules_stated="rules" in table)
     if "flock_J" in table and not rs.flock_p0:
         raise JobSpecError("refine.flock_J", "given without refine.flock_p0 (the p0 of the flocking lines)")
     return rs
@@ -237,6 +241,8 @@ def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot
     xs = np.array(sorted(values))
     v = np.array([values[x][0] for x in xs])
     e = np.array([values[x][1] for x in xs])
+    if line.rules >= 3:
+        return _measure_window(line, xs, v, e, n_boot)
     if line.kind == "p_c" and line.rules >= 2:
         r = local_models.crossing_line(xs, v, e, phases.D_SOLID, n_boot=n_boot, seed=0)
         val, k = r["x_c"], r["k"]
@@ -263,6 +269,51 @@ def measure_line(line: Line, values: Mapping[float, tuple[float, float]], n_boot
     return LineResult(float(val), float(r["err"]), float(np.nan_to_num(r["err_resample"])),
                       float(np.nan_to_num(r["err_interpolation"])), fixing,
                       float(r.get("err_model", 0.0)), int(r.get("n_local", 0)), float(np.max(gaps)), x_max)
+
+
+def _measure_window(line: Line, xs, v, e, n_boot: int) -> LineResult:
+    """Rules 3: the line by :func:`spvmpi.analysis.local_models.window_line`. The fixing points
+    are the fit window (a peak anchored at an edge: NaN value, the window by that edge). The
+    spacing of a peak is the widest gap of its window; that of a crossing the gap that holds
+    the root (the straight-line fit over the window uses every point in it whatever their
+    spacing, so only the bracket of the root must be as fine as the target needs)."""
+    from spvmpi.analysis import local_models, phases
+
+    r = local_models.window_line("crossing" if line.kind == "p_c" else "peak", xs, v, e, phases.D_SOLID,
+                                 n_boot=n_boot, seed=0)
+    lo, hi = r["window"]
+    val = float(r["value"])
+    fixing = tuple(float(x) for x in xs[lo:hi + 1]) if lo >= 0 else ()
+    gaps = np.diff(fixing) if len(fixing) >= 2 else np.array([np.nan])
+    if line.kind == "p_c" and np.isfinite(val):  # the gap that holds the root: a line fit needs no finer window
+        k = int(np.clip(np.searchsorted(xs, val) - 1, 0, xs.size - 2))
+        gaps = np.array([xs[k + 1] - xs[k]])
+    x_max = float(xs[np.argmin(np.abs(xs - val))]) if np.isfinite(val) else math.nan
+    return LineResult(val, float(r["err"]), float(np.nan_to_num(r["err_resample"])), 0.0, fixing, 0.0,
+                      int(r["n_local"]), float(np.max(gaps)), x_max)
+
+
+def _window_abscissae(line: Line, res: LineResult) -> list[float]:
+    """Rules 3: for a peak, the midpoint of every gap of the fit window wider than
+    :func:`spacing_needed`; for a crossing, in the gap that holds the root if it is wider, the
+    root itself kept a quarter of the gap from its ends (the safeguarded secant step of rules 1
+    and 2)."""
+    xs = sorted(line.points)
+    h_t = spacing_needed(line)
+    cands = []
+    for a, b in zip(res.fixing[:-1], res.fixing[1:]):
+        if b - a <= h_t * (1.0 + 1e-9) or (line.kind == "p_c" and not a <= res.value <= b):
+            continue
+        h = b - a
+        if line.kind == "p_c" and a <= res.value <= b:
+            cands.append(min(max(res.value, a + h / 4), b - h / 4))
+        else:
+            cands.append(0.5 * (a + b))
+    out = []
+    for c in map(canon, cands):
+        if min(abs(c - x) for x in xs) >= line.resolution and c not in out:
+            out.append(c)
+    return out
 
 
 def _new_abscissae(line: Line, res: LineResult) -> list[float]:
@@ -303,6 +354,8 @@ def next_points(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]
     """The points (value -> total replicas) the next round adds or raises for ``line``; sets
     ``line.status`` when the line is finished. Depends only on ``line``, ``res`` and, under
     rules 2, whether the last round confirmed (``line.confirmed``)."""
+    if line.rules >= 3:
+        return _next_points_3(line, res, rs)
     if line.rules >= 2:
         return _next_points_2(line, res, rs)
     if not np.isfinite(res.value):  # lost its bracket to noise (a peak now at an edge): more replicas there
@@ -346,11 +399,7 @@ def _next_points_2(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, i
     coarse = not res.spacing <= spacing_needed(line) * (1.0 + 1e-9)
     few = line.kind == "J_flock" and res.n_local < 5
     if res.err <= line.target and not (low_reps or coarse or few):
-        fresh = {} if line.confirmed else _raised(line, res.fixing, rs, rs.crossing_replicas)
-        if not fresh:
-            line.status, line.stopped_confirmed = "target", line.confirmed
-        line.confirmed = bool(fresh)
-        return fresh
+        return _confirm_or_stop(line, res, rs)
     line.confirmed = False
     shape = res.err_interpolation + res.err_model >= res.err_resample
     if coarse or few or shape:
@@ -363,6 +412,47 @@ def _next_points_2(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, i
         new = _new_abscissae(line, res) if shape else []
         if new:
             return {x: rs.replicas for x in new}
+        line.status = "resolution"
+    return raised
+
+
+def _confirm_or_stop(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
+    """Rules 2 and 3, the stop conditions met: the confirmation round (fresh replicas at the
+    fixing points) unless the last round was one; then the line stops at its target."""
+    fresh = {} if line.confirmed else _raised(line, res.fixing, rs, rs.crossing_replicas)
+    if not fresh:
+        line.status, line.stopped_confirmed = "target", line.confirmed
+    line.confirmed = bool(fresh)
+    return fresh
+
+
+def _next_points_3(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
+    """Rules 3: the stop conditions of rules 2 on the fit window (error ≤ target, ≥
+    ``crossing_replicas`` at every window point, no window gap wider than
+    :func:`spacing_needed`, a peak window of at least six points), then the confirmation round.
+    Otherwise: a coarse window is filled (:func:`_window_abscissae`); a fine one gets its
+    replicas doubled; at ``max_replicas`` the line stops at ``resolution`` (the target is out
+    of reach of the points' noise)."""
+    if not np.isfinite(res.value):
+        line.confirmed = False
+        more = _raised(line, res.fixing, rs, 1)
+        if not more:
+            line.status = "no bracket"
+        return more
+    from spvmpi.analysis.local_models import PEAK_DEGREE
+
+    low_reps = [x for x in res.fixing if line.points[x] < rs.crossing_replicas]
+    coarse = not res.spacing <= spacing_needed(line) * (1.0 + 1e-9)
+    few = line.kind == "J_flock" and res.n_local < PEAK_DEGREE + 2
+    if res.err <= line.target and not (low_reps or coarse or few):
+        return _confirm_or_stop(line, res, rs)
+    line.confirmed = False
+    if coarse or few:
+        new = _window_abscissae(line, res)
+        if new:
+            return {x: rs.replicas for x in new}
+    raised = _raised(line, res.fixing, rs, rs.crossing_replicas)
+    if not raised:
         line.status = "resolution"
     return raised
 

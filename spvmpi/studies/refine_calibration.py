@@ -44,14 +44,32 @@ from spvmpi.analysis.stats import Estimate, combine_replicas
 from spvmpi.ensemble import jobspec
 from spvmpi.refine import plan as refine, run as refine_run
 
-__all__ = ["CASES", "crossing_truth", "peak_truth", "one_run", "study", "render", "main"]
+__all__ = ["CASES", "SHAPES", "crossing_truth", "peak_truth", "straight_truth", "lorentz_truth", "line_kind",
+           "one_run", "study", "render", "main"]
 
-SIGMA = {"p_c": 0.3, "J_flock": 0.15}  # lognormal sd of one replica's value
+#: the synthetic lines: the line kind they test, their truth, the range their true position is
+#: drawn from, and the stream of the generator that draws it
+SHAPES = {
+    "p_c": ("p_c", "crossing_truth", (3.6, 3.9), 0),
+    "J_flock": ("J_flock", "peak_truth", (0.4, 0.7), 1),
+    "p_c_straight": ("p_c", "straight_truth", (3.6, 3.9), 2),
+    "J_lorentz": ("J_flock", "lorentz_truth", (0.4, 0.7), 3),
+}
+SIGMA = {"p_c": 0.3, "J_flock": 0.15}  # lognormal sd of one replica's value, per line kind
 ERR_SPREAD = 0.3                       # the stated error is uncertain by this (lognormal sd)
 TARGET = 0.01
 GRIDS = {"coarse": {"p_c": 3, "J_flock": 5}, "fine": {"p_c": 9, "J_flock": 21}}
-CASES = [(kind, grid, rules) for kind in ("p_c", "J_flock") for grid in GRIDS for rules in refine.RULES]
+#: the shapes the rules were designed on (every rules version) and the held-out shapes (rules 2
+#: and the newest only: the test of rules 3 on shapes it was not designed on)
+CASES = ([(kind, grid, rules) for kind in ("p_c", "J_flock") for grid in GRIDS for rules in refine.RULES]
+         + [(kind, grid, rules) for kind in ("p_c_straight", "J_lorentz") for grid in GRIDS for rules in (2, 3)])
 PEAK_W, PEAK_S, PEAK_B = 0.06, 0.85, 0.02
+LORENTZ_W = 0.08
+
+
+def line_kind(kind: str) -> str:
+    """The refine line ("p_c" or "J_flock") a synthetic shape of :data:`SHAPES` tests."""
+    return SHAPES[kind][0]
 
 
 def crossing_truth(p0, p_c):
@@ -66,12 +84,24 @@ def peak_truth(J, J_c):
     return 10.0 * (np.exp(-u * u * (1.0 + PEAK_S * np.tanh(u)) / 2.0) + PEAK_B)
 
 
+def straight_truth(p0, p_c):
+    """D_self(p0) of the held-out crossing: straight in log D, 10^(−3 + 2 (p0 − p_c))."""
+    return 10.0 ** (-3.0 + 2.0 * (np.asarray(p0, dtype=np.float64) - p_c))
+
+
+def lorentz_truth(J, J_c):
+    """χ(J) of the held-out peak: a symmetric Lorentzian 10 [1/(1 + u²) + b], u = (J − J_c)/0.08."""
+    u = (np.asarray(J, dtype=np.float64) - J_c) / LORENTZ_W
+    return 10.0 * (1.0 / (1.0 + u * u) + PEAK_B)
+
+
 def _spec():
     return jobspec.parse({"n_cells": 16, "p0": 3.1, "J": 0.0, "seed": 1, "production_steps": 100,
                           "output": "unused"})
 
 
 def _rs(kind: str, grid: str, rules: int) -> refine.RefineSpec:
+    kind = line_kind(kind)
     n0 = GRIDS[grid][kind]
     common = dict(target=TARGET, budget=1e15, replicas=1, crossing_replicas=4, max_replicas=32,
                   max_rounds=40, rules=rules)
@@ -84,7 +114,7 @@ def _rs(kind: str, grid: str, rules: int) -> refine.RefineSpec:
 def _replica(kind: str, truth_fn, x: float, i: int, seed: int, run: int) -> Estimate:
     rng = np.random.default_rng([seed, run, int(round(x * 1e6)), i])
     z, z2 = rng.standard_normal(2)
-    s = SIGMA[kind]
+    s = SIGMA[line_kind(kind)]
     true = float(truth_fn(x))
     v = true * math.exp(s * z - 0.5 * s * s)
     return Estimate(v, s * v * math.exp(ERR_SPREAD * z2), math.nan, "synthetic")
@@ -93,13 +123,11 @@ def _replica(kind: str, truth_fn, x: float, i: int, seed: int, run: int) -> Esti
 def one_run(kind: str, grid: str, rules: int, run: int, seed: int = 23) -> dict[str, Any]:
     """One synthetic refinement: its true line position, the located value, error, status,
     rounds and distinct tasks."""
-    rng = np.random.default_rng([seed, run, 0 if kind == "p_c" else 1])
-    if kind == "p_c":
-        truth = float(rng.uniform(3.6, 3.9))
-        fn = lambda x: crossing_truth(x, truth)  # noqa: E731
-    else:
-        truth = float(rng.uniform(0.4, 0.7))
-        fn = lambda x: peak_truth(x, truth)  # noqa: E731
+    _, truth_name, (lo, hi), stream = SHAPES[kind]
+    rng = np.random.default_rng([seed, run, stream])
+    truth = float(rng.uniform(lo, hi))
+    shape = globals()[truth_name]
+    fn = lambda x: shape(x, truth)  # noqa: E731
 
     def measure(lines):
         out = []
@@ -141,18 +169,33 @@ def summarise(runs: Sequence[dict]) -> dict[str, Any]:
             "states": dict(sorted(states.items()))}
 
 
-def study(n_runs: int, seed: int = 23, log=lambda s: None) -> dict[str, Any]:
-    """Every case of :data:`CASES` with ``n_runs`` runs each."""
+def _case(args) -> dict[str, Any]:
+    kind, grid, rules, n_runs, seed = args
+    t0 = time.process_time()
+    runs = [one_run(kind, grid, rules, i, seed) for i in range(n_runs)]
+    return {"kind": kind, "grid": grid, "rules": rules, "summary": summarise(runs), "runs": runs,
+            "cpu_s": time.process_time() - t0}
+
+
+def study(n_runs: int, seed: int = 23, log=lambda s: None, workers: int = 1) -> dict[str, Any]:
+    """Every case of :data:`CASES` with ``n_runs`` runs each, on ``workers`` processes (each run
+    depends only on its case, index and seed, so the result does not depend on them)."""
     out = {"command": f"python -m spvmpi.studies.refine_calibration --out docs/refine --runs {n_runs}",
            "seed": seed, "runs_per_case": n_runs, "target": TARGET, "sigma": SIGMA,
            "err_spread": ERR_SPREAD, "grids": GRIDS, "cases": []}
-    for kind, grid, rules in CASES:
-        t0 = time.process_time()
-        runs = [one_run(kind, grid, rules, i, seed) for i in range(n_runs)]
-        s = summarise(runs)
-        log(f"{kind} {grid} rules {rules}: coverage {s['coverage']:.3f}, bias {s['bias']:+.4f} "
-            f"(mean err {s['mean_err']:.4f}), {time.process_time() - t0:.1f} s CPU")
-        out["cases"].append({"kind": kind, "grid": grid, "rules": rules, "summary": s, "runs": runs})
+    jobs = [(kind, grid, rules, n_runs, seed) for kind, grid, rules in CASES]
+    if workers > 1:
+        import multiprocessing
+
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            results = list(pool.imap(_case, jobs))
+    else:
+        results = [_case(j) for j in jobs]
+    for c in results:
+        s = c["summary"]
+        log(f"{c['kind']} {c['grid']} rules {c['rules']}: coverage {s['coverage']:.3f}, bias {s['bias']:+.4f} "
+            f"(mean err {s['mean_err']:.4f}), {c.pop('cpu_s'):.1f} s CPU")
+        out["cases"].append(c)
     return out
 
 
@@ -172,10 +215,13 @@ def render(data: dict) -> str:
         "Each run is a whole refinement, driven by the real planner and locator "
         "(`spvmpi.refine.run.refine_rounds`), on synthetic points with a known line "
         "(module docstring of `spvmpi.studies.refine_calibration`): a curved D_self(p0) crossing "
-        "and a skewed χ(J) peak shaped like the measured N = 900 profile, lognormal noise "
+        "and a skewed χ(J) peak shaped like the measured N = 900 profile (the shapes the rules were designed on), "
+        "and two held-out shapes the rules were not designed on (p_c_straight: a crossing straight in log D_self; "
+        "J_lorentz: a symmetric Lorentzian peak), lognormal noise "
         f"(σ = {data['sigma']['p_c']} for D_self, {data['sigma']['J_flock']} for χ per replica), stated "
         f"errors uncertain by {data['err_spread']:.0%}, target {data['target']}. "
-        "Rules 1 are issue 15's (main before issue 23), rules 2 issue 23's (docs/REFINE.md). "
+        "Rules 1 are issue 15's (main before issue 23), rules 2 and 3 issue 23's (docs/REFINE.md: rules 3 "
+        "fit a window over the whole peak top or crossing region and resample the whole location). "
         "Calibrated means coverage of ±err within 68.3 ± 3 % and |bias| < mean err/3.",
         "",
         "| line | start grid | rules | runs (located) | coverage of ±err | bias ± se | mean err | rms pull | mean tasks | stops | verdict |",
@@ -184,7 +230,7 @@ def render(data: dict) -> str:
     for c in data["cases"]:
         s = c["summary"]
         stops = ", ".join(f"{k} {v}" for k, v in s["states"].items())
-        lines.append(f"| {c['kind']} | {c['grid']} ({data['grids'][c['grid']][c['kind']]} points) | {c['rules']} | "
+        lines.append(f"| {c['kind']} | {c['grid']} ({data['grids'][c['grid']][line_kind(c['kind'])]} points) | {c['rules']} | "
                      f"{s['runs']} ({s['located']}) | {100 * s['coverage']:.1f} ± {100 * s['coverage_sd']:.1f} % | "
                      f"{s['bias']:+.4f} ± {s['bias_err']:.4f} | {s['mean_err']:.4f} | {s['rms_pull']:.2f} | "
                      f"{s['mean_tasks']:.1f} | {stops} | {_verdict(s)} |")
@@ -204,13 +250,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.refine_calibration",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True, help="folder for calibration.json and calibration.md")
-    ap.add_argument("--runs", type=int, default=250, help="runs per case (default 250; 8 cases)")
+    ap.add_argument("--runs", type=int, default=1000, help="runs per case (default 1000)")
     ap.add_argument("--seed", type=int, default=23)
+    ap.add_argument("--workers", type=int, default=1, help="processes (the result does not depend on it)")
     a = ap.parse_args(argv)
     if a.runs < 2:
         print(f"{ap.prog}: error: --runs must be an integer >= 2, got {a.runs}", file=sys.stderr)
         return 2
-    data = study(a.runs, a.seed, log=lambda s: print(s, file=sys.stderr, flush=True))
+    if a.workers < 1:
+        print(f"{ap.prog}: error: --workers must be an integer >= 1, got {a.workers}", file=sys.stderr)
+        return 2
+    data = study(a.runs, a.seed, log=lambda s: print(s, file=sys.stderr, flush=True), workers=a.workers)
     for p in write(data, a.out):
         print(p)
     return 0
