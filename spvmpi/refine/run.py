@@ -43,7 +43,7 @@ from spvmpi.refine.plan import (
 __all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", "run_refine",
            "analysis_settings", "check_analysis_settings", "record_analysis_settings",
            "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY", "ANALYSIS_FILE",
-           "RoundRunner", "stopped_exit", "is_rank0", "run_from_cli", "check_line_job",
+           "RoundRunner", "stopped_exit", "is_rank0", "run_from_cli", "check_line_job", "recorded_rules",
            "check_budget"]
 
 #: the analysed scalar each kind of line follows
@@ -291,6 +291,20 @@ def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
                                  "resume with the code that started the run or use a new output folder")
 
 
+def recorded_rules(run_dir: Path, default: int) -> int:
+    """The refine rules a run folder was planned under (its ``refine_analysis.json``: the
+    ``planner.rules`` section, or 1 for a folder recorded before the section existed);
+    ``default`` for a new folder or an unreadable record (refused by
+    :func:`check_analysis_settings`)."""
+    path = Path(run_dir) / ANALYSIS_FILE
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return default
+    rules = (old.get("planner") or {}).get("rules", 1) if isinstance(old, dict) else default
+    return int(rules) if isinstance(rules, int) and not isinstance(rules, bool) else default
+
+
 def record_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
     """Write ``run_dir/refine_analysis.json`` atomically unless it is already there."""
     from spvmpi.io.atomic import atomic_write
@@ -404,6 +418,8 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
     rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
+    if not rs.rules_stated:  # a job without refine.rules resumes its folder under the rules it started with
+        rs = dataclasses.replace(rs, rules=rr.on_root(lambda: recorded_rules(run_dir, rs.rules)))
     settings = analysis_settings(rs.rules)
     rr.on_root(lambda: check_analysis_settings(run_dir, settings))  # before any round
     measure = _Measure(spec, run_dir, settings)

@@ -349,3 +349,116 @@ def test_the_planner_rules_are_recorded_and_a_folder_of_rules_1_is_refused_to_ru
     refine_run.check_analysis_settings(tmp_path, refine_run.analysis_settings(1))
     with pytest.raises(JobSpecError, match=r"planner\.rules: None -> 2"):
         refine_run.check_analysis_settings(tmp_path, refine_run.analysis_settings(2))
+
+
+# ---- rules 3: window fits, the whole location resampled ------------------------------------
+def test_rules3_resume_a_folder_under_the_rules_it_records(tmp_path, monkeypatch):
+    """A job that leaves refine.rules out takes the newest rules for a new folder and, on
+    resume, the rules its folder records (rules 2 here; a folder recorded before the planner
+    section existed: rules 1); a job that states other rules is refused, naming the field."""
+    assert refine.parse_refine({**{k: eval(v) for k, v in GOOD.items()}}).rules == refine.RULES[-1] == 3
+    seen = []
+
+    def fake_rounds(spec, rs, *a, **k):
+        seen.append(rs.rules)
+        return {"status": "stopped", "lines": []}
+
+    monkeypatch.setattr(refine_run, "refine_rounds", fake_rounds)
+    job = _job(tmp_path)
+    run = tmp_path / "run"
+    refine_run.run_refine(str(job), use_mpi=False, progress=False, install_signals=False)
+    run.mkdir(exist_ok=True)
+    refine_run.record_analysis_settings(run, refine_run.analysis_settings(2))
+    refine_run.run_refine(str(job), use_mpi=False, progress=False, install_signals=False)
+    assert seen == [3, 2]
+    with pytest.raises(JobSpecError, match=r"planner\.rules: 2 -> 3"):
+        refine_run.run_refine(str(_job(tmp_path, rules="3")), use_mpi=False, progress=False, install_signals=False)
+    assert refine_run.recorded_rules(tmp_path / "new", 3) == 3
+    old = tmp_path / "old"
+    old.mkdir()
+    refine_run.record_analysis_settings(old, refine_run.analysis_settings(1))
+    assert refine_run.recorded_rules(old, 3) == 1
+
+
+@pytest.mark.parametrize("shape", ["skewed", "lorentz"])
+def test_rules3_peak_window_fit_recovers_known_peaks_without_noise(shape):
+    from spvmpi.analysis import local_models as lm
+    from spvmpi.studies import refine_calibration as rc
+
+    fn = rc.peak_truth if shape == "skewed" else rc.lorentz_truth
+    rng = np.random.default_rng(3)
+    d = []
+    for _ in range(20):
+        J_c, off = rng.uniform(0.4, 0.7), rng.uniform(0.0, 0.0245)
+        x = np.arange(off, 1.5, 0.0245)
+        y = fn(x, J_c)
+        d.append(lm.peak_window_fit(x, y[None, :], 0.03 * y)[0][0] - J_c)
+    # the model bias at the spacing the target 0.01 needs: well below a third of that target
+    assert abs(np.mean(d)) < 0.001 and np.max(np.abs(d)) < 0.002
+
+
+#: the points of a rules-2 refinement that stopped at its target on a false maximum: run 0 of
+#: J_flock, coarse grid, rules 2 of ``spvmpi.studies.refine_calibration`` sorted by |pull| (the
+#: worst of 300, seed 23), true peak at J_c = 0.67681: (J, χ, err)
+FALSE_MAXIMUM = [
+    (0.0, 0.1837, 0.0336), (0.375, 1.8508, 0.6085), (0.46875, 4.4649, 0.6110), (0.515625, 5.0564, 0.2835),
+    (0.539062, 6.8869, 0.2667), (0.5625, 7.1506, 0.1652), (0.574219, 7.8011, 0.2408),
+    (0.585938, 7.7357, 0.1923), (0.588867, 7.5239, 0.3210), (0.591797, 7.5918, 0.3528),
+    (0.594727, 8.2653, 0.2433), (0.597657, 8.0731, 0.2291), (0.600587, 8.0819, 0.2162),
+    (0.603516, 8.6432, 0.2074), (0.604981, 8.7137, 0.4016), (0.606445, 8.1590, 0.2626),
+    (0.60791, 8.0887, 0.5208), (0.609375, 7.7014, 0.2156), (0.65625, 7.7401, 1.0492),
+    (0.75, 2.5232, 0.4598), (0.9375, 0.1826, 0.0289), (1.125, 0.1582, 0.0520), (1.5, 0.1639, 0.0506)]
+
+
+def test_rules3_a_false_maximum_on_the_flat_side_does_not_set_the_peak():
+    """Rules 2 read the five points around the noisy grid maximum on the flat side and state
+    an error 40× too small; the rules-3 window (the top 30 %) reaches the lone point beyond the
+    true maximum, states an error that nearly covers it, and the planner fills the wide gap."""
+    from spvmpi.analysis import local_models as lm
+
+    J_c = 0.6768115
+    x, y, e = (np.array(c) for c in zip(*FALSE_MAXIMUM))
+    r2 = lm.peak_line(x, y, e, seed=1)
+    r3 = lm.window_line("peak", x, y, e, seed=1)
+    assert abs(r2["x_peak"] - J_c) > 20 * r2["err"]          # the defect of rules 2
+    assert abs(r3["value"] - J_c) < 3 * r3["err"]
+    assert x[r3["window"][1]] == 0.65625
+    rs = _rs(J=(), flock_p0=(3.1,), flock_J=(0.0, 1.5), flock_target=0.01, rules=3, max_replicas=32)
+    (ln,) = refine.make_lines(rs)
+    ln.points = {float(v): 8 for v in x}
+    plan = refine.next_points(ln, refine.measure_line(ln, {float(a): (b, c) for a, b, c in FALSE_MAXIMUM}), rs)
+    assert plan == {0.632812: 1}  # the midpoint of the one wide gap, beside the true maximum
+
+
+def test_rules3_crossing_window_fit_is_exact_on_a_log_linear_curve_and_never_a_point_mass():
+    from spvmpi.analysis import local_models as lm
+
+    x = np.array([3.0, 3.5, 3.7, 3.75, 3.8, 3.85, 4.2])
+    y = 10.0 ** (-3 + 2.0 * (x - 3.77))
+    loc, lo, hi, chi2, dof = lm.crossing_window_fit(x, y[None, :], 0.05 * y)
+    # exact up to the log-bias correction of noisy values, 0.05²/(2 ln 10) decades / 2 per p0
+    assert loc[0] == pytest.approx(3.77 - 0.05 ** 2 / (2 * math.log(10)) / 2, abs=1e-6) and chi2[0] < 1e-12
+    # the window: the points within half a decade of 1e-3 (3.52 < x < 4.02)
+    assert (x[lo[0]], x[hi[0]]) == (3.7, 3.85)
+    # the root beyond the window's last point: extrapolated, not clipped (resamples spread)
+    y2 = 10.0 ** (-3 + 2.0 * (x - 3.86))
+    r = lm.window_line("crossing", x, y2, 0.05 * y2)
+    assert r["value"] == pytest.approx(3.86, abs=0.01) and r["err"] > 0
+
+
+def test_birge_ratio():
+    from spvmpi.analysis.local_models import birge_ratio
+
+    assert birge_ratio(2.0, 4) == 1.0 and birge_ratio(16.0, 4) == 2.0 and birge_ratio(5.0, 0) == 1.0
+
+
+def test_rules3_fill_the_peak_window_and_stop_only_when_it_is_fine():
+    rs = _rs(J=(), flock_p0=(3.1,), flock_J=(0.0, 1.0), flock_target=0.01, rules=3)
+    (ln,) = refine.make_lines(rs)
+    ln.points = {x: 4 for x in (0.0, 0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 1.0)}
+    vals = {x: (10 * math.exp(-((x - 0.5) / 0.15) ** 2), 0.01) for x in ln.points}
+    res = refine.measure_line(ln, vals)
+    assert res.value == pytest.approx(0.5, abs=1e-3) and res.n_local >= 6
+    plan = refine.next_points(ln, res, rs)  # gaps of 0.05 > 0.0245 in the window: fill them
+    assert plan and all(rs.replicas == r for r in plan.values())
+    assert all(min(res.fixing) < x < max(res.fixing) for x in plan)
