@@ -30,7 +30,16 @@ U(x; N), whose value at x_c is size-independent up to corrections to scaling:
 * :func:`data_collapse` — (x_c, 1/ν̄, β/ν̄) that collapse m N^{β/ν̄} against (x − x_c) N^{1/ν̄},
   by minimising the quality S of J. Houdayer & A. K. Hartmann, PRB 70, 014418 (2004) (every point
   against the interpolated curves of the other sizes, in units of their combined error; S ≈ 1 for
-  a collapse within the errors); errors from refitting resampled data.
+  a collapse within the errors); errors from refitting resampled data. Parameters can be held
+  fixed: :func:`analyse_points` takes x_c and 1/ν̄ from the collapse of the Binder cumulant
+  (dimensionless, β/ν̄ ≡ 0) and only β/ν̄ from the collapse of m. Fitting all three on m lets
+  a correction to scaling of the amplitude trade x_c against 1/ν̄ against β/ν̄: on the noisy
+  Kuramoto known answer (N = 64 … 1024, docs/fss) the three-parameter collapse of R gave
+  1/ν̄ = 0.579 ± 0.016 with K_c = 1.013, 3σ from the exact 1/2 and 2D = 1, and S = 3.8 at the
+  exact (1, 1/2, 1/4) against 1.09 at its optimum; the mean-field corrections to scaling are
+  O(N^{-1/2}): with the stationary weight exp(N K R²/(2D)) of this gradient dynamics and the
+  entropy s(R) = R² + R⁴/4 + O(R⁶) of N free rotors, R = N^{-1/4} u gives the exponent
+  (K/K_c − 1) N^{1/2} u² − u⁴/4 + O(N^{-1/2} u⁶)).
 
 Every random draw comes from a ``numpy.random.default_rng(seed)``: the same input and seed give
 bit-identical output.
@@ -324,33 +333,63 @@ def _collapse_quality(params, sizes, xs, ms, es):
 
 
 def data_collapse(sizes, xs, ms, es, *, start=(0.0, 0.5, 0.25), n_boot: int = 40,
-                  seed: int = 0) -> dict:
+                  seed: int = 0, fixed: dict | None = None, fixed_draws=None,
+                  return_draws: bool = False):
     """Fit (x_c, 1/ν̄, β/ν̄) so that m N^{β/ν̄} against (x − x_c) N^{1/ν̄} falls on one curve.
 
     ``xs, ms, es``: one sorted array per size of control values, m and its standard error;
     ``start``: the starting guess. Minimises the Houdayer–Hartmann quality S (Nelder–Mead);
-    errors: half the 16–84 % width of the refits of ``n_boot`` parametric resamplings. Returns
-    dict x_c, inv_nu, beta_nu (each with ``_err``) and S (≈ 1 for a good collapse)."""
+    errors: half the 16–84 % width of the refits of ``n_boot`` parametric resamplings.
+    ``fixed``: parameters held at given values ({"beta_nu": 0.0} collapses a dimensionless
+    quantity such as the Binder cumulant; {"x_c": .., "inv_nu": ..} fits β/ν̄ alone);
+    ``fixed_draws``: optionally (n_boot, len(fixed)) values of the fixed parameters, one row per
+    resampling (in ``fixed``'s order), which carries their own uncertainty into the errors of the
+    free ones. Returns dict x_c, inv_nu, beta_nu (each with ``_err``, 0 for a fixed one without
+    draws) and S (≈ 1 for a good collapse); with ``return_draws`` also the (n_boot, 3) array of
+    the refits."""
     sizes = [float(n) for n in sizes]
     xs = [np.asarray(a, np.float64) for a in xs]
     ms = [np.asarray(a, np.float64) for a in ms]
     es = [np.asarray(a, np.float64) for a in es]
+    names = ("x_c", "inv_nu", "beta_nu")
+    fixed = dict(fixed or {})
+    unknown = set(fixed) - set(names)
+    if unknown:
+        raise ValueError(f"fixed: unknown parameter(s) {sorted(unknown)}; allowed {names}")
+    free = [k for k, name in enumerate(names) if name not in fixed]
+    fix_idx = [names.index(name) for name in fixed]
 
-    def fit(mm, x0):
-        r = optimize.minimize(_collapse_quality, x0, args=(sizes, xs, mm, es),
-                              method="Nelder-Mead", options=dict(xatol=1e-5, fatol=1e-6,
-                                                                 maxiter=4000))
-        return r.x, float(r.fun)
+    def full(p_free, p_fixed):
+        p = np.empty(3)
+        p[free] = p_free
+        p[fix_idx] = p_fixed
+        return p
 
-    best, s_min = fit(ms, np.asarray(start, np.float64))
+    def fit(mm, x0, p_fixed):
+        r = optimize.minimize(lambda q: _collapse_quality(full(q, p_fixed), sizes, xs, mm, es),
+                              x0[free], method="Nelder-Mead",
+                              options=dict(xatol=1e-5, fatol=1e-6, maxiter=4000))
+        return full(r.x, p_fixed), float(r.fun)
+
+    fixed_vals = np.array([float(fixed[n]) for n in fixed])
+    best, s_min = fit(ms, np.asarray(start, np.float64), fixed_vals)
     rng = np.random.default_rng(seed)
-    draws = np.array([fit([m + e * rng.standard_normal(m.size) for m, e in zip(ms, es)], best)[0]
-                      for _ in range(n_boot)]).reshape(n_boot, 3)
+    if fixed_draws is not None:
+        fixed_draws = np.asarray(fixed_draws, np.float64).reshape(-1, len(fixed))
+        n_boot = min(n_boot, fixed_draws.shape[0])
+    draws = np.array([fit([m + e * rng.standard_normal(m.size) for m, e in zip(ms, es)], best,
+                          fixed_vals if fixed_draws is None else fixed_draws[b])[0]
+                      for b in range(n_boot)]).reshape(n_boot, 3)
     out = dict(S=s_min, n_boot=int(n_boot))
-    for k, name in enumerate(("x_c", "inv_nu", "beta_nu")):
+    if fixed:
+        out["fixed"] = sorted(fixed)
+    for k, name in enumerate(names):
         out[name] = float(best[k])
-        out[name + "_err"] = _half_width(draws[:, k]) if n_boot else math.nan
-    return out
+        if name in fixed and fixed_draws is None:
+            out[name + "_err"] = 0.0
+        else:
+            out[name + "_err"] = _half_width(draws[:, k]) if n_boot else math.nan
+    return (out, draws) if return_draws else out
 
 
 def peak_bracket(peaks_a: dict, peaks_b: dict) -> dict:
@@ -381,9 +420,11 @@ def analyse_points(points, *, control: str = "J", m: str = "P", binder: str = "b
     ``points``: dicts with ``N``, the control, and each output with ``_err``).
 
     Returns a JSON-able dict: ``onset`` (:func:`onset`, θ = the collapse's 1/ν̄ unless given),
-    ``collapse`` (:func:`data_collapse` of ``m``, restricted to |x − x_×| ≤ ``collapse_window``
-    when given; with ≥ 3 sizes each parameter also has ``_sys``, its shift when the smallest size
-    is left out, the corrections to scaling the statistical errors do not see), ``peaks`` (per
+    ``collapse``: x_c and 1/ν̄ from the collapse of the Binder cumulant (:func:`data_collapse`
+    with β/ν̄ ≡ 0; its quality ``S_binder``), β/ν̄ from the collapse of ``m`` at those (``S``;
+    ``m`` restricted to |x − x_×| ≤ ``collapse_window`` when given); with ≥ 3 sizes each
+    parameter also has ``_sys``, its shift when the smallest size is left out, the corrections
+    to scaling the statistical errors do not see, ``peaks`` (per
     size :func:`susceptibility_peak` of ``chi``), ``gamma_nu`` (:func:`peak_exponent`), and
     ``bracket`` (:func:`peak_bracket` of ``chi`` and ``other_chi``)."""
     ub = _curves(points, control, binder)
@@ -395,12 +436,26 @@ def analyse_points(points, *, control: str = "J", m: str = "P", binder: str = "b
         for n, (xx, yy, ee) in list(mc.items()):
             k = np.abs(xx - first["x_c"]) <= collapse_window
             mc[n] = (xx[k], yy[k], ee[k])
-    start = (first["x_c"] if np.isfinite(first["x_c"]) else 0.0, 0.5, 0.25)
-    col = data_collapse(sizes, *zip(*(mc[n] for n in sizes)), start=start,
-                        n_boot=max(n_boot // 10, 10), seed=seed)
-    if len(sizes) >= 3:  # corrections to scaling: the same collapse without the smallest size
+    x0 = first["x_c"] if np.isfinite(first["x_c"]) else 0.0
+    nb = max(n_boot // 10, 10)
+    # (x_c, 1/ν̄) from the collapse of the dimensionless U (β/ν̄ ≡ 0), then β/ν̄ from the collapse
+    # of m at those (their resampled values carried along): fitting x_c, 1/ν̄ and β/ν̄ of m
+    # together trades one against the other along a valley of S, and corrections to scaling
+    # of m pull 1/ν̄ (module docstring)
+    ucol, udraws = data_collapse(sizes, *zip(*(ub[n] for n in sizes)), start=(x0, 0.5, 0.0),
+                                 fixed={"beta_nu": 0.0}, n_boot=nb, seed=seed, return_draws=True)
+    col = data_collapse(sizes, *zip(*(mc[n] for n in sizes)),
+                        start=(ucol["x_c"], ucol["inv_nu"], 0.25),
+                        fixed={"x_c": ucol["x_c"], "inv_nu": ucol["inv_nu"]},
+                        fixed_draws=udraws[:, :2], n_boot=nb, seed=seed + 1)
+    col["S_binder"] = ucol["S"]
+    if len(sizes) >= 3:  # corrections to scaling: the same collapses without the smallest size
+        rest_u = data_collapse(sizes[1:], *zip(*(ub[n] for n in sizes[1:])),
+                               start=(ucol["x_c"], ucol["inv_nu"], 0.0), fixed={"beta_nu": 0.0},
+                               n_boot=0)
         rest = data_collapse(sizes[1:], *zip(*(mc[n] for n in sizes[1:])),
-                             start=(col["x_c"], col["inv_nu"], col["beta_nu"]), n_boot=0)
+                             start=(rest_u["x_c"], rest_u["inv_nu"], col["beta_nu"]),
+                             fixed={"x_c": rest_u["x_c"], "inv_nu": rest_u["inv_nu"]}, n_boot=0)
         for k in ("x_c", "inv_nu", "beta_nu"):
             col[k + "_sys"] = abs(rest[k] - col[k])
         col["sys"] = f"shift without N = {sizes[0]}"

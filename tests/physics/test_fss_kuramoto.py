@@ -48,6 +48,20 @@ def test_committed_study_recovers_K_c():
     assert v["within_2sigma"] and v["pairs_consistent"], v
 
 
+def test_committed_study_recovers_the_mean_field_nu():
+    """1/ν̄ = 1/2 per N within its stated error (stat ⊕ sys); the three-parameter collapse of R
+    gave 0.579 ± 0.016 ± 0.022, z = +2.9 (analysis.fss module docstring)."""
+    v = ku.verdicts(json.loads((DOC / "kuramoto.json").read_text()))
+    assert abs(v["inv_nu_z"]) <= 2, v
+
+
+@pytest.mark.slow
+def test_committed_analysis_is_regenerated_from_the_kept_points():
+    """`--reanalyse` on the committed points reproduces the committed finite-size analysis."""
+    res = json.loads((DOC / "kuramoto.json").read_text())
+    assert json.loads(json.dumps(ku.reanalyse(res))) == res
+
+
 @pytest.mark.slow
 def test_ci_study_recovers_K_c(tmp_path):
     """The CI-sized study (4 sizes, 9 K values, 5 replicas) through the same code."""

@@ -149,6 +149,39 @@ def test_data_collapse_recovers_the_exponents():
     assert c["S"] < 3
 
 
+def test_binder_collapse_with_beta_fixed_is_not_pulled_by_an_amplitude_correction():
+    """m = N^{-β/ν̄} F(z) (1 + c N^{-1/2}) with a sizeable c (the mean-field correction to scaling
+    the Kuramoto R's does): the three-parameter collapse of m trades 1/ν̄ against β/ν̄ and misses
+    1/ν̄; the dimensionless U (β/ν̄ ≡ 0, no amplitude to correct) recovers it within its error,
+    and β/ν̄ is then fitted alone with the U collapse's resampled (x_c, 1/ν̄) carried along."""
+    rng = np.random.default_rng(5)
+    x = np.linspace(0.85, 1.15, 11)
+    xs, ms, es, us, ues = [], [], [], [], []
+    for n in SIZES:
+        z = (x - XC) * n**INV_NU
+        m = n**-BETA_NU * np.log1p(np.exp(2 * z)) * (1 - 3.0 * n**-0.5 * np.tanh(z))
+        e = 0.01 * m
+        xs.append(x)
+        ms.append(m + e * rng.standard_normal(x.size))
+        es.append(e)
+        us.append(_binder(x, n) + 0.003 * rng.standard_normal(x.size))
+        ues.append(np.full(x.size, 0.003))
+    free = fss.data_collapse(SIZES, xs, ms, es, start=(1.0, 0.5, 0.25), n_boot=0)
+    assert abs(free["inv_nu"] - INV_NU) > 0.03  # the amplitude correction pulls the free fit
+    u, draws = fss.data_collapse(SIZES, xs, us, ues, start=(0.98, 0.6, 0.0),
+                                 fixed={"beta_nu": 0.0}, n_boot=12, return_draws=True)
+    assert u["beta_nu"] == 0.0 and u["beta_nu_err"] == 0.0 and draws.shape == (12, 3)
+    for key, true in (("x_c", XC), ("inv_nu", INV_NU)):
+        assert abs(u[key] - true) < 3 * u[key + "_err"], (key, u)
+    b = fss.data_collapse(SIZES, xs, ms, es, start=(u["x_c"], u["inv_nu"], 0.2),
+                          fixed={"x_c": u["x_c"], "inv_nu": u["inv_nu"]},
+                          fixed_draws=draws[:, :2], n_boot=12)
+    assert b["x_c"] == u["x_c"] and b["inv_nu_err"] > 0  # the carried draws give it an error
+    assert np.isfinite(b["beta_nu_err"]) and b["beta_nu_err"] > 0
+    with pytest.raises(ValueError, match="fixed"):
+        fss.data_collapse(SIZES, xs, us, ues, fixed={"nu": 2.0})
+
+
 def test_peak_bracket_is_per_size():
     b = fss.peak_bracket({100: 0.4, 400: 0.5}, {100: 0.6, 400: 0.45, 900: 0.3})
     assert b["by_size"] == {100: (0.4, 0.6), 400: (0.45, 0.5)} and b["largest"] == (0.45, 0.5)
