@@ -188,17 +188,27 @@ def msd(t: TaskData) -> dict:
     return {"msd": c, "msd_plateau": _est(plateau, err, late.sum(), "late-lag mean")}
 
 
+#: from this many origin blocks (dof = blocks − 1) on, D_self's origin jackknife is its error
+MIN_JACKKNIFE_DOF = 7
+
+
 def d_self(t: TaskData) -> dict:
-    """D_self = slope/(4 D0) of the MSD on its last decade of lags (analysis.motion.d_self); error
-    the larger of the fit/sub-window error and the jackknife over blocks of time origins
-    (:func:`analysis.motion.d_self_origin_jackknife`)."""
+    """D_self = slope/(4 D0) of the MSD on its last decade of lags (analysis.motion.d_self).
+
+    Error: the jackknife over blocks of time origins
+    (:func:`analysis.motion.d_self_origin_jackknife`) when it has ≥ 8 blocks, i.e. the run
+    spans ≥ 16 times the longest lag: it then sees every fluctuation of the fitted MSD, and
+    taking the larger of it and the 2-dof sub-window spread would overstate the error (the
+    segment protocol: rms pull 0.35). With fewer blocks, the larger of the fit/sub-window error
+    and the jackknife, as before. ``dof``: that error's degrees of freedom (n_blocks − 1, else
+    the sub-window spread's n_sub − 1 or the fit's n_points − 2)."""
     ds = d_self_fit(t.msd, t.D0)
     t.extra["d_self_window"] = ds["window"]
     t.extra["d_self_ratio_last"] = ds["ratio_last"]
     jk, jk_dof = d_self_origin_jackknife(t.msd, t.D0, with_dof=True)
+    if np.isfinite(jk) and jk_dof >= MIN_JACKKNIFE_DOF:
+        return {"d_self": _est(ds["d_self"], jk, math.nan, "origin-block jackknife", jk_dof)}
     err = float(np.nanmax([ds["d_self_err"], jk])) if np.isfinite([ds["d_self_err"], jk]).any() else math.nan
-    # degrees of freedom of the error that was taken: the jackknife's n_blocks − 1, else the
-    # sub-window spread's n_sub − 1 or the fit's n_points − 2
     dof = jk_dof if np.isfinite(jk) and jk >= np.nan_to_num(ds["d_self_err"]) else (
         len(ds["sub"]) - 1 if ds["d_self_err"] == ds.get("d_self_sub_spread") else ds["n_points"] - 2)
     return {"d_self": _est(ds["d_self"], err, math.nan, "origin-block jackknife", dof)}

@@ -9,13 +9,15 @@ a two-component order parameter, so U_m → 1/3 in a disordered phase (the two c
 finite-N values are ⟨P²⟩ = 1/N, ⟨P⁴⟩ = (2N − 1)/N³, hence U_P = 1/3 + 1/(3N)
 (:func:`rotor_moments`), the statistics of the polar SPV model at J = 0.
 
-Errors. ⟨m²⟩, ⟨m⁴⟩, χ and U are non-linear in the series and decorrelate as the fluctuations
-(m − ⟨m⟩)², m² and m⁴ do, which is more slowly than m near an onset. The series is cut into
-contiguous blocks of ~20 τ samples with τ the LARGEST integrated autocorrelation time
-(:func:`analysis.stats.autocorr_time`) of m, (m − ⟨m⟩)², m² and m⁴; every statistic is
-recomputed with one block left out (delete-one block jackknife), and the jackknife error is
-scaled by the Student-t factor t_{n_b−1}(0.841) so that ±err is a 68 % interval with n_b blocks.
-⟨m⟩ itself takes :func:`analysis.stats.time_average`. Replicas are combined afterwards by
+Errors. ⟨m²⟩, ⟨m⁴⟩, χ and U are functions of the means of m, m² and m⁴ and decorrelate as the
+fluctuations (m − ⟨m⟩)², m² and m⁴ do, which is more slowly than m near an onset. Each takes the
+Γ method of U. Wolff, Comput. Phys. Commun. 156, 143 (2004) (:func:`analysis.stats.derived_error`):
+the error of F(⟨m⟩, ⟨m²⟩, ⟨m⁴⟩) is that of the mean of the projected series Σ ∂F/∂a (a_t − ā),
+windowed on that series' own autocorrelation (Sokal's window W, Wolff's bias correction), with
+ν = n/(2W + 1) degrees of freedom (Madras & Sokal 1988) carried in ``Estimate.dof``. (The former
+block jackknife with 8–64 blocks of 20 τ had 7 degrees of freedom at best on short series and
+undercovered on them, issue 23; ``n_blocks`` still selects it.) ⟨m⟩ itself takes
+:func:`analysis.stats.time_average`. Replicas are combined afterwards by
 :func:`analysis.stats.combine_replicas` (replica scatter when there are enough of them).
 """
 from __future__ import annotations
@@ -24,7 +26,7 @@ import math
 
 import numpy as np
 
-from .stats import Estimate, autocorr_time, student_t_factor, time_average
+from .stats import Estimate, autocorr_time, derived_error, student_t_factor, time_average
 
 __all__ = ["MOMENT_NAMES", "order_moments", "moment_blocks", "rotor_moments", "binder"]
 
@@ -77,13 +79,13 @@ def order_moments(m, n_cells: int, n_blocks: int | None = None) -> dict[str, Est
     n_cells : int
         N (the factor of χ_m).
     n_blocks : int, optional
-        Jackknife blocks; default :func:`moment_blocks`.
+        If given, a delete-one block jackknife over that many blocks instead of the Γ method.
 
     Returns
     -------
-    {"mean", "m2", "m4", "chi", "binder"} → :class:`analysis.stats.Estimate`; n_eff of the
-    non-linear statistics is n_s/(2τ) with τ of :func:`moment_blocks`; NaN for a series
-    shorter than 4 samples.
+    {"mean", "m2", "m4", "chi", "binder"} → :class:`analysis.stats.Estimate`; n_eff of a
+    non-linear statistic is n_s/(2τ) with τ of its projected series, ``dof`` its error's
+    degrees of freedom; NaN for a series shorter than 4 samples.
     """
     m = np.asarray(m, dtype=np.float64).ravel()
     n = m.size
@@ -91,8 +93,10 @@ def order_moments(m, n_cells: int, n_blocks: int | None = None) -> dict[str, Est
     if n < 4:
         nan = Estimate(math.nan, math.nan, math.nan, "too short")
         return dict(mean=mean, m2=nan, m4=nan, chi=nan, binder=nan)
+    if n_blocks is None:
+        return _gamma_moments(m, n_cells, mean)
     nb, tau = moment_blocks(m)
-    nb = nb if n_blocks is None else int(min(n_blocks, n))
+    nb = int(min(n_blocks, n))
     edges = np.linspace(0, n, nb + 1).astype(int)
     cols = np.stack([m, m * m, m**4])
     sums = np.add.reduceat(cols, edges[:-1], axis=1)  # (3, nb)
@@ -106,5 +110,21 @@ def order_moments(m, n_cells: int, n_blocks: int | None = None) -> dict[str, Est
     out = {"mean": mean}
     for name, f, lo in zip(("m2", "m4", "chi", "binder"), full, loo):
         err = fac * float(np.sqrt(np.sum((lo - lo.mean()) ** 2)))
-        out[name] = Estimate(float(f), err, n_eff, how)
+        out[name] = Estimate(float(f), err, n_eff, how, float(nb - 1))
+    return out
+
+
+def _gamma_moments(m, n_cells: int, mean: Estimate) -> dict[str, Estimate]:
+    """The Γ-method errors of the module docstring: gradients of ⟨m²⟩, ⟨m⁴⟩, χ = N(a2 − a1²)
+    and U = 1 − a4/(3 a2²) with respect to the means (a1, a2, a4) of (m, m², m⁴)."""
+    cols = np.stack([m, m * m, m**4])
+    a1, a2, a4 = cols.mean(axis=1)
+    full = _stats(a1, a2, a4, 1.0, n_cells)
+    grads = ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (-2.0 * n_cells * a1, float(n_cells), 0.0),
+             (0.0, 2.0 * a4 / (3.0 * a2**3), -1.0 / (3.0 * a2 * a2)))
+    out = {"mean": mean}
+    for name, f, g in zip(("m2", "m4", "chi", "binder"), full, grads):
+        r = derived_error(cols, g)
+        out[name] = Estimate(float(f), float(r["sem"]), m.size / (2.0 * r["tau_int"]),
+                             f"Γ method (window {r['window']})", float(r["dof"]))
     return out

@@ -3,8 +3,10 @@
 The rules (docs/ANALYSIS.md, "Uncertainties"):
 
 * **one replica** — the error of a time average comes from that replica's own series:
-  :func:`time_average` (windowed autocorrelation time or blocking, the larger) gives the mean, its standard error and the effective
-  number of independent samples n_eff = n / (2 τ_int);
+  :func:`time_average` (the Γ method of :func:`gamma_error`: Sokal's window, Wolff's bias
+  correction) gives the mean, its standard error, the effective number of independent samples
+  n_eff = n / (2 τ_int) and the degrees of freedom of the error, ν = n/(2W + 1) (W the window);
+  functions of several means (χ, U) by :func:`derived_error`;
 * **several replicas** — :func:`combine_replicas` averages the replica values; with fewer than
   :data:`MIN_SCATTER_REPLICAS` replicas the error is the within-replica errors propagated
   (a scatter of 2–3 values is itself uncertain by a factor of several), with more it is the
@@ -50,7 +52,7 @@ class Estimate(NamedTuple):
 __all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
            "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "jackknife",
            "jackknife_means", "fluctuation_tau", "satterthwaite_dof", "z_threshold", "verdict",
-           "Z_GAUSS"]
+           "Z_GAUSS", "gamma_error", "derived_error"]
 
 
 def blocking(x, min_blocks: int = 32) -> dict:
@@ -217,23 +219,66 @@ def autocorr_time(x, c: float = 5.0) -> float:
     return float(max(tau[ok[0]] if ok.size else tau[-1], 0.5))
 
 
-def time_average(x, discard: int = 0) -> Estimate:
-    """Time average of one replica's series with its error and n_eff = n / (2 τ_int).
+def gamma_error(y, c: float = 5.0) -> dict:
+    """Error of the mean of one stationary series by the Γ method, with honest degrees of freedom.
 
-    τ_int is the larger of the windowed autocorrelation estimate (:func:`autocorr_time`) and the
-    blocking one (:func:`blocking`, which needs blocks much longer than τ_int and so runs short
-    on series of a few dozen correlation times); sem² = 2 τ_int var / n × n_eff/(n_eff − 1), the
-    last factor undoing the bias of a variance taken about the series' own mean."""
-    x = np.asarray(x, dtype=np.float64)[discard:]
-    b = blocking(x)
-    n = b["n"]
+    Γ(t) = ⟨(y_s − ȳ)(y_{s+t} − ȳ)⟩ (normalised by n − t) from the FFT; the window W is Sokal's
+    automatic one, the smallest W with W ≥ c τ_int(W) (A. Sokal, Cargèse lectures 1996, sec. 3;
+    ``c`` = 5 as :func:`autocorr_time`); C = Γ(0) + 2 Σ_{t=1}^{W} Γ(t), corrected for the bias of
+    the mean subtracted, C → C (1 + (2W + 1)/n) (U. Wolff, Comput. Phys. Commun. 156, 143
+    (2004), Eq. (49)); sem = √(C/n), τ_int = C/(2Γ(0)) in samples (1/2 for white noise).
+
+    The error is itself uncertain: var(τ̂_int)/τ_int² ≈ 2(2W + 1)/n (N. Madras & A. D. Sokal,
+    J. Stat. Phys. 50, 109 (1988), Eq. (2.25)), and sem² ∝ τ̂_int, so sem² is distributed like
+    a χ²/ν with ν = n/(2W + 1) degrees of freedom: pulls with this error follow Student's t_ν.
+    (The old dof n_eff − 1 = n/(2τ) − 1 assumed τ known exactly; at n ≈ 60 τ_int, W ≈ 5 τ_int,
+    that is ν ≈ 6 instead of 30, the excess rms pull 1.2 of the segment protocol.)
+
+    Parameters: ``y`` float array (n,), equally spaced; ``c`` the window factor. Returns dict
+    mean, sem, tau_int, window W, dof ν, n (sem NaN for fewer than 4 samples; sem 0 and
+    ν = ∞ for a constant series)."""
+    y = np.asarray(y, dtype=np.float64).ravel()
+    n = y.size
     if n < 4:
-        return Estimate(float(b["mean"]), float(b["sem"]), math.nan, "too short")
-    tau = max(autocorr_time(x), b["tau_int"] if np.isfinite(b["tau_int"]) else 0.5)
-    n_eff = n / (2.0 * tau)
-    var = float(x.var(ddof=0))
-    sem = math.sqrt(var / n_eff * (n_eff / (n_eff - 1.0))) if n_eff > 1 else math.nan
-    return Estimate(float(b["mean"]), sem, float(n_eff), "autocorrelation time", max(float(n_eff) - 1.0, 1.0))
+        return dict(mean=float(y.mean()) if n else math.nan, sem=math.nan, tau_int=math.nan,
+                    window=0, dof=math.nan, n=n)
+    mean = float(y.mean())
+    d = y - mean
+    f = np.fft.rfft(d, 2 * n)
+    gamma = np.fft.irfft(f * np.conj(f))[:n] / np.arange(n, 0, -1)
+    if gamma[0] <= 0:
+        return dict(mean=mean, sem=0.0, tau_int=0.5, window=0, dof=math.inf, n=n)
+    tau = 0.5 + np.cumsum(gamma[1:] / gamma[0])
+    ok = np.flatnonzero(np.arange(1, n) >= c * tau)
+    W = int(ok[0] + 1) if ok.size else n - 1
+    C = gamma[0] + 2.0 * float(np.sum(gamma[1: W + 1]))
+    C_corr = max(C * (1.0 + (2.0 * W + 1.0) / n), gamma[0] / n)
+    tau_int = max(C_corr / (2.0 * (gamma[0] + C / n)), 0.5)
+    return dict(mean=mean, sem=math.sqrt(C_corr / n), tau_int=float(tau_int), window=W,
+                dof=float(max(n / (2.0 * W + 1.0), 1.0)), n=n)
+
+
+def derived_error(cols, grad) -> dict:
+    """:func:`gamma_error` of a smooth function F of several column means (Wolff 2004, sec. 3):
+    the error of F(ā) is that of the mean of the projected series Σ_α ∂F/∂a_α (a_α,t − ā_α),
+    whose own autocorrelation sets the window (so χ = N var(m) is windowed on the fluctuations
+    (m − ⟨m⟩)², not on m). ``cols`` (k, n); ``grad`` (k,) the gradient at the means."""
+    cols = np.atleast_2d(np.asarray(cols, dtype=np.float64))
+    g = np.asarray(grad, dtype=np.float64).reshape(-1, 1)
+    return gamma_error(np.sum(g * (cols - cols.mean(axis=1, keepdims=True)), axis=0))
+
+
+def time_average(x, discard: int = 0) -> Estimate:
+    """Time average of one replica's series with its error (:func:`gamma_error`: Sokal window,
+    Wolff's bias correction), n_eff = n / (2 τ_int) and the error's degrees of freedom
+    ν = n/(2W + 1) (Madras–Sokal; the error of an error estimated from a window W)."""
+    x = np.asarray(x, dtype=np.float64)[discard:]
+    g = gamma_error(x)
+    n = g["n"]
+    if n < 4:
+        return Estimate(float(g["mean"]), math.nan, math.nan, "too short")
+    return Estimate(float(g["mean"]), float(g["sem"]), float(n / (2.0 * g["tau_int"])),
+                    "autocorrelation time", float(g["dof"]))
 
 
 def student_t_factor(n: int, level: float = 0.682689492) -> float:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .stats import block_jackknife, blocking, fluctuation_tau
+from .stats import derived_error, gamma_error
 
 __all__ = ["phi_random", "chi_random", "vicsek_stats", "chi_phi"]
 
@@ -62,22 +62,25 @@ def vicsek_stats(phi, n_cells: int, discard: int = 0) -> dict:
 
     Returns
     -------
-    dict with ``phi`` and ``phi_err`` (blocking analysis, autocorrelation-aware), ``chi`` and
-    ``chi_err`` (with N, block jackknife, blocks of about 20 ``tau_chi`` samples, where
-    ``tau_chi`` = :func:`analysis.stats.fluctuation_tau`, the autocorrelation time of the
-    fluctuations (φ − ⟨φ⟩)² or of φ, the larger; ``chi_dof`` = n_blocks − 1 degrees of
-    freedom), ``chi_noN`` and ``chi_noN_err`` (without N),
-    ``tau_int`` (integrated autocorrelation time of phi in samples), ``n_samples``,
-    ``phi_random`` = sqrt(pi/(4N)), ``converged`` (blocking plateau found).
+    dict with ``phi`` and ``phi_err`` (:func:`analysis.stats.gamma_error`), ``chi`` and
+    ``chi_err`` (with N; :func:`analysis.stats.derived_error`, i.e. the Γ-method error of the
+    mean of the fluctuations N(φ − ⟨φ⟩)², windowed on their own autocorrelation time
+    ``tau_chi`` (samples), window ``chi_window``, ``chi_dof`` = n/(2W + 1) degrees of freedom),
+    ``chi_noN`` and ``chi_noN_err`` (without N), ``tau_int`` (integrated autocorrelation time of
+    phi in samples), ``n_samples``, ``phi_random`` = sqrt(pi/(4N)), ``converged`` (an error
+    could be formed).
     """
     phi = np.asarray(phi, dtype=np.float64)[int(discard):]
     if phi.size < 2:
         raise ValueError("need at least two phi samples")
-    b = blocking(phi)
-    tau_chi = fluctuation_tau(phi)
-    chi, chi_err, nb = block_jackknife(phi, lambda y: chi_phi(y, n_cells, True), tau_int=tau_chi)
+    b = gamma_error(phi)
+    chi = chi_phi(phi, n_cells, True)
+    # χ = N(⟨φ²⟩ − ⟨φ⟩²): gradient N(1, −2⟨φ⟩) on (φ², φ), i.e. the projected series is
+    # N(φ − ⟨φ⟩)² up to a constant, windowed on its own autocorrelation (Wolff 2004, sec. 3)
+    g = derived_error(np.stack([phi * phi, phi]), [n_cells, -2.0 * n_cells * float(phi.mean())])
+    chi_err = float(g["sem"])
     return dict(phi=b["mean"], phi_err=b["sem"], chi=chi, chi_err=chi_err,
                 chi_noN=chi / n_cells, chi_noN_err=chi_err / n_cells, tau_int=b["tau_int"],
-                n_samples=int(phi.size), n_blocks=nb, chi_dof=float(nb - 1), tau_chi=tau_chi,
-                converged=bool(b["converged"]),
+                n_samples=int(phi.size), chi_dof=float(g["dof"]), tau_chi=float(g["tau_int"]),
+                chi_window=int(g["window"]), converged=bool(np.isfinite(b["sem"])),
                 phi_random=float(phi_random(n_cells)))

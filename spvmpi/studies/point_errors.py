@@ -1,7 +1,7 @@
 """Point errors at real state points (issue 23): are the stated errors of φ, χ_φ and D_self the
 scatter they claim?
 
-``python -m spvmpi.studies.point_errors --out docs/point_errors [--segments 8 --runs 3 --steps 64000]``
+``python -m spvmpi.studies.point_errors --out docs/point_errors [--segments 8 --runs 12 --steps 512000]``
 writes ``point_errors.json`` and ``point_errors.md`` (rendered from the JSON by :func:`render`):
 
 1. **Replica scatter against the within-replica errors**, from the committed reduced data of
@@ -13,11 +13,26 @@ writes ``point_errors.json`` and ``point_errors.md`` (rendered from the JSON by 
    errors are right. Reported: χ²/dof with its 1σ band √(2/dof), per observable and file. (The
    files do not keep the σ_i themselves; equal σ_i is the approximation, and the paper-scale
    reduced data keep no per-replica values at all, so their ≥ 4-replica points cannot be used.)
-2. **Segment protocol**: a few long engine runs at one small liquid point (N = 16, p0 = 3.9,
+2. **Segment protocol**: long engine runs at one small liquid point (N = 16, p0 = 3.9,
    J = 0.5, as tests/physics/test_analysis_calibration.py) are cut into independent segments
-   (a gap of one segment's 1/8 dropped between them), each analysed alone by the pipeline's own
-   compute functions (:mod:`spvmpi.analysis.measure`: ``phi``, ``chi_phi``, ``d_self``); the
-   pulls (x_s − x̄_run)/σ_s·√(n/(n − 1)) should have rms 1 (its sd ≈ 1/√(2 n_pulls)).
+   (a gap of one segment's 1/8 dropped between them, ≫ the correlation times), each analysed
+   alone by the pipeline's own compute functions (:mod:`spvmpi.analysis.measure`: ``phi``,
+   ``chi_phi``, ``d_self``), with two-time curves up to lags of :data:`LAG_FRACTION` of the
+   segment, so that D_self's origin jackknife has 16 blocks of 2 t_max
+   (:func:`spvmpi.analysis.motion.d_self_origin_jackknife`). Every segment of every run is an
+   independent draw at the same state point, so the pulls are taken about the grand mean of
+   all M segments, (x_s − x̄)/σ_s·√(M/(M − 1)); they should have rms 1 (its sd ≈ 1/√(2M)), or
+   √(ν/(ν − 2)) for errors with ν degrees of freedom.
+
+   Diagnosis of the former rms pulls 1.21 (φ), 1.58 (χ_φ), 1.30 (D_self) with 8 segments of
+   7000 steps: at this point τ_int(φ) ≈ 30 samples and τ_int((φ − ⟨φ⟩)²) ≈ 14 (measured on two
+   runs of 4·10⁵ steps), so a segment of 1750 samples is ~60 τ_int: the windowed τ̂_int is then
+   uncertain by √(2(2W + 1)/n) ≈ 60 % (Madras & Sokal 1988), an error with ν ≈ 6 degrees of
+   freedom, not the n_eff − 1 ≈ 40 stated, and t₆ pulls have rms 1.22; χ_φ's jackknife had 8
+   blocks (7 dof, t₇ rms 1.18) of ~7 τ_int, too short to be independent; D_self had 2 origin
+   blocks (1 dof, no finite rms). The estimators now state ν = n/(2W + 1)
+   (:func:`spvmpi.analysis.stats.gamma_error`) and the segments are long enough (64000 steps)
+   for errors with ν ≳ 15.
 
 Units: φ, χ_φ, D_self dimensionless; steps of dt = 0.01 (time 1/(μ K_A A0)).
 """
@@ -33,9 +48,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["replica_chi2", "segment_pulls", "render", "main", "REDUCED"]
+__all__ = ["replica_chi2", "segment_pulls", "pull_summary", "render", "main", "REDUCED", "LAG_FRACTION"]
 
 REDUCED = ("docs/reproduction/reduced/phase.json", "docs/reproduction/reduced/finite_size.json")
+#: two-time curves of a segment reach lags of this fraction of its span (module docstring, 2)
+LAG_FRACTION = 1.0 / 32.0
 OBS = ("phi", "chi", "d_self")
 
 
@@ -112,7 +129,7 @@ class _Segment:
         return {"positions": self._pos}
 
 
-def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=None) -> dict[str, Any]:
+def segment_pulls(runs: int = 12, steps: int = 512000, segments: int = 8, workdir=None) -> dict[str, Any]:
     """Run ``runs`` engine tasks of ``steps`` production steps, cut each into ``segments``
     segments, analyse each alone, and return the pulls' rms per observable (module docstring, 2)."""
     from spvmpi.analysis import measure
@@ -124,50 +141,59 @@ def segment_pulls(runs: int = 3, steps: int = 64000, segments: int = 8, workdir=
     gap = seg_len // 8
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         job = Path(tmp) / "job.toml"
-        job.write_text(JOB.format(runs=runs, steps=steps, out=Path(tmp) / "run", max_lag=(seg_len - gap) // 2))
+        job.write_text(JOB.format(runs=runs, steps=steps, out=Path(tmp) / "run",
+                                  max_lag=int((seg_len - gap) * LAG_FRACTION)))
         if run_job(str(job), use_mpi=False, progress=False)["status"] != "complete":
             raise RuntimeError("the segment runs failed")
-        cfg = AnalysisConfig(make_figures=False)
-        pulls: dict[str, list[float]] = {k: [] for k in OBS}
-        dofs: dict[str, list[float]] = {k: [] for k in OBS}
+        cfg = AnalysisConfig(make_figures=False, max_lag_fraction=LAG_FRACTION)
+        est: dict[str, list] = {k: [] for k in OBS}
         per_run = []
         for h in iter_tasks(Path(tmp) / "run"):
             ser = h.series()
             st, pos = h.frame_steps(), h.frames(("positions",))["positions"]
             t0 = int(st[0])
-            est: dict[str, list] = {k: [] for k in OBS}
+            run_est: dict[str, list] = {k: [] for k in OBS}
             for s in range(segments):
                 lo = t0 + s * seg_len + gap
                 td = measure.TaskData(_Segment(h, lo, t0 + (s + 1) * seg_len, ser, st, pos), cfg)
-                est["phi"].append(measure.phi(td)["phi"])
-                est["chi"].append(measure.chi_phi(td)["chi"])
-                est["d_self"].append(measure.d_self(td)["d_self"])
+                run_est["phi"].append(measure.phi(td)["phi"])
+                run_est["chi"].append(measure.chi_phi(td)["chi"])
+                run_est["d_self"].append(measure.d_self(td)["d_self"])
             for k in OBS:
-                v = np.array([e.value for e in est[k]])
-                e = np.array([e.err for e in est[k]])
-                ok = np.isfinite(v) & np.isfinite(e) & (e > 0)
-                n = int(ok.sum())
-                if n >= 2:
-                    pulls[k] += list((v[ok] - v[ok].mean()) / e[ok] * math.sqrt(n / (n - 1)))
-                    dofs[k] += [x.dof for x, good in zip(est[k], ok) if good]
-            per_run.append({k: [[e.value, e.err] for e in est[k]] for k in OBS})
+                est[k] += run_est[k]
+            per_run.append({k: [[e.value, e.err, e.dof] for e in run_est[k]] for k in OBS})
     out = {"runs": runs, "steps": steps, "segments": segments, "segment_steps": seg_len - gap,
-           "observables": {}}
-    from scipy import stats as st
-
-    for k in OBS:
-        p = np.array(pulls[k])
-        nu = np.array(dofs[k], dtype=np.float64)
-        # a calibrated error with ν degrees of freedom gives t_ν pulls: P(|t_ν| ≤ 1), and an
-        # rms of √(ν/(ν − 2)) (infinite for ν ≤ 2)
-        p1 = np.where(np.isfinite(nu), 2 * st.t.cdf(1.0, np.where(np.isfinite(nu), nu, 1.0)) - 1, 0.682689)
-        out["observables"][k] = {"pulls": int(p.size), "rms_pull": float(np.sqrt(np.mean(p**2))) if p.size else math.nan,
-                                 "dof_median": float(np.median(nu)) if nu.size else math.nan,
-                                 "expected_within_1": float(np.mean(p1)) if p.size else math.nan,
-                                 "rms_sd": float(1.0 / math.sqrt(2.0 * p.size)) if p.size else math.nan,
-                                 "within_1": float(np.mean(np.abs(p) <= 1)) if p.size else math.nan}
+           "lag_fraction": LAG_FRACTION, "observables": {}}
+    out["observables"] = {k: pull_summary(est[k]) for k in OBS}
     out["per_run"] = per_run
     return out
+
+
+def pull_summary(ests) -> dict[str, Any]:
+    """Pulls of independent estimates of one quantity about their mean,
+    (x_s − x̄)/σ_s·√(M/(M − 1)), and what calibrated errors predict: rms 1 ± 1/√(2M) for exact
+    errors; an error with ν degrees of freedom gives t_ν pulls, rms √(ν/(ν − 2)) (none for
+    ν ≤ 2) and P(|t_ν| ≤ 1) within ±1."""
+    from scipy import stats as st
+
+    v = np.array([e.value for e in ests], dtype=np.float64)
+    e = np.array([e.err for e in ests], dtype=np.float64)
+    nu = np.array([e.dof for e in ests], dtype=np.float64)
+    ok = np.isfinite(v) & np.isfinite(e) & (e > 0)
+    M = int(ok.sum())
+    if M < 2:
+        return {"pulls": M, "rms_pull": math.nan, "dof_median": math.nan, "expected_within_1": math.nan,
+                "rms_sd": math.nan, "within_1": math.nan, "expected_rms": math.nan}
+    p = (v[ok] - v[ok].mean()) / e[ok] * math.sqrt(M / (M - 1))
+    nu = nu[ok]
+    fin = np.isfinite(nu)
+    p1 = np.where(fin, 2 * st.t.cdf(1.0, np.where(fin, nu, 1.0)) - 1, 0.682689)
+    big = np.where(fin, nu, np.inf)
+    exp_rms = float(np.sqrt(np.mean(np.where(big > 2, big / np.maximum(big - 2, 1e-300), np.inf))))
+    return {"pulls": M, "rms_pull": float(np.sqrt(np.mean(p**2))), "dof_median": float(np.median(nu)),
+            "expected_within_1": float(np.mean(p1)), "rms_sd": float(1.0 / math.sqrt(2.0 * M)),
+            "within_1": float(np.mean(np.abs(p) <= 1)),
+            "expected_rms": exp_rms if math.isfinite(exp_rms) else math.nan}
 
 
 def render(data: dict) -> str:
@@ -184,15 +210,18 @@ def render(data: dict) -> str:
     L += ["", "## Segment protocol", "",
           f"{s['runs']} engine runs of N = 16, p0 = 3.9, J = 0.5 (dt = 0.01), {s['steps']} production steps each, cut "
           f"into {s['segments']} segments of {s['segment_steps']} steps (gaps dropped between them), each analysed "
-          "alone by the pipeline's compute functions. Errors calibrated and known exactly give rms pull "
-          "1 ± 1/√(2 n); an error with ν degrees of freedom gives t_ν pulls, rms √(ν/(ν − 2)) (none for ν ≤ 2), "
+          f"alone by the pipeline's compute functions (two-time curves up to {s['lag_fraction']:.4g} of the segment); "
+          "pulls about the grand mean of all segments. Errors calibrated and known exactly give rms pull "
+          "1 ± 1/√(2 n); an error with ν degrees of freedom gives t_ν pulls, rms √(ν/(ν − 2)) (none for ν ≤ 2; "
+          "the mean over the pulls is shown), "
           "so the fraction within ±1 is compared with its expectation P(|t_ν| ≤ 1) (binomial sd shown).", "",
-          "| observable | pulls | rms pull | sd of rms | median dof | within ±1 | expected within ±1 |",
-          "|---|---|---|---|---|---|---|"]
+          "| observable | pulls | rms pull | sd of rms | t_ν rms | median dof | within ±1 | expected within ±1 |",
+          "|---|---|---|---|---|---|---|---|"]
     for k in (k for k in OBS if k in s["observables"]):
         o = s["observables"][k]
         sd = math.sqrt(o["expected_within_1"] * (1 - o["expected_within_1"]) / o["pulls"])
-        L.append(f"| {k} | {o['pulls']} | {o['rms_pull']:.2f} | {o['rms_sd']:.2f} | {o['dof_median']:.0f} | "
+        L.append(f"| {k} | {o['pulls']} | {o['rms_pull']:.2f} | {o['rms_sd']:.2f} | {o['expected_rms']:.2f} | "
+                 f"{o['dof_median']:.0f} | "
                  f"{100 * o['within_1']:.0f} % | {100 * o['expected_within_1']:.0f} ± {100 * sd:.0f} % |")
     return "\n".join(L) + "\n"
 
@@ -200,8 +229,8 @@ def render(data: dict) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.point_errors", description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True)
-    ap.add_argument("--runs", type=int, default=3)
-    ap.add_argument("--steps", type=int, default=64000)
+    ap.add_argument("--runs", type=int, default=12)
+    ap.add_argument("--steps", type=int, default=512000)
     ap.add_argument("--segments", type=int, default=8)
     a = ap.parse_args(argv)
     for name, v, lo in (("--runs", a.runs, 1), ("--segments", a.segments, 2), ("--steps", a.steps, 1000 * a.segments)):

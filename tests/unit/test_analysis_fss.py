@@ -150,7 +150,7 @@ def test_data_collapse_recovers_the_exponents():
 
 
 def test_binder_collapse_with_beta_fixed_is_not_pulled_by_an_amplitude_correction():
-    """m = N^{-β/ν̄} F(z) (1 + c N^{-1/2}) with a sizeable c (the mean-field correction to scaling
+    """m = N^{-β/ν̄} F(z) (1 − 3 N^{-1/2} tanh z), a correction to scaling that depends on z (as
     the Kuramoto R's does): the three-parameter collapse of m trades 1/ν̄ against β/ν̄ and misses
     1/ν̄; the dimensionless U (β/ν̄ ≡ 0, no amplitude to correct) recovers it within its error,
     and β/ν̄ is then fitted alone with the U collapse's resampled (x_c, 1/ν̄) carried along."""
