@@ -183,6 +183,7 @@ def pull_summary(ests) -> dict[str, Any]:
     M = int(ok.sum())
     if M < 2:
         return {"pulls": M, "rms_pull": math.nan, "dof_median": math.nan, "expected_within_1": math.nan,
+                "scatter_over_rms_err": math.nan, "corr_value_err": math.nan,
                 "rms_sd": math.nan, "within_1": math.nan, "expected_rms": math.nan}
     p = (v[ok] - v[ok].mean()) / e[ok] * math.sqrt(M / (M - 1))
     nu = nu[ok]
@@ -190,7 +191,11 @@ def pull_summary(ests) -> dict[str, Any]:
     p1 = np.where(fin, 2 * st.t.cdf(1.0, np.where(fin, nu, 1.0)) - 1, 0.682689)
     big = np.where(fin, nu, np.inf)
     exp_rms = float(np.sqrt(np.mean(np.where(big > 2, big / np.maximum(big - 2, 1e-300), np.inf))))
+    # the scatter of the values against the rms stated error: 1 ± 1/√(2(M − 1)) for errors right
+    # on average, whatever their correlation with the values (which moves the rms pull)
+    ratio = float(v[ok].std(ddof=1) / math.sqrt(np.mean(e[ok] ** 2)))
     return {"pulls": M, "rms_pull": float(np.sqrt(np.mean(p**2))), "dof_median": float(np.median(nu)),
+            "scatter_over_rms_err": ratio, "corr_value_err": float(np.corrcoef(v[ok], e[ok])[0, 1]),
             "expected_within_1": float(np.mean(p1)), "rms_sd": float(1.0 / math.sqrt(2.0 * M)),
             "within_1": float(np.mean(np.abs(p) <= 1)),
             "expected_rms": exp_rms if math.isfinite(exp_rms) else math.nan}
@@ -214,15 +219,21 @@ def render(data: dict) -> str:
           "pulls about the grand mean of all segments. Errors calibrated and known exactly give rms pull "
           "1 ± 1/√(2 n); an error with ν degrees of freedom gives t_ν pulls, rms √(ν/(ν − 2)) (none for ν ≤ 2; "
           "the mean over the pulls is shown), "
-          "so the fraction within ±1 is compared with its expectation P(|t_ν| ≤ 1) (binomial sd shown).", "",
-          "| observable | pulls | rms pull | sd of rms | t_ν rms | median dof | within ±1 | expected within ±1 |",
-          "|---|---|---|---|---|---|---|---|"]
+          "so the fraction within ±1 is compared with its expectation P(|t_ν| ≤ 1) (binomial sd shown). "
+          "sd/rms err: the scatter of the segment values over their rms stated error, 1 ± 1/√(2(n − 1)) "
+          "for errors right on average; corr: the correlation of the values with their errors (an error "
+          "that grows with its value, as a variance's does, gives the low values small errors and "
+          "raises the rms pull above both).", "",
+          "| observable | pulls | rms pull | sd of rms | t_ν rms | median dof | within ±1 | expected within ±1 "
+          "| sd/rms err | corr |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for k in (k for k in OBS if k in s["observables"]):
         o = s["observables"][k]
         sd = math.sqrt(o["expected_within_1"] * (1 - o["expected_within_1"]) / o["pulls"])
         L.append(f"| {k} | {o['pulls']} | {o['rms_pull']:.2f} | {o['rms_sd']:.2f} | {o['expected_rms']:.2f} | "
                  f"{o['dof_median']:.0f} | "
-                 f"{100 * o['within_1']:.0f} % | {100 * o['expected_within_1']:.0f} ± {100 * sd:.0f} % |")
+                 f"{100 * o['within_1']:.0f} % | {100 * o['expected_within_1']:.0f} ± {100 * sd:.0f} % | "
+                 f"{o['scatter_over_rms_err']:.2f} | {o['corr_value_err']:+.2f} |")
     return "\n".join(L) + "\n"
 
 

@@ -1,5 +1,5 @@
-"""Point errors with known answers (issue 23, item "point errors"): χ_φ's block jackknife sized
-by the autocorrelation of the fluctuations, degrees of freedom carried through the replica
+"""Point errors with known answers (issue 23, item "point errors"): χ_φ's error windowed on the
+autocorrelation of the fluctuations, degrees of freedom carried through the replica
 combination, and verdict thresholds from t quantiles with a Šidák look-elsewhere factor."""
 
 import math
@@ -37,8 +37,9 @@ def exact_sd_of_variance(n, p, a, b):
 def test_chi_error_sized_by_the_fluctuations_matches_the_exact_answer():
     # 160 series of 2^16 samples, (φ − ⟨φ⟩)² correlated over 1/(2p) = 500 samples while φ is
     # white. Blocks sized by φ's τ_int (64 blocks of 1024 samples) made the error ~25 % small;
-    # blocks sized by the fluctuations' τ_int must give the exact sd within 10 % (the rms of
-    # 160 errors each with ~7 dof is itself known to ~3 %).
+    # the error windowed on the fluctuations' own autocorrelation (Γ method of the projected
+    # series) must give the exact sd within 10 % (the rms of 160 errors each with ~13 dof is
+    # itself known to ~2 %).
     rng = np.random.default_rng(23)
     N, n, p, a, b = 100, 2**16, 1e-3, 0.2**2, 0.6**2
     phis = telegraph_phi(160, n, p, a, b, rng)
@@ -50,7 +51,7 @@ def test_chi_error_sized_by_the_fluctuations_matches_the_exact_answer():
     # the ensemble itself agrees with the exact formula (3 sd of an sd of 160 values: 17 %)
     assert abs(chi.std(ddof=1) / exact - 1) < 3 / math.sqrt(2 * 159)
     assert abs(rms_err / exact - 1) < 0.10, (rms_err, exact)
-    assert all(r["chi_dof"] == r["n_blocks"] - 1 for r in res)
+    assert all(r["chi_dof"] == pytest.approx(n / (2 * r["chi_window"] + 1)) for r in res)
     assert res[0]["tau_chi"] > 100 * 0.5  # the fluctuations' τ, not φ's (1/2)
 
 
