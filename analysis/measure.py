@@ -197,7 +197,7 @@ def d_self(t: TaskData) -> dict:
 
     Error: the jackknife over blocks of time origins
     (:func:`analysis.motion.d_self_origin_jackknife`) when it has ≥ 8 blocks, i.e. the run
-    spans ≥ 16 times the longest lag: it then sees every fluctuation of the fitted MSD, and
+    spans ≥ 8 times the longest lag: it then sees every fluctuation of the fitted MSD, and
     taking the larger of it and the 2-dof sub-window spread would overstate the error (the
     segment protocol: rms pull 0.35). With fewer blocks, the larger of the fit/sub-window error
     and the jackknife, as before. ``dof``: that error's degrees of freedom (n_blocks − 1, else

@@ -255,12 +255,13 @@ def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = N
     contiguous blocks and D_self recomputed with each block's pairs left out (delete-one
     jackknife; B. Efron, "The jackknife, the bootstrap and other resampling plans", SIAM 1982),
     times the Student-t factor of n_blocks − 1 degrees of freedom. Default: as many blocks as
-    fit, each at least TWICE the longest lag t_max, in the span of origins plus t_max, at least 2
-    and at most :data:`MAX_ORIGIN_BLOCKS` = 16: a pair reaches t_max beyond its block, so blocks
-    of 2 t_max share at most half of their time span with a neighbour and the leave-one-out
-    values are nearly independent. A run of 16 t_max or more gets ≥ 8 blocks (7 dof); the
-    usual lags up to half the span give 2 blocks and 1 degree of freedom, which the t factor
-    and ``with_dof`` state (no more independent information exists at those lags).
+    fit, each at least as long as the longest lag t_max, in the span of origins plus t_max, at
+    least 2 and at most :data:`MAX_ORIGIN_BLOCKS` = 16 (was 8: a jackknife of 8 blocks has
+    7 dof and t₇ pulls have rms 1.18). Windows of neighbouring blocks overlap by up to t_max;
+    on Brownian walkers over 32 t_max the jackknife error still equals the scatter of D_self
+    (tests/unit/test_gamma_errors.py). A run of ≥ 8 t_max gets ≥ 8 blocks; the usual lags up
+    to half the span give 2 blocks and 1 degree of freedom, which the t factor and
+    ``with_dof`` state (no more independent information exists at those lags).
     Unlike the scatter of sub-window slopes, this sees the slow fluctuations that
     make the MSDs of all lags from one stretch of the run move together. Needs the per-pair
     values :func:`msd` keeps in ``curve.meta``; NaN with fewer than 2 blocks of origins.
@@ -272,7 +273,7 @@ def d_self_origin_jackknife(curve: LagCurve, D0: float, n_blocks: int | None = N
     all_o = np.unique(np.concatenate(origins))
     if n_blocks is None:
         span = float(all_o[-1] - all_o[0] + curve.lag_steps[-1])
-        n_blocks = int(np.clip(span // max(2 * curve.lag_steps[-1], 1), 2, MAX_ORIGIN_BLOCKS))
+        n_blocks = int(np.clip(span // max(curve.lag_steps[-1], 1), 2, MAX_ORIGIN_BLOCKS))
     edges = np.quantile(all_o, np.linspace(0, 1, min(n_blocks, all_o.size) + 1))
     blocks = [np.searchsorted(edges[1:-1], o, side="right") for o in origins]
     nb = len(edges) - 1

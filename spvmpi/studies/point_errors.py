@@ -18,7 +18,7 @@ writes ``point_errors.json`` and ``point_errors.md`` (rendered from the JSON by 
    (a gap of one segment's 1/8 dropped between them, ≫ the correlation times), each analysed
    alone by the pipeline's own compute functions (:mod:`spvmpi.analysis.measure`: ``phi``,
    ``chi_phi``, ``d_self``), with two-time curves up to lags of :data:`LAG_FRACTION` of the
-   segment, so that D_self's origin jackknife has 16 blocks of 2 t_max
+   segment, so that D_self's origin jackknife has 16 blocks
    (:func:`spvmpi.analysis.motion.d_self_origin_jackknife`). Every segment of every run is an
    independent draw at the same state point, so the pulls are taken about the grand mean of
    all M segments, (x_s − x̄)/σ_s·√(M/(M − 1)); they should have rms 1 (its sd ≈ 1/√(2M)), or

@@ -90,8 +90,8 @@ def test_chi_error_on_short_telegraph_series_is_calibrated():
 def test_d_self_of_brownian_walkers_from_at_least_8_origin_blocks():
     """16 independent Brownian walkers (D/D0 = 1; the CM-frame MSD is 4D(1 − 1/N)t, so
     D_self = 1 − 1/N exactly), runs 32 times the longest lag: the origin jackknife has 16
-    blocks of 2 t_max (15 dof, it had 8 blocks of t_max) and its pulls over 150 runs are
-    calibrated."""
+    blocks (15 dof; at most 8 before, whose t₇ pulls have rms 1.18) and its pulls over 150 runs
+    are calibrated."""
     rng = np.random.default_rng(7)
     n_cells, n_steps, every, D, dt = 16, 64000, 100, 0.25, 0.01
     steps = np.arange(0, n_steps + 1, every)
@@ -110,10 +110,10 @@ def test_d_self_of_brownian_walkers_from_at_least_8_origin_blocks():
 
 def test_d_self_blocks_follow_the_run_length():
     """Lags up to half the span (the pipeline's default) leave 2 blocks, 1 dof, stated; a span
-    of origins plus t_max of 17 t_max gives 8 blocks of 2 t_max."""
+    of origins plus t_max of 8 t_max gives 8 blocks, of 17 t_max the 16 at most."""
     rng = np.random.default_rng(2)
     steps = np.arange(0, 32001, 100)
     pos = np.cumsum(rng.standard_normal((steps.size, 8, 2)), axis=0)
-    for max_lag, blocks in ((16000, 2), (2000, 8)):
+    for max_lag, blocks in ((16000, 2), (4500, 8), (2000, 16)):
         c = motion.msd(pos, steps, 0.01, pairs=pair_frames_by_lag(steps, max_lag=max_lag))
         assert motion.d_self_origin_jackknife(c, 1.0, with_dof=True)[1] == blocks - 1
