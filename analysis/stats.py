@@ -52,7 +52,7 @@ class Estimate(NamedTuple):
 __all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
            "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "jackknife",
            "jackknife_means", "fluctuation_tau", "satterthwaite_dof", "z_threshold", "verdict",
-           "Z_GAUSS", "gamma_error", "derived_error"]
+           "Z_GAUSS", "gamma_error", "derived_error", "variance_error"]
 
 
 def blocking(x, min_blocks: int = 32) -> dict:
@@ -266,6 +266,15 @@ def derived_error(cols, grad) -> dict:
     cols = np.atleast_2d(np.asarray(cols, dtype=np.float64))
     g = np.asarray(grad, dtype=np.float64).reshape(-1, 1)
     return gamma_error(np.sum(g * (cols - cols.mean(axis=1, keepdims=True)), axis=0))
+
+
+def variance_error(x, factor: float = 1.0) -> dict:
+    """:func:`derived_error` of factor·var(x) = factor(⟨x²⟩ − ⟨x⟩²): gradient factor·(1, −2⟨x⟩) on
+    (x², x), i.e. the Γ-method error of the mean of factor·(x − x̄)², windowed on the
+    fluctuations' own autocorrelation (χ_φ with factor N). Returns its dict (sem, tau_int,
+    window, dof, ...)."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    return derived_error(np.stack([x * x, x]), [factor, -2.0 * factor * float(x.mean())])
 
 
 def time_average(x, discard: int = 0) -> Estimate:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .stats import derived_error, gamma_error
+from .stats import gamma_error, variance_error
 
 __all__ = ["phi_random", "chi_random", "vicsek_stats", "chi_phi"]
 
@@ -63,7 +63,7 @@ def vicsek_stats(phi, n_cells: int, discard: int = 0) -> dict:
     Returns
     -------
     dict with ``phi`` and ``phi_err`` (:func:`analysis.stats.gamma_error`), ``chi`` and
-    ``chi_err`` (with N; :func:`analysis.stats.derived_error`, i.e. the Γ-method error of the
+    ``chi_err`` (with N; :func:`analysis.stats.variance_error`, i.e. the Γ-method error of the
     mean of the fluctuations N(φ − ⟨φ⟩)², windowed on their own autocorrelation time
     ``tau_chi`` (samples), window ``chi_window``, ``chi_dof`` = n/(2W + 1) degrees of freedom),
     ``chi_noN`` and ``chi_noN_err`` (without N), ``tau_int`` (integrated autocorrelation time of
@@ -75,9 +75,7 @@ def vicsek_stats(phi, n_cells: int, discard: int = 0) -> dict:
         raise ValueError("need at least two phi samples")
     b = gamma_error(phi)
     chi = chi_phi(phi, n_cells, True)
-    # χ = N(⟨φ²⟩ − ⟨φ⟩²): gradient N(1, −2⟨φ⟩) on (φ², φ), i.e. the projected series is
-    # N(φ − ⟨φ⟩)² up to a constant, windowed on its own autocorrelation (Wolff 2004, sec. 3)
-    g = derived_error(np.stack([phi * phi, phi]), [n_cells, -2.0 * n_cells * float(phi.mean())])
+    g = variance_error(phi, n_cells)  # the Γ method on N(φ − ⟨φ⟩)² (Wolff 2004, sec. 3)
     chi_err = float(g["sem"])
     return dict(phi=b["mean"], phi_err=b["sem"], chi=chi, chi_err=chi_err,
                 chi_noN=chi / n_cells, chi_noN_err=chi_err / n_cells, tau_int=b["tau_int"],

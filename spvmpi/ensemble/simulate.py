@@ -74,22 +74,21 @@ def headline(series: dict[str, np.ndarray] | None, n_cells: int) -> dict[str, fl
     """Every recorded series' time mean ``mean_<name>`` with its error ``mean_<name>_err``
     (:func:`spvmpi.analysis.stats.time_average`: the standard error from the integrated
     autocorrelation time), and χ_φ = N (⟨φ²⟩ − ⟨φ⟩²) (the SI's definition, with the factor N)
-    with ``chi_phi_err`` from a block jackknife (:func:`spvmpi.analysis.stats.block_jackknife`,
-    the analysis' method). None where the series was not recorded or an error is undefined.
+    with ``chi_phi_err`` from the Γ method of the fluctuations
+    (:func:`spvmpi.analysis.stats.variance_error`, the analysis' method). None where the series was not recorded or an error is undefined.
     Units: those of each series (:data:`spvmpi.engine.series.SERIES`)."""
     out: dict[str, float | None] = dict.fromkeys(HEADLINE_FIELDS)
     for name, x in (series or {}).items():
         if name == "step" or name not in SERIES_NAMES or not len(x):
             continue
-        from spvmpi.analysis.stats import block_jackknife, time_average  # scipy: on first use
+        from spvmpi.analysis.stats import time_average, variance_error  # scipy: on first use
 
         x = np.asarray(x, dtype=np.float64)
         out[f"mean_{name}"] = float(np.mean(x))
         out[f"mean_{name}_err"] = _finite(time_average(x).err)
         if name == "phi":
             out["chi_phi"] = float(n_cells * np.var(x))
-            out["chi_phi_err"] = _finite(block_jackknife(x, lambda y: n_cells * np.var(y))[1]) \
-                if len(x) >= 4 else None
+            out["chi_phi_err"] = _finite(variance_error(x, n_cells)["sem"]) if len(x) >= 4 else None
     return out
 
 

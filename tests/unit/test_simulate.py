@@ -319,7 +319,7 @@ def test_bad_init_refused_with_one_line_nothing_written(tmp_path, capsys, change
 def test_summary_csv_has_every_recorded_observable_with_its_error(tmp_path):
     import csv
 
-    from spvmpi.analysis.stats import block_jackknife, time_average
+    from spvmpi.analysis.stats import time_average, variance_error
 
     spec = tiny(["phi", "chi_phi", "q", "energy", "speed"], tmp_path, production_steps=400, series_every=2)
     res = runner.run_job(spec, use_mpi=False, progress=False, install_signals=False)
@@ -329,7 +329,7 @@ def test_summary_csv_has_every_recorded_observable_with_its_error(tmp_path):
         assert float(row[f"mean_{s}"]) == float(np.mean(series[s]))
         assert float(row[f"mean_{s}_err"]) == time_average(series[s]).err > 0
     assert float(row["chi_phi"]) == 16 * float(np.var(series["phi"]))
-    assert float(row["chi_phi_err"]) == block_jackknife(series["phi"], lambda y: 16 * np.var(y))[1] > 0
+    assert float(row["chi_phi_err"]) == variance_error(series["phi"], 16)["sem"] > 0
     only_q = tiny(["q"], tmp_path / "q")
     runner.run_job(only_q, use_mpi=False, progress=False, install_signals=False)
     (row,) = csv.DictReader((tmp_path / "q" / "run" / "summary.csv").open())
