@@ -16,9 +16,11 @@ The rules (docs/ANALYSIS.md, "Uncertainties"):
 Time series from the engine (phi(t), q(t), ...) are autocorrelated, so the naive standard error
 std/sqrt(n) underestimates the uncertainty. We use
 
-* the blocking analysis of Flyvbjerg & Petersen (J. Chem. Phys. 91, 461 (1989)) for the error of
-  a mean, with a plateau rule (below);
-* a block jackknife for non-linear statistics such as a variance (chi_phi);
+* the Γ method (:func:`gamma_error`, :func:`derived_error`; U. Wolff, Comput. Phys. Commun. 156,
+  143 (2004)) for the error of a mean and of a function of means such as a variance (chi_phi,
+  the moments), with the degrees of freedom of Madras & Sokal; the blocking analysis of
+  Flyvbjerg & Petersen (J. Chem. Phys. 91, 461 (1989); :func:`blocking`, with a plateau rule)
+  and a block jackknife (:func:`block_jackknife`) stay available as cross-checks;
 * the spread across independent replicas (``replica_mean``, sem with ddof = 1) for curves;
 * derived quantities (transition locations) propagate point errors by resampling
   (:func:`analysis.phases.resample_points`).
@@ -51,7 +53,7 @@ class Estimate(NamedTuple):
 
 __all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
            "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "jackknife",
-           "jackknife_means", "fluctuation_tau", "satterthwaite_dof", "z_threshold", "verdict",
+           "jackknife_means", "satterthwaite_dof", "z_threshold", "verdict",
            "Z_GAUSS", "gamma_error", "derived_error", "variance_error"]
 
 
@@ -132,28 +134,12 @@ def jackknife_means(rows, fn):
     return float(full), float(err)
 
 
-def fluctuation_tau(x) -> float:
-    """Integrated autocorrelation time (samples) that governs a *variance* of ``x``: the larger of
-    τ_int of x and of its squared fluctuations (x − x̄)². For a Gaussian process the second is
-    the smaller (ρ_{x²}(t) = ρ_x(t)²), but an order parameter that switches between a
-    disordered and an ordered regime has (x − x̄)² correlated far longer than x itself: blocks
-    sized by τ_int(x) then make the jackknife error of χ = N var(x) too small (issue 23)."""
-    x = np.asarray(x, dtype=np.float64).ravel()
-    if x.size < 4:
-        return math.nan
-    taus = []
-    for y in (x, (x - x.mean()) ** 2):
-        b = blocking(y)["tau_int"]
-        taus.append(max(autocorr_time(y), b if np.isfinite(b) else 0.5))
-    return float(max(taus))
-
-
 def block_jackknife(x, stat, n_blocks: int | None = None, tau_int: float | None = None):
     """Block jackknife for a statistic ``stat(x) -> float`` of an autocorrelated series.
 
     The series is cut into ``n_blocks`` contiguous blocks (default: blocks of about
-    20 tau_int samples, between 8 and 64 blocks; tau_int from :func:`blocking` if not given;
-    for a variance pass ``tau_int`` = :func:`fluctuation_tau`) and the statistic is recomputed
+    20 tau_int samples, between 8 and 64 blocks; tau_int from :func:`blocking` if not given)
+    and the statistic is recomputed
     with each block left out. Returns (stat(x), error, n_blocks); the error has n_blocks − 1
     degrees of freedom.
     """
