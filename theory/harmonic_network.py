@@ -16,7 +16,8 @@ Integrator: the engine's Euler-Maruyama scheme (spvmpi.engine, docs/ARCHITECTURE
 order of updates: v from the current state, then u += dt v and
 theta += -J dt sin(theta - phi) + sqrt(2 Dr dt) xi, so the harmonic network at the engine's dt is
 compared like for like with the SPV runs. H is applied as a sparse (CSR) matrix; one chain costs
-O(nnz(H)) per step. Stability of the elastic part needs mu lambda_max dt < 2.
+O(nnz(H)) per step; run_chains advances K chains (a J grid) on one Hessian
+together, the product over the chains vectorised. Stability of the elastic part needs mu lambda_max dt < 2.
 
 Recorded every `sample_every` steps: the Vicsek order parameter phi = |sum_i v_i/|v_i|| / N
 (the engine's phi, analysis.vicsek) and the polar order |sum_i n_i| / N.
@@ -57,72 +58,109 @@ def _matvec(indptr, indices, data, u, f):
 
 
 @kernel
-def _chain(indptr, indices, data, u, theta, v0, Dr, mu, J, dt, n_steps, sample_every, seed,
-           alignment, phi_out, polar_out):
-    """One chain: advance (u, theta) in place by n_steps Euler steps, writing phi and the polar
-    order every sample_every steps (after the step) into phi_out / polar_out."""
-    np.random.seed(seed)  # noqa: NPY002 (numba's per-thread generator, seeded per chain)
-    n = theta.size
-    f = np.empty(2 * n)
+def _chains(indptr, indices, data, u, theta, v0, Dr, mu, Js, dt, n_steps, sample_every, seed,
+            alignment, phi_out, polar_out):
+    """K chains on one Hessian advanced together (u: (2N, K), theta: (N, K); chain k at
+    coupling Js[k]) by n_steps Euler steps, writing phi and the polar order of each chain every
+    sample_every steps (after the step) into phi_out / polar_out, shape (n_samples, K). The
+    sparse product H u runs over the K chains at once (innermost, contiguous axis), so the cost
+    per cell-step falls with K. One random stream per call (numba's generator seeded with
+    `seed`), drawn in the order (step, cell, chain)."""
+    np.random.seed(seed)  # noqa: NPY002 (numba's per-thread generator, seeded per call)
+    n, K = theta.shape
+    f = np.empty((2 * n, K))
+    sx = np.empty(K)
+    sy = np.empty(K)
+    nx = np.empty(K)
+    ny = np.empty(K)
     noise = math.sqrt(2.0 * Dr * dt)
-    k = 0
+    m = 0
     for step in range(n_steps):
-        _matvec(indptr, indices, data, u, f)  # f = H u
-        sx = 0.0
-        sy = 0.0
-        nx = 0.0
-        ny = 0.0
+        for a in range(2 * n):  # f = H u, every chain
+            for k in range(K):
+                f[a, k] = 0.0
+            for p in range(indptr[a], indptr[a + 1]):
+                d = data[p]
+                j = indices[p]
+                for k in range(K):
+                    f[a, k] += d * u[j, k]
+        for k in range(K):
+            sx[k] = 0.0
+            sy[k] = 0.0
+            nx[k] = 0.0
+            ny[k] = 0.0
         for i in range(n):
-            c = math.cos(theta[i])
-            si = math.sin(theta[i])
-            vx = v0 * c - mu * f[2 * i]
-            vy = v0 * si - mu * f[2 * i + 1]
-            speed = math.sqrt(vx * vx + vy * vy)
-            cross = si * vx - c * vy  # |v| sin(theta - phi)
-            if alignment == 0:
-                torque = cross / speed if speed > 0.0 else 0.0
-            else:
-                torque = cross / v0
-            u[2 * i] += dt * vx
-            u[2 * i + 1] += dt * vy
-            theta[i] += -J * dt * torque + noise * np.random.standard_normal()  # noqa: NPY002
-            if speed > 0.0:
-                sx += vx / speed
-                sy += vy / speed
-            nx += c
-            ny += si
+            for k in range(K):
+                c = math.cos(theta[i, k])
+                si = math.sin(theta[i, k])
+                vx = v0 * c - mu * f[2 * i, k]
+                vy = v0 * si - mu * f[2 * i + 1, k]
+                speed = math.sqrt(vx * vx + vy * vy)
+                cross = si * vx - c * vy  # |v| sin(theta - phi)
+                if alignment == 0:
+                    torque = cross / speed if speed > 0.0 else 0.0
+                else:
+                    torque = cross / v0
+                u[2 * i, k] += dt * vx
+                u[2 * i + 1, k] += dt * vy
+                theta[i, k] += -Js[k] * dt * torque + noise * np.random.standard_normal()  # noqa: NPY002
+                if speed > 0.0:
+                    sx[k] += vx / speed
+                    sy[k] += vy / speed
+                nx[k] += c
+                ny[k] += si
         if (step + 1) % sample_every == 0:
-            phi_out[k] = math.sqrt(sx * sx + sy * sy) / n
-            polar_out[k] = math.sqrt(nx * nx + ny * ny) / n
-            k += 1
+            for k in range(K):
+                phi_out[m, k] = math.sqrt(sx[k] * sx[k] + sy[k] * sy[k]) / n
+                polar_out[m, k] = math.sqrt(nx[k] * nx[k] + ny[k] * ny[k]) / n
+            m += 1
+
+
+def run_chains(hessian_csr, n_cells: int, Js, seed: int, v0: float = 1.0, Dr: float = 0.5,
+               mu: float = 1.0, dt: float = 0.01, t_equil: float = 100.0, t_prod: float = 400.0,
+               sample_dt: float = 0.5, alignment: str = "nonlinear",
+               stiffness: float = 1.0) -> dict:
+    """K = len(Js) trajectories of the harmonic network on one Hessian, chain k at coupling
+    Js[k], from u = 0 and uniform polarities drawn from numpy.random.default_rng(seed); noise
+    from numba's generator seeded with `seed` (equilibration) and seed + 1_000_003 (production).
+    hessian_csr: (indptr, indices, data) of H (sparse_hessian); stiffness multiplies H (the
+    rigid limit is stiffness -> oo). Returns {"phi", "polar"}: arrays (n_samples, K) over the
+    production (equilibration discarded), one sample every sample_dt. The same Hessian, Js,
+    seed and times give bit-identical series; the chains are statistically independent."""
+    if alignment not in ALIGNMENTS:
+        raise ValueError(f"alignment must be one of {sorted(ALIGNMENTS)}, got {alignment!r}")
+    Js = np.ascontiguousarray(np.atleast_1d(np.asarray(Js, dtype=np.float64)))
+    if Js.ndim != 1 or Js.size == 0:
+        raise ValueError(f"Js must be a non-empty list of couplings, got shape {Js.shape}")
+    indptr, indices, data = hessian_csr
+    K = Js.size
+    every = max(1, int(round(sample_dt / dt)))
+    n_eq = int(round(t_equil / dt))
+    n_prod = int(round(t_prod / dt)) // every * every
+    rng = np.random.default_rng(seed)
+    theta = np.ascontiguousarray(rng.uniform(-np.pi, np.pi, (K, n_cells)).T)
+    u = np.zeros((2 * n_cells, K))
+    d = np.ascontiguousarray(data * stiffness)
+    code = ALIGNMENTS[alignment]
+    scratch = np.empty((max(1, n_eq // every) + 1, K))
+    _chains(indptr, indices, d, u, theta, v0, Dr, mu, Js, dt, n_eq, every, seed, code,
+            scratch, scratch.copy())
+    phi = np.empty((n_prod // every, K))
+    polar = np.empty_like(phi)
+    _chains(indptr, indices, d, u, theta, v0, Dr, mu, Js, dt, n_prod, every, seed + 1_000_003,
+            code, phi, polar)
+    return {"phi": phi, "polar": polar}
 
 
 def run(hessian_csr, n_cells: int, J: float, seed: int, v0: float = 1.0, Dr: float = 0.5,
         mu: float = 1.0, dt: float = 0.01, t_equil: float = 100.0, t_prod: float = 400.0,
         sample_dt: float = 0.5, alignment: str = "nonlinear", stiffness: float = 1.0) -> dict:
-    """One trajectory of the harmonic network from u = 0 and uniform polarities drawn from
-    numpy.random.default_rng(seed). hessian_csr: (indptr, indices, data) of H (sparse_hessian);
-    stiffness multiplies H (the rigid limit is stiffness -> oo). Returns {"phi", "polar"}: the
-    series over the production (equilibration discarded), one sample every sample_dt."""
-    if alignment not in ALIGNMENTS:
-        raise ValueError(f"alignment must be one of {sorted(ALIGNMENTS)}, got {alignment!r}")
-    indptr, indices, data = hessian_csr
-    every = max(1, int(round(sample_dt / dt)))
-    n_eq = int(round(t_equil / dt))
-    n_prod = int(round(t_prod / dt)) // every * every
-    rng = np.random.default_rng(seed)
-    theta = rng.uniform(-np.pi, np.pi, n_cells)
-    u = np.zeros(2 * n_cells)
-    d = np.ascontiguousarray(data * stiffness)
-    code = ALIGNMENTS[alignment]
-    scratch = np.empty(max(1, n_eq // every) + 1)
-    _chain(indptr, indices, d, u, theta, v0, Dr, mu, J, dt, n_eq, every, seed, code,
-           scratch, scratch.copy())
-    phi = np.empty(n_prod // every)
-    polar = np.empty_like(phi)
-    _chain(indptr, indices, d, u, theta, v0, Dr, mu, J, dt, n_prod, every, seed + 1_000_003,
-           code, phi, polar)
-    return {"phi": phi, "polar": polar}
+    """One trajectory at coupling J (run_chains with one chain; the same random draws as the
+    single-chain integrator of earlier versions). Returns {"phi", "polar"} over the production,
+    one sample every sample_dt."""
+    out = run_chains(hessian_csr, n_cells, [J], seed, v0, Dr, mu, dt, t_equil, t_prod,
+                     sample_dt, alignment, stiffness)
+    return {"phi": out["phi"][:, 0], "polar": out["polar"][:, 0]}
 
 
 @kernel
