@@ -19,7 +19,7 @@ from spvmpi.theory.result import Result
 
 #: Modules (under spvmpi.theory) whose declare() contributes results, in output order.
 TOPICS = ("abp", "tethered", "temperature", "flocking", "transitions", "polygon", "euler",
-          "cage", "selfconsistent", "normal_modes", "onset")
+          "cage", "selfconsistent", "normal_modes", "onset", "caged_modes")
 
 
 @functools.lru_cache(maxsize=None)

@@ -24,7 +24,7 @@ the chi_phi peak per N (fss.susceptibility_peak) for the like-for-like compariso
 chi_phi peaks at the same N.
 Every result file is written atomically per task into `work`, so an interrupted study resumes;
 the same task gives bit-identical numbers whatever the number of processes or the order.
-Run (two processes at nice 19):
+Run (two processes at nice 10):
     python -m spvmpi.studies.network_onset --work /tmp/netonset --cache /tmp/hcache \
         --out docs/theory_data/network_onset.json --procs 2
 Units: length sqrt(A0), time 1/(mu K_A A0).
@@ -64,9 +64,12 @@ def task_seed(p0: float, Dr: float, n_cells: int, seed: int) -> int:
 
 
 def tasks(sizes=SIZES, configs=CONFIGS) -> list[tuple[float, int, int]]:
-    """(p0, N, configuration seed), smallest N first (their results come in first)."""
+    """(p0, N, configuration seed), round-robin over the seeds (every N and p0 gets its first
+    configurations before any gets its last: an interrupted study is balanced)."""
     p0s = sorted({p for p, _ in POINTS})
-    return [(p0, n, s) for n in sizes for p0 in p0s for s in range(1, configs[n] + 1)]
+    top = max(configs[n] for n in sizes)
+    return [(p0, n, s) for s in range(1, top + 1) for n in sizes for p0 in p0s
+            if s <= configs[n]]
 
 
 def chain_stats(polar: np.ndarray, phi: np.ndarray, n_cells: int) -> dict:
@@ -115,9 +118,12 @@ def run_task(p0: float, n_cells: int, seed: int, work: str, cache: str | None,
     return path
 
 
+NICE = 10
+
+
 def _worker(args) -> str:
     try:
-        os.nice(19)
+        os.nice(max(0, NICE - os.nice(0)))
     except OSError:  # pragma: no cover
         pass
     return run_task(*args)

@@ -1,0 +1,106 @@
+"""The caged-velocity statistics of the relaxed tissues from their mode sums (variance and
+correlation times, theory.caged_modes) and the mean-field onset built on them, at every point of
+the network study; writes docs/theory_data/caged_modes.json.
+
+Input: the spectra that spvmpi.studies.network_onset stores beside its task files
+(WORK/net_p{p0}_N{N}_s{seed}_eig.npy: the non-translation eigenvalues of each relaxed
+configuration's Hessian). Per (p0, D_r, N): sigma_w^2, tau_w2, tau_dir and the zero crossing
+t_zero of C_w(t) per configuration (mean and standard error over the configurations); the
+mean-field J_c (theory.caged_modes.response / onset_from_response) on the spectrum pooled over
+the configurations of that N in BINS bins of equal mode count, scanning J/D_r upward on GRID
+until v0 chi(J) has crossed 1 (the response at each J from CELLS tagged cells, antithetic +-V,
+Euler dt = 0.01 as the network). N enters only through the spectrum (its low-frequency end).
+Run:  python -m spvmpi.studies.mode_meanfield --work WORK --out docs/theory_data/caged_modes.json
+Units: length sqrt(A0), time 1/(mu K_A A0).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numpy as np
+
+from spvmpi.studies import network_onset as net
+from spvmpi.theory import caged_modes as cm
+
+GRID = (0.4, 0.55, 0.7, 0.85, 1.0, 1.2, 1.45, 1.75, 2.1)
+BINS, CELLS, V, T_EQUIL, T_PROD, DT = 8, 500, 0.04, 30.0, 100.0, 0.01
+MF_SIZES = (400, 900)
+
+
+def spectra(work: str, p0: float, n_cells: int) -> list[np.ndarray]:
+    out = []
+    for s in range(1, 64):
+        path = os.path.join(work, f"net_p{p0:g}_N{n_cells}_s{s}_eig.npy")
+        if os.path.exists(path) and os.path.exists(path.replace("_eig.npy", ".json")):
+            out.append(np.load(path))
+    return out
+
+
+def _mean_se(x) -> list:
+    x = np.asarray(x, dtype=float)
+    return [float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan]
+
+
+def mean_field(lams: list[np.ndarray], n_cells: int, Dr: float, seed: int) -> dict:
+    """Scan J = GRID * D_r upward until v0 chi crosses 1; J_c by interpolation."""
+    rates, weights = cm.spectral_bins(np.concatenate(lams), 1.0, BINS)
+    Js, chi, err = [], [], []
+    for k, f in enumerate(GRID):
+        J = round(f * Dr, 4)
+        c, e = cm.response(rates, weights, J, seed + k, Dr=Dr, V=V, dt=DT, t_equil=T_EQUIL,
+                           t_prod=T_PROD, n_cells=CELLS)
+        Js.append(J)
+        chi.append(c)
+        err.append(e)
+        if c > 1.0 and len(Js) >= 2 and chi[-2] < 1.0:
+            break
+    Jc, Jc_err = cm.onset_from_response(Js, chi, err)
+    s2_binned = float(np.sum(weights * Dr / (Dr + rates)))  # v0 = 1
+    return {"J": Js, "chi": chi, "chi_err": err, "J_c": None if math.isnan(Jc) else Jc,
+            "J_c_err": None if math.isnan(Jc_err) else Jc_err, "bins": BINS,
+            "sigma_w2_binned": s2_binned * (1 - 1.0 / n_cells)}
+
+
+def study(work: str, sizes=net.SIZES, mf_sizes=MF_SIZES) -> dict:
+    t0 = time.process_time()
+    rows = []
+    for k, (p0, Dr) in enumerate(net.POINTS):
+        for n in sizes:
+            lams = spectra(work, p0, n)
+            if not lams:
+                continue
+            ct = [cm.correlation_times(lam, n, 1.0, Dr, 1.0) for lam in lams]
+            row = {"p0": p0, "Dr": Dr, "N": n, "configs": len(lams),
+                   **{key: _mean_se([c[key] for c in ct]) for key in ct[0]}}
+            if n in mf_sizes:
+                row["mean_field"] = mean_field(lams, n, Dr, 1000 * k + n)
+            rows.append(row)
+            print(row, flush=True)
+    return {"provenance": {"command": "python -m spvmpi.studies.mode_meanfield --work WORK "
+                                      "--out docs/theory_data/caged_modes.json",
+                           "spectra": "spvmpi.studies.network_onset task spectra",
+                           "bins": BINS, "cells": CELLS, "V": V, "t_equil": T_EQUIL,
+                           "t_prod": T_PROD, "dt": DT, "grid_J_over_Dr": list(GRID),
+                           "cpu_s": round(time.process_time() - t0, 1),
+                           "date": time.strftime("%Y-%m-%d", time.gmtime())}, "rows": rows}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.mode_meanfield")
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    from spvmpi._format import document_json
+    data = study(args.work)
+    tmp = args.out + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.write(document_json(data))
+    os.replace(tmp, args.out)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
