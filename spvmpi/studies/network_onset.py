@@ -48,8 +48,8 @@ CENTRE = {(2.9, 0.5): 0.45, (3.0, 0.5): 0.48, (3.1, 0.5): 0.50, (3.1, 0.25): 0.1
 FACTORS = (0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35)
 SIZES = (100, 256, 400, 900)
 #: relaxed configurations per N (more where they are cheap)
-CONFIGS = {100: 8, 256: 6, 400: 4, 900: 4}
-T_EQUIL, T_PROD, DT, SAMPLE_DT, JK_BLOCKS = 40.0, 250.0, 0.01, 0.5, 10
+CONFIGS = {100: 6, 256: 4, 400: 3, 900: 3}
+T_EQUIL, T_PROD, DT, SAMPLE_DT, JK_BLOCKS = 30.0, 150.0, 0.01, 0.5, 10
 
 
 def grid(p0: float, Dr: float) -> list[float]:
@@ -199,6 +199,47 @@ def reduce_results(work: str, sizes=SIZES) -> dict:
         "date": time.strftime("%Y-%m-%d", time.gmtime())}, "points": points}
 
 
+#: the SPV runs at N = 400, p0 = 3.1 with a J = 0 point (docs/reproduction/paper/reduced)
+SPV_ZERO = {0.25: "lines_N400_Dr0p25.json", 0.5: "lines_N400.json", 1.0: "lines_N400_Dr1p0.json"}
+
+
+def zero_coupling(cache: str | None, reduced: str = "docs/reproduction/paper/reduced",
+                  n_cells: int = 400, p0: float = 3.1, configs: int = 3, replicas: int = 4,
+                  t_equil: float = 30.0, t_prod: float = 300.0) -> dict:
+    """Like for like at J = 0 (no alignment: only the elasticity acts): the network's <phi> and
+    chi_phi against the SPV's at the same N, p0, D_r and dt, for each D_r of SPV_ZERO. Network:
+    `configs` relaxed configurations x `replicas` noise replicas (chains of run_chains at J = 0),
+    mean and standard error over the configurations. A mismatch at J = 0 is a difference in the
+    caged velocity statistics (the SPV's nonlinearity or T1 events), before any alignment."""
+    from spvmpi.studies import onset as so
+    from spvmpi.theory import harmonic_network as hn
+    cfgs = [so.configuration(n_cells, p0, s, cache) for s in range(1, configs + 1)]
+    rows = []
+    for Dr, name in SPV_ZERO.items():
+        with open(os.path.join(reduced, name)) as fh:
+            d = json.load(fh)
+        spv = [q for q in d["points"] if abs(q["p0"] - p0) < 1e-9 and q["J"] == 0.0]
+        per = []
+        for c in cfgs:
+            r = hn.run_chains(c["csr"], n_cells, [0.0] * replicas, 7_000 + c["seed"], Dr=Dr,
+                              dt=DT, t_equil=t_equil, t_prod=t_prod, sample_dt=SAMPLE_DT)
+            per.append((float(r["phi"].mean()), float(n_cells * r["phi"].var(axis=0).mean())))
+        phi, chi = np.array(per).T
+        se = lambda x: float(x.std(ddof=1) / math.sqrt(x.size))  # noqa: E731
+        row = {"Dr": Dr, "N": n_cells, "p0": p0, "network_phi": [float(phi.mean()), se(phi)],
+               "network_chi": [float(chi.mean()), se(chi)], "configs": configs,
+               "replicas": replicas, "spv_source": f"{reduced}/{name}"}
+        if spv:
+            row.update(spv_phi=[spv[0]["phi"], spv[0]["phi_err"]],
+                       spv_chi=[spv[0]["chi"], spv[0]["chi_err"]], spv_q=[spv[0]["q"], spv[0]["q_err"]])
+        rows.append(row)
+        print(row, flush=True)
+    return {"provenance": {"command": "python -m spvmpi.studies.network_onset --work WORK "
+                           "--cache CACHE --zero docs/theory_data/network_zero.json",
+                           "t_equil": t_equil, "t_prod": t_prod, "dt": DT,
+                           "date": time.strftime("%Y-%m-%d", time.gmtime())}, "rows": rows}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m spvmpi.studies.network_onset")
     ap.add_argument("--work", required=True, help="folder of the per-task result files")
@@ -207,7 +248,13 @@ def main(argv=None) -> int:
     ap.add_argument("--procs", type=int, default=2)
     ap.add_argument("--reduce-only", action="store_true")
     ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    ap.add_argument("--zero", metavar="PATH", help="write the J = 0 network-vs-SPV comparison")
     args = ap.parse_args(argv)
+    if args.zero:
+        from spvmpi._format import document_json
+        with open(args.zero, "w") as fh:
+            fh.write(document_json(zero_coupling(args.cache)))
+        return 0
     if args.procs < 1 or args.procs > 2:
         ap.exit(2, f"error: --procs must be 1 or 2 (got {args.procs})\n")
     os.makedirs(args.work, exist_ok=True)
