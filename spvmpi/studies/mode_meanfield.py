@@ -7,8 +7,8 @@ Input: the spectra that spvmpi.studies.network_onset stores beside its task file
 configuration's Hessian). Per (p0, D_r, N): sigma_w^2, tau_w2, tau_dir and the zero crossing
 t_zero of C_w(t) per configuration (mean and standard error over the configurations); the
 mean-field J_c (theory.caged_modes.response / onset_from_response) on the spectrum pooled over
-the configurations of that N in BINS bins of equal mode count, scanning J/D_r upward on GRID
-until v0 chi(J) has crossed 1 (the response at each J from CELLS tagged cells, antithetic +-V,
+the configurations of that N in BINS bins of equal mode count, bracketing v0 chi(J) = 1 by
+steps of a factor STEP in J from START D_r (the response at each J from CELLS tagged cells, antithetic +-V,
 Euler dt = 0.01 as the network). N enters only through the spectrum (its low-frequency end).
 Run:  python -m spvmpi.studies.mode_meanfield --work WORK --out docs/theory_data/caged_modes.json
 Units: length sqrt(A0), time 1/(mu K_A A0).
@@ -25,7 +25,8 @@ import numpy as np
 from spvmpi.studies import network_onset as net
 from spvmpi.theory import caged_modes as cm
 
-GRID = (0.4, 0.55, 0.7, 0.85, 1.0, 1.2, 1.45, 1.75, 2.1)
+#: bracket search in J/D_r: start, factor per step, at most this many evaluations
+START, STEP, MAX_EVALS = 0.8, 1.25, 8
 BINS, CELLS, V, T_EQUIL, T_PROD, DT = 8, 500, 0.04, 30.0, 100.0, 0.01
 MF_SIZES = (400, 900)
 
@@ -45,18 +46,22 @@ def _mean_se(x) -> list:
 
 
 def mean_field(lams: list[np.ndarray], n_cells: int, Dr: float, seed: int) -> dict:
-    """Scan J = GRID * D_r upward until v0 chi crosses 1; J_c by interpolation."""
+    """Bracket v0 chi(J) = 1 by steps of a factor STEP in J from START * D_r (up while chi < 1,
+    down while chi > 1); J_c by interpolation between the bracketing pair."""
     rates, weights = cm.spectral_bins(np.concatenate(lams), 1.0, BINS)
-    Js, chi, err = [], [], []
-    for k, f in enumerate(GRID):
+    done: dict[float, tuple] = {}
+    f = START
+    for k in range(MAX_EVALS):
         J = round(f * Dr, 4)
-        c, e = cm.response(rates, weights, J, seed + k, Dr=Dr, V=V, dt=DT, t_equil=T_EQUIL,
-                           t_prod=T_PROD, n_cells=CELLS)
-        Js.append(J)
-        chi.append(c)
-        err.append(e)
-        if c > 1.0 and len(Js) >= 2 and chi[-2] < 1.0:
+        done[J] = cm.response(rates, weights, J, seed + k, Dr=Dr, V=V, dt=DT, t_equil=T_EQUIL,
+                              t_prod=T_PROD, n_cells=CELLS)
+        Js = sorted(done)
+        ys = [done[j][0] for j in Js]
+        if any(a < 1.0 <= b for a, b in zip(ys, ys[1:])):
             break
+        f = f * STEP if done[J][0] < 1.0 else f / STEP
+    Js = sorted(done)
+    chi, err = [done[j][0] for j in Js], [done[j][1] for j in Js]
     Jc, Jc_err = cm.onset_from_response(Js, chi, err)
     s2_binned = float(np.sum(weights * Dr / (Dr + rates)))  # v0 = 1
     return {"J": Js, "chi": chi, "chi_err": err, "J_c": None if math.isnan(Jc) else Jc,
@@ -83,7 +88,7 @@ def study(work: str, sizes=net.SIZES, mf_sizes=MF_SIZES) -> dict:
                                       "--out docs/theory_data/caged_modes.json",
                            "spectra": "spvmpi.studies.network_onset task spectra",
                            "bins": BINS, "cells": CELLS, "V": V, "t_equil": T_EQUIL,
-                           "t_prod": T_PROD, "dt": DT, "grid_J_over_Dr": list(GRID),
+                           "t_prod": T_PROD, "dt": DT, "search": [START, STEP, MAX_EVALS],
                            "cpu_s": round(time.process_time() - t0, 1),
                            "date": time.strftime("%Y-%m-%d", time.gmtime())}, "rows": rows}
 

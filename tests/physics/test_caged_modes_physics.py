@@ -65,18 +65,21 @@ def test_mode_sum_correlation_against_the_linear_network(hessian16):
     assert lags[k - 1] * 0.05 <= times["t_zero"] <= lags[k] * 0.05
 
 
-def test_one_bin_tagged_cell_is_the_single_cage_fokker_planck():
-    from spvmpi.theory import selfconsistent as sc
-    Dr, mu_k = 0.5, 3.0
-    J_fp = sc.J_onset(1.0, Dr, mu_k, grid=sc.Grid(16, 24))
-    Js = [round(J_fp * f, 4) for f in (0.8, 1.0, 1.25)]
-    res = [cm.response([mu_k], [1.0], J, 7 + k, Dr=Dr, V=0.04, dt=0.005, t_equil=20.0,
-                       t_prod=100.0, n_cells=400) for k, J in enumerate(Js)]
-    chi, err = zip(*res)
-    Jc, Jc_err = cm.onset_from_response(Js, chi, err)
-    # the Fokker-Planck grid error is a few per cent (theory.selfconsistent, two grids)
-    assert abs(Jc - J_fp) < 4 * Jc_err + 0.06 * J_fp, (Jc, Jc_err, J_fp)
-    # a noise 2 Dr in the tagged cell would move the onset far outside
-    c2, e2 = cm.response([mu_k], [1.0], J_fp, 7, Dr=2 * Dr, V=0.04, dt=0.005, t_equil=20.0,
+def test_one_bin_tagged_cell_is_the_single_cage():
+    # one spectral bin (c = 1): no bath, the self response is one harmonic cage of rate mu k,
+    # i.e. the caged aligning cell of theory.selfconsistent / theory.sde.aligning_nonlinear;
+    # the response d<cos theta>/dV of both independent kernels must agree
+    from spvmpi.theory import sde
+    Dr, mu_k, J, V = 0.5, 3.0, 0.6, 0.04
+    chi, err = cm.response([mu_k], [1.0], J, 7, Dr=Dr, V=V, dt=0.005, t_equil=20.0,
+                           t_prod=100.0, n_cells=400)
+    plus, minus = (sde.aligning_nonlinear(800, 1.0, Dr, mu_k, J, s * V, 0.005, 4000, 20000, 7)["cos"]
+                   for s in (1, -1))
+    ref = (plus.mean() - minus.mean()) / (2 * V)
+    ref_err = math.hypot(plus.std(ddof=1), minus.std(ddof=1)) / math.sqrt(plus.size) / (2 * V)
+    se = math.hypot(err, ref_err)
+    assert abs(chi - ref) < 4 * se, (chi, err, ref, ref_err)
+    # power: the response at twice the noise is rejected
+    c2, e2 = cm.response([mu_k], [1.0], J, 7, Dr=2 * Dr, V=V, dt=0.005, t_equil=20.0,
                          t_prod=100.0, n_cells=400)
-    assert c2 < 1.0 - 4 * e2
+    assert abs(c2 - ref) > 4 * math.hypot(e2, ref_err)

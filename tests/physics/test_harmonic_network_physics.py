@@ -86,3 +86,21 @@ def test_grouped_hessian_equals_column_by_column():
     # too short a reach mixes the responses of cells displaced together: caught
     Hs, accs = rt.local_hessian(t, p, reach=2.5)
     assert np.linalg.norm(Hs - H0) / np.linalg.norm(H0) > 1e-3 and accs["asymmetry"] > 1e-4
+
+
+def test_chains_of_one_call_are_independent_kuramoto_chains():
+    # run_chains advances chains at different J together: at J = 0 every chain must keep
+    # N <r^2> = 1 (independent rotors), at K = Dr = K_c/2 the Kuramoto value 2 (as above); a
+    # chain reading another chain's coupling or displacements would break one of the two
+    n, Dr, s, dt = 32, 0.5, 50.0, 0.005
+    csr = hn.sparse_hessian(_uniform_stiff_network(n, s))
+    r = hn.run_chains(csr, n, [0.0, Dr] * 5, 5, Dr=Dr, dt=dt, t_equil=20, t_prod=300,
+                      sample_dt=1.0, alignment="linear")
+    val = n * np.mean(r["polar"] ** 2, axis=0)
+    tol_model = 2.0 * (2.0 / n + Dr / s)
+    for chains, exact, wrong in ((val[0::2], 1.0, 2.0), (val[1::2], 2.0, 1.0)):
+        se = chains.std(ddof=1) / math.sqrt(chains.size)
+        assert abs(chains.mean() - exact) < 4 * se + tol_model, (chains, exact)
+        assert abs(chains.mean() - wrong) > 4 * se + tol_model
+    with pytest.raises(ValueError, match="Js"):
+        hn.run_chains(csr, n, [], 1)
