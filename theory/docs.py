@@ -25,7 +25,7 @@ The same table without the simulations is printed by `spvmpi theory --format mar
 Units: length sqrt(A0), time 1/(mu K_A A0); paper values v0 = 1, Dr = 0.5, mu = 1, p0* = 3.81.
 Every expression is derived by sympy from the stated stochastic equations (`theory/abp.py`,
 `tethered.py`, `flocking.py`, `temperature.py`, `transitions.py`, `polygon.py`, `euler.py`,
-`cage.py`, `selfconsistent.py`, `normal_modes.py`, `onset.py`); the
+`cage.py`, `selfconsistent.py`, `normal_modes.py`, `onset.py`, `caged_modes.py`); the
 printed forms are transcriptions used only for the verdicts, computed by simplifying
 printed - derived and printed/derived. "differs in form" means the ratio depends on time.
 
@@ -42,8 +42,11 @@ command that made it; the two simulation studies have since moved out of the the
 `spvmpi.studies.normal_modes_study` and `spvmpi.studies.flock_study`, unchanged; the reduced
 models come from `spvmpi.theory.predictions --collect`). The last section, "Flocking onset from
 the tissue's elasticity", is `python -m spvmpi.theory.onset_report` of
-docs/theory_data/onset_predictions.json (from `spvmpi.studies.onset`: rigid limit and first
-correction, Fokker-Planck mean field, harmonic-network finite-size scaling).
+docs/theory_data/onset_predictions.json (from `spvmpi.studies.network_onset`: the harmonic
+network's J_c(oo) over N = 100 ... 900; `spvmpi.studies.mode_meanfield`: the mode-sum caged
+velocity and its mean field; `spvmpi.studies.onset`: rigid limit and first correction, the
+single-cage bracket, the limit checks; and the SPV's J_c(oo) of
+docs/reproduction/paper/onsets.json when it exists).
 """
 
 

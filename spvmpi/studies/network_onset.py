@@ -8,6 +8,8 @@ the engine's Euler scheme at dt = 0.01, as the SPV runs). No Voronoi, no T1 even
 Design (one task = one relaxed configuration at one p0 and N):
 - configuration `seed` (Poisson, Tissue.random) relaxed at p0 and its Hessian
   (spvmpi.studies.onset.configuration: relaxed_tissue.relaxed + local_hessian, kept in `cache`);
+  a seed whose gradient descent has not converged within RELAX_STEPS (or that is not a rigid
+  solid) is replaced by seed + REPLACE, then + 2 REPLACE, ... (recorded as skipped_seeds);
 - for each D_r at that p0, the whole J grid of the point as K chains advanced together
   (harmonic_network.run_chains; noise seed `task_seed`), t_equil then t_prod, samples every 0.5;
 - per chain: the Binder cumulant U = 2 - <m^4>/<m^2>^2 of the polar order m = |sum n_i|/N
@@ -50,6 +52,9 @@ SIZES = (100, 256, 400, 900)
 #: relaxed configurations per N (more where they are cheap)
 CONFIGS = {100: 6, 256: 4, 400: 3, 900: 3}
 T_EQUIL, T_PROD, DT, SAMPLE_DT, JK_BLOCKS = 30.0, 150.0, 0.01, 0.5, 10
+#: gradient-descent steps allowed per relaxation (converged ones take ~4e3); a configuration
+#: that does not relax is replaced by the next candidate seed, seed + REPLACE, + 2 REPLACE, ...
+RELAX_STEPS, REPLACE, CANDIDATES = 100_000, 1000, 4
 
 
 def grid(p0: float, Dr: float) -> list[float]:
@@ -96,9 +101,19 @@ def run_task(p0: float, n_cells: int, seed: int, work: str, cache: str | None,
     if os.path.exists(path):
         return path
     t0 = time.process_time()
-    cfg = so.configuration(n_cells, p0, seed, cache)
+    skipped = []
+    for k in range(CANDIDATES):
+        try:
+            cfg = so.configuration(n_cells, p0, seed + k * REPLACE, cache, RELAX_STEPS)
+            break
+        except (RuntimeError, ValueError) as err:  # not relaxed, or not a rigid solid
+            skipped.append({"seed": seed + k * REPLACE, "reason": str(err)})
+    else:
+        raise RuntimeError(f"p0 = {p0}, N = {n_cells}: no relaxed solid among the candidate "
+                           f"seeds of slot {seed}: {skipped}")
     np.save(path[:-5] + "_eig.npy", cfg["eigenvalues"])
-    out = {"p0": p0, "N": n_cells, "seed": seed, "lambda_min": cfg["lambda_min"],
+    out = {"p0": p0, "N": n_cells, "seed": seed, "config_seed": cfg["seed"],
+           "skipped_seeds": skipped, "lambda_min": cfg["lambda_min"],
            "lambda_max": cfg["lambda_max"], "t_equil": t_equil, "t_prod": t_prod, "dt": DT,
            "runs": []}
     for q0, Dr in POINTS:

@@ -61,7 +61,8 @@ Z_AGREE = 3.0
 FP_GRID = sc.Grid(16, 24)
 
 
-def configuration(n_cells: int, p0: float, seed: int, cache: str | None = None) -> dict:
+def configuration(n_cells: int, p0: float, seed: int, cache: str | None = None,
+                  max_steps: int = 2_000_000) -> dict:
     """Relaxed tissue, its sparse Hessian and spectrum (the dense Hessian is kept in `cache`, a
     folder, if given: a rerun reuses it)."""
     path = cache and os.path.join(cache, f"H_N{n_cells}_p{p0:g}_s{seed}.npz")
@@ -69,7 +70,7 @@ def configuration(n_cells: int, p0: float, seed: int, cache: str | None = None) 
         z = np.load(path)
         H, acc = z["H"], {k: float(z[k]) for k in ("asymmetry", "force_evaluations", "reach", "h")}
     else:
-        tissue = rt.relaxed(n_cells, p0, seed)
+        tissue = rt.relaxed(n_cells, p0, seed, max_steps)
         H, acc = rt.local_hessian(tissue, ModelParams(p0=p0))
         if path:
             os.makedirs(cache, exist_ok=True)

@@ -25,10 +25,11 @@ from spvmpi.studies import normal_modes as nm
 REACH = 4.5
 
 
-def relaxed(n_cells: int, p0: float, seed: int) -> Tissue:
-    """Poisson configuration `seed`, relaxed at shape index p0 (v0 = 0)."""
+def relaxed(n_cells: int, p0: float, seed: int, max_steps: int = 2_000_000) -> Tissue:
+    """Poisson configuration `seed`, relaxed at shape index p0 (v0 = 0); RuntimeError if max |F|
+    has not fallen below 1e-9 within max_steps gradient-descent steps (normal_modes.relax)."""
     tissue = Tissue.random(n_cells, seed=seed)
-    nm.relax(tissue, ModelParams(p0=p0))
+    nm.relax(tissue, ModelParams(p0=p0), max_steps=max_steps)
     return tissue
 
 
