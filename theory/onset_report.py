@@ -341,6 +341,14 @@ def zero_coupling_lines(zero: dict | None) -> list[str]:
     return out
 
 
+def caged_velocity_rows(modes: dict | None) -> list[dict]:
+    """The mode-sum caged velocity per (p0, D_r, N): sigma_w^2, tau_w2, tau_dir, t_zero (mean and
+    standard error over the configurations), as caged_modes.json holds them."""
+    keys = ("sigma_w2", "tau_w2", "tau_dir", "t_zero")
+    return [{"p0": r["p0"], "Dr": r["Dr"], "N": r["N"], "configs": r["configs"],
+             **{k: r[k] for k in keys}} for r in (modes or {}).get("rows", [])]
+
+
 def _load(path):
     if not os.path.exists(path):
         return None
@@ -367,7 +375,8 @@ def build(data_dir: str = "docs/theory_data", onsets_path: str = ONSETS) -> dict
                           "spv_onsets": "onsets.json: " + (f"{len(onsets)} entries with a value"
                                                            if onsets else "absent or no value yet")},
            "entries": ents, "checks": checks(study), "dependence": dependence(study, ents, onsets),
-           "zero_coupling": zero_coupling_lines(zero), "summary": summary(ents)}
+           "zero_coupling": zero_coupling_lines(zero), "summary": summary(ents),
+           "caged_velocity": caged_velocity_rows(modes)}
     pc = _load(os.path.join(data_dir, "pc_form.json"))
     if pc:
         out["pc_form"] = pc_form_rows(pc)
@@ -439,6 +448,19 @@ def markdown(pred: dict) -> str:
                  f"{_fmt(c['J_c_network'], c['error'])} | {_fmt(c['predicted'], c['predicted_error'])} "
                  f"({c['predicted_what']}) | {z} | {c['verdict']} |")
     L += ["", "### D_r dependence at p0 = 3.1", ""] + [f"- {s}" for s in pred["dependence"]]
+    if pred.get("caged_velocity"):
+        L += ["", "### The caged velocity from the mode sums (theory.caged_modes)", "",
+              "C_w(t) = (1/N) sum_n c_n(t) over the non-translation modes of each relaxed "
+              "configuration (mean ± standard error over configurations): sigma_w^2 = C_w(0); "
+              "the integral of C_w vanishes (the cage pushes back), so the correlation times are "
+              "tau_w2 = int rho^2 dt and the direction time tau_dir = int <cos(alpha(t) - "
+              "alpha(0))> dt (Gaussian w), with t_zero where C_w first changes sign.", "",
+              "| p0 | D_r | N | configs | sigma_w^2 | tau_w2 | tau_dir | t_zero |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in pred["caged_velocity"]:
+            L.append(f"| {r['p0']:g} | {r['Dr']:g} | {r['N']} | {r['configs']} | "
+                     + " | ".join(_fmt(*r[k], nd=4) for k in ("sigma_w2", "tau_w2", "tau_dir", "t_zero"))
+                     + " |")
     if pred.get("zero_coupling"):
         L += ["", "### Network and SPV at J = 0 (no alignment: elasticity alone)", ""] + [
             f"- {s}" for s in pred["zero_coupling"]]

@@ -98,12 +98,7 @@ def main(argv=None) -> int:
     ap.add_argument("--work", required=True)
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
-    from spvmpi._format import document_json
-    data = study(args.work)
-    tmp = args.out + ".tmp"
-    with open(tmp, "w") as fh:
-        fh.write(document_json(data))
-    os.replace(tmp, args.out)
+    net.write_document(args.out, study(args.work))
     return 0
 
 

@@ -126,11 +126,17 @@ def run_task(p0: float, n_cells: int, seed: int, work: str, cache: str | None,
         out["runs"].append({"Dr": Dr, "seed": ts, "J": Js, "chains": [
             chain_stats(r["polar"][:, k], r["phi"][:, k], n_cells) for k in range(len(Js))]})
     out["cpu_s"] = round(time.process_time() - t0, 1)
-    tmp = path + ".tmp"
-    with open(tmp, "w") as fh:
-        json.dump(out, fh)
-    os.replace(tmp, path)
+    write_document(path, out)
     return path
+
+
+def write_document(path: str, doc: dict) -> None:
+    """`doc` as a committed JSON document (spvmpi._format.document_json), written atomically
+    (spvmpi.io.atomic): an interrupted write leaves the previous file."""
+    from spvmpi._format import document_json
+    from spvmpi.io.atomic import atomic_write
+    with atomic_write(path) as tmp:
+        tmp.write_text(document_json(doc))
 
 
 NICE = 10
@@ -266,9 +272,7 @@ def main(argv=None) -> int:
     ap.add_argument("--zero", metavar="PATH", help="write the J = 0 network-vs-SPV comparison")
     args = ap.parse_args(argv)
     if args.zero:
-        from spvmpi._format import document_json
-        with open(args.zero, "w") as fh:
-            fh.write(document_json(zero_coupling(args.cache)))
+        write_document(args.zero, zero_coupling(args.cache))
         return 0
     if args.procs < 1 or args.procs > 2:
         ap.exit(2, f"error: --procs must be 1 or 2 (got {args.procs})\n")
@@ -284,12 +288,7 @@ def main(argv=None) -> int:
                 for path in pool.imap_unordered(_worker, todo):
                     print(path, flush=True)
     if args.out:
-        data = reduce_results(args.work, tuple(args.sizes))
-        from spvmpi._format import document_json
-        tmp = args.out + ".tmp"
-        with open(tmp, "w") as fh:
-            fh.write(document_json(data))
-        os.replace(tmp, args.out)
+        write_document(args.out, reduce_results(args.work, tuple(args.sizes)))
     return 0
 
 

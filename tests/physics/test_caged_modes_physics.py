@@ -8,19 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from spvmpi.engine.params import ModelParams
-from spvmpi.studies import normal_modes as study_nm
 from spvmpi.theory import caged_modes as cm
 
 pytestmark = pytest.mark.slow
-
-
-@pytest.fixture(scope="module")
-def hessian16():
-    from spvmpi.studies import relaxed_tissue as rt
-    t = rt.relaxed(16, 3.1, 3)
-    H, _ = study_nm.hessian(t, ModelParams(p0=3.1))
-    return H
 
 
 def _network_w_series(H, n, Dr, dt, t_equil, t_prod, every, replicas, seed):

@@ -17,16 +17,8 @@ from spvmpi.theory import normal_modes as nm
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def tissue16():
-    from spvmpi.studies import relaxed_tissue as rt
-    t = rt.relaxed(16, 3.1, 3)
-    H, _ = study_nm.hessian(t, ModelParams(p0=3.1))
-    return H
-
-
-def test_network_at_J0_reproduces_the_mode_sums(tissue16):
-    H = tissue16
+def test_network_at_J0_reproduces_the_mode_sums(hessian16):
+    H = hessian16
     lam = np.linalg.eigvalsh(H)[2:]
     csr = hn.sparse_hessian(H)
     n, Dr, dt = 16, 0.5, 0.01
