@@ -6,7 +6,8 @@ Input: the spectra that spvmpi.studies.network_onset stores beside its task file
 (WORK/net_p{p0}_N{N}_s{seed}_eig.npy: the non-translation eigenvalues of each relaxed
 configuration's Hessian). Per (p0, D_r, N): sigma_w^2, tau_w2, tau_dir and the zero crossing
 t_zero of C_w(t) per configuration (mean and standard error over the configurations); the
-mean-field J_c (theory.caged_modes.response / onset_from_response) on the spectrum pooled over
+mean-field J_c (theory.caged_modes.response / onset_from_response; at the (p0, D_r, N) of MF_AT) on
+the spectrum pooled over
 the configurations of that N in BINS bins of equal mode count, bracketing v0 chi(J) = 1 by
 steps of a factor STEP in J from START D_r (the response at each J from CELLS tagged cells, antithetic +-V,
 Euler dt = 0.01 as the network). N enters only through the spectrum (its low-frequency end).
@@ -27,8 +28,10 @@ from spvmpi.theory import caged_modes as cm
 
 #: bracket search in J/D_r: start, factor per step, at most this many evaluations
 START, STEP, MAX_EVALS = 0.8, 1.25, 8
-BINS, CELLS, V, T_EQUIL, T_PROD, DT = 8, 500, 0.04, 30.0, 100.0, 0.01
-MF_SIZES = (400, 900)
+BINS, CELLS, V, T_EQUIL, T_PROD, DT = 8, 400, 0.04, 30.0, 100.0, 0.01
+#: spectra the mean field is evaluated on: the largest N at every point, and N = 400 at the
+#: central point (the N dependence through the spectrum's low-frequency end)
+MF_AT = {(p0, Dr, 900) for p0, Dr in net.POINTS} | {(3.1, 0.5, 400)}
 
 
 def spectra(work: str, p0: float, n_cells: int) -> list[np.ndarray]:
@@ -69,7 +72,7 @@ def mean_field(lams: list[np.ndarray], n_cells: int, Dr: float, seed: int) -> di
             "sigma_w2_binned": s2_binned * (1 - 1.0 / n_cells)}
 
 
-def study(work: str, sizes=net.SIZES, mf_sizes=MF_SIZES) -> dict:
+def study(work: str, sizes=net.SIZES, mf_at=frozenset(MF_AT)) -> dict:
     t0 = time.process_time()
     rows = []
     for k, (p0, Dr) in enumerate(net.POINTS):
@@ -80,7 +83,7 @@ def study(work: str, sizes=net.SIZES, mf_sizes=MF_SIZES) -> dict:
             ct = [cm.correlation_times(lam, n, 1.0, Dr, 1.0) for lam in lams]
             row = {"p0": p0, "Dr": Dr, "N": n, "configs": len(lams),
                    **{key: _mean_se([c[key] for c in ct]) for key in ct[0]}}
-            if n in mf_sizes:
+            if (p0, Dr, n) in mf_at:
                 row["mean_field"] = mean_field(lams, n, Dr, 1000 * k + n)
             rows.append(row)
             print(row, flush=True)
