@@ -157,10 +157,10 @@ def fit_model(paths: Sequence[str]) -> dict[str, Any]:
                 a, b = ln["fixing"]
                 ks.append(math.log10(P[b]["d_self"] / P[a]["d_self"]) / (b - a) / 3.0)
             else:
-                P = sorted((p["J"], p) for p in pts if p["p0"] == ln["fixed"])
-                J = np.array([j for j, _ in P])
-                chi = np.array([p["chi"] for _, p in P])
-                fix = [p for j, p in P if j in ln["fixing"]]
+                line_pts = sorted((p for p in pts if p["p0"] == ln["fixed"] and "chi" in p), key=lambda p: p["J"])
+                J = np.array([p["J"] for p in line_pts])
+                chi = np.array([p["chi"] for p in line_pts])
+                fix = [p for p in line_pts if p["J"] in ln["fixing"]]
                 s_chi = math.sqrt(np.mean([(p["chi_err"] / p["chi"]) ** 2 * p["n_replicas"] for p in fix]))
                 rows_chi.append((path, ln["line"], N, s_chi))
                 rows_w.append((path, ln["line"], N, Dr, ln["fixed"], _fwhm_of(J, chi)))
@@ -242,8 +242,19 @@ def forecast(spec: JobSpec, rs: RefineSpec, runs: int = RUNS, model: NoiseModel 
              seed: int = 26) -> dict[str, Any]:
     """The expected distinct tasks of the refine job: the mean over ``runs`` simulated
     refinements (:func:`simulate`), their 10–90 % range and mean rounds; runs whose round 0
-    did not bracket a line are left out and counted (``unbracketed``)."""
+    did not bracket a line are left out and counted (``unbracketed``). The same arguments give
+    the same numbers (fixed seeds; remembered within a process)."""
     model = model or load_model()
+    key = (repr(spec), rs, runs, model, seed)
+    if key not in _DONE:
+        _DONE[key] = _forecast(spec, rs, runs, model, seed)
+    return dict(_DONE[key])
+
+
+_DONE: dict[tuple, dict[str, Any]] = {}
+
+
+def _forecast(spec: JobSpec, rs: RefineSpec, runs: int, model: NoiseModel, seed: int) -> dict[str, Any]:
     sims = [simulate(spec, rs, model, i, seed) for i in range(runs)]
     ok = [s for s in sims if s["tasks"] is not None]
     if not ok:

@@ -197,7 +197,8 @@ def test_run_job_refuses_a_refine_file(tmp_path):
 def test_dry_run_prices_adaptive_against_grid_and_writes_nothing(tmp_path, capsys):
     assert cli.main(["run", str(_job(tmp_path)), "--dry-run"]) == 0
     out = capsys.readouterr().out
-    assert "p_c(J=0): about" in out and "full grid of the same precision" in out and "ratio" in out
+    assert "p_c(J=0): at least" in out and "full grid of the same precision" in out and "ratio" in out
+    assert "simulated refinements" in out  # the estimate (spvmpi.refine.forecast), not only its lower bound
     assert not (tmp_path / "run").exists()
 
 
