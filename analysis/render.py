@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import sys
 from pathlib import Path
@@ -32,6 +33,7 @@ from .figures import PHASES, save
 __all__ = [
     "main",
     "movie_writer",
+    "phase_order",
     "phase_representatives",
     "phase_snapshots",
     "render_phases",
@@ -126,7 +128,19 @@ def phase_representatives(run_dir) -> dict[str, Path]:
     path = run_dir / "analysis" / "analysis.json"
     if not path.exists():
         raise RenderError(f"{run_dir} has no analysis (run `spvmpi analyze {run_dir}` first)")
-    points = [p for p in json.loads(path.read_text()).get("points", []) if p.get("phase") in PHASES]
+    best = _representative_points(json.loads(path.read_text()).get("points", []))
+    files = {}
+    for f in task_files(run_dir):
+        a = read_attrs(f)
+        if int(a.get("replica", 0)) == 0 and a.get("status") == "done":
+            files[(int(a["n_cells"]), float(a["p0"]), float(a["J"]))] = f
+    return {name: files[key] for name, p in best.items()
+            if (key := (int(p["N"]), float(p["p0"]), float(p["J"]))) in files}
+
+
+def _representative_points(points: list) -> dict[str, dict]:
+    """Phase name -> the analysis point of :func:`phase_representatives`."""
+    points = [p for p in points if p.get("phase") in PHASES]
     if not points:
         return {}
     N = max(p["N"] for p in points)
@@ -139,13 +153,18 @@ def phase_representatives(run_dir) -> dict[str, Path]:
         score = (rp if "liquid" in name else -rp) + (rJ if "flocking" in name else -rJ)
         if name not in best or score > best[name][0]:
             best[name] = (score, p)
-    files = {}
-    for f in task_files(run_dir):
-        a = read_attrs(f)
-        if int(a.get("replica", 0)) == 0 and a.get("status") == "done":
-            files[(int(a["n_cells"]), float(a["p0"]), float(a["J"]))] = f
-    return {name: files[key] for name, (_, p) in best.items()
-            if (key := (int(p["N"]), float(p["p0"]), float(p["J"]))) in files}
+    return {name: p for name, (_, p) in best.items()}
+
+
+def phase_order(run_dir) -> dict[str, tuple[float, float]]:
+    """Phase name -> (φ, its error) of the representative state point (time- and replica-
+    averaged, ``RUN/analysis/analysis.json``); phases without φ are left out."""
+    path = Path(run_dir) / "analysis" / "analysis.json"
+    if not path.exists():
+        return {}
+    best = _representative_points(json.loads(path.read_text()).get("points", []))
+    return {name: (float(p["phi"]), float(p.get("phi_err", math.nan))) for name, p in best.items()
+            if p.get("phi") is not None}
 
 
 def phase_snapshots(run_dir) -> dict[str, S.Snapshot]:
@@ -153,7 +172,7 @@ def phase_snapshots(run_dir) -> dict[str, S.Snapshot]:
     return {k: task_snapshot(v) for k, v in phase_representatives(run_dir).items()}
 
 
-def render_phases(run_dir, path=None, color_by: str = "velocity_cos", arrows: str = "polarity",
+def render_phases(run_dir, path=None, color_by: str = "velocity_cos_mean", arrows: str = "polarity",
                   snaps: dict | None = None, formats=None) -> list:
     """The four-phase panel of a run (``snaps``, default :func:`phase_snapshots`) written to
     ``path`` (default ``RUN/render/phases``, .png and .pdf, or ``formats``); returns the files
@@ -162,7 +181,7 @@ def render_phases(run_dir, path=None, color_by: str = "velocity_cos", arrows: st
     snaps = phase_snapshots(run_dir) if snaps is None else snaps
     if not snaps:
         return []
-    fig = S.draw_phase_snapshots(snaps, color_by=color_by, arrows=arrows)
+    fig = S.draw_phase_snapshots(snaps, color_by=color_by, arrows=arrows, phi=phase_order(run_dir))
     return save(fig, path or run_dir / "render" / "phases", formats)
 
 
@@ -293,8 +312,9 @@ def main(argv=None) -> int:
                     help="stored frame index of --task (negative from the end; default the final state)")
     ap.add_argument("--movie", action="store_true", help="every stored frame of --task as a movie")
     ap.add_argument("--color-by", default=None, choices=sorted(S.QUANTITIES),
-                    help="per-cell colour (default velocity_cos for the phase panel, as the paper's "
-                         "Fig. 1; shape_index otherwise)")
+                    help="per-cell colour (default velocity_cos_mean for the phase panel: the "
+                         "paper's Fig. 1 colour, cos of the velocity angle, taken against the frame's "
+                         "mean direction; shape_index otherwise)")
     ap.add_argument("--arrows", default="polarity", choices=S.ARROWS)
     ap.add_argument("--format", default="mp4", choices=("mp4", "gif"),
                     help="movie format (mp4 needs ffmpeg, else GIF is written)")
@@ -314,7 +334,7 @@ def _render(args) -> list:
     if (args.movie or args.frame is not None) and args.task is None:
         raise RenderError("--movie and --frame need --task ID (the ids: ls RUN/tasks)")
     if args.task is None:
-        files = render_phases(run_dir, out / "phases", args.color_by or "velocity_cos", args.arrows)
+        files = render_phases(run_dir, out / "phases", args.color_by or "velocity_cos_mean", args.arrows)
         if not files:
             raise RenderError(f"the analysis of {run_dir} labelled no state point")
         return files

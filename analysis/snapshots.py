@@ -10,8 +10,13 @@ where it crosses an edge, and the pieces tile the box. Drawing follows
 
 Per-cell quantities (:data:`QUANTITIES`): the shape index p_i = P_i/√A_i (Methods), the speed
 ``|v_i|`` of Eq. 2, the polarity angle θ_i, the local polar order ``|Σ n_j|/(k_i + 1)`` over
-the cell and its k_i Voronoi neighbours, and cos φ_i of the instantaneous velocity direction (the
-colour of the paper's Fig. 1). Units: length √A0, time 1/(μ K_A A0).
+the cell and its k_i Voronoi neighbours, cos φ_i of the instantaneous velocity direction (the
+colour of the paper's Fig. 1, against the horizontal axis), and cos(φ_i − Φ) against the
+direction Φ of the frame's mean velocity (the phase panel's colour: a flock that moves
+vertically is uniform in it, while against the horizontal axis its cells scatter about
+cos φ = 0 in both colours). :meth:`Snapshot.polar_order` gives the frame's instantaneous
+polar order P = |Σ v_i/|v_i||/N (the Vicsek φ of one frame) and Φ. Units: length √A0, time
+1/(μ K_A A0).
 """
 from __future__ import annotations
 
@@ -55,6 +60,8 @@ QUANTITIES = {
                             (0.0, 1.0)),
     "velocity_cos": Quantity(r"$\cos\varphi_i$ of the velocity direction", "coolwarm",
                              (-1.0, 1.0)),
+    "velocity_cos_mean": Quantity(r"$\cos(\varphi_i-\Phi)$, velocity against the mean direction",
+                                  "coolwarm", (-1.0, 1.0)),
 }
 
 #: arrows drawn at the cell centres: the polarity n_i (drawn 0.4 √A0 long) or the velocity v_i
@@ -85,18 +92,35 @@ class Snapshot:
     def n_cells(self) -> int:
         return self.centres.shape[0]
 
+    def polar_order(self) -> tuple[float, float]:
+        """(P, Φ): the polar order P = |Σ_i v_i/|v_i||/N of the frame's velocity directions
+        (the Vicsek order parameter φ of the paper, Eq. 4, at this instant; of the polarities
+        n_i when the snapshot has no velocities) and the direction Φ of that mean [rad]."""
+        if self.velocity is not None:
+            s = np.hypot(self.velocity[:, 0], self.velocity[:, 1])
+            u = self.velocity / np.where(s > 0, s, 1.0)[:, None]
+        elif self.theta is not None:
+            u = np.stack([np.cos(self.theta), np.sin(self.theta)], axis=1)
+        else:
+            raise ValueError("the polar order needs the velocities or θ, which this frame does not hold")
+        m = u.mean(axis=0)
+        return float(np.hypot(m[0], m[1])), float(np.arctan2(m[1], m[0]))
+
     def quantity(self, name: str) -> np.ndarray:
         """The per-cell values of :data:`QUANTITIES` ``name`` (N,)."""
         if name not in QUANTITIES:
             raise ValueError(f"color_by must be one of {sorted(QUANTITIES)}, got {name!r}")
         if name == "shape_index":
             return self.perimeters / np.sqrt(self.areas)
-        if name in ("speed", "velocity_cos"):
+        if name in ("speed", "velocity_cos", "velocity_cos_mean"):
             if self.velocity is None:
                 raise ValueError(f"color_by={name!r} needs the velocities: pass the model "
                                  "parameters (params=) and a frame with θ")
             s = np.hypot(self.velocity[:, 0], self.velocity[:, 1])
-            return s if name == "speed" else self.velocity[:, 0] / np.where(s > 0, s, 1.0)
+            if name == "speed":
+                return s
+            phi = np.arctan2(self.velocity[:, 1], self.velocity[:, 0])
+            return np.cos(phi - (self.polar_order()[1] if name == "velocity_cos_mean" else 0.0))
         if self.theta is None:
             raise ValueError(f"color_by={name!r} needs θ, which this frame does not hold "
                              "(ask the job for an observable that stores θ frames, e.g. msd_theta)")
@@ -230,13 +254,31 @@ def draw_tissue(snap: Snapshot, color_by: str = "shape_index", arrows: str = "po
 PANEL_ORDER = ("flocking solid", "flocking liquid", "stationary solid", "stationary liquid")
 
 
-def draw_phase_snapshots(snaps: dict, color_by: str = "velocity_cos", arrows: str = "polarity",
-                         ax=None):
+def _mark_order(ax, snap: Snapshot, phi: tuple | None) -> None:
+    """The frame's mean direction Φ as a broad arrow from the box centre, of length P·L/2, and
+    in the corner P of the frame and, when given, ``phi`` = (φ, err), the state point's
+    time-averaged order of the run."""
+    P, Phi = snap.polar_order()
+    L = snap.box_size
+    ax.annotate("", xy=(L / 2 + P * L / 2 * np.cos(Phi), L / 2 + P * L / 2 * np.sin(Phi)), xytext=(L / 2, L / 2),
+                arrowprops=dict(arrowstyle="simple,head_width=1.2,head_length=1.2", fc="gold", ec="k", lw=1.0))
+    text = f"P = {P:.2f} (this frame)"
+    if phi is not None:
+        text += f"\nφ = {phi[0]:.2f} ± {phi[1]:.2g} (run mean)"
+    ax.text(0.02, 0.02, text, transform=ax.transAxes, fontsize=8, va="bottom", ha="left",
+            bbox=dict(boxstyle="round", fc="white", ec="0.5", alpha=0.9))
+
+
+def draw_phase_snapshots(snaps: dict, color_by: str = "velocity_cos_mean", arrows: str = "polarity",
+                         ax=None, phi: dict | None = None):
     """One snapshot per phase, as the paper's Fig. 1: ``snaps`` maps phase names
     (:data:`spvmpi.analysis.figures.PHASES`) to :class:`Snapshot`; panels in the order of
     :data:`PANEL_ORDER`, one shared colour scale, each titled with its phase (in the phase's
-    colour) and its parameters. ``ax``: as many Axes as phases given. Returns None when
-    ``snaps`` is empty."""
+    colour) and its parameters, with the frame's mean direction (an arrow of length P·L/2) and
+    its polar order P, and, where ``phi`` maps the phase to (φ, err), the state point's
+    time-averaged φ. The default colour is the velocity angle against the frame's mean
+    direction (:data:`QUANTITIES`), so that a flock is uniform whichever way it moves.
+    ``ax``: as many Axes as phases given. Returns None when ``snaps`` is empty."""
     unknown = sorted(set(snaps) - set(PANEL_ORDER))
     if unknown:
         raise ValueError(f"unknown phase names {unknown}; allowed: {list(PANEL_ORDER)}")
@@ -259,6 +301,7 @@ def draw_phase_snapshots(snaps: dict, color_by: str = "velocity_cos", arrows: st
     pc = None
     for a, name in zip(axs, names):
         pc = _draw_cells(a, snaps[name], color_by, arrows, clim)
+        _mark_order(a, snaps[name], (phi or {}).get(name))
         a.set_title(f"{name}\n{snaps[name].description}", color=PHASES[name].colour)
     fig.colorbar(pc, ax=axs, label=QUANTITIES[color_by].label, shrink=0.8)
     return fig

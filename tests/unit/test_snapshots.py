@@ -103,3 +103,34 @@ def test_phase_panel_order_colours_and_shared_scale(tissue):
     assert S.draw_phase_snapshots({}) is None
     with pytest.raises(ValueError, match="unknown phase"):
         S.draw_phase_snapshots({"gas": snaps["flocking solid"]})
+
+
+def test_colour_against_the_mean_direction_is_uniform_for_a_flock_moving_any_way(tissue):
+    """Issue 26: a flock moving vertically is uniform in cos(φ_i − Φ) (the phase panel's
+    colour) but scatters about 0 in cos φ_i against the horizontal axis; P and Φ are the
+    frame's polar order and mean direction; the panel prints P and the run's φ."""
+    import dataclasses
+
+    rng = np.random.default_rng(3)
+    base = S.snapshot_of_tissue(tissue, spvmpi.ModelParams(p0=3.8, J=1.0))
+    n = base.n_cells
+    ang = np.pi / 2 + 0.2 * rng.standard_normal(n)                   # a flock moving up
+    flock = dataclasses.replace(base, velocity=np.stack([np.cos(ang), np.sin(ang)], axis=1) * 0.7)
+    P, Phi = flock.polar_order()
+    m = np.exp(1j * ang).mean()
+    assert P == pytest.approx(abs(m), rel=1e-12) and Phi == pytest.approx(np.angle(m), abs=1e-12)
+    rel, absolute = flock.quantity("velocity_cos_mean"), flock.quantity("velocity_cos")
+    np.testing.assert_allclose(rel, np.cos(ang - np.angle(m)), atol=1e-12)
+    assert rel.min() > 0.5 and abs(absolute.mean()) < 0.1 and absolute.min() < 0 < absolute.max()
+    # rotating every velocity leaves the colour against the mean direction unchanged
+    c, s = np.cos(1.0), np.sin(1.0)
+    turned = dataclasses.replace(flock, velocity=flock.velocity @ np.array([[c, s], [-s, c]]))
+    np.testing.assert_allclose(turned.quantity("velocity_cos_mean"), rel, atol=1e-12)
+    # no velocities: the order of the polarities
+    still = dataclasses.replace(base, velocity=None)
+    assert still.polar_order()[0] == pytest.approx(abs(np.exp(1j * base.theta).mean()), rel=1e-12)
+    fig = S.draw_phase_snapshots({"flocking liquid": flock, "stationary solid": base},
+                                 phi={"flocking liquid": (0.42, 0.015)})
+    texts = [t.get_text() for a in fig.axes for t in a.texts]
+    assert any(f"P = {P:.2f} (this frame)" in t and "φ = 0.42 ± 0.015 (run mean)" in t for t in texts)
+    assert sum("(this frame)" in t for t in texts) == 2
