@@ -38,6 +38,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from spvmpi._argtypes import print_error
 from spvmpi._format import document_json
 
 from .paper_claims import (  # noqa: F401 - the claim rows, re-exported
@@ -199,10 +200,45 @@ def _table(title: str, intro: list[str], header: list[str], rows: list[dict]) ->
         for r in rows]
 
 
-def render(out_dir, provenance: str | None = None) -> Path:
-    """REPORT.md, claims.json, theory/theory_report.md and the figures of ``out_dir`` from
-    ``out_dir/reduced/*.json``; headings, provenance and sections follow what the runs hold
-    (``provenance``: how this report was made, default :data:`DOCS_PROVENANCE`)."""
+def render_onsets(out_dir, job_dir=None, n_boot: int = 400) -> list[str]:
+    """``out_dir/onsets.json`` and the onset figures from the reduced onset lines in
+    ``out_dir/reduced/onsets/`` and the lines the job files ``job_dir/fss_*.toml`` plan (the
+    pending ones listed as such); returns the report's section (nothing when there is neither)."""
+    from .onset_claims import onset_entry, onsets_document, planned_lines, report_lines, write_onset_figures
+    from .onset_reduce import FORMAT as ONSET_FORMAT, OnsetInputError
+
+    out_dir = Path(out_dir)
+    reduced = {}
+    for p in sorted((out_dir / "reduced" / ONSET_DIR).glob("*.json")):
+        try:
+            data = json.loads(p.read_text())
+        except ValueError as e:
+            raise OnsetInputError(f"{p} is not a reduced onset line (not JSON: {e})") from None
+        if not isinstance(data, dict) or data.get("kind") != "onset line" or data.get("format") != ONSET_FORMAT:
+            raise OnsetInputError(f"{p} is not a reduced onset line (kind 'onset line', format {ONSET_FORMAT}, "
+                                  "written by `python -m spvmpi.analysis.paper_scale reduce RUN`)")
+        reduced[p.stem] = data
+    planned = planned_lines(job_dir) if job_dir is not None and Path(job_dir).is_dir() else []
+    if not reduced and not planned:
+        return []
+    doc = onsets_document([onset_entry(r, n_boot=n_boot) for r in reduced.values()], planned)
+    (out_dir / "onsets.json").write_text(document_json(doc))
+    figs = write_onset_figures(reduced, doc, out_dir / "figures")
+    return report_lines(doc, figs)
+
+
+#: the sub-folder of ``reduced/`` that holds the reduced onset lines
+ONSET_DIR = "onsets"
+#: the job files whose onset lines the committed report lists (relative to the source tree)
+JOB_DIR = "jobs/paper"
+
+
+def render(out_dir, provenance: str | None = None, job_dir=JOB_DIR) -> Path:
+    """REPORT.md, claims.json, onsets.json, theory/theory_report.md and the figures of ``out_dir``
+    from ``out_dir/reduced/*.json`` (and ``reduced/onsets/*.json``, the onset lines); headings,
+    provenance and sections follow what the runs hold (``provenance``: how this report was made,
+    default :data:`DOCS_PROVENANCE`; ``job_dir``: where the planned onset lines' job files are,
+    None for none)."""
     from .comparison import write_report as write_theory
 
     out_dir = Path(out_dir)
@@ -229,6 +265,7 @@ def render(out_dir, provenance: str | None = None) -> Path:
           (provenance or DOCS_PROVENANCE) + " z is (measured − paper)/(combined uncertainty); verdicts "
           "use |z| ≤ 3, or the Šidák threshold a worst-of-k row states. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
+    md += render_onsets(out_dir, job_dir)
     md += _table("## The paper's claims", [], ["| claim | paper | where | measured | z | verdict |",
                                                "|---|---|---|---|---|---|"], rows)[1:]
     md += _table("## Checks of the method", [
@@ -269,16 +306,49 @@ def main(argv=None) -> int:
     for q in (r, g):
         q.add_argument("--provenance", default=None,
                        help="the report's sentence on how it was made (default: the committed report's)")
+        q.add_argument("--jobs", default=JOB_DIR,
+                       help="folder of the onset lines' job files fss_*.toml (their targets, and the lines still pending)")
     args = ap.parse_args(argv)
     if args.cmd == "reduce":
+        from .onset_reduce import OnsetInputError, is_onset_job, reduce_onset_run
+
+        from spvmpi.ensemble import taskfile
+
         red = Path(args.out) / "reduced"
-        red.mkdir(parents=True, exist_ok=True)
-        for run in args.runs:
-            data = reduce_run(run)
-            (red / f"{data['run']}.json").write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-            print(f"reduced {run} -> {red / (data['run'] + '.json')} ({data['cost']['tasks']} tasks)")
-    print(f"report -> {render(args.out, args.provenance)}")
+        targets = _planned_targets(args.jobs)
+        todo = []
+        for run in args.runs:  # check every folder before writing anything
+            job = taskfile.read_job_json(run) if Path(run).is_dir() else None
+            if not job or "spec" not in job:
+                print_error(f"{run} is not an spvmpi run folder (no readable job.json)")
+                return 2
+            todo.append((run, is_onset_job(job)))
+        for run, is_onset in todo:
+            try:
+                data = reduce_onset_run(run, targets.get(Path(run).name)) if is_onset else reduce_run(run)
+            except OnsetInputError as e:
+                print_error(str(e))
+                return 2
+            dest = (red / ONSET_DIR if is_onset else red) / f"{data['run']}.json"
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+            what = f", {data['line']['state']}" if is_onset else ""
+            print(f"reduced {run} -> {dest} ({data['cost']['tasks']} tasks{what})")
+    from .onset_reduce import OnsetInputError
+
+    try:
+        print(f"report -> {render(args.out, args.provenance, args.jobs)}")
+    except OnsetInputError as e:
+        print_error(str(e))
+        return 2
     return 0
+
+
+def _planned_targets(job_dir) -> dict[str, float]:
+    """{run name: refine.onset_target} of the onset job files in ``job_dir``."""
+    from .onset_claims import planned_lines
+
+    return {p["run"]: p["target"] for p in planned_lines(job_dir)} if Path(job_dir).is_dir() else {}
 
 
 if __name__ == "__main__":  # pragma: no cover
