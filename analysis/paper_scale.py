@@ -233,18 +233,24 @@ ONSET_DIR = "onsets"
 JOB_DIR = "jobs/paper"
 
 
-def render(out_dir, provenance: str | None = None, job_dir=JOB_DIR) -> Path:
+def render(out_dir, provenance: str | None = None, job_dir=JOB_DIR, n_boot: int = 400) -> Path:
     """REPORT.md, claims.json, onsets.json, theory/theory_report.md and the figures of ``out_dir``
     from ``out_dir/reduced/*.json`` (and ``reduced/onsets/*.json``, the onset lines); headings,
     provenance and sections follow what the runs hold (``provenance``: how this report was made,
     default :data:`DOCS_PROVENANCE`; ``job_dir``: where the planned onset lines' job files are,
-    None for none)."""
+    None for none; ``n_boot``: resamplings of the onset analysis)."""
     from .comparison import write_report as write_theory
 
     out_dir = Path(out_dir)
     runs = {p.stem: json.loads(p.read_text()) for p in sorted((out_dir / "reduced").glob("*.json"))}
     if not runs:
-        raise SystemExit(f"error: {out_dir / 'reduced'} holds no reduced runs (*.json)")
+        onsets = render_onsets(out_dir, job_dir, n_boot) if (out_dir / "reduced" / ONSET_DIR).is_dir() else []
+        if not onsets:
+            raise SystemExit(f"error: {out_dir / 'reduced'} holds no reduced runs (*.json, {ONSET_DIR}/*.json)")
+        report = out_dir / "REPORT.md"  # onset lines alone: their section only
+        report.write_text("\n".join(["# Onsets in the thermodynamic limit", "", provenance or DOCS_PROVENANCE, "",
+                                     *onsets[2:]]) + "\n")
+        return report
     lines = lines_of(runs)
     main = main_run(runs, lines)
     rows = onset_rows(lines) + dr_rows(lines)
@@ -265,7 +271,7 @@ def render(out_dir, provenance: str | None = None, job_dir=JOB_DIR) -> Path:
           (provenance or DOCS_PROVENANCE) + " z is (measured − paper)/(combined uncertainty); verdicts "
           "use |z| ≤ 3, or the Šidák threshold a worst-of-k row states. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
-    md += render_onsets(out_dir, job_dir)
+    md += render_onsets(out_dir, job_dir, n_boot)
     md += _table("## The paper's claims", [], ["| claim | paper | where | measured | z | verdict |",
                                                "|---|---|---|---|---|---|"], rows)[1:]
     md += _table("## Checks of the method", [
@@ -306,6 +312,7 @@ def main(argv=None) -> int:
     for q in (r, g):
         q.add_argument("--provenance", default=None,
                        help="the report's sentence on how it was made (default: the committed report's)")
+        q.add_argument("--n-boot", type=int, default=400, help="resamplings of the onset analysis (the committed report: 400)")
         q.add_argument("--jobs", default=JOB_DIR,
                        help="folder of the onset lines' job files fss_*.toml (their targets, and the lines still pending)")
     args = ap.parse_args(argv)
@@ -337,7 +344,7 @@ def main(argv=None) -> int:
     from .onset_reduce import OnsetInputError
 
     try:
-        print(f"report -> {render(args.out, args.provenance, args.jobs)}")
+        print(f"report -> {render(args.out, args.provenance, args.jobs, args.n_boot)}")
     except OnsetInputError as e:
         print_error(str(e))
         return 2

@@ -27,11 +27,11 @@ def rendered(tmp_path_factory):
         pytest.fail("docs/reproduction/paper/reduced/ holds no data: the paper-scale report has no source")
     out = tmp_path_factory.mktemp("paper")
     shutil.copytree(DOCS / "reduced", out / "reduced")
-    paper_scale.render(out)
+    paper_scale.render(out, job_dir=DOCS.parents[2] / "jobs" / "paper")
     return out
 
 
-@pytest.mark.parametrize("name", ["REPORT.md", "claims.json", "theory/theory_report.md"])
+@pytest.mark.parametrize("name", ["REPORT.md", "claims.json", "onsets.json", "theory/theory_report.md"])
 def test_committed_report_is_what_its_data_gives(rendered, name):
     assert (rendered / name).read_text() == (DOCS / name).read_text(), (
         f"docs/reproduction/paper/{name} differs from its re-rendering; run "

@@ -155,10 +155,9 @@ def tiny_run(tmp_path_factory):
 
 
 def test_tiny_run_reduced_to_onsets_json_and_the_report(tiny_run, tmp_path, capsys):
-    out = tmp_path / "paper"
-    shutil.copytree(REPO / "docs" / "reproduction" / "paper" / "reduced", out / "reduced",
-                    ignore=shutil.ignore_patterns("onsets"))
-    code = paper_scale.main(["reduce", str(tiny_run / "tiny_onset"), "--out", str(out), "--jobs", str(tiny_run)])
+    out = tmp_path / "paper"  # the onset line alone (the other runs' sections: test_analysis_paper_scale)
+    code = paper_scale.main(["reduce", str(tiny_run / "tiny_onset"), "--out", str(out), "--jobs", str(tiny_run),
+                             "--n-boot", "40"])
     assert code == 0
     red = json.loads((out / "reduced" / "onsets" / "tiny_onset.json").read_text())
     assert red["kind"] == "onset line" and red["settings"]["sizes"] == [16, 36]
@@ -177,7 +176,8 @@ def test_tiny_run_reduced_to_onsets_json_and_the_report(tiny_run, tmp_path, caps
     assert e["sizes"] == [16, 36] and {"J_c_inf", "error_stat", "error_syst", "method", "status"} <= set(e)
     assert set(e["chi_phi_peaks"]) == set(e["chi_P_peaks"]) == {"16", "36"}
     report = (out / "REPORT.md").read_text()
-    assert "## Onsets in the thermodynamic limit" in report and "| tiny_onset | 3.1 | 0.5 |" in report
+    assert "# Onsets in the thermodynamic limit" in report and "| tiny_onset | 3.1 | 0.5 |" in report
+    assert "### Susceptibility peaks per N" in report
     assert (out / "figures" / "onset_tiny_onset.png").exists()
 
 
@@ -215,8 +215,6 @@ def test_bad_input_is_refused_with_exit_2(tiny_run, tmp_path, capsys):
         reduce_onset_run(single)
     # a foreign file among the reduced onset lines
     (out / "reduced" / "onsets").mkdir(parents=True)
-    shutil.copytree(REPO / "docs" / "reproduction" / "paper" / "reduced", out / "reduced", dirs_exist_ok=True,
-                    ignore=shutil.ignore_patterns("onsets"))
     (out / "reduced" / "onsets" / "x.json").write_text(json.dumps({"hello": 1}))
     assert paper_scale.main(["render", str(out)]) == 2
     assert "is not a reduced onset line" in capsys.readouterr().err
