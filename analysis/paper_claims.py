@@ -20,6 +20,26 @@ from .stats import z_threshold
 SOLID_P0 = 3.1      # the solid of the paper's onset study (Fig. S1)
 LIQUID_P0 = 3.7
 
+# Tolerances, fixed from the paper's own precision before any data (half the last digit it quotes):
+#: q on the line: the paper gives p0* = 3.81 ("When v0 = 0, the rigidity transition occurs for
+#: p0 = p0* = 3.81", Methods), two decimals
+Q_LINE_TOL = 0.005
+#: φ_max: "φ_max^liquid ∼ 0.8" (SI, finite-size effects), one decimal; the same for → 1
+PHI_MAX_TOL = 0.05
+#: the gas: "q ≃ 4.19" for p0 ≳ 4.2 (Flocking requires slow rearrangements), two decimals
+Q_GAS_TOL = 0.005
+
+
+def tolerance_z(x: float, err: float, expected: float, tol: float) -> float:
+    """How far ``x`` lies outside ``expected ± tol``, in units of its error (0 inside)."""
+    out = max(abs(x - expected) - tol, 0.0)
+    return out / err if err and err > 0 else (0.0 if out == 0 else math.inf)
+
+
+def tolerance_verdict(z: float) -> str:
+    """"agrees (within the tolerance)" when the value is at most 3σ outside the tolerance band."""
+    return "agrees (within the tolerance)" if z <= 3.0 else "disagrees (beyond the tolerance)"
+
 
 def lines_of(runs: dict) -> list[dict]:
     """Every located line of every run, with its run's settings."""
@@ -171,9 +191,10 @@ def main_run_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
         if got is None:
             continue
         q, err = got
-        z = z_score(q, err, Q_STAR)
-        rows.append(_row("q on the solid–liquid line", f"{Q_STAR}", f"N={N}, J={ln['fixed']:g} (p_c = {ln['value']:.3f})",
-                         f"{q:.4f} ± {err:.2g}", z, verdict_of(z) if abs(q - Q_STAR) > 0.01 else "agrees (within 0.01)"))
+        z = tolerance_z(q, err, Q_STAR, Q_LINE_TOL)
+        rows.append(_row("q on the solid–liquid line", f"{Q_STAR} ± {Q_LINE_TOL:g} (tolerance)",
+                         f"N={N}, J={ln['fixed']:g} (p_c = {ln['value']:.3f})",
+                         f"{q:.4f} ± {err:.2g} (q − {Q_STAR} = {q - Q_STAR:+.4f})", z, tolerance_verdict(z)))
     if pc:
         Jmax = pc[-1]["fixed"]
         on = [p for p in main["points"] if abs(p["J"] - Jmax) < 1e-9 and p.get("phi") is not None]
@@ -181,10 +202,11 @@ def main_run_rows(main: dict | None, lines) -> tuple[list[dict], list[dict]]:
                                    ("liquid", [p for p in on if p["solid"] is False and p["p0"] < 4.0], 0.8)):
             if sel:
                 p = max(sel, key=lambda p: p["phi"])
-                z = z_score(p["phi"], p["phi_err"], expect, 0.05)
-                rows.append(_row(f"phi_max in the {label}", "→ 1" if expect == 1 else "≈ 0.8",
+                z = tolerance_z(p["phi"], p["phi_err"], expect, PHI_MAX_TOL)
+                rows.append(_row(f"phi_max in the {label}", f"{'→ 1' if expect == 1 else '≈ 0.8'} ± {PHI_MAX_TOL:g} (tolerance)",
                                  f"N={N}, J={Jmax:g}: the largest φ of {len(sel)} {label} points (p0={p['p0']:g})",
-                                 f"{p['phi']:.3f} ± {p['phi_err']:.2g}", z, verdict_of(z) + " (±0.05 allowed)"))
+                                 f"{p['phi']:.3f} ± {p['phi_err']:.2g} (φ − {expect:g} = {p['phi'] - expect:+.3f})", z,
+                                 tolerance_verdict(z)))
     return rows, mine
 
 
@@ -193,12 +215,13 @@ def gas_rows(runs) -> list[dict]:
     for name, r in sorted(runs.items()):
         for p in r["points"]:
             if p["p0"] >= 4.2 and p["J"] == 0 and p.get("q") is not None:
-                z = z_score(p["q"], p.get("q_err") or 0.0, Q_RANDOM, 0.002)
-                rows.append(_row("gas-like above p0 ≈ 4.2: q → q_rand", f"{Q_RANDOM}",
+                dq, dp = p["q"] - Q_RANDOM, p["q"] - p["p0"]
+                follows = "q_rand" if abs(dq) < abs(dp) else "p0"
+                rows.append(_row("gas-like above p0 ≈ 4.2: q → q_rand", f"{Q_RANDOM} ± {Q_GAS_TOL:g} (tolerance)",
                                  f"N={r['settings']['N']}, p0={p['p0']:g}, J=0 ({p['n_replicas']} replicas, {name})",
-                                 f"{p['q']:.4f} ± {p['q_err']:.2g}", z,
-                                 verdict_of(z) if abs(p["q"] - Q_RANDOM) > 0.01 else "agrees (within 0.01)",
-                                 note=f"Here q − p0 = {p['q'] - p['p0']:+.3f}."))
+                                 f"q − q_rand = {dq:+.3f}, q − p0 = {dp:+.3f} (q = {p['q']:.4f} ± {p['q_err']:.1g})", None,
+                                 ("agrees" if abs(dq) <= Q_GAS_TOL else f"differs by {dq:+.3f} (> {Q_GAS_TOL:g})")
+                                 + f"; q is nearer {follows}"))
     return rows
 
 

@@ -53,6 +53,12 @@ from .stats import MIN_SCATTER_REPLICAS
 _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simulation details")
 
 
+def _zs(z) -> str:
+    """A z-score for a table: "—" where a row has none (a difference against a tolerance, or a
+    fit that is rejected)."""
+    return f"{z:+.1f}" if isinstance(z, (int, float)) and math.isfinite(z) else "—"
+
+
 def _hours(s: float) -> str:
     return f"{s / 3600:.2f} h" if s >= 3600 else f"{s / 60:.1f} min"
 
@@ -114,9 +120,11 @@ def _line_table(lines) -> list[str]:
 
 
 def _disagreement_lines(rows: list[dict]) -> list[str]:
-    bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive")) or r["verdict"] == "beyond its uncertainty"]
-    n_inc = sum(1 for r in bad if r["verdict"].startswith("inconclusive"))
-    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails)."
+    bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive", "rejected", "differs"))
+           or r["verdict"] == "beyond its uncertainty"]
+    n_inc = sum(1 for r in bad if r["verdict"].startswith(("inconclusive", "rejected")))
+    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree (beyond 3σ, or beyond their stated tolerance); "
+           f"{n_inc} are rejected or inconclusive (their fit fails)."
            " Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
            f"(the replica scatter × Student t from {MIN_SCATTER_REPLICAS} replicas on); line errors: those point errors propagated by "
@@ -144,8 +152,9 @@ def _disagreement_lines(rows: list[dict]) -> list[str]:
     for r in bad:
         reason = next((v for k, v in why.items() if r["claim"].startswith(k)), "").rstrip(";")
         reason = f"Why it might be: {reason}." if reason else ""
-        out.append(f"- **{r['claim']}** ({r['where']}): measured {r['measured']} against {r['paper']}, "
-                   f"z = {r['z']:+.1f}. {r.get('note', '')} {reason}".replace("  ", " ").rstrip())
+        zpart = f", z = {_zs(r['z'])}" if _zs(r["z"]) != "—" else ""
+        out.append(f"- **{r['claim']}** ({r['where']}): measured {r['measured']} against {r['paper']}"
+                   f"{zpart}. {r.get('note', '')} {reason}".replace("  ", " ").rstrip())
     return out + [""]
 
 
@@ -196,7 +205,7 @@ def _table(title: str, intro: list[str], header: list[str], rows: list[dict]) ->
     if not rows:
         return []
     return ["", title, "", *intro, *header] + [
-        f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |"
+        f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {_zs(r['z'])} | {r['verdict']} |"
         for r in rows]
 
 
@@ -224,7 +233,35 @@ def render_onsets(out_dir, job_dir=None, n_boot: int = 400) -> list[str]:
     doc = onsets_document([onset_entry(r, n_boot=n_boot) for r in reduced.values()], planned)
     (out_dir / "onsets.json").write_text(document_json(doc))
     figs = write_onset_figures(reduced, doc, out_dir / "figures")
-    return report_lines(doc, figs)
+    return report_lines(doc, figs) + _issue24_costs(job_dir, reduced)
+
+
+#: the job files of issue 24's runs (globs in the job folder), priced in the report
+ISSUE24_JOBS = ("fss_*.toml", "melting_dip_*.toml", "lines_N400_replica.toml", "dt_grid_*.toml")
+
+
+def _issue24_costs(job_dir, reduced: dict) -> list[str]:
+    """The cost table of the issue-24 runs (spvmpi.refine.costs: the dry run's pricing)."""
+    from spvmpi.ensemble.jobspec import DEFAULT_RATE
+    from spvmpi.refine.costs import cost_table
+
+    if job_dir is None or not Path(job_dir).is_dir():
+        return []
+    paths = sorted({p for g in ISSUE24_JOBS for p in Path(job_dir).glob(g)})
+    cells = sum(r["cost"]["cell_steps"] for r in reduced.values())
+    cpu = sum(r["cost"]["task_cpu_s"] for r in reduced.values())
+    measured = cells / cpu if cpu > 0 else None
+    how = (f" The measured rate is that of the committed onset runs ({', '.join(sorted(reduced))}: "
+           f"{cells:.3g} cell-steps over {cpu / 3600:.2f} h of their tasks' summed wall times, one thread "
+           "each, on a shared machine), against the dry run's default rate." if measured else "")
+    rel = [f"{JOB_DIR}/{p.name}" for p in paths]
+    return ["## Cost of the issue-24 runs", "",
+            f"Priced before they run by `python -m spvmpi.refine.costs {' '.join(rel)}` (the dry run's pricing: "
+            "spvmpi/refine/costs.py). An onset line is priced at round 0 (exact); its later rounds follow the data, "
+            "so its budget is the ceiling. The span on k cores is the CPU over k, at least the longest chain no "
+            "number of cores shortens (one task; for refine lines their rounds × a task). A 64-core Slurm node: "
+            "`sbatch jobs/slurm/one_node.sbatch jobs/paper/<job>.toml` with `--ntasks-per-node=64`." + how, "",
+            *cost_table([str(p) for p in paths], DEFAULT_RATE, measured_rate=measured), ""]
 
 
 #: the sub-folder of ``reduced/`` that holds the reduced onset lines
@@ -233,7 +270,7 @@ ONSET_DIR = "onsets"
 JOB_DIR = "jobs/paper"
 
 
-def render(out_dir, provenance: str | None = None, job_dir=JOB_DIR, n_boot: int = 400) -> Path:
+def render(out_dir, provenance: str | None = None, job_dir=None, n_boot: int = 400) -> Path:
     """REPORT.md, claims.json, onsets.json, theory/theory_report.md and the figures of ``out_dir``
     from ``out_dir/reduced/*.json`` (and ``reduced/onsets/*.json``, the onset lines); headings,
     provenance and sections follow what the runs hold (``provenance``: how this report was made,
@@ -264,6 +301,10 @@ def render(out_dir, provenance: str | None = None, job_dir=JOB_DIR, n_boot: int 
         fit = theory["fits"].get("k_from_pc")
         if fit is not None:
             k_row["verdict"] = fit_verdict(k_row["z"], fit.chi2_dof, fit.dof, "the derived line p_c(J) = p0* − v0²D_r/(μ²kJ)")
+            if k_row["verdict"].startswith("inconclusive"):  # the form is rejected: no k, no z
+                k_row |= {"measured": "no k: the form does not fit", "z": None,
+                          "verdict": "rejected: the derived line p_c(J) = p0* − v0²D_r/(μ²kJ) does not fit the "
+                                     f"measured p_c(J) (χ²/dof = {fit.chi2_dof:.3g}, p < 0.01)"}
         rows.append(k_row)
     checks = check_rows(lines)
     figs = write_figures(runs, lines, main, out_dir / "figures")

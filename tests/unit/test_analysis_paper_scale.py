@@ -127,11 +127,30 @@ def test_q_on_the_line_is_interpolated_at_the_crossing():
     rows, mine = paper_scale.main_run_rows(paper_scale.main_run({"main": run}, lines), lines)
     q = _one(rows, "q on the solid–liquid line")
     assert q["measured"].startswith(f"{3.85:.4f} ±")
-    err = float(q["measured"].split("±")[1])
+    err = float(q["measured"].split("±")[1].split()[0])
     assert err == pytest.approx(math.hypot(math.hypot(0.5 * 0.001, 0.5 * 0.001), 1.0 * 0.01), rel=0.05)
+    # judged against the tolerance fixed beforehand (3.813 ± 0.005): 0.032 outside it, ~3.2 σ
+    assert "(q − 3.813 = +0.0370)" in q["measured"] and q["paper"] == "3.813 ± 0.005 (tolerance)"
+    assert q["z"] == pytest.approx((0.037 - 0.005) / err, rel=0.01) and q["verdict"].startswith("disagrees")
     rise = _one(rows, "alignment promotes")
     assert rise["z"] == pytest.approx(0.25 / math.hypot(0.01, 0.01)) and rise["verdict"] == "agrees"
     assert len(mine) == 2
+
+
+@pytest.mark.parametrize("x, err, z", [(3.816, 0.001, 0.0), (3.823, 0.001, 5.0), (3.803, 0.002, 2.5)])
+def test_tolerance_z_is_the_distance_outside_the_band(x, err, z):
+    from spvmpi.analysis.paper_claims import tolerance_z
+
+    assert tolerance_z(x, err, 3.813, 0.005) == pytest.approx(z)
+
+
+def test_gas_rows_are_differences_not_z_scores():
+    run = _run("gas", points=[{"p0": 4.4, "J": 0.0, "n_replicas": 4, "q": 4.3946, "q_err": 1.3e-4},
+                              {"p0": 4.2, "J": 0.0, "n_replicas": 4, "q": 4.188, "q_err": 1.3e-4}])
+    far, near = sorted(paper_scale.gas_rows({"gas": run}), key=lambda r: r["where"], reverse=True)
+    assert far["z"] is None and far["measured"].startswith("q − q_rand = +0.209, q − p0 = -0.005")
+    assert far["verdict"] == "differs by +0.209 (> 0.005); q is nearer p0"
+    assert near["verdict"] == "agrees; q is nearer q_rand"
 
 
 def test_render_is_deterministic_and_complete(tmp_path):
