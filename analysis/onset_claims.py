@@ -45,8 +45,8 @@ from spvmpi._format import fmt
 from . import fss
 from .reproduction import verdict_of, z_score
 
-__all__ = ["onset_entry", "onsets_document", "planned_lines", "claim_rows", "report_lines",
-           "write_onset_figures", "D_SELF_SOLID"]
+__all__ = ["onset_entry", "onsets_document", "claim_rows", "report_lines", "write_onset_figures",
+           "cost_table", "span_s", "D_SELF_SOLID"]
 
 #: the D_self criterion of a solid point (docs/ANALYSIS.md, "Phases and transition lines")
 D_SELF_SOLID = 1e-3
@@ -67,6 +67,17 @@ def _measured_phase(points: Sequence[dict]) -> dict[str, Any]:
     return out
 
 
+def _by_size(points, y: str, sizes) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """{N: (J, y, y_err)} sorted in J, over the points where y and its error are known."""
+    out = {}
+    for n in sizes:
+        rows = sorted((p["J"], p[y], p[y + "_err"]) for p in points
+                      if p["N"] == n and p.get(y) is not None and p.get(y + "_err") is not None)
+        if rows:
+            out[n] = tuple(np.array(c, np.float64) for c in zip(*rows))
+    return out
+
+
 def _usable_sizes(points) -> list[int]:
     sizes = sorted({int(p["N"]) for p in points})
     return [n for n in sizes if sum(1 for p in points if p["N"] == n and p.get("binder_P") is not None
@@ -78,7 +89,7 @@ def _bound(points, sizes) -> dict[str, Any]:
     largest size's cumulant: U_P → 2/3 in the ordered phase and → 1/3 in the disordered one (a
     Gaussian 2-d polarisation vector), so a mean U_P above 1/2 over the whole range means the
     range is ordered (J_c(∞) below it), below 1/2 disordered (J_c(∞) above it)."""
-    J, u, _ = fss._curves(points, "J", "binder_P", sizes)[max(sizes)]
+    J, u, _ = _by_size(points, "binder_P", sizes)[max(sizes)]
     lo, hi = float(min(p["J"] for p in points)), float(max(p["J"] for p in points))
     level = float(np.mean(u))
     if level > 0.5:
@@ -87,7 +98,7 @@ def _bound(points, sizes) -> dict[str, Any]:
 
 
 def _peaks(points, sizes, chi: str, n_boot: int) -> dict[str, dict]:
-    curves = fss._curves(points, "J", chi, sizes)
+    curves = _by_size(points, chi, sizes)
     return {str(n): fss.susceptibility_peak(*curves[n], n_boot=n_boot, seed=n) for n in curves}
 
 
@@ -113,7 +124,7 @@ def onset_entry(red: dict, n_boot: int = 400) -> dict[str, Any]:
         entry["status"] = "in progress"
         entry["method"] = f"no value: {len(sizes)} size(s) with at least {_MIN_J} J values measured so far"
         return entry
-    ub = fss._curves(pts, "J", "binder_P", sizes)
+    ub = _by_size(pts, "binder_P", sizes)
     crossing = fss.onset(sizes, *zip(*(ub[n] for n in sizes)), n_boot=min(n_boot, 50), seed=0)
     if math.isfinite(crossing["x_c"]):  # the whole analysis (θ from the collapse) only where U_P crosses
         an = fss.analyse_points(pts, control="J", m="P", binder="binder_P", chi="chi_P", other_chi="chi",
@@ -139,20 +150,6 @@ def onset_entry(red: dict, n_boot: int = 400) -> dict[str, Any]:
     else:
         entry["status"] = "in progress"
     return entry
-
-
-def planned_lines(job_dir) -> list[dict[str, Any]]:
-    """The onset lines the job files ``job_dir/fss_*.toml`` plan: name, p0, D_r, sizes, target,
-    and the phase the job names (its file name)."""
-    from spvmpi.refine import onset
-
-    out = []
-    for path in sorted(Path(job_dir).glob("fss_*.toml")):
-        spec, os_ = onset.load(str(path))
-        out.append({"run": spec.name, "p0": os_.p0, "D_r": float(spec.grid["Dr"][0]),
-                    "sizes": list(spec.n_cells), "target": os_.target, "dt": spec.dt,
-                    "phase": "liquid" if "liquid" in path.stem else "solid", "job": f"jobs/paper/{path.name}"})
-    return out
 
 
 def onsets_document(entries: Sequence[dict], planned: Sequence[dict]) -> dict[str, Any]:
@@ -379,3 +376,37 @@ def write_onset_figures(reduced: dict[str, dict], doc: dict, fig_dir: Path) -> l
         fig.savefig(fig_dir / name, dpi=100, metadata={"Software": None})
         names.append(name)
     return names
+
+
+# --------------------------------------------------------------------------------------------
+# The cost table of the planned runs (rows of spvmpi.refine.costs.job_cost)
+# --------------------------------------------------------------------------------------------
+def span_s(cost: dict[str, Any], cores: int) -> float:
+    """The wall time on ``cores`` cores: CPU over the cores, at least the unsplittable chain."""
+    return max(cost["cpu_s"] / cores, cost["chain_s"])
+
+
+def _h(s: float | None) -> str:
+    if s is None or not math.isfinite(s):
+        return "—"
+    return f"{s / 3600:.2f} h" if s >= 3600 else f"{s / 60:.1f} min"
+
+
+def cost_table(rows: Sequence[dict], rate: float, cores: Sequence[int] = (2, 64),
+               measured_rate: float | None = None) -> list[str]:
+    """Markdown lines: one row per priced job (kind, N, tasks, cell-steps, core-hours at ``rate``,
+    the span on each of ``cores``, the budget); with ``measured_rate`` (cell-steps/s per core,
+    measured on a run) a second core-hours column at that rate."""
+    extra = f" core-hours at {measured_rate:.3g} (measured) |" if measured_rate else ""
+    out = [f"| job | kind | N | tasks | cell-steps | core-hours at {rate:.3g} |{extra} "
+           f"{' | '.join(f'span on {k} cores' for k in cores)} | budget (ceiling) |",
+           "|---|---|---|---|---|---|" + ("---|" if extra else "") + "---|" * len(cores) + "---|"]
+    for c in rows:
+        meas = f" {c['cell_steps'] / measured_rate / 3600:.2f} |" if extra else ""
+        out.append(f"| `{Path(c['job']).name}` | {c['kind']} | {c['N']} | {c['tasks']} | {c['cell_steps']:.3g} | "
+                   f"{c['cpu_s'] / 3600:.2f} |{meas} {' | '.join(_h(span_s(c, k)) for k in cores)} | {_h(c['budget_cpu_s'])} |")
+    cells = sum(c["cell_steps"] for c in rows)
+    meas = f" {cells / measured_rate / 3600:.2f} |" if extra else ""
+    out.append(f"| all | | | {sum(c['tasks'] for c in rows)} | {cells:.3g} | {sum(c['cpu_s'] for c in rows) / 3600:.2f} |{meas} "
+               + " | ".join(_h(sum(span_s(c, k) for c in rows)) for k in cores) + " | |")
+    return out

@@ -67,14 +67,16 @@ def _job_of(run_dir: Path) -> dict:
 
 
 def _config(run_dir: Path):
-    """The analysis settings the line was planned with, else today's defaults."""
-    from spvmpi.refine.run import ANALYSIS_FILE, analysis_settings
+    """The analysis settings the line was planned with, else today's defaults (figures off:
+    no value depends on them)."""
+    from spvmpi.ensemble.taskfile import SETTINGS_RECORD
 
     from .task_analysis import AnalysisConfig
 
-    path = run_dir / ANALYSIS_FILE
-    settings = json.loads(path.read_text()) if path.exists() else analysis_settings()
-    return AnalysisConfig(make_figures=False, **settings["analysis"]), path.exists()
+    path = run_dir / SETTINGS_RECORD
+    if not path.exists():
+        return AnalysisConfig(make_figures=False), False
+    return AnalysisConfig(make_figures=False, **json.loads(path.read_text())["analysis"]), True
 
 
 def _task_scalars(path: Path, cfg) -> tuple[dict | None, dict]:

@@ -209,11 +209,12 @@ def _table(title: str, intro: list[str], header: list[str], rows: list[dict]) ->
         for r in rows]
 
 
-def render_onsets(out_dir, job_dir=None, n_boot: int = 400) -> list[str]:
+def render_onsets(out_dir, n_boot: int = 400) -> list[str]:
     """``out_dir/onsets.json`` and the onset figures from the reduced onset lines in
-    ``out_dir/reduced/onsets/`` and the lines the job files ``job_dir/fss_*.toml`` plan (the
-    pending ones listed as such); returns the report's section (nothing when there is neither)."""
-    from .onset_claims import onset_entry, onsets_document, planned_lines, report_lines, write_onset_figures
+    ``out_dir/reduced/onsets/`` and the plan ``out_dir/plan.json`` (the lines the job files plan,
+    pending ones listed as such, and their cost: ``python -m spvmpi.refine.costs --plan``);
+    returns the report's section (nothing when there is neither)."""
+    from .onset_claims import onset_entry, onsets_document, report_lines, write_onset_figures
     from .onset_reduce import FORMAT as ONSET_FORMAT, OnsetInputError
 
     out_dir = Path(out_dir)
@@ -227,61 +228,69 @@ def render_onsets(out_dir, job_dir=None, n_boot: int = 400) -> list[str]:
             raise OnsetInputError(f"{p} is not a reduced onset line (kind 'onset line', format {ONSET_FORMAT}, "
                                   "written by `python -m spvmpi.analysis.paper_scale reduce RUN`)")
         reduced[p.stem] = data
-    planned = planned_lines(job_dir) if job_dir is not None and Path(job_dir).is_dir() else []
-    if not reduced and not planned:
+    plan = _plan(out_dir)
+    if not reduced and not plan:
         return []
-    doc = onsets_document([onset_entry(r, n_boot=n_boot) for r in reduced.values()], planned)
+    doc = onsets_document([onset_entry(r, n_boot=n_boot) for r in reduced.values()], plan.get("onset_lines", []))
     (out_dir / "onsets.json").write_text(document_json(doc))
     figs = write_onset_figures(reduced, doc, out_dir / "figures")
-    return report_lines(doc, figs) + _issue24_costs(job_dir, reduced)
+    return report_lines(doc, figs) + _plan_costs(plan, reduced)
 
 
-#: the job files of issue 24's runs (globs in the job folder), priced in the report
-ISSUE24_JOBS = ("fss_*.toml", "melting_dip_*.toml", "lines_N400_replica.toml", "dt_grid_*.toml")
+#: the sub-folder of ``reduced/`` that holds the reduced onset lines
+ONSET_DIR = "onsets"
+#: the plan of the runs (onset lines and costs from their job files), beside the report
+PLAN_FILE = "plan.json"
 
 
-def _issue24_costs(job_dir, reduced: dict) -> list[str]:
-    """The cost table of the issue-24 runs (spvmpi.refine.costs: the dry run's pricing)."""
-    from spvmpi.ensemble.jobspec import DEFAULT_RATE
-    from spvmpi.refine.costs import cost_table
+def _plan(out_dir: Path) -> dict:
+    from .onset_reduce import OnsetInputError
 
-    if job_dir is None or not Path(job_dir).is_dir():
+    p = Path(out_dir) / PLAN_FILE
+    if not p.exists():
+        return {}
+    try:
+        plan = json.loads(p.read_text())
+    except ValueError as e:
+        raise OnsetInputError(f"{p} is not a plan document (not JSON: {e})") from None
+    if not isinstance(plan, dict) or not {"onset_lines", "costs", "rate", "made_by"} <= set(plan):
+        raise OnsetInputError(f"{p} is not a plan document (written by `python -m spvmpi.refine.costs --plan`)")
+    return plan
+
+
+def _plan_costs(plan: dict, reduced: dict) -> list[str]:
+    """The cost table of the planned runs (the dry run's pricing, from the plan)."""
+    from .onset_claims import cost_table
+
+    if not plan.get("costs"):
         return []
-    paths = sorted({p for g in ISSUE24_JOBS for p in Path(job_dir).glob(g)})
     cells = sum(r["cost"]["cell_steps"] for r in reduced.values())
     cpu = sum(r["cost"]["task_cpu_s"] for r in reduced.values())
     measured = cells / cpu if cpu > 0 else None
     how = (f" The measured rate is that of the committed onset runs ({', '.join(sorted(reduced))}: "
            f"{cells:.3g} cell-steps over {cpu / 3600:.2f} h of their tasks' summed wall times, one thread "
-           "each, on a shared machine), against the dry run's default rate." if measured else "")
-    rel = [f"{JOB_DIR}/{p.name}" for p in paths]
-    return ["## Cost of the issue-24 runs", "",
-            f"Priced before they run by `python -m spvmpi.refine.costs {' '.join(rel)}` (the dry run's pricing: "
-            "spvmpi/refine/costs.py). An onset line is priced at round 0 (exact); its later rounds follow the data, "
-            "so its budget is the ceiling. The span on k cores is the CPU over k, at least the longest chain no "
-            "number of cores shortens (one task; for refine lines their rounds × a task). A 64-core Slurm node: "
-            "`sbatch jobs/slurm/one_node.sbatch jobs/paper/<job>.toml` with `--ntasks-per-node=64`." + how, "",
-            *cost_table([str(p) for p in paths], DEFAULT_RATE, measured_rate=measured), ""]
+           "each, on a shared machine), beside the dry run's default rate." if measured else "")
+    return ["## Cost of the planned runs", "",
+            f"Priced before they run by `{plan['made_by'].replace('OUT', 'docs/reproduction/paper/plan.json')}` "
+            "(the dry run's pricing, spvmpi/refine/costs.py). An onset line is priced at round 0 (exact); its later "
+            "rounds follow the data, so its budget is the ceiling. The span on k cores is the CPU over k, at least "
+            "the longest chain no number of cores shortens (one task; for refine lines their rounds × a task). On a "
+            "64-core Slurm node: `sbatch --ntasks-per-node=64 jobs/slurm/one_node.sbatch jobs/paper/<job>.toml`." + how,
+            "", *cost_table(plan["costs"], plan["rate"], measured_rate=measured), ""]
 
 
-#: the sub-folder of ``reduced/`` that holds the reduced onset lines
-ONSET_DIR = "onsets"
-#: the job files whose onset lines the committed report lists (relative to the source tree)
-JOB_DIR = "jobs/paper"
-
-
-def render(out_dir, provenance: str | None = None, job_dir=None, n_boot: int = 400) -> Path:
+def render(out_dir, provenance: str | None = None, n_boot: int = 400) -> Path:
     """REPORT.md, claims.json, onsets.json, theory/theory_report.md and the figures of ``out_dir``
     from ``out_dir/reduced/*.json`` (and ``reduced/onsets/*.json``, the onset lines); headings,
     provenance and sections follow what the runs hold (``provenance``: how this report was made,
-    default :data:`DOCS_PROVENANCE`; ``job_dir``: where the planned onset lines' job files are,
-    None for none; ``n_boot``: resamplings of the onset analysis)."""
+    default :data:`DOCS_PROVENANCE`; ``n_boot``: resamplings of the onset analysis). With
+    ``out_dir/plan.json`` the planned onset lines and runs are listed and priced too."""
     from .comparison import write_report as write_theory
 
     out_dir = Path(out_dir)
     runs = {p.stem: json.loads(p.read_text()) for p in sorted((out_dir / "reduced").glob("*.json"))}
     if not runs:
-        onsets = render_onsets(out_dir, job_dir, n_boot) if (out_dir / "reduced" / ONSET_DIR).is_dir() else []
+        onsets = render_onsets(out_dir, n_boot) if (out_dir / "reduced" / ONSET_DIR).is_dir() else []
         if not onsets:
             raise SystemExit(f"error: {out_dir / 'reduced'} holds no reduced runs (*.json, {ONSET_DIR}/*.json)")
         report = out_dir / "REPORT.md"  # onset lines alone: their section only
@@ -312,7 +321,7 @@ def render(out_dir, provenance: str | None = None, job_dir=None, n_boot: int = 4
           (provenance or DOCS_PROVENANCE) + " z is (measured − paper)/(combined uncertainty); verdicts "
           "use |z| ≤ 3, or the Šidák threshold a worst-of-k row states. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
-    md += render_onsets(out_dir, job_dir, n_boot)
+    md += render_onsets(out_dir, n_boot)
     md += _table("## The paper's claims", [], ["| claim | paper | where | measured | z | verdict |",
                                                "|---|---|---|---|---|---|"], rows)[1:]
     md += _table("## Checks of the method", [
@@ -354,8 +363,6 @@ def main(argv=None) -> int:
         q.add_argument("--provenance", default=None,
                        help="the report's sentence on how it was made (default: the committed report's)")
         q.add_argument("--n-boot", type=int, default=400, help="resamplings of the onset analysis (the committed report: 400)")
-        q.add_argument("--jobs", default=JOB_DIR,
-                       help="folder of the onset lines' job files fss_*.toml (their targets, and the lines still pending)")
     args = ap.parse_args(argv)
     if args.cmd == "reduce":
         from .onset_reduce import OnsetInputError, is_onset_job, reduce_onset_run
@@ -363,7 +370,11 @@ def main(argv=None) -> int:
         from spvmpi.ensemble import taskfile
 
         red = Path(args.out) / "reduced"
-        targets = _planned_targets(args.jobs)
+        try:
+            targets = {p["run"]: p["target"] for p in _plan(Path(args.out)).get("onset_lines", [])}
+        except OnsetInputError as e:
+            print_error(str(e))
+            return 2
         todo = []
         for run in args.runs:  # check every folder before writing anything
             job = taskfile.read_job_json(run) if Path(run).is_dir() else None
@@ -385,18 +396,11 @@ def main(argv=None) -> int:
     from .onset_reduce import OnsetInputError
 
     try:
-        print(f"report -> {render(args.out, args.provenance, args.jobs, args.n_boot)}")
+        print(f"report -> {render(args.out, args.provenance, args.n_boot)}")
     except OnsetInputError as e:
         print_error(str(e))
         return 2
     return 0
-
-
-def _planned_targets(job_dir) -> dict[str, float]:
-    """{run name: refine.onset_target} of the onset job files in ``job_dir``."""
-    from .onset_claims import planned_lines
-
-    return {p["run"]: p["target"] for p in planned_lines(job_dir)} if Path(job_dir).is_dir() else {}
 
 
 if __name__ == "__main__":  # pragma: no cover

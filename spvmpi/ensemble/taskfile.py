@@ -201,6 +201,9 @@ def _describe(group) -> None:
 GROUPS = ("series", "frames")
 #: the group of a done task's final state (for extending it)
 STATE = "state"
+#: the record, in a run folder, of the analysis settings its adaptive rounds were planned with
+#: (written by spvmpi.refine.run; a reduction of the folder reads its points under them)
+SETTINGS_RECORD = "refine_analysis.json"
 
 
 def task_files(run_dir: str | Path) -> list[Path]:

@@ -17,12 +17,11 @@ Units: seconds of one core unless named hours.
 """
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-__all__ = ["job_cost", "cost_table"]
+__all__ = ["job_cost", "planned_onset", "plan_document", "main"]
 
 
 def _onset_cost(path: str, rate: float) -> dict[str, Any]:
@@ -80,44 +79,40 @@ def job_cost(path: str, rate: float) -> dict[str, Any]:
     return {"job": path, "name": Path(path).stem, **out}
 
 
-def span_s(cost: dict[str, Any], cores: int) -> float:
-    """The wall time on ``cores`` cores: CPU over the cores, at least the unsplittable chain."""
-    return max(cost["cpu_s"] / cores, cost["chain_s"])
+def planned_onset(path: str) -> dict[str, Any] | None:
+    """The onset line a job file plans (run name, p0, D_r, sizes, target, dt, the phase its file
+    name gives), or None when it is not an onset job."""
+    from spvmpi.ensemble import jobspec
+    from spvmpi.refine import onset
+    from spvmpi.refine import run as refine_run
+
+    if not refine_run.is_refine_job(path) or not onset.is_onset_table(jobspec.read_toml(path)["refine"]):
+        return None
+    spec, os_ = onset.load(path)
+    return {"run": spec.name, "p0": os_.p0, "D_r": float(spec.grid["Dr"][0]), "sizes": list(spec.n_cells),
+            "target": os_.target, "dt": spec.dt, "phase": "liquid" if "liquid" in Path(path).stem else "solid",
+            "job": path}
 
 
-def _h(s: float | None) -> str:
-    if s is None or not math.isfinite(s):
-        return "—"
-    return f"{s / 3600:.2f} h" if s >= 3600 else f"{s / 60:.1f} min"
-
-
-def cost_table(paths: Sequence[str], rate: float, cores: Sequence[int] = (2, 64),
-               measured_rate: float | None = None) -> list[str]:
-    """Markdown lines: one row per job file with its price and its span on each of ``cores``;
-    with ``measured_rate`` (cell-steps/s per core, measured on a run) a second core-hours
-    column at that rate."""
-    rows = [job_cost(str(p), rate) for p in paths]
-    extra = f" core-hours at {measured_rate:.3g} (measured) |" if measured_rate else ""
-    out = [f"| job | kind | N | tasks | cell-steps | core-hours at {rate:.3g} |{extra} "
-           f"{' | '.join(f'span on {k} cores' for k in cores)} | budget (ceiling) |",
-           "|---|---|---|---|---|---|" + ("---|" if extra else "") + "---|" * len(cores) + "---|"]
-    for c in rows:
-        meas = f" {c['cell_steps'] / measured_rate / 3600:.2f} |" if extra else ""
-        out.append(f"| `{Path(c['job']).name}` | {c['kind']} | {c['N']} | {c['tasks']} | {c['cell_steps']:.3g} | "
-                   f"{c['cpu_s'] / 3600:.2f} |{meas} {' | '.join(_h(span_s(c, k)) for k in cores)} | {_h(c['budget_cpu_s'])} |")
-    tot = sum(c["cpu_s"] for c in rows)
-    cells = sum(c["cell_steps"] for c in rows)
-    meas = f" {cells / measured_rate / 3600:.2f} |" if extra else ""
-    out.append(f"| all | | | {sum(c['tasks'] for c in rows)} | {cells:.3g} | {tot / 3600:.2f} |{meas} "
-               + " | ".join(_h(sum(span_s(c, k) for c in rows)) for k in cores) + " | |")
-    return out
+def plan_document(paths: Sequence[str], rate: float) -> dict[str, Any]:
+    """The committed plan of a set of runs (``docs/reproduction/paper/plan.json``): the onset
+    lines the job files plan and every job's price, as plain data for the report (which may
+    not read job files itself: the analysis sits below the refine layer)."""
+    paths = [str(p) for p in paths]
+    return {"made_by": "python -m spvmpi.refine.costs --rate " + f"{rate:g} --plan OUT " + " ".join(paths),
+            "jobs": paths, "rate": rate,
+            "onset_lines": [p for p in map(planned_onset, paths) if p is not None],
+            "costs": [job_cost(p, rate) for p in paths]}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m spvmpi.refine.costs JOB... [--rate R]``: the cost table (Markdown)."""
+    """``python -m spvmpi.refine.costs JOB... [--rate R] [--plan OUT.json]``: the cost table
+    (Markdown, on stdout), and with ``--plan`` the plan document (:func:`plan_document`)."""
     import argparse
 
     from spvmpi._argtypes import at_least, print_error
+    from spvmpi._format import document_json
+    from spvmpi.analysis.onset_claims import cost_table
     from spvmpi.ensemble import jobspec
     from spvmpi.ensemble.jobspec import JobSpecError
 
@@ -125,12 +120,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("jobs", nargs="+")
     ap.add_argument("--rate", type=at_least(float, 0.0, strict=True), default=jobspec.DEFAULT_RATE,
                     help="cell-steps/s per core at N = 400")
+    ap.add_argument("--plan", default=None, help="write the plan document (JSON) here")
     args = ap.parse_args(argv)
     try:
-        sys.stdout.write("\n".join(cost_table(args.jobs, args.rate)) + "\n")
+        doc = plan_document(args.jobs, args.rate)
     except (JobSpecError, OSError) as e:
         print_error(str(e))
         return 2
+    sys.stdout.write("\n".join(cost_table(doc["costs"], args.rate)) + "\n")
+    if args.plan:
+        Path(args.plan).write_text(document_json(doc))
     return 0
 
 

@@ -29,6 +29,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 from spvmpi.ensemble import jobspec
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
+from spvmpi.ensemble.taskfile import SETTINGS_RECORD
 from spvmpi.refine.plan import (
     Line,
     LineResult,
@@ -50,7 +51,7 @@ __all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", 
 QUANTITY = {"p_c": "d_self", "J_flock": "chi"}
 _NEEDS = {"p_c": "d_self", "J_flock": "chi_phi"}  # observable of the job that gives it
 #: the record of the analysis settings in the run folder
-ANALYSIS_FILE = "refine_analysis.json"
+ANALYSIS_FILE = SETTINGS_RECORD
 
 
 # --------------------------------------------------------------------------------------------

@@ -27,7 +27,8 @@ def rendered(tmp_path_factory):
         pytest.fail("docs/reproduction/paper/reduced/ holds no data: the paper-scale report has no source")
     out = tmp_path_factory.mktemp("paper")
     shutil.copytree(DOCS / "reduced", out / "reduced")
-    paper_scale.render(out, job_dir=DOCS.parents[2] / "jobs" / "paper")
+    shutil.copy(DOCS / "plan.json", out / "plan.json")
+    paper_scale.render(out)
     return out
 
 
@@ -36,6 +37,17 @@ def test_committed_report_is_what_its_data_gives(rendered, name):
     assert (rendered / name).read_text() == (DOCS / name).read_text(), (
         f"docs/reproduction/paper/{name} differs from its re-rendering; run "
         "python -m spvmpi.analysis.paper_scale render docs/reproduction/paper")
+
+
+def test_committed_plan_is_what_its_job_files_give(monkeypatch):
+    """plan.json (the planned runs' onset lines and prices) is what its command gives today."""
+    from spvmpi._format import document_json
+    from spvmpi.refine import costs
+
+    plan = json.loads((DOCS / "plan.json").read_text())
+    monkeypatch.chdir(DOCS.parents[2])
+    assert document_json(costs.plan_document(plan["jobs"], plan["rate"])) == (DOCS / "plan.json").read_text(), (
+        "docs/reproduction/paper/plan.json is stale; rerun the command in its made_by field")
 
 
 def test_committed_figures_are_the_rendered_ones(rendered):

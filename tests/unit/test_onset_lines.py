@@ -101,8 +101,12 @@ def test_local_exponent_and_liquid_later_on_known_lines():
     assert later["verdict"] == "agrees" and later["z"] > 3
 
 
-def test_pending_lines_are_listed_not_judged():
-    planned = onset_claims.planned_lines(REPO / "jobs" / "paper")
+def test_pending_lines_are_listed_not_judged(monkeypatch):
+    from spvmpi.refine import costs
+
+    monkeypatch.chdir(REPO)
+    planned = costs.plan_document(sorted(str(p.relative_to(REPO)) for p in (REPO / "jobs" / "paper").glob("*.toml")),
+                                  3.2e6)["onset_lines"]
     assert {p["run"] for p in planned} >= {"fss_solid_p3p1_Dr0p5", "fss_liquid_p3p7_Dr0p5"}
     doc = onset_claims.onsets_document([], planned)
     rows = onset_claims.claim_rows(doc)
@@ -155,9 +159,13 @@ def tiny_run(tmp_path_factory):
 
 
 def test_tiny_run_reduced_to_onsets_json_and_the_report(tiny_run, tmp_path, capsys):
+    from spvmpi.refine import costs
+
     out = tmp_path / "paper"  # the onset line alone (the other runs' sections: test_analysis_paper_scale)
-    code = paper_scale.main(["reduce", str(tiny_run / "tiny_onset"), "--out", str(out), "--jobs", str(tiny_run),
-                             "--n-boot", "40"])
+    out.mkdir()
+    assert costs.main([str(tiny_run / "tiny_onset.toml"), "--plan", str(out / "plan.json")]) == 0
+    assert "| `tiny_onset.toml` | onset line (round 0) | 16, 36 | 16 |" in capsys.readouterr().out
+    code = paper_scale.main(["reduce", str(tiny_run / "tiny_onset"), "--out", str(out), "--n-boot", "40"])
     assert code == 0
     red = json.loads((out / "reduced" / "onsets" / "tiny_onset.json").read_text())
     assert red["kind"] == "onset line" and red["settings"]["sizes"] == [16, 36]
@@ -177,7 +185,8 @@ def test_tiny_run_reduced_to_onsets_json_and_the_report(tiny_run, tmp_path, caps
     assert set(e["chi_phi_peaks"]) == set(e["chi_P_peaks"]) == {"16", "36"}
     report = (out / "REPORT.md").read_text()
     assert "# Onsets in the thermodynamic limit" in report and "| tiny_onset | 3.1 | 0.5 |" in report
-    assert "### Susceptibility peaks per N" in report
+    assert "### Susceptibility peaks per N" in report and "## Cost of the planned runs" in report
+    assert red["line"]["target"] == 0.2
     assert (out / "figures" / "onset_tiny_onset.png").exists()
 
 
