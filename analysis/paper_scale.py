@@ -237,6 +237,8 @@ def render_onsets(out_dir, n_boot: int = 400) -> list[str]:
     return report_lines(doc, figs) + _plan_costs(plan, reduced)
 
 
+#: the status of a finite-N susceptibility peak in the report: data, never a verdict
+FINITE_N = "finite-N peak: no verdict (the onset claims are judged from J_c(∞))"
 #: the sub-folder of ``reduced/`` that holds the reduced onset lines
 ONSET_DIR = "onsets"
 #: the plan of the runs (onset lines and costs from their job files), beside the report
@@ -299,9 +301,9 @@ def render(out_dir, provenance: str | None = None, n_boot: int = 400) -> Path:
         return report
     lines = lines_of(runs)
     main = main_run(runs, lines)
-    rows = onset_rows(lines) + dr_rows(lines)
-    main_rows, mine = main_run_rows(main, lines)
-    rows += main_rows + gas_rows(runs)
+    finite = [r | {"z": None, "verdict": FINITE_N} for r in onset_rows(lines) + dr_rows(lines)]
+    rows, mine = main_run_rows(main, lines)
+    rows += gas_rows(runs)
     theory = write_theory(theory_rows(main, mine), out_dir / "theory",
                           **({"Dr": main["settings"]["Dr"]} if main else {}))
     k_row = k_claim(theory)
@@ -324,6 +326,11 @@ def render(out_dir, provenance: str | None = None, n_boot: int = 400) -> Path:
     md += render_onsets(out_dir, n_boot)
     md += _table("## The paper's claims", [], ["| claim | paper | where | measured | z | verdict |",
                                                "|---|---|---|---|---|---|"], rows)[1:]
+    md += _table("## Finite-size χ_φ peaks (data, not verdicts)", [
+        "The χ_φ peak of each size, read by the issue-15 lines, is a finite-N quantity: it drifts with N (and "
+        "the χ_P peak drifts the other way), so it judges no claim about the onset. The onset claims are judged "
+        "from J_c(∞) in \"Onsets in the thermodynamic limit\" above, or are not yet measured there.", ""],
+        ["| quantity | paper | where | measured | z | status |", "|---|---|---|---|---|---|"], finite)
     md += _table("## Checks of the method", [
         "The time step's effect on the lines, and lines located twice by independent runs (other seeds).", ""],
         ["| check | expected | where | measured | z | verdict |", "|---|---|---|---|---|---|"], checks)
@@ -344,7 +351,7 @@ def render(out_dir, provenance: str | None = None, n_boot: int = 400) -> Path:
         md += ["", "## Figures", ""] + [f"![{Path(n).stem}](figures/{n})\n" for n in figs]
     report = out_dir / "REPORT.md"
     report.write_text("\n".join(md) + "\n")
-    doc: dict[str, Any] = {"claims": rows, "checks": checks}
+    doc: dict[str, Any] = {"claims": rows, "finite_size_peaks": finite, "checks": checks}
     if "k" in theory["fits"]:
         doc["k_fit"] = {"k": theory["fits"]["k"][0], "k_err": theory["fits"]["k"][1], "paper": list(K_PAPER)}
     (out_dir / "claims.json").write_text(document_json(doc))

@@ -175,7 +175,10 @@ def test_render_is_deterministic_and_complete(tmp_path):
     paper_scale.render(tmp_path)
     assert first == {n: (tmp_path / n).read_text() for n in ("REPORT.md", "claims.json")}
     doc = json.loads(first["claims.json"])
-    assert len(doc["claims"]) == 5     # three sizes, the size fit, J_c / D_r at N = 400
+    # three sizes, the size fit, J_c / D_r at N = 400: finite-N peaks, shown as data without a verdict
+    assert doc["claims"] == [] and len(doc["finite_size_peaks"]) == 5
+    assert all(r["z"] is None and r["verdict"] == paper_scale.FINITE_N for r in doc["finite_size_peaks"])
+    assert "## Finite-size χ_φ peaks (data, not verdicts)" in first["REPORT.md"]
     assert (tmp_path / "figures" / "onset_vs_N.png").exists()
     assert (tmp_path / "figures" / "error_vs_cost.png").exists()
 
