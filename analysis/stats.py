@@ -3,8 +3,10 @@
 The rules (docs/ANALYSIS.md, "Uncertainties"):
 
 * **one replica** — the error of a time average comes from that replica's own series:
-  :func:`time_average` (windowed autocorrelation time or blocking, the larger) gives the mean, its standard error and the effective
-  number of independent samples n_eff = n / (2 τ_int);
+  :func:`time_average` (the Γ method of :func:`gamma_error`: Sokal's window, Wolff's bias
+  correction) gives the mean, its standard error, the effective number of independent samples
+  n_eff = n / (2 τ_int) and the degrees of freedom of the error, ν = n/(2W + 1) (W the window);
+  functions of several means (χ, U) by :func:`derived_error`;
 * **several replicas** — :func:`combine_replicas` averages the replica values; with fewer than
   :data:`MIN_SCATTER_REPLICAS` replicas the error is the within-replica errors propagated
   (a scatter of 2–3 values is itself uncertain by a factor of several), with more it is the
@@ -14,9 +16,11 @@ The rules (docs/ANALYSIS.md, "Uncertainties"):
 Time series from the engine (phi(t), q(t), ...) are autocorrelated, so the naive standard error
 std/sqrt(n) underestimates the uncertainty. We use
 
-* the blocking analysis of Flyvbjerg & Petersen (J. Chem. Phys. 91, 461 (1989)) for the error of
-  a mean, with a plateau rule (below);
-* a block jackknife for non-linear statistics such as a variance (chi_phi);
+* the Γ method (:func:`gamma_error`, :func:`derived_error`; U. Wolff, Comput. Phys. Commun. 156,
+  143 (2004)) for the error of a mean and of a function of means such as a variance (chi_phi,
+  the moments), with the degrees of freedom of Madras & Sokal; the blocking analysis of
+  Flyvbjerg & Petersen (J. Chem. Phys. 91, 461 (1989); :func:`blocking`, with a plateau rule)
+  and a block jackknife (:func:`block_jackknife`) stay available as cross-checks;
 * the spread across independent replicas (``replica_mean``, sem with ddof = 1) for curves;
 * derived quantities (transition locations) propagate point errors by resampling
   (:func:`analysis.phases.resample_points`).
@@ -49,8 +53,8 @@ class Estimate(NamedTuple):
 
 __all__ = ["Estimate", "time_average", "autocorr_time", "combine_replicas", "student_t_factor",
            "MIN_SCATTER_REPLICAS", "blocking", "block_jackknife", "replica_mean", "jackknife",
-           "jackknife_means", "fluctuation_tau", "satterthwaite_dof", "z_threshold", "verdict",
-           "Z_GAUSS"]
+           "jackknife_means", "satterthwaite_dof", "z_threshold", "verdict",
+           "Z_GAUSS", "gamma_error", "derived_error", "variance_error"]
 
 
 def blocking(x, min_blocks: int = 32) -> dict:
@@ -130,28 +134,12 @@ def jackknife_means(rows, fn):
     return float(full), float(err)
 
 
-def fluctuation_tau(x) -> float:
-    """Integrated autocorrelation time (samples) that governs a *variance* of ``x``: the larger of
-    τ_int of x and of its squared fluctuations (x − x̄)². For a Gaussian process the second is
-    the smaller (ρ_{x²}(t) = ρ_x(t)²), but an order parameter that switches between a
-    disordered and an ordered regime has (x − x̄)² correlated far longer than x itself: blocks
-    sized by τ_int(x) then make the jackknife error of χ = N var(x) too small (issue 23)."""
-    x = np.asarray(x, dtype=np.float64).ravel()
-    if x.size < 4:
-        return math.nan
-    taus = []
-    for y in (x, (x - x.mean()) ** 2):
-        b = blocking(y)["tau_int"]
-        taus.append(max(autocorr_time(y), b if np.isfinite(b) else 0.5))
-    return float(max(taus))
-
-
 def block_jackknife(x, stat, n_blocks: int | None = None, tau_int: float | None = None):
     """Block jackknife for a statistic ``stat(x) -> float`` of an autocorrelated series.
 
     The series is cut into ``n_blocks`` contiguous blocks (default: blocks of about
-    20 tau_int samples, between 8 and 64 blocks; tau_int from :func:`blocking` if not given;
-    for a variance pass ``tau_int`` = :func:`fluctuation_tau`) and the statistic is recomputed
+    20 tau_int samples, between 8 and 64 blocks; tau_int from :func:`blocking` if not given)
+    and the statistic is recomputed
     with each block left out. Returns (stat(x), error, n_blocks); the error has n_blocks − 1
     degrees of freedom.
     """
@@ -217,23 +205,75 @@ def autocorr_time(x, c: float = 5.0) -> float:
     return float(max(tau[ok[0]] if ok.size else tau[-1], 0.5))
 
 
-def time_average(x, discard: int = 0) -> Estimate:
-    """Time average of one replica's series with its error and n_eff = n / (2 τ_int).
+def gamma_error(y, c: float = 5.0) -> dict:
+    """Error of the mean of one stationary series by the Γ method, with honest degrees of freedom.
 
-    τ_int is the larger of the windowed autocorrelation estimate (:func:`autocorr_time`) and the
-    blocking one (:func:`blocking`, which needs blocks much longer than τ_int and so runs short
-    on series of a few dozen correlation times); sem² = 2 τ_int var / n × n_eff/(n_eff − 1), the
-    last factor undoing the bias of a variance taken about the series' own mean."""
-    x = np.asarray(x, dtype=np.float64)[discard:]
-    b = blocking(x)
-    n = b["n"]
+    Γ(t) = ⟨(y_s − ȳ)(y_{s+t} − ȳ)⟩ (normalised by n − t) from the FFT; the window W is Sokal's
+    automatic one, the smallest W with W ≥ c τ_int(W) (A. Sokal, Cargèse lectures 1996, sec. 3;
+    ``c`` = 5 as :func:`autocorr_time`); C = Γ(0) + 2 Σ_{t=1}^{W} Γ(t), corrected for the bias of
+    the mean subtracted, C → C (1 + (2W + 1)/n) (U. Wolff, Comput. Phys. Commun. 156, 143
+    (2004), Eq. (49)); sem = √(C/n), τ_int = C/(2Γ(0)) in samples (1/2 for white noise).
+
+    The error is itself uncertain: var(τ̂_int)/τ_int² ≈ 2(2W + 1)/n (N. Madras & A. D. Sokal,
+    J. Stat. Phys. 50, 109 (1988), Eq. (2.25)), and sem² ∝ τ̂_int, so sem² is distributed like
+    a χ²/ν with ν = n/(2W + 1) degrees of freedom: pulls with this error follow Student's t_ν.
+    (The old dof n_eff − 1 = n/(2τ) − 1 assumed τ known exactly; at n ≈ 60 τ_int, W ≈ 5 τ_int,
+    that is ν ≈ 6 instead of 30, the excess rms pull 1.2 of the segment protocol.)
+
+    Parameters: ``y`` float array (n,), equally spaced; ``c`` the window factor. Returns dict
+    mean, sem, tau_int, window W, dof ν, n (sem NaN for fewer than 4 samples; sem 0 and
+    ν = ∞ for a constant series)."""
+    y = np.asarray(y, dtype=np.float64).ravel()
+    n = y.size
     if n < 4:
-        return Estimate(float(b["mean"]), float(b["sem"]), math.nan, "too short")
-    tau = max(autocorr_time(x), b["tau_int"] if np.isfinite(b["tau_int"]) else 0.5)
-    n_eff = n / (2.0 * tau)
-    var = float(x.var(ddof=0))
-    sem = math.sqrt(var / n_eff * (n_eff / (n_eff - 1.0))) if n_eff > 1 else math.nan
-    return Estimate(float(b["mean"]), sem, float(n_eff), "autocorrelation time", max(float(n_eff) - 1.0, 1.0))
+        return dict(mean=float(y.mean()) if n else math.nan, sem=math.nan, tau_int=math.nan,
+                    window=0, dof=math.nan, n=n)
+    mean = float(y.mean())
+    d = y - mean
+    f = np.fft.rfft(d, 2 * n)
+    gamma = np.fft.irfft(f * np.conj(f))[:n] / np.arange(n, 0, -1)
+    if gamma[0] <= 0:
+        return dict(mean=mean, sem=0.0, tau_int=0.5, window=0, dof=math.inf, n=n)
+    tau = 0.5 + np.cumsum(gamma[1:] / gamma[0])
+    ok = np.flatnonzero(np.arange(1, n) >= c * tau)
+    W = int(ok[0] + 1) if ok.size else n - 1
+    C = gamma[0] + 2.0 * float(np.sum(gamma[1: W + 1]))
+    C_corr = max(C * (1.0 + (2.0 * W + 1.0) / n), gamma[0] / n)
+    tau_int = max(C_corr / (2.0 * (gamma[0] + C / n)), 0.5)
+    return dict(mean=mean, sem=math.sqrt(C_corr / n), tau_int=float(tau_int), window=W,
+                dof=float(max(n / (2.0 * W + 1.0), 1.0)), n=n)
+
+
+def derived_error(cols, grad) -> dict:
+    """:func:`gamma_error` of a smooth function F of several column means (Wolff 2004, sec. 3):
+    the error of F(ā) is that of the mean of the projected series Σ_α ∂F/∂a_α (a_α,t − ā_α),
+    whose own autocorrelation sets the window (so χ = N var(m) is windowed on the fluctuations
+    (m − ⟨m⟩)², not on m). ``cols`` (k, n); ``grad`` (k,) the gradient at the means."""
+    cols = np.atleast_2d(np.asarray(cols, dtype=np.float64))
+    g = np.asarray(grad, dtype=np.float64).reshape(-1, 1)
+    return gamma_error(np.sum(g * (cols - cols.mean(axis=1, keepdims=True)), axis=0))
+
+
+def variance_error(x, factor: float = 1.0) -> dict:
+    """:func:`derived_error` of factor·var(x) = factor(⟨x²⟩ − ⟨x⟩²): gradient factor·(1, −2⟨x⟩) on
+    (x², x), i.e. the Γ-method error of the mean of factor·(x − x̄)², windowed on the
+    fluctuations' own autocorrelation (χ_φ with factor N). Returns its dict (sem, tau_int,
+    window, dof, ...)."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    return derived_error(np.stack([x * x, x]), [factor, -2.0 * factor * float(x.mean())])
+
+
+def time_average(x, discard: int = 0) -> Estimate:
+    """Time average of one replica's series with its error (:func:`gamma_error`: Sokal window,
+    Wolff's bias correction), n_eff = n / (2 τ_int) and the error's degrees of freedom
+    ν = n/(2W + 1) (Madras–Sokal; the error of an error estimated from a window W)."""
+    x = np.asarray(x, dtype=np.float64)[discard:]
+    g = gamma_error(x)
+    n = g["n"]
+    if n < 4:
+        return Estimate(float(g["mean"]), math.nan, math.nan, "too short")
+    return Estimate(float(g["mean"]), float(g["sem"]), float(n / (2.0 * g["tau_int"])),
+                    "autocorrelation time", float(g["dof"]))
 
 
 def student_t_factor(n: int, level: float = 0.682689492) -> float:
