@@ -36,7 +36,16 @@ D_self = 10⁻³ (paper, Model and Methods), read in log10 D_self (values below 
 The location is the mean of ``secant`` and ``line4`` (``line4`` averages four points' noise; a
 bracket alone is a discontinuous function of noisy points, and resampling it overstates its
 spread twofold when both points lie near the threshold); the spread of the three is the model
-error. Units: those of x (J in μ K_A A0 for the flocking line, p0 dimensionless).
+error.
+
+**Rules 3** (:func:`window_line`; docs/REFINE.md, "Rules 3"): the windows above are set by a
+count of points, so a refinement that bisects beside a noisy maximum shrinks them far below the
+peak's width and their errors with them. Rules 3 fit a window set by the curve's values: a
+peak by the weighted quartic in log χ over the contiguous points within the top 30 % of it
+(:func:`peak_window_fit`), a crossing by the weighted straight line in log10 D_self over the
+points within half a decade of the threshold (:func:`crossing_window_fit`); the error resamples
+the points and reruns the whole locator, times the fit's :func:`birge_ratio`.
+Units: those of x (J in μ K_A A0 for the flocking line, p0 dimensionless).
 """
 from __future__ import annotations
 

@@ -45,7 +45,7 @@ from spvmpi.ensemble import jobspec
 from spvmpi.refine import plan as refine, run as refine_run
 
 __all__ = ["CASES", "SHAPES", "crossing_truth", "peak_truth", "straight_truth", "lorentz_truth", "line_kind",
-           "one_run", "study", "render", "main"]
+           "one_run", "study", "render", "by_state", "main"]
 
 #: the synthetic lines: the line kind they test, their truth, the range their true position is
 #: drawn from, and the stream of the generator that draws it
@@ -234,7 +234,32 @@ def render(data: dict) -> str:
                      f"{s['runs']} ({s['located']}) | {100 * s['coverage']:.1f} ± {100 * s['coverage_sd']:.1f} % | "
                      f"{s['bias']:+.4f} ± {s['bias_err']:.4f} | {s['mean_err']:.4f} | {s['rms_pull']:.2f} | "
                      f"{s['mean_tasks']:.1f} | {stops} | {_verdict(s)} |")
+    lines += ["", "## By stop state", "",
+              "The same runs split by where each line stopped: a row's coverage can be near 68 % only because "
+              "over-covering lines (err far above their rms deviation) and under-covering ones are mixed.", "",
+              "| line | start grid | rules | stopped at | runs | coverage of ±err | rms pull | mean err | rms deviation | runs with \\|pull\\| > 3 |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in data["cases"]:
+        for state, st in by_state(c["runs"]).items():
+            lines.append(f"| {c['kind']} | {c['grid']} | {c['rules']} | {state} | {st['n']} | "
+                         f"{100 * st['coverage']:.1f} % | {st['rms_pull']:.2f} | {st['mean_err']:.4f} | "
+                         f"{st['rms_dev']:.4f} | {st['tail']} |")
     return "\n".join(lines) + "\n"
+
+
+def by_state(runs: Sequence[dict]) -> dict[str, dict[str, float]]:
+    """Per stop state of the located runs: their number, coverage of ±err, rms pull, mean
+    stated error, rms deviation from the truth and the runs with |pull| > 3."""
+    out: dict[str, dict[str, float]] = {}
+    ok = [r for r in runs if math.isfinite(r["value"]) and math.isfinite(r["err"]) and r["err"] > 0]
+    for state in sorted({r["status"] for r in ok}):
+        sel = [r for r in ok if r["status"] == state]
+        d = np.array([r["value"] - r["truth"] for r in sel])
+        e = np.array([r["err"] for r in sel])
+        out[state] = {"n": len(sel), "coverage": float(np.mean(np.abs(d) <= e)),
+                      "rms_pull": float(np.sqrt(np.mean((d / e) ** 2))), "mean_err": float(e.mean()),
+                      "rms_dev": float(np.sqrt(np.mean(d * d))), "tail": int(np.sum(np.abs(d / e) > 3))}
+    return out
 
 
 def write(data: dict, out_dir) -> tuple[Path, Path]:
