@@ -322,9 +322,18 @@ def _wpoly(U, L, W, mask, deg):
     return C
 
 
+def _horner(C, G):
+    """Per row, the polynomial with coefficients ``C`` (m, p; increasing powers) at ``G`` (m, k)."""
+    F = np.repeat(C[:, [-1]], G.shape[1], axis=1)
+    for p in range(C.shape[1] - 2, -1, -1):
+        F *= G
+        F += C[:, [p]]
+    return F
+
+
 def _chi2(U, L, W, mask, C):
     """Per row, the weighted χ² of the polynomial ``C`` over ``mask`` and its degrees of freedom."""
-    F = sum(C[:, [p]] * U ** p for p in range(C.shape[1]))
+    F = _horner(C, U)
     r2 = np.where(mask, W * (np.where(mask, L, 0.0) - F) ** 2, 0.0)
     return r2.sum(axis=1), mask.sum(axis=1) - C.shape[1]
 
@@ -376,7 +385,7 @@ def peak_window_fit(x, Y, E, fraction: float = PEAK_WINDOW_FRACTION, deg: int = 
         C = _wpoly(U, Lz, W, mask, deg)
         lo, hi = x[left] - x0, x[right] - x0
         G = lo[:, None] + (hi - lo)[:, None] * fine[None, :]
-        F = sum(C[:, [p]] * G ** p for p in range(deg + 1))
+        F = _horner(C, G)
         good = np.all(np.isfinite(C), axis=1)
         j = np.argmax(np.where(np.isfinite(F), F, -np.inf), axis=1)
         loc = np.where(good, G[rows, j] + x0, np.nan)

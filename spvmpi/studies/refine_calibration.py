@@ -169,26 +169,42 @@ def summarise(runs: Sequence[dict]) -> dict[str, Any]:
             "states": dict(sorted(states.items()))}
 
 
+def runs_of(kind: str, rules: int, n_runs: int) -> int:
+    """Runs of a case: ``n_runs`` for the two designed shapes under rules 2 and the newest
+    (the before and after), a quarter of it (at least 2) for rules 1 and the held-out shapes."""
+    main = kind in ("p_c", "J_flock") and rules in (2, refine.RULES[-1])
+    return n_runs if main else max(2, n_runs // 4)
+
+
 def _case(args) -> dict[str, Any]:
-    kind, grid, rules, n_runs, seed = args
+    kind, grid, rules, n_runs, seed, cache = args
+    path = Path(cache) / f"{kind}_{grid}_{rules}_{n_runs}_{seed}.json" if cache else None
+    if path is not None and path.exists():
+        return json.loads(path.read_text()) | {"cpu_s": 0.0}
     t0 = time.process_time()
     runs = [one_run(kind, grid, rules, i, seed) for i in range(n_runs)]
-    return {"kind": kind, "grid": grid, "rules": rules, "summary": summarise(runs), "runs": runs,
-            "cpu_s": time.process_time() - t0}
+    out = {"kind": kind, "grid": grid, "rules": rules, "summary": summarise(runs), "runs": runs}
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(out))
+        tmp.replace(path)
+    return json.loads(json.dumps(out)) | {"cpu_s": time.process_time() - t0}
 
 
-def study(n_runs: int, seed: int = 23, log=lambda s: None, workers: int = 1) -> dict[str, Any]:
-    """Every case of :data:`CASES` with ``n_runs`` runs each, on ``workers`` processes (each run
-    depends only on its case, index and seed, so the result does not depend on them)."""
+def study(n_runs: int, seed: int = 23, log=lambda s: None, workers: int = 1, cache=None) -> dict[str, Any]:
+    """Every case of :data:`CASES` with :func:`runs_of` runs each, on ``workers`` processes
+    (each run depends only on its case, index and seed, so the result does not depend on them);
+    ``cache``: a folder keeping each finished case (a rerun after a kill reuses them)."""
     out = {"command": f"python -m spvmpi.studies.refine_calibration --out docs/refine --runs {n_runs}",
            "seed": seed, "runs_per_case": n_runs, "target": TARGET, "sigma": SIGMA,
            "err_spread": ERR_SPREAD, "grids": GRIDS, "cases": []}
-    jobs = [(kind, grid, rules, n_runs, seed) for kind, grid, rules in CASES]
+    jobs = [(kind, grid, rules, runs_of(kind, rules, n_runs), seed, cache) for kind, grid, rules in CASES]
     if workers > 1:
         import multiprocessing
 
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            results = list(pool.imap(_case, jobs))
+            results = list(pool.imap(_case, jobs))  # in order: the output does not depend on workers
     else:
         results = [_case(j) for j in jobs]
     for c in results:
@@ -222,6 +238,7 @@ def render(data: dict) -> str:
         f"errors uncertain by {data['err_spread']:.0%}, target {data['target']}. "
         "Rules 1 are issue 15's (main before issue 23), rules 2 and 3 issue 23's (docs/REFINE.md: rules 3 "
         "fit a window over the whole peak top or crossing region and resample the whole location). "
+        "Rules 1 and the held-out shapes have a quarter of the runs of the others. "
         "Calibrated means coverage of ±err within 68.3 ± 3 % and |bias| < mean err/3.",
         "",
         "| line | start grid | rules | runs (located) | coverage of ±err | bias ± se | mean err | rms pull | mean tasks | stops | verdict |",
@@ -278,6 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=1000, help="runs per case (default 1000)")
     ap.add_argument("--seed", type=int, default=23)
     ap.add_argument("--workers", type=int, default=1, help="processes (the result does not depend on it)")
+    ap.add_argument("--cache", default=None, help="folder keeping each finished case (reused when rerun)")
     a = ap.parse_args(argv)
     if a.runs < 2:
         print(f"{ap.prog}: error: --runs must be an integer >= 2, got {a.runs}", file=sys.stderr)
@@ -285,7 +303,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if a.workers < 1:
         print(f"{ap.prog}: error: --workers must be an integer >= 1, got {a.workers}", file=sys.stderr)
         return 2
-    data = study(a.runs, a.seed, log=lambda s: print(s, file=sys.stderr, flush=True), workers=a.workers)
+    data = study(a.runs, a.seed, log=lambda s: print(s, file=sys.stderr, flush=True), workers=a.workers,
+                 cache=a.cache)
     for p in write(data, a.out):
         print(p)
     return 0

@@ -167,7 +167,7 @@ def test_estimate_is_cheaper_than_the_grid_of_the_same_precision(rules, confirma
     ({"budget_cell_steps": None}, "refine.budget_cell_steps"),
     ({"replicas": "0"}, "refine.replicas"),
     ({"colour": "1"}, "refine.colour"),
-    ({"rules": "3"}, "refine.rules"),
+    ({"rules": "4"}, "refine.rules"),
     ({"rules": "true"}, "refine.rules"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, over, field):
