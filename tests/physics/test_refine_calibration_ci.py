@@ -6,8 +6,10 @@ Criteria, each a test that can fail:
 * coverage of ±err inside the binomial 99 % band around 68.3 % for the number of runs;
 * |bias| < mean err / 3 (the bias measured to its own standard error: the bound must hold at
   bias + 2 se);
-* tails: the runs with |pull| > 3 no more than the Poisson 99 % upper limit of a Gaussian pull
-  (expectation 0.27 % of the runs), the heavy tails of the false maxima that rules 2 had.
+* tails: rms pull ≤ 1.5. Errors estimated from few replicas give Student-t pulls, whose rms is
+  √(ν/(ν − 2)) ≤ 1.29 for ν ≥ 5 degrees of freedom (the fixing points carry ≥ 8 replicas after
+  the confirmation round), so a larger rms means tails heavier than the errors' own
+  uncertainty: the false maxima of rules 2 (rms pull 2.95-3.77 in the committed table).
 The full calibration (1000 runs per row) is docs/refine/calibration.md."""
 import math
 
@@ -39,10 +41,9 @@ def calibration_problems(runs) -> list[str]:
     bias, se = d.mean(), d.std(ddof=1) / math.sqrt(n)
     if abs(bias) - 2 * se >= e.mean() / 3:
         out.append(f"bias {bias:+.5f} ± {se:.5f} against mean err/3 = {e.mean() / 3:.5f}")
-    tail = int(np.sum(np.abs(d / e) > 3))
-    lim = stats.poisson.ppf(0.99, n * 2 * stats.norm.sf(3))
-    if tail > lim:
-        out.append(f"{tail} runs with |pull| > 3, Gaussian 99 % limit {lim:.0f}")
+    rms = float(np.sqrt(np.mean((d / e) ** 2)))
+    if rms > 1.5:
+        out.append(f"rms pull {rms:.2f} > 1.5 (heavy tails)")
     return out
 
 
@@ -67,4 +68,6 @@ def test_the_criteria_accept_exact_gaussian_errors_and_reject_halved_ones():
     runs = [{"truth": 0.0, "value": float(z), "err": 1.0} for z in rng.standard_normal(N_RUNS)]
     assert calibration_problems(runs) == []
     assert any("coverage" in p for p in calibration_problems([r | {"err": 0.5} for r in runs]))
-    assert any("bias" in p for p in calibration_problems([r | {"value": r["value"] + 0.5} for r in runs]))
+    assert any("pull" in p for p in calibration_problems([r | {"value": 10 * r["value"]} if i % 10 == 0 else r
+                                                          for i, r in enumerate(runs)]))
+    assert any("bias" in p for p in calibration_problems([r | {"value": r["value"] + 1.0} for r in runs]))
