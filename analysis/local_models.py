@@ -438,9 +438,11 @@ def window_line(kind: str, xs, y, y_err, threshold: float = 1e-3, n_boot: int = 
     ``n_boot`` resamples draws every point from N(y, y_err) and reruns the full locator (window
     choice, anchor and fit), so the error sees the choice of the window as well as the noise;
     ``err`` is half the central 68.3 % range of the resampled locations times the fit's
-    :func:`birge_ratio` on the measured points (no separate model or interpolation term). Returns ``value`` (NaN without one; a peak anchored at an edge of the
-    grid is NaN), ``err``, ``err_resample`` (= ``err``), ``window`` (first, last index, sorted
-    x), ``n_local`` (points in the window), ``at_edge`` and ``nan_fraction``."""
+    :func:`birge_ratio` on the measured points (no separate model or interpolation term).
+    Returns ``value`` (NaN without one; a peak anchored at an edge of the grid is NaN), ``err``,
+    ``err_resample`` (the resampled spread alone), ``scale`` (the Birge ratio), ``chi2``, ``dof``,
+    ``window`` (first, last index, sorted x), ``n_local`` (points in the window), ``at_edge`` and
+    ``nan_fraction``."""
     xs = np.asarray(xs, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     e = np.nan_to_num(np.asarray(y_err, dtype=np.float64), nan=0.0)

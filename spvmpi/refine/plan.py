@@ -390,17 +390,10 @@ def _next_points_2(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, i
     target (optional stopping) does not end the line. At ``max_replicas`` no fresh replicas
     exist and the line stops unconfirmed."""
     if not np.isfinite(res.value):
-        line.confirmed = False
-        more = _raised(line, res.fixing, rs, 1)
-        if not more:
-            line.status = "no bracket"
-        return more
-    low_reps = [x for x in res.fixing if line.points[x] < rs.crossing_replicas]
-    coarse = not res.spacing <= spacing_needed(line) * (1.0 + 1e-9)
-    few = line.kind == "J_flock" and res.n_local < 5
-    if res.err <= line.target and not (low_reps or coarse or few):
+        return _lost(line, res, rs)
+    coarse, few, ready = _design(line, res, rs, 5)
+    if ready:
         return _confirm_or_stop(line, res, rs)
-    line.confirmed = False
     shape = res.err_interpolation + res.err_model >= res.err_resample
     if coarse or few or shape:
         new = _new_abscissae(line, res)
@@ -414,6 +407,30 @@ def _next_points_2(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, i
             return {x: rs.replicas for x in new}
         line.status = "resolution"
     return raised
+
+
+def _lost(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
+    """Rules 2 and 3, a line without a value (its peak at an edge): more replicas at its fixing
+    points, or the status "no bracket" when they are at ``max_replicas``."""
+    line.confirmed = False
+    more = _raised(line, res.fixing, rs, 1)
+    if not more:
+        line.status = "no bracket"
+    return more
+
+
+def _design(line: Line, res: LineResult, rs: RefineSpec, min_local: int) -> tuple[bool, bool, bool]:
+    """Rules 2 and 3: (the fixing points are wider apart than :func:`spacing_needed`, a peak
+    has fewer than ``min_local`` local points, the stop conditions hold: error ≤ target with
+    ≥ ``crossing_replicas`` at every fixing point and neither of the two). Not ready clears
+    ``line.confirmed``."""
+    low_reps = any(line.points[x] < rs.crossing_replicas for x in res.fixing)
+    coarse = not res.spacing <= spacing_needed(line) * (1.0 + 1e-9)
+    few = line.kind == "J_flock" and res.n_local < min_local
+    ready = res.err <= line.target and not (low_reps or coarse or few)
+    if not ready:
+        line.confirmed = False
+    return coarse, few, ready
 
 
 def _confirm_or_stop(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, int]:
@@ -433,20 +450,13 @@ def _next_points_3(line: Line, res: LineResult, rs: RefineSpec) -> dict[float, i
     Otherwise: a coarse window is filled (:func:`_window_abscissae`); a fine one gets its
     replicas doubled; at ``max_replicas`` the line stops at ``resolution`` (the target is out
     of reach of the points' noise)."""
-    if not np.isfinite(res.value):
-        line.confirmed = False
-        more = _raised(line, res.fixing, rs, 1)
-        if not more:
-            line.status = "no bracket"
-        return more
     from spvmpi.analysis.local_models import PEAK_DEGREE
 
-    low_reps = [x for x in res.fixing if line.points[x] < rs.crossing_replicas]
-    coarse = not res.spacing <= spacing_needed(line) * (1.0 + 1e-9)
-    few = line.kind == "J_flock" and res.n_local < PEAK_DEGREE + 2
-    if res.err <= line.target and not (low_reps or coarse or few):
+    if not np.isfinite(res.value):
+        return _lost(line, res, rs)
+    coarse, few, ready = _design(line, res, rs, PEAK_DEGREE + 2)
+    if ready:
         return _confirm_or_stop(line, res, rs)
-    line.confirmed = False
     if coarse or few:
         new = _window_abscissae(line, res)
         if new:

@@ -2,7 +2,7 @@
 command gives: the Markdown from the JSON, and the first runs of every case re-run here at CI
 size must reproduce the committed runs exactly (the real planner and locator, with their
 synthetic data). If this fails after a change to the refine rules or the locators, regenerate
-with `python -m spvmpi.studies.refine_calibration --out docs/refine --runs 250` and commit."""
+with `python -m spvmpi.studies.refine_calibration --out docs/refine --runs 1000 --workers 2` and commit."""
 import json
 import math
 from pathlib import Path
