@@ -59,10 +59,10 @@ SIGMA = {"p_c": 0.3, "J_flock": 0.15}  # lognormal sd of one replica's value, pe
 ERR_SPREAD = 0.3                       # the stated error is uncertain by this (lognormal sd)
 TARGET = 0.01
 GRIDS = {"coarse": {"p_c": 3, "J_flock": 5}, "fine": {"p_c": 9, "J_flock": 21}}
-#: the shapes the rules were designed on (every rules version) and the held-out shapes (rules 2
-#: and the newest only: the test of rules 3 on shapes it was not designed on)
+#: the shapes the rules were designed on (every rules version) and the held-out shapes (the
+#: newest rules only: their test on shapes they were not designed on)
 CASES = ([(kind, grid, rules) for kind in ("p_c", "J_flock") for grid in GRIDS for rules in refine.RULES]
-         + [(kind, grid, rules) for kind in ("p_c_straight", "J_lorentz") for grid in GRIDS for rules in (2, 3)])
+         + [(kind, grid, refine.RULES[-1]) for kind in ("p_c_straight", "J_lorentz") for grid in GRIDS])
 PEAK_W, PEAK_S, PEAK_B = 0.06, 0.85, 0.02
 LORENTZ_W = 0.08
 
@@ -200,13 +200,16 @@ def study(n_runs: int, seed: int = 23, log=lambda s: None, workers: int = 1, cac
            "seed": seed, "runs_per_case": n_runs, "target": TARGET, "sigma": SIGMA,
            "err_spread": ERR_SPREAD, "grids": GRIDS, "cases": []}
     jobs = [(kind, grid, rules, runs_of(kind, rules, n_runs), seed, cache) for kind, grid, rules in CASES]
+    # the before-and-after rows first (the costliest), the rest after; reported in CASES order
+    order = sorted(range(len(jobs)), key=lambda i: (jobs[i][3] < n_runs, i))
     if workers > 1:
         import multiprocessing
 
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            results = list(pool.imap(_case, jobs))  # in order: the output does not depend on workers
+            done = dict(zip(order, pool.imap(_case, [jobs[i] for i in order])))
     else:
-        results = [_case(j) for j in jobs]
+        done = {i: _case(jobs[i]) for i in order}
+    results = [done[i] for i in range(len(jobs))]
     for c in results:
         s = c["summary"]
         log(f"{c['kind']} {c['grid']} rules {c['rules']}: coverage {s['coverage']:.3f}, bias {s['bias']:+.4f} "
