@@ -171,9 +171,9 @@ def summarise(runs: Sequence[dict]) -> dict[str, Any]:
 
 def runs_of(kind: str, rules: int, n_runs: int) -> int:
     """Runs of a case: ``n_runs`` for the two designed shapes under rules 2 and the newest
-    (the before and after), a quarter of it (at least 2) for rules 1 and the held-out shapes."""
+    (the before and after), a tenth of it (at least 2) for rules 1 and the held-out shapes."""
     main = kind in ("p_c", "J_flock") and rules in (2, refine.RULES[-1])
-    return n_runs if main else max(2, n_runs // 4)
+    return n_runs if main else max(2, n_runs // 10)
 
 
 def _case(args) -> dict[str, Any]:
@@ -241,7 +241,7 @@ def render(data: dict) -> str:
         f"errors uncertain by {data['err_spread']:.0%}, target {data['target']}. "
         "Rules 1 are issue 15's (main before issue 23), rules 2 and 3 issue 23's (docs/REFINE.md: rules 3 "
         "fit a window over the whole peak top or crossing region and resample the whole location). "
-        "Rules 1 and the held-out shapes have a quarter of the runs of the others. "
+        "Rules 1 and the held-out shapes have a tenth of the runs of the others. "
         "Calibrated means coverage of ±err within 68.3 ± 3 % and |bias| < mean err/3.",
         "",
         "| line | start grid | rules | runs (located) | coverage of ±err | bias ± se | mean err | rms pull | mean tasks | stops | verdict |",
