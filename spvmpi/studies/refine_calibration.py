@@ -192,14 +192,18 @@ def _case(args) -> dict[str, Any]:
     return json.loads(json.dumps(out)) | {"cpu_s": time.process_time() - t0}
 
 
-def study(n_runs: int, seed: int = 23, log=lambda s: None, workers: int = 1, cache=None) -> dict[str, Any]:
+def study(n_runs: int, seed: int = 23, log=lambda s: None, workers: int = 1, cache=None,
+          cases: Sequence[tuple[str, str, int]] | None = None) -> dict[str, Any]:
     """Every case of :data:`CASES` with :func:`runs_of` runs each, on ``workers`` processes
     (each run depends only on its case, index and seed, so the result does not depend on them);
-    ``cache``: a folder keeping each finished case (a rerun after a kill reuses them)."""
-    out = {"command": f"python -m spvmpi.studies.refine_calibration --out docs/refine --runs {n_runs}",
+    ``cache``: a folder keeping each finished case (a rerun after a kill reuses them);
+    ``cases``: only these of :data:`CASES` (kind, grid, rules)."""
+    chosen = list(CASES) if cases is None else [c for c in CASES if c in set(cases)]
+    pick = "" if cases is None else "".join(f" --case {k}/{g}/{r}" for k, g, r in chosen)
+    out = {"command": f"python -m spvmpi.studies.refine_calibration --out docs/refine --runs {n_runs}{pick}",
            "seed": seed, "runs_per_case": n_runs, "target": TARGET, "sigma": SIGMA,
            "err_spread": ERR_SPREAD, "grids": GRIDS, "cases": []}
-    jobs = [(kind, grid, rules, runs_of(kind, rules, n_runs), seed, cache) for kind, grid, rules in CASES]
+    jobs = [(kind, grid, rules, runs_of(kind, rules, n_runs), seed, cache) for kind, grid, rules in chosen]
     # the before-and-after rows first (the costliest), the rest after; reported in CASES order
     order = sorted(range(len(jobs)), key=lambda i: (jobs[i][3] < n_runs, i))
     if workers > 1:
@@ -299,7 +303,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=23)
     ap.add_argument("--workers", type=int, default=1, help="processes (the result does not depend on it)")
     ap.add_argument("--cache", default=None, help="folder keeping each finished case (reused when rerun)")
+    ap.add_argument("--case", action="append", default=None, metavar="KIND/GRID/RULES",
+                    help="only this case (repeatable; default every case)")
     a = ap.parse_args(argv)
+    cases = None
+    if a.case is not None:
+        cases = []
+        for text in a.case:
+            k, _, rest = text.partition("/")
+            g, _, r = rest.partition("/")
+            c = (k, g, int(r)) if r.isdigit() else None
+            if c not in CASES:
+                print(f"{ap.prog}: error: --case must be one of "
+                      f"{', '.join(f'{x}/{y}/{z}' for x, y, z in CASES)}, got {text!r}", file=sys.stderr)
+                return 2
+            cases.append(c)
     if a.runs < 2:
         print(f"{ap.prog}: error: --runs must be an integer >= 2, got {a.runs}", file=sys.stderr)
         return 2
@@ -307,7 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{ap.prog}: error: --workers must be an integer >= 1, got {a.workers}", file=sys.stderr)
         return 2
     data = study(a.runs, a.seed, log=lambda s: print(s, file=sys.stderr, flush=True), workers=a.workers,
-                 cache=a.cache)
+                 cache=a.cache, cases=cases)
     for p in write(data, a.out):
         print(p)
     return 0
