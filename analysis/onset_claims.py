@@ -98,18 +98,34 @@ def _bound(points, sizes) -> dict[str, Any]:
 
 
 def _peaks(points, sizes, chi: str, n_boot: int) -> dict[str, dict]:
-    curves = _by_size(points, chi, sizes)
-    return {str(n): fss.susceptibility_peak(*curves[n], n_boot=n_boot, seed=n) for n in curves}
+    """Per N the peak of :func:`analysis.fss.susceptibility_peak`, beside the grid's largest point
+    (``grid_x``, ``grid_height``, ``grid_err``); ``resolved`` is False when the parabola's vertex
+    is not within one spacing of that point or falls below it by more than 2 errors (a peak
+    narrower than the grid: the parabola through the top points then misses it, and the grid
+    maximum, known to ± the spacing, is all the data say)."""
+    out = {}
+    for n, (x, c, e) in _by_size(points, chi, sizes).items():
+        pk = fss.susceptibility_peak(x, c, e, n_boot=n_boot, seed=n)
+        k = int(np.argmax(c))
+        h = float(np.max(np.diff(x))) if x.size > 1 else math.nan
+        resolved = abs(pk["x"] - x[k]) <= h * (1 + 1e-9) and pk["height"] >= c[k] - 2 * e[k]
+        out[str(n)] = pk | {"grid_x": float(x[k]), "grid_height": float(c[k]), "grid_err": float(e[k]),
+                            "spacing": h, "resolved": bool(resolved)}
+    return out
 
 
-def onset_entry(red: dict, n_boot: int = 400) -> dict[str, Any]:
-    """One ``onsets.json`` entry from a reduced onset line (module docstring)."""
+def onset_entry(red: dict, n_boot: int = 400, phase: str | None = None) -> dict[str, Any]:
+    """One ``onsets.json`` entry from a reduced onset line (module docstring). ``phase``: the
+    phase the line is planned in (its job file); without it the phase most of its points have
+    by D_self. The measured state of the points is in ``phase_points`` either way."""
     st, line, points = red["settings"], red["line"], red["points"]
     sizes = _usable_sizes(points)
     pts = [p for p in points if p["N"] in sizes]
-    phase = _measured_phase(pts or points)
+    measured = _measured_phase(pts or points)
+    if phase is None:
+        phase = "solid" if 2 * measured["solid_by_d_self"] > measured["points"] else "liquid"
     entry: dict[str, Any] = {
-        "p0": st["p0"], "D_r": st["Dr"], "phase": phase["phase"], "phase_points": phase,
+        "p0": st["p0"], "D_r": st["Dr"], "phase": phase, "phase_points": measured,
         "run": red["run"], "dt": st["dt"], "sizes_planned": st["sizes"], "sizes": sizes,
         "target": line.get("target"), "J_c_inf": None, "error_stat": None, "error_syst": None,
         "error": None, "method": None, "line": line,
@@ -285,6 +301,9 @@ def claim_rows(doc: dict) -> list[dict]:
 def _peak_cell(pk: dict | None) -> str:
     if not pk:
         return "—"
+    if not pk.get("resolved", True):
+        return (f"unresolved: grid maximum at {pk['grid_x']:.3f} (spacing {pk['spacing']:.3g}); "
+                f"{pk['grid_height']:.3g} ± {pk['grid_err']:.2g}")
     edge = " (edge)" if pk["at_edge"] else ""
     return f"{pk['x']:.3f} ± {pk['x_err']:.2g}{edge}; {pk['height']:.3g} ± {pk['height_err']:.2g}"
 
@@ -299,8 +318,8 @@ def report_lines(doc: dict, figures: Sequence[str] = ()) -> list[str]:
     out = ["## Onsets in the thermodynamic limit", "",
            "J_c(∞) from the Binder crossings of the polarisation cumulant U_P between every pair of sizes "
            "(spvmpi.analysis.fss.onset; docs/ANALYSIS.md, \"Finite-size scaling\"), with its statistical and "
-           "systematic errors; the machine-readable values are in [onsets.json](onsets.json). Verdicts only "
-           "from lines that have stopped; |z| ≤ 3 agrees.", "",
+           "systematic errors; the machine-readable values are in [onsets.json](onsets.json) (its keys: [README.md](README.md)). "
+           "Verdicts only from lines that have stopped; |z| ≤ 3 agrees.", "",
            "| claim | paper | where | J_c(∞) / measured | z | verdict |", "|---|---|---|---|---|---|"]
     out += [f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {_z(r['z'])} | {r['verdict']} |"
             for r in rows]
@@ -314,14 +333,16 @@ def report_lines(doc: dict, figures: Sequence[str] = ()) -> list[str]:
             continue
         ph = e["phase_points"]
         nn = f" / {ph['solid_by_d_nn']}" if "solid_by_d_nn" in ph else ""
+        state = "" if ph["phase"] == e["phase"] else f"; measured {ph['phase']}"
         ln = e["line"]
         prog = (f"; {ln['note']}" if ln["state"] == "in progress" else "")
-        out.append(f"| {e['run']} | {e['p0']:g} | {e['D_r']:g} | {e['phase']} ({ph['solid_by_d_self']}{nn} of {ph['points']}) | "
+        out.append(f"| {e['run']} | {e['p0']:g} | {e['D_r']:g} | {e['phase']} ({ph['solid_by_d_self']}{nn} of {ph['points']}{state}) | "
                    f"{', '.join(map(str, e['sizes'])) or '—'} of {', '.join(map(str, e['sizes_planned']))} | {_value(e)} | "
                    f"{e['status']}{prog} | {e['cost']['tasks']} | {e['cost']['cpu_h']:.2f} h |")
     out += ["", "### Susceptibility peaks per N (finite-size data, not onsets)", "",
             "The peak position J_peak and height of χ_φ and of χ_P at each size (weighted parabola through "
-            "the top points, errors by resampling; \"edge\": the largest value is at the end of the range). "
+            "the top points, errors by resampling; \"edge\": the largest value is at the end of the range; "
+            "\"unresolved\": the peak is narrower than the grid, and only the grid's largest point is given). "
             "The two drift with N in different directions, so neither is J_c(∞).", "",
             "| run | N | χ_φ peak: J_peak; height | χ_P peak: J_peak; height |", "|---|---|---|---|"]
     for e in doc["entries"]:
@@ -354,22 +375,27 @@ def write_onset_figures(reduced: dict[str, dict], doc: dict, fig_dir: Path) -> l
             J = np.array([p["J"] for p in rows])
             ax_u.errorbar(J, [p["binder_P"] for p in rows], yerr=[p["binder_P_err"] for p in rows],
                           marker="o", ms=3, capsize=2, label=f"N = {n}")
-            if col.get("inv_nu") is not None and xc is not None:
+            if col.get("inv_nu") is not None:  # on the collapse's own x_c, 1/ν̄, β/ν̄
                 P = np.array([p["P"] for p in rows])
-                ax_c.plot((J - xc) * n ** col["inv_nu"], P * n ** col["beta_nu"], "o", ms=3, label=f"N = {n}")
+                ax_c.plot((J - col["x_c"]) * n ** col["inv_nu"], P * n ** col["beta_nu"], "o", ms=3, label=f"N = {n}")
         if xc is not None:
             ax_u.axvline(xc, color="k", lw=0.8, ls="--", label="J_c(∞)" if e.get("J_c_inf") is not None else "collapse J_c")
         ax_u.set(xlabel=r"$J$ [$\mu K_A A_0$]", ylabel=r"$U_P$", title=f"{e['run']}: Binder cumulant")
         ax_u.legend(fontsize=7)
         if col.get("inv_nu") is not None:
             ax_c.set(xlabel=r"$(J - J_c) N^{1/\bar\nu}$", ylabel=r"$P N^{\beta/\bar\nu}$",
-                     title=f"collapse: 1/ν̄ = {col['inv_nu']:.2f}, β/ν̄ = {col['beta_nu']:.2f}, S = {col['S']:.2g}")
+                     title=f"collapse: x_c = {col['x_c']:.3f}, 1/ν̄ = {col['inv_nu']:.2f}, β/ν̄ = {col['beta_nu']:.2f}, S = {col['S']:.2g}")
         for key, lab in (("chi_phi_peaks", r"$\chi_\phi$"), ("chi_P_peaks", r"$\chi_P$")):
             pk = e.get(key) or {}
             ns = sorted(int(n) for n in pk)
-            if ns:
-                ax_m.errorbar(ns, [pk[str(n)]["height"] for n in ns], yerr=[pk[str(n)]["height_err"] for n in ns],
-                              marker="s", capsize=2, label=lab)
+            if ns:  # the parabola's height where the peak is resolved, else the grid maximum
+                res = [pk[str(n)].get("resolved", True) for n in ns]
+                hs = [pk[str(n)]["height"] if r else pk[str(n)]["grid_height"] for n, r in zip(ns, res)]
+                es = [pk[str(n)]["height_err"] if r else pk[str(n)]["grid_err"] for n, r in zip(ns, res)]
+                ax_m.errorbar(ns, hs, yerr=es, marker="s", capsize=2,
+                              label=lab + ("" if all(res) else " (open: grid maximum, unresolved)"))
+                ax_m.plot([n for n, r in zip(ns, res) if not r], [h for h, r in zip(hs, res) if not r], "s",
+                          mfc="white", color="k", ms=5)
         ax_m.set(xscale="log", yscale="log", xlabel="N", ylabel=r"$\chi_{max}$", title="peak heights")
         ax_m.legend(fontsize=7)
         name = f"onset_{e['run']}.png"

@@ -231,10 +231,13 @@ def render_onsets(out_dir, n_boot: int = 400) -> list[str]:
     plan = _plan(out_dir)
     if not reduced and not plan:
         return []
-    doc = onsets_document([onset_entry(r, n_boot=n_boot) for r in reduced.values()], plan.get("onset_lines", []))
+    phases = {p["run"]: p["phase"] for p in plan.get("onset_lines", [])}
+    doc = onsets_document([onset_entry(r, n_boot=n_boot, phase=phases.get(r["run"])) for r in reduced.values()],
+                          plan.get("onset_lines", []))
     (out_dir / "onsets.json").write_text(document_json(doc))
     figs = write_onset_figures(reduced, doc, out_dir / "figures")
-    return report_lines(doc, figs) + _plan_costs(plan, reduced)
+    done = set(reduced) | {p.stem for p in (out_dir / "reduced").glob("*.json")}
+    return report_lines(doc, figs) + _plan_costs(plan, reduced, done)
 
 
 #: the status of a finite-N susceptibility peak in the report: data, never a verdict
@@ -260,7 +263,7 @@ def _plan(out_dir: Path) -> dict:
     return plan
 
 
-def _plan_costs(plan: dict, reduced: dict) -> list[str]:
+def _plan_costs(plan: dict, reduced: dict, done: set) -> list[str]:
     """The cost table of the planned runs (the dry run's pricing, from the plan)."""
     from .onset_claims import cost_table
 
@@ -278,7 +281,25 @@ def _plan_costs(plan: dict, reduced: dict) -> list[str]:
             "rounds follow the data, so its budget is the ceiling. The span on k cores is the CPU over k, at least "
             "the longest chain no number of cores shortens (one task; for refine lines their rounds × a task). On a "
             "64-core Slurm node: `sbatch --ntasks-per-node=64 jobs/slurm/one_node.sbatch jobs/paper/<job>.toml`." + how,
-            "", *cost_table(plan["costs"], plan["rate"], measured_rate=measured), ""]
+            "", *cost_table(plan["costs"], plan["rate"], measured_rate=measured), "", *_waiting(plan, done)]
+
+
+#: what each planned run settles (by job name prefix), for the list of claims still waiting
+SETTLES = {"fss_": "an onset line (J_c(∞), above)",
+           "melting_dip_": "the dip of p_c(J) near J ≈ D_r judged by both criteria, D_self and the neighbour-relative D_nn "
+                           "(with the aging and fit-window checks)",
+           "lines_N400_replica": "the replication pulls of the 15 lines of lines_N400 (new seeds, grids shifted by half a spacing)",
+           "dt_grid_": "the time step's effect with independent streams on one J grid"}
+
+
+def _waiting(plan: dict, done: set) -> list[str]:
+    """The planned runs without committed reduced data, and what each will settle."""
+    out = []
+    for c in plan["costs"]:
+        if c["name"] not in done:
+            what = next((v for k, v in SETTLES.items() if c["name"].startswith(k)), "")
+            out.append(f"- `{c['name']}`: not yet measured (`spvmpi run {c['job']}` pending){': ' + what if what else ''}.")
+    return ["Claims waiting for runs:", "", *out, ""] if out else []
 
 
 def render(out_dir, provenance: str | None = None, n_boot: int = 400) -> Path:

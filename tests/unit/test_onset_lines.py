@@ -62,6 +62,20 @@ def test_known_onset_recovered_within_its_error():
     assert e["phase"] == "solid" and e["phase_points"]["solid_by_d_nn"] == e["phase_points"]["points"]
 
 
+def test_a_peak_narrower_than_the_grid_is_flagged_unresolved():
+    """χ_φ a spike at J = 1 on a grid of spacing 0.1: the parabola through five points misses it;
+    the entry says so and the table gives the grid maximum."""
+    red = _synthetic(xc=1.0, Js=np.linspace(0.6, 1.4, 9))
+    for p in red["points"]:
+        p["chi"] = 1.0 + (50.0 if abs(p["J"] - 1.0) < 1e-9 else 0.0)
+    e = onset_claims.onset_entry(red, n_boot=50)
+    pk = e["chi_phi_peaks"]["400"]
+    assert pk["resolved"] is False and pk["grid_x"] == pytest.approx(1.0) and pk["grid_height"] == pytest.approx(51.0)
+    assert all(v["resolved"] for v in e["chi_P_peaks"].values())  # the smooth χ_P peak is resolved
+    md = "\n".join(onset_claims.report_lines(onset_claims.onsets_document([e], [])))
+    assert "unresolved: grid maximum at 1.000 (spacing 0.1); 51 ± 0.2" in md
+
+
 def test_in_progress_line_says_so_and_gives_no_verdict():
     red = _synthetic(xc=0.5, state="in progress")
     doc = onset_claims.onsets_document([onset_claims.onset_entry(red, n_boot=50)], [])
