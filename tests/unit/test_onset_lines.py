@@ -59,6 +59,7 @@ def test_known_onset_recovered_within_its_error():
     # the susceptibility peaks are where they were put, and are not the onset
     assert all(abs(pk["x"] - 1.1) < 0.02 for pk in e["chi_P_peaks"].values())
     assert all(abs(pk["x"] - 0.9) < 0.02 for pk in e["chi_phi_peaks"].values())
+    assert all(pk["resolved"] for pk in [*e["chi_P_peaks"].values(), *e["chi_phi_peaks"].values()])
     assert e["phase"] == "solid" and e["phase_points"]["solid_by_d_nn"] == e["phase_points"]["points"]
 
 
@@ -71,7 +72,6 @@ def test_a_peak_narrower_than_the_grid_is_flagged_unresolved():
     e = onset_claims.onset_entry(red, n_boot=50)
     pk = e["chi_phi_peaks"]["400"]
     assert pk["resolved"] is False and pk["grid_x"] == pytest.approx(1.0) and pk["grid_height"] == pytest.approx(51.0)
-    assert all(v["resolved"] for v in e["chi_P_peaks"].values())  # the smooth χ_P peak is resolved
     md = "\n".join(onset_claims.report_lines(onset_claims.onsets_document([e], [])))
     assert "unresolved: grid maximum at 1.000 (spacing 0.1); 51 ± 0.2" in md
 
