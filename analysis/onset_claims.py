@@ -102,15 +102,21 @@ def _peaks(points, sizes, chi: str, n_boot: int) -> dict[str, dict]:
     (``grid_x``, ``grid_height``, ``grid_err``); ``resolved`` is False when the parabola's vertex
     is not within one spacing of that point or falls below it by more than 2 errors (a peak
     narrower than the grid: the parabola through the top points then misses it, and the grid
-    maximum, known to ± the spacing, is all the data say)."""
+    maximum, known to ± the spacing, is all the data say: then ``x``, ``height`` and their errors
+    are the grid maximum's, x_err = spacing/√3 for a peak anywhere within one spacing of it, and
+    the parabola's values are kept as ``parabola_x``, ``parabola_height``)."""
     out = {}
     for n, (x, c, e) in _by_size(points, chi, sizes).items():
         pk = fss.susceptibility_peak(x, c, e, n_boot=n_boot, seed=n)
         k = int(np.argmax(c))
         h = float(np.max(np.diff(x))) if x.size > 1 else math.nan
         resolved = abs(pk["x"] - x[k]) <= h * (1 + 1e-9) and pk["height"] >= c[k] - 2 * e[k]
-        out[str(n)] = pk | {"grid_x": float(x[k]), "grid_height": float(c[k]), "grid_err": float(e[k]),
-                            "spacing": h, "resolved": bool(resolved)}
+        pk |= {"grid_x": float(x[k]), "grid_height": float(c[k]), "grid_err": float(e[k]), "spacing": h,
+               "resolved": bool(resolved)}
+        if not resolved:  # what the data say: the grid maximum, the peak within ± one spacing of it
+            pk |= {"parabola_x": pk["x"], "parabola_height": pk["height"], "x": float(x[k]),
+                   "x_err": h / math.sqrt(3.0), "height": float(c[k]), "height_err": float(e[k])}
+        out[str(n)] = pk
     return out
 
 
