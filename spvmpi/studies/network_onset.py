@@ -49,8 +49,9 @@ CENTRE = {(2.9, 0.5): 0.45, (3.0, 0.5): 0.48, (3.1, 0.5): 0.50, (3.1, 0.25): 0.1
           (3.1, 1.0): 1.6}
 FACTORS = (0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35)
 SIZES = (100, 256, 400, 900)
-#: relaxed configurations per N (more where they are cheap)
-CONFIGS = {100: 6, 256: 4, 400: 3, 900: 3}
+#: relaxed configurations per N (three everywhere: what the CPU allowed at N = 900, and equal
+#: dof at every size)
+CONFIGS = {100: 3, 256: 3, 400: 3, 900: 3}
 T_EQUIL, T_PROD, DT, SAMPLE_DT, JK_BLOCKS = 30.0, 150.0, 0.01, 0.5, 10
 #: gradient-descent steps allowed per relaxation (converged ones take ~4e3); a configuration
 #: that does not relax is replaced by the next candidate seed, seed + REPLACE, + 2 REPLACE, ...
@@ -226,7 +227,7 @@ SPV_ZERO = {0.25: "lines_N400_Dr0p25.json", 0.5: "lines_N400.json", 1.0: "lines_
 
 def zero_coupling(cache: str | None, reduced: str = "docs/reproduction/paper/reduced",
                   n_cells: int = 400, p0: float = 3.1, configs: int = 3, replicas: int = 4,
-                  t_equil: float = 30.0, t_prod: float = 300.0) -> dict:
+                  t_equil: float = 30.0, t_prod: float = 200.0) -> dict:
     """Like for like at J = 0 (no alignment: only the elasticity acts): the network's <phi> and
     chi_phi against the SPV's at the same N, p0, D_r and dt, for each D_r of SPV_ZERO. Network:
     `configs` relaxed configurations x `replicas` noise replicas (chains of run_chains at J = 0),
