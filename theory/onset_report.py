@@ -167,6 +167,51 @@ def network_entries(net: dict, study: dict, onsets: list[dict]) -> list[dict]:
     return out
 
 
+def peak_drift(sizes, J, err, theta: float = 0.5) -> dict | None:
+    """Weighted fit J_peak(N) = J_inf + a N^(-theta) of chi_phi peak positions over >= 3 sizes
+    (theta = 1/2, the mean-field 1/nu_bar, as spvmpi.analysis.fss.onset): J_inf, its error
+    (scaled by sqrt(chi2/dof) when that exceeds 1), chi2/dof. A peak drifts with N in a
+    direction set by the observable, so this is a finite-size trend of the peaks, compared only
+    with the same trend of the SPV's peaks over the same sizes."""
+    import numpy as np
+    x, y, e = (np.asarray(a, dtype=float) for a in (sizes, J, err))
+    ok = np.isfinite(y) & np.isfinite(e) & (e > 0)
+    if ok.sum() < 3:
+        return None
+    A = np.stack([np.ones(ok.sum()), x[ok] ** (-theta)], axis=1) / e[ok, None]
+    sol, *_ = np.linalg.lstsq(A, y[ok] / e[ok], rcond=None)
+    cov = np.linalg.inv(A.T @ A)
+    dof = int(ok.sum()) - 2
+    chi2 = float(np.sum((A @ sol - y[ok] / e[ok]) ** 2) / dof)
+    return {"J_inf": float(sol[0]), "error": float(math.sqrt(cov[0, 0] * max(1.0, chi2))),
+            "a": float(sol[1]), "chi2_dof": chi2, "dof": dof, "sizes": [int(n) for n in x[ok]]}
+
+
+def peak_drift_entries(net: dict, study: dict) -> list[dict]:
+    """Per point: the network's chi_phi peak trend extrapolated to N = oo, against the same
+    trend of the SPV's chi_phi peaks where those exist at >= 3 of the same sizes."""
+    out = []
+    for rec in net["points"]:
+        p0, Dr = rec["p0"], rec["Dr"]
+        ns = rec["sizes"]
+        fit = peak_drift(ns, [rec["chi_peak"][str(n)]["J"] for n in ns],
+                         [rec["chi_peak"][str(n)]["error"] for n in ns])
+        if fit is None:
+            continue
+        spv = {n: _spv(study, n, p0, Dr) for n in ns}
+        have = [n for n in ns if spv[n]]
+        sfit = peak_drift(have, [spv[n][0] for n in have], [spv[n][1] for n in have]) \
+            if len(have) >= 3 else None
+        ref = None if sfit is None else (sfit["J_inf"], sfit["error"],
+                                         "SPV chi_phi peaks extrapolated the same way (N = "
+                                         + ", ".join(map(str, have)) + ")", sfit["dof"])
+        out.append(_entry(p0, Dr, "inf", f"{NET} chi_phi peaks extrapolated, J_pk = J + a N^(-1/2)",
+                          fit["J_inf"], fit["error"], ref, dof=fit["dof"],
+                          chi2_dof=round(fit["chi2_dof"], 3),
+                          spv_chi2_dof=None if sfit is None else round(sfit["chi2_dof"], 3)))
+    return out
+
+
 def _net_inf(net_entries: list[dict], p0: float, Dr: float):
     for e in net_entries:
         if e["N"] == "inf" and e["p0"] == p0 and e["Dr"] == Dr and e["J_c"] is not None:
@@ -211,7 +256,7 @@ def approximation_entries(modes: dict | None, study: dict, net_entries: list[dic
 def entries(study: dict, net: dict | None = None, modes: dict | None = None,
             onsets: list[dict] | None = None) -> list[dict]:
     onsets = onsets or []
-    nets = network_entries(net, study, onsets) if net else []
+    nets = (network_entries(net, study, onsets) + peak_drift_entries(net, study)) if net else []
     return nets + approximation_entries(modes, study, nets, onsets)
 
 
@@ -349,6 +394,33 @@ def caged_velocity_rows(modes: dict | None) -> list[dict]:
              **{k: r[k] for k in keys}} for r in (modes or {}).get("rows", [])]
 
 
+def pooled_peak_lines(ents: list[dict], study: dict, n_min: int = 256) -> list[str]:
+    """Robustness of the network-vs-SPV peak comparison at p0 = 3.1: the network's chi_phi peaks
+    at N >= n_min pooled (inverse-variance mean, dof summed over sizes, chi2/dof of one common
+    value: a peak that does not move with N over these sizes can be set against the SPV's at
+    any of them) against the SPV's peak at N = 400."""
+    import numpy as np
+    out = []
+    for Dr in (0.25, 0.5, 1.0):
+        rows = [e for e in ents if e["method"] == f"{NET} chi_phi peak" and e["p0"] == 3.1
+                and e["Dr"] == Dr and e["N"] != "inf" and e["N"] >= n_min and e["error"]]
+        ref = _spv(study, 400, 3.1, Dr)
+        if len(rows) < 2 or ref is None:
+            continue
+        J, err = np.array([e["J_c"] for e in rows]), np.array([e["error"] for e in rows])
+        w = 1.0 / err**2
+        mean, se = float(np.sum(w * J) / w.sum()), float(1.0 / math.sqrt(w.sum()))
+        chi2 = float(np.sum(w * (J - mean) ** 2) / (len(rows) - 1))
+        dof = float(sum(e["dof"] for e in rows if e["dof"]))
+        z, verdict, cdof = _z(ref[0], ref[1], mean, se, None, dof)
+        out.append(f"D_r = {Dr:g}: network chi_phi peaks at N = "
+                   + ", ".join(f"{e['N']}: {e['J_c']:.3f} ± {e['error']:.2g}" for e in rows)
+                   + f"; pooled {mean:.3f} ± {se:.2g} (chi2/dof of one common value {chi2:.2f}, "
+                   f"dof {dof:g}) against the SPV's {ref[0]:.3f} ± {ref[1]:.2g} at N = 400: "
+                   f"z = {z:+.1f} (limit {threshold(cdof):.2f}), {verdict}")
+    return out
+
+
 def _load(path):
     if not os.path.exists(path):
         return None
@@ -376,7 +448,8 @@ def build(data_dir: str = "docs/theory_data", onsets_path: str = ONSETS) -> dict
                                                            if onsets else "absent or no value yet")},
            "entries": ents, "checks": checks(study), "dependence": dependence(study, ents, onsets),
            "zero_coupling": zero_coupling_lines(zero), "summary": summary(ents),
-           "caged_velocity": caged_velocity_rows(modes)}
+           "caged_velocity": caged_velocity_rows(modes),
+           "pooled_peaks": pooled_peak_lines(ents, study)}
     pc = _load(os.path.join(data_dir, "pc_form.json"))
     if pc:
         out["pc_form"] = pc_form_rows(pc)
@@ -461,6 +534,9 @@ def markdown(pred: dict) -> str:
             L.append(f"| {r['p0']:g} | {r['Dr']:g} | {r['N']} | {r['configs']} | "
                      + " | ".join(_fmt(*r[k], nd=4) for k in ("sigma_w2", "tau_w2", "tau_dir", "t_zero"))
                      + " |")
+    if pred.get("pooled_peaks"):
+        L += ["", "### Network chi_phi peaks pooled over N >= 256 against the SPV's (p0 = 3.1)", ""] + [
+            f"- {s}" for s in pred["pooled_peaks"]]
     if pred.get("zero_coupling"):
         L += ["", "### Network and SPV at J = 0 (no alignment: elasticity alone)", ""] + [
             f"- {s}" for s in pred["zero_coupling"]]
