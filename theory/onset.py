@@ -150,7 +150,10 @@ def declare():
               "tests/unit/test_theory_onset.py (symbolic limits, Monte Carlo of the averages)",
               "tests/unit/test_harmonic_network.py (network at J = 0 vs mode sums; Kuramoto "
               "limit N<r^2> = 1/(1 - K/K_c))",
-              "docs/theory_data/onset_predictions.json (harmonic-network J_c(oo), SPV onsets)")
+              "docs/theory_data/onset_predictions.json: against the harmonic network's J_c(oo) "
+              "and chi_phi peaks over N = 100 ... 900 (docs/theory_data/network_onset.json), "
+              "beside the mode-sum mean field (docs/theory_data/caged_modes.json) and the SPV's "
+              "J_c(oo) of docs/reproduction/paper/onsets.json when it exists")
     common = dict(defaults=P.DEFAULTS, checks=checks)
     return (
         Result(name="onset.first_correction", title="flocking threshold of a solid to first order "
