@@ -28,7 +28,7 @@ from spvmpi.theory import caged_modes as cm
 
 #: bracket search in J/D_r: start, factor per step, at most this many evaluations
 START, STEP, MAX_EVALS = 0.8, 1.25, 8
-BINS, CELLS, V, T_EQUIL, T_PROD, DT = 8, 400, 0.04, 30.0, 100.0, 0.01
+BINS, CELLS, V, T_EQUIL, T_PROD, DT = 8, 300, 0.04, 20.0, 60.0, 0.01
 #: spectra the mean field is evaluated on: the largest N at every point, and N = 400 at the
 #: central point (the N dependence through the spectrum's low-frequency end)
 MF_AT = {(p0, Dr, 900) for p0, Dr in net.POINTS} | {(3.1, 0.5, 400)}
