@@ -109,9 +109,11 @@ def run_task(p0: float, n_cells: int, seed: int, work: str, cache: str | None,
             break
         except (RuntimeError, ValueError) as err:  # not relaxed, or not a rigid solid
             skipped.append({"seed": seed + k * REPLACE, "reason": str(err)})
-    else:
-        raise RuntimeError(f"p0 = {p0}, N = {n_cells}: no relaxed solid among the candidate "
-                           f"seeds of slot {seed}: {skipped}")
+    else:  # recorded, so that a rerun does not repeat it and the reduction names it
+        write_document(path, {"p0": p0, "N": n_cells, "seed": seed, "failed": True,
+                              "skipped_seeds": skipped, "runs": [],
+                              "cpu_s": round(time.process_time() - t0, 1)})
+        return path
     np.save(path[:-5] + "_eig.npy", cfg["eigenvalues"])
     out = {"p0": p0, "N": n_cells, "seed": seed, "config_seed": cfg["seed"],
            "skipped_seeds": skipped, "lambda_min": cfg["lambda_min"],
@@ -209,6 +211,11 @@ def point_fss(results: list[dict], p0: float, Dr: float, sizes=SIZES) -> dict:
 def reduce_results(work: str, sizes=SIZES) -> dict:
     results = load(work)
     cpu = sum(r.get("cpu_s", 0.0) for r in results)
+    failed = [{"p0": r["p0"], "N": r["N"], "slot": r["seed"], "skipped_seeds": r["skipped_seeds"]}
+              for r in results if r.get("failed")]
+    replaced = [{"p0": r["p0"], "N": r["N"], "slot": r["seed"], "config_seed": r["config_seed"],
+                 "skipped_seeds": r["skipped_seeds"]} for r in results if r.get("skipped_seeds")
+                and not r.get("failed")]
     points = [point_fss(results, p0, Dr, sizes) for p0, Dr in POINTS]
     return {"provenance": {
         "command": "python -m spvmpi.studies.network_onset --work WORK --cache CACHE "
@@ -218,6 +225,7 @@ def reduce_results(work: str, sizes=SIZES) -> dict:
         "t_equil": T_EQUIL, "t_prod": T_PROD, "dt": DT, "sample_dt": SAMPLE_DT,
         "jackknife_blocks": JK_BLOCKS, "grid_factors": list(FACTORS),
         "tasks": len(results), "cpu_s_tasks": round(cpu, 1),
+        "slots_without_a_relaxed_configuration": failed, "replaced_configurations": replaced,
         "date": time.strftime("%Y-%m-%d", time.gmtime())}, "points": points}
 
 
