@@ -213,8 +213,11 @@ def peak_drift_entries(net: dict, study: dict) -> list[dict]:
 
 
 def _net_inf(net_entries: list[dict], p0: float, Dr: float):
+    """The network's J_c(oo) from the Binder crossings (the reference of the approximations),
+    or None where the crossings give none."""
     for e in net_entries:
-        if e["N"] == "inf" and e["p0"] == p0 and e["Dr"] == Dr and e["J_c"] is not None:
+        if e["N"] == "inf" and e["p0"] == p0 and e["Dr"] == Dr and e["J_c"] is not None \
+                and e["method"].startswith(f"{NET} J_c(oo)"):
             return (e["J_c"], e["error"], f"{NET} J_c(oo)", e["dof"])
     return None
 
