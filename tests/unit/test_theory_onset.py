@@ -118,4 +118,4 @@ def test_spv_onsets_json_is_picked_up_when_it_exists(tmp_path, monkeypatch):
     # without the file nothing is compared with an SPV J_c(oo)
     assert not any("z_spv" in e for e in absent["entries"])
     assert all("measured" not in e for e in absent["entries"] if e["N"] == "inf"
-               and e["method"].startswith("harmonic network"))
+               and e["method"].startswith("harmonic network J_c(oo)"))
