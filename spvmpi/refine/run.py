@@ -454,7 +454,9 @@ def dry_run(path: str, output: str | None, rate: float) -> int:
               f"{ln['grid']} tasks")
     sim = pr["simulated"]
     print(f"refine job {pr['name']} (N = {pr['N']}, {pr['steps']} steps per task): about {sim['tasks']:.0f} tasks "
-          f"(10-90 % of {sim['runs']} simulated refinements: {sim['low']:.0f}-{sim['high']:.0f}; "
+          f"(10-90 % of {sim['runs'] - sim['unbracketed']} simulated refinements: {sim['low']:.0f}-{sim['high']:.0f}"
+          + (f", {sim['unbracketed']} more did not bracket a line in round 0" if sim["unbracketed"] else "")
+          + "; "
           f"docs/REFINE.md, \"Cost\"), {duration(pr['simulated_cpu_s'])} CPU at {rate:.3g} cell-steps/s at "
           f"N = 400 (N = {pr['N']} by the measured rate table); at least {pr['adaptive_tasks']} tasks, "
           f"{pr['adaptive_cell_steps']:.4g} cell-steps, {duration(pr['adaptive_cpu_s'])} CPU; "
