@@ -83,3 +83,17 @@ def test_the_runs_report_shows_one_snapshot_per_phase(run, tmp_path, capsys):
     assert f"({len(phases)} of 4)" in md
     for name in phases:  # the caption names what was drawn, from the run
         assert f"{name}: N = 16, p0 = " in md
+
+
+def test_phase_panel_prints_each_representatives_run_phi(run):
+    """The φ printed on each panel is the analysis' time- and replica-averaged φ of the very
+    state point whose snapshot the panel shows (issue 26)."""
+    import json
+
+    points = json.loads((run / "analysis" / "analysis.json").read_text())["points"]
+    reps, order = R.phase_representatives(run), R.phase_order(run)
+    assert set(order) == set(reps)
+    for name, path in reps.items():
+        snap = R.task_snapshot(path)
+        (p,) = [q for q in points if q.get("phase") == name and f"p0={q['p0']:g}_J={q['J']:g}_" in path.name]
+        assert order[name] == (p["phi"], p["phi_err"]) and 0.0 <= snap.polar_order()[0] <= 1.0
