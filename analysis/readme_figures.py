@@ -1,4 +1,4 @@
-"""``python -m spvmpi.analysis.readme_figures RUN_DIR [--out docs/figures]``: the README's
+"""``python -P -m spvmpi.analysis.readme_figures RUN_DIR [--out docs/figures]``: the README's
 figures, redrawn from a run folder of ``jobs/demo.toml`` (after ``spvmpi run jobs/demo.toml
 --report``):
 

@@ -82,7 +82,7 @@ def test_every_picture_is_drawn_by_a_command():
     for path in images:
         assert path.startswith("docs/figures/") and Path(path).name in FIGURES, path
         assert (ROOT / path).stat().st_size > 10_000
-    assert "python -m spvmpi.analysis.readme_figures runs/demo" in README
+    assert "python -P -m spvmpi.analysis.readme_figures runs/demo" in README
 
 
 def test_the_suite_duration_is_stated():
@@ -103,6 +103,9 @@ def scratch(tmp_path_factory):
     d = tmp_path_factory.mktemp("readme")
     for sub in ("jobs", "examples"):
         shutil.copytree(ROOT / sub, d / sub)
+    # as in the repository's own folder, where a user runs the README: its source folder spvmpi/
+    # (without spvmpi.analysis, which installs from analysis/) shadows the install unless -P
+    shutil.copytree(ROOT / "spvmpi", d / "spvmpi")
     demo = d / "jobs" / "demo.toml"
     demo.write_text(_shorten_demo(demo.read_text()))
     return d
@@ -143,6 +146,6 @@ def test_the_readme_runs_top_to_bottom(scratch):
                           env=_env(), capture_output=True).returncode == 0
     # then the Python snippets, in order, in one namespace
     code = "\n".join(_blocks("python"))
-    out = subprocess.run([sys.executable, "-c", code], cwd=scratch, env=_env(),
+    out = subprocess.run([sys.executable, "-P", "-c", code], cwd=scratch, env=_env(),
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
