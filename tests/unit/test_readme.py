@@ -28,7 +28,7 @@ NOT_RUN = {
     "spvmpi stability": "minutes; tests/unit/test_stability.py",
     "mpirun -n 2 spvmpi run jobs/reduced/refine_N64.toml": "minutes; tests/unit/test_refine.py",
     "spvmpi run --report jobs/reduced/refine_N64.toml": "needs the refine run above",
-    "python -m sphinx": "tests/unit/test_api_docs.py builds the API reference",
+    "python -P -m sphinx": "tests/unit/test_api_docs.py builds the API reference",
 }
 
 #: (pattern, replacement) applied to the commands: serial instead of mpirun (tests/mpi checks
