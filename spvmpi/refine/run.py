@@ -418,11 +418,12 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
 # --------------------------------------------------------------------------------------------
 # Command line (spvmpi run JOB with a [refine] table)
 # --------------------------------------------------------------------------------------------
-def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
+def price(path: str, rate: float, output: str | None = None, simulate: bool = True) -> dict[str, Any]:
     """The a-priori cost of a refine job: the expected tasks of the simulated refinement
     (:func:`spvmpi.refine.forecast.forecast`), the bisection lower bound per line
     (:func:`spvmpi.refine.plan.estimate_tasks`) and the uniform grid of the same precision;
-    checks the output folder, writes nothing."""
+    checks the output folder, writes nothing. ``simulate=False`` leaves the simulation out
+    (``simulated`` None)."""
     from spvmpi.ensemble import runner
     from spvmpi.ensemble.estimate import engine_rate
     from spvmpi.refine import forecast
@@ -435,9 +436,9 @@ def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
     rate_n = engine_rate(spec.n_cells[0], rate)  # ``rate`` is the rate at N = 400
     lines = [{"line": ln.name, **estimate_tasks(ln, rs)} for ln in make_lines(rs)]
     ad, gr = (sum(ln[k] for ln in lines) for k in ("adaptive", "grid"))
-    sim = forecast.forecast(spec, rs)
+    sim = forecast.forecast(spec, rs) if simulate else None
     return {"job": path, "name": spec.name, "N": spec.n_cells[0], "steps": spec.total_steps, "lines": lines,
-            "simulated": sim, "simulated_cpu_s": sim["tasks"] * task_cost / rate_n,
+            "simulated": sim, "simulated_cpu_s": sim["tasks"] * task_cost / rate_n if sim else None,
             "replicas": rs.crossing_replicas, "adaptive_tasks": ad, "grid_tasks": gr,
             "adaptive_cpu_s": ad * task_cost / rate_n, "grid_cpu_s": gr * task_cost / rate_n,
             "adaptive_cell_steps": ad * task_cost, "grid_cell_steps": gr * task_cost,

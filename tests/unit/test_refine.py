@@ -212,7 +212,7 @@ def test_shipped_refine_jobs_are_valid_and_cheaper_than_their_grid():
         spec, os_ = onset.load(str(f))
         assert len(spec.n_cells) >= 2 and onset.plan_cost(spec, onset.initial_line(os_)) < os_.budget, f
     for f in files:
-        pr = refine_run.price(str(f), 3.2e6, output="/nonexistent/refine-price")
+        pr = refine_run.price(str(f), 3.2e6, output="/nonexistent/refine-price", simulate=False)
         assert pr["grid_tasks"] > pr["adaptive_tasks"] and pr["budget"] > pr["adaptive_cell_steps"], f
     spec, rs = refine_run.load(str(root / "paper" / "lines_N400.toml"))
     assert spec.n_cells == (400,) and spec.production_steps >= 2 ** 17 and rs.crossing_replicas >= 4
