@@ -49,8 +49,9 @@ CENTRE = {(2.9, 0.5): 0.45, (3.0, 0.5): 0.48, (3.1, 0.5): 0.50, (3.1, 0.25): 0.1
           (3.1, 1.0): 1.6}
 FACTORS = (0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35)
 SIZES = (100, 256, 400, 900)
-#: relaxed configurations per N (more where they are cheap)
-CONFIGS = {100: 6, 256: 4, 400: 3, 900: 3}
+#: relaxed configurations per N (three everywhere: what the CPU allowed at N = 900, and equal
+#: dof at every size)
+CONFIGS = {100: 3, 256: 3, 400: 3, 900: 3}
 T_EQUIL, T_PROD, DT, SAMPLE_DT, JK_BLOCKS = 30.0, 150.0, 0.01, 0.5, 10
 #: gradient-descent steps allowed per relaxation (converged ones take ~4e3); a configuration
 #: that does not relax is replaced by the next candidate seed, seed + REPLACE, + 2 REPLACE, ...
@@ -108,9 +109,11 @@ def run_task(p0: float, n_cells: int, seed: int, work: str, cache: str | None,
             break
         except (RuntimeError, ValueError) as err:  # not relaxed, or not a rigid solid
             skipped.append({"seed": seed + k * REPLACE, "reason": str(err)})
-    else:
-        raise RuntimeError(f"p0 = {p0}, N = {n_cells}: no relaxed solid among the candidate "
-                           f"seeds of slot {seed}: {skipped}")
+    else:  # recorded, so that a rerun does not repeat it and the reduction names it
+        write_document(path, {"p0": p0, "N": n_cells, "seed": seed, "failed": True,
+                              "skipped_seeds": skipped, "runs": [],
+                              "cpu_s": round(time.process_time() - t0, 1)})
+        return path
     np.save(path[:-5] + "_eig.npy", cfg["eigenvalues"])
     out = {"p0": p0, "N": n_cells, "seed": seed, "config_seed": cfg["seed"],
            "skipped_seeds": skipped, "lambda_min": cfg["lambda_min"],
@@ -208,6 +211,11 @@ def point_fss(results: list[dict], p0: float, Dr: float, sizes=SIZES) -> dict:
 def reduce_results(work: str, sizes=SIZES) -> dict:
     results = load(work)
     cpu = sum(r.get("cpu_s", 0.0) for r in results)
+    failed = [{"p0": r["p0"], "N": r["N"], "slot": r["seed"], "skipped_seeds": r["skipped_seeds"]}
+              for r in results if r.get("failed")]
+    replaced = [{"p0": r["p0"], "N": r["N"], "slot": r["seed"], "config_seed": r["config_seed"],
+                 "skipped_seeds": r["skipped_seeds"]} for r in results if r.get("skipped_seeds")
+                and not r.get("failed")]
     points = [point_fss(results, p0, Dr, sizes) for p0, Dr in POINTS]
     return {"provenance": {
         "command": "python -m spvmpi.studies.network_onset --work WORK --cache CACHE "
@@ -217,6 +225,7 @@ def reduce_results(work: str, sizes=SIZES) -> dict:
         "t_equil": T_EQUIL, "t_prod": T_PROD, "dt": DT, "sample_dt": SAMPLE_DT,
         "jackknife_blocks": JK_BLOCKS, "grid_factors": list(FACTORS),
         "tasks": len(results), "cpu_s_tasks": round(cpu, 1),
+        "slots_without_a_relaxed_configuration": failed, "replaced_configurations": replaced,
         "date": time.strftime("%Y-%m-%d", time.gmtime())}, "points": points}
 
 
@@ -226,7 +235,7 @@ SPV_ZERO = {0.25: "lines_N400_Dr0p25.json", 0.5: "lines_N400.json", 1.0: "lines_
 
 def zero_coupling(cache: str | None, reduced: str = "docs/reproduction/paper/reduced",
                   n_cells: int = 400, p0: float = 3.1, configs: int = 3, replicas: int = 4,
-                  t_equil: float = 30.0, t_prod: float = 300.0) -> dict:
+                  t_equil: float = 30.0, t_prod: float = 200.0) -> dict:
     """Like for like at J = 0 (no alignment: only the elasticity acts): the network's <phi> and
     chi_phi against the SPV's at the same N, p0, D_r and dt, for each D_r of SPV_ZERO. Network:
     `configs` relaxed configurations x `replicas` noise replicas (chains of run_chains at J = 0),
