@@ -44,7 +44,7 @@ from spvmpi.refine.plan import (
 __all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", "run_refine",
            "analysis_settings", "check_analysis_settings", "record_analysis_settings",
            "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY", "ANALYSIS_FILE",
-           "RoundRunner", "stopped_exit", "is_rank0", "run_from_cli", "check_line_job",
+           "RoundRunner", "stopped_exit", "is_rank0", "run_from_cli", "check_line_job", "recorded_rules",
            "check_budget"]
 
 #: the analysed scalar each kind of line follows
@@ -292,6 +292,20 @@ def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
                                  "resume with the code that started the run or use a new output folder")
 
 
+def recorded_rules(run_dir: Path, default: int) -> int:
+    """The refine rules a run folder was planned under (its ``refine_analysis.json``: the
+    ``planner.rules`` section, or 1 for a folder recorded before the section existed);
+    ``default`` for a new folder or an unreadable record (refused by
+    :func:`check_analysis_settings`)."""
+    path = Path(run_dir) / ANALYSIS_FILE
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return default
+    rules = (old.get("planner") or {}).get("rules", 1) if isinstance(old, dict) else default
+    return int(rules) if isinstance(rules, int) and not isinstance(rules, bool) else default
+
+
 def record_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
     """Write ``run_dir/refine_analysis.json`` atomically unless it is already there."""
     from spvmpi.io.atomic import atomic_write
@@ -405,6 +419,8 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
     rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
+    if not rs.rules_stated:  # a job without refine.rules resumes its folder under the rules it started with
+        rs = dataclasses.replace(rs, rules=rr.on_root(lambda: recorded_rules(run_dir, rs.rules)))
     settings = analysis_settings(rs.rules)
     rr.on_root(lambda: check_analysis_settings(run_dir, settings))  # before any round
     measure = _Measure(spec, run_dir, settings)
@@ -418,11 +434,12 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
 # --------------------------------------------------------------------------------------------
 # Command line (spvmpi run JOB with a [refine] table)
 # --------------------------------------------------------------------------------------------
-def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
+def price(path: str, rate: float, output: str | None = None, simulate: bool = True) -> dict[str, Any]:
     """The a-priori cost of a refine job: the expected tasks of the simulated refinement
     (:func:`spvmpi.refine.forecast.forecast`), the bisection lower bound per line
     (:func:`spvmpi.refine.plan.estimate_tasks`) and the uniform grid of the same precision;
-    checks the output folder, writes nothing."""
+    checks the output folder, writes nothing. ``simulate=False`` leaves the simulation out
+    (``simulated`` None)."""
     from spvmpi.ensemble import runner
     from spvmpi.ensemble.estimate import engine_rate
     from spvmpi.refine import forecast
@@ -435,9 +452,9 @@ def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
     rate_n = engine_rate(spec.n_cells[0], rate)  # ``rate`` is the rate at N = 400
     lines = [{"line": ln.name, **estimate_tasks(ln, rs)} for ln in make_lines(rs)]
     ad, gr = (sum(ln[k] for ln in lines) for k in ("adaptive", "grid"))
-    sim = forecast.forecast(spec, rs)
+    sim = forecast.forecast(spec, rs) if simulate else None
     return {"job": path, "name": spec.name, "N": spec.n_cells[0], "steps": spec.total_steps, "lines": lines,
-            "simulated": sim, "simulated_cpu_s": sim["tasks"] * task_cost / rate_n,
+            "simulated": sim, "simulated_cpu_s": sim["tasks"] * task_cost / rate_n if sim else None,
             "replicas": rs.crossing_replicas, "adaptive_tasks": ad, "grid_tasks": gr,
             "adaptive_cpu_s": ad * task_cost / rate_n, "grid_cpu_s": gr * task_cost / rate_n,
             "adaptive_cell_steps": ad * task_cost, "grid_cell_steps": gr * task_cost,
@@ -455,7 +472,9 @@ def dry_run(path: str, output: str | None, rate: float) -> int:
               f"{ln['grid']} tasks")
     sim = pr["simulated"]
     print(f"refine job {pr['name']} (N = {pr['N']}, {pr['steps']} steps per task): about {sim['tasks']:.0f} tasks "
-          f"(10-90 % of {sim['runs']} simulated refinements: {sim['low']:.0f}-{sim['high']:.0f}; "
+          f"(10-90 % of {sim['runs'] - sim['unbracketed']} simulated refinements: {sim['low']:.0f}-{sim['high']:.0f}"
+          + (f", {sim['unbracketed']} more did not bracket a line in round 0" if sim["unbracketed"] else "")
+          + "; "
           f"docs/REFINE.md, \"Cost\"), {duration(pr['simulated_cpu_s'])} CPU at {rate:.3g} cell-steps/s at "
           f"N = 400 (N = {pr['N']} by the measured rate table); at least {pr['adaptive_tasks']} tasks, "
           f"{pr['adaptive_cell_steps']:.4g} cell-steps, {duration(pr['adaptive_cpu_s'])} CPU; "
