@@ -221,7 +221,10 @@ def reduce_results(work: str, sizes=SIZES) -> dict:
         "command": "python -m spvmpi.studies.network_onset --work WORK --cache CACHE "
                    "--out docs/theory_data/network_onset.json --procs 2",
         "model": "theory.harmonic_network.run_chains (nonlinear alignment, Euler)",
-        "sizes": list(sizes), "configs": {str(k): v for k, v in CONFIGS.items()},
+        "sizes": list(sizes), "configs_planned": {str(k): v for k, v in CONFIGS.items()},
+        "configs_used": {str(n): sorted({len([r for r in results if r["N"] == n and r["p0"] == p0
+                                              and r["runs"]]) for p0, _ in POINTS})
+                         for n in sizes},
         "t_equil": T_EQUIL, "t_prod": T_PROD, "dt": DT, "sample_dt": SAMPLE_DT,
         "jackknife_blocks": JK_BLOCKS, "grid_factors": list(FACTORS),
         "tasks": len(results), "cpu_s_tasks": round(cpu, 1),
