@@ -38,6 +38,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from spvmpi._argtypes import print_error
 from spvmpi._format import document_json
 
 from .paper_claims import (  # noqa: F401 - the claim rows, re-exported
@@ -50,6 +51,12 @@ from .reproduction import K_PAPER, k_claim
 from .stats import MIN_SCATTER_REPLICAS
 
 _PAPER_GRID = (22, 32)  # J x p0 points of the paper's Fig. 3a (SI, "Model simulation details")
+
+
+def _zs(z) -> str:
+    """A z-score for a table: "—" where a row has none (a difference against a tolerance, or a
+    fit that is rejected)."""
+    return f"{z:+.1f}" if isinstance(z, (int, float)) and math.isfinite(z) else "—"
 
 
 def _hours(s: float) -> str:
@@ -113,9 +120,11 @@ def _line_table(lines) -> list[str]:
 
 
 def _disagreement_lines(rows: list[dict]) -> list[str]:
-    bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive")) or r["verdict"] == "beyond its uncertainty"]
-    n_inc = sum(1 for r in bad if r["verdict"].startswith("inconclusive"))
-    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree beyond 3σ; {n_inc} are inconclusive (their fit fails)."
+    bad = [r for r in rows if r["verdict"].startswith(("disagrees", "inconclusive", "rejected", "differs"))
+           or r["verdict"] == "beyond its uncertainty"]
+    n_inc = sum(1 for r in bad if r["verdict"].startswith(("inconclusive", "rejected")))
+    out = [f"{len(bad) - n_inc} of {len(rows)} checks disagree (beyond 3σ, or beyond their stated tolerance); "
+           f"{n_inc} are rejected or inconclusive (their fit fails)."
            " Point errors: each replica's own time-series "
            "error (integrated autocorrelation time), combined over replicas by analysis.stats.combine_replicas "
            f"(the replica scatter × Student t from {MIN_SCATTER_REPLICAS} replicas on); line errors: those point errors propagated by "
@@ -143,8 +152,9 @@ def _disagreement_lines(rows: list[dict]) -> list[str]:
     for r in bad:
         reason = next((v for k, v in why.items() if r["claim"].startswith(k)), "").rstrip(";")
         reason = f"Why it might be: {reason}." if reason else ""
-        out.append(f"- **{r['claim']}** ({r['where']}): measured {r['measured']} against {r['paper']}, "
-                   f"z = {r['z']:+.1f}. {r.get('note', '')} {reason}".replace("  ", " ").rstrip())
+        zpart = f", z = {_zs(r['z'])}" if _zs(r["z"]) != "—" else ""
+        out.append(f"- **{r['claim']}** ({r['where']}): measured {r['measured']} against {r['paper']}"
+                   f"{zpart}. {r.get('note', '')} {reason}".replace("  ", " ").rstrip())
     return out + [""]
 
 
@@ -195,25 +205,126 @@ def _table(title: str, intro: list[str], header: list[str], rows: list[dict]) ->
     if not rows:
         return []
     return ["", title, "", *intro, *header] + [
-        f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {r['z']:+.1f} | {r['verdict']} |"
+        f"| {r['claim']} | {r['paper']} | {r['where']} | {r['measured']} | {_zs(r['z'])} | {r['verdict']} |"
         for r in rows]
 
 
-def render(out_dir, provenance: str | None = None) -> Path:
-    """REPORT.md, claims.json, theory/theory_report.md and the figures of ``out_dir`` from
-    ``out_dir/reduced/*.json``; headings, provenance and sections follow what the runs hold
-    (``provenance``: how this report was made, default :data:`DOCS_PROVENANCE`)."""
+def render_onsets(out_dir, n_boot: int = 400) -> list[str]:
+    """``out_dir/onsets.json`` and the onset figures from the reduced onset lines in
+    ``out_dir/reduced/onsets/`` and the plan ``out_dir/plan.json`` (the lines the job files plan,
+    pending ones listed as such, and their cost: ``python -m spvmpi.refine.costs --plan``);
+    returns the report's section (nothing when there is neither)."""
+    from .onset_claims import onset_entry, onsets_document, report_lines, write_onset_figures
+    from .onset_reduce import FORMAT as ONSET_FORMAT, OnsetInputError
+
+    out_dir = Path(out_dir)
+    reduced = {}
+    for p in sorted((out_dir / "reduced" / ONSET_DIR).glob("*.json")):
+        try:
+            data = json.loads(p.read_text())
+        except ValueError as e:
+            raise OnsetInputError(f"{p} is not a reduced onset line (not JSON: {e})") from None
+        if not isinstance(data, dict) or data.get("kind") != "onset line" or data.get("format") != ONSET_FORMAT:
+            raise OnsetInputError(f"{p} is not a reduced onset line (kind 'onset line', format {ONSET_FORMAT}, "
+                                  "written by `python -m spvmpi.analysis.paper_scale reduce RUN`)")
+        reduced[p.stem] = data
+    plan = _plan(out_dir)
+    if not reduced and not plan:
+        return []
+    phases = {p["run"]: p["phase"] for p in plan.get("onset_lines", [])}
+    doc = onsets_document([onset_entry(r, n_boot=n_boot, phase=phases.get(r["run"])) for r in reduced.values()],
+                          plan.get("onset_lines", []))
+    (out_dir / "onsets.json").write_text(document_json(doc))
+    figs = write_onset_figures(reduced, doc, out_dir / "figures")
+    done = set(reduced) | {p.stem for p in (out_dir / "reduced").glob("*.json")}
+    return report_lines(doc, figs) + _plan_costs(plan, reduced, done)
+
+
+#: the status of a finite-N susceptibility peak in the report: data, never a verdict
+FINITE_N = "finite-N peak: no verdict (the onset claims are judged from J_c(∞))"
+#: the sub-folder of ``reduced/`` that holds the reduced onset lines
+ONSET_DIR = "onsets"
+#: the plan of the runs (onset lines and costs from their job files), beside the report
+PLAN_FILE = "plan.json"
+
+
+def _plan(out_dir: Path) -> dict:
+    from .onset_reduce import OnsetInputError
+
+    p = Path(out_dir) / PLAN_FILE
+    if not p.exists():
+        return {}
+    try:
+        plan = json.loads(p.read_text())
+    except ValueError as e:
+        raise OnsetInputError(f"{p} is not a plan document (not JSON: {e})") from None
+    if not isinstance(plan, dict) or not {"onset_lines", "costs", "rate", "made_by"} <= set(plan):
+        raise OnsetInputError(f"{p} is not a plan document (written by `python -m spvmpi.refine.costs --plan`)")
+    return plan
+
+
+def _plan_costs(plan: dict, reduced: dict, done: set) -> list[str]:
+    """The cost table of the planned runs (the dry run's pricing, from the plan)."""
+    from .onset_claims import cost_table
+
+    if not plan.get("costs"):
+        return []
+    cells = sum(r["cost"]["cell_steps"] for r in reduced.values())
+    cpu = sum(r["cost"]["task_cpu_s"] for r in reduced.values())
+    measured = cells / cpu if cpu > 0 else None
+    how = (f" The measured rate is that of the committed onset runs ({', '.join(sorted(reduced))}: "
+           f"{cells:.3g} cell-steps over {cpu / 3600:.2f} h of their tasks' summed wall times, one thread "
+           "each, on a shared machine), beside the dry run's default rate." if measured else "")
+    return ["## Cost of the planned runs", "",
+            f"Priced before they run by `{plan['made_by'].replace('OUT', 'docs/reproduction/paper/plan.json')}` "
+            "(the dry run's pricing, spvmpi/refine/costs.py). An onset line is priced at round 0 (exact); its later "
+            "rounds follow the data, so its budget is the ceiling. The span on k cores is the CPU over k, at least "
+            "the longest chain no number of cores shortens (one task; for refine lines their rounds × a task). On a "
+            "64-core Slurm node: `sbatch --ntasks-per-node=64 jobs/slurm/one_node.sbatch jobs/paper/<job>.toml`." + how,
+            "", *cost_table(plan["costs"], plan["rate"], measured_rate=measured), "", *_waiting(plan, done)]
+
+
+#: what each planned run settles (by job name prefix), for the list of claims still waiting
+SETTLES = {"fss_": "an onset line (J_c(∞), above)",
+           "melting_dip_": "the dip of p_c(J) near J ≈ D_r judged by both criteria, D_self and the neighbour-relative D_nn "
+                           "(with the aging and fit-window checks)",
+           "lines_N400_replica": "the replication pulls of the 15 lines of lines_N400 (new seeds, grids shifted by half a spacing)",
+           "dt_grid_": "the time step's effect with independent streams on one J grid"}
+
+
+def _waiting(plan: dict, done: set) -> list[str]:
+    """The planned runs without committed reduced data, and what each will settle."""
+    out = []
+    for c in plan["costs"]:
+        if c["name"] not in done:
+            what = next((v for k, v in SETTLES.items() if c["name"].startswith(k)), "")
+            out.append(f"- `{c['name']}`: not yet measured (`spvmpi run {c['job']}` pending){': ' + what if what else ''}.")
+    return ["Claims waiting for runs:", "", *out, ""] if out else []
+
+
+def render(out_dir, provenance: str | None = None, n_boot: int = 400) -> Path:
+    """REPORT.md, claims.json, onsets.json, theory/theory_report.md and the figures of ``out_dir``
+    from ``out_dir/reduced/*.json`` (and ``reduced/onsets/*.json``, the onset lines); headings,
+    provenance and sections follow what the runs hold (``provenance``: how this report was made,
+    default :data:`DOCS_PROVENANCE`; ``n_boot``: resamplings of the onset analysis). With
+    ``out_dir/plan.json`` the planned onset lines and runs are listed and priced too."""
     from .comparison import write_report as write_theory
 
     out_dir = Path(out_dir)
     runs = {p.stem: json.loads(p.read_text()) for p in sorted((out_dir / "reduced").glob("*.json"))}
     if not runs:
-        raise SystemExit(f"error: {out_dir / 'reduced'} holds no reduced runs (*.json)")
+        onsets = render_onsets(out_dir, n_boot) if (out_dir / "reduced" / ONSET_DIR).is_dir() else []
+        if not onsets:
+            raise SystemExit(f"error: {out_dir / 'reduced'} holds no reduced runs (*.json, {ONSET_DIR}/*.json)")
+        report = out_dir / "REPORT.md"  # onset lines alone: their section only
+        report.write_text("\n".join(["# Onsets in the thermodynamic limit", "", provenance or DOCS_PROVENANCE, "",
+                                     *onsets[2:]]) + "\n")
+        return report
     lines = lines_of(runs)
     main = main_run(runs, lines)
-    rows = onset_rows(lines) + dr_rows(lines)
-    main_rows, mine = main_run_rows(main, lines)
-    rows += main_rows + gas_rows(runs)
+    finite = [r | {"z": None, "verdict": FINITE_N} for r in onset_rows(lines) + dr_rows(lines)]
+    rows, mine = main_run_rows(main, lines)
+    rows += gas_rows(runs)
     theory = write_theory(theory_rows(main, mine), out_dir / "theory",
                           **({"Dr": main["settings"]["Dr"]} if main else {}))
     k_row = k_claim(theory)
@@ -222,6 +333,10 @@ def render(out_dir, provenance: str | None = None) -> Path:
         fit = theory["fits"].get("k_from_pc")
         if fit is not None:
             k_row["verdict"] = fit_verdict(k_row["z"], fit.chi2_dof, fit.dof, "the derived line p_c(J) = p0* − v0²D_r/(μ²kJ)")
+            if k_row["verdict"].startswith("inconclusive"):  # the form is rejected: no k, no z
+                k_row |= {"measured": "no k: the form does not fit", "z": None,
+                          "verdict": "rejected: the derived line p_c(J) = p0* − v0²D_r/(μ²kJ) does not fit the "
+                                     f"measured p_c(J) (χ²/dof = {fit.chi2_dof:.3g}, p < 0.01)"}
         rows.append(k_row)
     checks = check_rows(lines)
     figs = write_figures(runs, lines, main, out_dir / "figures")
@@ -229,8 +344,14 @@ def render(out_dir, provenance: str | None = None) -> Path:
           (provenance or DOCS_PROVENANCE) + " z is (measured − paper)/(combined uncertainty); verdicts "
           "use |z| ≤ 3, or the Šidák threshold a worst-of-k row states. Units: length √A0, time 1/(μ K_A A0).", ""]
     md += _cost_lines(runs, main)
+    md += render_onsets(out_dir, n_boot)
     md += _table("## The paper's claims", [], ["| claim | paper | where | measured | z | verdict |",
                                                "|---|---|---|---|---|---|"], rows)[1:]
+    md += _table("## Finite-size χ_φ peaks (data, not verdicts)", [
+        "The χ_φ peak of each size, read by the issue-15 lines, is a finite-N quantity: it drifts with N (and "
+        "the χ_P peak drifts the other way), so it judges no claim about the onset. The onset claims are judged "
+        "from J_c(∞) in \"Onsets in the thermodynamic limit\" above, or are not yet measured there.", ""],
+        ["| quantity | paper | where | measured | z | status |", "|---|---|---|---|---|---|"], finite)
     md += _table("## Checks of the method", [
         "The time step's effect on the lines, and lines located twice by independent runs (other seeds).", ""],
         ["| check | expected | where | measured | z | verdict |", "|---|---|---|---|---|---|"], checks)
@@ -251,7 +372,7 @@ def render(out_dir, provenance: str | None = None) -> Path:
         md += ["", "## Figures", ""] + [f"![{Path(n).stem}](figures/{n})\n" for n in figs]
     report = out_dir / "REPORT.md"
     report.write_text("\n".join(md) + "\n")
-    doc: dict[str, Any] = {"claims": rows, "checks": checks}
+    doc: dict[str, Any] = {"claims": rows, "finite_size_peaks": finite, "checks": checks}
     if "k" in theory["fits"]:
         doc["k_fit"] = {"k": theory["fits"]["k"][0], "k_err": theory["fits"]["k"][1], "paper": list(K_PAPER)}
     (out_dir / "claims.json").write_text(document_json(doc))
@@ -269,15 +390,44 @@ def main(argv=None) -> int:
     for q in (r, g):
         q.add_argument("--provenance", default=None,
                        help="the report's sentence on how it was made (default: the committed report's)")
+        q.add_argument("--n-boot", type=int, default=400, help="resamplings of the onset analysis (the committed report: 400)")
     args = ap.parse_args(argv)
     if args.cmd == "reduce":
+        from .onset_reduce import OnsetInputError, is_onset_job, reduce_onset_run
+
+        from spvmpi.ensemble import taskfile
+
         red = Path(args.out) / "reduced"
-        red.mkdir(parents=True, exist_ok=True)
-        for run in args.runs:
-            data = reduce_run(run)
-            (red / f"{data['run']}.json").write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-            print(f"reduced {run} -> {red / (data['run'] + '.json')} ({data['cost']['tasks']} tasks)")
-    print(f"report -> {render(args.out, args.provenance)}")
+        try:
+            targets = {p["run"]: p["target"] for p in _plan(Path(args.out)).get("onset_lines", [])}
+        except OnsetInputError as e:
+            print_error(str(e))
+            return 2
+        todo = []
+        for run in args.runs:  # check every folder before writing anything
+            job = taskfile.read_job_json(run) if Path(run).is_dir() else None
+            if not job or "spec" not in job:
+                print_error(f"{run} is not an spvmpi run folder (no readable job.json)")
+                return 2
+            todo.append((run, is_onset_job(job)))
+        for run, is_onset in todo:
+            try:
+                data = reduce_onset_run(run, targets.get(Path(run).name)) if is_onset else reduce_run(run)
+            except OnsetInputError as e:
+                print_error(str(e))
+                return 2
+            dest = (red / ONSET_DIR if is_onset else red) / f"{data['run']}.json"
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+            what = f", {data['line']['state']}" if is_onset else ""
+            print(f"reduced {run} -> {dest} ({data['cost']['tasks']} tasks{what})")
+    from .onset_reduce import OnsetInputError
+
+    try:
+        print(f"report -> {render(args.out, args.provenance, args.n_boot)}")
+    except OnsetInputError as e:
+        print_error(str(e))
+        return 2
     return 0
 
 

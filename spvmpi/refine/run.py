@@ -29,6 +29,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 from spvmpi.ensemble import jobspec
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError
+from spvmpi.ensemble.taskfile import SETTINGS_RECORD
 from spvmpi.refine.plan import (
     Line,
     LineResult,
@@ -43,14 +44,14 @@ from spvmpi.refine.plan import (
 __all__ = ["load", "is_refine_job", "round_spec", "plan_cost", "refine_rounds", "run_refine",
            "analysis_settings", "check_analysis_settings", "record_analysis_settings",
            "price", "dry_run", "price_table", "cli_run", "main", "QUANTITY", "ANALYSIS_FILE",
-           "RoundRunner", "stopped_exit", "is_rank0", "run_from_cli", "check_line_job",
+           "RoundRunner", "stopped_exit", "is_rank0", "run_from_cli", "check_line_job", "recorded_rules",
            "check_budget"]
 
 #: the analysed scalar each kind of line follows
 QUANTITY = {"p_c": "d_self", "J_flock": "chi"}
 _NEEDS = {"p_c": "d_self", "J_flock": "chi_phi"}  # observable of the job that gives it
 #: the record of the analysis settings in the run folder
-ANALYSIS_FILE = "refine_analysis.json"
+ANALYSIS_FILE = SETTINGS_RECORD
 
 
 # --------------------------------------------------------------------------------------------
@@ -291,6 +292,20 @@ def check_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
                                  "resume with the code that started the run or use a new output folder")
 
 
+def recorded_rules(run_dir: Path, default: int) -> int:
+    """The refine rules a run folder was planned under (its ``refine_analysis.json``: the
+    ``planner.rules`` section, or 1 for a folder recorded before the section existed);
+    ``default`` for a new folder or an unreadable record (refused by
+    :func:`check_analysis_settings`)."""
+    path = Path(run_dir) / ANALYSIS_FILE
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return default
+    rules = (old.get("planner") or {}).get("rules", 1) if isinstance(old, dict) else default
+    return int(rules) if isinstance(rules, int) and not isinstance(rules, bool) else default
+
+
 def record_analysis_settings(run_dir: Path, settings: dict[str, Any]) -> None:
     """Write ``run_dir/refine_analysis.json`` atomically unless it is already there."""
     from spvmpi.io.atomic import atomic_write
@@ -404,6 +419,8 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
     spec = dataclasses.replace(spec, output=str(output or spec.output))
     run_dir = Path(spec.output).expanduser()
     rr = RoundRunner(comm, use_mpi=use_mpi, progress=progress, limits=limits)
+    if not rs.rules_stated:  # a job without refine.rules resumes its folder under the rules it started with
+        rs = dataclasses.replace(rs, rules=rr.on_root(lambda: recorded_rules(run_dir, rs.rules)))
     settings = analysis_settings(rs.rules)
     rr.on_root(lambda: check_analysis_settings(run_dir, settings))  # before any round
     measure = _Measure(spec, run_dir, settings)
@@ -417,11 +434,15 @@ def run_refine(path: str, comm=None, *, output: str | None = None, use_mpi: bool
 # --------------------------------------------------------------------------------------------
 # Command line (spvmpi run JOB with a [refine] table)
 # --------------------------------------------------------------------------------------------
-def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
-    """The a-priori cost of a refine job (:func:`spvmpi.refine.plan.estimate_tasks` per line)
-    against the uniform grid of the same precision; checks the output folder, writes nothing."""
+def price(path: str, rate: float, output: str | None = None, simulate: bool = True) -> dict[str, Any]:
+    """The a-priori cost of a refine job: the expected tasks of the simulated refinement
+    (:func:`spvmpi.refine.forecast.forecast`), the bisection lower bound per line
+    (:func:`spvmpi.refine.plan.estimate_tasks`) and the uniform grid of the same precision;
+    checks the output folder, writes nothing. ``simulate=False`` leaves the simulation out
+    (``simulated`` None)."""
     from spvmpi.ensemble import runner
     from spvmpi.ensemble.estimate import engine_rate
+    from spvmpi.refine import forecast
 
     spec, rs = load(path)
     run_dir = Path(output or spec.output).expanduser()
@@ -431,7 +452,9 @@ def price(path: str, rate: float, output: str | None = None) -> dict[str, Any]:
     rate_n = engine_rate(spec.n_cells[0], rate)  # ``rate`` is the rate at N = 400
     lines = [{"line": ln.name, **estimate_tasks(ln, rs)} for ln in make_lines(rs)]
     ad, gr = (sum(ln[k] for ln in lines) for k in ("adaptive", "grid"))
+    sim = forecast.forecast(spec, rs) if simulate else None
     return {"job": path, "name": spec.name, "N": spec.n_cells[0], "steps": spec.total_steps, "lines": lines,
+            "simulated": sim, "simulated_cpu_s": sim["tasks"] * task_cost / rate_n if sim else None,
             "replicas": rs.crossing_replicas, "adaptive_tasks": ad, "grid_tasks": gr,
             "adaptive_cpu_s": ad * task_cost / rate_n, "grid_cpu_s": gr * task_cost / rate_n,
             "adaptive_cell_steps": ad * task_cost, "grid_cell_steps": gr * task_cost,
@@ -444,33 +467,46 @@ def dry_run(path: str, output: str | None, rate: float) -> int:
 
     pr = price(path, rate, output)
     for ln in pr["lines"]:
-        print(f"{ln['line']}: about {ln['adaptive']} tasks in about {ln['rounds']} rounds; grid of the same "
-              f"precision {ln['grid_points']} points x {pr['replicas']} replicas = {ln['grid']} tasks")
-    print(f"refine job {pr['name']} (N = {pr['N']}, {pr['steps']} steps per task): about {pr['adaptive_tasks']} "
-          f"tasks, {pr['adaptive_cell_steps']:.4g} cell-steps, {duration(pr['adaptive_cpu_s'])} CPU at {rate:.3g} "
-          f"cell-steps/s at N = 400 (N = {pr['N']} by the measured rate table); "
+        print(f"{ln['line']}: at least {ln['adaptive']} tasks in about {ln['rounds']} rounds if noise never limits "
+              f"it; grid of the same precision {ln['grid_points']} points x {pr['replicas']} replicas = "
+              f"{ln['grid']} tasks")
+    sim = pr["simulated"]
+    print(f"refine job {pr['name']} (N = {pr['N']}, {pr['steps']} steps per task): about {sim['tasks']:.0f} tasks "
+          f"(10-90 % of {sim['runs'] - sim['unbracketed']} simulated refinements: {sim['low']:.0f}-{sim['high']:.0f}"
+          + (f", {sim['unbracketed']} more did not bracket a line in round 0" if sim["unbracketed"] else "")
+          + "; "
+          f"docs/REFINE.md, \"Cost\"), {duration(pr['simulated_cpu_s'])} CPU at {rate:.3g} cell-steps/s at "
+          f"N = 400 (N = {pr['N']} by the measured rate table); at least {pr['adaptive_tasks']} tasks, "
+          f"{pr['adaptive_cell_steps']:.4g} cell-steps, {duration(pr['adaptive_cpu_s'])} CPU; "
           f"full grid of the same precision: {pr['grid_tasks']} tasks, {pr['grid_cell_steps']:.4g} "
-          f"cell-steps, {duration(pr['grid_cpu_s'])} CPU; ratio {pr['grid_tasks'] / pr['adaptive_tasks']:.3g}")
+          f"cell-steps, {duration(pr['grid_cpu_s'])} CPU; ratio {pr['grid_tasks'] / sim['tasks']:.3g}")
     print(f"budget: {pr['budget']:.4g} cell-steps ({duration(pr['budget_cpu_s'])} CPU); output: {pr['run_dir']}")
     return 0
 
 
-def price_table(paths: Sequence[str], rate: float, measured: Sequence[str] = ()) -> str:
-    """Markdown: the a-priori price of each refine job, then the measured refinements
-    (``refine.json`` reports) against their grid of the same precision."""
+def price_table(paths: Sequence[str], rate: float, measured: Sequence[str] = (),
+                ran: Sequence[tuple[str, str]] = ()) -> str:
+    """Markdown: the a-priori price of each refine job, the measured refinements
+    (``refine.json`` reports) against their grid of the same precision, and, for each
+    (job, committed report) of ``ran``, the estimate against the tasks that ran
+    (:func:`spvmpi.refine.forecast.forecast_table`)."""
     from spvmpi.ensemble.progress import duration
+    from spvmpi.refine import forecast
 
     out = [f"Generated by `python -m spvmpi.refine.run --rate {rate:g} {' '.join(paths)}"
-           + "".join(f" --measured {m}" for m in measured) + "`.", "",
+           + "".join(f" --measured {m}" for m in measured) + "".join(f" --ran {j}={r}" for j, r in ran)
+           + "`.", "",
            f"CPU times at {rate:g} cell-steps/s per core at N = 400, other N scaled by the engine's measured "
            "rate over N (spvmpi/ensemble/rate_table.json, `spvmpi bench`).", "",
-           "| job | N | steps/task | lines | adaptive tasks | CPU | grid tasks (same precision) | CPU | ratio | budget CPU |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "| job | N | steps/task | lines | adaptive tasks (simulated) | CPU | lower bound | grid tasks (same precision) "
+           "| CPU | ratio | budget CPU |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in paths:
         pr = price(p, rate, output="/nonexistent/refine-price")
-        out.append(f"| `{p}` | {pr['N']} | {pr['steps']} | {len(pr['lines'])} | {pr['adaptive_tasks']} | "
-                   f"{duration(pr['adaptive_cpu_s'])} | {pr['grid_tasks']} | {duration(pr['grid_cpu_s'])} | "
-                   f"{pr['grid_tasks'] / pr['adaptive_tasks']:.3g} | {duration(pr['budget_cpu_s'])} |")
+        sim = pr["simulated"]
+        out.append(f"| `{p}` | {pr['N']} | {pr['steps']} | {len(pr['lines'])} | {sim['tasks']:.0f} | "
+                   f"{duration(pr['simulated_cpu_s'])} | {pr['adaptive_tasks']} | {pr['grid_tasks']} | "
+                   f"{duration(pr['grid_cpu_s'])} | {pr['grid_tasks'] / sim['tasks']:.3g} | {duration(pr['budget_cpu_s'])} |")
     if measured:
         out += ["", "| measured report | line | value ± err | stopped at | tasks | grid points x replicas |",
                 "|---|---|---|---|---|---|"]
@@ -482,11 +518,25 @@ def price_table(paths: Sequence[str], rate: float, measured: Sequence[str] = ())
                            f"{row['status']} | {row['tasks']} | {g.get('points')} x {g.get('replicas')} |")
             out.append(f"| `{m}` | all | | | {rep['tasks']} distinct | {rep['grid_equivalent_tasks']} tasks: "
                        f"ratio {rep['ratio']:.3g} |")
+    if ran:
+        out += ["", "The estimate against what ran (docs/REFINE.md, \"Cost\"): the simulated refinements' mean "
+                f"distinct tasks ({forecast.RUNS} per job) and the bisection lower bound, against the distinct tasks "
+                "of the committed refinement.", "", forecast.forecast_table(ran).rstrip("\n")]
     return "\n".join(out) + "\n"
 
 
+def _job_report(text: str) -> tuple[str, str]:
+    import argparse
+
+    job, sep, report = text.partition("=")
+    if not (sep and job and report):
+        raise argparse.ArgumentTypeError(f"must be JOB=REPORT, got {text!r}")
+    return job, report
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m spvmpi.refine.run JOB... [--measured refine.json]``: the price table."""
+    """``python -m spvmpi.refine.run JOB... [--measured refine.json] [--ran JOB=REPORT]``: the
+    price table."""
     import argparse
 
     from spvmpi._argtypes import at_least
@@ -494,10 +544,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m spvmpi.refine.run")
     ap.add_argument("jobs", nargs="+")
     ap.add_argument("--measured", action="append", default=[])
+    ap.add_argument("--ran", action="append", default=[], type=_job_report, metavar="JOB=REPORT",
+                    help="a job and the committed report of its run: the estimate against what ran")
     ap.add_argument("--rate", type=at_least(float, 0.0, strict=True), default=jobspec.DEFAULT_RATE)
     args = ap.parse_args(argv)
     try:
-        sys.stdout.write(price_table(args.jobs, args.rate, args.measured))
+        sys.stdout.write(price_table(args.jobs, args.rate, args.measured, args.ran))
     except JobSpecError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
