@@ -11,7 +11,9 @@ section "Flocking onset from the tissue's elasticity", both made from committed 
   docs/reproduction/paper/reduced (under "spv");
 - docs/theory_data/pc_form.json: the stiffness at the measured p_c(J);
 - docs/reproduction/paper/onsets.json when it exists: the SPV's J_c(oo) (entries with p0, D_r,
-  J_c_inf, error_stat, error_syst, status, chi_phi_peaks per N); read automatically.
+  J_c_inf, error_stat, error_syst, status, chi_phi_peaks per N); read automatically (a NaN
+  systematic error counts as unknown; a per-N peak replaces the reduced runs' when its error is
+  smaller).
 
 Entries: one per (p0, D_r, N, method) with J_c, error and its degrees of freedom (`dof`: the
 number of relaxed configurations less one), and, where a like-for-like reference exists,
@@ -88,8 +90,9 @@ def spv_onsets(path: str = ONSETS) -> list[dict]:
     for e in doc.get("entries", []):
         if e.get("J_c_inf") is None:
             continue
-        st, sy = e.get("error_stat") or 0.0, e.get("error_syst") or 0.0
-        err = e.get("error") or math.hypot(st, sy)
+        fin = lambda x: float(x) if x is not None and math.isfinite(float(x)) else 0.0  # noqa: E731
+        st, sy = fin(e.get("error_stat")), fin(e.get("error_syst"))
+        err = fin(e.get("error")) or math.hypot(st, sy)  # a NaN systematic counts as unknown (0)
         out.append({"p0": float(e["p0"]), "Dr": float(e.get("D_r", e.get("Dr"))),
                     "J_c": float(e["J_c_inf"]), "error": float(err), "error_stat": st,
                     "error_syst": sy, "status": e.get("status", "unknown"),
@@ -105,13 +108,17 @@ def _spv_inf(onsets: list[dict], p0: float, Dr: float):
 
 
 def _spv_peak(study: dict, onsets: list[dict], N: int, p0: float, Dr: float):
-    """SPV chi_phi peak at N: onsets.json's per-N peak if it has one, else the reduced runs."""
+    """SPV chi_phi peak at N: of onsets.json's per-N peak (if it has one with an error) and the
+    reduced runs' peak, the one with the smaller error."""
+    cands = []
     o = _spv_inf(onsets, p0, Dr)
     pk = (o or {}).get("chi_phi_peaks", {}).get(str(N))
     if pk and pk.get("x") is not None and pk.get("x_err"):
-        return pk["x"], pk["x_err"], "SPV chi_phi peak (onsets.json)"
+        cands.append((pk["x"], pk["x_err"], "SPV chi_phi peak (onsets.json)"))
     ref = _spv(study, N, p0, Dr)
-    return None if ref is None else (ref[0], ref[1], f"SPV chi_phi peak ({ref[2]})")
+    if ref is not None:
+        cands.append((ref[0], ref[1], f"SPV chi_phi peak ({ref[2]})"))
+    return min(cands, key=lambda c: c[1]) if cands else None
 
 
 def _entry(p0, Dr, N, method, J_c, error, ref=None, dof=None, **extra):

@@ -85,7 +85,8 @@ def _synthetic_onsets(path, value=0.52):
            "entries": [{"p0": 3.1, "D_r": 0.5, "phase": "solid", "J_c_inf": value,
                         "error_stat": 0.01, "error_syst": 0.02, "error": math.hypot(0.01, 0.02),
                         "sizes": [100, 256, 400, 900], "status": "target reached", "dt": 0.01,
-                        "chi_phi_peaks": {"400": {"x": 0.47, "x_err": 0.005}}},
+                        "chi_phi_peaks": {"400": {"x": 0.47, "x_err": 0.001},
+                                          "100": {"x": 0.53, "x_err": 0.5}}},
                        {"p0": 3.0, "D_r": 0.5, "phase": "solid", "J_c_inf": None,
                         "status": "not yet measured"}]}
     with open(path, "w") as fh:
@@ -114,6 +115,8 @@ def test_spv_onsets_json_is_picked_up_when_it_exists(tmp_path, monkeypatch):
     # the per-N peak of onsets.json replaces the reduced runs' at N = 400
     pk = [e for e in built["entries"] if key(e) == (3.1, 0.5, 400, "harmonic network chi_phi peak")][0]
     assert pk["measured"] == 0.47 and "onsets.json" in pk["measured_what"]
+    pk100 = [e for e in built["entries"] if key(e) == (3.1, 0.5, 100, "harmonic network chi_phi peak")][0]
+    assert "onsets.json" not in pk100["measured_what"]  # the reduced runs' peak is more precise
     assert "Against the SPV's J_c(oo)" in onset_report.markdown(built)
     # without the file nothing is compared with an SPV J_c(oo)
     assert not any("z_spv" in e for e in absent["entries"])
