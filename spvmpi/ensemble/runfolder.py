@@ -18,7 +18,7 @@ from spvmpi.ensemble.schedule import order_tasks
 
 __all__ = ["check_output", "with_folder_defaults", "folder_job", "held_tasks", "shard_version_problem",
            "recorded_grids", "prepare", "pending_tasks", "finished_file_problem", "finished_file", "to_extend",
-           "reject", "job_record", "SUBFOLDERS"]
+           "reject", "job_record", "remaining_cost", "SUBFOLDERS"]
 
 SUBFOLDERS = ("tasks", "checkpoints", "status")
 
@@ -266,6 +266,23 @@ def to_extend(data: dict | None, task: Task) -> bool:
     """True for the data of a done task file shorter than ``task`` (to be continued)."""
     return data is not None and bool(data) and data["attrs"].get("status") == "done" \
         and data["attrs"].get("production_steps") < task.production_steps
+
+
+def remaining_cost(task: Task, run_dir: Path) -> int:
+    """Cell-steps still to integrate for ``task``: N x (total steps - the steps already made),
+    these from its checkpoint, else from a done task file of a shorter production that is to be
+    extended (equilibration + its production steps); the task's whole cost otherwise. It feeds
+    the progress line's ETA, which counts only the cell-steps integrated in this invocation."""
+    made = taskfile.checkpoint_step(taskfile.checkpoint_path(run_dir, task.task_id))
+    if made == 0:
+        path = taskfile.task_path(run_dir, task.task_id)
+        try:
+            attrs = taskfile.read_attrs(path) if path.exists() else {}
+        except Exception:  # noqa: BLE001 - an unreadable file is rejected when the task starts
+            attrs = {}
+        if attrs.get("status") == "done" and int(attrs.get("production_steps", 0)) < task.production_steps:
+            made = task.equilibration_steps + int(attrs["production_steps"])
+    return task.n_cells * max(task.total_steps - made, 0)
 
 
 def reject(path: Path, reason: str) -> Path:

@@ -32,8 +32,8 @@ from spvmpi.ensemble import estimate, jobspec, taskfile
 from spvmpi.ensemble.jobspec import JobSpec, JobSpecError, Task
 from spvmpi.ensemble.lock import FolderLock, LockedError, live_locks
 from spvmpi.ensemble.progress import FinishedTasks, Progress
-from spvmpi.ensemble.runfolder import (check_output, for_folder, pending_tasks, prepare, shard_version_problem,
-                                       with_folder_defaults)
+from spvmpi.ensemble.runfolder import (check_output, for_folder, pending_tasks, prepare, remaining_cost,
+                                       shard_version_problem, with_folder_defaults)
 from spvmpi.ensemble.schedule import order_tasks, plan_schedule, shard_of
 from spvmpi.ensemble.signals import StopFlag, stop_signals
 from spvmpi.ensemble.summary import build_summary
@@ -358,7 +358,8 @@ def _run(spec: JobSpec, run_dir: Path, pending: list[str], comm, rank: int, size
     queue_list = [by_id[i] for i in pending]
     warm = staged_warmup(comm, (spec.scheme,)) if queue_list else 0.0
     queue = make_queue(comm, len(queue_list))
-    prog = Progress(len(tasks), len(queue_list), sum(t.cost for t in queue_list),
+    prog = Progress(len(tasks), len(queue_list),
+                    sum(remaining_cost(t, run_dir) for t in queue_list) if rank == 0 else 0,
                     enabled=progress and rank == 0)
     duties = _Rank0Duties(spec, tasks, run_dir, queue, prog, set(pending), progress, lock) \
         if rank == 0 else None

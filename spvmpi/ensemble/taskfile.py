@@ -317,6 +317,17 @@ def _read_checkpoint(p: Path) -> dict[str, Any]:
         return {"meta": meta, "state": _read_arrays(f["state"]), "acc": _read_arrays(f["acc"])}
 
 
+def checkpoint_step(path: str | Path) -> int:
+    """The step a checkpoint was written at (its ``meta["step"]``), read from the attributes
+    alone; 0 when there is no readable checkpoint. An estimate for progress lines: whether the
+    checkpoint passes its checks is decided when the task starts."""
+    try:
+        with _h5py().File(path, "r") as f:
+            return int(json.loads(attr_value(f.attrs["meta"]))["step"])
+    except Exception:  # noqa: BLE001 - no or damaged checkpoint: the task starts from step 0
+        return 0
+
+
 def load_checkpoint(path: str | Path, problem: Callable[[dict], str | None] | None = None
                     ) -> tuple[dict[str, Any] | None, list[str]]:
     """The newest acceptable checkpoint: ``path``, else ``path.prev``; and the reasons why

@@ -49,3 +49,16 @@ def test_rerun_of_a_finished_run_says_nothing_is_left(capsys):
     assert "starting" in capsys.readouterr().err
     p.show(1, 500, force=True, note="")
     assert "cell-steps/s" in capsys.readouterr().err
+
+
+def test_checkpoint_step_is_read_from_the_attributes(tmp_path):
+    import numpy as np
+
+    from spvmpi.ensemble import taskfile
+
+    path = tmp_path / "c.h5"
+    assert taskfile.checkpoint_step(path) == 0  # none: the task starts from step 0
+    taskfile.save_checkpoint(path, {"x": np.zeros(3)}, {}, {"step": 37})
+    assert taskfile.checkpoint_step(path) == 37
+    path.write_bytes(b"damaged")
+    assert taskfile.checkpoint_step(path) == 0

@@ -240,6 +240,10 @@ def test_extended_run_equals_one_long_run(tmp_path):
     t = jobspec.expand(long_)[0]
     path = taskfile.task_path(tmp_path / "run", t.task_id)
     assert taskfile.read_state(path)["step"] == 20 + 40  # the final state is kept
+    # the progress line's ETA prices only the 60 steps left, not the whole 120 (it counts
+    # the cell-steps integrated now); a task never started is priced whole
+    assert runfolder.remaining_cost(t, tmp_path / "run") == 16 * 60 == t.cost - 16 * 60
+    assert runfolder.remaining_cost(t, tmp_path / "elsewhere") == t.cost
     res = run(long_)
     assert res["status"] == "complete" and res["n_run"] == 1 and res["cell_steps"] == 16 * 60
     assert "extended from production_steps = 40" in taskfile.read_attrs(path)["notes"]
