@@ -561,9 +561,11 @@ def _print_lines(report: dict) -> None:
         val = f"{row['value']:.5g} ± {row['err']:.2g}" if "value" in row else "not measured"
         print(f"{row['line']} = {val}: stopped at {row['status']} (target {row['target']:g}, "
               f"{row['tasks']} tasks)")
+    grid = report["grid_equivalent_tasks"]
+    same = (f"{grid:.4g} tasks (ratio {report['ratio']:.3g})" if math.isfinite(grid)
+            else "not defined (a line was not located)")
     print(f"{report['tasks']} tasks, {report['cell_steps']:.4g} cell-steps of a budget of "
-          f"{report['budget_cell_steps']:.4g}; a uniform grid of the same precision: "
-          f"{report['grid_equivalent_tasks']:.4g} tasks (ratio {report['ratio']:.3g}); "
+          f"{report['budget_cell_steps']:.4g}; a uniform grid of the same precision: {same}; "
           f"report: {report['run_dir']}/refine.json")
 
 

@@ -463,3 +463,17 @@ def test_rules3_fill_the_peak_window_and_stop_only_when_it_is_fine():
     plan = refine.next_points(ln, res, rs)  # gaps of 0.05 > 0.0245 in the window: fill them
     assert plan and all(rs.replicas == r for r in plan.values())
     assert all(min(res.fixing) < x < max(res.fixing) for x in plan)
+
+
+def test_summary_line_of_a_lost_line_says_the_grid_is_not_defined(capsys):
+    """A lost line has no grid of the same precision: the summary says so, not "nan tasks"."""
+    from spvmpi.refine.run import _print_lines
+
+    report = {"lines": [{"line": "p_c(J=0)", "status": "lost", "target": 0.01, "tasks": 9}],
+              "tasks": 9, "cell_steps": 9e6, "budget_cell_steps": 1e9,
+              "grid_equivalent_tasks": math.nan, "ratio": math.nan, "run_dir": "runs/x"}
+    _print_lines(report)
+    out = capsys.readouterr().out
+    assert "nan" not in out and "not defined (a line was not located)" in out
+    _print_lines({**report, "grid_equivalent_tasks": 27.0, "ratio": 3.0})
+    assert "27 tasks (ratio 3)" in capsys.readouterr().out
