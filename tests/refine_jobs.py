@@ -30,7 +30,7 @@ output = "{out}"
 every = 50
 [refine]
 J = [0.0]
-p0 = [2.4, 4.2]
+p0 = [2.0, 4.2]                # rules 3 see no up-crossing of 1e-3 in [2.4, 4.2] at this seed
 target = 0.01
 budget_cell_steps = 1e6
 crossing_replicas = 2
