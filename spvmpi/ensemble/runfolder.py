@@ -280,7 +280,7 @@ def remaining_cost(task: Task, run_dir: Path) -> int:
             attrs = taskfile.read_attrs(path) if path.exists() else {}
         except Exception:  # noqa: BLE001 - an unreadable file is rejected when the task starts
             attrs = {}
-        if attrs.get("status") == "done" and int(attrs.get("production_steps", 0)) < task.production_steps:
+        if to_extend({"attrs": attrs}, task):
             made = task.equilibration_steps + int(attrs["production_steps"])
     return task.n_cells * max(task.total_steps - made, 0)
 
